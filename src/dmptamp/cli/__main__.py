@@ -1,0 +1,5 @@
+import sys
+
+from dmptamp.cli import main
+
+sys.exit(main())

@@ -1,0 +1,162 @@
+"""Thesis parameters as frozen dataclasses (Table 3.2, §2.2, §3.1–3.3), overridable from TOML.
+
+A TOML file overrides any field by section, e.g.::
+
+    [pi2]
+    n_samples = 10
+    [shaping]
+    rc_star = 1.2
+
+Unknown sections or keys, wrong types and out-of-range values raise `ConfigError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from dmptamp.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class DMPConfig:
+    """Transformation system of eq. 2.1 in the Ijspeert (2013) time scaling (see `motion.dmp`)."""
+
+    n_steps: int = 200          # T (Table 3.2)
+    duration: float = 15.0      # τ̂ in seconds (Table 3.2)
+    n_basis: int = 10           # N (Table 3.2)
+    alpha: float = 10.0         # α (Table 3.2); β = α / 4 (critically damped, §2.2.1)
+    basis_width: float = 1.0    # width factor h of the Gaussians relative to their spacing
+    demo_length: float = 0.15   # l_D in metres (Table 3.2)
+
+    @property
+    def beta(self) -> float:
+        return self.alpha / 4.0
+
+    @property
+    def dt(self) -> float:
+        return self.duration / self.n_steps
+
+
+@dataclass(frozen=True)
+class PI2Config:
+    """PI^BB (§2.2.2, eq. 2.3–2.6)."""
+
+    n_samples: int = 10                 # K (Table 3.2)
+    gamma: float = 10.0                 # γ of eq. 2.5
+    noise: float = 0.04                 # ε of Table 3.2, relative to max|θ_demo| (see motion.pi2)
+    max_iterations: int = 20000         # cap; runs that hit it are reported as not converged
+
+
+@dataclass(frozen=True)
+class ShapingConfig:
+    """The shaping cost (eq. 2.7–2.11, 3.1, 3.2) and the shape library (§3.2)."""
+
+    n_borders: int = 20         # B (§3.1)
+    margin: float = 0.01        # m of S_scope in metres (eq. 3.2)
+    c_prec: float = 10.0        # c_1 of eq. 2.11
+    c_scope: float = 1.0        # c_2 of eq. 2.11
+    rc_star: float = 1.0        # termination ratio r_c* (§2.3)
+    repeats: int = 10           # n_P optimizations per steepness (§3.2)
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """The action policy network (§2.2.3, §3.3) and its Levenberg-Marquardt training."""
+
+    hidden: int = 50                    # hidden tanh neurons (§3.3)
+    samples_per_optimization: int = 100 # cap on the min-J rule of §3.3
+    max_epochs: int = 200
+    mu_init: float = 1e-3               # trainlm defaults
+    mu_dec: float = 0.1
+    mu_inc: float = 10.0
+    mu_max: float = 1e10
+    min_grad: float = 1e-7
+
+
+@dataclass(frozen=True)
+class Config:
+    dmp: DMPConfig = field(default_factory=DMPConfig)
+    pi2: PI2Config = field(default_factory=PI2Config)
+    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return dataclasses.asdict(self)
+
+
+_SECTIONS = {"dmp": DMPConfig, "pi2": PI2Config, "shaping": ShapingConfig, "policy": PolicyConfig}
+
+# Fields that must be strictly positive; everything numeric must be finite.
+_POSITIVE = {
+    "n_steps", "duration", "n_basis", "alpha", "basis_width", "demo_length",
+    "n_samples", "gamma", "noise", "max_iterations",
+    "n_borders", "c_prec", "rc_star", "repeats",
+    "hidden", "samples_per_optimization", "max_epochs", "mu_init", "mu_dec", "mu_inc", "mu_max",
+}
+
+
+def _check(section: str, name: str, value: Any, default: Any) -> Any:
+    where = f"[{section}] {name}"
+    if isinstance(default, bool) or not isinstance(default, (int, float)):
+        raise ConfigError(f"{where}: unsupported field")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where} must be a number, got {value!r}")
+    if isinstance(default, int) and not isinstance(value, int):
+        raise ConfigError(f"{where} must be an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{where} must be finite, got {value!r}")
+    if name in _POSITIVE and value <= 0:
+        raise ConfigError(f"{where} must be > 0, got {value!r}")
+    if value < 0:
+        raise ConfigError(f"{where} must be >= 0, got {value!r}")
+    return type(default)(value)
+
+
+def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
+    """Overlay `data` ({section: {field: value}}) on `base` (default: the thesis values)."""
+    base = base or Config()
+    parts: dict[str, Any] = {}
+    for section, values in data.items():
+        if section not in _SECTIONS:
+            raise ConfigError(f"unknown config section [{section}]; known: {', '.join(_SECTIONS)}")
+        if not isinstance(values, dict):
+            raise ConfigError(f"config section [{section}] must be a table")
+        current = getattr(base, section)
+        known = {f.name for f in dataclasses.fields(current)}
+        updates = {}
+        for name, value in values.items():
+            if name not in known:
+                raise ConfigError(f"unknown key '{name}' in [{section}]; known: {', '.join(sorted(known))}")
+            updates[name] = _check(section, name, value, getattr(current, name))
+        parts[section] = dataclasses.replace(current, **updates)
+    cfg = dataclasses.replace(base, **parts)
+    if cfg.dmp.n_basis < 2:
+        raise ConfigError("[dmp] n_basis must be at least 2")
+    if cfg.pi2.n_samples < 2:
+        raise ConfigError("[pi2] n_samples must be at least 2")
+    if cfg.shaping.n_borders < 2:
+        raise ConfigError("[shaping] n_borders must be at least 2")
+    return cfg
+
+
+def load(path: str | Path | None) -> Config:
+    """Read a TOML override file; None gives the thesis defaults."""
+    if path is None:
+        return Config()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    return from_dict(data)

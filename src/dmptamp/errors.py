@@ -1,0 +1,50 @@
+"""Error types.  Each carries the process exit code the CLI uses for it.
+
+Exit codes (a public interface, documented in the README):
+    0  success
+    1  an action or run failed in the world (the simulator said no)
+    2  bad input: options, files, values out of range
+    3  no plan exists, or the planner ran out of time
+"""
+
+from __future__ import annotations
+
+
+class DmptampError(Exception):
+    """Base class: a one-line, user-facing message and an exit code."""
+
+    exit_code = 2
+
+
+class InputError(DmptampError):
+    """Bad user input: an option, a value, a file's content."""
+
+    exit_code = 2
+
+
+class ConfigError(InputError):
+    """A configuration file or override is malformed or out of range."""
+
+
+class PolicyError(InputError):
+    """A policy file is missing, corrupt, or does not match the settings in use."""
+
+
+class OutOfRangeError(InputError):
+    """A query lies outside the range a policy was trained for."""
+
+
+class PDDLError(InputError):
+    """A PDDL file cannot be parsed or refers to unknown names."""
+
+
+class NoPlanError(DmptampError):
+    """The task has no plan, or the planner ran out of time."""
+
+    exit_code = 3
+
+
+class ExecutionError(DmptampError):
+    """An action failed in the world and could not be recovered."""
+
+    exit_code = 1

@@ -1,0 +1,1 @@
+"""The world model shared by the task planner, the obstacle description and the simulator."""

@@ -1,0 +1,155 @@
+"""Cells, cubes and symbolic states of the grid benchmark (thesis §3, Fig. 3.1, Table 3.4).
+
+One model, used by the planner (names), the obstacle description (geometry) and the simulator
+(scene building), so that the three can never disagree.
+
+Naming follows the thesis' appendix: cells are ``cell11`` … ``cell19`` on the 3×3 grid, i.e. the
+prefix ``cell1`` followed by the 1-based row-major index (``cell125`` is the last cell of a 5×5
+grid); cubes are ``cube1`` … ``cubeN``.  Cell k sits at row (k−1)//cols, column (k−1)%cols; X grows
+with the column (spacing v_X), Y with the row (spacing v_Y), Z is up, the table top is Z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dmptamp.errors import InputError
+
+AIR = "air"  # the PDDL constant for an empty cell (thesis §3)
+
+# A symbolic state: every cell maps to the cube on it, or None when it holds air.
+State = dict[str, str | None]
+
+
+def cell_name(k: int) -> str:
+    """Name of the k-th cell, 1-based row-major."""
+    return f"cell1{k}"
+
+
+def cube_name(i: int) -> str:
+    """Name of the i-th cube, 1-based."""
+    return f"cube{i}"
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """A rows × cols grid of cells, spaced v_x in X and v_y in Y (thesis §3: 0.1 m and 0.15 m)."""
+
+    rows: int = 3
+    cols: int = 3
+    v_x: float = 0.10
+    v_y: float = 0.15
+    origin: tuple[float, float] = (0.0, 0.0)  # centre of cell 1
+
+    def __post_init__(self) -> None:
+        if self.rows < 1 or self.cols < 1:
+            raise InputError(f"a grid needs at least one row and one column, got {self.rows}×{self.cols}")
+        if not (self.v_x > 0 and self.v_y > 0):
+            raise InputError(f"cell spacing must be positive, got v_x={self.v_x}, v_y={self.v_y}")
+
+    @property
+    def n_cells(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def cells(self) -> list[str]:
+        return [cell_name(k) for k in range(1, self.n_cells + 1)]
+
+    def nominal_xy(self, cell: str) -> tuple[float, float]:
+        """Centre of a cell before any perturbation."""
+        k = self.index(cell)
+        row, col = divmod(k - 1, self.cols)
+        return (self.origin[0] + col * self.v_x, self.origin[1] + row * self.v_y)
+
+    def index(self, cell: str) -> int:
+        prefix = "cell1"
+        if cell.startswith(prefix) and cell[len(prefix):].isdigit():
+            k = int(cell[len(prefix):])
+            if 1 <= k <= self.n_cells and cell == cell_name(k):
+                return k
+        raise InputError(f"unknown cell '{cell}' on a {self.rows}×{self.cols} grid (cells are cell11 … {cell_name(self.n_cells)})")
+
+
+@dataclass(frozen=True)
+class CubeSize:
+    """Block dimensions L̂ × L̂ × Ĥ in metres (thesis: 0.04 m cubes; Table 3.4 varies them)."""
+
+    L: float = 0.04
+    H: float = 0.04
+
+    def __post_init__(self) -> None:
+        if not (self.L > 0 and self.H > 0) or not np.isfinite([self.L, self.H]).all():
+            raise InputError(f"cube sizes must be positive and finite, got L={self.L}, H={self.H}")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Geometry of one task: the grid, the block size and each cell's actual centre."""
+
+    grid: GridSpec = field(default_factory=GridSpec)
+    cube: CubeSize = field(default_factory=CubeSize)
+    cell_xy: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.cell_xy:
+            object.__setattr__(self, "cell_xy", {c: self.grid.nominal_xy(c) for c in self.grid.cells})
+        if self.cube.L >= min(self.grid.v_x, self.grid.v_y):
+            raise InputError(
+                f"blocks of {self.cube.L:.3f} m do not fit cells spaced {self.grid.v_x:.3f} × {self.grid.v_y:.3f} m")
+
+    def xy(self, cell: str) -> np.ndarray:
+        self.grid.index(cell)
+        return np.asarray(self.cell_xy[cell], dtype=float)
+
+
+def perturbed_layout(grid: GridSpec, cube: CubeSize, rng: np.random.Generator) -> Layout:
+    """Cell centres moved by uniform noise of at most e_v = v_X/2 − L̂ − 0.001 per axis (Table 3.4)."""
+    e_v = grid.v_x / 2 - cube.L - 0.001
+    if e_v < 0:
+        raise InputError(f"blocks of L={cube.L:.3f} m leave no room for cell noise on a v_x={grid.v_x} m grid")
+    cell_xy = {}
+    for c in grid.cells:
+        x, y = grid.nominal_xy(c)
+        dx, dy = rng.uniform(-e_v, e_v, size=2)
+        cell_xy[c] = (x + dx, y + dy)
+    return Layout(grid=grid, cube=cube, cell_xy=cell_xy)
+
+
+def check_state(grid: GridSpec, state: State) -> None:
+    """A state names every cell once and every cube at most once."""
+    cells = set(grid.cells)
+    if set(state) != cells:
+        missing, extra = sorted(cells - set(state)), sorted(set(state) - cells)
+        raise InputError(f"state does not match the grid: missing cells {missing}, unknown cells {extra}")
+    cubes = [c for c in state.values() if c is not None]
+    if len(cubes) != len(set(cubes)):
+        dup = sorted({c for c in cubes if cubes.count(c) > 1})
+        raise InputError(f"cubes placed in two cells at once: {', '.join(dup)}")
+
+
+def random_task(grid: GridSpec, n_cubes: int, rng: np.random.Generator) -> tuple[State, State]:
+    """Random initial and goal configurations of `n_cubes` cubes (thesis §3.4); the two differ."""
+    if not 1 <= n_cubes < grid.n_cells:
+        raise InputError(
+            f"a {grid.rows}×{grid.cols} grid holds 1 to {grid.n_cells - 1} cubes with one cell free, got {n_cubes}")
+    cubes = [cube_name(i) for i in range(1, n_cubes + 1)]
+
+    def draw() -> State:
+        order = rng.permutation(grid.n_cells)
+        state: State = {c: None for c in grid.cells}
+        for cube, k in zip(cubes, order):
+            state[cell_name(int(k) + 1)] = cube
+        return state
+
+    initial = draw()
+    goal = draw()
+    while goal == initial:
+        goal = draw()
+    return initial, goal
+
+
+def cube_cells(state: State) -> dict[str, str]:
+    """Inverse view of a state: cube → the cell it is on."""
+    return {cube: cell for cell, cube in state.items() if cube is not None}
