@@ -1,0 +1,164 @@
+"""The default hand: a floating parallel-jaw gripper, its MJCF and its controller.
+
+Geometry (hand frame = world axes, origin at the tool-centre point TCP, midway between the pads)::
+
+              palm  (bottom face at z = +finger_length)
+           ┌──────────┐
+           │ │      │ │   two fingers, inner faces (the pads) at y = ±q, q = half the jaw gap
+           │ │      │ │   the jaws close along world Y (thesis ch. 4)
+           │ │  +   │ │   + = TCP
+           └─┘      └─┘   fingertips at z = −finger_reach
+
+The hand body carries three world-aligned slide joints x, y, z whose values *are* the TCP
+position, each driven by a position servo with gains (k_p, k_v) and gravity compensation.
+A position actuator applies f = k_p (u − q) − k_v q̇; commanding u = p + (k_v / k_p) ṗ turns it
+into the tracking servo f = k_p (p − q) + k_v (ṗ − q̇), so a path followed at constant speed
+has no steady lag (see `GripperController.command`).
+
+The two finger slides are tied by an equality q_left = q_right (the jaws stay centred on the
+TCP, so a grasp centres the cube in Y) and each has a force-limited position servo: closing
+commands q = 0, the servo saturates and each finger presses with `grip_force`.
+Finger pads have geom priority 1 so that pad–cube contacts use the pad friction alone; this
+is what `set_pad_friction` changes to simulate a slippery grasp.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from dmptamp.errors import InputError
+
+HAND_BODY = "hand"
+FINGER_BODIES = ("finger_left", "finger_right")
+PAD_GEOMS = ("pad_left", "pad_right")
+TCP_JOINTS = ("tcp_x", "tcp_y", "tcp_z")
+FINGER_JOINTS = ("jaw_left", "jaw_right")
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """Dimensions (m), masses (kg), gains and forces (N) of the floating gripper.
+
+    finger_length reaches from the TCP up to the palm: at the grasp height 0.02 m the palm is
+    0.13 m above the table, clear of the tallest blocks of Table 3.4 (0.112 m).
+    finger_reach is how far the fingertips hang below the TCP: 0.008 m above the table at
+    the grasp height, so the fingers never touch the table while grasping.
+    """
+
+    finger_length: float = 0.11
+    finger_reach: float = 0.012
+    finger_width: float = 0.02       # along X
+    finger_thickness: float = 0.01   # along Y
+    open_gap: float = 0.08           # distance between the pads when open
+    palm_height: float = 0.02
+    palm_mass: float = 0.4
+    finger_mass: float = 0.05
+    grip_force: float = 15.0         # per finger
+    pad_friction: float = 1.0
+    pad_solref: float = 0.01         # contact time constant of the pads (s); ≥ 2 time steps
+    kp: float = 4000.0               # TCP servo stiffness, N/m
+    kv: float = 150.0                # TCP servo damping, N s/m
+    jaw_kp: float = 1500.0     # saturates (grip_force) 10 mm before closing
+    jaw_damping: float = 30.0
+
+    def __post_init__(self) -> None:
+        values = [getattr(self, f) for f in self.__dataclass_fields__]
+        if not all(np.isfinite(values)) or min(values) <= 0:
+            raise InputError(f"gripper dimensions, masses and gains must be positive and finite: {self}")
+        if self.finger_reach >= self.finger_length:
+            raise InputError("the fingertips must hang below the TCP by less than the finger length")
+
+    @property
+    def max_block_width(self) -> float:
+        """Widest block the open jaws straddle with 5 mm to spare on each side."""
+        return self.open_gap - 0.01
+
+
+def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
+    """MJCF fragments (worldbody, equality, actuator) of the hand; `GripperController.place` poses it."""
+    s = spec
+    half_open = s.open_gap / 2
+    palm_half = (s.finger_width, half_open + s.finger_thickness + 0.005, s.palm_height / 2)
+    finger_half_z = (s.finger_length + s.finger_reach) / 2
+    finger_z = (s.finger_length - s.finger_reach) / 2
+
+    def finger(side: str, sign: int) -> str:
+        return f"""
+      <body name="finger_{side}" gravcomp="1">
+        <joint name="jaw_{side}" type="slide" axis="0 {sign} 0" range="0.0015 {half_open + 0.005:.4f}"
+               damping="{s.jaw_damping}"/>
+        <geom name="pad_{side}" type="box" mass="{s.finger_mass}" priority="1" condim="3" solref="{s.pad_solref} 1"
+              friction="{s.pad_friction} 0.005 0.0001" rgba="0.25 0.25 0.28 1"
+              size="{s.finger_width / 2:.4f} {s.finger_thickness / 2:.4f} {finger_half_z:.4f}"
+              pos="0 {sign * s.finger_thickness / 2:.4f} {finger_z:.4f}"/>
+      </body>"""
+
+    body = f"""
+    <body name="{HAND_BODY}" pos="0 0 0" gravcomp="1">
+      <joint name="tcp_x" type="slide" axis="1 0 0" damping="{s.kv}"/>
+      <joint name="tcp_y" type="slide" axis="0 1 0" damping="{s.kv}"/>
+      <joint name="tcp_z" type="slide" axis="0 0 1" damping="{s.kv}"/>
+      <site name="tcp" size="0.004" rgba="1 0 0 0.6"/>
+      <geom name="palm" type="box" mass="{s.palm_mass}" rgba="0.55 0.56 0.6 1"
+            size="{palm_half[0]:.4f} {palm_half[1]:.4f} {palm_half[2]:.4f}"
+            pos="0 0 {s.finger_length + s.palm_height / 2:.4f}"/>{finger("left", 1)}{finger("right", -1)}
+    </body>"""
+    equality = '\n    <joint joint1="jaw_left" joint2="jaw_right" polycoef="0 1 0 0 0"/>'
+    actuator = f"""
+    <position name="tcp_x" joint="tcp_x" kp="{s.kp}"/>
+    <position name="tcp_y" joint="tcp_y" kp="{s.kp}"/>
+    <position name="tcp_z" joint="tcp_z" kp="{s.kp}"/>
+    <position name="jaw_left" joint="jaw_left" kp="{s.jaw_kp}" forcerange="{-s.grip_force} {s.grip_force}"/>
+    <position name="jaw_right" joint="jaw_right" kp="{s.jaw_kp}" forcerange="{-s.grip_force} {s.grip_force}"/>"""
+    return body, equality, actuator
+
+
+class GripperController:
+    """Reads and commands the gripper of a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel, spec: GripperSpec) -> None:
+        self.spec = spec
+        self._tcp_qpos = np.array([model.joint(j).qposadr[0] for j in TCP_JOINTS])
+        self._tcp_qvel = np.array([model.joint(j).dofadr[0] for j in TCP_JOINTS])
+        self._jaw_qpos = np.array([model.joint(j).qposadr[0] for j in FINGER_JOINTS])
+        self._tcp_act = np.array([model.actuator(j).id for j in TCP_JOINTS])
+        self._jaw_act = np.array([model.actuator(j).id for j in FINGER_JOINTS])
+        self.pad_geoms = np.array([model.geom(g).id for g in PAD_GEOMS])
+        self.geoms = np.array([g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
+                               in (HAND_BODY, *FINGER_BODIES)])
+        self._lead = spec.kv / spec.kp
+
+    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
+        """Put the hand, open and at rest, with its TCP at `tcp` (only for resets)."""
+        data.qpos[self._tcp_qpos] = tcp
+        data.qvel[self._tcp_qvel] = 0.0
+        data.qpos[self._jaw_qpos] = self.spec.open_gap / 2
+        self.command(data, tcp, np.zeros(3))
+        self.open(data)
+
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Servo the TCP towards `position`, moving at `velocity` (feed-forward, see module doc)."""
+        data.ctrl[self._tcp_act] = position + self._lead * velocity
+
+    def open(self, data: mujoco.MjData) -> None:
+        data.ctrl[self._jaw_act] = self.spec.open_gap / 2
+
+    def close(self, data: mujoco.MjData) -> None:
+        data.ctrl[self._jaw_act] = 0.0
+
+    def tcp(self, data: mujoco.MjData) -> np.ndarray:
+        """The measured TCP position."""
+        return data.qpos[self._tcp_qpos].copy()
+
+    def gap(self, data: mujoco.MjData) -> float:
+        """The measured distance between the pads."""
+        return float(data.qpos[self._jaw_qpos].sum())
+
+    def set_pad_friction(self, model: mujoco.MjModel, friction: float) -> None:
+        """Sliding friction coefficient of both pads (pad–cube contacts use it alone)."""
+        if not (np.isfinite(friction) and friction >= 0):
+            raise InputError(f"pad friction must be finite and non-negative, got {friction}")
+        model.geom_friction[self.pad_geoms, 0] = friction

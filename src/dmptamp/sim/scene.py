@@ -1,0 +1,102 @@
+"""The MuJoCo scene of the grid benchmark (thesis §3, Fig. 3.1), built from the planner's grid model.
+
+The scene is generated from a `Layout` (cell centres, block size) and a `State` (which cube sits
+on which cell), so the simulator and the planner can never disagree about the world:
+
+* a table whose top is the plane Z = 0, reaching `TABLE_MARGIN` beyond the outermost cells;
+* one free-floating box per cube, L̂ × L̂ × Ĥ, its body and geom named after the cube, resting
+  upright on its cell's centre, each with its own colour;
+* the floating gripper of `dmptamp.sim.gripper`.
+
+Physics options are those measured to make friction grasps reliable (DESIGN.md): the
+`implicitfast` integrator, elliptic friction cones with impratio 10, condim 3, friction 1.
+"""
+
+from __future__ import annotations
+
+import colorsys
+
+import numpy as np
+
+from dmptamp.sim.gripper import GripperSpec, gripper_mjcf
+from dmptamp.world.grid import Layout, State, check_state, cube_cells
+
+TABLE = "table"
+TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
+TABLE_THICKNESS = 0.05
+CUBE_DENSITY = 781.0    # kg/m³: a 0.04 m cube weighs 50 g
+
+
+def cube_rgba(i: int) -> tuple[float, float, float, float]:
+    """A distinct colour for the i-th cube (0-based): hues spaced by the golden ratio."""
+    h = (0.08 + i * 0.618034) % 1.0
+    r, g, b = colorsys.hsv_to_rgb(h, 0.75, 0.9)
+    return (r, g, b, 1.0)
+
+
+def cube_names(state: State) -> list[str]:
+    """The cubes of a state, in a fixed order (by their number, then name)."""
+    def key(name: str) -> tuple[int, str]:
+        digits = "".join(ch for ch in name if ch.isdigit())
+        return (int(digits) if digits else 0, name)
+    return sorted(cube_cells(state), key=key)
+
+
+def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (x, y) and half size (x, y) of the table top."""
+    xy = np.array(list(layout.cell_xy.values()))
+    lo, hi = xy.min(axis=0) - TABLE_MARGIN, xy.max(axis=0) + TABLE_MARGIN
+    return (lo + hi) / 2, (hi - lo) / 2
+
+
+def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: float, cell_width: float) -> str:
+    """MJCF text of the benchmark scene with every cube resting on its cell.
+
+    Each cell's w_g × w_g goal square (`cell_width`) is drawn on the table, for the eye only.
+    The hand is compiled at the origin; `GripperController.place` sets its starting pose.
+    """
+    check_state(layout.grid, state)
+    centre, half = table_extent(layout)
+    L, H = layout.cube.L, layout.cube.H
+    on = cube_cells(state)
+    cubes = []
+    for i, name in enumerate(cube_names(state)):
+        x, y = layout.xy(on[name])
+        rgba = " ".join(f"{c:.3f}" for c in cube_rgba(i))
+        cubes.append(f"""
+    <body name="{name}" pos="{x:.6f} {y:.6f} {H / 2:.6f}">
+      <freejoint name="{name}"/>
+      <geom name="{name}" type="box" size="{L / 2:.6f} {L / 2:.6f} {H / 2:.6f}" density="{CUBE_DENSITY}"
+            rgba="{rgba}"/>
+    </body>""")
+    marks = "".join(f"""
+    <geom name="mark_{cell}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
+          pos="{x:.6f} {y:.6f} 0.0001" size="{cell_width / 2:.6f} {cell_width / 2:.6f} 0.0001"/>"""
+                    for cell, (x, y) in layout.cell_xy.items())
+    hand, equality, actuator = gripper_mjcf(gripper)
+    return f"""<mujoco model="dmptamp grid">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <default>
+    <geom condim="3" friction="1 0.005 0.0001"/>
+  </default>
+  <visual>
+    <global offwidth="1920" offheight="1080"/>
+    <quality shadowsize="0"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" width="64" height="64"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
+           diffuse="0.5 0.5 0.5"/>
+    <geom name="{TABLE}" type="box" pos="{centre[0]:.6f} {centre[1]:.6f} {-TABLE_THICKNESS / 2}"
+          size="{half[0]:.6f} {half[1]:.6f} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{hand}
+  </worldbody>
+  <equality>{equality}
+  </equality>
+  <actuator>{actuator}
+  </actuator>
+</mujoco>
+"""

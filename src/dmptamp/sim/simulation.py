@@ -1,0 +1,261 @@
+"""The simulator: a MuJoCo scene of the grid, the floating gripper, and pick-and-place execution.
+
+An action (`Simulation.execute_pickplace`) runs four phases, all physics, no welds and no
+teleporting — the cube is carried by friction alone:
+
+    pick     the open hand follows the pick path to the source cell's grasp pose, then settles;
+    close    the jaws close on the cube;
+    place    the hand follows the place path (cube held) to the target's grasp pose, settles;
+    release  the jaws open; the hand stays there, open, around the released cube.
+
+A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
+is sampled that way); between waypoints the TCP target is interpolated linearly and the
+segment's velocity is fed forward to the servo.  The next action's pick path starts where the
+hand stands.  Throughout, `ContactWatch` records forbidden contacts; at the end
+`check_action` gives the verdict.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from dmptamp.errors import ExecutionError, InputError
+from dmptamp.sim.gripper import GripperController, GripperSpec
+from dmptamp.sim.monitor import ActionOutcome, ContactWatch, CubePose, Observation, SuccessCriteria, check_action, observe
+from dmptamp.sim.scene import build_scene, cube_names
+from dmptamp.world.grid import Layout, State, check_state
+
+GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Time steps and phase durations (s), the grasp height (m), the hand and the success criteria."""
+
+    timestep: float = 0.005
+    motion_time: float = 1.5        # per pick or place path
+    settle_time: float = 0.1        # holding a path's end before closing or opening
+    close_time: float = 0.25
+    open_time: float = 0.25
+    grasp_height: float = GRASP_HEIGHT
+    path_tolerance: float = 0.005   # how far a path may start from where the hand stands
+    gripper: GripperSpec = field(default_factory=GripperSpec)
+    criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
+
+    def __post_init__(self) -> None:
+        times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
+        if not all(np.isfinite(times)) or min(times) <= 0:
+            raise InputError(f"time step and phase durations must be positive, got {times}")
+        if self.timestep > 0.01:
+            raise InputError(f"time steps above 10 ms make friction grasps unreliable, got {self.timestep}")
+        if not self.gripper.finger_reach < self.grasp_height:
+            raise InputError(f"at a grasp height of {self.grasp_height} m the fingertips "
+                             f"({self.gripper.finger_reach} m below the TCP) would touch the table")
+
+
+class Recorder(Protocol):
+    """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
+
+    def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
+
+
+@dataclass(frozen=True)
+class ActionReport:
+    """One executed pick-and-place: the verdict, its measurements, and the time it took."""
+
+    cube: str
+    source: str
+    target: str
+    outcome: ActionOutcome
+    sim_time: float     # s of simulated time
+    wall_time: float    # s of wall-clock time
+
+    @property
+    def success(self) -> bool:
+        return self.outcome.success
+
+    @property
+    def failure(self) -> str | None:
+        return self.outcome.failure
+
+
+def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+    """The TCP position for grasping or releasing a block on `cell`."""
+    return np.array([*layout.xy(cell), grasp_height])
+
+
+def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+    """Where a task's first pick starts: the grasp pose over the first free cell."""
+    free = [cell for cell in layout.grid.cells if state[cell] is None]
+    if not free:
+        raise InputError("every cell holds a cube: there is no free cell for the hand to start over")
+    return grasp_pose(layout, free[0], grasp_height)
+
+
+class Simulation:
+    """A MuJoCo world of one task: `reset` builds it, `execute_pickplace` acts in it."""
+
+    def __init__(self, settings: SimSettings | None = None, recorder: Recorder | None = None) -> None:
+        self.settings = settings or SimSettings()
+        self.recorder = recorder
+        self.caption = ""
+        self._model: mujoco.MjModel | None = None
+
+    # -- world -----------------------------------------------------------------------------------
+
+    def reset(self, layout: Layout, state: State, tcp: np.ndarray | None = None) -> None:
+        """Build the scene of `layout` with the cubes of `state` at rest on their cells and the
+        open hand at `tcp` (default: `start_pose`)."""
+        check_state(layout.grid, state)
+        if layout.cube.L > self.settings.gripper.max_block_width:
+            raise InputError(f"blocks of {layout.cube.L} m are too wide for jaws opening "
+                             f"{self.settings.gripper.open_gap} m")
+        tcp = start_pose(layout, state, self.settings.grasp_height) if tcp is None else self._point(tcp, "tcp")
+        s = self.settings
+        xml = build_scene(layout, state, s.gripper, s.timestep, s.criteria.cell_width)
+        self._model = mujoco.MjModel.from_xml_string(xml)
+        self._data = mujoco.MjData(self._model)
+        self.layout = layout
+        self.cubes = cube_names(state)
+        self._cube_body = {c: self._model.body(c).id for c in self.cubes}
+        self._hand = GripperController(self._model, s.gripper)
+        self._hand.place(self._data, tcp)
+        mujoco.mj_forward(self._model, self._data)
+        self._watch: ContactWatch | None = None
+        self.caption = ""
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        if self._model is None:
+            raise InputError("the simulation has no scene yet: call reset(layout, state) first")
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self._data if self.model else self._data
+
+    @property
+    def tcp(self) -> np.ndarray:
+        """Where the hand's tool-centre point is now."""
+        return self._hand.tcp(self.data)
+
+    @property
+    def jaw_gap(self) -> float:
+        return self._hand.gap(self.data)
+
+    def grasp_pose(self, cell: str) -> np.ndarray:
+        return grasp_pose(self.layout, cell, self.settings.grasp_height)
+
+    def cube_poses(self) -> dict[str, CubePose]:
+        """Every cube's current pose."""
+        mujoco.mj_kinematics(self.model, self._data)
+        return {c: CubePose(self._data.xpos[b].copy(), self._data.xmat[b].reshape(3, 3).copy())
+                for c, b in self._cube_body.items()}
+
+    def observe(self) -> Observation:
+        """The symbolic state the simulator shows now (see `monitor.observe`)."""
+        return observe(self.cube_poses(), self.layout, self.settings.criteria)
+
+    # -- motion ----------------------------------------------------------------------------------
+
+    def follow(self, path: np.ndarray, duration: float, phase: str = "move") -> None:
+        """Servo the TCP along `path` (waypoints equally spaced over `duration` s)."""
+        path = self._path(path, "path")
+        steps = max(1, round(duration / self.model.opt.timestep))
+        segment_time = duration / (len(path) - 1)
+        for k in range(1, steps + 1):
+            s = min(k / steps * (len(path) - 1), len(path) - 1 - 1e-9)
+            i = int(s)
+            velocity = (path[i + 1] - path[i]) / segment_time
+            self._hand.command(self._data, path[i] + (s - i) * (path[i + 1] - path[i]), velocity)
+            self._step(phase)
+        self._hand.command(self._data, path[-1], np.zeros(3))
+
+    def hold(self, duration: float, phase: str = "hold") -> None:
+        """Keep the current commands for `duration` s."""
+        for _ in range(max(1, round(duration / self.model.opt.timestep))):
+            self._step(phase)
+
+    def close_jaws(self, phase: str = "close") -> None:
+        self._hand.close(self.data)
+        self.hold(self.settings.close_time, phase)
+
+    def open_jaws(self, phase: str = "release") -> None:
+        self._hand.open(self.data)
+        self.hold(self.settings.open_time, phase)
+
+    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str,
+                          target: str, *, pad_friction: float | None = None) -> ActionReport:
+        """Carry out `pickplace source target cube` along the two paths and judge it.
+
+        `pick_path` must start where the hand stands and `place_path` where `pick_path` ends.
+        `pad_friction` overrides the pads' friction for this grasp only (fault injection).
+        """
+        s = self.settings
+        if cube not in self._cube_body:
+            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
+        self.layout.xy(source), self.layout.xy(target)
+        pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
+        for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
+            if np.linalg.norm(start - expected) > s.path_tolerance:
+                raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
+                                 f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
+                                 f"position {np.round(expected, 3).tolist()}")
+        wall0, sim0 = time.perf_counter(), self._data.time
+        self.caption = f"pickplace {source} {target} {cube}"
+        before = self.cube_poses()
+        self._watch = ContactWatch(self._model, self._hand.geoms, self.cubes, cube)
+        if pad_friction is not None:
+            self._hand.set_pad_friction(self._model, pad_friction)
+        try:
+            self.follow(pick, s.motion_time, "pick")
+            self.hold(s.settle_time, "pick")
+            self.close_jaws()
+            grip_gap, held = self.jaw_gap, self._grip_offset(cube)
+            self.follow(place, s.motion_time, "place")
+            self.hold(s.settle_time, "place")
+            slip = float(np.linalg.norm(self._grip_offset(cube) - held))
+            self.open_jaws()
+        finally:
+            self._hand.set_pad_friction(self._model, s.gripper.pad_friction)
+            touches, self._watch = self._watch.touches, None
+        outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
+                               s.criteria)
+        return ActionReport(cube, source, target, outcome, self._data.time - sim0, time.perf_counter() - wall0)
+
+    # -- internals -------------------------------------------------------------------------------
+
+    def _step(self, phase: str) -> None:
+        mujoco.mj_step(self._model, self._data)
+        if self._data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            raise ExecutionError(f"the simulation became unstable at t = {self._data.time:.3f} s ({phase})")
+        if self._watch is not None:
+            self._watch.update(self._data, phase)
+        if self.recorder is not None:
+            self.recorder.capture(self._model, self._data, self.caption)
+
+    def _grip_offset(self, cube: str) -> np.ndarray:
+        """Where `cube` sits relative to the TCP (compared only while the hand is at rest: a
+        carried cube runs a few mm ahead of the fingers while moving, see `ActionOutcome.slip`)."""
+        return self.cube_poses()[cube].pos - self.tcp
+
+    @staticmethod
+    def _point(p: np.ndarray, what: str) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise InputError(f"{what} must be a finite 3-vector, got shape {p.shape}")
+        return p
+
+    @staticmethod
+    def _path(path: np.ndarray, what: str) -> np.ndarray:
+        path = np.asarray(path, dtype=float)
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+            raise InputError(f"a {what} must be an (n, 3) array with n >= 2, got shape {path.shape}")
+        if not np.isfinite(path).all():
+            raise InputError(f"the {what} contains NaN or infinite positions")
+        return path
