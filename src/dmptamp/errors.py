@@ -44,6 +44,14 @@ class NoPlanError(DmptampError):
     exit_code = 3
 
 
+class PlannerTimeout(NoPlanError):
+    """The planner did not finish within its time limit."""
+
+
+class InvalidPlanError(NoPlanError):
+    """A plan step's preconditions do not hold, or the plan ends before the goal: there is no usable plan."""
+
+
 class ExecutionError(DmptampError):
     """An action failed in the world and could not be recovered."""
 

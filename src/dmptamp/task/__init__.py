@@ -1,1 +1,19 @@
-"""dmptamp.task"""
+"""Task planning (thesis §2.1, §3): PDDL for grid rearrangement, solved by Fast Downward or pyperplan.
+
+- `pddl`: reading and checking PDDL (STRIPS with typing) with file:line errors;
+- `strips`: plan steps (`Action`), STRIPS successor and plan validation;
+- `planner`: the backends "fd" (A* + LM-cut), "fd-lama" (LAMA's first iteration), "pyperplan";
+- `rearrangement`: the grid domain of Table 3.1: problems from grid states, `plan_task`, `apply`.
+"""
+
+from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem, read_domain, read_problem
+from dmptamp.task.planner import PLANNERS, PlanResult, Seconds, solve
+from dmptamp.task.rearrangement import (apply, check_plan, check_problem, domain, domain_text, grid_problem,
+                                        min_moves, plan_task, problem_text)
+from dmptamp.task.strips import Action, validate_plan
+
+__all__ = [
+    "PLANNERS", "Action", "Domain", "PlanResult", "Problem", "Seconds", "apply", "check_plan", "check_problem",
+    "domain", "domain_text", "grid_problem", "min_moves", "parse_domain", "parse_problem", "plan_task",
+    "problem_text", "read_domain", "read_problem", "solve", "validate_plan",
+]

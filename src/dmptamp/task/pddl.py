@@ -1,0 +1,407 @@
+"""Reading PDDL: text → s-expressions → a checked STRIPS domain and problem (thesis §2.1, Tables 2.1, 2.2).
+
+The fragment read is STRIPS with typing — what Tables 2.1, 2.2 and 3.1 use: typed objects and
+constants, predicates, actions whose precondition is a conjunction of atoms and whose effect is a
+conjunction of atoms and negated atoms, an initial state of atoms and a goal that is a conjunction
+of atoms.  Anything outside it is refused with a message, not half-understood.
+
+Every error names the file and the line: this reader is the gate in front of both planner
+backends, so once a domain and problem pass it, Fast Downward and pyperplan see exactly the tokens
+checked here (lower-cased, as PDDL is case-insensitive).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from dmptamp.errors import InputError, PDDLError
+
+# A ground or lifted atom: the predicate's name followed by its arguments, e.g. ("on", "cell11", "cube3").
+Atom = tuple[str, ...]
+
+ROOT_TYPE = "object"
+SUPPORTED_REQUIREMENTS = (":strips", ":typing")
+_NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")
+_VARIABLE = re.compile(r"\?[a-z][a-z0-9_-]*\Z")
+_TOKEN = re.compile(r"[()]|[^\s()]+")
+_UNSUPPORTED_FORMULAS = ("or", "imply", "exists", "forall", "when", "=", "increase", "decrease", "assign")
+
+
+class Token(str):
+    """A lower-cased word of the input that remembers its line."""
+
+    line: int
+
+    def __new__(cls, text: str, line: int) -> Token:
+        token = super().__new__(cls, text)
+        token.line = line
+        return token
+
+
+class SList(list):
+    """A parenthesised list of the input (tokens and lists) that remembers the line of its '('."""
+
+    def __init__(self, line: int) -> None:
+        super().__init__()
+        self.line = line
+
+
+SExpr = Token | SList
+
+
+def read_sexpr(text: str, path: str) -> SList:
+    """Parse the one top-level parenthesised expression of a PDDL file; ';' starts a comment."""
+    stack: list[SList] = []
+    top: SList | None = None
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        for match in _TOKEN.finditer(line.split(";", 1)[0]):
+            word = match.group()
+            if top is not None:
+                raise PDDLError(f"{path}:{lineno}: unexpected '{word}' after the end of the definition")
+            if word == "(":
+                opened = SList(lineno)
+                if stack:
+                    stack[-1].append(opened)
+                stack.append(opened)
+            elif word == ")":
+                if not stack:
+                    raise PDDLError(f"{path}:{lineno}: unmatched ')'")
+                closed = stack.pop()
+                if not stack:
+                    top = closed
+            elif not stack:
+                raise PDDLError(f"{path}:{lineno}: expected '(' to start the definition, got '{word}'")
+            else:
+                stack[-1].append(Token(word.lower(), lineno))
+    if stack:
+        raise PDDLError(f"{path}:{stack[-1].line}: '(' is never closed; add the missing ')'")
+    if top is None:
+        raise PDDLError(f"{path}: empty file, expected (define ...)")
+    return top
+
+
+def plain(expr: SExpr) -> str | list:
+    """The expression as plain nested lists of plain strings (what Fast Downward's parser takes)."""
+    if isinstance(expr, SList):
+        return [plain(item) for item in expr]
+    return str(expr)
+
+
+@dataclass(frozen=True)
+class ActionSchema:
+    """A STRIPS operator schema: applicable when every precondition atom holds; s' = (s − delete) ∪ add."""
+
+    name: str
+    parameters: tuple[tuple[str, str], ...]  # (variable, type)
+    precondition: tuple[Atom, ...]  # atoms over the parameters and the domain's constants
+    add: tuple[Atom, ...]
+    delete: tuple[Atom, ...]
+
+
+@dataclass(frozen=True)
+class Domain:
+    name: str
+    path: str
+    text: str
+    sexpr: SList
+    types: dict[str, str]  # type → its parent type; the root type "object" has none
+    constants: dict[str, str]  # name → type
+    predicates: dict[str, tuple[str, ...]]  # name → types of its parameters
+    actions: dict[str, ActionSchema]
+
+    def is_subtype(self, type_: str, of: str) -> bool:
+        while type_ != of:
+            if type_ == ROOT_TYPE:
+                return False
+            type_ = self.types[type_]
+        return True
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    path: str
+    text: str
+    sexpr: SList
+    objects: dict[str, str]  # name → type; the domain's constants included
+    init: frozenset[Atom]
+    goal: tuple[Atom, ...]
+    lines: dict[Atom, int]  # line of each init and goal atom, for messages
+
+
+def read_text(path: str | Path) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise PDDLError(f"{path}: not a text file (expected UTF-8 PDDL)") from None
+
+
+def read_domain(path: str | Path) -> Domain:
+    return parse_domain(read_text(path), str(path))
+
+
+def read_problem(path: str | Path, domain: Domain) -> Problem:
+    return parse_problem(read_text(path), domain, str(path))
+
+
+class _Reader:
+    """Shared checks of one file; every failure is a PDDLError pointing at a line of `path`."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, where: SExpr, message: str) -> PDDLError:
+        return PDDLError(f"{self.path}:{where.line}: {message}")
+
+    def word(self, expr: SExpr, what: str) -> Token:
+        if not isinstance(expr, Token):
+            raise self.fail(expr, f"expected {what}, got a list")
+        if not _NAME.match(expr):
+            raise self.fail(expr, f"'{expr}' is not a valid {what} (letters, digits, '-' and '_', starting with a letter)")
+        return expr
+
+    def list_(self, expr: SExpr | None, what: str, parent: SList) -> SList:
+        if expr is None:
+            raise self.fail(parent, f"missing {what}")
+        if not isinstance(expr, SList):
+            raise self.fail(expr, f"expected {what} in parentheses, got '{expr}'")
+        return expr
+
+    def header(self, top: SList, kind: str) -> Token:
+        """`(define (KIND NAME) ...)`; returns NAME."""
+        if not top or top[0] != "define":
+            raise self.fail(top, f"expected (define ({kind} NAME) ...)")
+        head = self.list_(top[1] if len(top) > 1 else None, f"({kind} NAME)", top)
+        if len(head) != 2 or head[0] != kind:
+            raise self.fail(head, f"expected ({kind} NAME)")
+        return self.word(head[1], f"{kind} name")
+
+    def sections(self, top: SList) -> list[tuple[Token, SList]]:
+        """The `(:keyword ...)` sections after the header."""
+        result = []
+        for item in top[2:]:
+            section = self.list_(item, "a section like (:init ...)", top)
+            if not section or not isinstance(section[0], Token) or not section[0].startswith(":"):
+                raise self.fail(section, "expected a section starting with a keyword, like (:init ...)")
+            result.append((section[0], section))
+        return result
+
+    def requirements(self, section: SList) -> None:
+        for item in section[1:]:
+            if not isinstance(item, Token) or item not in SUPPORTED_REQUIREMENTS:
+                raise self.fail(item, f"requirement '{plain(item)}' is not supported; dmptamp reads STRIPS domains "
+                                      f"with {' and '.join(SUPPORTED_REQUIREMENTS)}")
+
+    def typed_list(self, items: list[SExpr], kind: str, variables: bool = False) -> list[tuple[Token, Token]]:
+        """`a b - t c - u d` → [(a, t), (b, t), (c, u), (d, object)]; `kind` names one item ("object")."""
+        what = f"{kind}s"
+        result: list[tuple[Token, Token]] = []
+        pending: list[Token] = []
+        i = 0
+        while i < len(items):
+            item = items[i]
+            if item == "-":
+                if i + 1 == len(items):
+                    raise self.fail(item, f"'-' must be followed by a type in the list of {what}")
+                type_ = items[i + 1]
+                if isinstance(type_, SList):
+                    raise self.fail(type_, "'(either ...)' types are not supported; declare a common supertype")
+                if not pending:
+                    raise self.fail(item, f"'- {type_}' has no {what} before it")
+                result += [(name, self.word(type_, "type name")) for name in pending]
+                pending = []
+                i += 2
+                continue
+            if not isinstance(item, Token):
+                raise self.fail(item, f"expected a name in the list of {what}, got a list")
+            if variables and not _VARIABLE.match(item):
+                raise self.fail(item, f"expected a variable like ?x in the list of {what}, got '{item}'")
+            if not variables:
+                self.word(item, f"{kind} name")
+            pending.append(item)
+            i += 1
+        return result + [(name, Token(ROOT_TYPE, name.line)) for name in pending]
+
+    def atom(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str] | None) -> Atom:
+        """`(pred t1 … tn)` with a declared predicate of arity n; terms must be in `terms` (None: any name)."""
+        if not isinstance(expr, SList) or not expr:
+            raise self.fail(expr, f"expected an atom like (on cell11 cube1), got '{plain(expr)}'")
+        head = expr[0]
+        if not isinstance(head, Token):
+            raise self.fail(expr, "expected a predicate name after '('")
+        if head in _UNSUPPORTED_FORMULAS:
+            raise self.fail(head, f"'{head}' is not supported; dmptamp reads STRIPS: conjunctions of atoms")
+        if head not in predicates:
+            raise self.fail(head, f"unknown predicate '{head}' (declared: {', '.join(sorted(predicates)) or 'none'})")
+        args = expr[1:]
+        if len(args) != len(predicates[head]):
+            raise self.fail(expr, f"'{head}' takes {len(predicates[head])} argument(s), got {len(args)}")
+        for arg in args:
+            if not isinstance(arg, Token):
+                raise self.fail(arg, f"expected a name as argument of '{head}', got a list")
+            if terms is not None and arg not in terms:
+                kind = "variable" if arg.startswith("?") else "object"
+                hint = "declare it in :parameters" if kind == "variable" else "declare it in :objects or :constants"
+                raise self.fail(arg, f"unknown {kind} '{arg}' in ({head} …); {hint}")
+        return (str(head), *map(str, args))
+
+    def conjunction(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str] | None,
+                    negation: bool) -> list[tuple[bool, Atom, int]]:
+        """Flatten `()`, an atom, `(not atom)` (if allowed) or `(and …)` into (positive, atom, line) triples."""
+        if isinstance(expr, SList) and not expr:
+            return []
+        if isinstance(expr, SList) and expr[0] == "and":
+            return [lit for part in expr[1:] for lit in self.conjunction(part, predicates, terms, negation)]
+        if isinstance(expr, SList) and expr[0] == "not":
+            if not negation:
+                raise self.fail(expr, "negative conditions are not supported here; dmptamp reads STRIPS")
+            if len(expr) != 2:
+                raise self.fail(expr, "(not …) takes exactly one atom")
+            return [(False, self.atom(expr[1], predicates, terms), expr.line)]
+        return [(True, self.atom(expr, predicates, terms), expr.line)]
+
+
+def _check_type(reader: _Reader, types: dict[str, str], type_: Token) -> None:
+    if type_ != ROOT_TYPE and type_ not in types:
+        raise reader.fail(type_, f"unknown type '{type_}' (declared: {', '.join(sorted(types)) or 'none'})")
+
+
+def parse_domain(text: str, path: str = "<domain>") -> Domain:
+    reader = _Reader(path)
+    top = read_sexpr(text, path)
+    name = reader.header(top, "domain")
+    types: dict[str, str] = {}
+    constants: dict[str, str] = {}
+    predicates: dict[str, tuple[str, ...]] = {}
+    actions: dict[str, ActionSchema] = {}
+    action_sections: list[SList] = []
+    for keyword, section in reader.sections(top):
+        if keyword == ":requirements":
+            reader.requirements(section)
+        elif keyword == ":types":
+            for type_name, parent in reader.typed_list(section[1:], "type"):
+                types[type_name] = parent
+        elif keyword == ":constants":
+            for const, type_ in reader.typed_list(section[1:], "constant"):
+                if const in constants:
+                    raise reader.fail(const, f"constant '{const}' is declared twice")
+                constants[const] = type_
+        elif keyword == ":predicates":
+            for pred in section[1:]:
+                pred = reader.list_(pred, "a predicate like (on ?cell ?obj)", section)
+                if not pred:
+                    raise reader.fail(pred, "empty predicate declaration")
+                pname = reader.word(pred[0], "predicate name")
+                if pname in predicates:
+                    raise reader.fail(pname, f"predicate '{pname}' is declared twice")
+                predicates[pname] = tuple(t for _, t in reader.typed_list(pred[1:], "parameter", variables=True))
+        elif keyword == ":action":
+            action_sections.append(section)
+        elif keyword in (":functions", ":derived", ":durative-action", ":axiom"):
+            raise reader.fail(keyword, f"'{keyword}' is not supported; dmptamp reads STRIPS domains with :typing")
+        else:
+            raise reader.fail(keyword, f"unknown domain section '{keyword}'")
+    # Types may name parents declared later in the list: check them once all are known.
+    # (The dictionaries hold Tokens, which are strings that remember their line.)
+    for type_name, parent in types.items():
+        _check_type(reader, types, parent)
+        seen = {type_name}
+        while parent != ROOT_TYPE:
+            if parent in seen:
+                raise reader.fail(type_name, f"type '{type_name}' is its own supertype")
+            seen.add(parent)
+            parent = types[parent]
+    for type_ in [*constants.values(), *(t for types_of in predicates.values() for t in types_of)]:
+        _check_type(reader, types, type_)
+    for section in action_sections:
+        schema = _parse_action(reader, section, types, constants, predicates)
+        if schema.name in actions:
+            raise reader.fail(section, f"action '{schema.name}' is defined twice")
+        actions[schema.name] = schema
+    return Domain(str(name), path, text, top, types, constants, predicates, actions)
+
+
+def _parse_action(reader: _Reader, section: SList, types: dict[str, str], constants: dict[str, str],
+                  predicates: dict[str, tuple[str, ...]]) -> ActionSchema:
+    """`(:action NAME :parameters (…) :precondition F :effect F)`."""
+    if len(section) < 2:
+        raise reader.fail(section, "missing action name after ':action'")
+    name = reader.word(section[1], "action name")
+    fields: dict[str, SExpr] = {}
+    rest = section[2:]
+    for i in range(0, len(rest), 2):
+        key = rest[i]
+        if key not in (":parameters", ":precondition", ":effect"):
+            raise reader.fail(key, f"unexpected '{plain(key)}' in action '{name}' "
+                                   f"(expected :parameters, :precondition or :effect)")
+        if i + 1 == len(rest):
+            raise reader.fail(key, f"'{key}' of action '{name}' has no value")
+        fields[str(key)] = rest[i + 1]
+    params = reader.typed_list(reader.list_(fields.get(":parameters", SList(section.line)), "parameters", section),
+                               "parameter", variables=True)
+    for _, type_ in params:
+        _check_type(reader, types, type_)
+    terms = {str(v) for v, _ in params} | set(constants)
+    pre = reader.conjunction(fields.get(":precondition", SList(section.line)), predicates, terms, negation=False)
+    eff = reader.conjunction(fields.get(":effect", SList(section.line)), predicates, terms, negation=True)
+    return ActionSchema(
+        name=str(name),
+        parameters=tuple((str(v), t) for v, t in params),
+        precondition=tuple(atom for _, atom, _ in pre),
+        add=tuple(atom for positive, atom, _ in eff if positive),
+        delete=tuple(atom for positive, atom, _ in eff if not positive),
+    )
+
+
+def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem:
+    reader = _Reader(path)
+    top = read_sexpr(text, path)
+    name = reader.header(top, "problem")
+    objects = dict(domain.constants)
+    init: list[tuple[bool, Atom, int]] | None = None
+    goal: list[tuple[bool, Atom, int]] | None = None
+    goal_expr: SExpr | None = None
+    init_section: SList | None = None
+    for keyword, section in reader.sections(top):
+        if keyword == ":domain":
+            if len(section) != 2 or section[1] != domain.name:
+                raise reader.fail(section, f"expected (:domain {domain.name}): {domain.path} defines domain "
+                                           f"'{domain.name}', not {' '.join(map(str, plain(section)[1:])) or 'nothing'}")
+        elif keyword == ":requirements":
+            reader.requirements(section)
+        elif keyword == ":objects":
+            for obj, type_ in reader.typed_list(section[1:], "object"):
+                if obj in objects:
+                    what = "a constant of the domain" if obj in domain.constants else "declared twice"
+                    raise reader.fail(obj, f"object '{obj}' is {what}")
+                _check_type(reader, domain.types, type_)
+                objects[obj] = type_
+        elif keyword == ":init":
+            init_section = section
+        elif keyword == ":goal":
+            if len(section) != 2:
+                raise reader.fail(section, "(:goal …) takes exactly one formula; join atoms with (and …)")
+            goal_expr = section[1]
+        elif keyword == ":metric":
+            raise reader.fail(keyword, "':metric' is not supported; every pickplace costs 1")
+        else:
+            raise reader.fail(keyword, f"unknown problem section '{keyword}'")
+    if init_section is None:
+        raise reader.fail(top, "the problem has no (:init …) section")
+    if goal_expr is None:
+        raise reader.fail(top, "the problem has no (:goal …) section")
+    terms = set(objects)
+    init = [(True, reader.atom(a, domain.predicates, terms), a.line) for a in init_section[1:]]
+    goal = reader.conjunction(goal_expr, domain.predicates, terms, negation=False)
+    for _, atom, line in init + goal:
+        for k, (arg, wanted) in enumerate(zip(atom[1:], domain.predicates[atom[0]]), start=1):
+            if not domain.is_subtype(objects[arg], wanted):
+                raise PDDLError(f"{path}:{line}: ({' '.join(atom)}): '{arg}' is a {objects[arg]}, "
+                                f"but argument {k} of '{atom[0]}' must be a {wanted}")
+    lines = {atom: line for _, atom, line in init + goal}
+    return Problem(str(name), path, text, top, objects, frozenset(a for _, a, _ in init),
+                   tuple(a for _, a, _ in goal), lines)

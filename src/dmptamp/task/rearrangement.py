@@ -1,0 +1,172 @@
+"""The thesis' task: rearranging cubes on a grid with `pickplace` (§3, Table 3.1, Appendix A).
+
+A grid state maps every cell to the cube on it or None (PDDL: ``(on ?cell air)``).  This module
+writes PDDL problems from such states, plans them, and gives the same STRIPS semantics directly
+on grid states (`apply`, `check_plan`) for the online loop, which replans from observed states.
+
+A goal is either a whole configuration (a `State`: every cell and what must be on it) or a partial
+one: a mapping cube → cell, leaving the other cubes free.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from importlib import resources
+
+from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
+from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
+from dmptamp.task.planner import PlanResult, solve
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells
+
+Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
+
+
+def domain_text() -> str:
+    """The domain of Table 3.1, as shipped in ``dmptamp/task/domain.pddl``."""
+    return resources.files("dmptamp.task").joinpath("domain.pddl").read_text(encoding="utf-8")
+
+
+@functools.cache
+def domain() -> Domain:
+    return parse_domain(domain_text(), "domain.pddl")
+
+
+def _cube_order(cube: str) -> tuple[int, str]:
+    return (len(cube), cube)  # cube2 before cube10
+
+
+def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str]:
+    """The goal as cell → required content (a cube, or AIR), checked against the grid and `initial`.
+
+    Bad goals are input errors: two cubes in one cell, a cube in two cells, a cube that is not on
+    the grid, or a whole configuration that leaves out a cube of the initial state.
+    """
+    present = cube_cells(initial)
+    if any(key in grid.cells for key in goal):  # a whole configuration
+        state: State = goal  # type: ignore[assignment]
+        check_state(grid, state)
+        missing = sorted(set(present) - set(cube_cells(state)), key=_cube_order)
+        if missing:
+            raise InputError(f"the goal configuration leaves out {', '.join(missing)}; give every cube a cell, "
+                             f"or give the goal as a cube → cell mapping")
+        conditions = {cell: AIR if cube is None else cube for cell, cube in state.items()}
+    else:
+        conditions = {}
+        for cube, cell in goal.items():  # type: ignore[assignment]
+            grid.index(cell)
+            if cell in conditions:
+                raise InputError(f"the goal puts both {conditions[cell]} and {cube} on {cell}")
+            conditions[cell] = cube
+    strangers = sorted({c for c in conditions.values() if c != AIR} - set(present), key=_cube_order)
+    if strangers:
+        raise InputError(f"the goal names {', '.join(strangers)}, which is not on the grid in the initial state")
+    return conditions
+
+
+def problem_text(grid: GridSpec, initial: State, goal: Goal, name: str | None = None) -> str:
+    """A PDDL problem for the domain of Table 3.1 (layout of Table 2.2), one atom a line."""
+    check_state(grid, initial)
+    conditions = goal_conditions(grid, initial, goal)
+    name = name or f"grid{grid.rows}x{grid.cols}"
+    cubes = sorted(cube_cells(initial), key=_cube_order)
+    init = "\n         ".join(f"(on {cell} {cube or AIR})" for cell, cube in initial.items())
+    goals = "\n              ".join(f"(on {cell} {content})" for cell, content in conditions.items())
+    return (f"(define (problem {name})\n"
+            f"  (:domain {domain().name})\n"
+            f"  (:objects {' '.join(grid.cells)} - cell\n"
+            f"            {' '.join(cubes)} - cube)\n"
+            f"  (:init {init})\n"
+            f"  (:goal (and {goals})))\n")
+
+
+def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = None) -> Problem:
+    text = problem_text(grid, initial, goal, name)
+    return parse_problem(text, domain(), name or f"grid{grid.rows}x{grid.cols}")
+
+
+def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd",
+              time_limit: float | None = None) -> PlanResult:
+    """A validated plan of pickplace actions from `initial` to `goal` (times include writing the problem)."""
+    started = time.perf_counter()
+    return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit, started=started)
+
+
+def apply(state: State, action: Action) -> State:
+    """The STRIPS successor of Table 3.1 on a grid state.
+
+    pickplace ?from ?to ?cube — pre: (on ?from ?cube), (on ?to air);
+    effect: ?from holds air, ?to holds ?cube.
+    """
+    if action.name != "pickplace":
+        raise PDDLError(f"unknown action '{action.name}' in '{action}' (the grid domain defines: pickplace)")
+    source, target, cube = action.source, action.target, action.cube
+    if state.get(source) != cube:
+        raise InvalidPlanError(f"'{action}' is not applicable: {cube} is not on {source}")
+    if target not in state or state[target] is not None:
+        raise InvalidPlanError(f"'{action}' is not applicable: {target} is not an empty cell")
+    successor = dict(state)
+    successor[source], successor[target] = None, cube
+    return successor
+
+
+def check_plan(grid: GridSpec, initial: State, goal: Goal, plan: list[Action]) -> State:
+    """Run `plan` from `initial` with `apply`; return the final state if it meets `goal`, else raise."""
+    conditions = goal_conditions(grid, initial, goal)
+    state = dict(initial)
+    for step, action in enumerate(plan, start=1):
+        try:
+            state = apply(state, action)
+        except InvalidPlanError as exc:
+            raise InvalidPlanError(f"step {step}: {exc}") from None
+    unmet = [(cell, content) for cell, content in conditions.items() if (state[cell] or AIR) != content]
+    if unmet:
+        raise InvalidPlanError(f"the plan ends after {len(plan)} step(s) without reaching the goal: "
+                               f"(on {unmet[0][0]} {unmet[0][1]}) does not hold")
+    return state
+
+
+def min_moves(initial: State, goal: State) -> int:
+    """Length of a shortest plan between two configurations of the same cubes with a free cell.
+
+    Let M be the number of cubes off their goal cell.  Draw an edge from each such cube's cell to
+    its goal cell: every cell has at most one edge out and one in, so the edges form disjoint
+    paths and cycles.  A path is undone with one move per cube, starting at its free end; a cycle
+    of k cubes needs k + 1 (one cube first parks on a free cell), and no plan does better, since
+    the first cube of a cycle to move cannot go to its goal cell.  Hence M + (number of cycles).
+    """
+    here, there = cube_cells(initial), cube_cells(goal)
+    if set(here) != set(there):
+        raise InputError("min_moves compares two configurations of the same cubes")
+    if None not in initial.values() and here != there:
+        raise NoPlanError("every cell is full: no cube can move")
+    edges = {here[cube]: there[cube] for cube in here if here[cube] != there[cube]}
+    cycles, seen = 0, set()
+    for start in edges:
+        if start in seen:
+            continue
+        cell = start
+        while cell in edges and cell not in seen:
+            seen.add(cell)
+            cell = edges[cell]
+        cycles += cell == start
+    return len(edges) + cycles
+
+
+def check_problem(domain: Domain, problem: Problem) -> None:
+    """For domains that use the thesis' encoding (``on`` of a cell and its content, constant ``air``):
+    no cell holds two things and no cube is on two cells, in the initial state or in the goal."""
+    if len(domain.predicates.get("on", ())) != 2 or AIR not in domain.constants:
+        return
+    for part, atoms in (("initial state", problem.init), ("goal", problem.goal)):
+        holds: dict[str, str] = {}
+        where: dict[str, str] = {}
+        for atom in sorted((a for a in atoms if a[0] == "on"), key=problem.lines.__getitem__):
+            _, cell, content = atom
+            line = f"{problem.path}:{problem.lines[atom]}"
+            if holds.setdefault(cell, content) != content:
+                raise PDDLError(f"{line}: the {part} puts both {holds[cell]} and {content} on {cell}; "
+                                f"a cell holds one cube or air")
+            if content != AIR and where.setdefault(content, cell) != cell:
+                raise PDDLError(f"{line}: the {part} puts {content} on both {where[content]} and {cell}")
