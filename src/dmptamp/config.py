@@ -30,7 +30,7 @@ class DMPConfig:
     duration: float = 15.0      # τ̂ in seconds (Table 3.2)
     n_basis: int = 10           # N (Table 3.2)
     alpha: float = 10.0         # α (Table 3.2); β = α / 4 (critically damped, §2.2.1)
-    basis_width: float = 1.0    # width factor h of the Gaussians relative to their spacing
+    basis_width: float = 0.5    # standard deviation of each Gaussian, relative to the centre spacing
     demo_length: float = 0.15   # l_D in metres (Table 3.2)
 
     @property
@@ -50,6 +50,7 @@ class PI2Config:
     gamma: float = 10.0                 # γ of eq. 2.5
     noise: float = 0.04                 # ε of Table 3.2, relative to max|θ_demo| (see motion.pi2)
     max_iterations: int = 20000         # cap; runs that hit it are reported as not converged
+    restart_after: int = 3000           # a run not done after this many iterations restarts (0: never)
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class PolicyConfig:
 
     hidden: int = 50                    # hidden tanh neurons (§3.3)
     samples_per_optimization: int = 100 # cap on the min-J rule of §3.3
-    max_epochs: int = 200
+    max_epochs: int = 40                # the thesis trains for 40 epochs (§3.3)
     mu_init: float = 1e-3               # trainlm defaults
     mu_dec: float = 0.1
     mu_inc: float = 10.0

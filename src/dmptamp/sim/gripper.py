@@ -58,7 +58,7 @@ class GripperSpec:
     finger_mass: float = 0.05
     grip_force: float = 15.0         # per finger
     pad_friction: float = 1.0
-    pad_solref: float = 0.01         # contact time constant of the pads (s); ≥ 2 time steps
+    pad_solref: float = 0.004        # contact time constant of the pads (s); ≥ 2 time steps
     kp: float = 4000.0               # TCP servo stiffness, N/m
     kv: float = 150.0                # TCP servo damping, N s/m
     jaw_kp: float = 1500.0     # saturates (grip_force) 10 mm before closing

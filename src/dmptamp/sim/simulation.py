@@ -37,7 +37,7 @@ GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and rel
 class SimSettings:
     """Time steps and phase durations (s), the grasp height (m), the hand and the success criteria."""
 
-    timestep: float = 0.005
+    timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
     motion_time: float = 1.5        # per pick or place path
     settle_time: float = 0.1        # holding a path's end before closing or opening
     close_time: float = 0.25
@@ -53,6 +53,9 @@ class SimSettings:
             raise InputError(f"time step and phase durations must be positive, got {times}")
         if self.timestep > 0.01:
             raise InputError(f"time steps above 10 ms make friction grasps unreliable, got {self.timestep}")
+        if self.gripper.pad_solref < 2 * self.timestep:
+            raise InputError(f"the pads' contact time constant ({self.gripper.pad_solref} s) must be at least "
+                             f"two time steps ({2 * self.timestep} s)")
         if not self.gripper.finger_reach < self.grasp_height:
             raise InputError(f"at a grasp height of {self.grasp_height} m the fingertips "
                              f"({self.gripper.finger_reach} m below the TCP) would touch the table")

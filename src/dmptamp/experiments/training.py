@@ -1,0 +1,133 @@
+"""Offline training (red part of thesis Fig. 2.1): shape library → policy → precision of Fig. 3.5.
+
+Steps (§3.2–3.3):
+  1. one demonstration (a straight minimum-jerk move of l_D along X) encoded as a DMP;
+  2. PI^BB shapes it for the ten symmetric border pairs L̃ × n_P repeats (`motion.shaping`);
+  3. the same number of iterations is drawn uniformly from every optimization — the smallest J
+     (§3.3), capped by `policy.samples_per_optimization` — as (r_c, r_L) → θ samples;
+  4. the MLP is trained on them by Levenberg–Marquardt (`motion.policy`);
+  5. precision (§3.3, Fig. 3.5): for each r_L, uniformly spaced r_c ∈ [0, r_c*] → θ → trajectory,
+     d_g = S_prec / l_D (eq. 3.4) and d_H = r_c − H / l_D (eq. 3.5).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmptamp.config import Config
+from dmptamp.errors import ExecutionError
+from dmptamp.motion.dmp import DMP, X, Z
+from dmptamp.motion.policy import Policy, fit_policy
+from dmptamp.motion.shaping import (ObservationPoints, ShapeLibrary, build_library, pair_for_steepness,
+                                    precision_cost, trajectory_height)
+
+
+@dataclass
+class Precision:
+    """Fig. 3.5 data for one r_L: requested r_c and the resulting deviations (fractions of l_D)."""
+
+    r_L: float
+    pair: tuple[float, float]
+    r_c: np.ndarray
+    d_g: np.ndarray
+    d_H: np.ndarray
+
+
+@dataclass
+class TrainingResult:
+    seed: int
+    config: Config
+    library: ShapeLibrary
+    policy: Policy
+    mse: list[float]
+    precision: list[Precision]
+    n_samples: int
+    pi2_seconds: float
+    policy_seconds: float
+    total_seconds: float
+
+    def summary(self) -> dict:
+        """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %)."""
+        d_g = np.concatenate([p.d_g for p in self.precision])
+        d_h = np.concatenate([p.d_H for p in self.precision])
+        return {
+            "seed": self.seed,
+            "optimizations": [
+                {"pair": list(r.pair), "repeat": r.repeat, "r_L": r.r_L, "iterations": r.iterations,
+                 "seconds": r.seconds, "converged": r.converged, "restarts": r.restarts}
+                for r in self.library.runs
+            ],
+            "sigma": self.library.sigma,
+            "samples": self.n_samples,
+            "epochs": len(self.mse) - 1,
+            "mse": self.mse[-1],
+            "pi2_seconds": self.pi2_seconds,
+            "policy_seconds": self.policy_seconds,
+            "total_seconds": self.total_seconds,
+            "d_g": {"mean": float(d_g.mean()), "max": float(d_g.max())},
+            "d_H": {"mean": float(d_h.mean()), "max": float(d_h.max()), "min": float(d_h.min())},
+            "per_r_L": [
+                {"r_L": p.r_L, "d_g_mean": float(p.d_g.mean()), "d_g_max": float(p.d_g.max()),
+                 "d_H_mean": float(p.d_H.mean()), "d_H_max": float(p.d_H.max()), "d_H_min": float(p.d_H.min())}
+                for p in self.precision
+            ],
+        }
+
+
+def sample_dataset(library: ShapeLibrary, cfg: Config, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r_c, r_L, θ) with the same number of uniformly drawn iterations from every optimization (§3.3)."""
+    runs = [r for r in library.runs if r.converged]
+    per_run = min(min(len(r.r_c) for r in runs), cfg.policy.samples_per_optimization)
+    picks = [rng.choice(len(r.r_c), size=per_run, replace=False) for r in runs]
+    r_c = np.concatenate([r.r_c[i] for r, i in zip(runs, picks)])
+    r_l = np.concatenate([np.full(per_run, r.r_L) for r in runs])
+    theta = np.concatenate([r.thetas[i] for r, i in zip(runs, picks)])
+    return r_c, r_l, theta
+
+
+def evaluate_precision(policy: Policy, dmp: DMP, cfg: Config, n: int = 5000) -> list[Precision]:
+    """Fig. 3.5: n uniformly spaced r_c ∈ [0, r_c*] for every trained r_L, reproduced by the policy."""
+    b, length = cfg.shaping.n_borders, dmp.cfg.demo_length
+    out = []
+    for r_l in policy.r_L_values:
+        pair = pair_for_steepness(r_l, b)
+        r_c = np.linspace(policy.rc_range[0], policy.rc_range[1], n)
+        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_l)))
+        height = trajectory_height(traj, ObservationPoints.for_pair(pair, b, length))
+        out.append(Precision(r_L=r_l, pair=pair, r_c=r_c,
+                             d_g=precision_cost(traj, dmp.demo_goal) / length, d_H=r_c - height / length))
+    return out
+
+
+def train(
+    cfg: Config,
+    seed: int,
+    on_pi2: Callable[[int, int], None] | None = None,
+    on_epoch: Callable[[int, float], None] | None = None,
+    precision_samples: int = 5000,
+) -> TrainingResult:
+    """Steps 1–5 above.  All randomness flows from `seed`."""
+    start = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    dmp = DMP(cfg.dmp)
+    library = build_library(dmp, cfg, rng, on_iteration=on_pi2)
+    pi2_seconds = time.perf_counter() - start
+    if not any(r.converged for r in library.runs):
+        raise ExecutionError("no PI^BB optimization reached r_c*; raise [pi2] max_iterations or lower [shaping] rc_star")
+
+    t_policy = time.perf_counter()
+    r_c, r_l, theta = sample_dataset(library, cfg, rng)
+    policy, mse = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch)
+    policy_seconds = time.perf_counter() - t_policy
+
+    precision = evaluate_precision(policy, dmp, cfg, precision_samples)
+    total = time.perf_counter() - start
+    policy.info = {"seed": seed, "samples": len(r_c), "pi2_seconds": pi2_seconds,
+                   "policy_seconds": policy_seconds, "total_seconds": total}
+    return TrainingResult(seed=seed, config=cfg, library=library, policy=policy, mse=mse, precision=precision,
+                          n_samples=len(r_c), pi2_seconds=pi2_seconds, policy_seconds=policy_seconds,
+                          total_seconds=total)

@@ -1,0 +1,187 @@
+"""Dynamic Movement Primitives (thesis §2.2.1, eq. 2.1–2.2) in closed, affine form.
+
+Transformation system, per Cartesian dimension, in the time scaling of Ijspeert et al. (2013)::
+
+    τ² ÿ = α (β (g − y) − τ ẏ) + f(t),        β = α / 4            (eq. 2.1, see note)
+    f(t) = Σ_i Ψ_i(t) θ_i / Σ_i Ψ_i(t)                                  (eq. 2.2)
+
+with time-based Gaussian basis functions Ψ_i (fixed centres in normalised time s = t / τ̂, no
+canonical system) and τ = τ̂, the duration.  Note: eq. 2.1 is printed as τ̂ ÿ = α(β(g − y) − ẏ) + f;
+taken literally with τ̂ = 15 s it is under-damped and oscillates.  The Ijspeert form is the same
+spring-damper in normalised time and is critically damped for β = α/4, as §2.2.1 intends.
+
+Discretisation (semi-implicit Euler, T steps of dt = τ̂/T, so dt/τ = 1/T), with v = τ ẏ::
+
+    v_{k+1} = v_k + (1/T) [α(β(g − y_k) − v_k) + f_k]
+    y_{k+1} = y_k + (1/T) v_{k+1},            y_0 given, v_0 = 0.
+
+The recurrence is linear in (y_0, g, θ) as long as f does not depend on the state, so the whole
+trajectory of T + 1 positions is affine in θ::
+
+    Y = A θ + b_0 y_0 + b_g g                                  (A: (T+1) × N, shared by all dims)
+
+`DMP` builds A, b_0 and b_g once; a batch of K parameter sets is then a single matrix product.
+
+Roto-dilatation invariance (Ginesi et al. 2019): because the system is linear and its forcing term
+is not scaled by (g − y_0), mapping the demonstration's start-goal vector onto a new one by a
+rotation R and a uniform scale s maps every trajectory exactly::
+
+    y(t) = y_0 + s R (y_D(t) − y_{0,D})    ⇔    θ = s R θ_D   (each basis weight a 3-vector).
+
+R rotates in the XY plane (the demonstration direction onto the new one); when the new move also
+has a Z component, R additionally pitches about the horizontal axis, keeping "up" perpendicular to
+the move in the vertical plane.  s dilates X, Y and Z alike (§2.2.1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from dmptamp.config import DMPConfig
+from dmptamp.errors import InputError
+
+# The canonical frame of every primitive: the demonstration goes from the origin along +X.
+X, Y, Z = 0, 1, 2
+
+
+def basis_matrix(cfg: DMPConfig) -> np.ndarray:
+    """Normalised basis activations Φ[k, i] = Ψ_i(s_k) / Σ_j Ψ_j(s_k) at s_k = k / T (eq. 2.2)."""
+    s = np.arange(cfg.n_steps + 1) / cfg.n_steps
+    centres = np.linspace(0.0, 1.0, cfg.n_basis)
+    width = cfg.basis_width / (cfg.n_basis - 1)
+    psi = np.exp(-0.5 * ((s[:, None] - centres[None, :]) / width) ** 2)
+    return psi / psi.sum(axis=1, keepdims=True)
+
+
+def euler_rollout(cfg: DMPConfig, theta: np.ndarray, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Plain step-by-step integration of the recurrence above: the reference for `DMP.rollout`.
+
+    theta: (N, D), y0 and g: (D,).  Returns (T+1, D) positions.
+    """
+    phi = basis_matrix(cfg)
+    a, al, be = 1.0 / cfg.n_steps, cfg.alpha, cfg.beta
+    y = np.array(y0, dtype=float)
+    v = np.zeros_like(y)
+    out = [y.copy()]
+    for k in range(cfg.n_steps):
+        f = phi[k] @ theta
+        v = v + a * (al * (be * (g - y) - v) + f)
+        y = y + a * v
+        out.append(y.copy())
+    return np.array(out)
+
+
+@lru_cache(maxsize=16)
+def _operator(cfg: DMPConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b_0, b_g) of Y = A θ + b_0 y_0 + b_g g, by running the recurrence on unit inputs."""
+    phi = basis_matrix(cfg)
+    n, a, al, be = cfg.n_basis, 1.0 / cfg.n_steps, cfg.alpha, cfg.beta
+    # Columns: the N basis weights, then y_0, then g — each response to a unit input.
+    y = np.zeros(n + 2)
+    v = np.zeros(n + 2)
+    y[n] = 1.0
+    g = np.zeros(n + 2)
+    g[n + 1] = 1.0
+    rows = [y.copy()]
+    for k in range(cfg.n_steps):
+        f = np.concatenate([phi[k], [0.0, 0.0]])
+        v = v + a * (al * (be * (g - y) - v) + f)
+        y = y + a * v
+        rows.append(y.copy())
+    m = np.array(rows)
+    m.setflags(write=False)
+    return m[:, :n], m[:, n], m[:, n + 1]
+
+
+def minimum_jerk(cfg: DMPConfig, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """A straight, minimum-jerk demonstration from y0 to g over τ̂: (T+1, D) positions at s_k = k/T."""
+    s = np.arange(cfg.n_steps + 1) / cfg.n_steps
+    y0 = np.asarray(y0, dtype=float)
+    return y0 + (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None] * (np.asarray(g, dtype=float) - y0)
+
+
+def frame(direction: np.ndarray) -> np.ndarray:
+    """Orthonormal frame (columns: along, sideways, up) of a move direction; see roto-dilatation above."""
+    d = np.asarray(direction, dtype=float)
+    length = np.linalg.norm(d)
+    horizontal = np.hypot(d[X], d[Y])
+    if length == 0.0:
+        raise InputError("start and goal coincide: a movement primitive needs y0 ≠ g")
+    if horizontal < 1e-9 * length:
+        raise InputError("a vertical move has no heading in the XY plane: start and goal must differ in X or Y")
+    along = d / length
+    side = np.array([-d[Y], d[X], 0.0]) / horizontal
+    up = np.cross(along, side)
+    return np.column_stack([along, side, up])
+
+
+@dataclass(frozen=True)
+class Placement:
+    """The similarity y = y0 + s R (y_canonical − y0_D) that puts a canonical primitive on (y0, g)."""
+
+    y0: np.ndarray
+    scale: float
+    rotation: np.ndarray
+
+    @classmethod
+    def between(cls, y0: np.ndarray, g: np.ndarray, demo_length: float) -> Placement:
+        y0, g = np.asarray(y0, float), np.asarray(g, float)
+        if y0.shape != (3,) or g.shape != (3,) or not (np.isfinite(y0).all() and np.isfinite(g).all()):
+            raise InputError("start and goal must be finite 3-vectors (x, y, z)")
+        rot = frame(g - y0)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
+        return cls(y0=y0, scale=float(np.linalg.norm(g - y0)) / demo_length, rotation=rot)
+
+    def apply(self, canonical: np.ndarray) -> np.ndarray:
+        """Map canonical positions (..., 3), starting at the origin, into the world."""
+        return self.y0 + self.scale * canonical @ self.rotation.T
+
+    def apply_theta(self, theta: np.ndarray) -> np.ndarray:
+        """θ = s R θ_D: the forcing-term weights that generate the mapped trajectory directly."""
+        return self.scale * theta @ self.rotation.T
+
+
+class DMP:
+    """A discretised DMP in affine form; rollouts of whole batches are one matrix product."""
+
+    def __init__(self, cfg: DMPConfig | None = None) -> None:
+        self.cfg = cfg or DMPConfig()
+        self.A, self.b0, self.bg = _operator(self.cfg)
+        self._At = np.ascontiguousarray(self.A.T)
+        demo_goal = np.array([self.cfg.demo_length, 0.0, 0.0])
+        self.demo_start = np.zeros(3)
+        self.demo_goal = demo_goal
+        #  the canonical offset b = b_0 y_0 + b_g g of the demonstration's start and goal
+        self.b_demo = np.outer(self.bg, demo_goal)
+        self.theta_demo = self.fit(minimum_jerk(self.cfg, self.demo_start, demo_goal))
+
+    def fit(self, demo: np.ndarray) -> np.ndarray:
+        """θ (N, 3) from one demonstration (T+1, 3) that starts at the origin and ends at (l_D, 0, 0).
+
+        Eq. 2.1 solved for the forcing term along the demonstration, in the discretised system:
+        the least-squares θ of A θ = y_D − b, so that the rollout reproduces the demo as closely as
+        N basis functions allow (the continuous-time inversion leaves a goal error of ~0.2 %).
+        """
+        demo = np.asarray(demo, dtype=float)
+        if demo.shape != self.b_demo.shape:
+            raise InputError(f"a demonstration must have shape {self.b_demo.shape}, got {demo.shape}")
+        theta, *_ = np.linalg.lstsq(self.A, demo - self.b_demo, rcond=None)
+        return theta
+
+    def rollout(self, theta: np.ndarray) -> np.ndarray:
+        """Canonical trajectories, from the origin to (l_D, 0, 0), for θ of shape (..., N, 3).
+
+        Returns (..., T+1, 3).  One matrix product for the whole batch; the result is laid out
+        dimension-major in memory, so each coordinate's time series is contiguous.
+        """
+        theta = np.asarray(theta, dtype=float)
+        by_dim = np.swapaxes(theta, -1, -2)                           # (..., 3, N)
+        flat = by_dim.reshape(-1, by_dim.shape[-1]) @ self._At        # one (R·3 × N)(N × T+1) product
+        traj = flat.reshape(by_dim.shape[:-1] + (self._At.shape[1],)) + self.b_demo.T
+        return np.swapaxes(traj, -1, -2)
+
+    def rollout_between(self, theta: np.ndarray, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """World trajectory (T+1, 3) from y0 to g: the canonical rollout rotated and dilated (Ginesi 2019)."""
+        return Placement.between(y0, g, self.cfg.demo_length).apply(self.rollout(theta))
