@@ -76,10 +76,36 @@ def read_sexpr(text: str, path: str) -> SList:
             else:
                 stack[-1].append(Token(word.lower(), lineno))
     if stack:
-        raise PDDLError(f"{path}:{stack[-1].line}: '(' is never closed; add the missing ')'")
+        unclosed = _missing_paren(stack[0]) or stack[-1]
+        raise PDDLError(f"{path}:{unclosed.line}: '(' is never closed; add the missing ')'")
     if top is None:
         raise PDDLError(f"{path}: empty file, expected (define ...)")
     return top
+
+
+_CONNECTIVES = ("define", "and", "not", *_UNSUPPORTED_FORMULAS)
+
+
+def _missing_paren(expr: SList) -> SList | None:
+    """Where a ')' is missing, when the file ends unbalanced.
+
+    The '(' left open at the end is usually the outermost one, far from the mistake: a list
+    missing its ')' swallows what follows it.  In PDDL two things cannot swallow anything: an atom
+    or a parameter list (a list starting with a name or variable that is not a connective) holds
+    no lists, and only `define` holds sections like `(:init …)`.  The first list breaking either
+    rule is the one that is not closed.
+    """
+    for item in expr:
+        if isinstance(item, SList):
+            head = expr[0] if expr else None
+            atom_like = isinstance(head, Token) and not head.startswith(":") and head not in _CONNECTIVES
+            section = bool(item) and isinstance(item[0], Token) and item[0].startswith(":")
+            if atom_like or (section and head != "define"):
+                return expr
+            inner = _missing_paren(item)
+            if inner is not None:
+                return inner
+    return None
 
 
 def plain(expr: SExpr) -> str | list:
@@ -128,7 +154,8 @@ class Problem:
     objects: dict[str, str]  # name → type; the domain's constants included
     init: frozenset[Atom]
     goal: tuple[Atom, ...]
-    lines: dict[Atom, int]  # line of each init and goal atom, for messages
+    init_lines: dict[Atom, int]  # line of each atom, for messages
+    goal_lines: dict[Atom, int]
 
 
 def read_text(path: str | Path) -> str:
@@ -402,6 +429,5 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
             if not domain.is_subtype(objects[arg], wanted):
                 raise PDDLError(f"{path}:{line}: ({' '.join(atom)}): '{arg}' is a {objects[arg]}, "
                                 f"but argument {k} of '{atom[0]}' must be a {wanted}")
-    lines = {atom: line for _, atom, line in init + goal}
     return Problem(str(name), path, text, top, objects, frozenset(a for _, a, _ in init),
-                   tuple(a for _, a, _ in goal), lines)
+                   tuple(a for _, a, _ in goal), {a: line for _, a, line in init}, {a: line for _, a, line in goal})

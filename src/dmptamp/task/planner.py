@@ -145,10 +145,6 @@ def _translate(domain: Domain, problem: Problem) -> str:
             sas_task = translator.pddl_to_sas(task)
     except ParseError as exc:
         raise PDDLError(f"{problem.path}: Fast Downward's translator refused the task: {' '.join(str(exc).split())}") from None
-    except AssertionError as exc:  # the translator's way of reporting contradictory initial facts
-        if "Inconsistent init facts" not in str(exc):
-            raise
-        raise PDDLError(f"{problem.path}: the initial state is contradictory: {str(exc).split('[')[-1].rstrip(']')}") from None
     finally:
         options.options = previous
     unsolvable = [line for line in log.getvalue().splitlines() if "Generating unsolvable task" in line]

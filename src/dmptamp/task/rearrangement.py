@@ -159,12 +159,12 @@ def check_problem(domain: Domain, problem: Problem) -> None:
     no cell holds two things and no cube is on two cells, in the initial state or in the goal."""
     if len(domain.predicates.get("on", ())) != 2 or AIR not in domain.constants:
         return
-    for part, atoms in (("initial state", problem.init), ("goal", problem.goal)):
+    for part, lines in (("initial state", problem.init_lines), ("goal", problem.goal_lines)):
         holds: dict[str, str] = {}
         where: dict[str, str] = {}
-        for atom in sorted((a for a in atoms if a[0] == "on"), key=problem.lines.__getitem__):
+        for atom in sorted((a for a in lines if a[0] == "on"), key=lines.__getitem__):
             _, cell, content = atom
-            line = f"{problem.path}:{problem.lines[atom]}"
+            line = f"{problem.path}:{lines[atom]}"
             if holds.setdefault(cell, content) != content:
                 raise PDDLError(f"{line}: the {part} puts both {holds[cell]} and {content} on {cell}; "
                                 f"a cell holds one cube or air")

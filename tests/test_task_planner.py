@@ -1,0 +1,135 @@
+"""Planner backends on random grid tasks, checked by unified-planning's validator; unsolvable tasks; time-outs."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from dmptamp.errors import InputError, NoPlanError, PlannerTimeout
+from dmptamp.task import PLANNERS, domain_text, grid_problem, min_moves, parse_domain, parse_problem, plan_task, solve
+from dmptamp.world.grid import GridSpec, random_task
+from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL
+
+
+def independently_valid(domain_pddl: str, problem_pddl: str, plan: list) -> bool:
+    """unified-planning's SequentialPlanValidator, which shares no code with dmptamp or the planners."""
+    from unified_planning.engines.plan_validator import SequentialPlanValidator
+    from unified_planning.engines.results import ValidationResultStatus
+    from unified_planning.io import PDDLReader
+
+    reader = PDDLReader()
+    problem = reader.parse_problem_string(domain_pddl, problem_pddl)
+    up_plan = reader.parse_plan_string(problem, "\n".join(f"({action})" for action in plan))
+    return SequentialPlanValidator().validate(problem, up_plan).status == ValidationResultStatus.VALID
+
+
+SIZES = {  # planner → (rows, cols, cubes) of the random tasks it gets
+    "fd": [(2, 2, 3), (2, 4, 5), (3, 3, 8), (4, 4, 12)],
+    "fd-lama": [(2, 2, 3), (3, 3, 8), (4, 5, 16)],
+    "pyperplan": [(2, 2, 3), (2, 3, 4), (3, 3, 6)],
+}
+
+
+@pytest.mark.parametrize("planner, rows, cols, cubes",
+                         [(planner, *size) for planner in PLANNERS for size in SIZES[planner]])
+def test_random_tasks_get_valid_plans(planner, rows, cols, cubes):
+    grid = GridSpec(rows, cols)
+    initial, goal = random_task(grid, cubes, np.random.default_rng(rows + 10 * cols + 100 * cubes))
+    result = plan_task(grid, initial, goal, planner)
+    assert result.planner == planner and result.actions
+    assert independently_valid(domain_text(), grid_problem(grid, initial, goal).text, result.actions)
+    assert len(result.actions) >= min_moves(initial, goal)
+    s = result.seconds
+    assert 0 < s.translate <= s.wall and 0 <= s.search <= s.wall
+
+
+@pytest.mark.parametrize("planner", ["fd", "pyperplan"])
+def test_optimal_plans_on_3x3_have_the_minimum_length(planner):
+    grid = GridSpec(3, 3)
+    rng = np.random.default_rng(7)
+    for cubes in ([8, 6, 4, 8, 7, 2] if planner == "fd" else [5, 3]):
+        initial, goal = random_task(grid, cubes, rng)
+        assert len(plan_task(grid, initial, goal, planner).actions) == min_moves(initial, goal)
+
+
+def test_fd_finds_a_plan_as_short_as_the_thesis_appendix():
+    result = plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL)
+    assert len(result.actions) == 10
+
+
+def test_goal_already_reached_gives_the_empty_plan():
+    for planner in PLANNERS:
+        assert plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_INITIAL, planner).actions == []
+
+
+def sliding_tiles(side: int, solvable: bool) -> tuple[str, str]:
+    """The (side² − 1)-puzzle as PDDL.  Swapping two tiles of the solved board gives an unsolvable
+    task (odd permutation) whose goal is still reachable in the delete relaxation, so only a
+    search that exhausts all side²!/2 reachable boards can tell."""
+    domain_pddl = """(define (domain sliding-tiles)
+  (:requirements :strips :typing)
+  (:types tile position)
+  (:predicates (at ?t - tile ?p - position) (blank ?p - position) (adjacent ?p ?q - position))
+  (:action slide
+    :parameters (?t - tile ?from ?to - position)
+    :precondition (and (at ?t ?from) (blank ?to) (adjacent ?from ?to))
+    :effect (and (at ?t ?to) (blank ?from) (not (at ?t ?from)) (not (blank ?to)))))"""
+    cells = [(r, c) for r in range(side) for c in range(side)]
+    pos = {cell: f"p{r}{c}" for cell, (r, c) in zip(cells, cells)}
+    adjacent = [f"(adjacent {pos[a]} {pos[b]})" for a in cells for b in cells if abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1]
+    tiles = [f"t{i}" for i in range(1, side * side)]
+    board = list(tiles)
+    if not solvable:
+        board[0], board[1] = board[1], board[0]
+    init = [f"(at {t} {pos[cell]})" for t, cell in zip(board, cells)] + [f"(blank {pos[cells[-1]]})"]
+    goal = [f"(at {t} {pos[cell]})" for t, cell in zip(tiles, cells)]
+    problem_pddl = (f"(define (problem tiles{side}) (:domain sliding-tiles)\n"
+                    f"  (:objects {' '.join(tiles)} - tile {' '.join(pos.values())} - position)\n"
+                    f"  (:init {' '.join(init + adjacent)})\n  (:goal (and {' '.join(goal)})))")
+    return domain_pddl, problem_pddl
+
+
+def parsed(domain_pddl: str, problem_pddl: str):
+    task_domain = parse_domain(domain_pddl, "tiles-domain.pddl")
+    return task_domain, parse_problem(problem_pddl, task_domain, "tiles.pddl")
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_unsolvable_task_raises_no_plan(planner):
+    with pytest.raises(NoPlanError, match="no plan exists for tiles.pddl"):
+        solve(*parsed(*sliding_tiles(2, solvable=False)), planner)
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_full_grid_has_no_plan(planner):
+    grid = GridSpec(1, 3)
+    full = {"cell11": "cube1", "cell12": "cube2", "cell13": "cube3"}
+    with pytest.raises(NoPlanError, match="no plan exists"):
+        plan_task(grid, full, {"cube1": "cell12", "cube2": "cell11"}, planner)
+
+
+def test_a_user_domain_is_solved_and_validated():
+    domain_pddl, problem_pddl = sliding_tiles(2, solvable=True)
+    board = problem_pddl.replace("(at t1 p00) (at t2 p01)", "(at t1 p01) (at t2 p11)").replace("(at t3 p10)", "(at t3 p00)")
+    board = board.replace("(blank p11)", "(blank p10)")
+    for planner in PLANNERS:
+        result = solve(*parsed(domain_pddl, board), planner)
+        assert independently_valid(domain_pddl, board, result.actions)
+
+
+@pytest.mark.parametrize("planner, limit", [("fd", 0.5), ("fd-lama", 0.5), ("pyperplan", 0.5)])
+def test_time_limit_stops_the_search(planner, limit):
+    task = parsed(*sliding_tiles(4 if planner != "pyperplan" else 3, solvable=False))
+    started = time.perf_counter()
+    with pytest.raises(PlannerTimeout, match=f"within the time limit of {limit:g} s"):
+        solve(*task, planner, time_limit=limit)
+    assert time.perf_counter() - started < limit + 0.5
+
+
+@pytest.mark.parametrize("limit", [0, -1, float("nan"), float("inf")])
+def test_time_limit_must_be_positive_and_finite(limit):
+    with pytest.raises(InputError, match="positive number of seconds"):
+        plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL, time_limit=limit)
+
