@@ -113,7 +113,7 @@ class ActionOutcome:
     grip_gap: float            # distance between the pads after closing (m)
     # How far the cube moved relative to the TCP between the end of closing and the end of the
     # place path, both with the hand at rest.  (In motion, MuJoCo's soft friction lets a held cube
-    # run ahead of the fingers by ≈ 7 ms × speed; that elastic lead vanishes when the hand stops.)
+    # run ahead of the fingers by ≈ 1 ms × speed at dt = 2 ms; that elastic lead vanishes when the hand stops.)
     slip: float
     corner_excess: float       # how far the worst bottom vertex lies outside the goal square (m; ≤ 0 inside)
     tilt_deg: float

@@ -85,8 +85,9 @@ class VideoRecorder:
         try:
             self._renderer = mujoco.Renderer(model, self.height, self.width)
         except Exception as exc:  # the GL back end raises several types when EGL is missing
-            raise InputError(f"offscreen rendering is unavailable ({type(exc).__name__}: {exc}); "
-                             "install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1") from None
+            raise InputError(f"offscreen rendering is unavailable ({type(exc).__name__}: {exc}). MuJoCo picks its "
+                             "GL back end when first imported: import dmptamp.sim before mujoco (or set "
+                             "MUJOCO_GL=egl), and install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1") from None
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._model = model

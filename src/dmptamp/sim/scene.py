@@ -64,14 +64,14 @@ def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: fl
         x, y = layout.xy(on[name])
         rgba = " ".join(f"{c:.3f}" for c in cube_rgba(i))
         cubes.append(f"""
-    <body name="{name}" pos="{x:.6f} {y:.6f} {H / 2:.6f}">
+    <body name="{name}" pos="{x} {y} {H / 2}">
       <freejoint name="{name}"/>
-      <geom name="{name}" type="box" size="{L / 2:.6f} {L / 2:.6f} {H / 2:.6f}" density="{CUBE_DENSITY}"
+      <geom name="{name}" type="box" size="{L / 2} {L / 2} {H / 2}" density="{CUBE_DENSITY}"
             rgba="{rgba}"/>
     </body>""")
     marks = "".join(f"""
     <geom name="mark_{cell}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
-          pos="{x:.6f} {y:.6f} 0.0001" size="{cell_width / 2:.6f} {cell_width / 2:.6f} 0.0001"/>"""
+          pos="{x} {y} 0.0001" size="{cell_width / 2} {cell_width / 2} 0.0001"/>"""
                     for cell, (x, y) in layout.cell_xy.items())
     hand, equality, actuator = gripper_mjcf(gripper)
     return f"""<mujoco model="dmptamp grid">
@@ -91,8 +91,8 @@ def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: fl
   <worldbody>
     <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5"/>
-    <geom name="{TABLE}" type="box" pos="{centre[0]:.6f} {centre[1]:.6f} {-TABLE_THICKNESS / 2}"
-          size="{half[0]:.6f} {half[1]:.6f} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{hand}
+    <geom name="{TABLE}" type="box" pos="{centre[0]} {centre[1]} {-TABLE_THICKNESS / 2}"
+          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{hand}
   </worldbody>
   <equality>{equality}
   </equality>

@@ -27,10 +27,12 @@ import numpy as np
 from dmptamp.errors import ExecutionError, InputError
 from dmptamp.sim.gripper import GripperController, GripperSpec
 from dmptamp.sim.monitor import ActionOutcome, ContactWatch, CubePose, Observation, SuccessCriteria, check_action, observe
+from dmptamp.sim.paths import trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
 from dmptamp.world.grid import Layout, State, check_state
 
 GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
+RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
 
 
 @dataclass(frozen=True)
@@ -101,13 +103,14 @@ def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT)
 
 
 class Simulation:
-    """A MuJoCo world of one task: `reset` builds it, `execute_pickplace` acts in it."""
+    """A MuJoCo world of one task: built from a layout and a state (again by `reset`),
+    acted in by `execute_pickplace`.  `model` and `data` are MuJoCo's, for reading."""
 
-    def __init__(self, settings: SimSettings | None = None, recorder: Recorder | None = None) -> None:
+    def __init__(self, layout: Layout, state: State, *, settings: SimSettings | None = None,
+                 recorder: Recorder | None = None, tcp: np.ndarray | None = None) -> None:
         self.settings = settings or SimSettings()
         self.recorder = recorder
-        self.caption = ""
-        self._model: mujoco.MjModel | None = None
+        self.reset(layout, state, tcp)
 
     # -- world -----------------------------------------------------------------------------------
 
@@ -121,26 +124,16 @@ class Simulation:
         tcp = start_pose(layout, state, self.settings.grasp_height) if tcp is None else self._point(tcp, "tcp")
         s = self.settings
         xml = build_scene(layout, state, s.gripper, s.timestep, s.criteria.cell_width)
-        self._model = mujoco.MjModel.from_xml_string(xml)
-        self._data = mujoco.MjData(self._model)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
         self.layout = layout
         self.cubes = cube_names(state)
-        self._cube_body = {c: self._model.body(c).id for c in self.cubes}
-        self._hand = GripperController(self._model, s.gripper)
-        self._hand.place(self._data, tcp)
-        mujoco.mj_forward(self._model, self._data)
+        self._cube_body = {c: self.model.body(c).id for c in self.cubes}
+        self._hand = GripperController(self.model, s.gripper)
+        self._hand.place(self.data, tcp)
         self._watch: ContactWatch | None = None
         self.caption = ""
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        if self._model is None:
-            raise InputError("the simulation has no scene yet: call reset(layout, state) first")
-        return self._model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self._data if self.model else self._data
+        self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
 
     @property
     def tcp(self) -> np.ndarray:
@@ -156,8 +149,8 @@ class Simulation:
 
     def cube_poses(self) -> dict[str, CubePose]:
         """Every cube's current pose."""
-        mujoco.mj_kinematics(self.model, self._data)
-        return {c: CubePose(self._data.xpos[b].copy(), self._data.xmat[b].reshape(3, 3).copy())
+        mujoco.mj_kinematics(self.model, self.data)
+        return {c: CubePose(self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy())
                 for c, b in self._cube_body.items()}
 
     def observe(self) -> Observation:
@@ -172,12 +165,12 @@ class Simulation:
         steps = max(1, round(duration / self.model.opt.timestep))
         segment_time = duration / (len(path) - 1)
         for k in range(1, steps + 1):
-            s = min(k / steps * (len(path) - 1), len(path) - 1 - 1e-9)
-            i = int(s)
+            u = min(k / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # position along the waypoints
+            i = int(u)
             velocity = (path[i + 1] - path[i]) / segment_time
-            self._hand.command(self._data, path[i] + (s - i) * (path[i + 1] - path[i]), velocity)
+            self._hand.command(self.data, path[i] + (u - i) * (path[i + 1] - path[i]), velocity)
             self._step(phase)
-        self._hand.command(self._data, path[-1], np.zeros(3))
+        self._hand.command(self.data, path[-1], np.zeros(3))
 
     def hold(self, duration: float, phase: str = "hold") -> None:
         """Keep the current commands for `duration` s."""
@@ -202,19 +195,20 @@ class Simulation:
         s = self.settings
         if cube not in self._cube_body:
             raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
-        self.layout.xy(source), self.layout.xy(target)
+        for cell in (source, target):
+            self.layout.grid.index(cell)  # raises InputError for an unknown cell
         pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
         for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
             if np.linalg.norm(start - expected) > s.path_tolerance:
                 raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
                                  f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
                                  f"position {np.round(expected, 3).tolist()}")
-        wall0, sim0 = time.perf_counter(), self._data.time
+        wall0, sim0 = time.perf_counter(), self.data.time
         self.caption = f"pickplace {source} {target} {cube}"
         before = self.cube_poses()
-        self._watch = ContactWatch(self._model, self._hand.geoms, self.cubes, cube)
+        self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
         if pad_friction is not None:
-            self._hand.set_pad_friction(self._model, pad_friction)
+            self._hand.set_pad_friction(self.model, pad_friction)
         try:
             self.follow(pick, s.motion_time, "pick")
             self.hold(s.settle_time, "pick")
@@ -225,26 +219,34 @@ class Simulation:
             slip = float(np.linalg.norm(self._grip_offset(cube) - held))
             self.open_jaws()
         finally:
-            self._hand.set_pad_friction(self._model, s.gripper.pad_friction)
+            self._hand.set_pad_friction(self.model, s.gripper.pad_friction)
             touches, self._watch = self._watch.touches, None
         outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
                                s.criteria)
-        return ActionReport(cube, source, target, outcome, self._data.time - sim0, time.perf_counter() - wall0)
+        return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0)
+
+    def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,
+                          pad_friction: float | None = None) -> ActionReport:
+        """`execute_pickplace` along `paths.trapezoid_pickplace`: straight up, across and down,
+        `clearance` above every block, the cube carried too — the reference motion needing no learning."""
+        pick, place = trapezoid_pickplace(self.tcp, self.grasp_pose(source), self.grasp_pose(target),
+                                          self.layout.cube.H, self.settings.grasp_height, clearance)
+        return self.execute_pickplace(pick, place, cube, source, target, pad_friction=pad_friction)
 
     # -- internals -------------------------------------------------------------------------------
 
     def _step(self, phase: str) -> None:
-        mujoco.mj_step(self._model, self._data)
-        if self._data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            raise ExecutionError(f"the simulation became unstable at t = {self._data.time:.3f} s ({phase})")
+        mujoco.mj_step(self.model, self.data)
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            raise ExecutionError(f"the simulation became unstable at t = {self.data.time:.3f} s ({phase})")
         if self._watch is not None:
-            self._watch.update(self._data, phase)
+            self._watch.update(self.data, phase)
         if self.recorder is not None:
-            self.recorder.capture(self._model, self._data, self.caption)
+            self.recorder.capture(self.model, self.data, self.caption)
 
     def _grip_offset(self, cube: str) -> np.ndarray:
         """Where `cube` sits relative to the TCP (compared only while the hand is at rest: a
-        carried cube runs a few mm ahead of the fingers while moving, see `ActionOutcome.slip`)."""
+        carried cube runs slightly ahead of the fingers while moving, see `ActionOutcome.slip`)."""
         return self.cube_poses()[cube].pos - self.tcp
 
     @staticmethod

@@ -1,0 +1,84 @@
+"""The success check and the observation, on hand-made cube poses (no physics)."""
+
+import numpy as np
+import pytest
+
+from dmptamp.sim.monitor import CubePose, SuccessCriteria, Touch, check_action, corner_excess, observe
+from dmptamp.world.grid import CubeSize, Layout
+
+LAYOUT = Layout(cube=CubeSize(0.04, 0.04))
+CRITERIA = SuccessCriteria()
+
+
+def rot_z(deg):
+    a = np.radians(deg)
+    return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+
+
+def rot_x(deg):
+    a = np.radians(deg)
+    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+
+
+def on(cell, dx=0.0, dy=0.0, dz=0.0, rot=np.eye(3)):
+    x, y = LAYOUT.xy(cell)
+    return CubePose(np.array([x + dx, y + dy, 0.02 + dz]), rot)
+
+
+def test_bottom_vertices_and_tilt():
+    pose = CubePose(np.array([1.0, 2.0, 0.02]), rot_x(30))
+    v = pose.bottom_vertices(0.04, 0.04)
+    assert v.shape == (4, 3)
+    assert pose.tilt_deg() == pytest.approx(30)
+    np.testing.assert_allclose(v.mean(axis=0), pose.pos + rot_x(30) @ [0, 0, -0.02])
+
+
+def test_corner_excess_measures_the_worst_vertex_against_the_wg_square():
+    assert corner_excess(on("cell15"), LAYOUT, "cell15", 0.05) == pytest.approx(-0.005)
+    assert corner_excess(on("cell15", dx=0.008), LAYOUT, "cell15", 0.05) == pytest.approx(0.003)
+    # a 45° yaw turns the 20 mm half-width into a 28 mm half-diagonal
+    assert corner_excess(on("cell15", rot=rot_z(45)), LAYOUT, "cell15", 0.05) == pytest.approx(0.02 * np.sqrt(2) - 0.025)
+
+
+def judge(after, touches=(), grip_gap=0.0395, slip=0.0):
+    before = {"cube1": on("cell11"), "cube2": on("cell12")}
+    return check_action(LAYOUT, "cube1", "cell13", before, after, list(touches), grip_gap, slip, CRITERIA)
+
+
+def test_a_clean_placement_succeeds():
+    outcome = judge({"cube1": on("cell13", dx=0.004), "cube2": on("cell12", dx=0.004)})
+    assert outcome.success and outcome.failure is None
+    assert outcome.moved == {"cube2": pytest.approx(0.004)}
+
+
+@pytest.mark.parametrize("after, kwargs, reason", [
+    ({"cube1": on("cell13", dx=0.011), "cube2": on("cell12")}, {}, "cube1 outside cell13 by 6 mm"),
+    ({"cube1": on("cell13", rot=rot_x(12)), "cube2": on("cell12")}, {}, "cube1 tilted 12°"),
+    ({"cube1": on("cell13", dz=0.01), "cube2": on("cell12")}, {}, "cube1 not resting on the table"),
+    ({"cube1": on("cell13"), "cube2": on("cell12", dy=0.006)}, {}, "cube2 moved 6 mm"),
+    ({"cube1": on("cell11"), "cube2": on("cell12")}, {"slip": 0.2}, "cube1 slipped from the grasp"),
+    ({"cube1": on("cell11"), "cube2": on("cell12")}, {"grip_gap": 0.003}, "cube1 not grasped"),
+    ({"cube1": on("cell13"), "cube2": on("cell12")}, {"touches": [Touch(1.0, "place", "cube1", "cube2")]},
+     "cube1 touched cube2"),
+    ({"cube1": on("cell13"), "cube2": on("cell12")}, {"touches": [Touch(1.0, "pick", "hand", "table")]},
+     "hand touched the table"),
+])
+def test_each_failure_is_named(after, kwargs, reason):
+    outcome = judge(after, **kwargs)
+    assert not outcome.success
+    assert outcome.failure.startswith(reason)
+
+
+def test_observe_maps_resting_cubes_to_cells_and_reports_the_rest():
+    poses = {
+        "cube1": on("cell11", dx=0.02),                # centre inside the w_g square: on cell11
+        "cube2": on("cell12", dx=0.03),                # centre outside every square
+        "cube3": on("cell13", rot=rot_x(20)),          # tipped over
+        "cube4": on("cell14", dz=0.05),                # in the air (held)
+        "cube5": on("cell19"),
+    }
+    obs = observe(poses, LAYOUT, CRITERIA)
+    expected = {c: None for c in LAYOUT.grid.cells}
+    expected.update(cell11="cube1", cell19="cube5")
+    assert obs.state == expected
+    assert sorted(obs.elsewhere) == ["cube2", "cube3", "cube4"]

@@ -1,0 +1,40 @@
+"""Offscreen MP4 rendering (skipped where no EGL/OpenGL is available)."""
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from dmptamp.errors import InputError
+from dmptamp.sim import Simulation, trapezoid_pickplace
+from dmptamp.sim.render import VideoRecorder
+from dmptamp.world.grid import Layout, random_task
+
+
+def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
+    layout = Layout()
+    state, _ = random_task(layout.grid, 8, np.random.default_rng(2))
+    path = tmp_path / "run.mp4"
+    recorder = VideoRecorder(path, fps=20, width=320, height=240)
+    try:
+        sim = Simulation(layout, state, recorder=recorder)
+    except InputError as exc:
+        recorder.close()
+        pytest.skip(str(exc))
+    cube, source = next((c, cell) for cell, c in state.items() if c is not None)
+    free = next(cell for cell, c in state.items() if c is None)
+    pick, place = trapezoid_pickplace(sim.tcp, sim.grasp_pose(source), sim.grasp_pose(free), 0.04, 0.02)
+    report = sim.execute_pickplace(pick, place, cube, source, free)
+    recorder.close()
+    assert report.success
+    frames = np.stack(list(iio.imiter(path)))
+    expected = round((report.sim_time + 0.1) * 20)     # the action plus the settling after reset
+    assert abs(len(frames) - expected) <= 2 and recorder.frames == len(frames)
+    assert frames.shape[1:] == (240, 320, 3)
+    band, scene = frames[-1, :28].astype(float), frames[-1, 40:].astype(float)
+    assert band.mean() < 40 and band.max() > 200    # white caption text on black
+    assert scene.std() > 10                           # a scene, not a blank frame
+
+
+def test_video_sizes_must_suit_the_encoder(tmp_path):
+    with pytest.raises(InputError):
+        VideoRecorder(tmp_path / "x.mp4", width=330, height=240)

@@ -1,0 +1,120 @@
+"""Pick-and-place in MuJoCo with hand-made paths: success, determinism, and detected failures."""
+
+import numpy as np
+import pytest
+
+from dmptamp.errors import InputError
+from dmptamp.sim import Simulation, start_pose, trapezoid_path, trapezoid_pickplace
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells, perturbed_layout, random_task
+
+
+def random_pickplaces(sim, state, rng, n):
+    """Move random cubes to the free cell along trapezoids; check each action and the observation."""
+    reports = []
+    for _ in range(n):
+        target = next(c for c, v in state.items() if v is None)
+        cube = str(rng.choice(sorted(cube_cells(state))))
+        source = cube_cells(state)[cube]
+        reports.append(sim.execute_trapezoid(cube, source, target))
+        state[source], state[target] = None, cube
+        assert reports[-1].success, reports[-1].failure
+        assert sim.observe().state == state
+    return reports
+
+
+def run_task(seed, cube=CubeSize(), n=6):
+    rng = np.random.default_rng(seed)
+    layout = perturbed_layout(GridSpec(), cube, rng)
+    state, _ = random_task(layout.grid, 8, rng)
+    sim = Simulation(layout, state)
+    return sim, random_pickplaces(sim, state, rng, n)
+
+
+def test_random_pickplaces_succeed_and_are_deterministic():
+    sim_a, reports_a = run_task(seed=11)
+    sim_b, reports_b = run_task(seed=11)
+    assert [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_a] == \
+           [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_b]
+    for cube, pose in sim_a.cube_poses().items():
+        assert np.array_equal(pose.pos, sim_b.cube_poses()[cube].pos)
+    assert all(r.outcome.slip < 0.001 and r.outcome.touches == () for r in reports_a)
+
+
+@pytest.mark.parametrize("L, H", [(0.048, 0.112), (0.024, 0.112), (0.024, 0.032)])
+def test_tall_wide_and_small_blocks_are_grasped_and_placed(L, H):
+    _, reports = run_task(seed=5, cube=CubeSize(L, H), n=3)
+    assert all(abs(r.outcome.grip_gap - L) < 0.002 for r in reports)
+
+
+def three_cubes(hand_over="cell13"):
+    """cube1 on cell11, cube2 on cell12 (its X neighbour), cube3 on cell14 (its Y neighbour)."""
+    layout = Layout()
+    state = {c: None for c in layout.grid.cells}
+    state.update(cell11="cube1", cell12="cube2", cell14="cube3")
+    sim = Simulation(layout, state, tcp=np.array([*layout.xy(hand_over), 0.02]))
+    return sim
+
+
+def test_a_place_path_through_a_neighbouring_cube_is_a_collision():
+    sim = three_cubes()
+    pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
+    low = np.linspace(sim.grasp_pose("cell11"), sim.grasp_pose("cell13"), 100) + [0, 0, 0.01]
+    place = np.concatenate([pick[-1:], low, [sim.grasp_pose("cell13")]])
+    report = sim.execute_pickplace(pick, place, "cube1", "cell11", "cell13")
+    assert not report.success
+    assert {(t.actor, t.other) for t in report.outcome.touches} >= {("cube1", "cube2")}
+    assert all(t.phase == "place" for t in report.outcome.touches)
+    assert "cube2 moved" in "; ".join(report.outcome.failures)
+
+
+def test_an_open_hand_sweeping_along_the_jaw_axis_hits_cubes_and_then_the_table():
+    sim = three_cubes(hand_over="cell17")
+    sweep = np.concatenate([np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100), [sim.grasp_pose("cell11") - [0, 0, 0.015]]])
+    place = trapezoid_path(sweep[-1], sim.grasp_pose("cell17"), 0.1)
+    report = sim.execute_pickplace(sweep, place, "cube1", "cell11", "cell17")
+    touched = {(t.actor, t.other) for t in report.outcome.touches if t.phase == "pick"}
+    assert touched >= {("hand", "cube3"), ("hand", "table")}  # (cube3, pushed, may also hit cube1)
+    assert "hand touched cube3" in report.outcome.failures and not report.success
+
+
+def test_open_jaws_straddle_cubes_when_sweeping_across_the_jaw_axis():
+    sim = three_cubes(hand_over="cell13")
+    sweep = np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100)   # along X through cube2, at grasp height
+    place = trapezoid_path(sweep[-1], sim.grasp_pose("cell13"), 0.1)
+    report = sim.execute_pickplace(sweep, place, "cube1", "cell11", "cell13")
+    assert report.success and report.outcome.touches == ()
+
+
+def test_a_slippery_grasp_is_reported_and_the_friction_restored():
+    sim = three_cubes()
+    report = sim.execute_trapezoid("cube1", "cell11", "cell13", pad_friction=0.005)
+    assert report.failure == f"cube1 slipped from the grasp ({report.outcome.slip * 1000:.0f} mm)"
+    assert sim.observe().state["cell11"] == "cube1"          # it never left its cell
+    assert sim.execute_trapezoid("cube1", "cell11", "cell13").success
+
+
+def test_the_first_pick_starts_over_the_free_cell():
+    layout = Layout()
+    state, _ = random_task(layout.grid, 8, np.random.default_rng(0))
+    free = next(c for c, v in state.items() if v is None)
+    sim = Simulation(layout, state)
+    np.testing.assert_allclose(start_pose(layout, state), [*layout.xy(free), 0.02])
+    np.testing.assert_allclose(sim.tcp, start_pose(layout, state), atol=1e-4)
+    assert sim.observe().state == state and sim.observe().elsewhere == ()
+
+
+def test_bad_requests_are_refused():
+    sim = three_cubes()
+    ok_pick, ok_place = trapezoid_pickplace(sim.tcp, sim.grasp_pose("cell11"), sim.grasp_pose("cell13"), 0.04, 0.02)
+    with pytest.raises(InputError, match="pick path starts"):
+        sim.execute_pickplace(ok_pick + [0.05, 0, 0], ok_place, "cube1", "cell11", "cell13")
+    with pytest.raises(InputError, match="place path starts"):
+        sim.execute_pickplace(ok_pick, ok_place[1:] + [0, 0, 0.05], "cube1", "cell11", "cell13")
+    with pytest.raises(InputError, match="unknown cube"):
+        sim.execute_pickplace(ok_pick, ok_place, "cube9", "cell11", "cell13")
+    with pytest.raises(InputError, match="unknown cell"):
+        sim.execute_pickplace(ok_pick, ok_place, "cube1", "cell11", "cell10")
+    with pytest.raises(InputError, match=r"\(n, 3\)"):
+        sim.execute_pickplace(ok_pick[:, :2], ok_place, "cube1", "cell11", "cell13")
+    with pytest.raises(InputError, match="no free cell"):
+        start_pose(Layout(grid=GridSpec(1, 2)), {"cell11": "cube1", "cell12": "cube2"})
