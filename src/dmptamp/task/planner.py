@@ -157,7 +157,8 @@ def _translate(domain: Domain, problem: Problem) -> str:
     return out.getvalue()
 
 
-def _search_binary() -> Path:
+def search_binary() -> Path:
+    """Fast Downward's search executable inside the up-fast-downward wheel."""
     spec = importlib.util.find_spec("up_fast_downward")  # locate the wheel without importing it
     binary = None
     if spec is not None and spec.submodule_search_locations:
@@ -173,7 +174,7 @@ def _search(sas: str, search_options: list[str], deadline: _Deadline,
     """Run the search binary on the SAS task; return the plan and the search time it reports."""
     with tempfile.TemporaryDirectory(prefix="dmptamp-fd-") as tmp:
         plan_file = Path(tmp) / "plan"
-        command = [str(_search_binary()), *search_options, "--internal-plan-file", str(plan_file)]
+        command = [str(search_binary()), *search_options, "--internal-plan-file", str(plan_file)]
         try:
             run = subprocess.run(command, input=sas, capture_output=True, text=True, cwd=tmp,
                                  timeout=deadline.remaining())
