@@ -1,6 +1,8 @@
 """Offscreen MP4 rendering (skipped where no EGL/OpenGL is available)."""
 
-import imageio.v3 as iio
+import subprocess
+
+import imageio_ffmpeg
 import numpy as np
 import pytest
 
@@ -8,6 +10,13 @@ from dmptamp.errors import InputError
 from dmptamp.sim import Simulation, trapezoid_pickplace
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.world.grid import Layout, random_task
+
+
+def decode(path, height, width):
+    """All frames of a video as an (n, height, width, 3) array, decoded by the ffmpeg that wrote it."""
+    raw = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(path), "-f", "rawvideo",
+                          "-pix_fmt", "rgb24", "-"], capture_output=True, check=True).stdout
+    return np.frombuffer(raw, dtype=np.uint8).reshape(-1, height, width, 3)
 
 
 def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
@@ -26,7 +35,7 @@ def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
     report = sim.execute_pickplace(pick, place, cube, source, free)
     recorder.close()
     assert report.success
-    frames = np.stack(list(iio.imiter(path)))
+    frames = decode(path, 240, 320)
     expected = round((report.sim_time + 0.1) * 20)     # the action plus the settling after reset
     assert abs(len(frames) - expected) <= 2 and recorder.frames == len(frames)
     assert frames.shape[1:] == (240, 320, 3)

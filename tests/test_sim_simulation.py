@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dmptamp.errors import InputError
-from dmptamp.sim import Simulation, start_pose, trapezoid_path, trapezoid_pickplace
+from dmptamp.sim import GripperSpec, SimSettings, Simulation, start_pose, trapezoid_path, trapezoid_pickplace
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells, perturbed_layout, random_task
 
 
@@ -31,8 +31,8 @@ def run_task(seed, cube=CubeSize(), n=6):
 
 
 def test_random_pickplaces_succeed_and_are_deterministic():
-    sim_a, reports_a = run_task(seed=11)
-    sim_b, reports_b = run_task(seed=11)
+    sim_a, reports_a = run_task(seed=11, n=30)
+    sim_b, reports_b = run_task(seed=11, n=30)
     assert [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_a] == \
            [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_b]
     for cube, pose in sim_a.cube_poses().items():
@@ -116,5 +116,11 @@ def test_bad_requests_are_refused():
         sim.execute_pickplace(ok_pick, ok_place, "cube1", "cell11", "cell10")
     with pytest.raises(InputError, match=r"\(n, 3\)"):
         sim.execute_pickplace(ok_pick[:, :2], ok_place, "cube1", "cell11", "cell13")
+    with pytest.raises(InputError, match="two time steps"):
+        SimSettings(timestep=0.005)
+    with pytest.raises(InputError, match="touch the table"):
+        SimSettings(gripper=GripperSpec(finger_reach=0.025))
+    with pytest.raises(InputError, match="too wide"):
+        Simulation(Layout(cube=CubeSize(0.08, 0.04)), {c: None for c in GridSpec().cells})
     with pytest.raises(InputError, match="no free cell"):
         start_pose(Layout(grid=GridSpec(1, 2)), {"cell11": "cube1", "cell12": "cube2"})

@@ -10,10 +10,10 @@ Geometry (hand frame = world axes, origin at the tool-centre point TCP, midway b
            └─┘      └─┘   fingertips at z = −finger_reach
 
 The hand body carries three world-aligned slide joints x, y, z whose values *are* the TCP
-position, each driven by a position servo with gains (k_p, k_v) and gravity compensation.
-A position actuator applies f = k_p (u − q) − k_v q̇; commanding u = p + (k_v / k_p) ṗ turns it
-into the tracking servo f = k_p (p − q) + k_v (ṗ − q̇), so a path followed at constant speed
-has no steady lag (see `GripperController.command`).
+position, each with a position actuator k_p (u − q), joint damping −k_v q̇ (which MuJoCo
+integrates implicitly) and gravity compensation.  Commanding u = p + (k_v / k_p) ṗ turns the
+pair into the tracking servo f = k_p (p − q) + k_v (ṗ − q̇), so a path followed at constant
+speed has no steady lag (see `GripperController.command`).
 
 The two finger slides are tied by an equality q_left = q_right (the jaws stay centred on the
 TCP, so a grasp centres the cube in Y) and each has a force-limited position servo: closing
@@ -60,8 +60,8 @@ class GripperSpec:
     pad_friction: float = 1.0
     pad_solref: float = 0.004        # contact time constant of the pads (s); ≥ 2 time steps
     kp: float = 4000.0               # TCP servo stiffness, N/m
-    kv: float = 150.0                # TCP servo damping, N s/m
-    jaw_kp: float = 1500.0     # saturates (grip_force) 10 mm before closing
+    kv: float = 150.0                # TCP joint damping, N s/m
+    jaw_kp: float = 1500.0           # saturates at grip_force 10 mm before closing
     jaw_damping: float = 30.0
 
     def __post_init__(self) -> None:
@@ -88,12 +88,12 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
     def finger(side: str, sign: int) -> str:
         return f"""
       <body name="finger_{side}" gravcomp="1">
-        <joint name="jaw_{side}" type="slide" axis="0 {sign} 0" range="0.0015 {half_open + 0.005:.4f}"
+        <joint name="jaw_{side}" type="slide" axis="0 {sign} 0" range="0.0015 {half_open + 0.005}"
                damping="{s.jaw_damping}"/>
         <geom name="pad_{side}" type="box" mass="{s.finger_mass}" priority="1" condim="3" solref="{s.pad_solref} 1"
               friction="{s.pad_friction} 0.005 0.0001" rgba="0.25 0.25 0.28 1"
-              size="{s.finger_width / 2:.4f} {s.finger_thickness / 2:.4f} {finger_half_z:.4f}"
-              pos="0 {sign * s.finger_thickness / 2:.4f} {finger_z:.4f}"/>
+              size="{s.finger_width / 2} {s.finger_thickness / 2} {finger_half_z}"
+              pos="0 {sign * s.finger_thickness / 2} {finger_z}"/>
       </body>"""
 
     body = f"""
@@ -103,8 +103,8 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
       <joint name="tcp_z" type="slide" axis="0 0 1" damping="{s.kv}"/>
       <site name="tcp" size="0.004" rgba="1 0 0 0.6"/>
       <geom name="palm" type="box" mass="{s.palm_mass}" rgba="0.55 0.56 0.6 1"
-            size="{palm_half[0]:.4f} {palm_half[1]:.4f} {palm_half[2]:.4f}"
-            pos="0 0 {s.finger_length + s.palm_height / 2:.4f}"/>{finger("left", 1)}{finger("right", -1)}
+            size="{palm_half[0]} {palm_half[1]} {palm_half[2]}"
+            pos="0 0 {s.finger_length + s.palm_height / 2}"/>{finger("left", 1)}{finger("right", -1)}
     </body>"""
     equality = '\n    <joint joint1="jaw_left" joint2="jaw_right" polycoef="0 1 0 0 0"/>'
     actuator = f"""

@@ -53,8 +53,6 @@ class SimSettings:
         times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
         if not all(np.isfinite(times)) or min(times) <= 0:
             raise InputError(f"time step and phase durations must be positive, got {times}")
-        if self.timestep > 0.01:
-            raise InputError(f"time steps above 10 ms make friction grasps unreliable, got {self.timestep}")
         if self.gripper.pad_solref < 2 * self.timestep:
             raise InputError(f"the pads' contact time constant ({self.gripper.pad_solref} s) must be at least "
                              f"two time steps ({2 * self.timestep} s)")
