@@ -50,7 +50,7 @@ class PI2Config:
     gamma: float = 10.0                 # γ of eq. 2.5
     noise: float = 0.04                 # ε of Table 3.2, relative to max|θ_demo| (see motion.pi2)
     max_iterations: int = 20000         # cap; runs that hit it are reported as not converged
-    restart_after: int = 3000           # a run not done after this many iterations restarts (0: never)
+    restart_after: int = 2000           # a run not done after this many iterations restarts (0: never)
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,9 @@ class ShapingConfig:
     margin: float = 0.01        # m of S_scope in metres (eq. 3.2)
     c_prec: float = 10.0        # c_1 of eq. 2.11
     c_scope: float = 1.0        # c_2 of eq. 2.11
-    rc_star: float = 1.0        # termination ratio r_c* (§2.3)
+    rc_star: float = 1.0        # termination ratio r_c* (§2.3): the policy's range is [0, r_c*]
+    rc_margin: float = 0.05     # optimizations run on to r_c*·(1 + margin), so that the training data
+                                # covers the top of the range too (the fit is weakest at its edges)
     repeats: int = 10           # n_P optimizations per steepness (§3.2)
 
 

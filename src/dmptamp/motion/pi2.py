@@ -79,7 +79,6 @@ def optimize(
     m, n, d = theta.shape
     mask = np.ones(d, bool) if explore is None else np.asarray(explore, bool)
     start = time.perf_counter()
-    restart_after = cfg.restart_after or cfg.max_iterations
     restarts = np.zeros(m, int)
 
     value, done = score(theta, np.arange(m))
@@ -101,8 +100,8 @@ def optimize(
             values[idx].append(float(value[i]))
         stopped_at[active[done]] = time.perf_counter() - start
         active = active[~done]
-        for idx in active:
-            if len(values[idx]) > restart_after:
+        for idx in active if cfg.restart_after and j < cfg.max_iterations else ():
+            if len(values[idx]) > cfg.restart_after:
                 theta[idx] = theta0[idx]
                 traces[idx], values[idx] = [theta[idx].copy()], [values[idx][0]]
                 restarts[idx] += 1

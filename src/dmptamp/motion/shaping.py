@@ -18,8 +18,9 @@ keeps over the wall.  A trajectory that never reaches p is measured at its close
 
 The library (§3.2): for each symmetric pair of borders L̃ = (b_1, b_2), b_2 = B + 1 − b_1, points at
 p = l_D · b / (B + 1) (eq. 3.1) with W_p = 1, steepness r_L = (|b_2 − b_1| + 1) / B (eq. 3.3), and
-n_P independent optimizations that stop at r_c ≥ r_c*.  Every iteration's θ^j and r_c^j are kept:
-they are the training data of the action policy.
+n_P independent optimizations that stop at r_c ≥ r_c* (they run on by a small margin, see
+`ShapingConfig.rc_margin`).  Every iteration's θ^j and r_c^j are kept: they are the training data
+of the action policy.
 """
 
 from __future__ import annotations
@@ -144,7 +145,7 @@ class Shaping:
 
     def score(self, theta: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rc = self.ratio(theta, active)
-        return rc, rc >= self.cfg.rc_star
+        return rc, rc >= self.cfg.rc_star * (1.0 + self.cfg.rc_margin)
 
 
 def noise_scale(dmp: DMP, relative_noise: float) -> float:
@@ -163,15 +164,18 @@ class ShapeRun:
     pair: tuple[float, float]
     repeat: int
     r_L: float
-    thetas: np.ndarray     # (J+1, N, 3)
+    thetas: np.ndarray     # (J+1, N, 3), J the last iteration run (a little past r_c*, see rc_margin)
     r_c: np.ndarray        # (J+1,)
+    rc_star: float
     seconds: float
     converged: bool
     restarts: int
 
     @property
     def iterations(self) -> int:
-        return len(self.r_c) - 1
+        """J of Fig. 3.4: the first iteration whose policy reaches r_c* (all of them if none did)."""
+        reached = np.flatnonzero(self.r_c >= self.rc_star)
+        return int(reached[0]) if reached.size else len(self.r_c) - 1
 
 
 @dataclass
@@ -216,7 +220,7 @@ def build_library(
     results = optimize_shapes(dmp, cfg, x, np.array([Z, Z]), np.ones_like(x), rng, explore, on_iteration)
     runs = [
         ShapeRun(pair=pair, repeat=r, r_L=steepness(pair, b), thetas=o.thetas, r_c=o.scores,
-                 seconds=o.seconds, converged=o.converged, restarts=o.restarts)
+                 rc_star=cfg.shaping.rc_star, seconds=o.seconds, converged=o.converged, restarts=o.restarts)
         for (pair, r), o in zip(jobs, results)
     ]
     return ShapeLibrary(runs=runs, sigma=noise_scale(dmp, cfg.pi2.noise), seconds=time.perf_counter() - start)

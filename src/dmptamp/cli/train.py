@@ -1,0 +1,100 @@
+"""`dmptamp train`: the shape library, the action policy and its precision (thesis §3.2–3.3)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from tqdm import tqdm
+
+from dmptamp import config as config_mod
+from dmptamp.cli.common import default_policy_path, info, positive_int, seed
+from dmptamp.experiments.training import TrainingResult, train
+from dmptamp.io import check_writable, write_json
+
+DEFAULT_SEED = 0
+
+# The thesis' figures (Fig. 3.4, 3.5, Table 3.3), for the summary table.
+THESIS = {"d_g mean": 0.27, "d_g max": 1.6, "d_H mean": 0.47, "d_H max": 6.8, "d_H min": -3.4}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="build the PI^BB shape library and train the action policy",
+                       description=__doc__)
+    p.add_argument("--out", metavar="PATH", help=f"policy file to write (default: {default_policy_path()})")
+    p.add_argument("--repeats", type=positive_int, metavar="N", help="optimizations per steepness n_P (default 10)")
+    p.add_argument("--seed", type=seed, default=DEFAULT_SEED, metavar="S", help=f"random seed (default {DEFAULT_SEED})")
+    p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
+    p.add_argument("--figures", metavar="DIR", help="write Fig. 2.3, 3.4, 3.5, 3.6 equivalents as PNG")
+    p.add_argument("--config", metavar="FILE", help="TOML file overriding the thesis parameters")
+    p.set_defaults(func=run)
+
+
+def run_training(cfg: config_mod.Config, seed_value: int) -> TrainingResult:
+    """Train with progress bars on stderr."""
+    n_opt = len(range(1, cfg.shaping.n_borders // 2 + 1)) * cfg.shaping.repeats
+    with tqdm(total=n_opt, desc="PI^BB optimizations", unit="opt", file=sys.stderr, leave=False, disable=None) as bar:
+        def on_pi2(j: int, active: int) -> None:
+            bar.n = n_opt - active
+            if j % 25 == 0 or active == 0:
+                bar.set_postfix(iteration=j, refresh=False)
+                bar.refresh()
+
+        epochs = tqdm(total=cfg.policy.max_epochs, desc="policy (LM)", unit="epoch", file=sys.stderr, leave=False, disable=None)
+        with epochs:
+            def on_epoch(epoch: int, mse: float) -> None:
+                epochs.update(1)
+                epochs.set_postfix(mse=f"{mse:.3g}", refresh=False)
+
+            return train(cfg, seed_value, on_pi2=on_pi2, on_epoch=on_epoch)
+
+
+def summary_table(result: TrainingResult) -> str:
+    s = result.summary()
+    its = sorted(o["iterations"] for o in s["optimizations"])
+    conv = sum(o["converged"] for o in s["optimizations"])
+    restarts = sum(o["restarts"] for o in s["optimizations"])
+    ours = {"d_g mean": s["d_g"]["mean"], "d_g max": s["d_g"]["max"], "d_H mean": s["d_H"]["mean"],
+            "d_H max": s["d_H"]["max"], "d_H min": s["d_H"]["min"]}
+    lines = [
+        f"seed {s['seed']}",
+        f"PI^BB        {conv}/{len(its)} optimizations reached r_c* (restarts: {restarts}); "
+        f"iterations median {its[len(its) // 2]}, range {its[0]}–{its[-1]}; sigma {s['sigma']:.3f}",
+        f"policy       {s['samples']} samples, {s['epochs']} Levenberg-Marquardt epochs, MSE {s['mse']:.3g} (scaled units)",
+        "",
+        f"{'precision (Fig. 3.5)':<22}{'this run':>10}{'thesis':>10}",
+    ]
+    lines += [f"  {k:<20}{100 * ours[k]:>9.2f}%{v:>9.2f}%" for k, v in THESIS.items()]
+    lines += [
+        "",
+        f"{'time (s)':<22}{'this run':>10}{'thesis':>10}",
+        f"  {'PI^BB optimizations':<20}{s['pi2_seconds']:>10.2f}{241:>10}",
+        f"  {'policy training':<20}{s['policy_seconds']:>10.2f}{279:>10}",
+        f"  {'total':<20}{s['total_seconds']:>10.2f}{520:>10}",
+    ]
+    if conv < len(its):
+        lines.append(f"WARNING: {len(its) - conv} optimizations hit the iteration cap and were left out of the training data")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = config_mod.load(args.config)
+    if args.repeats:
+        cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=args.repeats))
+    out = check_writable(args.out or default_policy_path())
+    if args.json:
+        check_writable(args.json)
+    info(f"dmptamp train: seed {args.seed}, {cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")
+    result = run_training(cfg, args.seed)
+    path = result.policy.save(out)
+    print(summary_table(result))
+    print(f"\npolicy written to {path}")
+    if args.json:
+        print(f"summary written to {write_json(args.json, result.summary())}")
+    if args.figures:
+        from dmptamp.experiments.figures import training_figures
+
+        for fig in training_figures(result, args.figures):
+            print(f"figure written to {fig}")
+    return 0

@@ -1,0 +1,126 @@
+"""Figures of the offline training: equivalents of thesis Fig. 2.3, 3.4, 3.5 and 3.6.
+
+Plotting only: every function takes computed results and a path, and writes one PNG atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dmptamp.experiments.training import Precision, TrainingResult  # noqa: E402
+from dmptamp.io import atomic_write  # noqa: E402
+from dmptamp.motion.dmp import DMP, X, Z  # noqa: E402
+from dmptamp.motion.policy import Policy  # noqa: E402
+from dmptamp.motion.shaping import ObservationPoints, Shaping, pair_for_steepness, precision_cost  # noqa: E402
+
+
+def save(fig: plt.Figure, path: str | Path) -> Path:
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        plt.close(fig)
+
+
+def optimization_evolution(result: TrainingResult, path: str | Path, pair: tuple[int, int] = (8, 13)) -> Path:
+    """Fig. 2.3: one optimization's mean trajectory every 100 iterations (a) and its cost (b)."""
+    runs = [r for r in result.library.runs if tuple(r.pair) == pair] or result.library.runs
+    run = runs[0]
+    dmp, cfg = DMP(result.config.dmp), result.config
+    traj = dmp.rollout(run.thetas)
+    points = ObservationPoints.for_pair(run.pair, cfg.shaping.n_borders, dmp.cfg.demo_length)
+    shaping = Shaping(dmp, cfg.shaping, points.x[None], points.axis, points.weight[None])
+    costs = shaping.cost(run.thetas[None], np.array([0]))[0]
+    s_prec = cfg.shaping.c_prec * precision_cost(traj, dmp.demo_goal)
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.2))
+    shown = list(range(0, run.iterations + 1, 100)) + [run.iterations]
+    colors = plt.cm.viridis(np.linspace(0, 1, len(shown)))
+    for j, c in zip(shown, colors):
+        ax.plot(traj[j, :, X], traj[j, :, Z], color="black" if j == 0 else c, lw=1.2,
+                label="demonstration" if j == 0 else (f"j = {j}" if j in (shown[1], shown[-1]) else None))
+        if j:
+            ax.axhline(run.r_c[j] * dmp.cfg.demo_length, color=c, ls="--", lw=0.6)
+    for p in points.x:
+        ax.axvline(p, color="red", lw=0.8)
+    ax.set(xlabel="X (m)", ylabel="Z (m)", title=f"(a) L̃ = {run.pair}, every 100 iterations", aspect="equal")
+    ax.legend(loc="upper right", fontsize=8)
+    bx.plot(costs, lw=0.8, label="S (eq. 2.11)")
+    bx.plot(s_prec, lw=0.8, label="c₁·S_prec")
+    bx.set(xlabel="iteration j", ylabel="cost", title=f"(b) cost; r_c* reached at J = {run.iterations}")
+    bx.legend()
+    return save(fig, path)
+
+
+def optimization_effort(result: TrainingResult, path: str | Path) -> Path:
+    """Fig. 3.4: seconds (blue) and iterations J (red) of every optimization, per L̃."""
+    pairs = sorted({tuple(r.pair) for r in result.library.runs})
+    fig, ax = plt.subplots(figsize=(9, 4))
+    bx = ax.twinx()
+    for i, pair in enumerate(pairs):
+        runs = [r for r in result.library.runs if tuple(r.pair) == pair]
+        jitter = np.linspace(-0.15, 0.15, len(runs))
+        ax.scatter(i + jitter - 0.05, [r.seconds for r in runs], color="tab:blue", s=14)
+        bx.scatter(i + jitter + 0.05, [r.iterations for r in runs], color="tab:red", s=14, marker="x")
+    ax.set_xticks(range(len(pairs)), [f"({a},{b})" for a, b in pairs], rotation=30)
+    ax.set_xlabel("L̃")
+    ax.set_ylabel("seconds until r_c* (batched)", color="tab:blue")
+    bx.set_ylabel("iterations J", color="tab:red")
+    n_conv = sum(r.converged for r in result.library.runs)
+    ax.set_title(f"PI^BB: {n_conv}/{len(result.library.runs)} converged, {result.pi2_seconds:.1f} s for all")
+    return save(fig, path)
+
+
+def policy_precision(precision: list[Precision], path: str | Path) -> Path:
+    """Fig. 3.5: d_H and d_g of the reproduced trajectories, per r_L, over r_c."""
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    colors = plt.cm.tab10(np.linspace(0, 1, len(precision)))
+    for p, c in zip(precision, colors):
+        ax.plot(p.r_c, 100 * p.d_H, color=c, lw=0.9, label=f"r_L = {p.r_L:g}")
+        bx.plot(p.r_c, 100 * p.d_g, color=c, lw=0.9)
+    for lim in (6.8, -3.4):
+        ax.axhline(lim, color="gray", ls=":", lw=1)
+    bx.axhline(1.6, color="gray", ls=":", lw=1)
+    ax.set(ylabel="d_H (%)", title="Policy precision (dotted: the thesis' extremes, Fig. 3.5)")
+    bx.set(xlabel="requested r_c", ylabel="d_g (%)")
+    ax.legend(fontsize=7, ncol=5)
+    return save(fig, path)
+
+
+def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, n: int = 50) -> Path:
+    """Fig. 3.6: the trajectories of n uniformly spaced r_c ∈ [0, r_c*] for each trained r_L."""
+    values = sorted(policy.r_L_values, reverse=True)
+    cols = 5
+    rows = int(np.ceil(len(values) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
+    r_c = np.linspace(*policy.rc_range, n)
+    for ax, r_l in zip(axes.flat, values):
+        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_l)))
+        for k, c in enumerate(plt.cm.viridis(np.linspace(0, 1, n))):
+            ax.plot(traj[k, :, X], traj[k, :, Z], color=c, lw=0.6)
+        pair = pair_for_steepness(r_l, n_borders)
+        ax.set_title(f"L̃ = ({pair[0]:g}, {pair[1]:g}), r_L = {r_l:g}", fontsize=9)
+    for ax in axes.flat[len(values):]:
+        ax.axis("off")
+    fig.supxlabel("X (m)")
+    fig.supylabel("Z (m)")
+    return save(fig, path)
+
+
+def training_figures(result: TrainingResult, directory: str | Path) -> list[Path]:
+    directory = Path(directory)
+    dmp = DMP(result.config.dmp)
+    return [
+        optimization_evolution(result, directory / "fig2_3_optimization.png"),
+        optimization_effort(result, directory / "fig3_4_pi2_effort.png"),
+        policy_precision(result.precision, directory / "fig3_5_precision.png"),
+        shape_families(result.policy, dmp, result.config.shaping.n_borders, directory / "fig3_6_shapes.png"),
+    ]
