@@ -106,6 +106,8 @@ def test_user_written_problem_with_comments_and_case():
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell-1! - cell)\n (:init)\n (:goal (and)))",
      "p.pddl:3: 'cell-1!' is not a valid object name"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:goals (and)))", "p.pddl:3: unknown problem section ':goals'"),
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:init)\n (:init)\n (:goal (and)))",
+     "p.pddl:4: ':init' appears twice"),
 ])
 def test_bad_problem_says_file_line_and_what(text, expected):
     assert problem_error(text).startswith(expected)

@@ -208,12 +208,14 @@ class _Reader:
         return self.word(head[1], f"{kind} name")
 
     def sections(self, top: SList) -> list[tuple[Token, SList]]:
-        """The `(:keyword ...)` sections after the header."""
-        result = []
+        """The `(:keyword ...)` sections after the header; only `:action` may come more than once."""
+        result: list[tuple[Token, SList]] = []
         for item in top[2:]:
             section = self.list_(item, "a section like (:init ...)", top)
             if not section or not isinstance(section[0], Token) or not section[0].startswith(":"):
                 raise self.fail(section, "expected a section starting with a keyword, like (:init ...)")
+            if section[0] != ":action" and section[0] in (keyword for keyword, _ in result):
+                raise self.fail(section, f"'{section[0]}' appears twice; merge the two sections")
             result.append((section[0], section))
         return result
 
@@ -253,8 +255,8 @@ class _Reader:
             i += 1
         return result + [(name, Token(ROOT_TYPE, name.line)) for name in pending]
 
-    def atom(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str] | None) -> Atom:
-        """`(pred t1 … tn)` with a declared predicate of arity n; terms must be in `terms` (None: any name)."""
+    def atom(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str]) -> Atom:
+        """`(pred t1 … tn)` with a declared predicate of arity n and every term in `terms`."""
         if not isinstance(expr, SList) or not expr:
             raise self.fail(expr, f"expected an atom like (on cell11 cube1), got '{plain(expr)}'")
         head = expr[0]
@@ -270,13 +272,13 @@ class _Reader:
         for arg in args:
             if not isinstance(arg, Token):
                 raise self.fail(arg, f"expected a name as argument of '{head}', got a list")
-            if terms is not None and arg not in terms:
+            if arg not in terms:
                 kind = "variable" if arg.startswith("?") else "object"
                 hint = "declare it in :parameters" if kind == "variable" else "declare it in :objects or :constants"
                 raise self.fail(arg, f"unknown {kind} '{arg}' in ({head} …); {hint}")
         return (str(head), *map(str, args))
 
-    def conjunction(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str] | None,
+    def conjunction(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str],
                     negation: bool) -> list[tuple[bool, Atom, int]]:
         """Flatten `()`, an atom, `(not atom)` (if allowed) or `(and …)` into (positive, atom, line) triples."""
         if isinstance(expr, SList) and not expr:
@@ -389,10 +391,8 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
     top = read_sexpr(text, path)
     name = reader.header(top, "problem")
     objects = dict(domain.constants)
-    init: list[tuple[bool, Atom, int]] | None = None
-    goal: list[tuple[bool, Atom, int]] | None = None
-    goal_expr: SExpr | None = None
     init_section: SList | None = None
+    goal_expr: SExpr | None = None
     for keyword, section in reader.sections(top):
         if keyword == ":domain":
             if len(section) != 2 or section[1] != domain.name:
@@ -414,7 +414,7 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
                 raise reader.fail(section, "(:goal …) takes exactly one formula; join atoms with (and …)")
             goal_expr = section[1]
         elif keyword == ":metric":
-            raise reader.fail(keyword, "':metric' is not supported; every pickplace costs 1")
+            raise reader.fail(keyword, "':metric' is not supported; every action costs 1")
         else:
             raise reader.fail(keyword, f"unknown problem section '{keyword}'")
     if init_section is None:
