@@ -82,17 +82,30 @@ class PolicyConfig:
 
 
 @dataclass(frozen=True)
+class GroundingConfig:
+    """Turning an action into hand paths (§3.4, `grounding`)."""
+
+    clearance: float = 0.1          # h_clearance = 10 % · ‖y0 − g‖ (Table 3.2), as a ratio added to r_c
+    margin: float = 0.005           # vertical safety margin over a block's top (m)
+    footprint_margin: float = 0.003 # blocks' footprints grown by this much (m) for the sweep and the check
+    max_corrections: int = 3        # r_c raises after a failed collision check before the action is refused
+    correction_step: float = 0.02   # extra r_c added on each raise
+
+
+@dataclass(frozen=True)
 class Config:
     dmp: DMPConfig = field(default_factory=DMPConfig)
     pi2: PI2Config = field(default_factory=PI2Config)
     shaping: ShapingConfig = field(default_factory=ShapingConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
+    grounding: GroundingConfig = field(default_factory=GroundingConfig)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         return dataclasses.asdict(self)
 
 
-_SECTIONS = {"dmp": DMPConfig, "pi2": PI2Config, "shaping": ShapingConfig, "policy": PolicyConfig}
+_SECTIONS = {"dmp": DMPConfig, "pi2": PI2Config, "shaping": ShapingConfig, "policy": PolicyConfig,
+             "grounding": GroundingConfig}
 
 # Fields that must be strictly positive; everything numeric must be finite.
 _POSITIVE = {
@@ -100,6 +113,7 @@ _POSITIVE = {
     "n_samples", "gamma", "noise", "max_iterations",
     "n_borders", "c_prec", "rc_star", "repeats",
     "hidden", "samples_per_optimization", "max_epochs", "mu_init", "mu_dec", "mu_inc", "mu_max",
+    "clearance",
 }
 
 

@@ -149,7 +149,8 @@ class DMP:
     def __init__(self, cfg: DMPConfig | None = None) -> None:
         self.cfg = cfg or DMPConfig()
         self.A, self.b0, self.bg = _operator(self.cfg)
-        self._At = np.ascontiguousarray(self.A.T)
+        # [Aᵀ; b_gᵀ]: with the goal appended to each dimension's weights, one product gives A θ + b_g g
+        self._operator_t = np.ascontiguousarray(np.vstack([self.A.T, self.bg[None, :]]))
         demo_goal = np.array([self.cfg.demo_length, 0.0, 0.0])
         self.demo_start = np.zeros(3)
         self.demo_goal = demo_goal
@@ -177,10 +178,12 @@ class DMP:
         dimension-major in memory, so each coordinate's time series is contiguous.
         """
         theta = np.asarray(theta, dtype=float)
-        by_dim = np.swapaxes(theta, -1, -2)                           # (..., 3, N)
-        flat = by_dim.reshape(-1, by_dim.shape[-1]) @ self._At        # one (R·3 × N)(N × T+1) product
-        traj = flat.reshape(by_dim.shape[:-1] + (self._At.shape[1],)) + self.b_demo.T
-        return np.swapaxes(traj, -1, -2)
+        n = theta.shape[-2]
+        weights = np.empty(theta.shape[:-2] + (3, n + 1))           # (..., 3, N + 1): [θ_d, g_d]
+        weights[..., :n] = np.swapaxes(theta, -1, -2)
+        weights[..., n] = self.demo_goal
+        flat = weights.reshape(-1, n + 1) @ self._operator_t          # one (R·3 × N+1)(N+1 × T+1) product
+        return np.swapaxes(flat.reshape(weights.shape[:-1] + (self.cfg.n_steps + 1,)), -1, -2)
 
     def rollout_between(self, theta: np.ndarray, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
         """World trajectory (T+1, 3) from y0 to g: the canonical rollout rotated and dilated (Ginesi 2019)."""

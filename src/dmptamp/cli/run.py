@@ -1,0 +1,100 @@
+"""`dmptamp run`: the rearrangement experiments of thesis §3.4 (and §3.5 with --vary-sizes) in MuJoCo."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from dmptamp.cli.common import default_policy_path, info, positive_int, seed
+from dmptamp.errors import InputError
+from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
+from dmptamp.io import check_writable, write_json
+from dmptamp.motion.policy import Policy
+
+THESIS = {False: {"actions": 159, "shapes": 25}, True: {"actions": 159, "shapes": 76}}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run random rearrangement tasks end to end in the simulator", description=__doc__)
+    add_experiment_options(p)
+    p.set_defaults(func=run)
+
+
+def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
+    p.add_argument("--runs", type=positive_int, default=runs, metavar="N", help=f"number of random tasks (default {runs})")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed of the experiment (default 0)")
+    p.add_argument("--vary-sizes", action="store_true", help="§3.5: random block size and cell noise per run (Table 3.4)")
+    p.add_argument("--rows", type=positive_int, default=3, metavar="R", help="grid rows (default 3)")
+    p.add_argument("--cols", type=positive_int, default=3, metavar="C", help="grid columns (default 3)")
+    p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
+    p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
+    p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
+    p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
+
+
+def spec_from(args: argparse.Namespace) -> ExperimentSpec:
+    cells = args.rows * args.cols
+    cubes = args.cubes if args.cubes is not None else cells - 1
+    if cubes >= cells:
+        raise InputError(f"a {args.rows}×{args.cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
+    return ExperimentSpec(runs=args.runs, seed=args.seed, vary_sizes=args.vary_sizes, rows=args.rows,
+                          cols=args.cols, cubes=cubes, planner=args.planner)
+
+
+def print_run(k: int, total: int, run: Run) -> None:
+    rec = run.record
+    ok = sum(a.success for a in rec.actions)
+    size = f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm" if run.layout.cube.H != 0.04 or run.layout.cube.L != 0.04 else ""
+    status = "done" if rec.completed else f"FAILED: {rec.reason}"
+    info(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  replans {rec.replans}"
+         f"  {run.seconds:5.1f} s{size}  {status}")
+
+
+def summary(spec: ExperimentSpec, data: dict) -> str:
+    t = data["totals"]
+    thesis = THESIS[spec.vary_sizes]
+    lines = [
+        f"seed {spec.seed}, {t['runs']} runs on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes"
+        f"{', varying sizes (§3.5)' if spec.vary_sizes else ' (§3.4)'}",
+        f"{'':<34}{'this run':>10}{'thesis':>10}",
+        f"  {'pickplace actions':<32}{t['actions']:>10}{thesis['actions']:>10}",
+        f"  {'succeeded':<32}{t['succeeded']:>10}{thesis['actions']:>10}",
+        f"  {'succeeded at the first attempt':<32}{t['first_attempt']:>10}{thesis['actions']:>10}",
+        f"  {'collisions':<32}{t['collisions']:>10}{0:>10}",
+        f"  {'tasks completed':<32}{t['tasks_completed']:>10}{20:>10}",
+        f"  {'distinct (r_c, r_L) shapes':<32}{t['distinct_shapes']:>10}{thesis['shapes']:>10}",
+    ]
+    if t["motion_s_median_per_action"] is not None:
+        lines.append(f"  motion planning per action (median): {t['motion_s_median_per_action'] * 1000:.2f} ms;"
+                     f" task planning in total: {t['task_s']:.2f} s; execution: {t['exec_s']:.1f} s; wall {t['wall_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def execute(args: argparse.Namespace, policy: Policy) -> dict:
+    spec = spec_from(args)
+    for path in (args.json, args.video):
+        if path:
+            check_writable(path)
+    info(f"dmptamp run: seed {spec.seed}, {spec.runs} runs")
+    runs = run_experiment(policy, spec, on_run=lambda k, r: print_run(k, spec.runs, r), video=args.video)
+    data = to_json(spec, runs)
+    print(summary(spec, data))
+    if args.json:
+        print(f"results written to {write_json(args.json, data)}")
+    if args.figures:
+        from dmptamp.experiments.run_figures import run_figures
+
+        for fig in run_figures(runs, args.figures, spec.vary_sizes):
+            print(f"figure written to {fig}")
+    if args.video:
+        print(f"video of run 1 written to {Path(args.video)}")
+    return data
+
+
+def run(args: argparse.Namespace) -> int:
+    policy = Policy.load(args.policy or default_policy_path())
+    data = execute(args, policy)
+    t = data["totals"]
+    return 0 if t["succeeded"] == t["actions"] and t["tasks_completed"] == t["runs"] else 1

@@ -1,0 +1,139 @@
+"""The thesis' rearrangement experiments: §3.4 (20 random tasks) and §3.5 (varying block sizes).
+
+Each run draws (from its own seed) the initial and goal configurations and, with `vary_sizes`, one
+block height Ĥ ∈ [0.8, 2.8]·h_cube and length L̂ ∈ [0.6, 1.2]·h_cube for all blocks and a
+perturbation of every cell centre by at most e_v = v_X/2 − L̂ − 0.001 (Table 3.4); then the online
+loop (`tamp.run_task`) plans and executes it in the simulator.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from contextlib import nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dmptamp.grounding import Grounder
+from dmptamp.motion.policy import Policy
+from dmptamp.sim.render import VideoRecorder
+from dmptamp.sim.simulation import Simulation
+from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
+from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, perturbed_layout, random_task
+
+H_CUBE = 0.04  # h_cube (Table 3.2)
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    runs: int = 20
+    seed: int = 0
+    vary_sizes: bool = False
+    rows: int = 3
+    cols: int = 3
+    cubes: int = 8
+    planner: str = "fd"
+    robot: str = "gripper"
+
+
+@dataclass
+class Run:
+    seed: int
+    layout: Layout
+    record: RunRecord
+    seconds: float
+
+
+def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
+    grid = GridSpec(rows=spec.rows, cols=spec.cols)
+    if not spec.vary_sizes:
+        return Layout(grid=grid, cube=CubeSize(H_CUBE, H_CUBE))
+    cube = CubeSize(L=float(rng.uniform(0.6, 1.2)) * H_CUBE, H=float(rng.uniform(0.8, 2.8)) * H_CUBE)
+    return perturbed_layout(grid, cube, rng)
+
+
+def run_experiment(
+    policy: Policy,
+    spec: ExperimentSpec,
+    on_action: Callable[[int, ActionRecord], None] | None = None,
+    on_run: Callable[[int, Run], None] | None = None,
+    video: str | Path | None = None,
+) -> list[Run]:
+    """All runs of one experiment; run k's randomness comes from a seed drawn from `spec.seed`."""
+    seeds = np.random.default_rng(spec.seed).integers(0, 2**31 - 1, size=spec.runs)
+    runs = []
+    for k, run_seed in enumerate(int(s) for s in seeds):
+        rng = np.random.default_rng(run_seed)
+        layout = draw_layout(spec, rng)
+        initial, goal = random_task(layout.grid, spec.cubes, rng)
+        recording = _atomic_video(video) if video is not None and k == 0 else nullcontext(None)
+        start = time.perf_counter()
+        with recording as recorder:
+            sim = Simulation(layout, initial, recorder=recorder)
+            record = run_task(sim, Grounder(policy, layout, rng=rng), goal, planner=spec.planner,
+                              on_action=(lambda a, k=k: on_action(k, a)) if on_action else None)
+        run = Run(run_seed, layout, record, time.perf_counter() - start)
+        runs.append(run)
+        if on_run:
+            on_run(k, run)
+    return runs
+
+
+class _atomic_video:
+    """A VideoRecorder writing to a temporary file that replaces `path` only when complete."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.name}.tmp.mp4")
+
+    def __enter__(self) -> VideoRecorder:
+        self.recorder = VideoRecorder(self.tmp)
+        return self.recorder
+
+    def __exit__(self, exc_type, *rest) -> None:
+        self.recorder.close()
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        elif self.tmp.exists():
+            self.tmp.unlink()
+
+
+def _cells(state: dict) -> dict:
+    return {cell: cube if cube is not None else AIR for cell, cube in state.items()}
+
+
+def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
+    """The JSON of `dmptamp run --json` (a public interface)."""
+    actions = [a for r in runs for a in r.record.actions]
+    out_runs = []
+    for r in runs:
+        rec = r.record
+        out_runs.append({
+            "seed": r.seed, "initial": _cells(rec.initial), "goal": _cells(rec.goal),
+            "cube_size": {"L": r.layout.cube.L, "H": r.layout.cube.H},
+            "plan_length": rec.plan_length, "replans": rec.replans, "completed": rec.completed,
+            "reason": rec.reason, "seconds": r.seconds, "actions": [a.to_json() for a in rec.actions],
+        })
+    motion = [m["motion_s"] for a in actions for m in (a.pick, a.place) if m["motion_s"] is not None]
+    return {
+        "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
+        "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "planner": spec.planner,
+        "runs": out_runs,
+        "totals": {
+            "runs": len(runs),
+            "actions": len(actions),
+            "succeeded": sum(a.success for a in actions),
+            "first_attempt": sum(a.first_attempt for a in actions),
+            "collisions": sum(a.collision for a in actions),
+            "tasks_completed": sum(r.record.completed for r in runs),
+            "distinct_shapes": len(distinct_shapes([r.record for r in runs])),
+            "task_s": sum(a.task_s for a in actions),
+            "motion_s_median_per_action": float(np.median([a.pick["motion_s"] + a.place["motion_s"] for a in actions
+                                                           if a.pick["motion_s"] is not None])) if motion else None,
+            "exec_s": sum(a.exec_s for a in actions),
+            "wall_s": sum(r.seconds for r in runs),
+        },
+    }

@@ -1,0 +1,111 @@
+"""Figures of the rearrangement experiments: thesis Fig. 3.7 (times per plan length), Fig. 3.8/3.9
+(the distinct (r_c, r_L) shapes used, with counts) and one trajectory plot per action type."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dmptamp.experiments.figures import save  # noqa: E402
+from dmptamp.experiments.rearrangement import Run  # noqa: E402
+
+KINDS = {"pick": "tab:blue", "place, obstacle": "tab:red", "place, free": "tab:green"}
+
+
+def _kind(motion) -> str:
+    if motion.kind == "pick":
+        return "pick"
+    return "place, obstacle" if motion.obstacles.pair is not None else "place, free"
+
+
+def computation_times(runs: list[Run], path: str | Path) -> Path:
+    """Fig. 3.7: task- and motion-planning seconds of each run over its plan length (log scale)."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    by_len: dict[int, list[tuple[float, float]]] = {}
+    for r in runs:
+        acts = r.record.actions
+        task = sum(a.task_s for a in acts)
+        motion = sum(a.pick["motion_s"] + a.place["motion_s"] for a in acts if a.pick["motion_s"] is not None)
+        by_len.setdefault(r.record.plan_length, []).append((task, motion))
+    lengths = sorted(by_len)
+    for i, (label, color) in enumerate((("task planning (Fast Downward)", "tab:blue"),
+                                        ("motion planning (policy + DMP)", "tab:orange"))):
+        xs = [n for n in lengths for _ in by_len[n]]
+        ys = [v[i] for n in lengths for v in by_len[n]]
+        ax.scatter(xs, ys, color=color, s=16, alpha=0.6, label=label)
+        ax.plot(lengths, [np.mean([v[i] for v in by_len[n]]) for n in lengths], color=color)
+    ax.set(yscale="log", xlabel="plan length (actions)", ylabel="seconds per run",
+           title="Computation times per plan length (cf. Fig. 3.7)")
+    ax.legend()
+    ax.grid(alpha=0.3, which="both")
+    return save(fig, path)
+
+
+def shapes_used(runs: list[Run], path: str | Path, title: str) -> Path:
+    """Fig. 3.8 / 3.9: every executed (r_c, r_L), by action type, with how often it was used."""
+    counts: dict[str, Counter] = {k: Counter() for k in KINDS}
+    for r in runs:
+        for a in r.record.actions:
+            if a.grounded is None:
+                continue
+            for m in (a.grounded.pick, a.grounded.place):
+                counts[_kind(m)][(round(m.r_c, 2), round(m.r_L, 2))] += 1
+    fig, ax = plt.subplots(figsize=(8, 5))
+    total = Counter()
+    for kind, c in counts.items():
+        if c:
+            pts = np.array(list(c))
+            ax.scatter(pts[:, 0], pts[:, 1], color=KINDS[kind], s=30, alpha=0.7,
+                       label=f"{kind}: {sum(c.values())} motions, {len(c)} shapes")
+        total.update(c)
+    for (rc, rl), n in total.items():
+        if n > 1:
+            ax.annotate(str(n), (rc, rl), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
+    ax.set(xlabel="r_c", ylabel="r_L", title=f"{title}: {len(total)} distinct shapes")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
+    return save(fig, path)
+
+
+def example_trajectories(runs: list[Run], path: str | Path) -> Path:
+    """One executed path of each action type, as height over distance along the move, with the blocked spans."""
+    examples = {}
+    for r in runs:
+        for a in r.record.actions:
+            if a.grounded is None:
+                continue
+            for m in (a.grounded.pick, a.grounded.place):
+                examples.setdefault(_kind(m), (a.action, m, r.layout))
+    fig, axes = plt.subplots(1, len(KINDS), figsize=(5 * len(KINDS), 3.8), squeeze=False)
+    for ax, kind in zip(axes[0], KINDS):
+        if kind not in examples:
+            ax.axis("off")
+            continue
+        action, m, layout = examples[kind]
+        p = m.positions
+        u = (p[-1] - p[0])[:2] / np.linalg.norm((p[-1] - p[0])[:2])
+        along = (p[:, :2] - p[0, :2]) @ u
+        ax.plot(along, p[:, 2], color=KINDS[kind], lw=1.5, label="TCP path")
+        for a, b in m.obstacles.blocked:
+            ax.axvspan(a, b, color="gray", alpha=0.25)
+        ax.axhline(layout.cube.H, color="gray", ls=":", lw=1, label=f"block top Ĥ = {layout.cube.H:.3f} m")
+        ax.set(xlabel="distance along the move (m)", ylabel="Z (m)",
+               title=f"{kind}: r_c = {m.r_c:.2f}, r_L = {m.r_L:.2f}\n{action}")
+        ax.legend(fontsize=7)
+    return save(fig, path)
+
+
+def run_figures(runs: list[Run], directory: str | Path, vary_sizes: bool) -> list[Path]:
+    d = Path(directory)
+    title = "Shapes used, varying sizes (cf. Fig. 3.9)" if vary_sizes else "Shapes used (cf. Fig. 3.8)"
+    return [
+        computation_times(runs, d / "fig3_7_times.png"),
+        shapes_used(runs, d / ("fig3_9_shapes_varied.png" if vary_sizes else "fig3_8_shapes.png"), title),
+        example_trajectories(runs, d / "trajectories_by_action_type.png"),
+    ]

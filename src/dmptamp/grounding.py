@@ -1,0 +1,140 @@
+"""Grounding a symbolic action without search (thesis Fig. 2.1, blue): obstacles → policy → DMP.
+
+For ``pickplace ?from ?to ?cube`` and the observed blocks:
+
+  pick   the open hand, from where it stands to the cube's grasp pose: L̃ = (1, 20) (r_L = 1, §3.4),
+         r_c from the blocks its fingers would sweep (`world.obstacles`), the clearance when none;
+  place  the hand with the cube, from the grasp pose to the target cell: L̃ and r_c from the blocks in
+         the way; with none, r_c is the clearance and r_L is drawn at random (§3.4.2).
+
+Each (r_c, r_L) goes through the policy to θ; the DMP is rolled out, rotated and dilated onto the
+actual start and goal.  The rolled-out path is then checked against every block, box by box in 3D
+(`world.obstacles.collisions`).  The policy's height is precise to a few per cent (Fig. 3.5), and the
+thesis' H is measured only at the two observation points, so a rare path can still graze a block;
+then r_c is raised by the missing height and the policy asked again (at most `max_corrections`
+times).  A situation that needs an r_c beyond the policy's range, or whose path cannot be made
+collision-free, is refused with `OutOfRangeError` and never executed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmptamp.config import DMPConfig, GroundingConfig
+from dmptamp.errors import OutOfRangeError
+from dmptamp.motion.dmp import DMP
+from dmptamp.motion.policy import Policy
+from dmptamp.sim.gripper import GripperSpec
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.obstacles import Box, Obstacles, collisions, describe
+
+TABLE = Box(centre=(0.0, 0.0), half=(1e3, 1e3), bottom=-1.0, top=-0.002)  # 2 mm of contact tolerance
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One hand path: the situation the policy was asked for and the T + 1 TCP positions it gave."""
+
+    kind: str                     # "pick" or "place"
+    positions: np.ndarray         # (T+1, 3)
+    r_c: float
+    r_L: float
+    obstacles: Obstacles
+    corrections: int              # how often r_c was raised after the collision check
+    seconds: float                # obstacle description + policy + DMP + check
+
+
+@dataclass(frozen=True)
+class GroundedAction:
+    action: Action
+    pick: Motion
+    place: Motion
+
+    @property
+    def seconds(self) -> float:
+        return self.pick.seconds + self.place.seconds
+
+
+def hand_parts(spec: GripperSpec, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+    """The hand as boxes relative to the TCP: two fingers (open, or closed on the carried block), the palm,
+    and the carried block itself (its bottom `grasp_height` below the TCP)."""
+    pad = carried.L / 2 if carried is not None else spec.open_gap / 2
+    finger_y = pad + spec.finger_thickness / 2
+    fingers = [Box((0.0, sign * finger_y), (spec.finger_width / 2, spec.finger_thickness / 2),
+                   -spec.finger_reach, spec.finger_length) for sign in (1, -1)]
+    palm = Box((0.0, 0.0), (spec.finger_width, spec.open_gap / 2 + spec.finger_thickness + 0.005),
+               spec.finger_length, spec.finger_length + spec.palm_height)
+    parts = fingers + [palm]
+    if carried is not None:
+        parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
+    return parts
+
+
+def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float) -> dict[str, Box]:
+    """Each block as a box standing on the table, its footprint grown by `margin`."""
+    half = size.L / 2 + margin
+    return {name: Box((float(p[0]), float(p[1])), (half, half), 0.0, size.H) for name, p in positions.items()}
+
+
+class Grounder:
+    """Turns actions into pick and place paths with the learned policy (no search)."""
+
+    def __init__(self, policy: Policy, layout: Layout, gripper: GripperSpec | None = None,
+                 grasp_height: float = 0.02, cfg: GroundingConfig | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.policy, self.layout = policy, layout
+        self.cfg = cfg or GroundingConfig()
+        self.dmp = DMP(DMPConfig(**policy.settings["dmp"]))
+        self.n_borders = int(policy.settings["shaping"]["n_borders"])
+        self.grasp_height = grasp_height
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        gripper = gripper or GripperSpec()
+        self.open_hand = hand_parts(gripper, None, grasp_height)
+        self.loaded_hand = hand_parts(gripper, layout.cube, grasp_height)
+
+    def ground(self, action: Action, blocks: dict[str, np.ndarray], hand: np.ndarray) -> GroundedAction:
+        """Paths for `action`, given every block's observed XY position (cube → (x, y)) and the TCP."""
+        boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin)
+        grasp = np.array([*blocks[action.cube][:2], self.grasp_height])
+        target = np.array([*self.layout.xy(action.target), self.grasp_height])
+        pick = self._motion("pick", np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()))
+        others = [b for name, b in boxes.items() if name != action.cube]
+        place = self._motion("place", grasp, target, self.loaded_hand, others)
+        return GroundedAction(action, pick, place)
+
+    def _motion(self, kind: str, y0: np.ndarray, g: np.ndarray, parts: list[Box], blocks: list[Box]) -> Motion:
+        start = time.perf_counter()
+        length = float(np.linalg.norm(g - y0))
+        if length < 1e-6:
+            raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
+        obst = describe(y0, g, parts, blocks, self.n_borders, self.cfg.clearance, self.cfg.margin)
+        if kind == "pick" or obst.r_L is not None:
+            r_l = 1.0 if kind == "pick" else obst.r_L
+        else:  # nothing in the way: the steepness does not matter (§3.4.2)
+            r_l = float(self.rng.choice(self.policy.r_L_values))
+        r_c = obst.r_c
+        checked = blocks + [TABLE]
+        for corrections in range(self.cfg.max_corrections + 1):
+            if r_c > self.policy.rc_range[1]:
+                raise OutOfRangeError(
+                    f"the {kind} needs r_c = {r_c:.2f} (a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm), "
+                    f"beyond the policy's trained r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
+            path = self.dmp.rollout_between(self.policy.theta(r_c, r_l), y0, g)
+            hits = collisions(path, parts, checked)
+            if not hits.any():
+                return Motion(kind, path, float(r_c), float(r_l), obst, corrections, time.perf_counter() - start)
+            r_c += self._deficit(path, parts, checked, hits) / length + self.cfg.correction_step
+        raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")
+
+    @staticmethod
+    def _deficit(path: np.ndarray, parts: list[Box], blocks: list[Box], hits: np.ndarray) -> float:
+        """How much higher the path must be where it collides (the worst part over the worst block)."""
+        need = 0.0
+        for t, o in zip(*np.nonzero(hits)):
+            lowest = min(p.bottom for p in parts)
+            need = max(need, blocks[o].top - (path[t, 2] + lowest))
+        return need

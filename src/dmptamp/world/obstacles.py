@@ -1,0 +1,124 @@
+"""The obstacle description of thesis §3.1: from a move and the blocks around it to (r_c, L̃).
+
+Geometry.  A move goes from y_0 to g (both at the grasp height), along u = (g − y_0)/l, l = ‖g − y_0‖;
+the DMP keeps the hand in the vertical plane through y_0 and g (its lateral coordinate is zero), and
+the hand's orientation is constant.  The hand (and, when placing, the carried block) is a set of
+world-aligned boxes relative to the tool-centre point (TCP).  For one such part P and one block O,
+both axis-aligned, their footprints overlap iff they overlap on X and on Y; with the TCP at
+y_0 + s·u each axis gives an interval of s, so the part is over the block for s in an interval
+[s_a, s_b] (the intersection of the two).  This is the exact version of the thesis' observed area A
+of width w_A = h_cube + 0.03 m (the combined width of gripper and grasped object): here the width is
+the parts' true footprint, and it depends on the move's direction — open jaws straddle a block
+across the closing axis (Y), so a move along X slides past a neighbour that a move along Y would hit.
+
+Steepness (§3.1, eq. 3.1, 3.3).  [0, l] is split by B borders at s_b = b·l/(B + 1) into B + 1 areas;
+an interval touching area A_{b,b+1} activates borders b and b + 1.  Of all activated borders the one
+closest to y_0 or g gives b_1; L̃ = (b_1, B + 1 − b_1) is centred between y_0 and g, r_L by eq. 3.3.
+
+Height (eq. 2.12).  A part whose bottom hangs d below the TCP clears a block of height Ĥ when the TCP
+is at Ĥ + d + margin; above the start plane (TCP at z_0) the trajectory must reach
+H = max over overlapping (part, block) of (Ĥ + d + margin − z_0).  With the clearance of Table 3.2,
+10 %·l, on top:  r_c = H / l + 0.1.  When nothing is in the way, r_c is the clearance alone.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box: centre (x, y) of its footprint, half extents (hx, hy), bottom and top Z."""
+
+    centre: tuple[float, float]
+    half: tuple[float, float]
+    bottom: float
+    top: float
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """What a move must clear: the borders L̃, r_L, the height H above the start plane, and r_c."""
+
+    pair: tuple[int, int] | None       # None: nothing in the way
+    r_L: float | None
+    height: float                      # H (m) above the start plane, 0 when nothing is in the way
+    r_c: float                         # H / l + clearance ratio
+    blocked: tuple[tuple[float, float], ...]   # the [s_a, s_b] intervals, clipped to [0, l]
+
+
+def sweep_interval(part: Box, block: Box, start: np.ndarray, u: np.ndarray) -> tuple[float, float] | None:
+    """The s for which `part` (relative to a TCP at start + s·u) overlaps `block`'s footprint, or None."""
+    lo, hi = -math.inf, math.inf
+    for axis in (0, 1):
+        reach = part.half[axis] + block.half[axis]
+        gap = block.centre[axis] - (start[axis] + part.centre[axis])   # block relative to the part at s = 0
+        if abs(u[axis]) < 1e-12:
+            if abs(gap) >= reach:
+                return None
+            continue
+        a, b = (gap - reach) / u[axis], (gap + reach) / u[axis]
+        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
+    return (lo, hi) if lo < hi else None
+
+
+def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: int) -> tuple[int, int]:
+    """L̃ from the blocked intervals (§3.1): the activated border closest to y_0 or g, and its mirror."""
+    step = length / (n_borders + 1)
+    b_lo = min(max(1, math.floor(a / step)) for a, _ in intervals)
+    b_hi = max(min(n_borders, math.floor(b / step) + 1) for _, b in intervals)
+    b1 = max(1, min(b_lo, n_borders + 1 - b_hi))
+    return (b1, n_borders + 1 - b1)
+
+
+def describe(
+    start: np.ndarray,
+    goal: np.ndarray,
+    parts: list[Box],
+    blocks: list[Box],
+    n_borders: int,
+    clearance: float,
+    margin: float,
+) -> Obstacles:
+    """The obstacle description of one move of the TCP from `start` to `goal` (same height)."""
+    d = np.asarray(goal, float) - np.asarray(start, float)
+    length = float(np.hypot(d[0], d[1]))
+    u = d / length
+    z0 = float(start[2])
+    intervals, height = [], 0.0
+    for block in blocks:
+        for part in parts:
+            span = sweep_interval(part, block, start, u)
+            if span is None or span[1] <= 0.0 or span[0] >= length:
+                continue
+            intervals.append((max(span[0], 0.0), min(span[1], length)))
+            # the part's bottom is at TCP + part.bottom (part.bottom < 0 below the TCP)
+            height = max(height, block.top + margin - part.bottom - z0)
+    if not intervals:
+        return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
+    pair = borders_for(intervals, length, n_borders)
+    r_l = (pair[1] - pair[0] + 1) / n_borders
+    return Obstacles(pair=pair, r_L=r_l, height=height, r_c=height / length + clearance, blocked=tuple(intervals))
+
+
+def collisions(path: np.ndarray, parts: list[Box], blocks: list[Box]) -> np.ndarray:
+    """For a TCP path (n, 3): which (time step, block) pairs have some part intersecting the block in 3D.
+
+    Returns a boolean (n, len(blocks)) array.  Exact box-box overlap, used to verify a trajectory.
+    """
+    if not blocks:
+        return np.zeros((len(path), 0), bool)
+    pc = np.array([p.centre for p in parts])                  # (P, 2)
+    ph = np.array([p.half for p in parts])
+    pz = np.array([(p.bottom, p.top) for p in parts])
+    bc = np.array([b.centre for b in blocks])                 # (O, 2)
+    bh = np.array([b.half for b in blocks])
+    bz = np.array([(b.bottom, b.top) for b in blocks])
+    xy = path[:, None, None, :2] + pc[None, :, None, :]       # (n, P, 1, 2)
+    over_xy = (np.abs(xy - bc[None, None]) < ph[None, :, None] + bh[None, None]).all(axis=-1)  # (n, P, O)
+    z = path[:, None, None, 2]
+    over_z = (z + pz[None, :, None, 0] < bz[None, None, :, 1]) & (z + pz[None, :, None, 1] > bz[None, None, :, 0])
+    return (over_xy & over_z).any(axis=1)
