@@ -9,7 +9,7 @@ For ``pickplace ?from ?to ?cube`` and the observed blocks:
 
 Each (r_c, r_L) goes through the policy to θ; the DMP is rolled out, rotated and dilated onto the
 actual start and goal.  The rolled-out path is then checked against every block, box by box in 3D
-(`world.obstacles.collisions`).  The policy's height is precise to a few per cent (Fig. 3.5), and the
+(`world.obstacles.penetration`), and the lowest part against the table.  The policy's height is precise to a few per cent (Fig. 3.5), and the
 thesis' H is measured only at the two observation points, so a rare path can still graze a block;
 then r_c is raised by the missing height and the policy asked again (at most `max_corrections`
 times).  A situation that needs an r_c beyond the policy's range, or whose path cannot be made
@@ -30,9 +30,9 @@ from dmptamp.motion.policy import Policy
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import CubeSize, Layout
-from dmptamp.world.obstacles import Box, Obstacles, collisions, describe
+from dmptamp.world.obstacles import Box, Obstacles, describe, penetration, sweeps
 
-TABLE = Box(centre=(0.0, 0.0), half=(1e3, 1e3), bottom=-1.0, top=-0.002)  # 2 mm of contact tolerance
+TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table top (contact compliance)
 
 
 @dataclass(frozen=True)
@@ -111,30 +111,22 @@ class Grounder:
         length = float(np.linalg.norm(g - y0))
         if length < 1e-6:
             raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
-        obst = describe(y0, g, parts, blocks, self.n_borders, self.cfg.clearance, self.cfg.margin)
+        swept = sweeps(y0, g, parts, blocks)
+        obst = describe(y0, g, swept, self.n_borders, self.cfg.clearance, self.cfg.margin)
+        lowest = min(p.bottom for p in parts)
         if kind == "pick" or obst.r_L is not None:
             r_l = 1.0 if kind == "pick" else obst.r_L
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_l = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c
-        checked = blocks + [TABLE]
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1]:
                 raise OutOfRangeError(
                     f"the {kind} needs r_c = {r_c:.2f} (a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm), "
                     f"beyond the policy's trained r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
             path = self.dmp.rollout_between(self.policy.theta(r_c, r_l), y0, g)
-            hits = collisions(path, parts, checked)
-            if not hits.any():
+            deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
+            if deficit <= 0.0:
                 return Motion(kind, path, float(r_c), float(r_l), obst, corrections, time.perf_counter() - start)
-            r_c += self._deficit(path, parts, checked, hits) / length + self.cfg.correction_step
+            r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")
-
-    @staticmethod
-    def _deficit(path: np.ndarray, parts: list[Box], blocks: list[Box], hits: np.ndarray) -> float:
-        """How much higher the path must be where it collides (the worst part over the worst block)."""
-        need = 0.0
-        for t, o in zip(*np.nonzero(hits)):
-            lowest = min(p.bottom for p in parts)
-            need = max(need, blocks[o].top - (path[t, 2] + lowest))
-        return need

@@ -2,7 +2,7 @@
 
     plan   ← Fast Downward(observed state, goal)
     for each action a of the plan:
-        if a's preconditions do not hold in the observed state: replan
+        observe; if the world is not the state the plan expects (or a's preconditions fail): replan
         paths ← ground(a) (obstacles → policy → DMP, no search)
         execute the paths in the simulator
         observe the symbolic state; compare with a's expected effects
@@ -99,9 +99,17 @@ def run_task(
         record.replans += 1
 
     while queue:
+        observation = sim.observe()
+        if observation.elsewhere:
+            record.reason = f"cubes left the grid: {', '.join(sorted(observation.elsewhere))}"
+            return record
+        if observation.state != state:  # the world changed between actions: believe what is observed
+            state = observation.state
+            replan(state)
+            continue
         action = queue.pop(0)
         if state.get(action.source) != action.cube or state.get(action.target) is not None:
-            replan(state)  # the world is not what the plan assumed
+            replan(state)  # the plan does not fit the world
             continue
         attempts[str(action)] += 1
         blocks = {name: pose.pos[:2] for name, pose in sim.cube_poses().items()}

@@ -10,6 +10,7 @@ from dmptamp.cli.common import default_policy_path, info
 from dmptamp.cli.run import add_experiment_options, execute
 from dmptamp.cli.train import DEFAULT_SEED, run_training, summary_table
 from dmptamp.experiments.figures import training_figures
+from dmptamp.errors import PolicyError
 from dmptamp.io import write_json
 from dmptamp.motion.policy import Policy
 
@@ -22,16 +23,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def cached_policy(path: Path) -> Policy | None:
+    """The policy at `path` if it exists and was trained with the default settings."""
+    if not path.exists():
+        info(f"no policy at {path}: training one (seed {DEFAULT_SEED})")
+        return None
+    try:
+        policy = Policy.load(path, expect=config_mod.Config())
+    except PolicyError as exc:
+        info(f"not using {path} ({exc}); training a new policy")
+        return None
+    info(f"using the trained policy {path}")
+    return policy
+
+
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     policy_path = Path(args.policy) if args.policy else default_policy_path()
-    if policy_path.exists():
-        policy = Policy.load(policy_path, expect=config_mod.Config())
-        info(f"using the trained policy {policy_path}")
-    else:
-        info(f"no policy at {policy_path}: training one (seed {DEFAULT_SEED})")
+    policy = cached_policy(policy_path)
+    if policy is None:
         result = run_training(config_mod.Config(), DEFAULT_SEED)
-        result.policy.save(policy_path)
+        # a policy that is there but does not fit stays untouched; the new one goes beside the results
+        target = out / "policy.npz" if policy_path.exists() else policy_path
+        result.policy.save(target)
+        info(f"policy written to {target}")
         print(summary_table(result))
         write_json(out / "train.json", result.summary())
         training_figures(result, out / "figures")

@@ -114,7 +114,7 @@ def frame(direction: np.ndarray) -> np.ndarray:
         raise InputError("a vertical move has no heading in the XY plane: start and goal must differ in X or Y")
     along = d / length
     side = np.array([-d[Y], d[X], 0.0]) / horizontal
-    up = np.cross(along, side)
+    up = np.array([-along[Z] * side[Y], along[Z] * side[X], along[X] * side[Y] - along[Y] * side[X]])  # along × side
     return np.column_stack([along, side, up])
 
 

@@ -180,10 +180,11 @@ class Policy:
 
     def theta(self, r_c: float | np.ndarray, r_L: float | np.ndarray) -> np.ndarray:
         """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
-        rc, rl = np.atleast_1d(np.asarray(r_c, float)), np.atleast_1d(np.asarray(r_L, float))
-        rc, rl = np.broadcast_arrays(rc, rl)
+        rc, rl = np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)), np.atleast_1d(np.asarray(r_L, float)))
         self.check(rc, rl)
-        y, _ = self.net.forward(self.x_scale.to_unit(np.column_stack([rc, rl])))
+        inputs = np.empty((len(rc), 2))
+        inputs[:, 0], inputs[:, 1] = rc, rl
+        y, _ = self.net.forward(self.x_scale.to_unit(inputs))
         out = np.zeros((len(rc), self.n_basis, 3))
         out[:, :, list(self.dims)] = self.y_scale.from_unit(y).reshape(len(rc), len(self.dims), self.n_basis).transpose(0, 2, 1)
         return out[0] if np.ndim(r_c) == 0 and np.ndim(r_L) == 0 else out

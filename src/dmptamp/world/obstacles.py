@@ -74,29 +74,48 @@ def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: 
     return (b1, n_borders + 1 - b1)
 
 
+@dataclass(frozen=True)
+class Sweep:
+    """Part `part` of the hand is over block `block` while the TCP is at start + s·u, s ∈ (s_a, s_b)."""
+
+    part: Box
+    block: Box
+    s_a: float
+    s_b: float
+
+
+def sweeps(start: np.ndarray, goal: np.ndarray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
+    """Every (part, block) pair whose footprints meet somewhere on the line through start and goal."""
+    d = np.asarray(goal, float) - np.asarray(start, float)
+    u = d / np.hypot(d[0], d[1])
+    out = []
+    for block in blocks:
+        for part in parts:
+            span = sweep_interval(part, block, start, u)
+            if span is not None:
+                out.append(Sweep(part, block, *span))
+    return out
+
+
 def describe(
     start: np.ndarray,
     goal: np.ndarray,
-    parts: list[Box],
-    blocks: list[Box],
+    swept: list[Sweep],
     n_borders: int,
     clearance: float,
     margin: float,
 ) -> Obstacles:
     """The obstacle description of one move of the TCP from `start` to `goal` (same height)."""
-    d = np.asarray(goal, float) - np.asarray(start, float)
-    length = float(np.hypot(d[0], d[1]))
-    u = d / length
+    length = float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
     z0 = float(start[2])
     intervals, height = [], 0.0
-    for block in blocks:
-        for part in parts:
-            span = sweep_interval(part, block, start, u)
-            if span is None or span[1] <= 0.0 or span[0] >= length:
-                continue
-            intervals.append((max(span[0], 0.0), min(span[1], length)))
-            # the part's bottom is at TCP + part.bottom (part.bottom < 0 below the TCP)
-            height = max(height, block.top + margin - part.bottom - z0)
+    for sw in swept:
+        # the part's bottom is at TCP + part.bottom (part.bottom < 0 below the TCP)
+        need = sw.block.top + margin - sw.part.bottom - z0
+        if sw.s_b <= 0.0 or sw.s_a >= length or need <= 0.0:   # beside the move, or passing above it anyway
+            continue
+        intervals.append((max(sw.s_a, 0.0), min(sw.s_b, length)))
+        height = max(height, need)
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
     pair = borders_for(intervals, length, n_borders)
@@ -104,21 +123,26 @@ def describe(
     return Obstacles(pair=pair, r_L=r_l, height=height, r_c=height / length + clearance, blocked=tuple(intervals))
 
 
-def collisions(path: np.ndarray, parts: list[Box], blocks: list[Box]) -> np.ndarray:
-    """For a TCP path (n, 3): which (time step, block) pairs have some part intersecting the block in 3D.
+def penetration(path: np.ndarray, start: np.ndarray, goal: np.ndarray, swept: list[Sweep]) -> float:
+    """How far a TCP path in the vertical plane through start and goal dips into a block.
 
-    Returns a boolean (n, len(blocks)) array.  Exact box-box overlap, used to verify a trajectory.
+    The path's footprint stays on the line (the DMP's lateral coordinate is zero), so a part is over a
+    block exactly while the distance along the line is inside that pair's sweep interval; there the
+    two boxes intersect when their Z ranges overlap.  Returns the largest penetration depth in Z,
+    0 when the path is free.
     """
-    if not blocks:
-        return np.zeros((len(path), 0), bool)
-    pc = np.array([p.centre for p in parts])                  # (P, 2)
-    ph = np.array([p.half for p in parts])
-    pz = np.array([(p.bottom, p.top) for p in parts])
-    bc = np.array([b.centre for b in blocks])                 # (O, 2)
-    bh = np.array([b.half for b in blocks])
-    bz = np.array([(b.bottom, b.top) for b in blocks])
-    xy = path[:, None, None, :2] + pc[None, :, None, :]       # (n, P, 1, 2)
-    over_xy = (np.abs(xy - bc[None, None]) < ph[None, :, None] + bh[None, None]).all(axis=-1)  # (n, P, O)
-    z = path[:, None, None, 2]
-    over_z = (z + pz[None, :, None, 0] < bz[None, None, :, 1]) & (z + pz[None, :, None, 1] > bz[None, None, :, 0])
-    return (over_xy & over_z).any(axis=1)
+    d = np.asarray(goal, float) - np.asarray(start, float)
+    u = d[:2] / np.hypot(d[0], d[1])
+    along = (path[:, :2] - start[:2]) @ u
+    z = path[:, 2]
+    depth = 0.0
+    for sw in swept:
+        over = (along > sw.s_a) & (along < sw.s_b)
+        if not over.any():
+            continue
+        zo = z[over]
+        bottom, top = zo + sw.part.bottom, zo + sw.part.top
+        hit = (bottom < sw.block.top) & (top > sw.block.bottom)
+        if hit.any():
+            depth = max(depth, float((sw.block.top - bottom[hit]).max()))
+    return depth
