@@ -110,8 +110,21 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", time_limit: flo
     return PlanResult(actions, planner, Seconds(translated - started, search, time.perf_counter() - started))
 
 
-def _no_plan(problem: Problem, why: str) -> NoPlanError:
-    return NoPlanError(f"no plan exists for {problem.path}: {why}")
+def solve_sas(sas: str, name: str, planner: str = "fd", time_limit: float | None = None,
+              started: float | None = None) -> PlanResult:
+    """Search a task already in SAS form (see `sas.py`) with Fast Downward; the caller validates the plan."""
+    started = time.perf_counter() if started is None else started
+    if planner not in SEARCH_OPTIONS:
+        raise InputError(f"planner '{planner}' does not read SAS tasks; choose one of {', '.join(SEARCH_OPTIONS)}")
+    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
+        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+    translated = time.perf_counter()
+    actions, search = _search(sas, SEARCH_OPTIONS[planner], _Deadline(started, time_limit), name)
+    return PlanResult(actions, planner, Seconds(translated - started, search, time.perf_counter() - started))
+
+
+def _no_plan(name: str, why: str) -> NoPlanError:
+    return NoPlanError(f"no plan exists for {name}: {why}")
 
 
 # ---------------------------------------------------------------- Fast Downward
@@ -120,7 +133,7 @@ def _fast_downward(domain: Domain, problem: Problem, search_options: list[str],
                    deadline: _Deadline) -> tuple[list[Action], float, float]:
     sas = _translate(domain, problem)
     translated = time.perf_counter()
-    actions, search = _search(sas, search_options, deadline, problem)
+    actions, search = _search(sas, search_options, deadline, str(problem.path))
     return actions, translated, search
 
 
@@ -150,7 +163,7 @@ def _translate(domain: Domain, problem: Problem) -> str:
     unsolvable = [line for line in log.getvalue().splitlines() if "Generating unsolvable task" in line]
     if unsolvable:
         reason = unsolvable[0].split("!")[0]
-        raise _no_plan(problem, f"the goal cannot be reached from the initial state "
+        raise _no_plan(str(problem.path), f"the goal cannot be reached from the initial state "
                                 f"(Fast Downward's translator: {reason.lower()})")
     out = io.StringIO()
     sas_task.output(out)
@@ -170,7 +183,7 @@ def search_binary() -> Path:
 
 
 def _search(sas: str, search_options: list[str], deadline: _Deadline,
-            problem: Problem) -> tuple[list[Action], float]:
+            name: str) -> tuple[list[Action], float]:
     """Run the search binary on the SAS task; return the plan and the search time it reports."""
     with tempfile.TemporaryDirectory(prefix="dmptamp-fd-") as tmp:
         plan_file = Path(tmp) / "plan"
@@ -181,12 +194,12 @@ def _search(sas: str, search_options: list[str], deadline: _Deadline,
         except subprocess.TimeoutExpired:
             raise deadline.expired() from None
         if run.returncode in SEARCH_UNSOLVABLE:
-            raise _no_plan(problem, "Fast Downward's search proved that the goal cannot be reached")
+            raise _no_plan(name, "Fast Downward's search proved that the goal cannot be reached")
         if run.returncode == SEARCH_OUT_OF_MEMORY:
-            raise NoPlanError(f"Fast Downward ran out of memory on {problem.path}; try --planner fd-lama")
+            raise NoPlanError(f"Fast Downward ran out of memory on {name}; try --planner fd-lama")
         if run.returncode != 0:
             last = (run.stderr.strip() or run.stdout.strip() or "no output").splitlines()[-1]
-            raise NoPlanError(f"Fast Downward's search failed on {problem.path} (exit code {run.returncode}): {last}")
+            raise NoPlanError(f"Fast Downward's search failed on {name} (exit code {run.returncode}): {last}")
         steps = [line for line in plan_file.read_text().splitlines() if line.startswith("(")]
     reported = re.search(r"Search time: ([0-9.eE+-]+)s", run.stdout)
     if reported is None:
@@ -230,6 +243,6 @@ def _pyperplan(domain: Domain, problem: Problem, deadline: _Deadline) -> tuple[l
         plan = astar_search(task, heuristic)
         search = time.perf_counter() - translated
     if plan is None:
-        raise _no_plan(problem, "pyperplan's A* search exhausted the reachable states")
+        raise _no_plan(str(problem.path), "pyperplan's A* search exhausted the reachable states")
     return [Action.parse(op.name) for op in plan], translated, search
 

@@ -16,7 +16,8 @@ from importlib import resources
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
-from dmptamp.task.planner import PlanResult, solve
+from dmptamp.task.planner import PlanResult, solve, solve_sas
+from dmptamp.task.sas import grid_sas
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells
 
@@ -88,9 +89,20 @@ def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
 
 def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd",
               time_limit: float | None = None) -> PlanResult:
-    """A validated plan of pickplace actions from `initial` to `goal` (times include writing the problem)."""
+    """A validated plan of pickplace actions from `initial` to `goal` (times include writing the task).
+
+    Fast Downward gets the task in SAS form directly (`sas.grid_sas`, no translator run); pyperplan
+    gets the PDDL problem.
+    """
     started = time.perf_counter()
-    return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit, started=started)
+    if planner == "pyperplan":
+        return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit, started=started)
+    check_state(grid, initial)
+    conditions = goal_conditions(grid, initial, goal)
+    sas = grid_sas(grid, initial, conditions)
+    result = solve_sas(sas, f"the {grid.rows}×{grid.cols} grid task", planner, time_limit, started)
+    check_plan(grid, initial, goal, result.actions)
+    return result
 
 
 def apply(state: State, action: Action) -> State:
