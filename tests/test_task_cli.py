@@ -9,10 +9,12 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from dmptamp.task import domain_text, grid_problem
-from dmptamp.world.grid import GridSpec
+from dmptamp.task import check_plan, domain_text, grid_problem
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import GridSpec, random_task
 from test_task_planner import sliding_tiles
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL, APPENDIX_PLAN
 
@@ -60,7 +62,13 @@ def test_random_task_writes_pddl_that_plans_the_same(tmp_path):
     first = json.loads(out)
     assert code == 0 and first["length"] > 0
     code, out, _ = run(str(tmp_path / "task" / "domain.pddl"), str(tmp_path / "task" / "problem.pddl"), "--json")
-    assert code == 0 and json.loads(out)["plan"] == first["plan"]
+    # both optimal; the SAS encoding of --random and the translator's may break ties differently
+    second = json.loads(out)
+    assert code == 0 and second["length"] == first["length"]
+    grid = GridSpec(3, 4)
+    initial, goal = random_task(grid, 7, np.random.default_rng(5))
+    for plan in (first["plan"], second["plan"]):
+        check_plan(grid, initial, goal, [Action.parse(a) for a in plan])
 
 
 def test_random_task_is_seeded():

@@ -9,7 +9,6 @@ from dmptamp import config as config_mod
 from dmptamp.cli.common import default_policy_path, info
 from dmptamp.cli.run import add_experiment_options, execute
 from dmptamp.cli.train import DEFAULT_SEED, run_training, summary_table
-from dmptamp.experiments.figures import training_figures
 from dmptamp.errors import PolicyError
 from dmptamp.io import write_json
 from dmptamp.motion.policy import Policy
@@ -49,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         info(f"policy written to {target}")
         print(summary_table(result))
         write_json(out / "train.json", result.summary())
+        from dmptamp.experiments.figures import training_figures
+
         training_figures(result, out / "figures")
         policy = result.policy
     args.json = args.json or str(out / "run.json")

@@ -11,8 +11,8 @@ import numpy as np
 
 from dmptamp.errors import InputError
 from dmptamp.io import write_text
-from dmptamp.task import (PLANNERS, PlanResult, check_problem, domain, domain_text, parse_problem, problem_text,
-                          read_domain, read_problem, solve)
+from dmptamp.task import (PLANNERS, PlanResult, check_problem, domain_text, plan_task, problem_text, read_domain,
+                          read_problem, solve)
 from dmptamp.world.grid import GridSpec, random_task
 
 RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             folder = Path(args.write_pddl)
             write_text(folder / "domain.pddl", domain_text())
             write_text(folder / "problem.pddl", text)
-        task_domain, task = domain(), parse_problem(text, domain(), name)
+        result = plan_task(grid, initial, goal, args.planner, args.time_limit)
     else:
         if random_options:
             raise InputError(f"{', '.join(random_options)}: only valid with --random")
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         task_domain = read_domain(args.domain)
         task = read_problem(args.problem, task_domain)
         check_problem(task_domain, task)
-    result = solve(task_domain, task, args.planner, args.time_limit, started=started)
+        result = solve(task_domain, task, args.planner, args.time_limit, started=started)
     print(json.dumps(as_json(result), indent=2) if args.json else as_text(result))
     return 0
 

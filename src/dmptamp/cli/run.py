@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from dmptamp.cli.common import default_policy_path, info, positive_int, seed
 from dmptamp.errors import InputError
-from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
 from dmptamp.io import check_writable, write_json
 from dmptamp.motion.policy import Policy
+
+if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
+    from dmptamp.experiments.rearrangement import ExperimentSpec, Run
 
 THESIS = {False: {"actions": 159, "shapes": 25}, True: {"actions": 159, "shapes": 76}}
 
@@ -35,6 +39,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
+    from dmptamp.experiments.rearrangement import ExperimentSpec
+
     cells = args.rows * args.cols
     cubes = args.cubes if args.cubes is not None else cells - 1
     if cubes >= cells:
@@ -73,6 +79,8 @@ def summary(spec: ExperimentSpec, data: dict) -> str:
 
 
 def execute(args: argparse.Namespace, policy: Policy) -> dict:
+    from dmptamp.experiments.rearrangement import run_experiment, to_json
+
     spec = spec_from(args)
     for path in (args.json, args.video):
         if path:
