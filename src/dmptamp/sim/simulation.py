@@ -72,7 +72,7 @@ class ActionReport:
     """One executed pick-and-place: the verdict, its measurements, and the time it took."""
 
     cube: str
-    source: str
+    source: str | None  # None: the cube lay on no cell
     target: str
     outcome: ActionOutcome
     sim_time: float     # s of simulated time
@@ -183,17 +183,18 @@ class Simulation:
         self._hand.open(self.data)
         self.hold(self.settings.open_time, phase)
 
-    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str,
+    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and judge it.
 
+        `source` is None when the cube lies on no cell (putting a displaced cube back).
         `pick_path` must start where the hand stands and `place_path` where `pick_path` ends.
         `pad_friction` overrides the pads' friction for this grasp only (fault injection).
         """
         s = self.settings
         if cube not in self._cube_body:
             raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
-        for cell in (source, target):
+        for cell in (target,) if source is None else (source, target):
             self.layout.grid.index(cell)  # raises InputError for an unknown cell
         pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
         for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
@@ -202,7 +203,7 @@ class Simulation:
                                  f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
                                  f"position {np.round(expected, 3).tolist()}")
         wall0, sim0 = time.perf_counter(), self.data.time
-        self.caption = f"pickplace {source} {target} {cube}"
+        self.caption = f"pickplace {source or 'off-cell'} {target} {cube}"
         before = self.cube_poses()
         self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
         if pad_friction is not None:
