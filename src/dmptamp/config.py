@@ -65,6 +65,8 @@ class ShapingConfig:
     rc_margin: float = 0.05     # optimizations run on to r_c*·(1 + margin), so that the training data
                                 # covers the top of the range too (the fit is weakest at its edges)
     repeats: int = 10           # n_P optimizations per steepness (§3.2)
+    continuous: int = 0         # > 0: that many optimizations with r_L spread evenly over [2/B, 1]
+                                # (real-valued borders) instead of the ten pairs × repeats
 
 
 @dataclass(frozen=True)
@@ -72,7 +74,7 @@ class PolicyConfig:
     """The action policy network (§2.2.3, §3.3) and its Levenberg-Marquardt training."""
 
     hidden: int = 50                    # hidden tanh neurons (§3.3)
-    samples_per_optimization: int = 100 # cap on the min-J rule of §3.3
+    samples: int = 10000                # training set size; per optimization: min(min J, samples / count) (§3.3)
     max_epochs: int = 40                # the thesis trains for 40 epochs (§3.3)
     mu_init: float = 1e-3               # trainlm defaults
     mu_dec: float = 0.1
@@ -112,7 +114,7 @@ _POSITIVE = {
     "n_steps", "duration", "n_basis", "alpha", "basis_width", "demo_length",
     "n_samples", "gamma", "noise", "max_iterations",
     "n_borders", "c_prec", "rc_star", "repeats",
-    "hidden", "samples_per_optimization", "max_epochs", "mu_init", "mu_dec", "mu_inc", "mu_max",
+    "hidden", "samples", "max_epochs", "mu_init", "mu_dec", "mu_inc", "mu_max",
     "clearance",
 }
 

@@ -12,6 +12,7 @@ from dmptamp import config as config_mod
 from dmptamp.cli.common import default_policy_path, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
 from dmptamp.io import check_writable, write_json
+from dmptamp.motion.shaping import library_jobs
 
 DEFAULT_SEED = 0
 
@@ -24,6 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__)
     p.add_argument("--out", metavar="PATH", help=f"policy file to write (default: {default_policy_path()})")
     p.add_argument("--repeats", type=positive_int, metavar="N", help="optimizations per steepness n_P (default 10)")
+    p.add_argument("--continuous", type=positive_int, metavar="N",
+                   help="N optimizations over a continuum of r_L instead of the ten shapes (try 300): "
+                        "the policy then takes any r_L in [0.1, 1]")
     p.add_argument("--seed", type=seed, default=DEFAULT_SEED, metavar="S", help=f"random seed (default {DEFAULT_SEED})")
     p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 2.3, 3.4, 3.5, 3.6 equivalents as PNG")
@@ -33,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_training(cfg: config_mod.Config, seed_value: int) -> TrainingResult:
     """Train with progress bars on stderr."""
-    n_opt = len(range(1, cfg.shaping.n_borders // 2 + 1)) * cfg.shaping.repeats
+    n_opt = len(library_jobs(cfg.shaping))
     with tqdm(total=n_opt, desc="PI^BB optimizations", unit="opt", file=sys.stderr, leave=False, disable=None) as bar:
         def on_pi2(j: int, active: int) -> None:
             bar.n = n_opt - active
@@ -66,6 +70,12 @@ def summary_table(result: TrainingResult) -> str:
         f"{'precision (Fig. 3.5)':<22}{'this run':>10}{'thesis':>10}",
     ]
     lines += [f"  {k:<20}{100 * ours[k]:>9.2f}%{v:>9.2f}%" for k, v in THESIS.items()]
+    if "held_out" in s:
+        h = s["held_out"]
+        held = {"d_g mean": h["d_g"]["mean"], "d_g max": h["d_g"]["max"], "d_H mean": h["d_H"]["mean"],
+                "d_H max": h["d_H"]["max"], "d_H min": h["d_H"]["min"]}
+        lines.append(f"{'  held-out r_L (0.15 … 0.95)':<22}")
+        lines += [f"  {k:<20}{100 * held[k]:>9.2f}%{v:>9.2f}%" for k, v in THESIS.items()]
     lines += [
         "",
         f"{'time (s)':<22}{'this run':>10}{'thesis':>10}",
@@ -82,10 +92,14 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_mod.load(args.config)
     if args.repeats:
         cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=args.repeats))
+    if args.continuous:
+        cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, continuous=args.continuous))
     out = check_writable(args.out or default_policy_path())
     if args.json:
         check_writable(args.json)
-    info(f"dmptamp train: seed {args.seed}, {cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")
+    shapes = (f"{cfg.shaping.continuous} steepness values in [0.1, 1]" if cfg.shaping.continuous
+              else f"{cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")
+    info(f"dmptamp train: seed {args.seed}, {shapes}")
     result = run_training(cfg, args.seed)
     path = result.policy.save(out)
     print(summary_table(result))

@@ -17,7 +17,8 @@ from dmptamp.experiments.training import Precision, TrainingResult  # noqa: E402
 from dmptamp.io import atomic_write  # noqa: E402
 from dmptamp.motion.dmp import DMP, X, Z  # noqa: E402
 from dmptamp.motion.policy import Policy  # noqa: E402
-from dmptamp.motion.shaping import ObservationPoints, Shaping, pair_for_steepness, precision_cost  # noqa: E402
+from dmptamp.motion.shaping import (ObservationPoints, Shaping, library_pairs, pair_for_steepness,  # noqa: E402
+                                    precision_cost, steepness)
 
 
 def save(fig: plt.Figure, path: str | Path) -> Path:
@@ -61,10 +62,21 @@ def optimization_evolution(result: TrainingResult, path: str | Path, pair: tuple
 
 
 def optimization_effort(result: TrainingResult, path: str | Path) -> Path:
-    """Fig. 3.4: seconds (blue) and iterations J (red) of every optimization, per L̃."""
-    pairs = sorted({tuple(r.pair) for r in result.library.runs})
+    """Fig. 3.4: seconds (blue) and iterations J (red) of every optimization, per L̃ (or over r_L)."""
     fig, ax = plt.subplots(figsize=(9, 4))
     bx = ax.twinx()
+    n_conv = sum(r.converged for r in result.library.runs)
+    title = f"PI^BB: {n_conv}/{len(result.library.runs)} converged, {result.pi2_seconds:.1f} s for all"
+    if result.policy.continuous:
+        runs = result.library.runs
+        ax.scatter([r.r_L for r in runs], [r.seconds for r in runs], color="tab:blue", s=8)
+        bx.scatter([r.r_L for r in runs], [r.iterations for r in runs], color="tab:red", s=8, marker="x")
+        ax.set_xlabel("r_L")
+        ax.set_ylabel("seconds until r_c* (batched)", color="tab:blue")
+        bx.set_ylabel("iterations J", color="tab:red")
+        ax.set_title(title)
+        return save(fig, path)
+    pairs = sorted({tuple(r.pair) for r in result.library.runs})
     for i, pair in enumerate(pairs):
         runs = [r for r in result.library.runs if tuple(r.pair) == pair]
         jitter = np.linspace(-0.15, 0.15, len(runs))
@@ -74,18 +86,19 @@ def optimization_effort(result: TrainingResult, path: str | Path) -> Path:
     ax.set_xlabel("L̃")
     ax.set_ylabel("seconds until r_c* (batched)", color="tab:blue")
     bx.set_ylabel("iterations J", color="tab:red")
-    n_conv = sum(r.converged for r in result.library.runs)
-    ax.set_title(f"PI^BB: {n_conv}/{len(result.library.runs)} converged, {result.pi2_seconds:.1f} s for all")
+    ax.set_title(title)
     return save(fig, path)
 
 
 def policy_precision(precision: list[Precision], path: str | Path) -> Path:
     """Fig. 3.5: d_H and d_g of the reproduced trajectories, per r_L, over r_c."""
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    colors = plt.cm.tab10(np.linspace(0, 1, len(precision)))
+    colors = plt.cm.turbo(np.linspace(0, 1, len(precision)))
     for p, c in zip(precision, colors):
-        ax.plot(p.r_c, 100 * p.d_H, color=c, lw=0.9, label=f"r_L = {p.r_L:g}")
-        bx.plot(p.r_c, 100 * p.d_g, color=c, lw=0.9)
+        style = "--" if p.held_out else "-"
+        label = f"r_L = {p.r_L:g}" + (" (held out)" if p.held_out else "")
+        ax.plot(p.r_c, 100 * p.d_H, color=c, lw=0.9, ls=style, label=label)
+        bx.plot(p.r_c, 100 * p.d_g, color=c, lw=0.9, ls=style)
     for lim in (6.8, -3.4):
         ax.axhline(lim, color="gray", ls=":", lw=1)
     bx.axhline(1.6, color="gray", ls=":", lw=1)
@@ -96,8 +109,8 @@ def policy_precision(precision: list[Precision], path: str | Path) -> Path:
 
 
 def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, n: int = 50) -> Path:
-    """Fig. 3.6: the trajectories of n uniformly spaced r_c ∈ [0, r_c*] for each trained r_L."""
-    values = sorted(policy.r_L_values, reverse=True)
+    """Fig. 3.6: the trajectories of n uniformly spaced r_c ∈ [0, r_c*] for each of the thesis' ten r_L."""
+    values = sorted((steepness(p, n_borders) for p in library_pairs(n_borders)), reverse=True)
     cols = 5
     rows = int(np.ceil(len(values) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False)

@@ -4,7 +4,7 @@ Steps (§3.2–3.3):
   1. one demonstration (a straight minimum-jerk move of l_D along X) encoded as a DMP;
   2. PI^BB shapes it for the ten symmetric border pairs L̃ × n_P repeats (`motion.shaping`);
   3. the same number of iterations is drawn uniformly from every optimization — the smallest J
-     (§3.3), capped by `policy.samples_per_optimization` — as (r_c, r_L) → θ samples;
+     (§3.3), capped so that the set has `policy.samples` samples — as (r_c, r_L) → θ samples;
   4. the MLP is trained on them by Levenberg–Marquardt (`motion.policy`);
   5. precision (§3.3, Fig. 3.5): for each r_L, uniformly spaced r_c ∈ [0, r_c*] → θ → trajectory,
      d_g = S_prec / l_D (eq. 3.4) and d_H = r_c − H / l_D (eq. 3.5).
@@ -22,8 +22,8 @@ from dmptamp.config import Config
 from dmptamp.errors import ExecutionError
 from dmptamp.motion.dmp import DMP, X, Z
 from dmptamp.motion.policy import Policy, fit_policy
-from dmptamp.motion.shaping import (ObservationPoints, ShapeLibrary, build_library, pair_for_steepness,
-                                    precision_cost, trajectory_height)
+from dmptamp.motion.shaping import (ObservationPoints, ShapeLibrary, build_library, library_pairs,
+                                    pair_for_steepness, precision_cost, steepness, trajectory_height)
 
 
 @dataclass
@@ -35,6 +35,7 @@ class Precision:
     r_c: np.ndarray
     d_g: np.ndarray
     d_H: np.ndarray
+    held_out: bool = False   # an r_L between the thesis' ten, not among a continuous policy's trained values
 
 
 @dataclass
@@ -51,10 +52,16 @@ class TrainingResult:
     total_seconds: float
 
     def summary(self) -> dict:
-        """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %)."""
-        d_g = np.concatenate([p.d_g for p in self.precision])
-        d_h = np.concatenate([p.d_H for p in self.precision])
-        return {
+        """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %).
+
+        d_g and d_H cover the r_L values the policy was trained on; `held_out` (continuous policies)
+        the r_L midway between the thesis' ten.
+        """
+        trained = [p for p in self.precision if not p.held_out]
+        held = [p for p in self.precision if p.held_out]
+        d_g = np.concatenate([p.d_g for p in trained])
+        d_h = np.concatenate([p.d_H for p in trained])
+        out = {
             "seed": self.seed,
             "optimizations": [
                 {"pair": list(r.pair), "repeat": r.repeat, "r_L": r.r_L, "iterations": r.iterations,
@@ -70,18 +77,25 @@ class TrainingResult:
             "total_seconds": self.total_seconds,
             "d_g": {"mean": float(d_g.mean()), "max": float(d_g.max())},
             "d_H": {"mean": float(d_h.mean()), "max": float(d_h.max()), "min": float(d_h.min())},
+            "continuous": self.policy.continuous,
             "per_r_L": [
-                {"r_L": p.r_L, "d_g_mean": float(p.d_g.mean()), "d_g_max": float(p.d_g.max()),
+                {"r_L": p.r_L, "held_out": p.held_out, "d_g_mean": float(p.d_g.mean()), "d_g_max": float(p.d_g.max()),
                  "d_H_mean": float(p.d_H.mean()), "d_H_max": float(p.d_H.max()), "d_H_min": float(p.d_H.min())}
                 for p in self.precision
             ],
         }
+        if held:
+            hg = np.concatenate([p.d_g for p in held])
+            hh = np.concatenate([p.d_H for p in held])
+            out["held_out"] = {"d_g": {"mean": float(hg.mean()), "max": float(hg.max())},
+                               "d_H": {"mean": float(hh.mean()), "max": float(hh.max()), "min": float(hh.min())}}
+        return out
 
 
 def sample_dataset(library: ShapeLibrary, cfg: Config, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r_c, r_L, θ) with the same number of uniformly drawn iterations from every optimization (§3.3)."""
     runs = [r for r in library.runs if r.converged]
-    per_run = min(min(len(r.r_c) for r in runs), cfg.policy.samples_per_optimization)
+    per_run = max(1, min(min(len(r.r_c) for r in runs), cfg.policy.samples // len(runs)))
     picks = [rng.choice(len(r.r_c), size=per_run, replace=False) for r in runs]
     r_c = np.concatenate([r.r_c[i] for r, i in zip(runs, picks)])
     r_l = np.concatenate([np.full(per_run, r.r_L) for r in runs])
@@ -89,17 +103,27 @@ def sample_dataset(library: ShapeLibrary, cfg: Config, rng: np.random.Generator)
     return r_c, r_l, theta
 
 
+def evaluation_steepness(policy: Policy, n_borders: int) -> list[tuple[float, bool]]:
+    """(r_L, held out) to evaluate: the ten of the thesis; for a continuous policy also the nine midway."""
+    if not policy.continuous:
+        return [(r, False) for r in policy.r_L_values]
+    grid = sorted(steepness(p, n_borders) for p in library_pairs(n_borders))   # 0.1, 0.2, … 1.0 for B = 20
+    mids = [round((a + b) / 2, 9) for a, b in zip(grid, grid[1:])]
+    trained = np.array(policy.r_L_values)
+    return [(r, False) for r in grid] + [(r, bool(np.abs(trained - r).min() > 1e-6)) for r in mids]
+
+
 def evaluate_precision(policy: Policy, dmp: DMP, cfg: Config, n: int = 5000) -> list[Precision]:
-    """Fig. 3.5: n uniformly spaced r_c ∈ [0, r_c*] for every trained r_L, reproduced by the policy."""
+    """Fig. 3.5: n uniformly spaced r_c ∈ [0, r_c*] for each r_L of `evaluation_steepness`."""
     b, length = cfg.shaping.n_borders, dmp.cfg.demo_length
     out = []
-    for r_l in policy.r_L_values:
+    for r_l, held_out in evaluation_steepness(policy, b):
         pair = pair_for_steepness(r_l, b)
         r_c = np.linspace(policy.rc_range[0], policy.rc_range[1], n)
         traj = dmp.rollout(policy.theta(r_c, np.full(n, r_l)))
         height = trajectory_height(traj, ObservationPoints.for_pair(pair, b, length))
-        out.append(Precision(r_L=r_l, pair=pair, r_c=r_c,
-                             d_g=precision_cost(traj, dmp.demo_goal) / length, d_H=r_c - height / length))
+        out.append(Precision(r_L=r_l, pair=pair, r_c=r_c, d_g=precision_cost(traj, dmp.demo_goal) / length,
+                             d_H=r_c - height / length, held_out=held_out))
     return out
 
 
@@ -121,7 +145,8 @@ def train(
 
     t_policy = time.perf_counter()
     r_c, r_l, theta = sample_dataset(library, cfg, rng)
-    policy, mse = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch)
+    policy, mse = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch,
+                             continuous=cfg.shaping.continuous > 0)
     policy_seconds = time.perf_counter() - t_policy
 
     precision = evaluate_precision(policy, dmp, cfg, precision_samples)

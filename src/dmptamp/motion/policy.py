@@ -159,7 +159,8 @@ class Policy:
     dims: tuple[int, ...]            # the Cartesian dimensions whose θ the network outputs
     n_basis: int
     rc_range: tuple[float, float]
-    r_L_values: tuple[float, ...]
+    r_L_values: tuple[float, ...]    # the steepness values trained
+    continuous: bool = False         # trained over a continuum of r_L: any value in their range is valid
     settings: dict[str, Any] = field(default_factory=dict)   # Config.to_dict() of the training run
     info: dict[str, Any] = field(default_factory=dict)       # seed, timings: informational
 
@@ -172,11 +173,22 @@ class Policy:
             bad = r_c[(r_c < lo - tol) | (r_c > hi + tol)][0]
             raise OutOfRangeError(
                 f"r_c = {bad:g} is outside the trained range [{lo:g}, {hi:g}]; train with a larger rc_star to go higher")
+        if self.continuous:
+            lo, hi = self.r_L_range
+            off = (r_L < lo - tol) | (r_L > hi + tol)
+            if off.any():
+                raise OutOfRangeError(f"r_L = {r_L[off][0]:g} is outside the trained range [{lo:g}, {hi:g}]")
+            return
         known = np.array(self.r_L_values)
         off = np.abs(r_L[:, None] - known[None, :]).min(axis=1) > 1e-6
         if off.any():
             raise OutOfRangeError(
-                f"r_L = {r_L[off][0]:g} was not trained; this policy knows r_L ∈ {{{', '.join(f'{v:g}' for v in known)}}}")
+                f"r_L = {r_L[off][0]:g} was not trained; this policy knows r_L ∈ {{{', '.join(f'{v:g}' for v in known)}}}"
+                " (train with --continuous N for any value in between)")
+
+    @property
+    def r_L_range(self) -> tuple[float, float]:
+        return (min(self.r_L_values), max(self.r_L_values))
 
     def theta(self, r_c: float | np.ndarray, r_L: float | np.ndarray) -> np.ndarray:
         """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
@@ -193,7 +205,7 @@ class Policy:
 
     def save(self, path: str | Path) -> Path:
         meta = {"format": FORMAT, "dims": list(self.dims), "n_basis": self.n_basis,
-                "rc_range": list(self.rc_range), "r_L_values": list(self.r_L_values),
+                "rc_range": list(self.rc_range), "r_L_values": list(self.r_L_values), "continuous": self.continuous,
                 "settings": self.settings, "info": self.info}
         arrays = dict(w1=self.net.w1, b1=self.net.b1, w2=self.net.w2, b2=self.net.b2,
                       x_lo=self.x_scale.lo, x_hi=self.x_scale.hi, y_lo=self.y_scale.lo, y_hi=self.y_scale.hi,
@@ -229,6 +241,7 @@ class Policy:
                          y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis,
                          rc_range=tuple(float(v) for v in meta["rc_range"]),
                          r_L_values=tuple(float(v) for v in meta["r_L_values"]),
+                         continuous=bool(meta.get("continuous", False)),
                          settings=dict(meta["settings"]), info=dict(meta.get("info", {})))
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); retrain with 'dmptamp train'") from None
@@ -252,7 +265,7 @@ class Policy:
 def fit_policy(
     r_c: np.ndarray, r_L: np.ndarray, theta: np.ndarray, dims: tuple[int, ...], cfg: Config,
     rng: np.random.Generator, rc_range: tuple[float, float],
-    on_epoch: Callable[[int, float], None] | None = None,
+    on_epoch: Callable[[int, float], None] | None = None, continuous: bool = False,
 ) -> tuple[Policy, list[float]]:
     """Train on samples (r_c, r_L) → θ (S, N, 3), learning the dimensions `dims` of θ."""
     inputs = np.column_stack([r_c, r_L])
@@ -262,5 +275,5 @@ def fit_policy(
     net, history = train_lm(x_scale.to_unit(inputs), y_scale.to_unit(targets), net, cfg.policy, on_epoch)
     policy = Policy(net=net, x_scale=x_scale, y_scale=y_scale, dims=dims, n_basis=theta.shape[1],
                     rc_range=rc_range, r_L_values=tuple(sorted(set(np.round(r_L, 9).tolist()))),
-                    settings=cfg.to_dict())
+                    continuous=continuous, settings=cfg.to_dict())
     return policy, history

@@ -202,6 +202,15 @@ def optimize_shapes(
     return pi2.optimize(theta0, shaping.cost, shaping.score, sigma, cfg.pi2, rng, explore, on_iteration)
 
 
+def library_jobs(shaping: ShapingConfig) -> list[tuple[tuple[float, float], int]]:
+    """(L̃, repeat) of every optimization: the ten pairs × n_P (§3.2), or `continuous` pairs with r_L
+    spread evenly over [2/B, 1] on real-valued borders, one optimization each."""
+    b = shaping.n_borders
+    if shaping.continuous:
+        return [(pair_for_steepness(float(r), b), 0) for r in np.linspace(2 / b, 1.0, shaping.continuous)]
+    return [(pair, r) for pair in library_pairs(b) for r in range(shaping.repeats)]
+
+
 def build_library(
     dmp: DMP,
     cfg: Config,
@@ -209,10 +218,9 @@ def build_library(
     pairs: list[tuple[float, float]] | None = None,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> ShapeLibrary:
-    """The n_P × n_L̃ optimizations of §3.2, batched; the 2D shapes bend X and Z only (§2.3.1)."""
+    """The optimizations of §3.2 (`library_jobs`), batched; the 2D shapes bend X and Z only (§2.3.1)."""
     b = cfg.shaping.n_borders
-    pairs = pairs if pairs is not None else library_pairs(b)
-    jobs = [(pair, r) for pair in pairs for r in range(cfg.shaping.repeats)]
+    jobs = library_jobs(cfg.shaping) if pairs is None else [(p, r) for p in pairs for r in range(cfg.shaping.repeats)]
     length = dmp.cfg.demo_length
     x = np.array([ObservationPoints.for_pair(pair, b, length).x for pair, _ in jobs])
     explore = np.array([True, False, True])

@@ -43,7 +43,7 @@ class Box:
 class Obstacles:
     """What a move must clear: the borders L̃, r_L, the height H above the start plane, and r_c."""
 
-    pair: tuple[int, int] | None       # None: nothing in the way
+    pair: tuple[float, float] | None   # None: nothing in the way
     r_L: float | None
     height: float                      # H (m) above the start plane, 0 when nothing is in the way
     r_c: float                         # H / l + clearance ratio
@@ -65,9 +65,19 @@ def sweep_interval(part: Box, block: Box, start: np.ndarray, u: np.ndarray) -> t
     return (lo, hi) if lo < hi else None
 
 
-def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: int) -> tuple[int, int]:
-    """L̃ from the blocked intervals (§3.1): the activated border closest to y_0 or g, and its mirror."""
+def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: int,
+                continuous: bool = False) -> tuple[float, float]:
+    """L̃ from the blocked intervals (§3.1): the activated border closest to y_0 or g, and its mirror.
+
+    With `continuous`, b_1 is real-valued: the blocked span's own edge closest to an end, in units of
+    the border spacing (clamped to [1, B/2], i.e. r_L ∈ [2/B, 1]), so the shape is no steeper than the
+    obstacle needs; otherwise the border at or outside that edge (the thesis' ten shapes).
+    """
     step = length / (n_borders + 1)
+    if continuous:
+        edge = min(min(a for a, _ in intervals), length - max(b for _, b in intervals))
+        b1 = min(max(edge / step, 1.0), n_borders / 2)
+        return (b1, n_borders + 1 - b1)
     b_lo = min(max(1, math.floor(a / step)) for a, _ in intervals)
     b_hi = max(min(n_borders, math.floor(b / step) + 1) for _, b in intervals)
     b1 = max(1, min(b_lo, n_borders + 1 - b_hi))
@@ -104,6 +114,7 @@ def describe(
     n_borders: int,
     clearance: float,
     margin: float,
+    continuous: bool = False,
 ) -> Obstacles:
     """The obstacle description of one move of the TCP from `start` to `goal` (same height)."""
     length = float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
@@ -118,7 +129,7 @@ def describe(
         height = max(height, need)
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
-    pair = borders_for(intervals, length, n_borders)
+    pair = borders_for(intervals, length, n_borders, continuous)
     r_l = (pair[1] - pair[0] + 1) / n_borders
     return Obstacles(pair=pair, r_L=r_l, height=height, r_c=height / length + clearance, blocked=tuple(intervals))
 
