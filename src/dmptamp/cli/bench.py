@@ -1,0 +1,123 @@
+"""`dmptamp bench`: measurements; `dmptamp bench planning` sets our planner against the IDTMP-style baseline.
+
+Each benchmark is a sub-command registered in `BENCHMARKS` (name → function adding its parser).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+from dmptamp import config as config_mod
+from dmptamp.cli.common import default_policy_path, finite_float, info, positive_int, seed
+from dmptamp.cli.demo import cached_policy
+from dmptamp.cli.train import DEFAULT_SEED, run_training
+from dmptamp.experiments.comparison import ComparisonSpec, TaskComparison, compare, to_json
+from dmptamp.io import check_writable, write_json
+from dmptamp.motion.policy import Policy
+
+TARGET_RATIO = 100.0  # the issue's bar at the longest plan; the thesis: "more than one order of magnitude"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="benchmarks: planning (ours vs the IDTMP-style baseline)",
+                       description=__doc__.splitlines()[0])
+    p.set_defaults(func=lambda args: _usage(p))
+    benchmarks = p.add_subparsers(dest="benchmark", metavar="BENCHMARK")
+    for add in BENCHMARKS.values():
+        add(benchmarks)
+
+
+def _usage(parser: argparse.ArgumentParser) -> int:
+    parser.print_help()
+    return 2
+
+
+def add_planning(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "planning", help="task + motion planning times by plan length, ours vs IDTMP-style (Fig. 3.7)",
+        description="Random 3×3 tasks whose shortest plans have 1 … --max-length actions, planned by Fast Downward + "
+                    "policy + DMP and by the IDTMP-style baseline (Z3 + RRT-Connect) in this process; both plans "
+                    "validated and executed in the simulator; RRT-Connect also on our plans' actions (motion only).")
+    p.add_argument("--max-length", type=positive_int, default=10, metavar="N", help="longest plan (default 10)")
+    p.add_argument("--tasks", type=positive_int, default=3, metavar="N", help="tasks per plan length (default 3)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--cubes", type=positive_int, default=8, metavar="N", help="cubes on the grid (default 8)")
+    p.add_argument("--time-limit", type=finite_float, default=60.0, metavar="S",
+                   help="seconds for one baseline call; a length it cannot finish is reported unsolved (default 60)")
+    p.add_argument("--no-sim", action="store_true", help="plan only, do not execute the plans in the simulator")
+    p.add_argument("--policy", metavar="PATH", help=f"policy file (default {default_policy_path()}, trained when missing)")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    p.add_argument("--figures", metavar="DIR", help="write the Fig. 3.7-like times figure")
+    p.set_defaults(func=run_planning)
+
+
+BENCHMARKS: dict[str, Callable[[argparse._SubParsersAction], None]] = {"planning": add_planning}
+
+
+def run_planning(args: argparse.Namespace) -> int:
+    spec = ComparisonSpec(max_length=args.max_length, tasks_per_length=args.tasks, seed=args.seed, cubes=args.cubes,
+                          time_limit=args.time_limit, execute=not args.no_sim)
+    if args.json:
+        check_writable(args.json)
+    policy = Policy.load(args.policy) if args.policy else cached_policy(default_policy_path())
+    if policy is None:  # not saved: `dmptamp train` writes the cached policy
+        policy = run_training(config_mod.Config(), DEFAULT_SEED).policy
+    info(f"dmptamp bench planning: lengths 1 … {spec.max_length}, {spec.tasks_per_length} task(s) each, "
+         f"seed {spec.seed}")
+    runs = compare(policy, spec, on_task=_progress)
+    data = to_json(spec, runs)
+    print(report(data))
+    if args.json:
+        print(f"results written to {write_json(args.json, data)}")
+    if args.figures:
+        from dmptamp.experiments.comparison import times_figure
+
+        print(f"figure written to {times_figure(data, Path(args.figures) / 'fig3_7_comparison.png')}")
+    return 0
+
+
+def _progress(run: TaskComparison) -> None:
+    b = run.baseline
+    info(f"  length {run.length:>2}: ours {run.ours.total_s:7.4f} s, baseline "
+         f"{f'{b.total_s:7.3f} s' if b.solved else 'unsolved (' + str(b.reason) + ')'}")
+
+
+def report(data: dict) -> str:
+    """The table by plan length, the motion-only comparison, and the claims checked."""
+    head = (f"{'length':>6} | {'ours task':>9} {'motion':>8} {'total':>8} | {'IDTMP task':>10} {'motion':>8} "
+            f"{'total':>8} {'exec':>6} | {'ratio':>7}")
+    lines = ["planning seconds (median per length): ours = Fast Downward + policy + DMP, "
+             "IDTMP = Z3 iterative deepening + RRT-Connect", head, "-" * len(head)]
+    for r in data["lengths"]:
+        o, b = r["ours"], r["baseline"]
+        if b["solved"]:
+            baseline = f"{b['task_s']:>10.4f} {b['motion_s']:>8.4f} {b['total_s']:>8.4f} {b['executed'] or '-':>6}"
+            ratio = f"{r['ratio']:>6.1f}×"
+        else:
+            baseline = f"{'> time limit (' + format(data['spec']['time_limit'], 'g') + ' s)':>35}"
+            ratio = f"{'-':>7}"
+        lines.append(f"{r['length']:>6} | {o['task_s']:>9.4f} {o['motion_s']:>8.4f} {o['total_s']:>8.4f} | "
+                     f"{baseline} | {ratio}")
+    g = data["growth_per_action"]
+    lines.append(f"task time growth per added action (longer half): ours ×{g['ours_task']:.2f}, "
+                 f"IDTMP ×{g['baseline_task']:.2f}")
+    m = data["motion"]
+    lines.append("\nmotion only, same actions (our plans):")
+    lines.append(f"{'':<22}{'s / action':>11}{'path m':>9}{'min clear. m':>14}{'median clear.':>15}{'executed':>10}")
+    for name, label in (("ours", "policy + DMP"), ("rrt", "RRT-Connect + simpl.")):
+        s = m[name]
+        if s["path_length_m"] is None:
+            lines.append(f"{label:<22}{'no path':>11}")
+            continue
+        lines.append(f"{label:<22}{s['seconds_per_action']:>11.5f}{s['path_length_m']:>9.3f}{s['min_clearance_m']:>14.4f}"
+                     f"{s['median_clearance_m']:>15.4f}{s['executed'] or '-':>10}")
+    last = data["lengths"][-1]
+    ratio = last["ratio"]
+    line = (f"\nat {last['length']} actions: " + ("the baseline did not finish" if ratio is None else
+                                                  f"ours is {ratio:.0f}× faster in total planning time"))
+    if last["length"] >= 10:
+        line += f" (target ≥ {TARGET_RATIO:.0f}×: {'met' if ratio is not None and ratio >= TARGET_RATIO else 'NOT met'})"
+    lines.append(line)
+    return "\n".join(lines)
