@@ -93,3 +93,17 @@ def test_penetration_measures_how_deep_a_path_dips_into_a_block():
     inside = (s > 0.11) & (s < 0.19)                       # where the carried cube is over the block
     expected = 0.04 - (low[inside, 2] - 0.02).min()          # block top − lowest carried-cube bottom
     assert penetration(low, Y0, g, sw) == pytest.approx(expected)
+
+
+def test_continuous_steepness_is_no_steeper_than_the_obstacle_needs():
+    boxes = list(block_boxes({"b": np.array([0.15, 0.0])}, CUBE, 0.0).values())
+    g = np.array([0.3, 0.0, 0.02])
+    sw = sweeps(Y0, g, LOADED, boxes)
+    discrete = describe(Y0, g, sw, 20, 0.1, 0.005)
+    continuous = describe(Y0, g, sw, 20, 0.1, 0.005, continuous=True)
+    step = 0.3 / 21
+    assert continuous.pair[0] == pytest.approx(0.11 / step)     # the blocked span starts at s = 0.11
+    assert continuous.r_L < discrete.r_L and continuous.r_c == discrete.r_c
+    wide = borders_for([(0.0, 0.3)], 0.3, 20, continuous=True)
+    narrow = borders_for([(0.15, 0.15)], 0.3, 20, continuous=True)
+    assert wide == (1.0, 20.0) and narrow == (10.0, 11.0)      # clamped to r_L ∈ [0.1, 1]

@@ -131,3 +131,17 @@ def test_save_is_atomic(tmp_path, small_policy, monkeypatch):
         policy.save(path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["p.npz"]
+
+
+def test_continuous_policy_takes_any_steepness_in_its_range(tmp_path):
+    rng = np.random.default_rng(0)
+    r_c = np.tile(np.linspace(0, 1, 20), 5)
+    r_l = np.repeat(np.linspace(0.1, 1.0, 5), 20)
+    theta = np.zeros((100, 10, 3))
+    theta[:, :, Z] = (r_c * r_l)[:, None]
+    policy, _ = fit_policy(r_c, r_l, theta, (X, Z), Config(), rng, (0.0, 1.0), continuous=True)
+    assert policy.theta(0.5, 0.37).shape == (10, 3)
+    with pytest.raises(OutOfRangeError, match="outside the trained range"):
+        policy.theta(0.5, 0.05)
+    loaded = Policy.load(policy.save(tmp_path / "c.npz"))
+    assert loaded.continuous and loaded.r_L_range == pytest.approx((0.1, 1.0))

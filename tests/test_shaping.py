@@ -95,3 +95,13 @@ def test_three_dimensional_shape_of_fig_2_4_converges():
         z = heights(traj, x[0], axis, w[0])
         assert (z >= 0.3 * L - 1e-9).all()                   # every weighted height reached r_c*
         assert precision_cost(traj, dmp.demo_goal) < 0.01
+
+
+def test_continuous_library_spreads_steepness_over_the_range():
+    from dmptamp.config import ShapingConfig
+    from dmptamp.motion.shaping import library_jobs
+
+    jobs = library_jobs(ShapingConfig(continuous=7))
+    r_l = [steepness(pair, 20) for pair, _ in jobs]
+    assert r_l == pytest.approx(np.linspace(0.1, 1.0, 7))
+    assert len(library_jobs(ShapingConfig())) == 100

@@ -60,3 +60,14 @@ def test_training_is_reproducible_for_a_seed():
     for key in ("d_g", "d_H", "mse", "samples"):
         assert a[key] == b[key]
     assert [o["iterations"] for o in a["optimizations"]] == [o["iterations"] for o in b["optimizations"]]
+
+
+def test_continuous_training_reports_held_out_precision():
+    cfg = dataclasses.replace(Config(), shaping=dataclasses.replace(Config().shaping, continuous=40))
+    result = train(cfg, seed=1, precision_samples=200)
+    s = result.summary()
+    assert s["continuous"] and len(s["optimizations"]) == 40
+    held = sorted(p["r_L"] for p in s["per_r_L"] if p["held_out"])
+    assert held == pytest.approx([0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95])
+    assert s["held_out"]["d_g"]["max"] <= 0.016
+    assert result.policy.theta(0.4, 0.33).shape == (10, 3)
