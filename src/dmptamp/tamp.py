@@ -1,16 +1,25 @@
-"""The online loop of thesis Fig. 2.1: plan once, ground and execute each action, observe, replan.
+"""The online loop of thesis Fig. 2.1: plan, ground and execute each action, observe, replan.
 
-    plan   ← Fast Downward(observed state, goal)
-    for each action a of the plan:
-        observe; if the world is not the state the plan expects (or a's preconditions fail): replan
-        paths ← ground(a) (obstacles → policy → DMP, no search)
-        execute the paths in the simulator
-        observe the symbolic state; compare with a's expected effects
-        match: go on.  mismatch: re-observe, replan from the observed state (an action is tried at most
-        `max_attempts` times; then the run ends with the reason)
+    plan ← Fast Downward(observed state, goal)
+    loop:
+        observe, and compare with what the loop believes:
+          a cube on no cell      put it back on the nearest free cell (a pick from where it lies),
+                                 or end the run if it cannot be grasped (tipped over, off the table)
+          any other difference   note it, believe the observation, replan
+        the plan is done: the run is complete when the observed state satisfies the goal
+        a ← the plan's next action (its preconditions fail: replan)
+        paths ← ground(a) (obstacles → policy → DMP, no search); execute them in the simulator
+        observe; compare with a's expected effects.  Match: go on.  Mismatch: note it, believe the
+        observation and replan (an action is tried at most `max_attempts` times; then the run ends)
 
-A run ends completed when the observed state satisfies the goal.  The record keeps, per action, the
-situation given to the policy (r_c, r_L), the task-planning, motion-planning and execution times.
+Every difference between belief and observation is an `Anomaly`: what was seen, the cubes involved
+and when; it counts as recovered once an action succeeds after it, or the goal is reached.  The
+loop sees the world only through `Simulation.observe` and each action's `ActionReport`; someone
+else acting on the world (a `Disturbance`, e.g. fault injection) is told when an action starts
+and ends, and is never asked what it did.  A run ends after `max_actions` actions at the latest.
+
+The record keeps, per action, the situation given to the policy (r_c, r_L), the task-planning,
+motion-planning and execution times.
 """
 
 from __future__ import annotations
@@ -19,15 +28,29 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
-from dmptamp.errors import DmptampError, OutOfRangeError
+from dmptamp.errors import DmptampError, InvalidPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder, GroundedAction
+from dmptamp.sim.monitor import CubePose, Observation, SuccessCriteria, rests_on_table
 from dmptamp.sim.simulation import Simulation
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import State, cube_cells
+from dmptamp.world.grid import Layout, State, cube_cells
+
+OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
+
+
+class Disturbance(Protocol):
+    """Someone else acting on the world while the robot works (`experiments.faults.FaultInjector`)."""
+
+    def grasp_friction(self, cube: str) -> float | None:
+        """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
+
+    def after_action(self, sim: Simulation, cube: str) -> None:
+        """The action on `cube` is over and observed; the hand stands open until the next one."""
 
 
 @dataclass
@@ -50,6 +73,19 @@ class ActionRecord:
 
 
 @dataclass
+class Anomaly:
+    """A difference between what the loop believed and what it observed."""
+
+    action: int                 # how many actions had been executed when it was seen
+    cubes: tuple[str, ...]      # the cubes involved
+    what: str
+    recovered: bool = False     # an action succeeded after it, or the goal was reached
+
+    def to_json(self) -> dict:
+        return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
+
+
+@dataclass
 class RunRecord:
     initial: State
     goal: State
@@ -58,17 +94,11 @@ class RunRecord:
     completed: bool = False
     reason: str | None = None
     actions: list[ActionRecord] = field(default_factory=list)
+    anomalies: list[Anomaly] = field(default_factory=list)
 
 
 def goal_reached(state: State, goal: State) -> bool:
     return all(state.get(cell) == cube for cell, cube in goal.items() if cube is not None)
-
-
-def _motion_json(grounded: GroundedAction | None, kind: str) -> dict:
-    if grounded is None:
-        return {"r_c": None, "r_L": None, "motion_s": None}
-    m = getattr(grounded, kind)
-    return {"r_c": round(m.r_c, 6), "r_L": round(m.r_L, 6), "motion_s": m.seconds, "corrections": m.corrections}
 
 
 def run_task(
@@ -77,92 +107,173 @@ def run_task(
     goal: State,
     planner: str = "fd",
     max_attempts: int = 3,
+    max_actions: int = 100,
     on_action: Callable[[ActionRecord], None] | None = None,
+    disturbance: Disturbance | None = None,
 ) -> RunRecord:
     """Drive the simulator from its current state to `goal` (Fig. 2.1)."""
-    grid = sim.layout.grid
-    observation = sim.observe()
-    record = RunRecord(initial=dict(observation.state), goal=dict(goal))
-    state = observation.state
-    attempts: Counter[str] = Counter()
-    started = time.perf_counter()
-    plan = plan_task(grid, state, goal, planner=planner)
-    pending_task_s = time.perf_counter() - started
-    record.plan_length = len(plan.actions)
-    queue: list[Action] = list(plan.actions)
+    return _OnlineLoop(sim, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance).run()
 
-    def replan(observed: State) -> None:
-        nonlocal queue, pending_task_s
-        t = time.perf_counter()
-        queue = list(plan_task(grid, observed, goal, planner=planner).actions)
-        pending_task_s += time.perf_counter() - t
-        record.replans += 1
 
-    while queue:
+class _OnlineLoop:
+    def __init__(self, sim: Simulation, grounder: Grounder, goal: State, planner: str, max_attempts: int,
+                 max_actions: int, on_action: Callable[[ActionRecord], None] | None,
+                 disturbance: Disturbance | None) -> None:
+        self.sim, self.grounder, self.goal, self.planner = sim, grounder, goal, planner
+        self.max_attempts, self.max_actions = max_attempts, max_actions
+        self.on_action, self.disturbance = on_action, disturbance
         observation = sim.observe()
-        if observation.elsewhere:
-            record.reason = f"cubes left the grid: {', '.join(sorted(observation.elsewhere))}"
-            return record
-        if observation.state != state:  # the world changed between actions: believe what is observed
-            state = observation.state
-            replan(state)
-            continue
-        action = queue.pop(0)
-        if state.get(action.source) != action.cube or state.get(action.target) is not None:
-            replan(state)  # the plan does not fit the world
-            continue
-        attempts[str(action)] += 1
-        blocks = {name: pose.pos[:2] for name, pose in sim.cube_poses().items()}
+        self.record = RunRecord(initial=dict(observation.state), goal=dict(goal))
+        self.state: State = observation.state           # what the loop believes
+        self.off_cell: set[str] = set(observation.elsewhere)
+        self.queue: list[Action] = []
+        self.stale = False                              # the plan no longer fits the belief
+        self.attempts: Counter[str] = Counter()
+        self.task_s = 0.0                               # planning time not yet charged to an action
+
+    def run(self) -> RunRecord:
+        self._plan()
+        self.record.plan_length = len(self.queue)
+        while self.record.reason is None:
+            observation = self.sim.observe()
+            self._compare(observation)
+            if len(self.record.actions) >= self.max_actions:
+                self.record.reason = f"stopped after {self.max_actions} actions without reaching the goal"
+            elif observation.elsewhere:
+                self._put_back(observation.elsewhere[0])
+            elif self.stale:
+                self._replan()
+            elif not self.queue:
+                self.record.completed = goal_reached(self.state, self.goal)
+                if self.record.completed:
+                    self._recovered()
+                    break
+                self.record.reason = "the plan ended without reaching the goal"
+            else:
+                action = self.queue.pop(0)
+                try:
+                    expected = apply(self.state, action)
+                except InvalidPlanError:
+                    self.stale = True  # the plan does not fit the world
+                    continue
+                self._execute(action, action.source, expected, self.off_cell)
+        return self.record
+
+    # -- planning --------------------------------------------------------------------------------
+
+    def _plan(self) -> None:
+        started = time.perf_counter()
+        self.queue = list(plan_task(self.sim.layout.grid, self.state, self.goal, planner=self.planner).actions)
+        self.task_s += time.perf_counter() - started
+        self.stale = False
+
+    def _replan(self) -> None:
+        self.record.replans += 1
         try:
-            grounded = grounder.ground(action, blocks, sim.tcp)
-        except OutOfRangeError as exc:
-            entry = ActionRecord(str(action), False, False, f"refused: {exc}", _motion_json(None, "pick"),
-                                 _motion_json(None, "place"), pending_task_s, 0.0)
-            record.actions.append(entry)
-            record.reason = entry.failure
-            if on_action:
-                on_action(entry)
-            return record
-        report = sim.execute_pickplace(grounded.pick.positions, grounded.place.positions,
-                                       action.cube, action.source, action.target)
-        observation = sim.observe()
-        expected = apply(state, action)
-        ok = report.success and observation.state == expected and not observation.elsewhere
-        failure = None if ok else (report.failure or _state_difference(expected, observation.state, observation.elsewhere))
-        entry = ActionRecord(str(action), ok, ok and attempts[str(action)] == 1, failure,
-                             _motion_json(grounded, "pick"), _motion_json(grounded, "place"),
-                             pending_task_s, report.wall_time, collision=bool(report.outcome.touches),
-                             grounded=grounded)
-        pending_task_s = 0.0
-        record.actions.append(entry)
-        if on_action:
-            on_action(entry)
-        if ok:
-            state = expected
-            continue
-        if attempts[str(action)] >= max_attempts:
-            record.reason = f"{action} failed {max_attempts} times; last: {failure}"
-            return record
-        if observation.elsewhere:
-            record.reason = f"cubes left the grid: {', '.join(sorted(observation.elsewhere))}"
-            return record
-        state = observation.state  # re-observe and replan from what is really there
-        try:
-            replan(state)
+            self._plan()
         except DmptampError as exc:
-            record.reason = f"replanning failed: {exc}"
-            return record
-    record.completed = goal_reached(state, goal) and goal_reached(sim.observe().state, goal)
-    if not record.completed and record.reason is None:
-        record.reason = "the plan ended without reaching the goal"
-    return record
+            self.record.reason = f"replanning failed: {exc}"
+
+    # -- observing -------------------------------------------------------------------------------
+
+    def _compare(self, observation: Observation) -> None:
+        """Before an action: a world that is not the believed one is noted and believed."""
+        cubes, what = _differences(self.state, self.off_cell, observation)
+        if cubes:
+            self._note(cubes, f"before the next action: {what}")
+            self.stale = True
+        self.state, self.off_cell = observation.state, set(observation.elsewhere)
+
+    def _note(self, cubes: tuple[str, ...], what: str) -> None:
+        self.record.anomalies.append(Anomaly(len(self.record.actions), cubes, what))
+
+    def _recovered(self) -> None:
+        for anomaly in self.record.anomalies:
+            anomaly.recovered = True
+
+    # -- acting ----------------------------------------------------------------------------------
+
+    def _put_back(self, cube: str) -> None:
+        """Put a cube that lies on no cell back on the nearest free cell, or end the run."""
+        pose = self.sim.cube_poses()[cube]
+        problem = unreachable(cube, pose, self.sim.layout, self.sim.settings.criteria)
+        if problem:
+            self.record.reason = problem
+            return
+        free = [cell for cell, content in self.state.items() if content is None]
+        target = min(free, key=lambda cell: float(np.linalg.norm(self.sim.layout.xy(cell) - pose.pos[:2])))
+        expected = dict(self.state, **{target: cube})
+        self._execute(Action("pickplace", (OFF_CELL, target, cube)), None, expected, self.off_cell - {cube})
+        self.stale = True  # the plan was made without this cube
+
+    def _execute(self, action: Action, source: str | None, expected: State, expected_off: set[str]) -> None:
+        key = str(action)
+        self.attempts[key] += 1
+        blocks = {name: pose.pos[:2] for name, pose in self.sim.cube_poses().items()}
+        try:
+            grounded = self.grounder.ground(action, blocks, self.sim.tcp)
+        except OutOfRangeError as exc:
+            entry = ActionRecord(key, False, False, f"refused: {exc}", _motion_json(None, "pick"),
+                                 _motion_json(None, "place"), self.task_s, 0.0)
+            self._log(entry)
+            self.record.reason = entry.failure
+            return
+        friction = self.disturbance.grasp_friction(action.cube) if self.disturbance else None
+        report = self.sim.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
+                                            source, action.target, pad_friction=friction)
+        observation = self.sim.observe()
+        cubes, what = _differences(expected, expected_off, observation)
+        ok = report.success and not cubes
+        failure = None if ok else (report.failure or what)
+        entry = ActionRecord(key, ok, ok and self.attempts[key] == 1, failure, _motion_json(grounded, "pick"),
+                             _motion_json(grounded, "place"), self.task_s, report.wall_time,
+                             collision=bool(report.outcome.touches), grounded=grounded)
+        self._log(entry)
+        if ok:
+            self.state, self.off_cell = expected, expected_off
+            self._recovered()
+        else:
+            self._note(tuple(sorted({action.cube, *cubes})), f"{key}: {failure}")
+            self.state, self.off_cell = observation.state, set(observation.elsewhere)
+            self.stale = True
+            if self.attempts[key] >= self.max_attempts:
+                self.record.reason = f"{key} failed {self.max_attempts} times; last: {failure}"
+        if self.disturbance and self.record.reason is None:
+            self.disturbance.after_action(self.sim, action.cube)
+
+    def _log(self, entry: ActionRecord) -> None:
+        self.task_s = 0.0
+        self.record.actions.append(entry)
+        if self.on_action:
+            self.on_action(entry)
 
 
-def _state_difference(expected: State, observed: State, elsewhere: object) -> str:
-    want, got = cube_cells(expected), cube_cells(observed)
-    diffs = [f"{cube} on {got.get(cube, 'no cell')} instead of {cell}" for cube, cell in sorted(want.items())
-             if got.get(cube) != cell]
-    return "observed state differs: " + ("; ".join(diffs) if diffs else f"unexpected {elsewhere}")
+def unreachable(cube: str, pose: CubePose, layout: Layout, criteria: SuccessCriteria) -> str | None:
+    """Why a cube lying on no cell cannot be put back, or None when it stands upright on the table."""
+    if rests_on_table(pose, layout, criteria):
+        return None
+    if pose.pos[2] < 0:
+        return f"{cube} is no longer on the table, and the goal needs it"
+    x, y, z = pose.pos
+    if pose.tilt_deg() >= criteria.max_tilt_deg:
+        return f"{cube} lies tipped over ({pose.tilt_deg():.0f}°) at ({x:.3f}, {y:.3f}) m and cannot be grasped"
+    return f"{cube} rests {z * 1000:.0f} mm above the table at ({x:.3f}, {y:.3f}) m and cannot be grasped"
+
+
+def _differences(expected: State, expected_off: set[str], observed: Observation) -> tuple[tuple[str, ...], str]:
+    """The cubes not where `expected` has them, and a description: 'cube3 on no cell instead of cell16'."""
+    want, got = cube_cells(expected), cube_cells(observed.state)
+    cubes = sorted(set(want) | set(got) | expected_off | set(observed.elsewhere), key=lambda c: (len(c), c))
+    diffs = [(c, got.get(c, "no cell"), want.get(c, "no cell")) for c in cubes]
+    diffs = [d for d in diffs if d[1] != d[2]]
+    return tuple(c for c, _, _ in diffs), "; ".join(f"{c} on {is_} instead of {was}" for c, is_, was in diffs)
+
+
+def _motion_json(grounded: GroundedAction | None, kind: str) -> dict:
+    if grounded is None:
+        return {"r_c": None, "r_L": None, "motion_s": None}
+    m = getattr(grounded, kind)
+    return {"r_c": round(m.r_c, 6), "r_L": round(m.r_L, 6), "motion_s": m.seconds, "corrections": m.corrections}
 
 
 def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:

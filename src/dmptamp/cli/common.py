@@ -20,6 +20,13 @@ def finite_float(text: str) -> float:
     return value
 
 
+def probability(text: str) -> float:
+    value = finite_float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"a probability lies in [0, 1], got {value:g}")
+    return value
+
+
 def _whole(text: str, minimum: int, what: str) -> int:
     try:
         value = int(text)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
-from dmptamp.cli.common import default_policy_path, info, positive_int, seed
+from dmptamp.cli.common import default_policy_path, info, positive_int, probability, seed
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json
 from dmptamp.motion.policy import Policy
@@ -36,9 +36,14 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
     p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
+    p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
+                   help="inject a fault into each action with probability RATE (default 0; README: fault model)")
+    p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
+                   help="among slip, nudge, move, remove (default: slip nudge move; a removal makes the goal unreachable)")
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
+    from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
     from dmptamp.experiments.rearrangement import ExperimentSpec
 
     cells = args.rows * args.cols
@@ -46,7 +51,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     if cubes >= cells:
         raise InputError(f"a {args.rows}×{args.cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
     return ExperimentSpec(runs=args.runs, seed=args.seed, vary_sizes=args.vary_sizes, rows=args.rows,
-                          cols=args.cols, cubes=cubes, planner=args.planner)
+                          cols=args.cols, cubes=cubes, planner=args.planner, faults=args.faults,
+                          fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
 
 
 def print_run(k: int, total: int, run: Run) -> None:
@@ -54,8 +60,14 @@ def print_run(k: int, total: int, run: Run) -> None:
     ok = sum(a.success for a in rec.actions)
     size = f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm" if run.layout.cube.H != 0.04 or run.layout.cube.L != 0.04 else ""
     status = "done" if rec.completed else f"FAILED: {rec.reason}"
+    faults = ""
+    if run.faults:
+        from dmptamp.experiments.faults import assess
+
+        seen = assess(run.faults, rec.anomalies)
+        faults = f"  faults {len(seen)} ({sum(f.detected for f in seen)} detected)"
     info(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  replans {rec.replans}"
-         f"  {run.seconds:5.1f} s{size}  {status}")
+         f"{faults}  {run.seconds:5.1f} s{size}  {status}")
 
 
 def summary(spec: ExperimentSpec, data: dict) -> str:
@@ -72,6 +84,9 @@ def summary(spec: ExperimentSpec, data: dict) -> str:
         f"  {'tasks completed':<32}{t['tasks_completed']:>10}{20:>10}",
         f"  {'distinct (r_c, r_L) shapes':<32}{t['distinct_shapes']:>10}{thesis['shapes']:>10}",
     ]
+    if spec.faults:
+        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {t['faults_injected']} injected,"
+                     f" {t['faults_detected']} detected, {t['faults_recovered']} recovered")
     if t["motion_s_median_per_action"] is not None:
         lines.append(f"  motion planning per action (median): {t['motion_s_median_per_action'] * 1000:.2f} ms;"
                      f" task planning in total: {t['task_s']:.2f} s; execution: {t['exec_s']:.1f} s; wall {t['wall_s']:.1f} s")
@@ -105,4 +120,6 @@ def run(args: argparse.Namespace) -> int:
     policy = Policy.load(args.policy or default_policy_path())
     data = execute(args, policy)
     t = data["totals"]
-    return 0 if t["succeeded"] == t["actions"] and t["tasks_completed"] == t["runs"] else 1
+    # with faults, failed actions are expected; every fault must be seen and every task completed
+    actions_ok = t["succeeded"] == t["actions"] or args.faults > 0
+    return 0 if actions_ok and t["tasks_completed"] == t["runs"] and t["faults_detected"] == t["faults_injected"] else 1

@@ -3,7 +3,8 @@
 Each run draws (from its own seed) the initial and goal configurations and, with `vary_sizes`, one
 block height Ĥ ∈ [0.8, 2.8]·h_cube and length L̂ ∈ [0.6, 1.2]·h_cube for all blocks and a
 perturbation of every cell centre by at most e_v = v_X/2 − L̂ − 0.001 (Table 3.4); then the online
-loop (`tamp.run_task`) plans and executes it in the simulator.
+loop (`tamp.run_task`) plans and executes it in the simulator.  With `faults` > 0, a `FaultInjector`
+acts on the world during the run, drawing from its own stream of the run's seed.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ import os
 import time
 from collections.abc import Callable
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from dmptamp.experiments.faults import RECOVERABLE, Fault, FaultInjector, assess
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.render import VideoRecorder
@@ -25,6 +27,7 @@ from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, perturbed_layout, random_task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
+FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,8 @@ class ExperimentSpec:
     cubes: int = 8
     planner: str = "fd"
     robot: str = "gripper"
+    faults: float = 0.0                         # probability of a fault per action (`experiments.faults`)
+    fault_kinds: tuple[str, ...] = RECOVERABLE
 
 
 @dataclass
@@ -45,6 +50,7 @@ class Run:
     layout: Layout
     record: RunRecord
     seconds: float
+    faults: list[Fault] = field(default_factory=list)
 
 
 def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
@@ -71,11 +77,14 @@ def run_experiment(
         initial, goal = random_task(layout.grid, spec.cubes, rng)
         recording = _atomic_video(video) if video is not None and k == 0 else nullcontext(None)
         start = time.perf_counter()
+        injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
+                    if spec.faults > 0 else None)
         with recording as recorder:
             sim = Simulation(layout, initial, recorder=recorder)
             record = run_task(sim, Grounder(policy, layout, rng=rng), goal, planner=spec.planner,
-                              on_action=(lambda a, k=k: on_action(k, a)) if on_action else None)
-        run = Run(run_seed, layout, record, time.perf_counter() - start)
+                              on_action=(lambda a, k=k: on_action(k, a)) if on_action else None,
+                              disturbance=injector)
+        run = Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
         runs.append(run)
         if on_run:
             on_run(k, run)
@@ -109,18 +118,24 @@ def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
     """The JSON of `dmptamp run --json` (a public interface)."""
     actions = [a for r in runs for a in r.record.actions]
     out_runs = []
+    assessed = []
     for r in runs:
         rec = r.record
+        faults = assess(r.faults, rec.anomalies)
+        assessed += faults
         out_runs.append({
             "seed": r.seed, "initial": _cells(rec.initial), "goal": _cells(rec.goal),
             "cube_size": {"L": r.layout.cube.L, "H": r.layout.cube.H},
             "plan_length": rec.plan_length, "replans": rec.replans, "completed": rec.completed,
             "reason": rec.reason, "seconds": r.seconds, "actions": [a.to_json() for a in rec.actions],
+            "faults": [f.to_json() for f in faults], "detected": sum(f.detected for f in faults),
+            "recovered": sum(f.recovered for f in faults), "anomalies": [a.to_json() for a in rec.anomalies],
         })
     motion = [m["motion_s"] for a in actions for m in (a.pick, a.place) if m["motion_s"] is not None]
     return {
         "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
         "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "planner": spec.planner,
+        "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
         "runs": out_runs,
         "totals": {
             "runs": len(runs),
@@ -129,6 +144,9 @@ def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
             "first_attempt": sum(a.first_attempt for a in actions),
             "collisions": sum(a.collision for a in actions),
             "tasks_completed": sum(r.record.completed for r in runs),
+            "faults_injected": len(assessed),
+            "faults_detected": sum(f.detected for f in assessed),
+            "faults_recovered": sum(f.recovered for f in assessed),
             "distinct_shapes": len(distinct_shapes([r.record for r in runs])),
             "task_s": sum(a.task_s for a in actions),
             "motion_s_median_per_action": float(np.median([a.pick["motion_s"] + a.place["motion_s"] for a in actions
