@@ -37,7 +37,7 @@ from dmptamp.sim.scene import table_extent
 from dmptamp.sim.simulation import GRASP_HEIGHT, grasp_pose
 from dmptamp.world.grid import Layout, State
 
-ou.setLogLevel(ou.LOG_WARN)
+ou.setLogLevel(ou.LOG_WARN)  # OMPL reports every query at its default level, INFO
 
 
 @dataclass(frozen=True)
