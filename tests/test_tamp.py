@@ -85,3 +85,12 @@ def test_grounding_is_fast_and_collision_checked(policy):
     assert g.place.obstacles.pair is not None          # cube2 lies between cell11 and cell13
     assert g.place.positions[:, 2].max() > 0.04 + 0.02  # the carried cube's bottom clears cube2's top
     assert g.pick.r_L == 1.0 and g.seconds < 0.05
+
+
+def test_a_large_grid_run_succeeds_end_to_end(policy):
+    spec = ExperimentSpec(runs=1, seed=2, rows=4, cols=4, cubes=15, planner="fd-lama")
+    data = to_json(spec, run_experiment(policy, spec))
+    t = data["totals"]
+    assert data["runs"][0]["plan_length"] >= 10
+    assert t["succeeded"] == t["first_attempt"] == t["actions"] and t["tasks_completed"] == 1
+    assert t["task_s"] < 1.0
