@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from dmptamp.config import Config
-from dmptamp.motion.dmp import DMP, Z, euler_rollout
+from dmptamp.motion.dmp import DMP, euler_rollout
 from dmptamp.motion.policy import Policy
 from dmptamp.motion.shaping import ObservationPoints, Shaping
 

@@ -9,7 +9,8 @@ import pytest
 
 from dmptamp.cli import main
 from dmptamp.config import Config
-from dmptamp.experiments.comparison import ComparisonSpec, compare, growth, task_with_plan_length, times_figure, to_json
+from dmptamp.experiments.comparison import ComparisonSpec, compare, growth, times_figure, to_json
+from dmptamp.task.rearrangement import task_of_length
 from dmptamp.experiments.training import train
 from dmptamp.task.rearrangement import min_moves
 from dmptamp.world.grid import GridSpec
@@ -26,7 +27,7 @@ def policy():
 def test_tasks_have_the_requested_shortest_plan_length(cubes, lengths):
     rng = np.random.default_rng(cubes)
     for length in lengths:
-        initial, goal = task_with_plan_length(GridSpec(), cubes, length, rng)
+        initial, goal = task_of_length(GridSpec(), cubes, length, rng)
         assert min_moves(initial, goal) == length
         assert sum(c is not None for c in initial.values()) == cubes
 

@@ -5,7 +5,8 @@ import numpy as np
 
 from dmptamp.baselines import idtmp
 from dmptamp.baselines.rrt import MotionResult, RRTConnectPlanner
-from dmptamp.experiments.comparison import execute, task_with_plan_length
+from dmptamp.experiments.comparison import execute
+from dmptamp.task.rearrangement import task_of_length
 from dmptamp.task.rearrangement import domain, grid_problem, min_moves
 from dmptamp.task.strips import validate_plan
 from dmptamp.world.grid import Layout
@@ -14,7 +15,7 @@ LAYOUT = Layout()
 
 
 def test_a_refined_plan_is_valid_shortest_and_collision_free_in_the_simulator():
-    initial, goal = task_with_plan_length(LAYOUT.grid, 8, 3, np.random.default_rng(7))
+    initial, goal = task_of_length(LAYOUT.grid, 8, 3, np.random.default_rng(7))
     result = idtmp.plan(LAYOUT, initial, goal, seed=3)
     assert result.solved and result.reason is None
     assert len(result.actions) == result.horizon == min_moves(initial, goal) == 3
@@ -55,13 +56,13 @@ def test_a_motion_failure_makes_the_solver_find_another_plan():
 
 
 def test_the_time_limit_bounds_a_call_and_it_reports_itself_unsolved():
-    initial, goal = task_with_plan_length(LAYOUT.grid, 8, 10, np.random.default_rng(0))
+    initial, goal = task_of_length(LAYOUT.grid, 8, 10, np.random.default_rng(0))
     result = idtmp.plan(LAYOUT, initial, goal, settings=idtmp.IDTMPSettings(time_limit=0.3))
     assert not result.solved and result.plan == () and "time limit" in result.reason
     assert result.total_s < 0.3 + 0.2
 
 
 def test_a_horizon_bound_ends_the_search():
-    initial, goal = task_with_plan_length(LAYOUT.grid, 8, 3, np.random.default_rng(1))
+    initial, goal = task_of_length(LAYOUT.grid, 8, 3, np.random.default_rng(1))
     result = idtmp.plan(LAYOUT, initial, goal, settings=idtmp.IDTMPSettings(max_horizon=2))
     assert not result.solved and result.horizon == 2 and "up to 2 actions" in result.reason

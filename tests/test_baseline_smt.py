@@ -5,7 +5,7 @@ import pytest
 
 from dmptamp.baselines.smt import TaskEncoding
 from dmptamp.errors import InputError, PlannerTimeout
-from dmptamp.experiments.comparison import task_with_plan_length
+from dmptamp.task.rearrangement import task_of_length
 from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, random_task
@@ -34,7 +34,7 @@ def test_random_task_plans_are_valid_and_shortest(rows, cols, cubes, seed):
 @pytest.mark.parametrize("length", [1, 4, 7])
 def test_a_task_of_known_length_is_solved_at_exactly_that_horizon(length):
     grid = GridSpec()
-    initial, goal = task_with_plan_length(grid, 8, length, np.random.default_rng(length))
+    initial, goal = task_of_length(grid, 8, length, np.random.default_rng(length))
     encoding = TaskEncoding(grid, initial, goal)
     answers = [encoding.solve()]
     while answers[-1] is None:
@@ -127,7 +127,7 @@ def test_forbid_outside_the_horizon_is_an_error():
 
 def test_the_solver_stops_at_its_time_limit():
     grid = GridSpec()
-    initial, goal = task_with_plan_length(grid, 8, 10, np.random.default_rng(0))
+    initial, goal = task_of_length(grid, 8, 10, np.random.default_rng(0))
     encoding = TaskEncoding(grid, initial, goal)
     for _ in range(9):
         encoding.deepen()

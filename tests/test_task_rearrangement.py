@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task import (Action, apply, check_plan, check_problem, domain, grid_problem, min_moves, parse_problem,
                           problem_text)
+from dmptamp.task.rearrangement import task_of_length
 from dmptamp.task.strips import ground, successor
 from dmptamp.world.grid import AIR, GridSpec, State, cube_cells, cube_name, random_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL, APPENDIX_PLAN
@@ -129,3 +130,14 @@ def test_check_problem_finds_contradictions_with_their_line(body, message):
     problem = parse_problem(PROBLEM_HEAD + body, domain(), "p.pddl")
     with pytest.raises(PDDLError, match=message):
         check_problem(domain(), problem)
+
+
+def test_task_of_length_has_exactly_that_shortest_plan():
+    rng = np.random.default_rng(0)
+    for length in range(1, 11):
+        initial, goal = task_of_length(GridSpec(), 8, length, rng)
+        assert min_moves(initial, goal) == length
+    big = GridSpec(5, 5)
+    assert min_moves(*task_of_length(big, 24, 36, rng)) == 36
+    with pytest.raises(InputError):
+        task_of_length(GridSpec(), 2, 10, rng)

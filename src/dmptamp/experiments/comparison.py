@@ -2,7 +2,7 @@
 Fig. 3.7, ch. 4).
 
 For every plan length 1 … max_length, random 3×3 tasks whose shortest plan has exactly that many
-actions (`task_with_plan_length`), and on each:
+actions (`task.rearrangement.task_of_length`), and on each:
 
     ours       Fast Downward (`plan_task`), then each action grounded by the policy + DMP (`Grounder`)
     baseline   `baselines.idtmp.plan`: Z3 with iterative deepening, RRT-Connect for every action
@@ -37,9 +37,9 @@ from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.simulation import GRASP_HEIGHT, Simulation, grasp_pose, start_pose
-from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task
+from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task, task_of_length
 from dmptamp.task.strips import Action, validate_plan
-from dmptamp.world.grid import GridSpec, Layout, State, cube_cells, random_task
+from dmptamp.world.grid import GridSpec, Layout, State, cube_cells
 
 # (action, pick path, place path); a path is None when the method found none
 Steps = list[tuple[Action, np.ndarray | None, np.ndarray | None]]
@@ -106,42 +106,18 @@ class TaskComparison:
     motion_rrt: tuple[MotionStats, ...]     # the same actions, by RRT-Connect
 
 
-def task_with_plan_length(grid: GridSpec, cubes: int, length: int, rng: np.random.Generator,
-                          attempts: int = 1000) -> tuple[State, State]:
-    """A random task whose shortest plan has exactly `length` actions.
-
-    Walk away from a random goal: each step applies one of the moves that take the state one action
-    further from the goal (by `min_moves`), so after `length` steps the shortest way back has `length`
-    actions.  A walk that finds no such move starts again.
-    """
-    for _ in range(attempts):
-        goal, _ = random_task(grid, cubes, rng)
-        state: State = dict(goal)
-        for distance in range(1, length + 1):
-            moves = [apply(state, Action("pickplace", (src, dst, cube)))
-                     for src, cube in state.items() if cube is not None
-                     for dst, there in state.items() if there is None]
-            moves = [m for m in moves if min_moves(m, goal) == distance]
-            if not moves:
-                break
-            state = moves[int(rng.integers(len(moves)))]
-        else:
-            return state, goal
-    raise InputError(f"found no task of {cubes} cubes needing {length} actions in {attempts} attempts")
-
-
 def compare(policy: Policy, spec: ComparisonSpec,
             on_task: Callable[[TaskComparison], None] | None = None) -> list[TaskComparison]:
     """All tasks of the comparison; the first calls of both planners are warmed up first, untimed."""
     layout = Layout()
     rng = np.random.default_rng(spec.seed)
-    warm_initial, warm_goal = task_with_plan_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
+    warm_initial, warm_goal = task_of_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
     _ours(Grounder(policy, layout), layout, warm_initial, warm_goal)
     idtmp.plan(layout, warm_initial, warm_goal)
     out = []
     for length in range(1, spec.max_length + 1):
         for _ in range(spec.tasks_per_length):
-            initial, goal = task_with_plan_length(layout.grid, spec.cubes, length, rng)
+            initial, goal = task_of_length(layout.grid, spec.cubes, length, rng)
             run = compare_task(policy, layout, initial, goal, spec, int(rng.integers(2**31 - 1)))
             out.append(run)
             if on_task:
