@@ -119,7 +119,7 @@ def test_bad_requests_are_refused():
     with pytest.raises(InputError, match="two time steps"):
         SimSettings(timestep=0.005)
     with pytest.raises(InputError, match="touch the table"):
-        SimSettings(gripper=GripperSpec(finger_reach=0.025))
+        SimSettings(hand=GripperSpec(finger_reach=0.025))
     with pytest.raises(InputError, match="too wide"):
         Simulation(Layout(cube=CubeSize(0.08, 0.04)), {c: None for c in GridSpec().cells})
     with pytest.raises(InputError, match="no free cell"):

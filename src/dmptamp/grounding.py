@@ -28,6 +28,7 @@ from dmptamp.errors import OutOfRangeError
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.gripper import GripperSpec
+from dmptamp.sim.hand import GRASP_HEIGHT, HandSpec
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import CubeSize, Layout
 from dmptamp.world.obstacles import Box, Obstacles, describe, penetration, sweeps
@@ -59,19 +60,10 @@ class GroundedAction:
         return self.pick.seconds + self.place.seconds
 
 
-def hand_parts(spec: GripperSpec, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-    """The hand as boxes relative to the TCP: two fingers (open, or closed on the carried block), the palm,
-    and the carried block itself (its bottom `grasp_height` below the TCP)."""
-    pad = carried.L / 2 if carried is not None else spec.open_gap / 2
-    finger_y = pad + spec.finger_thickness / 2
-    fingers = [Box((0.0, sign * finger_y), (spec.finger_width / 2, spec.finger_thickness / 2),
-                   -spec.finger_reach, spec.finger_length) for sign in (1, -1)]
-    palm = Box((0.0, 0.0), (spec.finger_width, spec.open_gap / 2 + spec.finger_thickness + 0.005),
-               spec.finger_length, spec.finger_length + spec.palm_height)
-    parts = fingers + [palm]
-    if carried is not None:
-        parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
-    return parts
+def hand_parts(spec: HandSpec, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+    """The hand as boxes relative to the TCP (`HandSpec.parts`): open, or closed on the carried block,
+    which is then the last part (its bottom `grasp_height` below the TCP)."""
+    return spec.parts(carried, grasp_height)
 
 
 def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float) -> dict[str, Box]:
@@ -83,8 +75,8 @@ def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float)
 class Grounder:
     """Turns actions into pick and place paths with the learned policy (no search)."""
 
-    def __init__(self, policy: Policy, layout: Layout, gripper: GripperSpec | None = None,
-                 grasp_height: float = 0.02, cfg: GroundingConfig | None = None,
+    def __init__(self, policy: Policy, layout: Layout, hand: HandSpec | None = None,
+                 grasp_height: float = GRASP_HEIGHT, cfg: GroundingConfig | None = None,
                  rng: np.random.Generator | None = None) -> None:
         self.policy, self.layout = policy, layout
         self.cfg = cfg or GroundingConfig()
@@ -92,9 +84,9 @@ class Grounder:
         self.n_borders = int(policy.settings["shaping"]["n_borders"])
         self.grasp_height = grasp_height
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        gripper = gripper or GripperSpec()
-        self.open_hand = hand_parts(gripper, None, grasp_height)
-        self.loaded_hand = hand_parts(gripper, layout.cube, grasp_height)
+        hand = hand or GripperSpec()
+        self.open_hand = hand_parts(hand, None, grasp_height)
+        self.loaded_hand = hand_parts(hand, layout.cube, grasp_height)
 
     def ground(self, action: Action, blocks: dict[str, np.ndarray], hand: np.ndarray) -> GroundedAction:
         """Paths for `action`, given every block's observed XY position (cube → (x, y)) and the TCP."""

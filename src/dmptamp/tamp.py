@@ -35,7 +35,7 @@ import numpy as np
 from dmptamp.errors import DmptampError, InvalidPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder, GroundedAction
 from dmptamp.sim.monitor import CubePose, Observation, SuccessCriteria, rests_on_table
-from dmptamp.sim.simulation import Simulation
+from dmptamp.sim.simulation import Simulation, Tracking
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import Layout, State, cube_cells
@@ -65,11 +65,14 @@ class ActionRecord:
     exec_s: float
     collision: bool = False
     grounded: GroundedAction | None = field(default=None, repr=False)
+    tracking: Tracking | None = field(default=None, repr=False)   # None: not executed
 
     def to_json(self) -> dict:
+        tracking = None if self.tracking is None else {"max_mm": round(self.tracking.max * 1000, 3),
+                                                       "median_mm": round(self.tracking.median * 1000, 3)}
         return {"action": self.action, "success": self.success, "first_attempt": self.first_attempt,
                 "failure": self.failure, "pick": self.pick, "place": self.place,
-                "task_s": self.task_s, "exec_s": self.exec_s}
+                "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking}
 
 
 @dataclass
@@ -219,15 +222,17 @@ class _OnlineLoop:
             self.record.reason = entry.failure
             return
         friction = self.disturbance.grasp_friction(action.cube) if self.disturbance else None
+        step = len(self.record.actions) + 1
         report = self.sim.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
-                                            source, action.target, pad_friction=friction)
+                                            source, action.target, pad_friction=friction,
+                                            label=f"step {step}/{step + len(self.queue)}")
         observation = self.sim.observe()
         cubes, what = _differences(expected, expected_off, observation)
         ok = report.success and not cubes
         failure = None if ok else (report.failure or what)
         entry = ActionRecord(key, ok, ok and self.attempts[key] == 1, failure, _motion_json(grounded, "pick"),
                              _motion_json(grounded, "place"), self.task_s, report.wall_time,
-                             collision=bool(report.outcome.touches), grounded=grounded)
+                             collision=bool(report.outcome.touches), grounded=grounded, tracking=report.tracking)
         self._log(entry)
         if ok:
             self.state, self.off_cell = expected, expected_off

@@ -15,6 +15,8 @@ integrates implicitly) and gravity compensation.  Commanding u = p + (k_v / k_p)
 pair into the tracking servo f = k_p (p − q) + k_v (ṗ − q̇), so a path followed at constant
 speed has no steady lag (see `GripperController.command`).
 
+`GripperSpec` is a `hand.HandSpec` and `GripperController` a `hand.HandController`.
+
 The two finger slides are tied by an equality q_left = q_right (the jaws stay centred on the
 TCP, so a grasp centres the cube in Y) and each has a force-limited position servo: closing
 commands q = 0, the servo saturates and each finger presses with `grip_force`.
@@ -30,6 +32,9 @@ import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
+from dmptamp.sim.hand import GRASP_HEIGHT, HandMJCF
+from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.obstacles import Box
 
 HAND_BODY = "hand"
 FINGER_BODIES = ("finger_left", "finger_right")
@@ -72,9 +77,54 @@ class GripperSpec:
             raise InputError("the fingertips must hang below the TCP by less than the finger length")
 
     @property
+    def name(self) -> str:
+        return "gripper"
+
+    @property
     def max_block_width(self) -> float:
         """Widest block the open jaws straddle with 5 mm to spare on each side."""
         return self.open_gap - 0.01
+
+    def mjcf(self, layout: Layout) -> HandMJCF:
+        body, equality, actuator = gripper_mjcf(self)
+        return HandMJCF(worldbody=body, actuator=actuator, equality=equality)
+
+    def controller(self, model: mujoco.MjModel, timestep: float) -> GripperController:
+        return GripperController(model, self)
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """Two fingers (open, or closed on the carried block), the palm, and the carried block."""
+        pad = carried.L / 2 if carried is not None else self.open_gap / 2
+        finger_y = pad + self.finger_thickness / 2
+        fingers = [Box((0.0, sign * finger_y), (self.finger_width / 2, self.finger_thickness / 2),
+                       -self.finger_reach, self.finger_length) for sign in (1, -1)]
+        palm = Box((0.0, 0.0), (self.finger_width, self.open_gap / 2 + self.finger_thickness + 0.005),
+                   self.finger_length, self.finger_length + self.palm_height)
+        parts = fingers + [palm]
+        if carried is not None:
+            parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
+        return parts
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """Table 3.2's 0.02 m for every block: the palm clears the tallest blocks of Table 3.4."""
+        return GRASP_HEIGHT
+
+    def check(self, timestep: float, grasp_height: float) -> None:
+        if self.pad_solref < 2 * timestep:
+            raise InputError(f"the pads' contact time constant ({self.pad_solref} s) must be at least "
+                             f"two time steps ({2 * timestep} s)")
+        if not self.finger_reach < grasp_height:
+            raise InputError(f"at a grasp height of {grasp_height} m the fingertips "
+                             f"({self.finger_reach} m below the TCP) would touch the table")
+
+    def check_layout(self, layout: Layout, grasp_height: float) -> None:
+        """The blocks fit between the jaws and under the palm (a floating hand reaches every cell)."""
+        cube = layout.cube
+        if cube.L > self.max_block_width:
+            raise InputError(f"blocks of {cube.L} m are too wide for jaws opening {self.open_gap} m")
+        if cube.H >= grasp_height + self.finger_length:
+            raise InputError(f"blocks of {cube.H} m are too tall: the palm is {grasp_height + self.finger_length} m "
+                             "above the table at the grasp height")
 
 
 def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:

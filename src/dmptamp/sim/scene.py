@@ -6,7 +6,7 @@ on which cell), so the simulator and the planner can never disagree about the wo
 * a table whose top is the plane Z = 0, reaching `TABLE_MARGIN` beyond the outermost cells;
 * one free-floating box per cube, L̂ × L̂ × Ĥ, its body and geom named after the cube, resting
   upright on its cell's centre, each with its own colour;
-* the floating gripper of `dmptamp.sim.gripper`.
+* the hand (`sim.hand`): the floating gripper of `sim.gripper` or the Panda arm of `sim.panda`.
 
 Physics options are those measured to make friction grasps reliable (DESIGN.md): the
 `implicitfast` integrator, elliptic friction cones with impratio 10, condim 3, friction 1.
@@ -18,7 +18,7 @@ import colorsys
 
 import numpy as np
 
-from dmptamp.sim.gripper import GripperSpec, gripper_mjcf
+from dmptamp.sim.hand import HandSpec
 from dmptamp.world.grid import Layout, State, check_state, cube_cells
 
 TABLE = "table"
@@ -49,11 +49,11 @@ def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     return (lo + hi) / 2, (hi - lo) / 2
 
 
-def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: float, cell_width: float) -> str:
+def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, cell_width: float) -> str:
     """MJCF text of the benchmark scene with every cube resting on its cell.
 
     Each cell's w_g × w_g goal square (`cell_width`) is drawn on the table, for the eye only.
-    The hand is compiled at the origin; `GripperController.place` sets its starting pose.
+    The hand's controller (`HandController.place`) sets its starting pose.
     """
     check_state(layout.grid, state)
     centre, half = table_extent(layout)
@@ -73,12 +73,12 @@ def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: fl
     <geom name="mark_{cell}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
           pos="{x} {y} 0.0001" size="{cell_width / 2} {cell_width / 2} 0.0001"/>"""
                     for cell, (x, y) in layout.cell_xy.items())
-    hand, equality, actuator = gripper_mjcf(gripper)
+    parts = hand.mjcf(layout)
     return f"""<mujoco model="dmptamp grid">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <default>
-    <geom condim="3" friction="1 0.005 0.0001"/>
+    <geom condim="3" friction="1 0.005 0.0001"/>{parts.default}
   </default>
   <visual>
     <global offwidth="1920" offheight="1080"/>
@@ -86,17 +86,17 @@ def build_scene(layout: Layout, state: State, gripper: GripperSpec, timestep: fl
     <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
   </visual>
   <asset>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" width="64" height="64"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" width="64" height="64"/>{parts.asset}
   </asset>
   <worldbody>
     <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5"/>
     <geom name="{TABLE}" type="box" pos="{centre[0]} {centre[1]} {-TABLE_THICKNESS / 2}"
-          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{hand}
+          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{parts.worldbody}
   </worldbody>
-  <equality>{equality}
+  <equality>{parts.equality}
   </equality>
-  <actuator>{actuator}
+  <actuator>{parts.actuator}
   </actuator>
 </mujoco>
 """

@@ -1,4 +1,4 @@
-"""The simulator: a MuJoCo scene of the grid, the floating gripper, and pick-and-place execution.
+"""The simulator: a MuJoCo scene of the grid, a hand (`sim.hand`), and pick-and-place execution.
 
 An action (`Simulation.execute_pickplace`) runs four phases, all physics, no welds and no
 teleporting — the cube is carried by friction alone:
@@ -10,9 +10,10 @@ teleporting — the cube is carried by friction alone:
 
 A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
 is sampled that way); between waypoints the TCP target is interpolated linearly and the
-segment's velocity is fed forward to the servo.  The next action's pick path starts where the
-hand stands.  Throughout, `ContactWatch` records forbidden contacts; at the end
-`check_action` gives the verdict.
+segment's velocity is fed forward to the hand's controller.  The TCP the hand actually reaches
+is recorded at every step (`Tracking`).  The next action's pick path starts where the hand
+stands.  Throughout, `ContactWatch` records forbidden contacts; at the end `check_action` gives
+the verdict.  Every hand of `sim.hand` (the floating gripper, the Panda) runs the same way.
 """
 
 from __future__ import annotations
@@ -25,19 +26,21 @@ import mujoco
 import numpy as np
 
 from dmptamp.errors import ExecutionError, InputError
-from dmptamp.sim.gripper import GripperController, GripperSpec
+from dmptamp.sim.gripper import GripperSpec
+from dmptamp.sim.hand import GRASP_HEIGHT, HandSpec
 from dmptamp.sim.monitor import ActionOutcome, ContactWatch, CubePose, Observation, SuccessCriteria, check_action, observe
 from dmptamp.sim.paths import trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
 from dmptamp.world.grid import Layout, State, check_state
 
-GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
 
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Time steps and phase durations (s), the grasp height (m), the hand and the success criteria."""
+    """Time steps and phase durations (s), the grasp height (m), the hand and the success criteria.
+
+    The grasp height must suit the hand and the blocks: `HandSpec.grasp_height` gives it."""
 
     timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
     motion_time: float = 1.5        # per pick or place path
@@ -46,19 +49,34 @@ class SimSettings:
     open_time: float = 0.25
     grasp_height: float = GRASP_HEIGHT
     path_tolerance: float = 0.005   # how far a path may start from where the hand stands
-    gripper: GripperSpec = field(default_factory=GripperSpec)
+    hand: HandSpec = field(default_factory=GripperSpec)
     criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
 
     def __post_init__(self) -> None:
         times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
         if not all(np.isfinite(times)) or min(times) <= 0:
             raise InputError(f"time step and phase durations must be positive, got {times}")
-        if self.gripper.pad_solref < 2 * self.timestep:
-            raise InputError(f"the pads' contact time constant ({self.gripper.pad_solref} s) must be at least "
-                             f"two time steps ({2 * self.timestep} s)")
-        if not self.gripper.finger_reach < self.grasp_height:
-            raise InputError(f"at a grasp height of {self.grasp_height} m the fingertips "
-                             f"({self.gripper.finger_reach} m below the TCP) would touch the table")
+        self.hand.check(self.timestep, self.grasp_height)
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """Where the TCP went along an action's pick and place paths, against where the paths told it to go.
+
+    `pick` and `place` are the measured TCP at each path's waypoint times (the paths' shapes, so
+    they overlay them); `errors` the distance from the commanded path at every time step of both (m)."""
+
+    pick: np.ndarray
+    place: np.ndarray
+    errors: np.ndarray
+
+    @property
+    def max(self) -> float:
+        return float(self.errors.max())
+
+    @property
+    def median(self) -> float:
+        return float(np.median(self.errors))
 
 
 class Recorder(Protocol):
@@ -77,6 +95,7 @@ class ActionReport:
     outcome: ActionOutcome
     sim_time: float     # s of simulated time
     wall_time: float    # s of wall-clock time
+    tracking: Tracking
 
     @property
     def success(self) -> bool:
@@ -116,18 +135,16 @@ class Simulation:
         """Build the scene of `layout` with the cubes of `state` at rest on their cells and the
         open hand at `tcp` (default: `start_pose`)."""
         check_state(layout.grid, state)
-        if layout.cube.L > self.settings.gripper.max_block_width:
-            raise InputError(f"blocks of {layout.cube.L} m are too wide for jaws opening "
-                             f"{self.settings.gripper.open_gap} m")
+        self.settings.hand.check_layout(layout, self.settings.grasp_height)
         tcp = start_pose(layout, state, self.settings.grasp_height) if tcp is None else self._point(tcp, "tcp")
         s = self.settings
-        xml = build_scene(layout, state, s.gripper, s.timestep, s.criteria.cell_width)
+        xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.layout = layout
         self.cubes = cube_names(state)
         self._cube_body = {c: self.model.body(c).id for c in self.cubes}
-        self._hand = GripperController(self.model, s.gripper)
+        self._hand = s.hand.controller(self.model, s.timestep)
         self._hand.place(self.data, tcp)
         self._watch: ContactWatch | None = None
         self.caption = ""
@@ -157,18 +174,28 @@ class Simulation:
 
     # -- motion ----------------------------------------------------------------------------------
 
-    def follow(self, path: np.ndarray, duration: float, phase: str = "move") -> None:
-        """Servo the TCP along `path` (waypoints equally spaced over `duration` s)."""
+    def follow(self, path: np.ndarray, duration: float, phase: str = "move") -> tuple[np.ndarray, np.ndarray]:
+        """Servo the TCP along `path` (waypoints equally spaced over `duration` s).
+
+        Each step commands the target of the step's start time, where the hand should be now (the
+        servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).  Returns the
+        measured TCP at the waypoint times, shaped like `path`, and the distance between the measured
+        and the commanded TCP at the end of every step (m)."""
         path = self._path(path, "path")
         steps = max(1, round(duration / self.model.opt.timestep))
-        segment_time = duration / (len(path) - 1)
-        for k in range(1, steps + 1):
-            u = min(k / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # position along the waypoints
-            i = int(u)
-            velocity = (path[i + 1] - path[i]) / segment_time
-            self._hand.command(self.data, path[i] + (u - i) * (path[i + 1] - path[i]), velocity)
+        u = np.minimum(np.arange(steps + 1) / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # along the waypoints
+        i = u.astype(int)
+        targets = path[i] + (u - i)[:, None] * (path[i + 1] - path[i])
+        velocities = (path[i + 1] - path[i]) / (duration / (len(path) - 1))
+        reached = np.empty((steps + 1, 3))
+        reached[0] = self.tcp
+        for k in range(steps):
+            self._hand.command(self.data, targets[k], velocities[k])
             self._step(phase)
+            reached[k + 1] = self.tcp
         self._hand.command(self.data, path[-1], np.zeros(3))
+        at_waypoints = np.round(np.linspace(0, steps, len(path))).astype(int)
+        return reached[at_waypoints], np.linalg.norm(reached[1:] - targets[1:], axis=1)
 
     def hold(self, duration: float, phase: str = "hold") -> None:
         """Keep the current commands for `duration` s."""
@@ -184,12 +211,13 @@ class Simulation:
         self.hold(self.settings.open_time, phase)
 
     def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
-                          target: str, *, pad_friction: float | None = None) -> ActionReport:
+                          target: str, *, pad_friction: float | None = None, label: str = "") -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and judge it.
 
         `source` is None when the cube lies on no cell (putting a displaced cube back).
         `pick_path` must start where the hand stands and `place_path` where `pick_path` ends.
         `pad_friction` overrides the pads' friction for this grasp only (fault injection).
+        `label` goes before the action in the recorder's caption (e.g. the plan step).
         """
         s = self.settings
         if cube not in self._cube_body:
@@ -203,26 +231,27 @@ class Simulation:
                                  f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
                                  f"position {np.round(expected, 3).tolist()}")
         wall0, sim0 = time.perf_counter(), self.data.time
-        self.caption = f"pickplace {source or 'off-cell'} {target} {cube}"
+        self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {target} {cube}"
         before = self.cube_poses()
         self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
         if pad_friction is not None:
             self._hand.set_pad_friction(self.model, pad_friction)
         try:
-            self.follow(pick, s.motion_time, "pick")
+            tracked_pick, pick_errors = self.follow(pick, s.motion_time, "pick")
             self.hold(s.settle_time, "pick")
             self.close_jaws()
             grip_gap, held = self.jaw_gap, self._grip_offset(cube)
-            self.follow(place, s.motion_time, "place")
+            tracked_place, place_errors = self.follow(place, s.motion_time, "place")
             self.hold(s.settle_time, "place")
             slip = float(np.linalg.norm(self._grip_offset(cube) - held))
             self.open_jaws()
         finally:
-            self._hand.set_pad_friction(self.model, s.gripper.pad_friction)
+            self._hand.set_pad_friction(self.model, s.hand.pad_friction)
             touches, self._watch = self._watch.touches, None
         outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
                                s.criteria)
-        return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0)
+        tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
+        return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0, tracking)
 
     def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,
                           pad_friction: float | None = None) -> ActionReport:
@@ -241,7 +270,7 @@ class Simulation:
         if self._watch is not None:
             self._watch.update(self.data, phase)
         if self.recorder is not None:
-            self.recorder.capture(self.model, self.data, self.caption)
+            self.recorder.capture(self.model, self.data, f"{self.caption}  ({phase})" if self.caption else phase)
 
     def _grip_offset(self, cube: str) -> np.ndarray:
         """Where `cube` sits relative to the TCP (compared only while the hand is at rest: a

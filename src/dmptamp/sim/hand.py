@@ -1,0 +1,90 @@
+"""The hand interface: what the scene, the simulator and the grounding need of a robot hand.
+
+Two hands implement it: the floating parallel-jaw gripper (`sim.gripper`) and the Franka Emika
+Panda arm with its hand (`sim.panda`).  Both are described relative to the tool-centre point
+(TCP), midway between the finger pads, with the jaws closing along world Y and the fingers
+pointing down; the simulator moves the TCP along Cartesian paths and never sees joints.
+
+A `HandSpec` is the frozen description (dimensions, gains) that builds the MJCF, the controller
+and the hand's collision boxes; a `HandController` reads and commands the hand of one compiled
+model.  The success check (`sim.monitor`) is the same for every hand: it watches the geoms that
+`HandController.geoms` lists.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.obstacles import Box
+
+GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
+
+
+@dataclass(frozen=True)
+class HandMJCF:
+    """MJCF fragments of a hand, spliced into the scene by `scene.build_scene`."""
+
+    worldbody: str
+    actuator: str
+    equality: str = ""
+    asset: str = ""
+    default: str = ""
+
+
+class HandController(Protocol):
+    """Reads and commands the hand of a compiled model."""
+
+    geoms: np.ndarray       # every geom of the robot: contacts of these with other cubes or the table are forbidden
+    pad_geoms: np.ndarray   # the finger pads (their friction alone acts on a grasped block)
+
+    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
+        """Put the hand, open and at rest, with its TCP at `tcp` (only for resets)."""
+
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Servo the TCP towards `position`, which moves at `velocity`; called once per time step."""
+
+    def open(self, data: mujoco.MjData) -> None: ...
+
+    def close(self, data: mujoco.MjData) -> None: ...
+
+    def tcp(self, data: mujoco.MjData) -> np.ndarray:
+        """The measured TCP position now."""
+
+    def gap(self, data: mujoco.MjData) -> float:
+        """The measured distance between the pads."""
+
+    def set_pad_friction(self, model: mujoco.MjModel, friction: float) -> None:
+        """Sliding friction coefficient of both pads."""
+
+
+class HandSpec(Protocol):
+    """A hand's description: `name` is what `--robot` calls it."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def pad_friction(self) -> float: ...
+
+    def mjcf(self, layout: Layout) -> HandMJCF:
+        """The hand's MJCF for a scene of `layout` (a fixed arm stands beside the grid)."""
+
+    def controller(self, model: mujoco.MjModel, timestep: float) -> HandController: ...
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block,
+        which is the last part (its bottom `grasp_height` below the TCP).  `grounding` sweeps them."""
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """The TCP height above the table at which this hand grasps and releases blocks of `cube`."""
+
+    def check(self, timestep: float, grasp_height: float) -> None:
+        """Raise `InputError` when this hand cannot be simulated at `timestep` or grasp at `grasp_height`."""
+
+    def check_layout(self, layout: Layout, grasp_height: float) -> None:
+        """Raise `InputError` when this hand cannot grasp the blocks of `layout` at `grasp_height` or reach its cells."""

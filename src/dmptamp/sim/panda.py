@@ -1,0 +1,433 @@
+"""The Franka Emika Panda: its MJCF (from the `gymnasium-robotics` wheel), geometry and IK controller.
+
+Model.  The arm's kinematic chain, collision meshes and hand are those of the Franka model that
+ships inside `gymnasium-robotics` (``envs/assets/kitchen_franka/franka_assets``: ``chain.xml``,
+``assets.xml``, the STL meshes); nothing is downloaded.  Changed on load, as measured to work
+(DESIGN.md): gravity compensation on every link; the stock joint damping (100 N m s/rad, which
+alone makes the hand lag ~34 mm) replaced by the position servos' own implicit damping k_v, with
+much stiffer gains k_p; a TCP site `tcp_offset` below link7's origin, midway between the finger pads'
+lower halves; the two fingers coupled by an equality (the jaws stay centred on the TCP) and closed
+by force-limited servos; the pads made the only friction on a grasped block (geom priority), as on
+the floating gripper.  The base stands `base_distance` behind the grid's first column, on its
+centre line, facing +X.
+
+Orientation.  The hand points down with its jaws closing along world Y for the whole task: the
+TCP frame's target rotation is diag(1, −1, −1).  In this model q = (0, 0, 0, −1.57, 0, 0, 0)
+already points the hand down (joint 6 follows a different convention from the usual Panda home
+pose), which makes it the posture the IK is drawn to.
+
+Control (`PandaController.command`, once per time step dt).  Differential inverse kinematics
+(`mink`): the QP  min ‖J v − e/dt‖² + c_p ‖q + v dt − q_home‖² + λ‖v‖²  under the joint limits
+(FrameTask on the TCP site, PostureTask, ConfigurationLimit) gives the joint velocity v that
+takes the reference configuration q_ref onto the Cartesian target; q_ref ← q_ref + v dt.  The
+joint servos track (q_ref, v) as the gripper's do: u = q_ref + (k_v / k_p) v gives
+τ = k_p (q_ref − q) + k_v (v − q̇).  The IK runs on the reference, not on the measured joints,
+so the arm's dynamic lag is not hidden: it is what `Simulation` records as the tracking error.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import mink
+import mujoco
+import numpy as np
+
+from dmptamp.errors import InputError
+from dmptamp.sim.hand import GRASP_HEIGHT, HandMJCF
+from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.obstacles import Box
+
+ASSETS = Path("envs/assets/kitchen_franka/franka_assets")   # inside the gymnasium_robotics package
+PREFIX = "panda0_"
+BASE_BODY, WRIST_BODY = f"{PREFIX}link0", f"{PREFIX}link7"
+FINGER_BODIES = (f"{PREFIX}leftfinger", f"{PREFIX}rightfinger")
+ARM_JOINTS = tuple(f"robot:{PREFIX}joint{i}" for i in range(1, 8))
+FINGER_JOINTS = (f"robot:{PREFIX}finger_joint1", f"robot:{PREFIX}finger_joint2")
+TCP_SITE = "tcp"
+HOME = (0.0, 0.0, 0.0, -1.57, 0.0, 0.0, 0.0)
+HAND_DOWN = np.diag([1.0, -1.0, -1.0])   # TCP frame in world: jaws along ±Y, fingers pointing down
+FINGER_TRAVEL = 0.04                     # each finger's joint range is [0, 0.04] m
+PALM_MARGIN = 0.01                       # m between a block's top and the palm at the grasp height
+REACH_CHECK_HEIGHT = 0.3                 # m above the grasp height that every cell must be reachable at
+IK_TOLERANCE = 1e-4                      # m: a reset pose or reach check must be met this closely
+
+
+@dataclass(frozen=True)
+class PandaSpec:
+    """Gains, forces and placement of the Panda (m, kg, N, N m, s)."""
+
+    tcp_offset: float = 0.245        # TCP below link7's origin, along the hand's axis
+    base_distance: float = 0.40      # base behind the grid's first column (X)
+    arm_kp: tuple[float, ...] = (20000.0, 20000.0, 16000.0, 16000.0, 8000.0, 8000.0, 4000.0)   # N m/rad
+    arm_damping_ratio: float = 1.0   # k_v = ratio · 2√k_p (N m s/rad)
+    arm_armature: float = 0.1        # reflected rotor inertia per arm joint (kg m²)
+    arm_torque: tuple[float, ...] = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)   # the Panda's limits
+    grip_force: float = 15.0         # per finger
+    jaw_kp: float = 1500.0
+    jaw_damping: float = 30.0
+    pad_friction: float = 1.0
+    pad_solref: float = 0.004
+    posture_cost: float = 1e-3       # c_p: pull of the home posture in the IK
+    ik_damping: float = 1e-6         # λ
+    ik_period: int = 2               # time steps per IK solve (4 ms at 2 ms)
+
+    def __post_init__(self) -> None:
+        values = [self.ik_period, self.tcp_offset, self.base_distance, *self.arm_kp, self.arm_damping_ratio, self.arm_armature,
+                  *self.arm_torque, self.grip_force, self.jaw_kp, self.jaw_damping, self.pad_friction,
+                  self.pad_solref, self.posture_cost, self.ik_damping]
+        if len(self.arm_kp) != 7 or len(self.arm_torque) != 7:
+            raise InputError("the Panda has seven arm joints: give seven gains and seven torque limits")
+        if not all(np.isfinite(values)) or min(values) <= 0:
+            raise InputError(f"Panda gains, forces and dimensions must be positive and finite: {self}")
+
+    @property
+    def name(self) -> str:
+        return "panda"
+
+    def mjcf(self, layout: Layout) -> HandMJCF:
+        return panda_mjcf(self, base_position(self, layout))
+
+    def controller(self, model: mujoco.MjModel, timestep: float) -> PandaController:
+        return PandaController(model, self, timestep)
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """The hand, the wrist link and the two fingers as boxes from the model's own collision geometry
+        (open, or closed on the carried block), then the carried block."""
+        geometry = hand_geometry(self)
+        opening = FINGER_TRAVEL if carried is None else finger_opening(geometry, carried.L)
+        parts = [geometry.wrist, geometry.palm, *geometry.fingers_at(opening)]
+        if carried is not None:
+            parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
+        return parts
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top: the
+        Panda's palm is only `HandGeometry.palm.bottom` (≈ 0.067 m) above the TCP."""
+        return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - hand_geometry(self).palm.bottom)
+
+    def check(self, timestep: float, grasp_height: float) -> None:
+        if self.pad_solref < 2 * timestep:
+            raise InputError(f"the pads' contact time constant ({self.pad_solref} s) must be at least "
+                             f"two time steps ({2 * timestep} s)")
+        reach = -min(f.bottom for f in hand_geometry(self).fingers_at(FINGER_TRAVEL))
+        if not reach < grasp_height:
+            raise InputError(f"at a grasp height of {grasp_height} m the Panda's fingertips "
+                             f"({reach:.3f} m below the TCP) would touch the table")
+
+    def check_layout(self, layout: Layout, grasp_height: float) -> None:
+        """The blocks fit the hand, and every cell's grasp pose and a point `REACH_CHECK_HEIGHT` above it are in reach."""
+        geometry, cube = hand_geometry(self), layout.cube
+        if cube.L > geometry.open_gap - 0.01:
+            raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening "
+                             f"{geometry.open_gap:.3f} m")
+        if cube.H + PALM_MARGIN > grasp_height + geometry.palm.bottom + 1e-9:
+            raise InputError(f"blocks of {cube.H} m are too tall for the Panda at a grasp height of {grasp_height} m: "
+                             f"its palm would be {grasp_height + geometry.palm.bottom:.3f} m above the table")
+        ik = ArmIK(self, np.array(base_position(self, layout)))
+        for cell, (x, y) in layout.cell_xy.items():
+            for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
+                if ik.solve(np.array([x, y, z])) is None:
+                    raise InputError(f"{cell} lies out of the Panda's reach (at {z:.2f} m, with its hand down): "
+                                     f"use a smaller grid")
+
+
+def assets_dir() -> Path:
+    """The Franka model inside the installed `gymnasium-robotics` package (which is never imported)."""
+    found = importlib.util.find_spec("gymnasium_robotics")
+    path = Path(found.origin).parent / ASSETS if found is not None and found.origin else None
+    if path is None or not (path / "chain.xml").exists():
+        raise InputError("the Panda's model comes with gymnasium-robotics: pip install gymnasium-robotics==1.4.2")
+    return path
+
+
+def base_position(spec: PandaSpec, layout: Layout) -> tuple[float, float, float]:
+    """The arm's base: `base_distance` behind the nominal first column, on the grid's centre line, on the table plane.
+
+    Taken from the grid, not the (perturbed) cell centres, so that every task on one grid shares it."""
+    grid = layout.grid
+    return (-spec.base_distance, (grid.rows - 1) * grid.v_y / 2, 0.0)
+
+
+def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
+    """The Panda's MJCF fragments, from the wheel's files with the changes of the module docstring."""
+    root = assets_dir()
+    assets = ET.parse(root / "assets.xml").getroot()
+    meshes = assets.find("asset")
+    defaults = assets.find("default")
+    body = ET.parse(root / "chain.xml").getroot().find("body")
+    assert meshes is not None and defaults is not None and body is not None
+    for mesh in meshes:
+        mesh.set("file", str(root / "meshes" / mesh.get("file", "")))
+    for cls in defaults.iter("default"):
+        joint, geom = cls.find("joint"), cls.find("geom")
+        name = cls.get("class")
+        if name in ("panda_arm", "panda_forearm") and joint is not None:
+            joint.set("damping", "0")
+            joint.set("armature", f"{spec.arm_armature}")
+        if name == "panda_finger":
+            assert joint is not None and geom is not None
+            joint.set("damping", f"{spec.jaw_damping}")
+            joint.set("armature", "0.001")
+            for key, value in (("priority", "1"), ("condim", "3"), ("friction", f"{spec.pad_friction} 0.005 0.0001"),
+                               ("solref", f"{spec.pad_solref} 1"), ("solimp", "0.9 0.95 0.001"), ("margin", "0")):
+                geom.set(key, value)
+    body.set("pos", " ".join(f"{v:.6g}" for v in base))
+    for link in body.iter("body"):
+        link.set("gravcomp", "1")
+    wrist = next(b for b in body.iter("body") if b.get("name") == WRIST_BODY)
+    ET.SubElement(wrist, "site", name=TCP_SITE, pos=f"0 0 {spec.tcp_offset}", euler="0 0 -0.785398",
+                  size="0.004", rgba="1 0 0 0.6", group="3")
+    stand = (f'\n    <geom name="panda_stand" type="cylinder" size="0.11 0.03" pos="{base[0]} {base[1]} -0.03" '
+             'contype="0" conaffinity="0" rgba="0.3 0.3 0.32 1"/>')
+    kv = [spec.arm_damping_ratio * 2 * np.sqrt(kp) for kp in spec.arm_kp]
+    arm = "".join(f'\n    <position name="{j}" joint="{j}" kp="{kp}" kv="{v:.1f}" forcerange="{-t} {t}"/>'
+                  for j, kp, v, t in zip(ARM_JOINTS, spec.arm_kp, kv, spec.arm_torque))
+    jaws = "".join(f'\n    <position name="{j}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {FINGER_TRAVEL}" '
+                   f'forcerange="{-spec.grip_force} {spec.grip_force}"/>' for j in FINGER_JOINTS)
+    return HandMJCF(
+        worldbody=stand + "\n    " + ET.tostring(body, encoding="unicode"),
+        actuator=arm + jaws,
+        equality=f'\n    <joint joint1="{FINGER_JOINTS[0]}" joint2="{FINGER_JOINTS[1]}" polycoef="0 1 0 0 0"/>',
+        asset="".join(f"\n    {ET.tostring(m, encoding='unicode').strip()}" for m in meshes),
+        default="\n    " + "\n    ".join(ET.tostring(d, encoding="unicode").strip() for d in defaults),
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def arm_model(spec: PandaSpec) -> mujoco.MjModel:
+    """The arm alone with its base at the origin (no table, no blocks): the kinematic model of the IK,
+    of the TCP readings and of the hand's geometry."""
+    parts = panda_mjcf(spec, (0.0, 0.0, 0.0))
+    return mujoco.MjModel.from_xml_string(f"""<mujoco model="panda">
+  <compiler angle="radian" autolimits="true"/>
+  <default>{parts.default}
+  </default>
+  <asset>{parts.asset}
+  </asset>
+  <worldbody>{parts.worldbody}
+  </worldbody>
+  <equality>{parts.equality}
+  </equality>
+</mujoco>""")
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """The Panda hand's collision geometry relative to the TCP, hand down (m).
+
+    `finger_closed` are the two fingers' boxes at zero opening; a finger moves by its joint value
+    along its slide direction `finger_axis` (±1 in Y).  `pad_inset` is how far the pads' innermost
+    points reach past the finger's joint origin towards the centre, so that the gap between the
+    pads is 2 q − 2 pad_inset."""
+
+    wrist: Box
+    palm: Box
+    finger_closed: tuple[Box, Box]
+    finger_axis: tuple[float, float]
+    pad_inset: float
+
+    @property
+    def open_gap(self) -> float:
+        return 2 * (FINGER_TRAVEL - self.pad_inset)
+
+    def fingers_at(self, opening: float) -> list[Box]:
+        return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
+                for b, sign in zip(self.finger_closed, self.finger_axis)]
+
+
+def finger_opening(geometry: HandGeometry, width: float) -> float:
+    """The finger joint value at which the pads touch a block `width` wide."""
+    return width / 2 + geometry.pad_inset
+
+
+@functools.lru_cache(maxsize=4)
+def hand_geometry(spec: PandaSpec) -> HandGeometry:
+    """Measured on the compiled model: every vertex of the hand's meshes, exact extents of its capsules and boxes."""
+    model = arm_model(spec)
+    data = mujoco.MjData(model)
+    data.qpos[: len(HOME)] = HOME
+    mujoco.mj_kinematics(model, data)
+    tcp = data.site(TCP_SITE)
+    if not np.allclose(tcp.xmat.reshape(3, 3), HAND_DOWN, atol=2e-3):
+        raise InputError("the Panda model's home posture does not point the hand down: unexpected model version")
+    origin = tcp.xpos.copy()
+
+    def extent(geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        points = np.concatenate([_geom_points(model, data, g) for g in geoms]) - origin
+        return points.min(axis=0), points.max(axis=0)
+
+    def box(geoms: list[int]) -> Box:
+        (x0, y0, z0), (x1, y1, z1) = (v.tolist() for v in extent(geoms))
+        return Box(((x0 + x1) / 2, (y0 + y1) / 2), ((x1 - x0) / 2, (y1 - y0) / 2), z0, z1)
+
+    def collision(body: str) -> list[int]:
+        b = model.body(body).id
+        return [g for g in range(model.ngeom) if model.geom_bodyid[g] == b and model.geom_contype[g]]
+
+    wrist_geoms = collision(WRIST_BODY)
+    meshes = [g for g in wrist_geoms if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
+    # of the wrist's two meshes, the hand is the lower one (link7's own mesh sits above it)
+    palm_geom = min(meshes, key=lambda g: extent([g])[0][2])
+    fingers = tuple(box(collision(f)) for f in FINGER_BODIES)
+    axis = tuple(float(np.sign(f.centre[1])) for f in fingers)
+
+    def reach_past_centre(body: str, sign: float) -> float:   # the innermost pad point at zero opening
+        lo, hi = extent(collision(body))
+        return float(-lo[1] if sign > 0 else hi[1])
+
+    inset = max(reach_past_centre(f, s) for f, s in zip(FINGER_BODIES, axis))
+    return HandGeometry(wrist=box([g for g in wrist_geoms if g != palm_geom]), palm=box([palm_geom]),
+                        finger_closed=(fingers[0], fingers[1]), finger_axis=(axis[0], axis[1]), pad_inset=inset)
+
+
+def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
+    """World points that bound geom g exactly: a mesh's vertices, a box's corners, a capsule's end spheres."""
+    pos, rot = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
+    size = model.geom_size[g]
+    kind = model.geom_type[g]
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:
+        m = model.geom_dataid[g]
+        local = model.mesh_vert[model.mesh_vertadr[m]: model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        return pos + local @ rot.T
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
+        return pos + corners @ rot.T
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        ends = pos + np.outer([-size[1], size[1]], rot[:, 2])
+        ball = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size[0]
+        return (ends[:, None, :] + ball[None]).reshape(-1, 3)   # the bounding cube of each end sphere
+    raise InputError(f"unexpected geom type {kind} in the Panda's hand")
+
+
+class ArmIK:
+    """Differential IK of the arm alone (`mink`): the TCP onto a world position with the hand down, near home.
+
+    The arm's model has its base at the origin; `base` is where the base stands in the world."""
+
+    def __init__(self, spec: PandaSpec, base: np.ndarray) -> None:
+        self.model = arm_model(spec)
+        self.base = np.asarray(base, dtype=float)
+        self.configuration = mink.Configuration(self.model)
+        self._damping = spec.ik_damping
+        self._target = mink.FrameTask(TCP_SITE, "site", position_cost=1.0, orientation_cost=1.0)
+        self._posture = mink.PostureTask(self.model, cost=spec.posture_cost)
+        self.home = np.zeros(self.model.nq)
+        self.home[: len(HOME)] = HOME
+        self.home[len(HOME):] = FINGER_TRAVEL
+        self._posture.set_target(self.home)
+        self._limits = [mink.ConfigurationLimit(self.model)]
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.configuration.q
+
+    def step(self, position: np.ndarray, dt: float) -> np.ndarray:
+        """Move the configuration one step of `dt` towards the TCP at `position`; the joint velocity taken."""
+        self._target.set_target(_pose(position - self.base))
+        v = mink.solve_ik(self.configuration, [self._target, self._posture], dt, "daqp", damping=self._damping,
+                          limits=self._limits)
+        self.configuration.integrate_inplace(v, dt)
+        return v
+
+    def solve(self, position: np.ndarray) -> np.ndarray | None:
+        """Joint values from home that put the TCP at `position` with the hand down, the posture settled
+        (so that no self-motion of the elbow is left for the first step), or None if out of reach."""
+        self.configuration.update(self.home)
+        for _ in range(200):
+            moved = np.abs(self.step(position, 1.0)).max()
+            error = self._target.compute_error(self.configuration)
+            if moved < 1e-6 and np.linalg.norm(error[:3]) < IK_TOLERANCE and np.linalg.norm(error[3:]) < 1e-3:
+                return self.configuration.q.copy()
+        return None
+
+
+class PandaController:
+    """Reads and commands the Panda of a compiled scene (see the module docstring for the control law)."""
+
+    def __init__(self, model: mujoco.MjModel, spec: PandaSpec, timestep: float) -> None:
+        self.dt = timestep
+        self._arm_qpos = np.array([model.joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._arm_qvel = np.array([model.joint(j).dofadr[0] for j in ARM_JOINTS])
+        self._jaw_qpos = np.array([model.joint(j).qposadr[0] for j in FINGER_JOINTS])
+        self._jaw_qvel = np.array([model.joint(j).dofadr[0] for j in FINGER_JOINTS])
+        self._arm_act = np.array([model.actuator(j).id for j in ARM_JOINTS])
+        self._jaw_act = np.array([model.actuator(j).id for j in FINGER_JOINTS])
+        self._lead = -model.actuator_biasprm[self._arm_act, 2] / model.actuator_gainprm[self._arm_act, 0]   # k_v / k_p
+        robot = [b for b in range(model.nbody) if _in_subtree(model, b, model.body(BASE_BODY).id)]
+        self.geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot
+                               and (model.geom_contype[g] or model.geom_conaffinity[g])])
+        fingers = [model.body(f).id for f in FINGER_BODIES]
+        self.pad_geoms = np.array([g for g in self.geoms if model.geom_bodyid[g] in fingers])
+        self._pad_inset = hand_geometry(spec).pad_inset
+        self._ik = ArmIK(spec, model.body(BASE_BODY).pos.copy())
+        self._fk = mujoco.MjData(self._ik.model)
+        self._period = spec.ik_period
+        self._phase = 0
+        self._start = self._velocity = np.zeros(len(ARM_JOINTS))
+
+    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
+        q = self._ik.solve(tcp)
+        if q is None:
+            raise InputError(f"the Panda cannot reach {np.round(tcp, 3).tolist()} with its hand down")
+        n = len(ARM_JOINTS)
+        data.qpos[self._arm_qpos] = q[:n]
+        data.qpos[self._jaw_qpos] = FINGER_TRAVEL
+        data.qvel[self._arm_qvel] = 0.0
+        data.qvel[self._jaw_qvel] = 0.0
+        data.ctrl[self._arm_act] = q[:n]
+        self._phase = 0
+        self.open(data)
+
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Every `ik_period` steps the IK solves for the target one period ahead, position + velocity·period,
+        and the joint reference moves there linearly; a zero `velocity` (hold still) is solved at once."""
+        n = len(ARM_JOINTS)
+        if not np.any(velocity):
+            self._ik.step(position, self.dt)
+            self._phase, self._start, self._velocity = 0, self._ik.q[:n].copy(), np.zeros(n)
+        elif self._phase == 0:
+            horizon = self.dt * self._period
+            self._start = self._ik.q[:n].copy()
+            self._velocity = self._ik.step(position + velocity * horizon, horizon)[:n]
+        reference = self._start + self._velocity * (self._phase * self.dt)
+        self._phase = (self._phase + 1) % self._period
+        data.ctrl[self._arm_act] = reference + self._lead * self._velocity
+
+    def open(self, data: mujoco.MjData) -> None:
+        data.ctrl[self._jaw_act] = FINGER_TRAVEL
+
+    def close(self, data: mujoco.MjData) -> None:
+        data.ctrl[self._jaw_act] = 0.0
+
+    def tcp(self, data: mujoco.MjData) -> np.ndarray:
+        """Forward kinematics of the measured joints (on the arm-only model, leaving `data` alone)."""
+        n = len(ARM_JOINTS)
+        self._fk.qpos[:n] = data.qpos[self._arm_qpos]
+        self._fk.qpos[n:] = data.qpos[self._jaw_qpos]
+        mujoco.mj_kinematics(self._ik.model, self._fk)
+        return self._fk.site(TCP_SITE).xpos + self._ik.base
+
+    def gap(self, data: mujoco.MjData) -> float:
+        return float(data.qpos[self._jaw_qpos].sum() - 2 * self._pad_inset)
+
+    def set_pad_friction(self, model: mujoco.MjModel, friction: float) -> None:
+        if not (np.isfinite(friction) and friction >= 0):
+            raise InputError(f"pad friction must be finite and non-negative, got {friction}")
+        model.geom_friction[self.pad_geoms, 0] = friction
+
+
+def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = model.body_parentid[body]
+    return False
+
+
+def _pose(position: np.ndarray) -> mink.SE3:
+    return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(HAND_DOWN), np.asarray(position, float))

@@ -1,0 +1,27 @@
+"""The robots `--robot` names, and the simulator settings that suit one of them for given blocks."""
+
+from __future__ import annotations
+
+from dmptamp.errors import InputError
+from dmptamp.sim.gripper import GripperSpec
+from dmptamp.sim.hand import HandSpec
+from dmptamp.sim.simulation import SimSettings
+from dmptamp.world.grid import CubeSize
+
+ROBOTS = ("gripper", "panda")
+
+
+def hand_spec(robot: str) -> HandSpec:
+    """The default description of `robot` (the Panda's module, which loads `mink`, only when asked for)."""
+    if robot == "gripper":
+        return GripperSpec()
+    if robot == "panda":
+        from dmptamp.sim.panda import PandaSpec
+
+        return PandaSpec()
+    raise InputError(f"unknown robot '{robot}'; known: {', '.join(ROBOTS)}")
+
+
+def sim_settings(hand: HandSpec, cube: CubeSize) -> SimSettings:
+    """Default settings with `hand`, grasping blocks of `cube` at the height that hand needs for them."""
+    return SimSettings(hand=hand, grasp_height=hand.grasp_height(cube))

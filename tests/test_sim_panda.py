@@ -1,0 +1,85 @@
+"""The Franka Panda: geometry measured on its model, IK tracking, friction grasps, and end to end."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dmptamp.config import Config
+from dmptamp.errors import InputError
+from dmptamp.experiments.training import train
+from dmptamp.grounding import Grounder
+from dmptamp.sim import Simulation
+from dmptamp.sim.panda import PALM_MARGIN, PandaSpec, hand_geometry
+from dmptamp.sim.robots import sim_settings
+from dmptamp.tamp import run_task
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout
+
+PANDA = PandaSpec()
+
+
+def test_the_hand_geometry_is_measured_on_the_model():
+    g = hand_geometry(PANDA)
+    assert 0.06 < g.palm.bottom < 0.08 and g.palm.half[1] > 0.09       # the hand is wide along the jaw axis
+    assert g.wrist.bottom > g.palm.bottom
+    assert 0.0 < g.pad_inset < 0.003 and g.open_gap == pytest.approx(0.078, abs=0.002)
+    tips = min(f.bottom for f in g.fingers_at(0.04))
+    assert -0.02 < tips < -0.01                                           # fingertips 15 mm below the TCP
+    fingers = PANDA.parts(CubeSize(0.04, 0.04), 0.02)[2:4]
+    inner = [min(abs(f.centre[1] - f.half[1]), abs(f.centre[1] + f.half[1])) for f in fingers]
+    assert inner == pytest.approx([0.02, 0.02], abs=1e-4)                # closed: the pads on the block's faces
+    assert {np.sign(f.centre[1]) for f in fingers} == {-1.0, 1.0}
+
+
+def test_the_grasp_height_rises_for_tall_blocks_so_that_the_palm_clears_them():
+    palm = hand_geometry(PANDA).palm.bottom
+    assert PANDA.grasp_height(CubeSize(0.04, 0.04)) == 0.02
+    for H in (0.1, 0.112):
+        h = PANDA.grasp_height(CubeSize(0.04, H))
+        assert h > 0.02 and h + palm == pytest.approx(H + PALM_MARGIN)
+
+
+def test_grids_out_of_reach_and_blocks_too_wide_are_refused():
+    with pytest.raises(InputError, match="out of the Panda's reach"):
+        Simulation(Layout(grid=GridSpec(5, 5)), {c: None for c in GridSpec(5, 5).cells},
+                   settings=sim_settings(PANDA, CubeSize()))
+    with pytest.raises(InputError, match="too wide"):
+        Simulation(Layout(cube=CubeSize(0.075, 0.04)), {c: None for c in GridSpec().cells},
+                   settings=sim_settings(PANDA, CubeSize(0.075, 0.04)))
+    with pytest.raises(InputError, match="too tall"):
+        Simulation(Layout(cube=CubeSize(0.04, 0.112)), {c: None for c in GridSpec().cells},
+                   settings=dataclasses.replace(sim_settings(PANDA, CubeSize()), hand=PANDA))
+
+
+def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
+    layout = perturbed_layout(GridSpec(), CubeSize(0.048, 0.112), np.random.default_rng(1))
+    state = {c: None for c in layout.grid.cells}
+    state.update(cell11="cube1", cell12="cube2", cell15="cube3")
+    sim = Simulation(layout, state, settings=sim_settings(PANDA, layout.cube))
+    report = sim.execute_trapezoid("cube1", "cell11", "cell13")
+    assert report.success, report.failure
+    assert abs(report.outcome.grip_gap - 0.048) < 0.002 and report.outcome.slip < 0.002
+    assert report.tracking.max < 0.005 and report.tracking.median < 0.001
+    assert report.tracking.pick.shape[1] == 3 and np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
+
+
+@pytest.fixture(scope="module")
+def policy():
+    cfg = Config()
+    return train(dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=2)), seed=0,
+                 precision_samples=50).policy
+
+
+def test_two_panda_actions_end_to_end(policy):
+    layout = Layout()
+    initial = {c: None for c in layout.grid.cells}
+    initial.update(cell11="cube1", cell12="cube2", cell14="cube3")
+    goal = dict(initial, cell11=None, cell13="cube1", cell14=None, cell16="cube3")
+    settings = sim_settings(PANDA, layout.cube)
+    sim = Simulation(layout, initial, settings=settings)
+    grounder = Grounder(policy, layout, hand=PANDA, grasp_height=settings.grasp_height, rng=np.random.default_rng(0))
+    record = run_task(sim, grounder, goal)
+    assert record.completed and len(record.actions) == 2
+    for a in record.actions:
+        assert a.success and a.first_attempt and not a.collision, a.failure
+        assert a.tracking is not None and a.tracking.max < 0.005 and a.tracking.median < 0.001
