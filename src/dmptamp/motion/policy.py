@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from dmptamp.config import Config, PolicyConfig
-from dmptamp.errors import OutOfRangeError, PolicyError
+from dmptamp.config import Config, PolicyConfig, from_dict
+from dmptamp.errors import ConfigError, OutOfRangeError, PolicyError
 from dmptamp.io import atomic_write
 
 FORMAT = "dmptamp-policy/1"
@@ -237,29 +237,41 @@ class Policy:
                 raise ValueError("weight shapes do not fit together")
             if not all(np.isfinite(a).all() for a in arrays.values()):
                 raise ValueError("weights are not finite")
+            rc_range = tuple(float(v) for v in meta["rc_range"])
+            r_L_values = tuple(float(v) for v in meta["r_L_values"])
+            if len(rc_range) != 2 or not rc_range[0] < rc_range[1] or not np.isfinite(rc_range).all():
+                raise ValueError(f"r_c range {list(rc_range)} is not an interval")
+            if not r_L_values or not np.isfinite(r_L_values).all():
+                raise ValueError("no finite r_L values")
+            if not dims or len(set(dims)) != len(dims) or not set(dims) <= {0, 1, 2}:
+                raise ValueError(f"dims {list(dims)} are not distinct axes among 0, 1, 2")
+            settings = dict(meta["settings"])
+            trained = from_dict({section: settings[section] for section in ("dmp", "shaping")})
+            if trained.dmp.n_basis != n_basis:
+                raise ValueError(f"n_basis {n_basis} differs from its [dmp] n_basis {trained.dmp.n_basis}")
             policy = cls(net=net, x_scale=Scaling(arrays["x_lo"], arrays["x_hi"]),
                          y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis,
-                         rc_range=tuple(float(v) for v in meta["rc_range"]),
-                         r_L_values=tuple(float(v) for v in meta["r_L_values"]),
+                         rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values,
                          continuous=bool(meta.get("continuous", False)),
-                         settings=dict(meta["settings"]), info=dict(meta.get("info", {})))
-        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+                         settings=settings, info=dict(meta.get("info", {})))
+        except (OSError, ValueError, KeyError, TypeError, ConfigError, zipfile.BadZipFile, EOFError) as exc:
             raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); retrain with 'dmptamp train'") from None
         if expect is not None:
             policy.require(expect)
         return policy
 
     def require(self, cfg: Config) -> None:
-        """The DMP and shaping settings in use must be those the policy was trained with."""
+        """The settings that give θ its meaning must be those the policy was trained with: every DMP
+        setting (θ drives that very system), the border count B (it defines r_L) and r_c*.  How the
+        library was built (repeats, noise, cost weights) does not change what θ means and is not checked."""
         current = cfg.to_dict()
-        for section in ("dmp", "shaping"):
-            trained = self.settings.get(section, {})
-            diff = [k for k, v in current[section].items() if trained.get(k) != v]
-            if diff:
-                k = diff[0]
+        wanted = [("dmp", k) for k in current["dmp"]] + [("shaping", "n_borders"), ("shaping", "rc_star")]
+        for section, key in wanted:
+            trained = self.settings.get(section, {}).get(key)
+            if trained != current[section][key]:
                 raise PolicyError(
-                    f"policy was trained with [{section}] {k} = {trained.get(k)!r}, the settings in use have {current[section][k]!r}; "
-                    "retrain or use the matching config")
+                    f"policy was trained with [{section}] {key} = {trained!r}, the settings in use have "
+                    f"{current[section][key]!r}; retrain or use the matching config")
 
 
 def fit_policy(
