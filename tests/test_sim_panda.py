@@ -83,3 +83,5 @@ def test_two_panda_actions_end_to_end(policy):
     for a in record.actions:
         assert a.success and a.first_attempt and not a.collision, a.failure
         assert a.tracking is not None and a.tracking.max < 0.005 and a.tracking.median < 0.001
+        assert a.to_json()["tracking"] == {"max_mm": round(a.tracking.max * 1000, 3),
+                                           "median_mm": round(a.tracking.median * 1000, 3)}

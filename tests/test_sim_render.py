@@ -9,6 +9,7 @@ import pytest
 from dmptamp.errors import InputError
 from dmptamp.sim import Simulation, trapezoid_pickplace
 from dmptamp.sim.render import VideoRecorder
+from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.world.grid import Layout, random_task
 
 
@@ -47,3 +48,23 @@ def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
 def test_video_sizes_must_suit_the_encoder(tmp_path):
     with pytest.raises(InputError):
         VideoRecorder(tmp_path / "x.mp4", width=330, height=240)
+
+
+def test_panda_frames_are_rendered_with_the_arm_in_view(tmp_path):
+    layout = Layout()
+    state, _ = random_task(layout.grid, 8, np.random.default_rng(2))
+    path = tmp_path / "panda.mp4"
+    recorder = VideoRecorder(path, fps=10, width=320, height=240, azimuth=125.0)
+    try:
+        sim = Simulation(layout, state, settings=sim_settings(hand_spec("panda"), layout.cube), recorder=recorder)
+    except InputError as exc:
+        recorder.close()
+        pytest.skip(str(exc))
+    sim.hold(0.2, "waiting")
+    recorder.close()
+    frames = decode(path, 240, 320)
+    assert len(frames) == recorder.frames == 3          # 0.1 s settling after reset + 0.2 s at 10 fps
+    scene = frames[:, 40:].astype(float)
+    assert scene.std(axis=(1, 2, 3)).min() > 10         # not blank
+    light = (scene.min(axis=3) > 170).mean(axis=(1, 2))  # the arm's white links
+    assert light.min() > 0.02

@@ -32,6 +32,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--cols", type=positive_int, default=3, metavar="C", help="grid columns (default 3)")
     p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
+    p.add_argument("--robot", choices=("gripper", "panda"), default="gripper",
+                   help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
@@ -51,7 +53,7 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     if cubes >= cells:
         raise InputError(f"a {args.rows}×{args.cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
     return ExperimentSpec(runs=args.runs, seed=args.seed, vary_sizes=args.vary_sizes, rows=args.rows,
-                          cols=args.cols, cubes=cubes, planner=args.planner, faults=args.faults,
+                          cols=args.cols, cubes=cubes, planner=args.planner, robot=args.robot, faults=args.faults,
                           fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
 
 
@@ -66,8 +68,10 @@ def print_run(k: int, total: int, run: Run) -> None:
 
         seen = assess(run.faults, rec.anomalies)
         faults = f"  faults {len(seen)} ({sum(f.detected for f in seen)} detected)"
+    worst = max((a.tracking.max for a in rec.actions if a.tracking is not None), default=None)
+    tracking = f"  tracking ≤ {worst * 1000:.1f} mm" if worst is not None else ""
     info(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  replans {rec.replans}"
-         f"{faults}  {run.seconds:5.1f} s{size}  {status}")
+         f"{faults}{tracking}  {run.seconds:5.1f} s{size}  {status}")
 
 
 def summary(spec: ExperimentSpec, data: dict) -> str:
@@ -87,6 +91,9 @@ def summary(spec: ExperimentSpec, data: dict) -> str:
     if spec.faults:
         lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {t['faults_injected']} injected,"
                      f" {t['faults_detected']} detected, {t['faults_recovered']} recovered")
+    if t["tracking_max_mm"] is not None:
+        lines.append(f"  {spec.robot} tracking the DMP paths: {t['tracking_max_mm']:.2f} mm at worst, "
+                     f"{t['tracking_median_mm']:.2f} mm median")
     if t["motion_s_median_per_action"] is not None:
         lines.append(f"  motion planning per action (median): {t['motion_s_median_per_action'] * 1000:.2f} ms;"
                      f" task planning in total: {t['task_s']:.2f} s; execution: {t['exec_s']:.1f} s; wall {t['wall_s']:.1f} s")

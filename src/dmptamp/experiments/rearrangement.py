@@ -22,11 +22,13 @@ from dmptamp.experiments.faults import RECOVERABLE, Fault, FaultInjector, assess
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.render import VideoRecorder
+from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, perturbed_layout, random_task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
+VIEW = {"gripper": 60.0, "panda": 125.0}   # the video camera's azimuth: the Panda's base stands at −X
 FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
 
 
@@ -70,18 +72,21 @@ def run_experiment(
 ) -> list[Run]:
     """All runs of one experiment; run k's randomness comes from a seed drawn from `spec.seed`."""
     seeds = np.random.default_rng(spec.seed).integers(0, 2**31 - 1, size=spec.runs)
+    hand = hand_spec(spec.robot)
     runs = []
     for k, run_seed in enumerate(int(s) for s in seeds):
         rng = np.random.default_rng(run_seed)
         layout = draw_layout(spec, rng)
         initial, goal = random_task(layout.grid, spec.cubes, rng)
-        recording = _atomic_video(video) if video is not None and k == 0 else nullcontext(None)
+        recording = _atomic_video(video, VIEW[spec.robot]) if video is not None and k == 0 else nullcontext(None)
         start = time.perf_counter()
         injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                     if spec.faults > 0 else None)
         with recording as recorder:
-            sim = Simulation(layout, initial, recorder=recorder)
-            record = run_task(sim, Grounder(policy, layout, rng=rng), goal, planner=spec.planner,
+            settings = sim_settings(hand, layout.cube)
+            sim = Simulation(layout, initial, settings=settings, recorder=recorder)
+            grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng)
+            record = run_task(sim, grounder, goal, planner=spec.planner,
                               on_action=(lambda a, k=k: on_action(k, a)) if on_action else None,
                               disturbance=injector)
         run = Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
@@ -94,12 +99,12 @@ def run_experiment(
 class _atomic_video:
     """A VideoRecorder writing to a temporary file that replaces `path` only when complete."""
 
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
+    def __init__(self, path: str | Path, azimuth: float) -> None:
+        self.path, self.azimuth = Path(path), azimuth
         self.tmp = self.path.with_name(f".{self.path.name}.tmp.mp4")
 
     def __enter__(self) -> VideoRecorder:
-        self.recorder = VideoRecorder(self.tmp)
+        self.recorder = VideoRecorder(self.tmp, azimuth=self.azimuth)
         return self.recorder
 
     def __exit__(self, exc_type, *rest) -> None:
@@ -132,6 +137,8 @@ def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
             "recovered": sum(f.recovered for f in faults), "anomalies": [a.to_json() for a in rec.anomalies],
         })
     motion = [m["motion_s"] for a in actions for m in (a.pick, a.place) if m["motion_s"] is not None]
+    tracked = [a.tracking.max for a in actions if a.tracking is not None]
+    medians = [a.tracking.median for a in actions if a.tracking is not None]
     return {
         "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
         "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "planner": spec.planner,
@@ -153,5 +160,7 @@ def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
                                                            if a.pick["motion_s"] is not None])) if motion else None,
             "exec_s": sum(a.exec_s for a in actions),
             "wall_s": sum(r.seconds for r in runs),
+            "tracking_max_mm": max(tracked) * 1000 if tracked else None,           # the worst action's largest error
+            "tracking_median_mm": float(np.median(medians)) * 1000 if medians else None,   # the median action's
         },
     }

@@ -5,58 +5,97 @@ imported (import `dmptamp.sim` before `mujoco` for it to take effect).  On Debia
 Mesa's software renderer needs ``apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1``.
 Shadows and reflections are off: with them a frame costs 5–15 times more on a CPU.
 
-`VideoRecorder` is a `simulation.Recorder`: hand it to `Simulation(recorder=...)` and it grabs a
-frame whenever simulated time passes the next frame time.
+`VideoRecorder` is a `simulation.Recorder`: hand it to `Simulation(recorder=...)` and it keeps the
+state (joint positions and the caption) whenever simulated time passes the next frame time; `close`
+renders the kept states into the MP4, with a progress bar on stderr.  Keeping states costs nothing
+during the simulation, and the bar knows how many frames are coming.  The camera looks at the
+table and at whatever stands fixed beside it (the Panda's base).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import imageio.v2 as imageio
 import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+from tqdm import tqdm
 
 from dmptamp.errors import InputError
 
 
-class VideoRecorder:
-    """Writes frames of the simulation at `fps` (simulated time) into an MP4 at `path`."""
+@dataclass(frozen=True)
+class _Snapshot:
+    model: mujoco.MjModel
+    qpos: np.ndarray
+    caption: str
 
-    def __init__(self, path: str | Path, fps: int = 30, width: int = 640, height: int = 480) -> None:
+
+class VideoRecorder:
+    """Writes frames of the simulation at `fps` (simulated time) into an MP4 at `path`.
+
+    `azimuth` is the camera's heading in degrees (MuJoCo's convention: 90 looks along +Y)."""
+
+    def __init__(self, path: str | Path, fps: int = 30, width: int = 640, height: int = 480,
+                 azimuth: float = 60.0, progress: bool = True) -> None:
         if fps <= 0 or width < 16 or height < 16 or width % 16 or height % 16:
             raise InputError(f"video needs fps > 0 and a size in multiples of 16 pixels, got {fps}, {width}×{height}")
         self.path = Path(path)
-        self.fps, self.width, self.height = fps, width, height
+        self.fps, self.width, self.height, self.azimuth, self.progress = fps, width, height, azimuth, progress
         self.frames = 0
         self.render_seconds = 0.0   # wall time spent rendering, for benchmarks
         self._renderer: mujoco.Renderer | None = None
         self._model: mujoco.MjModel | None = None
+        self._data: mujoco.MjData | None = None
         self._camera = mujoco.MjvCamera()
+        self._options = mujoco.MjvOption()
+        self._options.sitegroup[:] = 0   # no sites (the TCP markers)
         self._next_time = 0.0
+        self._snapshots: list[_Snapshot] = []
         self._font = ImageFont.load_default(size=18)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7, macro_block_size=16)
 
     def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None:
-        """Add a frame if simulated time has reached the next frame time."""
-        if model is not self._model:
-            self._attach(model)
+        """Keep the state if simulated time has reached the next frame time (a renderer is made for
+        the first state of each model, so that a missing GL back end shows at once)."""
         if data.time + 1e-9 < self._next_time:
             return
+        if model is not self._model:
+            self._attach(model)
         self._next_time = data.time + 1.0 / self.fps
-        self._writer.append_data(self._frame(data, caption))
-        self.frames += 1
+        self._snapshots.append(_Snapshot(model, data.qpos.copy(), caption))
 
-    def _frame(self, data: mujoco.MjData, caption: str) -> np.ndarray:
-        """The current view as an (height, width, 3) uint8 image, `caption` written top left."""
+    def close(self) -> None:
+        """Render every kept state into the video and finish the file."""
+        try:
+            with tqdm(total=len(self._snapshots), desc=f"rendering {self.path.name}", unit="frame", file=sys.stderr,
+                      leave=False, disable=None if self.progress else True) as bar:
+                for snapshot in self._snapshots:
+                    self._writer.append_data(self.render(snapshot.model, snapshot.qpos, snapshot.caption))
+                    self.frames += 1
+                    bar.update()
+        finally:
+            self._snapshots.clear()
+            self._writer.close()
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+
+    def render(self, model: mujoco.MjModel, qpos: np.ndarray, caption: str) -> np.ndarray:
+        """The scene at joint positions `qpos` as an (height, width, 3) uint8 image, `caption` written top left."""
+        if model is not self._model:
+            self._attach(model)
+        assert self._renderer is not None and self._data is not None  # set by _attach
         start = time.perf_counter()
-        renderer = self._renderer
-        assert renderer is not None  # set by capture()
-        renderer.update_scene(data, self._camera)
-        image = renderer.render()
+        self._data.qpos[:] = qpos
+        mujoco.mj_forward(model, self._data)
+        self._renderer.update_scene(self._data, self._camera, self._options)
+        image = self._renderer.render()
         self.render_seconds += time.perf_counter() - start
         if caption:
             canvas = Image.fromarray(image)
@@ -66,12 +105,6 @@ class VideoRecorder:
             image = np.asarray(canvas)
         return image
 
-    def close(self) -> None:
-        self._writer.close()
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
     def __enter__(self) -> VideoRecorder:
         return self
 
@@ -79,7 +112,7 @@ class VideoRecorder:
         self.close()
 
     def _attach(self, model: mujoco.MjModel) -> None:
-        """A renderer for a (new) model, and a camera looking at its table from the front."""
+        """A renderer for a (new) model, and a camera on its fixed geometry: the table and what stands beside it."""
         if self._renderer is not None:
             self._renderer.close()
         try:
@@ -90,10 +123,16 @@ class VideoRecorder:
                              "MUJOCO_GL=egl), and install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1") from None
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        self._model = model
-        table = model.geom("table")
-        half = table.size[:2]
-        self._camera.lookat[:] = [table.pos[0], table.pos[1], 0.05]
-        self._camera.distance = 1.3 * float(np.hypot(*half)) + 0.3
-        self._camera.azimuth = 60.0
-        self._camera.elevation = -35.0
+        self._model, self._data = model, mujoco.MjData(model)
+        fixed = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
+        reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else model.geom_size[g, [0, 0]]
+                 for g in fixed]   # half sizes in X and Y: a box's, or a cylinder's radius
+        lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach)], axis=0)
+        hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach)], axis=0)
+        half = (hi - lo) / 2
+        # a robot standing beside the table (the Panda's base) widens the view, and the arm rises above it
+        beside = float(np.max(half - model.geom("table").size[:2]))
+        self._camera.lookat[:] = [*(lo + hi) / 2, 0.05 + 1.1 * beside]
+        self._camera.distance = 1.3 * float(np.hypot(*half)) + 0.3 + 2.7 * beside
+        self._camera.azimuth = self.azimuth
+        self._camera.elevation = -35.0 + 27 * beside
