@@ -6,3 +6,16 @@ import pytest
 def _isolated_cache(tmp_path_factory, monkeypatch):
     """Every test gets its own policy cache, so no test sees a user's trained policy."""
     monkeypatch.setenv("DMPTAMP_CACHE", str(tmp_path_factory.mktemp("cache")))
+
+
+@pytest.fixture(scope="session")
+def reduced_policy():
+    """A policy trained on 2 instead of 10 optimizations per steepness (a few seconds), shared by the session."""
+    import dataclasses
+
+    from dmptamp.config import Config
+    from dmptamp.experiments.training import train
+
+    cfg = Config()
+    return train(dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=2)), seed=0,
+                 precision_samples=50).policy

@@ -5,9 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dmptamp.config import Config
 from dmptamp.errors import InputError
-from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.sim import Simulation
 from dmptamp.sim.panda import PALM_MARGIN, PandaSpec, hand_geometry
@@ -63,21 +61,14 @@ def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
     assert report.tracking.pick.shape[1] == 3 and np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
 
 
-@pytest.fixture(scope="module")
-def policy():
-    cfg = Config()
-    return train(dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=2)), seed=0,
-                 precision_samples=50).policy
-
-
-def test_two_panda_actions_end_to_end(policy):
+def test_two_panda_actions_end_to_end(reduced_policy):
     layout = Layout()
     initial = {c: None for c in layout.grid.cells}
     initial.update(cell11="cube1", cell12="cube2", cell14="cube3")
     goal = dict(initial, cell11=None, cell13="cube1", cell14=None, cell16="cube3")
     settings = sim_settings(PANDA, layout.cube)
     sim = Simulation(layout, initial, settings=settings)
-    grounder = Grounder(policy, layout, hand=PANDA, grasp_height=settings.grasp_height, rng=np.random.default_rng(0))
+    grounder = Grounder(reduced_policy, layout, hand=PANDA, grasp_height=settings.grasp_height, rng=np.random.default_rng(0))
     record = run_task(sim, grounder, goal)
     assert record.completed and len(record.actions) == 2
     for a in record.actions:

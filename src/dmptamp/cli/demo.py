@@ -15,7 +15,7 @@ from dmptamp.motion.policy import Policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="train if needed, run the 20-task experiment, write results, figures, a video",
+    p = sub.add_parser("demo", help="train if needed, run the 20-task experiment, write results, figures, a video, a report",
                        description=__doc__)
     add_experiment_options(p)
     p.add_argument("--out", metavar="DIR", default="results/demo", help="results folder (default results/demo)")
@@ -56,5 +56,9 @@ def run(args: argparse.Namespace) -> int:
     args.figures = args.figures or str(out / "figures")
     args.video = args.video or str(out / "run1.mp4")
     execute(args, policy)
+    if Path(args.json) == out / "run.json":   # the report reads the run directory's own files
+        from dmptamp.experiments.report import write_report
+
+        print(f"report written to {write_report(out)}")
     print(f"\nresults in {out}/")
     return 0

@@ -101,6 +101,33 @@ def example_trajectories(runs: list[Run], path: str | Path) -> Path:
     return save(fig, path)
 
 
+def tracking(runs: list[Run], path: str | Path) -> Path:
+    """The hand against the DMP: the worst-tracked action's commanded and executed paths (a), and every
+    action's largest and median deviation (b)."""
+    executed = [(r, a) for r in runs for a in r.record.actions if a.tracking is not None and a.grounded is not None]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
+    if executed:
+        _, worst = max(executed, key=lambda ra: ra[1].tracking.max)
+        assert worst.tracking is not None and worst.grounded is not None
+        for m, done, color in ((worst.grounded.pick, worst.tracking.pick, "tab:blue"),
+                               (worst.grounded.place, worst.tracking.place, "tab:red")):
+            p = m.positions
+            u = (p[-1] - p[0])[:2] / np.linalg.norm((p[-1] - p[0])[:2])
+            ax.plot((p[:, :2] - p[0, :2]) @ u, p[:, 2], color=color, lw=1, ls="--", label=f"{m.kind}: DMP")
+            ax.plot((done[:, :2] - p[0, :2]) @ u, done[:, 2], color=color, lw=2, alpha=0.5, label=f"{m.kind}: executed")
+        ax.set(xlabel="distance along the move (m)", ylabel="Z (m)",
+               title=f"(a) worst tracked action: {worst.tracking.max * 1000:.2f} mm\n{worst.action}")
+        ax.legend(fontsize=7)
+        k = np.arange(1, len(executed) + 1)
+        bx.plot(k, [a.tracking.max * 1000 for _, a in executed], ".", color="tab:orange", label="largest")
+        bx.plot(k, [a.tracking.median * 1000 for _, a in executed], ".", color="tab:green", label="median")
+        bx.legend(fontsize=8)
+    bx.set(xlabel="action (all runs, in order)", ylabel="TCP deviation from the DMP path (mm)",
+           title="(b) tracking error per action")
+    bx.grid(alpha=0.3)
+    return save(fig, path)
+
+
 def run_figures(runs: list[Run], directory: str | Path, vary_sizes: bool) -> list[Path]:
     d = Path(directory)
     title = "Shapes used, varying sizes (cf. Fig. 3.9)" if vary_sizes else "Shapes used (cf. Fig. 3.8)"
@@ -108,4 +135,5 @@ def run_figures(runs: list[Run], directory: str | Path, vary_sizes: bool) -> lis
         computation_times(runs, d / "fig3_7_times.png"),
         shapes_used(runs, d / ("fig3_9_shapes_varied.png" if vary_sizes else "fig3_8_shapes.png"), title),
         example_trajectories(runs, d / "trajectories_by_action_type.png"),
+        tracking(runs, d / "tracking.png"),
     ]

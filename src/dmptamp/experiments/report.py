@@ -1,0 +1,231 @@
+"""One self-contained HTML report of a run directory: results next to the thesis, figures, video, actions.
+
+A run directory is what `dmptamp demo` writes: ``run.json`` (`dmptamp run --json`), optionally
+``train.json`` (`dmptamp train --json`), the figures in ``figures/*.png`` and the video ``*.mp4``.
+Every image and the video are embedded as base64 data URIs, and the page loads nothing else, so the
+one file can be mailed or opened offline.  Every PNG of ``figures/`` is shown, the known ones under
+the thesis figure they correspond to, any other under its file name.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from dataclasses import dataclass
+from html import escape
+from pathlib import Path
+from typing import Any
+
+from dmptamp.errors import InputError
+from dmptamp.io import write_text
+
+# What the thesis reports (§3.2–3.5, Table 3.3, Fig. 3.4, 3.5, 3.8, 3.9), by the run's (vary_sizes) set-up.
+THESIS_RUN = {
+    False: {"runs": 20, "actions": 159, "succeeded": 159, "first_attempt": 159, "collisions": 0,
+            "tasks_completed": 20, "distinct_shapes": 25},
+    True: {"runs": 20, "actions": 159, "succeeded": 159, "first_attempt": 159, "collisions": 0,
+           "tasks_completed": 20, "distinct_shapes": 76},
+}
+THESIS_TRAINING = {"pi2_seconds": 241.0, "policy_seconds": 279.0, "total_seconds": 520.0,
+                   "d_g mean": 0.27, "d_g max": 1.6, "d_H mean": 0.47, "d_H max": 6.8, "d_H min": -3.4}
+
+FIGURES = {   # file stem → caption
+    "fig2_3_optimization": "Fig. 2.3 — one PI^BB optimization: the mean trajectory every 100 iterations, and its cost",
+    "fig3_4_pi2_effort": "Fig. 3.4 — PI^BB iterations to reach r_c* for each steepness",
+    "fig3_5_precision": "Fig. 3.5 — precision of the learned policy: goal and height deviations",
+    "fig3_6_shapes": "Fig. 3.6 — the trajectory shapes the policy can produce",
+    "fig3_7_times": "Fig. 3.7 — task- and motion-planning time per run over the plan length",
+    "fig3_8_shapes": "Fig. 3.8 — the (r_c, r_L) shapes used in the experiment",
+    "fig3_9_shapes_varied": "Fig. 3.9 — the (r_c, r_L) shapes used with varying block sizes",
+    "trajectories_by_action_type": "Executed TCP paths, one of each action type, with the blocked spans",
+    "tracking": "The hand against the DMP: commanded and executed paths, tracking error per action",
+}
+
+STYLE = """
+body { font: 14px/1.45 system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; padding: 0 1em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { margin-top: 1.8em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 0.6em 0; } td, th { padding: 3px 10px; border-bottom: 1px solid #e4e4e4; }
+th { text-align: left; background: #f4f4f4; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
+.ok { color: #17702f; } .bad { color: #b3261e; font-weight: 600; } .muted { color: #777; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { color: #555; font-size: 0.92em; } video { max-width: 100%; border: 1px solid #ddd; }
+details { margin: 0.3em 0; } summary { cursor: pointer; }
+"""
+
+
+@dataclass(frozen=True)
+class RunDirectory:
+    """What a run directory holds."""
+
+    path: Path
+    run: dict[str, Any]
+    train: dict[str, Any] | None
+    figures: list[Path]
+    video: Path | None
+
+    @classmethod
+    def read(cls, path: str | Path) -> RunDirectory:
+        path = Path(path)
+        if not path.is_dir():
+            raise InputError(f"{path} is not a directory (expected a run directory, as `dmptamp demo` writes)")
+        run = _read_json(path / "run.json")
+        if run is None:
+            raise InputError(f"{path} holds no run.json: write one with `dmptamp run --json {path}/run.json`")
+        if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
+            raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
+        videos = sorted(p for p in path.glob("*.mp4") if not p.name.startswith("."))
+        return cls(path, run, _read_json(path / "train.json"), sorted((path / "figures").glob("*.png")),
+                   videos[0] if videos else None)
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"cannot read {path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path} does not hold a JSON object")
+    return data
+
+
+def _data_uri(path: Path, mime: str) -> str:
+    try:
+        return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+
+
+def _num(value: Any, digits: int = 2, unit: str = "") -> str:
+    if value is None:
+        return '<span class="muted">—</span>'
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return escape(str(value))
+    text = f"{value:,}" if isinstance(value, int) else f"{value:,.{digits}f}"
+    return text + unit
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th>{escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f'<td class="num">{c}</td>' if i else f"<td>{c}</td>" for i, c in enumerate(r))
+                   + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def summary_section(run: dict[str, Any]) -> str:
+    """The experiment's totals next to the thesis' (its figures hold for 20 runs on the 3×3 grid)."""
+    t, vary = run["totals"], bool(run.get("vary_sizes"))
+    grid = run.get("grid", {})
+    same = (t.get("runs"), grid.get("rows"), grid.get("cols"), grid.get("cubes")) == (20, 3, 3, 8)
+    thesis = THESIS_RUN[vary] if same else {}
+    labels = [("runs", "tasks (runs)"), ("actions", "pickplace actions"), ("succeeded", "succeeded"),
+              ("first_attempt", "succeeded at the first attempt"), ("collisions", "collisions"),
+              ("tasks_completed", "tasks completed"), ("distinct_shapes", "distinct (r_c, r_L) shapes")]
+    rows = [[escape(label), _num(t.get(key)), _num(thesis.get(key))] for key, label in labels]
+    rows += [
+        ["hand's tracking error, worst action (mm)", _num(t.get("tracking_max_mm"), 3), _num(None)],
+        ["hand's tracking error, median action (mm)", _num(t.get("tracking_median_mm"), 3), _num(None)],
+        ["motion planning per action, median (ms)", _num(_scaled(t.get("motion_s_median_per_action"), 1000)),
+         _num(None)],
+        ["task planning, all runs (s)", _num(t.get("task_s")), _num(None)],
+        ["execution in the simulator, all runs (s)", _num(t.get("exec_s"), 1), _num(None)],
+        ["wall time, all runs (s)", _num(t.get("wall_s"), 1), _num(None)],
+    ]
+    if t.get("faults_injected"):
+        rows.append(["faults injected / detected / recovered",
+                     f"{t['faults_injected']} / {t.get('faults_detected')} / {t.get('faults_recovered')}", _num(None)])
+    section = "§3.5 (varying block sizes, Table 3.4)" if vary else "§3.4 (equal cubes)"
+    note = "" if same else '<p class="muted">The thesis\' numbers are for 20 runs on the 3×3 grid with 8 cubes.</p>'
+    return (f"<h2>Results next to the thesis, {escape(section)}</h2>"
+            + _table(["", "this run", "thesis"], rows) + note)
+
+
+def _scaled(value: Any, factor: float) -> float | None:
+    return value * factor if isinstance(value, (int, float)) else None
+
+
+def training_section(train: dict[str, Any]) -> str:
+    """The training summary (Table 3.3, Fig. 3.4, 3.5) next to the thesis'."""
+    dg, dh = train.get("d_g", {}), train.get("d_H", {})
+    ours = {"pi2_seconds": train.get("pi2_seconds"), "policy_seconds": train.get("policy_seconds"),
+            "total_seconds": train.get("total_seconds"), "d_g mean": _scaled(dg.get("mean"), 100),
+            "d_g max": _scaled(dg.get("max"), 100), "d_H mean": _scaled(dh.get("mean"), 100),
+            "d_H max": _scaled(dh.get("max"), 100), "d_H min": _scaled(dh.get("min"), 100)}
+    names = {"pi2_seconds": "PI^BB optimizations (s)", "policy_seconds": "policy training, LM (s)",
+             "total_seconds": "training in total (s)", "d_g mean": "goal deviation d_g, mean (%)",
+             "d_g max": "goal deviation d_g, max (%)", "d_H mean": "height deviation d_H, mean (%)",
+             "d_H max": "height deviation d_H, max (%)", "d_H min": "height deviation d_H, min (%)"}
+    rows = [[escape(names[k]), _num(ours[k]), _num(v)] for k, v in THESIS_TRAINING.items()]
+    opts = train.get("optimizations", [])
+    if opts:
+        converged = sum(bool(o.get("converged")) for o in opts)
+        rows.insert(0, ["PI^BB optimizations converged", f"{converged} / {len(opts)}", "100 / 100"])
+    return "<h2>Offline training (Table 3.3, Fig. 3.4, 3.5)</h2>" + _table(["", "this run", "thesis"], rows)
+
+
+def figures_section(figures: list[Path]) -> str:
+    known = [f for stem in FIGURES for f in figures if f.stem == stem]
+    ordered = known + [f for f in figures if f not in known]
+    items = "".join(f'<figure><img src="{_data_uri(f, "image/png")}" alt="{escape(f.stem)}">'
+                    f"<figcaption>{escape(FIGURES.get(f.stem, f.name))}</figcaption></figure>" for f in ordered)
+    return "<h2>Figures</h2>" + (items or '<p class="muted">No figures in this run directory.</p>')
+
+
+def video_section(video: Path) -> str:
+    return (f"<h2>Video of run 1 ({escape(video.name)})</h2>"
+            f'<video controls muted playsinline src="{_data_uri(video, "video/mp4")}"></video>')
+
+
+def actions_section(run: dict[str, Any]) -> str:
+    """Every run's actions: outcome, the policy's situation (r_c, r_L), times and the hand's tracking."""
+    parts = ["<h2>Per action</h2>"]
+    for k, r in enumerate(run["runs"], start=1):
+        actions = r.get("actions", [])
+        ok = sum(bool(a.get("success")) for a in actions)
+        status = '<span class="ok">completed</span>' if r.get("completed") else \
+            f'<span class="bad">not completed: {escape(str(r.get("reason")))}</span>'
+        size = r.get("cube_size", {})
+        rows = []
+        for i, a in enumerate(actions, start=1):
+            pick, place, tracking = a.get("pick", {}), a.get("place", {}), a.get("tracking") or {}
+            verdict = ('<span class="ok">ok</span>' if a.get("first_attempt") else "ok, retried") if a.get("success") \
+                else f'<span class="bad">{escape(str(a.get("failure")))}</span>'
+            motion = sum(m.get("motion_s") or 0.0 for m in (pick, place)) * 1000
+            rows.append([f"{i}. {escape(str(a.get('action')))}", verdict,
+                         f"{_num(pick.get('r_c'))}, {_num(pick.get('r_L'))}",
+                         f"{_num(place.get('r_c'))}, {_num(place.get('r_L'))}",
+                         _num(motion), _num(a.get("exec_s")),
+                         _num(tracking.get("max_mm"), 3), _num(tracking.get("median_mm"), 3)])
+        table = _table(["action", "outcome", "pick r_c, r_L", "place r_c, r_L", "motion planning (ms)",
+                        "execution (s)", "tracking max (mm)", "tracking median (mm)"], rows)
+        parts.append(f"<details{' open' if k == 1 else ''}><summary>run {k}: plan of {r.get('plan_length')} "
+                     f"actions, {ok}/{len(actions)} succeeded, {r.get('replans', 0)} replans, blocks "
+                     f"{_num(size.get('L'), 3)} × {_num(size.get('H'), 3)} m, {status}</summary>{table}</details>")
+    return "".join(parts)
+
+
+def render_report(directory: RunDirectory) -> str:
+    run = directory.run
+    grid = run.get("grid", {})
+    title = (f"dmptamp — {escape(str(run.get('robot', 'gripper')))}, seed {escape(str(run.get('seed')))}, "
+             f"{len(run['runs'])} runs on a {grid.get('rows')}×{grid.get('cols')} grid with {grid.get('cubes')} cubes"
+             f"{', varying sizes' if run.get('vary_sizes') else ''}")
+    body = [f"<h1>{title}</h1>",
+            f'<p class="muted">From {escape(str(directory.path))}; planner {escape(str(run.get("planner")))}. '
+            "Thesis: <i>Blending Task and Motion Planning using Learning from Demonstration and Reinforcement "
+            "Learning</i>.</p>",
+            summary_section(run)]
+    if directory.train is not None:
+        body.append(training_section(directory.train))
+    if directory.video is not None:
+        body.append(video_section(directory.video))
+    body += [figures_section(directory.figures), actions_section(run)]
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{title}</title>'
+            f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n")
+
+
+def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
+    """Write `report.html` (or `out`) for the run directory `run_dir`, atomically."""
+    directory = RunDirectory.read(run_dir)
+    return write_text(Path(out) if out is not None else directory.path / "report.html", render_report(directory))

@@ -1,0 +1,100 @@
+"""`dmptamp report`: one self-contained page of a real (small) run, opened in headless Chromium."""
+
+from __future__ import annotations
+
+import dmptamp.sim  # noqa: F401, I001  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from dmptamp.errors import InputError
+from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.report import FIGURES, summary_section, write_report
+from dmptamp.experiments.run_figures import run_figures
+from dmptamp.io import write_json
+from dmptamp.sim import Simulation
+from dmptamp.sim.render import VideoRecorder
+from dmptamp.world.grid import Layout, random_task
+from headless_chromium import Chromium, available
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, reduced_policy):
+    """run.json and the run's figures of one §3.4 task, and a four-frame video of its scene."""
+    d = tmp_path_factory.mktemp("run")
+    spec = ExperimentSpec(runs=1, seed=3)
+    runs = run_experiment(reduced_policy, spec)
+    write_json(d / "run.json", to_json(spec, runs))
+    run_figures(runs, d / "figures", spec.vary_sizes)
+    layout = Layout()
+    state, _ = random_task(layout.grid, 8, np.random.default_rng(0))
+    recorder = VideoRecorder(d / "run1.mp4", fps=10, width=320, height=240, progress=False)
+    try:
+        Simulation(layout, state, recorder=recorder).hold(0.3)
+    except InputError as exc:
+        pytest.skip(str(exc))
+    finally:
+        recorder.close()
+    return d
+
+
+def test_the_report_embeds_everything_and_every_image_loads_in_chromium(run_dir):
+    if not available():
+        if os.environ.get("CI"):
+            pytest.fail("chromium and chromium-driver are missing: scripts/system-deps.sh installs them")
+        pytest.skip("chromium and chromium-driver are not installed (scripts/system-deps.sh installs them)")
+    page = write_report(run_dir)
+    html = page.read_text(encoding="utf-8")
+    assert re.findall(r'(?:src|href)="(?!data:)', html) == []          # self-contained: nothing to fetch
+    pngs = sorted((run_dir / "figures").glob("*.png"))
+    assert len(pngs) == 4 and all(p.stem in FIGURES for p in pngs)
+    assert "pickplace actions" in html and "The thesis' numbers are for 20 runs" in html   # 1 run: none beside it
+    data = json.loads((run_dir / "run.json").read_text())
+    assert html.count("<tr>") > len(data["runs"][0]["actions"])              # one row per action
+    with Chromium() as browser:
+        browser.open(page)
+        images = browser.run("return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
+        assert sorted(alt for alt, _, _ in images) == [p.stem for p in pngs]
+        assert all(complete and width > 100 for _, complete, width in images), images
+        for _ in range(50):
+            video = browser.run("const v = document.querySelector('video'); return [v.readyState, v.videoWidth];")
+            if video[0] >= 1:
+                break
+            time.sleep(0.1)
+        assert video == [video[0], 320] and video[0] >= 1
+        shot = Image.open(io.BytesIO(browser.screenshot()))
+    shot.save(run_dir / "screenshot.png")
+    assert shot.size[0] >= 1000 and np.asarray(shot.convert("L")).std() > 20
+
+
+def dmptamp(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], capture_output=True, text=True)
+
+
+def test_a_bad_run_directory_is_one_line_and_exit_2(tmp_path):
+    missing = dmptamp("report", str(tmp_path / "none"))
+    (tmp_path / "run.json").write_text("{not json")
+    corrupt = dmptamp("report", str(tmp_path))
+    for done in (missing, corrupt):
+        assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "not a directory" in missing.stderr and "cannot read" in corrupt.stderr
+
+
+def test_the_thesis_numbers_stand_beside_a_run_of_its_own_set_up():
+    totals = {"runs": 20, "actions": 157, "succeeded": 157, "first_attempt": 157, "collisions": 0,
+              "tasks_completed": 20, "distinct_shapes": 80, "tracking_max_mm": 0.7}
+    run = {"totals": totals, "grid": {"rows": 3, "cols": 3, "cubes": 8}, "runs": []}
+    for vary, shapes in ((False, 25), (True, 76)):
+        cells = re.findall(r"<td[^>]*>([^<]*)</td>", summary_section(dict(run, vary_sizes=vary)))
+        assert cells[cells.index("distinct (r_c, r_L) shapes") + 1: cells.index("distinct (r_c, r_L) shapes") + 3] \
+            == ["80", str(shapes)]
+        assert cells[cells.index("pickplace actions") + 1: cells.index("pickplace actions") + 3] == ["157", "159"]
