@@ -104,7 +104,7 @@ class Grounder:
         if length < 1e-6:
             raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
         swept = sweeps(y0, g, parts, blocks)
-        obst = describe(y0, g, swept, self.n_borders, self.cfg.clearance, self.cfg.margin)
+        obst = describe(y0, g, swept, self.n_borders, self.cfg.clearance, self.cfg.margin, self.policy.continuous)
         lowest = min(p.bottom for p in parts)
         if kind == "pick" or obst.r_L is not None:
             r_l = 1.0 if kind == "pick" else obst.r_L

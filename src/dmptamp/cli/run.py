@@ -76,16 +76,18 @@ def print_run(k: int, total: int, run: Run) -> None:
 
 def summary(spec: ExperimentSpec, data: dict) -> str:
     t = data["totals"]
-    thesis = THESIS[spec.vary_sizes]
+    # the thesis' figures apply to its own set-up only: 20 runs, 3×3 grid, 8 cubes
+    as_thesis = (spec.runs, spec.rows, spec.cols, spec.cubes) == (20, 3, 3, 8)
+    thesis = THESIS[spec.vary_sizes] if as_thesis else {"actions": "—", "shapes": "—"}
+    section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
     lines = [
-        f"seed {spec.seed}, {t['runs']} runs on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes"
-        f"{', varying sizes (§3.5)' if spec.vary_sizes else ' (§3.4)'}",
+        f"seed {spec.seed}, {t['runs']} runs on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
         f"{'':<34}{'this run':>10}{'thesis':>10}",
         f"  {'pickplace actions':<32}{t['actions']:>10}{thesis['actions']:>10}",
         f"  {'succeeded':<32}{t['succeeded']:>10}{thesis['actions']:>10}",
         f"  {'succeeded at the first attempt':<32}{t['first_attempt']:>10}{thesis['actions']:>10}",
-        f"  {'collisions':<32}{t['collisions']:>10}{0:>10}",
-        f"  {'tasks completed':<32}{t['tasks_completed']:>10}{20:>10}",
+        f"  {'collisions':<32}{t['collisions']:>10}{0 if as_thesis else '—':>10}",
+        f"  {'tasks completed':<32}{t['tasks_completed']:>10}{20 if as_thesis else '—':>10}",
         f"  {'distinct (r_c, r_L) shapes':<32}{t['distinct_shapes']:>10}{thesis['shapes']:>10}",
     ]
     if spec.faults:
