@@ -7,7 +7,10 @@ import math
 import sys
 from pathlib import Path
 
+from dmptamp.errors import InputError
 from dmptamp.io import cache_dir
+
+MAX_CELLS = 100  # 10 × 10: Fast Downward's grounding of a larger grid task outgrows these machines' memory
 
 
 def finite_float(text: str) -> float:
@@ -18,6 +21,11 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
     return value
+
+
+def check_grid_size(rows: int, cols: int) -> None:
+    if rows * cols > MAX_CELLS:
+        raise InputError(f"a {rows}×{cols} grid has {rows * cols} cells; the planners handle at most {MAX_CELLS}")
 
 
 def probability(text: str) -> float:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dmptamp.cli.common import check_grid_size
 from dmptamp.errors import InputError
 from dmptamp.io import write_text
 from dmptamp.task import (PLANNERS, PlanResult, check_problem, domain_text, plan_task, problem_text, read_domain,
@@ -52,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
                    for name in RANDOM_DEFAULTS}
         if options["seed"] < 0:
             raise InputError(f"--seed must be 0 or more, got {options['seed']}")
+        check_grid_size(options["rows"], options["cols"])
         grid = GridSpec(options["rows"], options["cols"])
         initial, goal = random_task(grid, options["cubes"], np.random.default_rng(options["seed"]))
         name = "random-{rows}x{cols}-{cubes}cubes-seed{seed}".format(**options)

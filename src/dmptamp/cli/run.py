@@ -7,7 +7,7 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
-from dmptamp.cli.common import default_policy_path, info, positive_int, probability, seed
+from dmptamp.cli.common import check_grid_size, default_policy_path, info, positive_int, probability, seed
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json
 from dmptamp.motion.policy import Policy
@@ -48,6 +48,7 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
     from dmptamp.experiments.rearrangement import ExperimentSpec
 
+    check_grid_size(args.rows, args.cols)
     cells = args.rows * args.cols
     cubes = args.cubes if args.cubes is not None else cells - 1
     if cubes >= cells:

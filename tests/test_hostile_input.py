@@ -1,0 +1,386 @@
+"""Hostile input, property-based: random and malformed files and numbers never crash a command.
+
+Every command is run in-process (`dmptamp.cli.main`) on what hypothesis draws: PDDL mutated from
+the real domain and problem, TOML configurations, out-of-range numbers, corrupt and truncated
+policy files, unwritable output paths.  The command must exit with a documented code (README: 0, 1,
+2, 3); on an error, stderr is one line ``dmptamp…: error: …`` and never a traceback, and an output
+file that existed before is left byte for byte as it was.  Scenes are built from the grid options
+and `world.grid` (there is no scene file): they are fuzzed through `run`'s options and the model.
+
+Examples are bounded and derandomized, so the suite is fast and the same on every CI run.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import string
+from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dmptamp.cli import main
+from dmptamp.config import Config, ConfigError, load
+from dmptamp.errors import InputError
+from dmptamp.io import atomic_write
+from dmptamp.motion.policy import MLP, Policy, PolicyError, Scaling
+from dmptamp.task import domain_text, grid_problem, read_domain, read_problem
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, check_state
+
+HOSTILE = settings(max_examples=200, deadline=None, derandomize=True, database=None,
+                   suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+EXIT_CODES = {0, 1, 2, 3}
+ERROR_LINE = re.compile(r"dmptamp( [a-z]+)?: error: \S")
+
+
+def cli(*argv: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            code = main(list(argv))
+        except SystemExit as exc:   # argparse's own errors
+            code = exc.code if isinstance(exc.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
+
+
+def assert_clean_exit(code: int, err: str) -> None:
+    """A documented exit code; an error is one line on stderr, never a traceback."""
+    assert code in EXIT_CODES, (code, err)
+    assert "Traceback" not in err
+    if code != 0:
+        lines = err.splitlines()
+        assert lines and ERROR_LINE.match(lines[-1]) and not any(ERROR_LINE.match(x) for x in lines[:-1]), err
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("hostile")
+
+
+@pytest.fixture(scope="module")
+def policy_file(work) -> Path:
+    """A structurally valid policy (untrained weights): a real file to corrupt."""
+    rng = np.random.default_rng(0)
+    cfg = Config()
+    n = cfg.dmp.n_basis
+    policy = Policy(net=MLP.initial(2, 5, 2 * n, rng), x_scale=Scaling(np.zeros(2), np.ones(2)),
+                    y_scale=Scaling(-np.ones(2 * n), np.ones(2 * n)), dims=(0, 2), n_basis=n, rc_range=(0.0, 1.0),
+                    r_L_values=(0.1, 0.5, 1.0), settings=cfg.to_dict())
+    return policy.save(work / "policy.npz")
+
+
+@pytest.fixture(scope="module")
+def unwritable(work) -> list[Path]:
+    """Output paths that cannot be written even by root: under a regular file, a directory itself."""
+    blocker = work / "a-file"
+    blocker.write_text("not a folder\n")
+    folder = work / "a-folder"
+    folder.mkdir(exist_ok=True)
+    return [blocker / "out.json", folder]
+
+
+# -- PDDL ------------------------------------------------------------------------------------------
+
+PROBLEM = grid_problem(GridSpec(2, 2), {"cell11": "cube1", "cell12": "cube2", "cell13": None, "cell14": None},
+                       {"cell11": None, "cell12": None, "cell13": "cube2", "cell14": "cube1"}, "small").text
+PDDL_NOISE = st.text(alphabet="()?-:; \n\tabcdefghijklmnopqrstuvwxyz0123456789\u00e9\x00", max_size=12)
+
+
+@st.composite
+def mutated(draw, text: str) -> str:
+    """`text` with one to three edits: a cut, a deleted span, inserted noise, a duplicated span, or a
+    name swapped for another name of the text (which keeps the syntax and changes the meaning)."""
+    for _ in range(draw(st.integers(1, 3))):
+        i = draw(st.integers(0, len(text)))
+        j = draw(st.integers(i, min(len(text), i + 40)))
+        words = re.findall(r"[^\s()]+", text)
+        edit = draw(st.sampled_from(["truncate", "delete", "insert", "duplicate"] + ["swap"] * 2 * bool(words)))
+        if edit == "swap":
+            old, new = draw(st.sampled_from(words)), draw(st.sampled_from(words))
+            occurrences = draw(st.integers(0, 2))   # 0: every one
+            text = re.sub(rf"(?<![^\s(]){re.escape(old)}(?![^\s)])", lambda _: new, text, count=occurrences)
+        else:
+            text = {"truncate": text[:i], "delete": text[:i] + text[j:], "duplicate": text[:j] + text[i:j] + text[j:],
+                    "insert": text[:i] + draw(PDDL_NOISE) + text[i:]}[edit]
+    return text
+
+
+def _write(path: Path, content: str | bytes) -> str:
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return str(path)
+
+
+@HOSTILE
+@given(domain=st.one_of(st.just(domain_text()), mutated(domain_text()), st.binary(max_size=64)),
+       problem=st.one_of(mutated(PROBLEM), st.just(PROBLEM), st.binary(max_size=64)))
+def test_plan_survives_malformed_pddl(work, domain, problem):
+    code, out, err = cli("plan", _write(work / "domain.pddl", domain), _write(work / "problem.pddl", problem),
+                         "--time-limit", "10")
+    assert_clean_exit(code, err)
+    assert code in (0, 2, 3)
+    if code == 0:
+        assert out.splitlines()[-1].startswith("; ")
+
+
+@HOSTILE
+@given(problem=mutated(PROBLEM))
+def test_the_readers_raise_only_input_errors(work, problem):
+    domain = read_domain(_write(work / "domain.pddl", domain_text()))
+    try:
+        read_problem(_write(work / "problem.pddl", problem), domain)
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(work / "problem.pddl") in str(exc)
+
+
+# -- configuration files ----------------------------------------------------------------------------
+
+TOML_KEYS = st.sampled_from(["dmp", "pi2", "shaping", "policy", "grounding", "robot", "n_steps", "duration",
+                             "rc_star", "clearance", "repeats", "noise", "hidden", "margin", "x"])
+TOML_VALUES = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True), st.booleans(),
+                        st.text(alphabet=string.ascii_letters, max_size=5))
+
+
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    return str(v)
+
+
+TOML_DOCS = st.dictionaries(TOML_KEYS, st.dictionaries(TOML_KEYS, TOML_VALUES, max_size=3), max_size=3).map(
+    lambda doc: "".join(f"[{s}]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in kv.items())
+                        for s, kv in doc.items()))
+
+
+@HOSTILE
+@given(text=st.one_of(TOML_DOCS, st.text(max_size=40), mutated("[shaping]\nrc_star = 1.3\n[pi2]\nn_samples = 10\n")))
+def test_any_config_file_loads_or_is_refused_in_one_line(work, text):
+    path = _write(work / "config.toml", text)
+    try:
+        cfg = load(path)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert all(math.isfinite(v) for section in cfg.to_dict().values() for v in section.values())
+
+
+@HOSTILE
+@given(text=st.one_of(TOML_DOCS, st.binary(max_size=40)))
+def test_train_refuses_bad_config_and_output_before_any_work(work, unwritable, text):
+    """Every draw fails (a bad file or the unwritable --out), in one line, before training starts."""
+    code, _, err = cli("train", "--config", _write(work / "config.toml", text), "--out", str(unwritable[0]))
+    assert code == 2
+    assert_clean_exit(code, err)
+
+
+# -- numbers out of range ------------------------------------------------------------------------
+
+NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**9, 10**9),
+                    st.sampled_from(["0", "-0", "1e400", "nan", "abc", "", "0x10", "1_000"]))
+
+
+@HOSTILE
+@given(rc=NUMBERS, rl=NUMBERS, start=st.lists(NUMBERS, min_size=3, max_size=3),
+       goal=st.one_of(st.none(), st.lists(NUMBERS, min_size=3, max_size=3)))
+def test_trajectory_handles_any_numbers(policy_file, rc, rl, start, goal):
+    argv = ["trajectory", f"--rc={rc}", f"--rl={rl}", "--policy", str(policy_file), "--json", "--start", *map(str, start)]
+    argv += ["--goal", *map(str, start if goal is None else goal)]  # None: a zero-length move y0 = g
+    code, out, err = cli(*argv)
+    assert_clean_exit(code, err)
+    if code == 0:
+        assert np.isfinite(json.loads(out)["positions"]).all()
+    if goal is None:
+        assert code == 2
+
+
+@HOSTILE
+@given(options=st.lists(st.tuples(st.sampled_from(["--runs", "--seed", "--rows", "--cols", "--cubes", "--faults"]),
+                                  NUMBERS), max_size=4),
+       kinds=st.lists(st.sampled_from(["slip", "nudge", "move", "remove", "fire", ""]), max_size=3))
+def test_run_validates_its_options_before_simulating(policy_file, unwritable, options, kinds):
+    """--json to an unwritable path: every draw ends in one error line before the first simulation."""
+    argv = ["run", "--policy", str(policy_file), "--json", str(unwritable[1])]
+    argv += [f"{name}={value}" for name, value in options]
+    if kinds:
+        argv += ["--fault-kinds", *kinds]
+    code, _, err = cli(*argv)
+    assert code == 2
+    assert_clean_exit(code, err)
+
+
+@HOSTILE
+@given(rows=NUMBERS, cols=NUMBERS, cubes=NUMBERS, seed=NUMBERS, limit=NUMBERS)
+def test_plan_random_handles_any_numbers(rows, cols, cubes, seed, limit):
+    small = [str(v) if not isinstance(v, int) else str(v % 7 - 1) for v in (rows, cols, cubes, seed)]
+    code, _, err = cli("plan", "--random", "--rows", small[0], "--cols", small[1], "--cubes", small[2],
+                       "--seed", small[3], f"--time-limit={limit}")
+    assert_clean_exit(code, err)
+
+
+@HOSTILE
+@given(v_x=NUMBERS, v_y=NUMBERS, L=NUMBERS, H=NUMBERS)
+def test_the_world_model_refuses_impossible_geometry(v_x, v_y, L, H):
+    """Negative or NaN sizes, and blocks that would overlap their neighbours, are input errors."""
+    def number(v):
+        try:
+            return float(v)
+        except ValueError:
+            return float("nan")
+    try:
+        layout = Layout(GridSpec(2, 3, number(v_x), number(v_y)), CubeSize(number(L), number(H)))
+    except InputError as exc:
+        assert "\n" not in str(exc)
+    else:
+        xy = np.array(list(layout.cell_xy.values()))
+        assert np.isfinite(xy).all() and 0 < layout.cube.L < min(layout.grid.v_x, layout.grid.v_y)
+        assert math.isfinite(layout.cube.H) and layout.cube.H > 0
+
+
+@HOSTILE
+@given(state=st.dictionaries(st.sampled_from(["cell11", "cell12", "cell13", "cell14", "cell15", "cell0", "cube1"]),
+                             st.sampled_from([None, "cube1", "cube2", "cube3"]), max_size=6))
+def test_a_state_names_every_cell_once_and_every_cube_at_most_once(state):
+    try:
+        check_state(GridSpec(2, 2), state)
+    except InputError as exc:
+        assert "\n" not in str(exc)
+    else:
+        cubes = [c for c in state.values() if c]
+        assert set(state) == {"cell11", "cell12", "cell13", "cell14"} and len(cubes) == len(set(cubes))
+
+
+# -- policy files ------------------------------------------------------------------------------------
+
+@st.composite
+def corrupted(draw, original: bytes) -> bytes:
+    kind = draw(st.sampled_from(["truncate", "flip", "garbage"]))
+    if kind == "truncate":
+        return original[:draw(st.integers(0, len(original) - 1))]
+    if kind == "garbage":
+        return draw(st.binary(max_size=200))
+    data = bytearray(original)
+    for i in draw(st.lists(st.integers(0, len(data) - 1), min_size=1, max_size=8)):
+        data[i] ^= draw(st.integers(1, 255))
+    return bytes(data)
+
+
+META_VALUES = st.one_of(st.none(), st.integers(-3, 30), st.floats(allow_nan=True), st.text(max_size=4),
+                        st.lists(st.integers(-1, 3), max_size=3), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+def _with_meta(original: Path, target: Path, key: str, value: object) -> None:
+    with np.load(original, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    if key.startswith("settings."):
+        section, _, name = key.removeprefix("settings.").partition(".")
+        if name:
+            meta["settings"][section][name] = value
+        else:
+            meta["settings"][section] = value
+    else:
+        meta[key] = value
+    arrays["meta"] = np.array(json.dumps(meta))
+    with open(target, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+@HOSTILE
+@given(data=st.data())
+def test_a_corrupt_or_truncated_policy_is_refused_in_one_line(work, policy_file, data):
+    broken = work / "broken.npz"
+    broken.write_bytes(data.draw(corrupted(policy_file.read_bytes())))
+    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json")
+    assert_clean_exit(code, err)
+    assert code in (0, 2)
+    if code == 0:   # a flipped byte that zip and numpy do not notice (e.g. in a timestamp) changes nothing
+        assert np.isfinite(json.loads(out)["positions"]).all()
+
+
+@HOSTILE
+@given(key=st.sampled_from(["format", "dims", "n_basis", "rc_range", "r_L_values", "settings", "settings.dmp",
+                            "settings.dmp.n_steps", "settings.dmp.duration", "settings.shaping.n_borders"]),
+       value=META_VALUES)
+def test_a_policy_with_nonsense_settings_is_refused_in_one_line(work, policy_file, key, value):
+    broken = work / "meta.npz"
+    _with_meta(policy_file, broken, key, value)
+    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json")
+    assert_clean_exit(code, err)
+    assert code in (0, 2)
+    try:
+        Policy.load(broken)
+    except PolicyError as exc:
+        assert "\n" not in str(exc)
+
+
+# -- output paths and atomic writes ------------------------------------------------------------------
+
+def test_unwritable_outputs_fail_early_in_one_line(work, policy_file, unwritable):
+    existing = work / "existing.json"
+    for bad in unwritable:
+        for argv in (["train", "--out", str(bad)], ["train", "--json", str(bad), "--out", str(work / "p.npz")],
+                     ["run", "--policy", str(policy_file), "--json", str(bad)],
+                     ["run", "--policy", str(policy_file), "--video", str(bad)],
+                     ["plan", "--random", "--write-pddl", str(unwritable[0])]):
+            code, _, err = cli(*argv)
+            assert code == 2, argv
+            assert_clean_exit(code, err)
+            assert "cannot write" in err
+    assert not existing.exists() and not (work / "p.npz").exists()
+
+
+def test_a_failing_command_leaves_existing_outputs_untouched(work, policy_file):
+    outputs = {name: work / name for name in ("keep.json", "keep.npz", "keep.mp4")}
+    for path in outputs.values():
+        path.write_bytes(b"precious\n")
+    bad_config = _write(work / "bad.toml", "[shaping]\nrc_star = -1\n")
+    for argv in (["train", "--config", bad_config, "--out", str(outputs["keep.npz"]), "--json", str(outputs["keep.json"])],
+                 ["run", "--policy", str(work / "missing.npz"), "--json", str(outputs["keep.json"])],
+                 ["run", "--policy", str(policy_file), "--rows", "2", "--cols", "2", "--cubes", "4",
+                  "--json", str(outputs["keep.json"]), "--video", str(outputs["keep.mp4"])]):
+        code, _, err = cli(*argv)
+        assert code == 2 and ERROR_LINE.match(err)
+    assert all(path.read_bytes() == b"precious\n" for path in outputs.values())
+
+
+@HOSTILE
+@given(chunks=st.lists(st.binary(min_size=1, max_size=64), min_size=1, max_size=5), fail_after=st.integers(0, 5))
+def test_an_interrupted_atomic_write_keeps_the_old_file(work, chunks, fail_after):
+    target = work / "atomic.bin"
+    target.write_bytes(b"old contents")
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            for k, chunk in enumerate(chunks):
+                if k == fail_after:
+                    raise OSError(28, "No space left on device")
+                fh.write(chunk)
+
+    if fail_after < len(chunks):
+        with pytest.raises(InputError, match="cannot write .*No space left on device"):
+            atomic_write(target, write)
+        assert target.read_bytes() == b"old contents"
+    else:
+        atomic_write(target, write)
+        assert target.read_bytes() == b"".join(chunks)
+    assert [p.name for p in work.glob(".atomic.bin.*")] == []
+
+
+def test_a_policy_truncated_inside_the_zip_directory_is_refused(work, policy_file):
+    """The zip's central directory sits at the end: losing only the last byte is already refused."""
+    broken = work / "cut.npz"
+    broken.write_bytes(policy_file.read_bytes()[:-1])
+    with pytest.raises(PolicyError, match="corrupt"):
+        Policy.load(broken)
