@@ -93,6 +93,22 @@ def test_a_slippery_grasp_is_reported_and_the_friction_restored():
     assert sim.execute_trapezoid("cube1", "cell11", "cell13").success
 
 
+def test_a_cube_that_slips_out_of_the_grasp_is_left_behind_not_dragged():
+    """Along the jaw axis a closed, slippery grip pushes the cube with a finger: without the grasp
+    check after the first 10 mm of rise, this arc pushes it 35 mm, off its cell."""
+    layout = Layout()
+    sim = Simulation(layout, {c: ("cube1" if c == "cell11" else None) for c in layout.grid.cells})
+    pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
+    s = np.linspace(0.0, 1.0, 201)[:, None]
+    arc = (1 - s) * sim.grasp_pose("cell11") + s * sim.grasp_pose("cell14") + 0.03 * np.sin(np.pi * s) * [0, 0, 1]
+    report = sim.execute_pickplace(pick, arc, "cube1", "cell11", "cell14", pad_friction=0.001)
+    assert report.failure.startswith("cube1 slipped from the grasp")
+    assert sim.observe().state["cell11"] == "cube1" and sim.observe().elsewhere == ()
+    assert len(report.tracking.place) < len(arc)     # the action ended at the check
+    with pytest.raises(InputError, match="grasp check"):
+        SimSettings(grasp_check_rise=0.004)
+
+
 def test_the_first_pick_starts_over_the_free_cell():
     layout = Layout()
     state, _ = random_task(layout.grid, 8, np.random.default_rng(0))

@@ -6,6 +6,8 @@ teleporting — the cube is carried by friction alone:
     pick     the open hand follows the pick path to the source cell's grasp pose, then settles;
     close    the jaws close on the cube;
     place    the hand follows the place path (cube held) to the target's grasp pose, settles;
+             once the path has risen `grasp_check_rise`, the grasp is checked: a cube that stayed
+             behind (sank more than the slip tolerance between the pads) ends the action there;
     release  the jaws open; the hand stays there, open, around the released cube.
 
 A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
@@ -49,6 +51,7 @@ class SimSettings:
     open_time: float = 0.25
     grasp_height: float = GRASP_HEIGHT
     path_tolerance: float = 0.005   # how far a path may start from where the hand stands
+    grasp_check_rise: float = 0.01  # the grasp is checked when the place path has risen this much (m)
     hand: HandSpec = field(default_factory=GripperSpec)
     criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
 
@@ -56,6 +59,9 @@ class SimSettings:
         times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
         if not all(np.isfinite(times)) or min(times) <= 0:
             raise InputError(f"time step and phase durations must be positive, got {times}")
+        if not self.grasp_check_rise > self.criteria.slip_tolerance:
+            raise InputError(f"the grasp check must come after a rise ({self.grasp_check_rise} m) larger than "
+                             f"the slip tolerance ({self.criteria.slip_tolerance} m)")
         self.hand.check(self.timestep, self.grasp_height)
 
 
@@ -104,6 +110,12 @@ class ActionReport:
     @property
     def failure(self) -> str | None:
         return self.outcome.failure
+
+
+def grasp_check_index(place_path: np.ndarray, rise: float) -> int:
+    """The first waypoint of a place path `rise` above its start (the last one if it never rises that much)."""
+    up = np.flatnonzero(place_path[:, 2] >= place_path[0, 2] + rise)
+    return int(up[0]) if len(up) else len(place_path) - 1
 
 
 def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
@@ -241,8 +253,14 @@ class Simulation:
             self.hold(s.settle_time, "pick")
             self.close_jaws()
             grip_gap, held = self.jaw_gap, self._grip_offset(cube)
-            tracked_place, place_errors = self.follow(place, s.motion_time, "place")
-            self.hold(s.settle_time, "place")
+            n, k = len(place) - 1, grasp_check_index(place, s.grasp_check_rise)
+            tracked_place, place_errors = self.follow(place[:k + 1], s.motion_time * k / n, "place")
+            lost = held[2] - self._grip_offset(cube)[2] > s.criteria.slip_tolerance  # it stayed behind
+            if not lost:
+                if k < n:
+                    rest, rest_errors = self.follow(place[k:], s.motion_time * (n - k) / n, "place")
+                    tracked_place, place_errors = np.vstack([tracked_place, rest[1:]]), np.concatenate([place_errors, rest_errors])
+                self.hold(s.settle_time, "place")
             slip = float(np.linalg.norm(self._grip_offset(cube) - held))
             self.open_jaws()
         finally:
