@@ -262,7 +262,7 @@ def unreachable(cube: str, pose: CubePose, layout: Layout, criteria: SuccessCrit
     x, y, z = pose.pos
     if pose.tilt_deg() >= criteria.max_tilt_deg:
         return f"{cube} lies tipped over ({pose.tilt_deg():.0f}°) at ({x:.3f}, {y:.3f}) m and cannot be grasped"
-    return f"{cube} rests {z * 1000:.0f} mm above the table at ({x:.3f}, {y:.3f}) m and cannot be grasped"
+    return f"{cube} lies on something at ({x:.3f}, {y:.3f}) m (its centre {z * 1000:.0f} mm up) and cannot be grasped"
 
 
 def _differences(expected: State, expected_off: set[str], observed: Observation) -> tuple[tuple[str, ...], str]:
