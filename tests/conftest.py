@@ -1,5 +1,10 @@
+import os
 
 import pytest
+
+# Before any test module imports MuJoCo, which picks its GL back end on import (dmptamp.sim sets the
+# same, but a test that imports mujoco first would get GLFW, which needs a display).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture(autouse=True)

@@ -76,14 +76,14 @@ def test_the_report_embeds_everything_and_every_image_loads_in_chromium(run_dir)
     assert shot.size[0] >= 1000 and np.asarray(shot.convert("L")).std() > 20
 
 
-def dmptamp(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], capture_output=True, text=True)
+def run_cli(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], capture_output=True, text=True, check=False)
 
 
 def test_a_bad_run_directory_is_one_line_and_exit_2(tmp_path):
-    missing = dmptamp("report", str(tmp_path / "none"))
+    missing = run_cli("report", str(tmp_path / "none"))
     (tmp_path / "run.json").write_text("{not json")
-    corrupt = dmptamp("report", str(tmp_path))
+    corrupt = run_cli("report", str(tmp_path))
     for done in (missing, corrupt):
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert "not a directory" in missing.stderr and "cannot read" in corrupt.stderr

@@ -211,11 +211,10 @@ def render_report(directory: RunDirectory) -> str:
     title = (f"dmptamp — {escape(str(run.get('robot', 'gripper')))}, seed {escape(str(run.get('seed')))}, "
              f"{len(run['runs'])} runs on a {grid.get('rows')}×{grid.get('cols')} grid with {grid.get('cubes')} cubes"
              f"{', varying sizes' if run.get('vary_sizes') else ''}")
-    body = [f"<h1>{title}</h1>",
-            f'<p class="muted">From {escape(str(directory.path))}; planner {escape(str(run.get("planner")))}. '
-            "Thesis: <i>Blending Task and Motion Planning using Learning from Demonstration and Reinforcement "
-            "Learning</i>.</p>",
-            summary_section(run)]
+    source = (f'<p class="muted">From {escape(str(directory.path))}; planner {escape(str(run.get("planner")))}. '
+              "Thesis: <i>Blending Task and Motion Planning using Learning from Demonstration and Reinforcement "
+              "Learning</i>.</p>")
+    body = [f"<h1>{title}</h1>", source, summary_section(run)]
     if directory.train is not None:
         body.append(training_section(directory.train))
     if directory.video is not None:
