@@ -73,7 +73,7 @@ class VideoRecorder:
     def close(self) -> None:
         """Render every kept state into the video and finish the file."""
         try:
-            with tqdm(total=len(self._snapshots), desc=f"rendering {self.path.name}", unit="frame", file=sys.stderr,
+            with tqdm(total=len(self._snapshots), desc="rendering the video", unit="frame", file=sys.stderr,
                       leave=False, disable=None if self.progress else True) as bar:
                 for snapshot in self._snapshots:
                     self._writer.append_data(self.render(snapshot.model, snapshot.qpos, snapshot.caption))
