@@ -1,4 +1,5 @@
-"""dmptamp.sim: the MuJoCo world of the grid benchmark, the floating gripper, and action monitoring.
+"""dmptamp.sim: the MuJoCo world of the grid benchmark, its hands (the floating gripper and the
+Franka Panda, `sim.robots`), and action monitoring.
 
 ``MUJOCO_GL=egl`` is set here, before MuJoCo is imported, so offscreen rendering works headless.
 """
