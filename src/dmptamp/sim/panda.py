@@ -107,7 +107,7 @@ class PandaSpec:
 
     def grasp_height(self, cube: CubeSize) -> float:
         """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top: the
-        Panda's palm is only `HandGeometry.palm.bottom` (≈ 0.067 m) above the TCP."""
+        Panda's palm is only `HandGeometry.palm.bottom` (≈ 0.072 m) above the TCP."""
         return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - hand_geometry(self).palm.bottom)
 
     def check(self, timestep: float, grasp_height: float) -> None:
