@@ -8,9 +8,11 @@ import sys
 import time
 
 import benchmarks
+from dmptamp.threads import single_blas_thread
 
 
 def main(argv: list[str]) -> int:
+    single_blas_thread()
     names = sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__) if m.name.startswith("bench_"))
     if argv:
         unknown = [a for a in argv if f"bench_{a}" not in names and a not in names]

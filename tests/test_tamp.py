@@ -21,8 +21,8 @@ def reduced(**shaping):
 
 
 @pytest.fixture(scope="module")
-def policy():
-    return train(reduced(), seed=0, precision_samples=50).policy
+def policy(reduced_policy):
+    return reduced_policy
 
 
 @pytest.mark.parametrize("vary", [False, True])

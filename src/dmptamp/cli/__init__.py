@@ -15,6 +15,7 @@ import sys
 
 from dmptamp import __version__
 from dmptamp.errors import DmptampError
+from dmptamp.threads import single_blas_thread
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    single_blas_thread()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
