@@ -7,6 +7,12 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def pytest_configure(config):
+    from dmptamp.threads import single_blas_thread
+
+    single_blas_thread()  # as the CLI does: small matrices, and 2 shared cores
+
+
 @pytest.fixture(autouse=True)
 def _isolated_cache(tmp_path_factory, monkeypatch):
     """Every test gets its own policy cache, so no test sees a user's trained policy."""
