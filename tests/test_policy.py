@@ -145,3 +145,14 @@ def test_continuous_policy_takes_any_steepness_in_its_range(tmp_path):
         policy.theta(0.5, 0.05)
     loaded = Policy.load(policy.save(tmp_path / "c.npz"))
     assert loaded.continuous and loaded.r_L_range == pytest.approx((0.1, 1.0))
+
+
+def test_written_files_get_the_usual_permissions(tmp_path, small_policy):
+    import os
+    import stat
+
+    policy, _ = small_policy
+    path = policy.save(tmp_path / "p.npz")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
