@@ -68,15 +68,15 @@ def scenario(name: str, grid: GridSpec, n_cubes: int, sizes: bool, tasks: int, a
 def rendering() -> None:
     layout = Layout()
     state, _ = random_task(layout.grid, 8, np.random.default_rng(0))
-    with VideoRecorder("/tmp/dmptamp-bench-sim.mp4") as recorder:
+    start = time.perf_counter()
+    with VideoRecorder("/tmp/dmptamp-bench-sim.mp4") as recorder:  # frames are rendered when it closes
         try:
             sim = Simulation(layout, state, recorder=recorder)
         except InputError as exc:
             print(f"rendering skipped: {exc}")
             return
-        start = time.perf_counter()
         random_run(sim, state, np.random.default_rng(1), 2)
-        elapsed = time.perf_counter() - start
+    elapsed = time.perf_counter() - start
     print(f"rendering 640x480, shadows off: {recorder.render_seconds / recorder.frames * 1000:.1f} ms/frame "
           f"rendered, {elapsed / recorder.frames * 1000:.1f} ms/frame with simulation, caption and encoding "
           f"({recorder.frames} frames)")
