@@ -81,7 +81,8 @@ def test_bad_input_is_one_line_and_exit_code_2(trained, capsys, argv, message):
 def test_bad_config_files_are_refused(tmp_path, capsys):
     cases = {"syntax.toml": "[pi2\nn_samples = 3", "section.toml": "[nope]\nx = 1",
              "key.toml": "[pi2]\nsamples = 3", "type.toml": "[pi2]\nn_samples = 'ten'",
-             "range.toml": "[dmp]\nduration = -1.0", "nan.toml": "[dmp]\nalpha = nan"}
+             "range.toml": "[dmp]\nduration = -1.0", "nan.toml": "[dmp]\nalpha = nan",
+             "huge.toml": "[dmp]\nn_steps = 1000000000000"}
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
         assert main(["train", "--config", str(tmp_path / name)]) == 2

@@ -156,3 +156,21 @@ def test_written_files_get_the_usual_permissions(tmp_path, small_policy):
     mask = os.umask(0)
     os.umask(mask)
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
+
+
+def test_load_refuses_odd_metadata_and_scalings(tmp_path, small_policy):
+    import json
+
+    policy, _ = small_policy
+    good = policy.save(tmp_path / "good.npz")
+    with np.load(good, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    cases = {
+        "list_meta.npz": dict(arrays, meta=np.array(json.dumps([1, 2]))),
+        "short_scaling.npz": dict(arrays, x_lo=np.zeros(3)),
+        "empty_scaling.npz": dict(arrays, y_hi=arrays["y_lo"].copy()),
+    }
+    for name, content in cases.items():
+        np.savez(tmp_path / name, **content)
+        with pytest.raises(PolicyError, match="corrupt"):
+            Policy.load(tmp_path / name)

@@ -84,9 +84,14 @@ def test_a_bad_run_directory_is_one_line_and_exit_2(tmp_path):
     missing = run_cli("report", str(tmp_path / "none"))
     (tmp_path / "run.json").write_text("{not json")
     corrupt = run_cli("report", str(tmp_path))
-    for done in (missing, corrupt):
+    odd_dir = tmp_path / "odd"
+    odd_dir.mkdir()
+    (odd_dir / "run.json").write_text('{"totals": {}, "runs": [1]}')
+    odd = run_cli("report", str(odd_dir))
+    for done in (missing, corrupt, odd):
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert "not a directory" in missing.stderr and "cannot read" in corrupt.stderr
+    assert "is not the JSON of 'dmptamp run'" in odd.stderr
 
 
 def test_the_thesis_numbers_stand_beside_a_run_of_its_own_set_up():

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from dmptamp.errors import InputError
-from dmptamp.sim.paths import minimum_jerk, trapezoid_path, trapezoid_pickplace
+from dmptamp.motion.dmp import minimum_jerk_profile
+from dmptamp.sim.paths import trapezoid_path, trapezoid_pickplace
 
 
 def test_minimum_jerk_runs_from_0_to_1_monotonically():
-    s = minimum_jerk(50)
+    s = minimum_jerk_profile(50)
     assert s[0] == 0 and s[-1] == pytest.approx(1) and np.all(np.diff(s) > 0)
 
 

@@ -136,3 +136,14 @@ def test_bad_domain_says_file_line_and_what(text, expected):
 def test_missing_file_is_input_error(tmp_path):
     with pytest.raises(InputError, match="cannot read .*nothing.pddl"):
         read_domain(tmp_path / "nothing.pddl")
+
+
+def test_deeply_nested_files_are_refused_not_crashed():
+    from dmptamp.task.pddl import MAX_DEPTH, read_sexpr
+
+    deep = "(define " + "(and " * (MAX_DEPTH + 50) + ")" * (MAX_DEPTH + 51)
+    with pytest.raises(PDDLError, match="nested more than"):
+        read_sexpr(deep, "deep.pddl")
+    unclosed = "(" * 3000
+    with pytest.raises(PDDLError, match="nested more than"):
+        read_sexpr(unclosed, "unclosed.pddl")

@@ -27,7 +27,8 @@ class DMPConfig:
     """Transformation system of eq. 2.1 in the Ijspeert (2013) time scaling (see `motion.dmp`)."""
 
     n_steps: int = 200          # T (Table 3.2)
-    duration: float = 15.0      # τ̂ in seconds (Table 3.2)
+    duration: float = 15.0      # τ̂ in seconds (Table 3.2); the discretised system needs only dt/τ̂ = 1/T,
+                                # and the simulator plays a path over its own SimSettings.motion_time
     n_basis: int = 10           # N (Table 3.2)
     alpha: float = 10.0         # α (Table 3.2); β = α / 4 (critically damped, §2.2.1)
     basis_width: float = 0.5    # standard deviation of each Gaussian, relative to the centre spacing
@@ -37,9 +38,6 @@ class DMPConfig:
     def beta(self) -> float:
         return self.alpha / 4.0
 
-    @property
-    def dt(self) -> float:
-        return self.duration / self.n_steps
 
 
 @dataclass(frozen=True)
@@ -118,6 +116,13 @@ _POSITIVE = {
     "clearance",
 }
 
+# Sizes bounded so that a typo cannot ask for terabytes: generous against the thesis' values.
+_MAXIMUM = {
+    "n_steps": 100_000, "n_basis": 1_000, "n_samples": 10_000, "max_iterations": 10_000_000,
+    "restart_after": 10_000_000, "n_borders": 1_000, "repeats": 10_000, "continuous": 100_000,
+    "hidden": 10_000, "samples": 10_000_000, "max_epochs": 100_000, "max_corrections": 1_000,
+}
+
 
 def _check(section: str, name: str, value: Any, default: Any) -> Any:
     where = f"[{section}] {name}"
@@ -133,6 +138,8 @@ def _check(section: str, name: str, value: Any, default: Any) -> Any:
         raise ConfigError(f"{where} must be > 0, got {value!r}")
     if value < 0:
         raise ConfigError(f"{where} must be >= 0, got {value!r}")
+    if name in _MAXIMUM and value > _MAXIMUM[name]:
+        raise ConfigError(f"{where} must be at most {_MAXIMUM[name]:,}, got {value!r}")
     return type(default)(value)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from dmptamp.config import DMPConfig, GroundingConfig
 from dmptamp.errors import OutOfRangeError
-from dmptamp.motion.dmp import DMP
+from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import GRASP_HEIGHT, HandSpec
@@ -111,12 +111,15 @@ class Grounder:
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_l = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c
+        placement = Placement.between(y0, g, self.dmp.cfg.demo_length)
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1]:
+                why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0
+                       else f"after {corrections} correction(s) of a path that grazed a block")
                 raise OutOfRangeError(
-                    f"the {kind} needs r_c = {r_c:.2f} (a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm), "
-                    f"beyond the policy's trained r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
-            path = self.dmp.rollout_between(self.policy.theta(r_c, r_l), y0, g)
+                    f"the {kind} needs r_c = {r_c:.2f} ({why}), beyond the policy's trained "
+                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
+            path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_l)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
                 return Motion(kind, path, float(r_c), float(r_l), obst, corrections, time.perf_counter() - start)

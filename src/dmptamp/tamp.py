@@ -38,7 +38,7 @@ from dmptamp.sim.monitor import CubePose, Observation, SuccessCriteria, rests_on
 from dmptamp.sim.simulation import Simulation, Tracking
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import Layout, State, cube_cells
+from dmptamp.world.grid import Layout, State, cube_cells, cube_order
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
 
@@ -268,7 +268,7 @@ def unreachable(cube: str, pose: CubePose, layout: Layout, criteria: SuccessCrit
 def _differences(expected: State, expected_off: set[str], observed: Observation) -> tuple[tuple[str, ...], str]:
     """The cubes not where `expected` has them, and a description: 'cube3 on no cell instead of cell16'."""
     want, got = cube_cells(expected), cube_cells(observed.state)
-    cubes = sorted(set(want) | set(got) | expected_off | set(observed.elsewhere), key=lambda c: (len(c), c))
+    cubes = sorted(set(want) | set(got) | expected_off | set(observed.elsewhere), key=cube_order)
     diffs = [(c, got.get(c, "no cell"), want.get(c, "no cell")) for c in cubes]
     diffs = [d for d in diffs if d[1] != d[2]]
     return tuple(c for c, _, _ in diffs), "; ".join(f"{c} on {is_} instead of {was}" for c, is_, was in diffs)
@@ -276,7 +276,7 @@ def _differences(expected: State, expected_off: set[str], observed: Observation)
 
 def _motion_json(grounded: GroundedAction | None, kind: str) -> dict:
     if grounded is None:
-        return {"r_c": None, "r_L": None, "motion_s": None}
+        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None}
     m = getattr(grounded, kind)
     return {"r_c": round(m.r_c, 6), "r_L": round(m.r_L, 6), "motion_s": m.seconds, "corrections": m.corrections}
 

@@ -31,8 +31,8 @@ from ompl import util as ou
 
 from dmptamp.baselines.collision import Scene, pick_scene, place_scene
 from dmptamp.errors import InputError
+from dmptamp.motion.dmp import minimum_jerk_profile
 from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.paths import minimum_jerk
 from dmptamp.sim.scene import table_extent
 from dmptamp.sim.simulation import GRASP_HEIGHT, grasp_pose
 from dmptamp.world.grid import Layout, State
@@ -165,7 +165,7 @@ def timed_path(vertices: np.ndarray, n: int) -> np.ndarray:
     if arc[-1] == 0:
         return np.repeat(vertices[:1], n, axis=0)
     corners = arc[1:-1]
-    s = np.sort(np.concatenate([minimum_jerk(max(2, n - len(corners))) * arc[-1], corners]))
+    s = np.sort(np.concatenate([minimum_jerk_profile(max(2, n - len(corners))) * arc[-1], corners]))
     return np.column_stack([np.interp(s, arc, vertices[:, k]) for k in range(3)])
 
 

@@ -32,7 +32,7 @@ import z3
 from dmptamp.errors import PlannerTimeout
 from dmptamp.task.rearrangement import Goal, goal_conditions
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells
+from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order
 
 
 class TaskEncoding:
@@ -44,7 +44,7 @@ class TaskEncoding:
         self.cells = grid.cells
         conditions = goal_conditions(grid, initial, goal)
         self.ctx = z3.Context()
-        cubes = sorted(cube_cells(initial), key=lambda c: (len(c), c))
+        cubes = sorted(cube_cells(initial), key=cube_order)
         self.content_sort, values = z3.EnumSort("Content", [AIR, *cubes], ctx=self.ctx)
         self.content = dict(zip([AIR, *cubes], values))
         self.cell_sort, cell_values = z3.EnumSort("Cell", self.cells, ctx=self.ctx)

@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     except DmptampError as exc:
         print(f"dmptamp: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except MemoryError:
+        print("dmptamp: error: out of memory; ask for a smaller task, grid or configuration", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("dmptamp: interrupted", file=sys.stderr)
         return 130

@@ -101,8 +101,9 @@ def report(data: dict) -> str:
         lines.append(f"{r['length']:>6} | {o['task_s']:>9.4f} {o['motion_s']:>8.4f} {o['total_s']:>8.4f} | "
                      f"{baseline} | {ratio}")
     g = data["growth_per_action"]
-    lines.append(f"task time growth per added action (longer half): ours ×{g['ours_task']:.2f}, "
-                 f"IDTMP ×{g['baseline_task']:.2f}")
+    factor = {k: "n/a" if v is None else f"×{v:.2f}" for k, v in g.items()}
+    lines.append(f"task time growth per added action (longer half): ours {factor['ours_task']}, "
+                 f"IDTMP {factor['baseline_task']}")
     m = data["motion"]
     lines.append("\nmotion only, same actions (our plans):")
     lines.append(f"{'':<22}{'s / action':>11}{'path m':>9}{'min clear. m':>14}{'median clear.':>15}{'executed':>10}")

@@ -261,15 +261,16 @@ def by_length(runs: list[TaskComparison]) -> list[dict]:
     return rows
 
 
-def growth(rows: list[dict], side: str, key: str = "task_s") -> float:
+def growth(rows: list[dict], side: str, key: str = "task_s") -> float | None:
     """Factor by which `side`'s time grows per added action: exp(b) of the least-squares fit
     log t = a + b·length over the solved lengths of the longer half (where fixed start-up costs no
-    longer hide the trend).  About 1: flat or linear; a constant well above 1: exponential."""
+    longer hide the trend).  About 1: flat or linear; a constant well above 1: exponential.
+    None when fewer than two lengths are solved there (JSON has no NaN)."""
     longest = max(r["length"] for r in rows)
     points = [(r["length"], r[side][key]) for r in rows
               if r["length"] > longest // 2 and r[side]["solved"] and r[side][key] > 0]
     if len(points) < 2:
-        return float("nan")
+        return None
     x, t = np.array(points).T
     return float(np.exp(np.polyfit(x, np.log(t), 1)[0]))
 

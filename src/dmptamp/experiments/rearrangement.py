@@ -9,10 +9,9 @@ acts on the world during the run, drawing from its own stream of the run's seed.
 
 from __future__ import annotations
 
-import os
 import time
-from collections.abc import Callable
-from contextlib import nullcontext
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from dmptamp.experiments.faults import RECOVERABLE, Fault, FaultInjector, assess
 from dmptamp.grounding import Grounder
+from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
@@ -78,7 +78,7 @@ def run_experiment(
         rng = np.random.default_rng(run_seed)
         layout = draw_layout(spec, rng)
         initial, goal = random_task(layout.grid, spec.cubes, rng)
-        recording = _atomic_video(video, VIEW[spec.robot]) if video is not None and k == 0 else nullcontext(None)
+        recording = _video(video, VIEW[spec.robot]) if video is not None and k == 0 else nullcontext(None)
         start = time.perf_counter()
         injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                     if spec.faults > 0 else None)
@@ -96,23 +96,11 @@ def run_experiment(
     return runs
 
 
-class _atomic_video:
-    """A VideoRecorder writing to a temporary file that replaces `path` only when complete."""
-
-    def __init__(self, path: str | Path, azimuth: float) -> None:
-        self.path, self.azimuth = Path(path), azimuth
-        self.tmp = self.path.with_name(f".{self.path.name}.tmp.mp4")
-
-    def __enter__(self) -> VideoRecorder:
-        self.recorder = VideoRecorder(self.tmp, azimuth=self.azimuth)
-        return self.recorder
-
-    def __exit__(self, exc_type, *rest) -> None:
-        self.recorder.close()
-        if exc_type is None:
-            os.replace(self.tmp, self.path)
-        elif self.tmp.exists():
-            self.tmp.unlink()
+@contextmanager
+def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
+    """A VideoRecorder whose MP4 replaces `path` only once complete (`io.atomic_path`)."""
+    with atomic_path(path, suffix=".mp4") as tmp, VideoRecorder(tmp, azimuth=azimuth) as recorder:
+        yield recorder
 
 
 def _cells(state: dict) -> dict:

@@ -227,4 +227,9 @@ def render_report(directory: RunDirectory) -> str:
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Write `report.html` (or `out`) for the run directory `run_dir`, atomically."""
     directory = RunDirectory.read(run_dir)
-    return write_text(Path(out) if out is not None else directory.path / "report.html", render_report(directory))
+    try:
+        html = render_report(directory)
+    except (AttributeError, TypeError, KeyError, ValueError) as exc:  # a run.json of some other shape
+        raise InputError(f"{directory.path / 'run.json'} is not the JSON of 'dmptamp run' ({type(exc).__name__}: "
+                         f"{exc}); rerun the experiment to recreate it") from None
+    return write_text(Path(out) if out is not None else directory.path / "report.html", html)

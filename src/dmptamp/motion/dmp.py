@@ -96,11 +96,16 @@ def _operator(cfg: DMPConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return m[:, :n], m[:, n], m[:, n + 1]
 
 
+def minimum_jerk_profile(n: int) -> np.ndarray:
+    """n samples, evenly spaced in time, of the minimum-jerk profile 10s³ − 15s⁴ + 6s⁵ from 0 to 1."""
+    s = np.linspace(0.0, 1.0, n)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
 def minimum_jerk(cfg: DMPConfig, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
     """A straight, minimum-jerk demonstration from y0 to g over τ̂: (T+1, D) positions at s_k = k/T."""
-    s = np.arange(cfg.n_steps + 1) / cfg.n_steps
     y0 = np.asarray(y0, dtype=float)
-    return y0 + (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None] * (np.asarray(g, dtype=float) - y0)
+    return y0 + minimum_jerk_profile(cfg.n_steps + 1)[:, None] * (np.asarray(g, dtype=float) - y0)
 
 
 def frame(direction: np.ndarray) -> np.ndarray:
@@ -148,7 +153,7 @@ class DMP:
 
     def __init__(self, cfg: DMPConfig | None = None) -> None:
         self.cfg = cfg or DMPConfig()
-        self.A, self.b0, self.bg = _operator(self.cfg)
+        self.A, _, self.bg = _operator(self.cfg)  # b_0 is not needed: canonical rollouts start at 0
         # [Aᵀ; b_gᵀ]: with the goal appended to each dimension's weights, one product gives A θ + b_g g
         self._operator_t = np.ascontiguousarray(np.vstack([self.A.T, self.bg[None, :]]))
         demo_goal = np.array([self.cfg.demo_length, 0.0, 0.0])

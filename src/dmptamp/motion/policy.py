@@ -23,6 +23,7 @@ and shaping settings the policy was trained with; loading checks them.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import zipfile
@@ -179,7 +180,7 @@ class Policy:
             if off.any():
                 raise OutOfRangeError(f"r_L = {r_L[off][0]:g} is outside the trained range [{lo:g}, {hi:g}]")
             return
-        known = np.array(self.r_L_values)
+        known = self._known_r_L
         off = np.abs(r_L[:, None] - known[None, :]).min(axis=1) > 1e-6
         if off.any():
             raise OutOfRangeError(
@@ -189,6 +190,10 @@ class Policy:
     @property
     def r_L_range(self) -> tuple[float, float]:
         return (min(self.r_L_values), max(self.r_L_values))
+
+    @functools.cached_property
+    def _known_r_L(self) -> np.ndarray:
+        return np.array(self.r_L_values)
 
     def theta(self, r_c: float | np.ndarray, r_L: float | np.ndarray) -> np.ndarray:
         """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
@@ -227,6 +232,8 @@ class Policy:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
             meta = json.loads(str(arrays.pop("meta")))
+            if not isinstance(meta, dict):
+                raise ValueError("its metadata is not a JSON object")
             if meta.get("format") != FORMAT:
                 raise ValueError(f"unknown format {meta.get('format')!r}")
             dims, n_basis = tuple(int(d) for d in meta["dims"]), int(meta["n_basis"])
@@ -237,6 +244,12 @@ class Policy:
                 raise ValueError("weight shapes do not fit together")
             if not all(np.isfinite(a).all() for a in arrays.values()):
                 raise ValueError("weights are not finite")
+            n_out = len(dims) * n_basis
+            for name, size in (("x_lo", 2), ("x_hi", 2), ("y_lo", n_out), ("y_hi", n_out)):
+                if arrays[name].shape != (size,):
+                    raise ValueError(f"scaling {name} has shape {arrays[name].shape}, not ({size},)")
+            if not ((arrays["x_hi"] > arrays["x_lo"]).all() and (arrays["y_hi"] > arrays["y_lo"]).all()):
+                raise ValueError("a scaling interval is empty")
             rc_range = tuple(float(v) for v in meta["rc_range"])
             r_L_values = tuple(float(v) for v in meta["r_L_values"])
             if len(rc_range) != 2 or not rc_range[0] < rc_range[1] or not np.isfinite(rc_range).all():
@@ -254,7 +267,8 @@ class Policy:
                          rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values,
                          continuous=bool(meta.get("continuous", False)),
                          settings=settings, info=dict(meta.get("info", {})))
-        except (OSError, ValueError, KeyError, TypeError, ConfigError, zipfile.BadZipFile, EOFError) as exc:
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
+                EOFError) as exc:
             raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); retrain with 'dmptamp train'") from None
         if expect is not None:
             policy.require(expect)

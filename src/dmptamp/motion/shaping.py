@@ -25,7 +25,6 @@ of the action policy.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -182,7 +181,6 @@ class ShapeRun:
 class ShapeLibrary:
     runs: list[ShapeRun]
     sigma: float
-    seconds: float
 
 
 def optimize_shapes(
@@ -215,20 +213,18 @@ def build_library(
     dmp: DMP,
     cfg: Config,
     rng: np.random.Generator,
-    pairs: list[tuple[float, float]] | None = None,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> ShapeLibrary:
     """The optimizations of §3.2 (`library_jobs`), batched; the 2D shapes bend X and Z only (§2.3.1)."""
     b = cfg.shaping.n_borders
-    jobs = library_jobs(cfg.shaping) if pairs is None else [(p, r) for p in pairs for r in range(cfg.shaping.repeats)]
+    jobs = library_jobs(cfg.shaping)
     length = dmp.cfg.demo_length
     x = np.array([ObservationPoints.for_pair(pair, b, length).x for pair, _ in jobs])
     explore = np.array([True, False, True])
-    start = time.perf_counter()
     results = optimize_shapes(dmp, cfg, x, np.array([Z, Z]), np.ones_like(x), rng, explore, on_iteration)
     runs = [
         ShapeRun(pair=pair, repeat=r, r_L=steepness(pair, b), thetas=o.thetas, r_c=o.scores,
                  rc_star=cfg.shaping.rc_star, seconds=o.seconds, converged=o.converged, restarts=o.restarts)
         for (pair, r), o in zip(jobs, results)
     ]
-    return ShapeLibrary(runs=runs, sigma=noise_scale(dmp, cfg.pi2.noise), seconds=time.perf_counter() - start)
+    return ShapeLibrary(runs=runs, sigma=noise_scale(dmp, cfg.pi2.noise))

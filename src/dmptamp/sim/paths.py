@@ -12,12 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from dmptamp.errors import InputError
-
-
-def minimum_jerk(n: int) -> np.ndarray:
-    """n samples of the minimum-jerk profile from 0 to 1."""
-    u = np.linspace(0.0, 1.0, n)
-    return u**3 * (10 - 15 * u + 6 * u**2)
+from dmptamp.motion.dmp import minimum_jerk_profile
 
 
 def trapezoid_path(start: np.ndarray, goal: np.ndarray, height: float, n: int = 200) -> np.ndarray:
@@ -34,7 +29,7 @@ def trapezoid_path(start: np.ndarray, goal: np.ndarray, height: float, n: int = 
     # samples per leg (each leg repeats the previous corner, hence n + 2 in total), at least 2
     counts = np.maximum(2, np.floor(lengths / lengths.sum() * (n + 2)).astype(int))
     counts[np.argmax(lengths)] += n + 2 - counts.sum()
-    legs = [a + minimum_jerk(k)[:, None] * (b - a) for a, b, k in zip(corners[:-1], corners[1:], counts)]
+    legs = [a + minimum_jerk_profile(k)[:, None] * (b - a) for a, b, k in zip(corners[:-1], corners[1:], counts)]
     return np.concatenate([legs[0], *(leg[1:] for leg in legs[1:])])
 
 

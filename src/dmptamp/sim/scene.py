@@ -19,7 +19,7 @@ import colorsys
 import numpy as np
 
 from dmptamp.sim.hand import HandSpec
-from dmptamp.world.grid import Layout, State, check_state, cube_cells
+from dmptamp.world.grid import Layout, State, check_state, cube_cells, cube_order
 
 TABLE = "table"
 TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
@@ -35,11 +35,8 @@ def cube_rgba(i: int) -> tuple[float, float, float, float]:
 
 
 def cube_names(state: State) -> list[str]:
-    """The cubes of a state, in a fixed order (by their number, then name)."""
-    def key(name: str) -> tuple[int, str]:
-        digits = "".join(ch for ch in name if ch.isdigit())
-        return (int(digits) if digits else 0, name)
-    return sorted(cube_cells(state), key=key)
+    """The cubes of a state, in their natural order (cube2 before cube10)."""
+    return sorted(cube_cells(state), key=cube_order)
 
 
 def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:

@@ -51,6 +51,9 @@ class SList(list):
 SExpr = Token | SList
 
 
+MAX_DEPTH = 200  # the readers below recurse; a deeper file is refused before they see it
+
+
 def read_sexpr(text: str, path: str) -> SList:
     """Parse the one top-level parenthesised expression of a PDDL file; ';' starts a comment."""
     stack: list[SList] = []
@@ -61,6 +64,9 @@ def read_sexpr(text: str, path: str) -> SList:
             if top is not None:
                 raise PDDLError(f"{path}:{lineno}: unexpected '{word}' after the end of the definition")
             if word == "(":
+                if len(stack) >= MAX_DEPTH:
+                    raise PDDLError(f"{path}:{lineno}: expressions nested more than {MAX_DEPTH} deep; "
+                                    "no grid task needs that, check the parentheses")
                 opened = SList(lineno)
                 if stack:
                     stack[-1].append(opened)

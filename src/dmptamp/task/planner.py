@@ -193,6 +193,9 @@ def _search(sas: str, search_options: list[str], deadline: _Deadline,
                                  timeout=deadline.remaining())
         except subprocess.TimeoutExpired:
             raise deadline.expired() from None
+        except OSError as exc:
+            raise DmptampError(f"cannot run Fast Downward's search binary {command[0]} ({exc.strerror}); "
+                               "reinstall up-fast-downward==1.0.0, or use --planner pyperplan") from None
         if run.returncode in SEARCH_UNSOLVABLE:
             raise _no_plan(name, "Fast Downward's search proved that the goal cannot be reached")
         if run.returncode == SEARCH_OUT_OF_MEMORY:
@@ -200,6 +203,8 @@ def _search(sas: str, search_options: list[str], deadline: _Deadline,
         if run.returncode != 0:
             last = (run.stderr.strip() or run.stdout.strip() or "no output").splitlines()[-1]
             raise NoPlanError(f"Fast Downward's search failed on {name} (exit code {run.returncode}): {last}")
+        if not plan_file.is_file():
+            raise NoPlanError(f"Fast Downward's search ended without a plan for {name}")
         steps = [line for line in plan_file.read_text().splitlines() if line.startswith("(")]
     reported = re.search(r"Search time: ([0-9.eE+-]+)s", run.stdout)
     if reported is None:

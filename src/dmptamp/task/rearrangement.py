@@ -21,7 +21,7 @@ from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.planner import PlanResult, solve, solve_sas
 from dmptamp.task.sas import grid_sas
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, random_task
+from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order, random_task
 
 Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
 
@@ -36,10 +36,6 @@ def domain() -> Domain:
     return parse_domain(domain_text(), "domain.pddl")
 
 
-def _cube_order(cube: str) -> tuple[int, str]:
-    return (len(cube), cube)  # cube2 before cube10
-
-
 def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str]:
     """The goal as cell → required content (a cube, or AIR), checked against the grid and `initial`.
 
@@ -50,7 +46,7 @@ def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str
     if any(key in grid.cells for key in goal):  # a whole configuration
         state: State = goal  # type: ignore[assignment]
         check_state(grid, state)
-        missing = sorted(set(present) - set(cube_cells(state)), key=_cube_order)
+        missing = sorted(set(present) - set(cube_cells(state)), key=cube_order)
         if missing:
             raise InputError(f"the goal configuration leaves out {', '.join(missing)}; give every cube a cell, "
                              f"or give the goal as a cube → cell mapping")
@@ -62,7 +58,7 @@ def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str
             if cell in conditions:
                 raise InputError(f"the goal puts both {conditions[cell]} and {cube} on {cell}")
             conditions[cell] = cube
-    strangers = sorted({c for c in conditions.values() if c != AIR} - set(present), key=_cube_order)
+    strangers = sorted({c for c in conditions.values() if c != AIR} - set(present), key=cube_order)
     if strangers:
         raise InputError(f"the goal names {', '.join(strangers)}, which is not on the grid in the initial state")
     return conditions
@@ -73,7 +69,7 @@ def problem_text(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
     name = name or f"grid{grid.rows}x{grid.cols}"
-    cubes = sorted(cube_cells(initial), key=_cube_order)
+    cubes = sorted(cube_cells(initial), key=cube_order)
     init = "\n         ".join(f"(on {cell} {cube or AIR})" for cell, cube in initial.items())
     goals = "\n              ".join(f"(on {cell} {content})" for cell, content in conditions.items())
     return (f"(define (problem {name})\n"

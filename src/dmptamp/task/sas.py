@@ -15,13 +15,13 @@ files go through the translator as before.
 
 from __future__ import annotations
 
-from dmptamp.world.grid import AIR, GridSpec, State
+from dmptamp.world.grid import AIR, GridSpec, State, cube_order
 
 
 def grid_sas(grid: GridSpec, initial: State, goal: dict[str, str]) -> str:
     """SAS text of the task: `goal` maps cells to the content they must hold (a cube, or air)."""
     cells = grid.cells
-    cubes = sorted((c for c in initial.values() if c is not None), key=lambda c: (len(c), c))
+    cubes = sorted((c for c in initial.values() if c is not None), key=cube_order)
     values = cubes + [AIR]
     air = len(cubes)
     index = {c: i for i, c in enumerate(values)}

@@ -33,6 +33,11 @@ def cube_name(i: int) -> str:
     return f"cube{i}"
 
 
+def cube_order(cube: str) -> tuple[int, str]:
+    """Sort key of cube names in their natural order: cube2 before cube10."""
+    return (len(cube), cube)
+
+
 @dataclass(frozen=True)
 class GridSpec:
     """A rows × cols grid of cells, spaced v_x in X and v_y in Y (thesis §3: 0.1 m and 0.15 m)."""
