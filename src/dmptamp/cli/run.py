@@ -7,6 +7,7 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
+from dmptamp import thesis as thesis_numbers
 from dmptamp.cli.common import check_grid_size, default_policy_path, info, positive_int, probability, seed
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json
@@ -14,9 +15,6 @@ from dmptamp.motion.policy import Policy
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.rearrangement import ExperimentSpec, Run
-
-THESIS = {False: {"actions": 159, "shapes": 25}, True: {"actions": 159, "shapes": 76}}
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run random rearrangement tasks end to end in the simulator", description=__doc__)
@@ -77,9 +75,10 @@ def print_run(k: int, total: int, run: Run) -> None:
 
 def summary(spec: ExperimentSpec, data: dict) -> str:
     t = data["totals"]
-    # the thesis' figures apply to its own set-up only: 20 runs, 3×3 grid, 8 cubes
-    as_thesis = (spec.runs, spec.rows, spec.cols, spec.cubes) == (20, 3, 3, 8)
-    thesis = THESIS[spec.vary_sizes] if as_thesis else {"actions": "—", "shapes": "—"}
+    as_thesis = thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes)
+    reported = thesis_numbers.RUN[spec.vary_sizes]
+    thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
+              else {"actions": "—", "shapes": "—"})
     section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
     lines = [
         f"seed {spec.seed}, {t['runs']} runs on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",

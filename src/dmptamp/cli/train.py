@@ -9,6 +9,7 @@ import sys
 from tqdm import tqdm
 
 from dmptamp import config as config_mod
+from dmptamp import thesis as thesis_numbers
 from dmptamp.cli.common import default_policy_path, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
 from dmptamp.io import check_writable, write_json
@@ -16,8 +17,7 @@ from dmptamp.motion.shaping import library_jobs
 
 DEFAULT_SEED = 0
 
-# The thesis' figures (Fig. 3.4, 3.5, Table 3.3), for the summary table.
-THESIS = {"d_g mean": 0.27, "d_g max": 1.6, "d_H mean": 0.47, "d_H max": 6.8, "d_H min": -3.4}
+THESIS = {k: thesis_numbers.TRAINING[k] for k in thesis_numbers.PRECISION_KEYS}  # Fig. 3.5, percent
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -79,9 +79,9 @@ def summary_table(result: TrainingResult) -> str:
     lines += [
         "",
         f"{'time (s)':<22}{'this run':>10}{'thesis':>10}",
-        f"  {'PI^BB optimizations':<20}{s['pi2_seconds']:>10.2f}{241:>10}",
-        f"  {'policy training':<20}{s['policy_seconds']:>10.2f}{279:>10}",
-        f"  {'total':<20}{s['total_seconds']:>10.2f}{520:>10}",
+        f"  {'PI^BB optimizations':<20}{s['pi2_seconds']:>10.2f}{thesis_numbers.TRAINING['pi2_seconds']:>10.0f}",
+        f"  {'policy training':<20}{s['policy_seconds']:>10.2f}{thesis_numbers.TRAINING['policy_seconds']:>10.0f}",
+        f"  {'total':<20}{s['total_seconds']:>10.2f}{thesis_numbers.TRAINING['total_seconds']:>10.0f}",
     ]
     if conv < len(its):
         lines.append(f"WARNING: {len(its) - conv} optimizations hit the iteration cap and were left out of the training data")

@@ -17,17 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from dmptamp.errors import InputError
+from dmptamp import thesis as thesis_numbers
 from dmptamp.io import write_text
 
-# What the thesis reports (§3.2–3.5, Table 3.3, Fig. 3.4, 3.5, 3.8, 3.9), by the run's (vary_sizes) set-up.
-THESIS_RUN = {
-    False: {"runs": 20, "actions": 159, "succeeded": 159, "first_attempt": 159, "collisions": 0,
-            "tasks_completed": 20, "distinct_shapes": 25},
-    True: {"runs": 20, "actions": 159, "succeeded": 159, "first_attempt": 159, "collisions": 0,
-           "tasks_completed": 20, "distinct_shapes": 76},
-}
-THESIS_TRAINING = {"pi2_seconds": 241.0, "policy_seconds": 279.0, "total_seconds": 520.0,
-                   "d_g mean": 0.27, "d_g max": 1.6, "d_H mean": 0.47, "d_H max": 6.8, "d_H min": -3.4}
 
 FIGURES = {   # file stem → caption
     "fig2_3_optimization": "Fig. 2.3 — one PI^BB optimization: the mean trajectory every 100 iterations, and its cost",
@@ -117,8 +109,8 @@ def summary_section(run: dict[str, Any]) -> str:
     """The experiment's totals next to the thesis' (its figures hold for 20 runs on the 3×3 grid)."""
     t, vary = run["totals"], bool(run.get("vary_sizes"))
     grid = run.get("grid", {})
-    same = (t.get("runs"), grid.get("rows"), grid.get("cols"), grid.get("cubes")) == (20, 3, 3, 8)
-    thesis = THESIS_RUN[vary] if same else {}
+    same = thesis_numbers.same_setup(t.get("runs"), grid.get("rows"), grid.get("cols"), grid.get("cubes"))
+    thesis = thesis_numbers.RUN[vary] if same else {}
     labels = [("runs", "tasks (runs)"), ("actions", "pickplace actions"), ("succeeded", "succeeded"),
               ("first_attempt", "succeeded at the first attempt"), ("collisions", "collisions"),
               ("tasks_completed", "tasks completed"), ("distinct_shapes", "distinct (r_c, r_L) shapes")]
@@ -156,7 +148,7 @@ def training_section(train: dict[str, Any]) -> str:
              "total_seconds": "training in total (s)", "d_g mean": "goal deviation d_g, mean (%)",
              "d_g max": "goal deviation d_g, max (%)", "d_H mean": "height deviation d_H, mean (%)",
              "d_H max": "height deviation d_H, max (%)", "d_H min": "height deviation d_H, min (%)"}
-    rows = [[escape(names[k]), _num(ours[k]), _num(v)] for k, v in THESIS_TRAINING.items()]
+    rows = [[escape(names[k]), _num(ours[k]), _num(v)] for k, v in thesis_numbers.TRAINING.items()]
     opts = train.get("optimizations", [])
     if opts:
         converged = sum(bool(o.get("converged")) for o in opts)

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmptamp.motion.shaping import steepness
+
 
 @dataclass(frozen=True)
 class Box:
@@ -130,8 +132,7 @@ def describe(
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
     pair = borders_for(intervals, length, n_borders, continuous)
-    r_l = (pair[1] - pair[0] + 1) / n_borders
-    return Obstacles(pair=pair, r_L=r_l, height=height, r_c=height / length + clearance, blocked=tuple(intervals))
+    return Obstacles(pair=pair, r_L=steepness(pair, n_borders), height=height, r_c=height / length + clearance, blocked=tuple(intervals))
 
 
 def penetration(path: np.ndarray, start: np.ndarray, goal: np.ndarray, swept: list[Sweep]) -> float:
