@@ -291,8 +291,10 @@ class Simulation:
             self.recorder.capture(self.model, self.data, f"{self.caption}  ({phase})" if self.caption else phase)
 
     def _grip_offset(self, cube: str) -> np.ndarray:
-        """Where `cube` sits relative to the TCP (compared only while the hand is at rest: a
-        carried cube runs slightly ahead of the fingers while moving, see `ActionOutcome.slip`)."""
+        """Where `cube` sits relative to the TCP.  A carried cube runs slightly ahead of the fingers
+        while moving (about 0.2 mm, see `ActionOutcome.slip`), so the slip is measured with the hand
+        at rest; the grasp check early in the place path reads it in motion, where that lead is far
+        below its tolerance of a cube left behind."""
         return self.cube_poses()[cube].pos - self.tcp
 
     @staticmethod
