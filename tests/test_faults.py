@@ -61,7 +61,7 @@ def test_a_fault_is_seen_in_the_observations_and_the_task_still_completes(reduce
     else:
         assert first.success
     if kind == "nudge":  # put back from where it lies, onto the nearest free cell: the one it left
-        assert record.actions[1].action.startswith(f"pickplace {OFF_CELL} ") and record.actions[1].success
+        assert record.actions[1].action.source == OFF_CELL and record.actions[1].success
         assert "on no cell instead of" in record.anomalies[0].what
     if kind == "move":
         assert "instead of" in record.anomalies[0].what and faults[0].cube in record.anomalies[0].cubes

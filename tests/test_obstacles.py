@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from dmptamp.grounding import block_boxes, hand_parts
-from dmptamp.sim.gripper import GripperSpec
+from dmptamp.grounding import block_boxes
 from dmptamp.world.grid import CubeSize
+from dmptamp.world.hands import GripperGeometry
 from dmptamp.world.obstacles import Box, borders_for, describe, penetration, sweep_interval, sweeps
 
 CUBE = CubeSize(0.04, 0.04)
-LOADED = hand_parts(GripperSpec(), CUBE, 0.02)
-OPEN = hand_parts(GripperSpec(), None, 0.02)
+LOADED = GripperGeometry().parts(CUBE, 0.02)
+OPEN = GripperGeometry().parts(None, 0.02)
 Y0 = np.array([0.0, 0.0, 0.02])
 
 

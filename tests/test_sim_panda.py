@@ -8,16 +8,31 @@ import pytest
 from dmptamp.errors import InputError
 from dmptamp.grounding import Grounder
 from dmptamp.sim import Simulation
-from dmptamp.sim.panda import PALM_MARGIN, PandaSpec, hand_geometry
+from dmptamp.sim.panda import PandaSpec, measure_hand
 from dmptamp.sim.robots import sim_settings
 from dmptamp.tamp import run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout
+from dmptamp.world.hands import PALM_MARGIN, PandaGeometry
 
 PANDA = PandaSpec()
 
 
+@pytest.mark.parametrize("tcp_offset", [0.245, 0.2])
+def test_the_stored_geometry_is_the_one_measured_on_the_model(tcp_offset):
+    """Planning uses `world.hands.PandaGeometry` without MuJoCo; it must be the model's own geometry."""
+    measured, stored = measure_hand(PandaSpec(tcp_offset=tcp_offset)), PandaGeometry(tcp_offset=tcp_offset)
+    for got, want in [(measured.wrist, stored.wrist), (measured.palm, stored.palm),
+                      *zip(measured.finger_closed, stored.finger_closed)]:
+        assert np.allclose([*got.centre, *got.half, got.bottom, got.top],
+                           [*want.centre, *want.half, want.bottom, want.top], atol=1e-4, rtol=0)
+    assert measured.finger_axis == stored.finger_axis
+    assert measured.pad_inset == pytest.approx(stored.pad_inset, abs=1e-4)
+    if tcp_offset == 0.245:  # the default: bit for bit, so that grounding gives the very same paths
+        assert (measured.wrist, measured.palm, measured.finger_closed) == (stored.wrist, stored.palm, stored.finger_closed)
+
+
 def test_the_hand_geometry_is_measured_on_the_model():
-    g = hand_geometry(PANDA)
+    g = PANDA
     assert 0.06 < g.palm.bottom < 0.08 and g.palm.half[1] > 0.09       # the hand is wide along the jaw axis
     assert g.wrist.bottom > g.palm.bottom
     assert 0.0 < g.pad_inset < 0.003 and g.open_gap == pytest.approx(0.078, abs=0.002)
@@ -30,7 +45,7 @@ def test_the_hand_geometry_is_measured_on_the_model():
 
 
 def test_the_grasp_height_rises_for_tall_blocks_so_that_the_palm_clears_them():
-    palm = hand_geometry(PANDA).palm.bottom
+    palm = PANDA.palm.bottom
     assert PANDA.grasp_height(CubeSize(0.04, 0.04)) == 0.02
     for H in (0.1, 0.112):
         h = PANDA.grasp_height(CubeSize(0.04, H))

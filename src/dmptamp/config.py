@@ -7,7 +7,8 @@ A TOML file overrides any field by section, e.g.::
     [shaping]
     rc_star = 1.2
 
-Unknown sections or keys, wrong types and out-of-range values raise `ConfigError`.
+Unknown sections or keys, wrong types and out-of-range values raise `ConfigError`, from a file and
+from the constructors alike: ``DMPConfig(n_steps=-1)`` is refused with the same one-line message.
 """
 
 from __future__ import annotations
@@ -17,14 +18,32 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from dmptamp.errors import ConfigError
 
 
+class _Checked:
+    """Validates every field of a frozen config dataclass in its constructor (`_check`)."""
+
+    section: ClassVar[str]
+    minimum: ClassVar[dict[str, int]] = {}   # integer fields with a lower bound above 1
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = _check(self.section, f.name, getattr(self, f.name), f.default)
+            object.__setattr__(self, f.name, value)
+        for name, least in self.minimum.items():
+            if getattr(self, name) < least:
+                raise ConfigError(f"[{self.section}] {name} must be at least {least}")
+
+
 @dataclass(frozen=True)
-class DMPConfig:
+class DMPConfig(_Checked):
     """Transformation system of eq. 2.1 in the Ijspeert (2013) time scaling (see `motion.dmp`)."""
+
+    section: ClassVar[str] = "dmp"
+    minimum: ClassVar[dict[str, int]] = {"n_basis": 2}
 
     n_steps: int = 200          # T (Table 3.2)
     duration: float = 15.0      # τ̂ in seconds (Table 3.2); the discretised system needs only dt/τ̂ = 1/T,
@@ -41,8 +60,11 @@ class DMPConfig:
 
 
 @dataclass(frozen=True)
-class PI2Config:
+class PI2Config(_Checked):
     """PI^BB (§2.2.2, eq. 2.3–2.6)."""
+
+    section: ClassVar[str] = "pi2"
+    minimum: ClassVar[dict[str, int]] = {"n_samples": 2}
 
     n_samples: int = 10                 # K (Table 3.2)
     gamma: float = 10.0                 # γ of eq. 2.5
@@ -52,8 +74,11 @@ class PI2Config:
 
 
 @dataclass(frozen=True)
-class ShapingConfig:
+class ShapingConfig(_Checked):
     """The shaping cost (eq. 2.7–2.11, 3.1, 3.2) and the shape library (§3.2)."""
+
+    section: ClassVar[str] = "shaping"
+    minimum: ClassVar[dict[str, int]] = {"n_borders": 2}
 
     n_borders: int = 20         # B (§3.1)
     margin: float = 0.01        # m of S_scope in metres (eq. 3.2)
@@ -68,8 +93,10 @@ class ShapingConfig:
 
 
 @dataclass(frozen=True)
-class PolicyConfig:
+class PolicyConfig(_Checked):
     """The action policy network (§2.2.3, §3.3) and its Levenberg-Marquardt training."""
+
+    section: ClassVar[str] = "policy"
 
     hidden: int = 50                    # hidden tanh neurons (§3.3)
     samples: int = 10000                # training set size; per optimization: min(min J, samples / count) (§3.3)
@@ -82,8 +109,10 @@ class PolicyConfig:
 
 
 @dataclass(frozen=True)
-class GroundingConfig:
+class GroundingConfig(_Checked):
     """Turning an action into hand paths (§3.4, `grounding`)."""
+
+    section: ClassVar[str] = "grounding"
 
     clearance: float = 0.1          # h_clearance = 10 % · ‖y0 − g‖ (Table 3.2), as a ratio added to r_c
     margin: float = 0.005           # vertical safety margin over a block's top (m)
@@ -154,20 +183,11 @@ def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
             raise ConfigError(f"config section [{section}] must be a table")
         current = getattr(base, section)
         known = {f.name for f in dataclasses.fields(current)}
-        updates = {}
-        for name, value in values.items():
-            if name not in known:
-                raise ConfigError(f"unknown key '{name}' in [{section}]; known: {', '.join(sorted(known))}")
-            updates[name] = _check(section, name, value, getattr(current, name))
-        parts[section] = dataclasses.replace(current, **updates)
-    cfg = dataclasses.replace(base, **parts)
-    if cfg.dmp.n_basis < 2:
-        raise ConfigError("[dmp] n_basis must be at least 2")
-    if cfg.pi2.n_samples < 2:
-        raise ConfigError("[pi2] n_samples must be at least 2")
-    if cfg.shaping.n_borders < 2:
-        raise ConfigError("[shaping] n_borders must be at least 2")
-    return cfg
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"unknown key '{unknown[0]}' in [{section}]; known: {', '.join(sorted(known))}")
+        parts[section] = dataclasses.replace(current, **values)   # the constructor checks every value
+    return dataclasses.replace(base, **parts)
 
 
 def load(path: str | Path | None) -> Config:

@@ -27,10 +27,9 @@ from dmptamp.config import DMPConfig, GroundingConfig
 from dmptamp.errors import OutOfRangeError
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
-from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.hand import GRASP_HEIGHT, HandSpec
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Obstacles, describe, penetration, sweeps
 
 TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table top (contact compliance)
@@ -60,12 +59,6 @@ class GroundedAction:
         return self.pick.seconds + self.place.seconds
 
 
-def hand_parts(spec: HandSpec, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-    """The hand as boxes relative to the TCP (`HandSpec.parts`): open, or closed on the carried block,
-    which is then the last part (its bottom `grasp_height` below the TCP)."""
-    return spec.parts(carried, grasp_height)
-
-
 def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float) -> dict[str, Box]:
     """Each block as a box standing on the table, its footprint grown by `margin`."""
     half = size.L / 2 + margin
@@ -73,20 +66,26 @@ def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float)
 
 
 class Grounder:
-    """Turns actions into pick and place paths with the learned policy (no search)."""
+    """Turns actions into pick and place paths with the learned policy (no search).
 
-    def __init__(self, policy: Policy, layout: Layout, hand: HandSpec | None = None,
-                 grasp_height: float = GRASP_HEIGHT, cfg: GroundingConfig | None = None,
+    `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
+    defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
+    with nothing in the way (§3.4.2).
+    """
+
+    def __init__(self, policy: Policy, layout: Layout, *, hand: HandGeometry | None = None,
+                 grasp_height: float | None = None, cfg: GroundingConfig | None = None,
                  rng: np.random.Generator | None = None) -> None:
         self.policy, self.layout = policy, layout
         self.cfg = cfg or GroundingConfig()
         self.dmp = DMP(DMPConfig(**policy.settings["dmp"]))
         self.n_borders = int(policy.settings["shaping"]["n_borders"])
-        self.grasp_height = grasp_height
+        self.hand = hand if hand is not None else GripperGeometry()
+        self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
+        self.hand.check_blocks(layout.cube, self.grasp_height)
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        hand = hand or GripperSpec()
-        self.open_hand = hand_parts(hand, None, grasp_height)
-        self.loaded_hand = hand_parts(hand, layout.cube, grasp_height)
+        self.open_hand = self.hand.parts(None, self.grasp_height)
+        self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
 
     def ground(self, action: Action, blocks: dict[str, np.ndarray], hand: np.ndarray) -> GroundedAction:
         """Paths for `action`, given every block's observed XY position (cube → (x, y)) and the TCP."""

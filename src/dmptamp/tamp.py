@@ -14,12 +14,13 @@
 
 Every difference between belief and observation is an `Anomaly`: what was seen, the cubes involved
 and when; it counts as recovered once an action succeeds after it, or the goal is reached.  The
-loop sees the world only through `Simulation.observe` and each action's `ActionReport`; someone
-else acting on the world (a `Disturbance`, e.g. fault injection) is told when an action starts
-and ends, and is never asked what it did.  A run ends after `max_actions` actions at the latest.
+loop sees the world only through a `World`: its observation and each action's `ActionReport`.
+`sim.Simulation` is one; a real robot with perception can be another.  Someone else acting on the
+world (a `Disturbance`, e.g. fault injection) is told when an action starts and ends, and is never
+asked what it did.  A run ends after `max_actions` actions at the latest.
 
 The record keeps, per action, the situation given to the policy (r_c, r_L), the task-planning,
-motion-planning and execution times.
+motion-planning and execution times, and the forbidden contacts the world reported.
 """
 
 from __future__ import annotations
@@ -28,51 +29,110 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
 from dmptamp.errors import DmptampError, InvalidPlanError, OutOfRangeError
-from dmptamp.grounding import Grounder, GroundedAction
-from dmptamp.sim.monitor import CubePose, Observation, SuccessCriteria, rests_on_table
-from dmptamp.sim.simulation import Simulation, Tracking
+from dmptamp.grounding import Grounder, GroundedAction, Motion
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import Layout, State, cube_cells, cube_order
+from dmptamp.world.grid import AIR, Layout, State, cube_cells, cube_order
+from dmptamp.world.observation import ActionReport, CubePose, Observation, SuccessCriteria, Touch, Tracking
+from dmptamp.world.observation import rests_on_table
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
 
 
-class Disturbance(Protocol):
+class World(Protocol):
+    """What the online loop needs of the world it acts in (`sim.Simulation` is one)."""
+
+    @property
+    def layout(self) -> Layout: ...
+
+    @property
+    def criteria(self) -> SuccessCriteria: ...
+
+    @property
+    def tcp(self) -> np.ndarray:
+        """Where the hand's tool-centre point is now."""
+
+    def cube_poses(self) -> dict[str, CubePose]: ...
+
+    def observe(self) -> Observation: ...
+
+    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
+                          target: str, *, pad_friction: float | None = None, label: str = "") -> ActionReport:
+        """Carry out `pickplace source target cube` along the two paths and report how it went."""
+
+
+W = TypeVar("W", bound=World, contravariant=True)
+
+
+class Disturbance(Protocol, Generic[W]):
     """Someone else acting on the world while the robot works (`experiments.faults.FaultInjector`)."""
 
     def grasp_friction(self, cube: str) -> float | None:
         """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
 
-    def after_action(self, sim: Simulation, cube: str) -> None:
+    def after_action(self, world: W, cube: str) -> None:
         """The action on `cube` is over and observed; the hand stands open until the next one."""
 
 
-@dataclass
+def motion_json(motion: Motion | None) -> dict[str, Any]:
+    """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
+    if motion is None:
+        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None}
+    return {"r_c": round(motion.r_c, 6), "r_L": round(motion.r_L, 6), "motion_s": motion.seconds,
+            "corrections": motion.corrections}
+
+
+def tracking_json(tracking: Tracking | None) -> dict[str, float] | None:
+    return None if tracking is None else {"max_mm": round(tracking.max * 1000, 3),
+                                          "median_mm": round(tracking.median * 1000, 3)}
+
+
+@dataclass(frozen=True)
 class ActionRecord:
-    action: str
+    """One action of the online loop: executed, or refused before execution (`grounded` None)."""
+
+    action: Action
     success: bool
     first_attempt: bool
     failure: str | None
-    pick: dict
-    place: dict
-    task_s: float
-    exec_s: float
-    collision: bool = False
+    task_s: float                       # task planning charged to this action (the plans made since the last one)
+    exec_s: float                       # wall-clock time of its execution
     grounded: GroundedAction | None = field(default=None, repr=False)
+    touches: tuple[Touch, ...] = ()     # forbidden contacts during the action, first of each pair
     tracking: Tracking | None = field(default=None, repr=False)   # None: not executed
 
-    def to_json(self) -> dict:
-        tracking = None if self.tracking is None else {"max_mm": round(self.tracking.max * 1000, 3),
-                                                       "median_mm": round(self.tracking.median * 1000, 3)}
-        return {"action": self.action, "success": self.success, "first_attempt": self.first_attempt,
-                "failure": self.failure, "pick": self.pick, "place": self.place,
-                "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking}
+    @property
+    def pick(self) -> Motion | None:
+        return None if self.grounded is None else self.grounded.pick
+
+    @property
+    def place(self) -> Motion | None:
+        return None if self.grounded is None else self.grounded.place
+
+    @property
+    def motion_s(self) -> float | None:
+        """Motion planning of pick and place (None: refused)."""
+        return None if self.grounded is None else self.grounded.seconds
+
+    @property
+    def collision(self) -> bool:
+        return bool(self.touches)
+
+    @property
+    def contacts(self) -> list[str]:
+        """What the hand or the carried block touched that it must not touch: cubes, or the table."""
+        return list(dict.fromkeys(t.other for t in self.touches))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
+                "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
+                "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
+                "collision": self.collision, "contacts": self.contacts}
 
 
 @dataclass
@@ -84,12 +144,19 @@ class Anomaly:
     what: str
     recovered: bool = False     # an action succeeded after it, or the goal was reached
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
+
+
+def cells_json(state: State) -> dict[str, str]:
+    """A state as the JSON writes it: cell → cube, or "air"."""
+    return {cell: cube if cube is not None else AIR for cell, cube in state.items()}
 
 
 @dataclass
 class RunRecord:
+    """What one run of the online loop did, action by action."""
+
     initial: State
     goal: State
     plan_length: int = 0
@@ -99,33 +166,42 @@ class RunRecord:
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
 
+    def to_json(self) -> dict[str, Any]:
+        return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "plan_length": self.plan_length,
+                "replans": self.replans, "completed": self.completed, "reason": self.reason,
+                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
+
 
 def goal_reached(state: State, goal: State) -> bool:
     return all(state.get(cell) == cube for cell, cube in goal.items() if cube is not None)
 
 
+WorldT = TypeVar("WorldT", bound=World)
+
+
 def run_task(
-    sim: Simulation,
+    world: WorldT,
     grounder: Grounder,
     goal: State,
+    *,
     planner: str = "fd",
     max_attempts: int = 3,
     max_actions: int = 100,
     on_action: Callable[[ActionRecord], None] | None = None,
-    disturbance: Disturbance | None = None,
+    disturbance: Disturbance[WorldT] | None = None,
 ) -> RunRecord:
-    """Drive the simulator from its current state to `goal` (Fig. 2.1)."""
-    return _OnlineLoop(sim, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance).run()
+    """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1)."""
+    return _OnlineLoop(world, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance).run()
 
 
-class _OnlineLoop:
-    def __init__(self, sim: Simulation, grounder: Grounder, goal: State, planner: str, max_attempts: int,
+class _OnlineLoop(Generic[WorldT]):
+    def __init__(self, world: WorldT, grounder: Grounder, goal: State, planner: str, max_attempts: int,
                  max_actions: int, on_action: Callable[[ActionRecord], None] | None,
-                 disturbance: Disturbance | None) -> None:
-        self.sim, self.grounder, self.goal, self.planner = sim, grounder, goal, planner
+                 disturbance: Disturbance[WorldT] | None) -> None:
+        self.world, self.grounder, self.goal, self.planner = world, grounder, goal, planner
         self.max_attempts, self.max_actions = max_attempts, max_actions
         self.on_action, self.disturbance = on_action, disturbance
-        observation = sim.observe()
+        observation = world.observe()
         self.record = RunRecord(initial=dict(observation.state), goal=dict(goal))
         self.state: State = observation.state           # what the loop believes
         self.off_cell: set[str] = set(observation.elsewhere)
@@ -138,7 +214,7 @@ class _OnlineLoop:
         self._plan()
         self.record.plan_length = len(self.queue)
         while self.record.reason is None:
-            observation = self.sim.observe()
+            observation = self.world.observe()
             self._compare(observation)
             if len(self.record.actions) >= self.max_actions:
                 self.record.reason = f"stopped after {self.max_actions} actions without reaching the goal"
@@ -166,7 +242,7 @@ class _OnlineLoop:
 
     def _plan(self) -> None:
         started = time.perf_counter()
-        self.queue = list(plan_task(self.sim.layout.grid, self.state, self.goal, planner=self.planner).actions)
+        self.queue = list(plan_task(self.world.layout.grid, self.state, self.goal, planner=self.planner).actions)
         self.task_s += time.perf_counter() - started
         self.stale = False
 
@@ -198,13 +274,13 @@ class _OnlineLoop:
 
     def _put_back(self, cube: str) -> None:
         """Put a cube that lies on no cell back on the nearest free cell, or end the run."""
-        pose = self.sim.cube_poses()[cube]
-        problem = unreachable(cube, pose, self.sim.layout, self.sim.settings.criteria)
+        pose = self.world.cube_poses()[cube]
+        problem = unreachable(cube, pose, self.world.layout, self.world.criteria)
         if problem:
             self.record.reason = problem
             return
         free = [cell for cell, content in self.state.items() if content is None]
-        target = min(free, key=lambda cell: float(np.linalg.norm(self.sim.layout.xy(cell) - pose.pos[:2])))
+        target = min(free, key=lambda cell: float(np.linalg.norm(self.world.layout.xy(cell) - pose.pos[:2])))
         expected = dict(self.state, **{target: cube})
         self._execute(Action("pickplace", (OFF_CELL, target, cube)), None, expected, self.off_cell - {cube})
         self.stale = True  # the plan was made without this cube
@@ -212,27 +288,25 @@ class _OnlineLoop:
     def _execute(self, action: Action, source: str | None, expected: State, expected_off: set[str]) -> None:
         key = str(action)
         self.attempts[key] += 1
-        blocks = {name: pose.pos[:2] for name, pose in self.sim.cube_poses().items()}
+        blocks = {name: pose.pos[:2] for name, pose in self.world.cube_poses().items()}
         try:
-            grounded = self.grounder.ground(action, blocks, self.sim.tcp)
+            grounded = self.grounder.ground(action, blocks, self.world.tcp)
         except OutOfRangeError as exc:
-            entry = ActionRecord(key, False, False, f"refused: {exc}", _motion_json(None, "pick"),
-                                 _motion_json(None, "place"), self.task_s, 0.0)
+            entry = ActionRecord(action, False, False, f"refused: {exc}", self.task_s, 0.0)
             self._log(entry)
             self.record.reason = entry.failure
             return
         friction = self.disturbance.grasp_friction(action.cube) if self.disturbance else None
         step = len(self.record.actions) + 1
-        report = self.sim.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
+        report = self.world.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
                                             source, action.target, pad_friction=friction,
                                             label=f"step {step}/{step + len(self.queue)}")
-        observation = self.sim.observe()
+        observation = self.world.observe()
         cubes, what = _differences(expected, expected_off, observation)
         ok = report.success and not cubes
         failure = None if ok else (report.failure or what)
-        entry = ActionRecord(key, ok, ok and self.attempts[key] == 1, failure, _motion_json(grounded, "pick"),
-                             _motion_json(grounded, "place"), self.task_s, report.wall_time,
-                             collision=bool(report.outcome.touches), grounded=grounded, tracking=report.tracking)
+        entry = ActionRecord(action, ok, ok and self.attempts[key] == 1, failure, self.task_s, report.wall_time,
+                             grounded=grounded, touches=report.outcome.touches, tracking=report.tracking)
         self._log(entry)
         if ok:
             self.state, self.off_cell = expected, expected_off
@@ -244,7 +318,7 @@ class _OnlineLoop:
             if self.attempts[key] >= self.max_attempts:
                 self.record.reason = f"{key} failed {self.max_attempts} times; last: {failure}"
         if self.disturbance and self.record.reason is None:
-            self.disturbance.after_action(self.sim, action.cube)
+            self.disturbance.after_action(self.world, action.cube)
 
     def _log(self, entry: ActionRecord) -> None:
         self.task_s = 0.0
@@ -274,19 +348,13 @@ def _differences(expected: State, expected_off: set[str], observed: Observation)
     return tuple(c for c, _, _ in diffs), "; ".join(f"{c} on {is_} instead of {was}" for c, is_, was in diffs)
 
 
-def _motion_json(grounded: GroundedAction | None, kind: str) -> dict:
-    if grounded is None:
-        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None}
-    m = getattr(grounded, kind)
-    return {"r_c": round(m.r_c, 6), "r_L": round(m.r_L, 6), "motion_s": m.seconds, "corrections": m.corrections}
-
-
 def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:
-    """(r_c, r_L) pairs of all executed motions, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9."""
+    """(r_c, r_L) pairs of all executed motions, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9 (from the
+    six decimals the JSON records)."""
     shapes: Counter[tuple[float, float]] = Counter()
     for run in records:
         for a in run.actions:
             for m in (a.pick, a.place):
-                if m["r_c"] is not None:
-                    shapes[(round(float(np.round(m["r_c"], 2)), 2), round(m["r_L"], 2))] += 1
+                if m is not None:
+                    shapes[(round(float(np.round(round(m.r_c, 6), 2)), 2), round(round(m.r_L, 6), 2))] += 1
     return shapes

@@ -2,9 +2,10 @@
 
 Everything is an axis-aligned box, stored as a (2, 3) array [lo, hi]: the hand keeps its orientation
 and the blocks stand upright on their cells.  The hand's parts relative to the TCP are
-`grounding.hand_parts` — the fingers (open, or closed on the carried block), the palm and the carried
-block, with the dimensions `sim.gripper` builds the MuJoCo hand from — and the obstacles are the other
-blocks and the table top (`sim.scene.table_extent`), so the checker and the simulator share one geometry.
+`HandGeometry.parts` (`world.hands`) — the fingers (open, or closed on the carried block), the palm and
+the carried block, with the dimensions `sim.gripper` builds the MuJoCo hand from — and the obstacles are
+the other blocks and the table top (`world.grid.table_extent`), so the checker and the simulator share
+one geometry.
 
 Two boxes a, b are closer than m on every axis (b grown by m in the L∞ sense meets a) iff
 
@@ -20,10 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.grounding import hand_parts
-from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.scene import TABLE_THICKNESS, table_extent
-from dmptamp.world.grid import Layout, State, cube_cells
+from dmptamp.world.grid import TABLE_THICKNESS, Layout, State, cube_cells, table_extent
+from dmptamp.world.hands import HandGeometry
 from dmptamp.world.obstacles import Box
 
 
@@ -89,15 +88,15 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
     return np.vstack([*segments, path[-1:]])
 
 
-def pick_scene(layout: Layout, state: State, gripper: GripperSpec, grasp_height: float) -> Scene:
+def pick_scene(layout: Layout, state: State, gripper: HandGeometry, grasp_height: float) -> Scene:
     """The open hand among every block of `state` (the one it is about to grasp included)."""
-    return _scene(layout, sorted(cube_cells(state).values()), hand_parts(gripper, None, grasp_height))
+    return _scene(layout, sorted(cube_cells(state).values()), gripper.parts(None, grasp_height))
 
 
-def place_scene(layout: Layout, state: State, cube: str, gripper: GripperSpec, grasp_height: float) -> Scene:
+def place_scene(layout: Layout, state: State, cube: str, gripper: HandGeometry, grasp_height: float) -> Scene:
     """The hand closed on `cube` (carried along) among the other blocks of `state`."""
     cells = sorted(cell for name, cell in cube_cells(state).items() if name != cube)
-    return _scene(layout, cells, hand_parts(gripper, layout.cube, grasp_height))
+    return _scene(layout, cells, gripper.parts(layout.cube, grasp_height))
 
 
 def _scene(layout: Layout, cells: list[str], parts: list[Box]) -> Scene:

@@ -29,7 +29,7 @@ import numpy as np
 from dmptamp.baselines.rrt import MotionResult, RRTConnectPlanner, RRTSettings
 from dmptamp.baselines.smt import TaskEncoding
 from dmptamp.errors import InputError, PlannerTimeout
-from dmptamp.sim.simulation import GRASP_HEIGHT, grasp_pose, start_pose
+from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
 from dmptamp.task.rearrangement import Goal, apply
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import Layout, State
@@ -96,7 +96,7 @@ class _Failure:
 def plan(layout: Layout, initial: State, goal: Goal, *, hand: np.ndarray | None = None,
          settings: IDTMPSettings | None = None, seed: int = 0, grasp_height: float = GRASP_HEIGHT,
          motion_planner: MotionPlanner | None = None) -> IDTMPResult:
-    """Plan `initial` → `goal` with the hand starting at `hand` (default: `sim.start_pose`)."""
+    """Plan `initial` → `goal` with the hand starting at `hand` (default: `world.hands.start_pose`)."""
     settings = settings or IDTMPSettings()
     hand = start_pose(layout, initial, grasp_height) if hand is None else np.asarray(hand, float)
     planner = motion_planner or RRTConnectPlanner(layout, settings.motion, grasp_height=grasp_height, seed=seed)

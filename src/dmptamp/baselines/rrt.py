@@ -32,10 +32,8 @@ from ompl import util as ou
 from dmptamp.baselines.collision import Scene, pick_scene, place_scene
 from dmptamp.errors import InputError
 from dmptamp.motion.dmp import minimum_jerk_profile
-from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.scene import table_extent
-from dmptamp.sim.simulation import GRASP_HEIGHT, grasp_pose
-from dmptamp.world.grid import Layout, State
+from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, HandGeometry, grasp_pose
+from dmptamp.world.grid import Layout, State, table_extent
 
 ou.setLogLevel(ou.LOG_WARN)  # OMPL reports every query at its default level, INFO
 
@@ -79,11 +77,11 @@ class MotionResult:
 class RRTConnectPlanner:
     """Pick and place paths for one layout, by RRT-Connect + simplification."""
 
-    def __init__(self, layout: Layout, settings: RRTSettings | None = None, gripper: GripperSpec | None = None,
+    def __init__(self, layout: Layout, settings: RRTSettings | None = None, *, gripper: HandGeometry | None = None,
                  grasp_height: float = GRASP_HEIGHT, seed: int = 0) -> None:
         self.layout = layout
         self.settings = settings or RRTSettings()
-        self.gripper = gripper or GripperSpec()
+        self.gripper = gripper if gripper is not None else GripperGeometry()
         self.grasp_height = grasp_height
         self.rng = np.random.default_rng(seed)
         centre, half = table_extent(layout)

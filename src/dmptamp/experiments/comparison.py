@@ -8,7 +8,7 @@ actions (`task.rearrangement.task_of_length`), and on each:
     baseline   `baselines.idtmp.plan`: Z3 with iterative deepening, RRT-Connect for every action
 
 Both see the same symbolic state and the same block geometry (the nominal cell centres) and start with
-the hand at `sim.start_pose`.  Their times are split into task planning and motion planning as in
+the hand at `world.hands.start_pose`.  Their times are split into task planning and motion planning as in
 Fig. 3.7; the ratio is baseline / ours in total.  Both plans go through the same STRIPS validator
 (`validate_plan`, which Fast Downward's plans pass too) and are executed in the simulator, which
 judges every motion (contacts, grasp, placement).
@@ -35,8 +35,8 @@ from dmptamp.baselines.rrt import RRTConnectPlanner
 from dmptamp.errors import InputError, InvalidPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
-from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.simulation import GRASP_HEIGHT, Simulation, grasp_pose, start_pose
+from dmptamp.sim.simulation import Simulation
+from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, grasp_pose, start_pose
 from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task, task_of_length
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, Layout, State, cube_cells
@@ -219,7 +219,7 @@ def _with_execution(side: Side, verdicts: list[bool] | None) -> Side:
 
 def _stats(layout: Layout, initial: State, steps: Steps, seconds: list[float],
            verdicts: list[bool] | None) -> tuple[MotionStats, ...]:
-    gripper, state, out = GripperSpec(), dict(initial), []
+    gripper, state, out = GripperGeometry(), dict(initial), []
     for k, ((action, pick, place), s) in enumerate(zip(steps, seconds)):
         if pick is None or place is None:
             out.append(MotionStats(s, float("nan"), float("nan"), False))

@@ -9,8 +9,9 @@ Each action, with probability `rate`, gets one fault of a kind drawn uniformly f
     move    after the action, another cube is lifted off its cell and set down on a free cell
     remove  after the action, a cube is taken off the table
 
-Faults act through the physics only: the pads' friction, or a cube's free-joint pose, set at rest
-while the hand stands open between two actions (then the world settles for `SETTLE_TIME`).
+Faults act through the physics only, by `Simulation` methods: the pads' friction for one grasp, or
+a cube set down at rest elsewhere (`Simulation.set_cube_down`, `Simulation.take_off_table`) while
+the hand stands open between two actions (then the world settles for `SETTLE_TIME`).
 A pose closer than `CLEARANCE` to the hand or another cube is not used: another direction
 (nudge, up to `TRIES` draws) or another cube and cell (move) is tried, and when none is clear the
 fault is not injected.  The injector's log (`faults`) is never shown to the online loop, which
@@ -25,11 +26,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.sim.scene import TABLE, table_extent
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import Anomaly
 
@@ -131,7 +130,7 @@ class FaultInjector:
             offset = (half + self.rng.uniform(*NUDGE)) * direction / np.abs(direction).max()
             xy = sim.layout.xy(cell) + offset
             in_a_cell = (np.abs(centres - xy).max(axis=1) <= half).any()
-            if not in_a_cell and _set_down(sim, placed, xy):
+            if not in_a_cell and sim.set_cube_down(placed, xy, clearance=CLEARANCE, settle=SETTLE_TIME):
                 return placed, f"nudged {np.linalg.norm(offset) * 1000:.0f} mm off {cell}"
         return None
 
@@ -142,7 +141,7 @@ class FaultInjector:
         pairs = [(cube, cell, to) for cube, cell in cubes for to in free]
         for k in self.rng.permutation(len(pairs)):
             cube, cell, to = pairs[k]
-            if _set_down(sim, cube, sim.layout.xy(to)):
+            if sim.set_cube_down(cube, sim.layout.xy(to), clearance=CLEARANCE, settle=SETTLE_TIME):
                 return cube, f"moved from {cell} to {to}"
         return None
 
@@ -151,34 +150,5 @@ class FaultInjector:
         if not on_table:
             return None
         cube = on_table[int(self.rng.integers(len(on_table)))]
-        centre, half = table_extent(sim.layout)
-        _place(sim, cube, np.array([centre[0] + half[0] + 1.0, centre[1], -1.0]))  # 1 m beside, 1 m below
-        sim.hold(SETTLE_TIME, "someone else")
+        sim.take_off_table(cube, settle=SETTLE_TIME)
         return cube, "taken off the table"
-
-
-def _set_down(sim: Simulation, cube: str, xy: np.ndarray) -> bool:
-    """Set `cube` down at rest with its centre over `xy`, keeping its orientation; False (and nothing
-    changed) when it would come closer than `CLEARANCE` to anything but the table."""
-    model, data = sim.model, sim.data
-    saved = data.qpos.copy(), data.qvel.copy()
-    _place(sim, cube, np.array([xy[0], xy[1], sim.layout.cube.H / 2]))
-    mujoco.mj_forward(model, data)
-    own, table = model.body(cube).id, model.geom(TABLE).id
-    for g in range(model.ngeom):
-        if model.geom_bodyid[g] == own or g == table or not (model.geom_contype[g] or model.geom_conaffinity[g]):
-            continue
-        if mujoco.mj_geomDistance(model, data, model.geom(cube).id, g, CLEARANCE, None) < CLEARANCE:
-            data.qpos[:], data.qvel[:] = saved
-            mujoco.mj_forward(model, data)
-            return False
-    sim.hold(SETTLE_TIME, "someone else")
-    return True
-
-
-def _place(sim: Simulation, cube: str, pos: np.ndarray) -> None:
-    """Write the position of `cube`'s free joint (its orientation kept) and stop it."""
-    joint = sim.model.joint(cube).id
-    q, v = sim.model.jnt_qposadr[joint], sim.model.jnt_dofadr[joint]
-    sim.data.qpos[q:q + 3] = pos
-    sim.data.qvel[v:v + 6] = 0.0

@@ -9,15 +9,17 @@ acts on the world during the run, drawing from its own stream of the run's seed.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from dmptamp.experiments.faults import RECOVERABLE, Fault, FaultInjector, assess
+from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess
 from dmptamp.grounding import Grounder
 from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
@@ -25,7 +27,7 @@ from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
-from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, perturbed_layout, random_task
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout, random_task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
 VIEW = {"gripper": 60.0, "panda": 125.0}   # the video camera's azimuth: the Panda's base stands at −X
@@ -48,11 +50,28 @@ class ExperimentSpec:
 
 @dataclass
 class Run:
+    """One run of an experiment: its seed and world, what the loop did, and the faults injected."""
+
     seed: int
     layout: Layout
     record: RunRecord
     seconds: float
     faults: list[Fault] = field(default_factory=list)
+
+    @property
+    def assessed(self) -> list[Assessment]:
+        """The injected faults next to what the loop saw of them."""
+        return assess(self.faults, self.record.anomalies)
+
+    def to_json(self) -> dict[str, Any]:
+        loop = self.record.to_json()
+        assessed = self.assessed
+        return {"seed": self.seed, "initial": loop["initial"], "goal": loop["goal"],
+                "cube_size": {"L": self.layout.cube.L, "H": self.layout.cube.H},
+                "plan_length": loop["plan_length"], "replans": loop["replans"], "completed": loop["completed"],
+                "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
+                "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
+                "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"]}
 
 
 def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
@@ -103,52 +122,56 @@ def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
         yield recorder
 
 
-def _cells(state: dict) -> dict:
-    return {cell: cube if cube is not None else AIR for cell, cube in state.items()}
+@dataclass(frozen=True)
+class Totals:
+    """The totals of an experiment (`totals`), as `dmptamp run --json` writes them under "totals"."""
+
+    runs: int
+    actions: int
+    succeeded: int
+    first_attempt: int
+    collisions: int                 # actions with a forbidden contact
+    tasks_completed: int
+    faults_injected: int
+    faults_detected: int
+    faults_recovered: int
+    distinct_shapes: int            # distinct (r_c, r_L) of the executed motions (Fig. 3.8 / 3.9)
+    task_s: float
+    motion_s_median_per_action: float | None
+    exec_s: float
+    wall_s: float
+    tracking_max_mm: float | None     # the worst action's largest tracking error
+    tracking_median_mm: float | None  # the median action's median tracking error
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
 
 
-def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict:
-    """The JSON of `dmptamp run --json` (a public interface)."""
+def totals(runs: list[Run]) -> Totals:
+    """Add up the runs of an experiment."""
     actions = [a for r in runs for a in r.record.actions]
-    out_runs = []
-    assessed = []
-    for r in runs:
-        rec = r.record
-        faults = assess(r.faults, rec.anomalies)
-        assessed += faults
-        out_runs.append({
-            "seed": r.seed, "initial": _cells(rec.initial), "goal": _cells(rec.goal),
-            "cube_size": {"L": r.layout.cube.L, "H": r.layout.cube.H},
-            "plan_length": rec.plan_length, "replans": rec.replans, "completed": rec.completed,
-            "reason": rec.reason, "seconds": r.seconds, "actions": [a.to_json() for a in rec.actions],
-            "faults": [f.to_json() for f in faults], "detected": sum(f.detected for f in faults),
-            "recovered": sum(f.recovered for f in faults), "anomalies": [a.to_json() for a in rec.anomalies],
-        })
-    motion = [m["motion_s"] for a in actions for m in (a.pick, a.place) if m["motion_s"] is not None]
-    tracked = [a.tracking.max for a in actions if a.tracking is not None]
-    medians = [a.tracking.median for a in actions if a.tracking is not None]
+    assessed = [f for r in runs for f in r.assessed]
+    motion = [a.motion_s for a in actions if a.motion_s is not None]
+    tracked = [a.tracking for a in actions if a.tracking is not None]
+    return Totals(
+        runs=len(runs), actions=len(actions), succeeded=sum(a.success for a in actions),
+        first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
+        tasks_completed=sum(r.record.completed for r in runs), faults_injected=len(assessed),
+        faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
+        distinct_shapes=len(distinct_shapes([r.record for r in runs])), task_s=sum(a.task_s for a in actions),
+        motion_s_median_per_action=float(np.median(motion)) if motion else None,
+        exec_s=sum(a.exec_s for a in actions), wall_s=sum(r.seconds for r in runs),
+        tracking_max_mm=max(t.max for t in tracked) * 1000 if tracked else None,
+        tracking_median_mm=float(np.median([t.median for t in tracked])) * 1000 if tracked else None,
+    )
+
+
+def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict[str, Any]:
+    """The JSON of `dmptamp run --json` (a public interface)."""
     return {
         "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
         "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "planner": spec.planner,
         "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
-        "runs": out_runs,
-        "totals": {
-            "runs": len(runs),
-            "actions": len(actions),
-            "succeeded": sum(a.success for a in actions),
-            "first_attempt": sum(a.first_attempt for a in actions),
-            "collisions": sum(a.collision for a in actions),
-            "tasks_completed": sum(r.record.completed for r in runs),
-            "faults_injected": len(assessed),
-            "faults_detected": sum(f.detected for f in assessed),
-            "faults_recovered": sum(f.recovered for f in assessed),
-            "distinct_shapes": len(distinct_shapes([r.record for r in runs])),
-            "task_s": sum(a.task_s for a in actions),
-            "motion_s_median_per_action": float(np.median([a.pick["motion_s"] + a.place["motion_s"] for a in actions
-                                                           if a.pick["motion_s"] is not None])) if motion else None,
-            "exec_s": sum(a.exec_s for a in actions),
-            "wall_s": sum(r.seconds for r in runs),
-            "tracking_max_mm": max(tracked) * 1000 if tracked else None,           # the worst action's largest error
-            "tracking_median_mm": float(np.median(medians)) * 1000 if medians else None,   # the median action's
-        },
+        "runs": [r.to_json() for r in runs],
+        "totals": totals(runs).to_json(),
     }

@@ -31,7 +31,7 @@ def computation_times(runs: list[Run], path: str | Path) -> Path:
     for r in runs:
         acts = r.record.actions
         task = sum(a.task_s for a in acts)
-        motion = sum(a.pick["motion_s"] + a.place["motion_s"] for a in acts if a.pick["motion_s"] is not None)
+        motion = sum(a.motion_s for a in acts if a.motion_s is not None)
         by_len.setdefault(r.record.plan_length, []).append((task, motion))
     lengths = sorted(by_len)
     for i, (label, color) in enumerate((("task planning (Fast Downward)", "tab:blue"),

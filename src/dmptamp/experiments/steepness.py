@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
+from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, totals
 from dmptamp.motion.policy import Policy
 
 
@@ -34,9 +34,9 @@ def path_stats(runs: list[Run]) -> PathStats:
     paths = obstacle_places(runs)
     peaks = [p[:, 2].max() - p[0, 2] for p in paths]
     lengths = [np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in paths]
-    totals = to_json(ExperimentSpec(runs=len(runs)), runs)["totals"]
+    done = totals(runs)
     return PathStats(len(paths), 1000 * float(np.mean(peaks)), 1000 * float(np.mean(lengths)),
-                     totals["succeeded"], totals["actions"])
+                     done.succeeded, done.actions)
 
 
 def compare(discrete: Policy, continuous: Policy, runs: int = 20, seed: int = 0) -> tuple[PathStats, PathStats]:

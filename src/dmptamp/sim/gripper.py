@@ -1,13 +1,8 @@
-"""The default hand: a floating parallel-jaw gripper, its MJCF and its controller.
+"""The default hand: the floating parallel-jaw gripper's MJCF and its controller.
 
-Geometry (hand frame = world axes, origin at the tool-centre point TCP, midway between the pads)::
-
-              palm  (bottom face at z = +finger_length)
-           ┌──────────┐
-           │ │      │ │   two fingers, inner faces (the pads) at y = ±q, q = half the jaw gap
-           │ │      │ │   the jaws close along world Y (thesis ch. 4)
-           │ │  +   │ │   + = TCP
-           └─┘      └─┘   fingertips at z = −finger_reach
+Its geometry (fingers, palm, the TCP midway between the pads) is `world.hands.GripperGeometry`,
+which the grounding sweeps; `GripperSpec` adds what only the simulator needs: masses, gains and
+forces.
 
 The hand body carries three world-aligned slide joints x, y, z whose values *are* the TCP
 position, each with a position actuator k_p (u − q), joint damping −k_v q̇ (which MuJoCo
@@ -32,9 +27,9 @@ import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.sim.hand import GRASP_HEIGHT, HandMJCF
-from dmptamp.world.grid import CubeSize, Layout
-from dmptamp.world.obstacles import Box
+from dmptamp.sim.hand import HandMJCF
+from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GripperGeometry
 
 HAND_BODY = "hand"
 FINGER_BODIES = ("finger_left", "finger_right")
@@ -44,21 +39,9 @@ FINGER_JOINTS = ("jaw_left", "jaw_right")
 
 
 @dataclass(frozen=True)
-class GripperSpec:
-    """Dimensions (m), masses (kg), gains and forces (N) of the floating gripper.
+class GripperSpec(GripperGeometry):
+    """The floating gripper: its geometry (`GripperGeometry`, m), masses (kg), gains and forces (N)."""
 
-    finger_length reaches from the TCP up to the palm: at the grasp height 0.02 m the palm is
-    0.13 m above the table, clear of the tallest blocks of Table 3.4 (0.112 m).
-    finger_reach is how far the fingertips hang below the TCP: 0.008 m above the table at
-    the grasp height, so the fingers never touch the table while grasping.
-    """
-
-    finger_length: float = 0.11
-    finger_reach: float = 0.012
-    finger_width: float = 0.02       # along X
-    finger_thickness: float = 0.01   # along Y
-    open_gap: float = 0.08           # distance between the pads when open
-    palm_height: float = 0.02
     palm_mass: float = 0.4
     finger_mass: float = 0.05
     grip_force: float = 15.0         # per finger
@@ -69,45 +52,12 @@ class GripperSpec:
     jaw_kp: float = 1500.0           # saturates at grip_force 10 mm before closing
     jaw_damping: float = 30.0
 
-    def __post_init__(self) -> None:
-        values = [getattr(self, f) for f in self.__dataclass_fields__]
-        if not all(np.isfinite(values)) or min(values) <= 0:
-            raise InputError(f"gripper dimensions, masses and gains must be positive and finite: {self}")
-        if self.finger_reach >= self.finger_length:
-            raise InputError("the fingertips must hang below the TCP by less than the finger length")
-
-    @property
-    def name(self) -> str:
-        return "gripper"
-
-    @property
-    def max_block_width(self) -> float:
-        """Widest block the open jaws straddle with 5 mm to spare on each side."""
-        return self.open_gap - 0.01
-
     def mjcf(self, layout: Layout) -> HandMJCF:
         body, equality, actuator = gripper_mjcf(self)
         return HandMJCF(worldbody=body, actuator=actuator, equality=equality)
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> GripperController:
         return GripperController(model, self)
-
-    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """Two fingers (open, or closed on the carried block), the palm, and the carried block."""
-        pad = carried.L / 2 if carried is not None else self.open_gap / 2
-        finger_y = pad + self.finger_thickness / 2
-        fingers = [Box((0.0, sign * finger_y), (self.finger_width / 2, self.finger_thickness / 2),
-                       -self.finger_reach, self.finger_length) for sign in (1, -1)]
-        palm = Box((0.0, 0.0), (self.finger_width, self.open_gap / 2 + self.finger_thickness + 0.005),
-                   self.finger_length, self.finger_length + self.palm_height)
-        parts = fingers + [palm]
-        if carried is not None:
-            parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
-        return parts
-
-    def grasp_height(self, cube: CubeSize) -> float:
-        """Table 3.2's 0.02 m for every block: the palm clears the tallest blocks of Table 3.4."""
-        return GRASP_HEIGHT
 
     def check(self, timestep: float, grasp_height: float) -> None:
         if self.pad_solref < 2 * timestep:
@@ -119,19 +69,14 @@ class GripperSpec:
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
         """The blocks fit between the jaws and under the palm (a floating hand reaches every cell)."""
-        cube = layout.cube
-        if cube.L > self.max_block_width:
-            raise InputError(f"blocks of {cube.L} m are too wide for jaws opening {self.open_gap} m")
-        if cube.H >= grasp_height + self.finger_length:
-            raise InputError(f"blocks of {cube.H} m are too tall: the palm is {grasp_height + self.finger_length} m "
-                             "above the table at the grasp height")
+        self.check_blocks(layout.cube, grasp_height)
 
 
 def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
     """MJCF fragments (worldbody, equality, actuator) of the hand; `GripperController.place` poses it."""
     s = spec
     half_open = s.open_gap / 2
-    palm_half = (s.finger_width, half_open + s.finger_thickness + 0.005, s.palm_height / 2)
+    palm_half = (s.finger_width, s.palm_half_width, s.palm_height / 2)
     finger_half_z = (s.finger_length + s.finger_reach) / 2
     finger_z = (s.finger_length - s.finger_reach) / 2
 

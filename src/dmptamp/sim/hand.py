@@ -5,9 +5,9 @@ Panda arm with its hand (`sim.panda`).  Both are described relative to the tool-
 (TCP), midway between the finger pads, with the jaws closing along world Y and the fingers
 pointing down; the simulator moves the TCP along Cartesian paths and never sees joints.
 
-A `HandSpec` is the frozen description (dimensions, gains) that builds the MJCF, the controller
-and the hand's collision boxes; a `HandController` reads and commands the hand of one compiled
-model.  The success check (`sim.monitor`) is the same for every hand: it watches the geoms that
+A `HandSpec` is the frozen description that builds the MJCF and the controller: a
+`world.hands.HandGeometry` (the boxes and grasp height that the grounding uses, no MuJoCo) plus
+masses and gains; a `HandController` reads and commands the hand of one compiled model.  The success check (`sim.monitor`) is the same for every hand: it watches the geoms that
 `HandController.geoms` lists.
 """
 
@@ -19,10 +19,10 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from dmptamp.world.grid import CubeSize, Layout
-from dmptamp.world.obstacles import Box
+from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GRASP_HEIGHT, HandGeometry
 
-GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
+__all__ = ["GRASP_HEIGHT", "HandController", "HandMJCF", "HandSpec"]
 
 
 @dataclass(frozen=True)
@@ -62,11 +62,8 @@ class HandController(Protocol):
         """Sliding friction coefficient of both pads."""
 
 
-class HandSpec(Protocol):
-    """A hand's description: `name` is what `--robot` calls it."""
-
-    @property
-    def name(self) -> str: ...
+class HandSpec(HandGeometry, Protocol):
+    """A hand's description for the simulator: its geometry, and `name` is what `--robot` calls it."""
 
     @property
     def pad_friction(self) -> float: ...
@@ -75,13 +72,6 @@ class HandSpec(Protocol):
         """The hand's MJCF for a scene of `layout` (a fixed arm stands beside the grid)."""
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> HandController: ...
-
-    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block,
-        which is the last part (its bottom `grasp_height` below the TCP).  `grounding` sweeps them."""
-
-    def grasp_height(self, cube: CubeSize) -> float:
-        """The TCP height above the table at which this hand grasps and releases blocks of `cube`."""
 
     def check(self, timestep: float, grasp_height: float) -> None:
         """Raise `InputError` when this hand cannot be simulated at `timestep` or grasp at `grasp_height`."""

@@ -38,8 +38,10 @@ import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.sim.hand import GRASP_HEIGHT, HandMJCF
-from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.sim.hand import HandMJCF
+from dmptamp.world.grid import Layout
+from dmptamp.world.hands import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
+from dmptamp.world.hands import PandaGeometry
 from dmptamp.world.obstacles import Box
 
 ASSETS = Path("envs/assets/kitchen_franka/franka_assets")   # inside the gymnasium_robotics package
@@ -51,17 +53,15 @@ FINGER_JOINTS = (f"robot:{PREFIX}finger_joint1", f"robot:{PREFIX}finger_joint2")
 TCP_SITE = "tcp"
 HOME = (0.0, 0.0, 0.0, -1.57, 0.0, 0.0, 0.0)
 HAND_DOWN = np.diag([1.0, -1.0, -1.0])   # TCP frame in world: jaws along ±Y, fingers pointing down
-FINGER_TRAVEL = 0.04                     # each finger's joint range is [0, 0.04] m
-PALM_MARGIN = 0.01                       # m between a block's top and the palm at the grasp height
 REACH_CHECK_HEIGHT = 0.3                 # m above the grasp height that every cell must be reachable at
 IK_TOLERANCE = 1e-4                      # m: a reset pose or reach check must be met this closely
 
 
 @dataclass(frozen=True)
-class PandaSpec:
-    """Gains, forces and placement of the Panda (m, kg, N, N m, s)."""
+class PandaSpec(PandaGeometry):
+    """The Panda: its hand's geometry (`PandaGeometry`, with `tcp_offset`), gains, forces and placement
+    (m, kg, N, N m, s)."""
 
-    tcp_offset: float = 0.245        # TCP below link7's origin, along the hand's axis
     base_distance: float = 0.40      # base behind the grid's first column (X)
     arm_kp: tuple[float, ...] = (20000.0, 20000.0, 16000.0, 16000.0, 8000.0, 8000.0, 4000.0)   # N m/rad
     arm_damping_ratio: float = 1.0   # k_v = ratio · 2√k_p (N m s/rad)
@@ -77,6 +77,7 @@ class PandaSpec:
     ik_period: int = 2               # time steps per IK solve (4 ms at 2 ms)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         values = [self.ik_period, self.tcp_offset, self.base_distance, *self.arm_kp, self.arm_damping_ratio, self.arm_armature,
                   *self.arm_torque, self.grip_force, self.jaw_kp, self.jaw_damping, self.pad_friction,
                   self.pad_solref, self.posture_cost, self.ik_damping]
@@ -85,49 +86,23 @@ class PandaSpec:
         if not all(np.isfinite(values)) or min(values) <= 0:
             raise InputError(f"Panda gains, forces and dimensions must be positive and finite: {self}")
 
-    @property
-    def name(self) -> str:
-        return "panda"
-
     def mjcf(self, layout: Layout) -> HandMJCF:
         return panda_mjcf(self, base_position(self, layout))
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> PandaController:
         return PandaController(model, self, timestep)
 
-    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """The hand, the wrist link and the two fingers as boxes from the model's own collision geometry
-        (open, or closed on the carried block), then the carried block."""
-        geometry = hand_geometry(self)
-        opening = FINGER_TRAVEL if carried is None else finger_opening(geometry, carried.L)
-        parts = [geometry.wrist, geometry.palm, *geometry.fingers_at(opening)]
-        if carried is not None:
-            parts.append(Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height))
-        return parts
-
-    def grasp_height(self, cube: CubeSize) -> float:
-        """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top: the
-        Panda's palm is only `HandGeometry.palm.bottom` (≈ 0.072 m) above the TCP."""
-        return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - hand_geometry(self).palm.bottom)
-
     def check(self, timestep: float, grasp_height: float) -> None:
         if self.pad_solref < 2 * timestep:
             raise InputError(f"the pads' contact time constant ({self.pad_solref} s) must be at least "
                              f"two time steps ({2 * timestep} s)")
-        reach = -min(f.bottom for f in hand_geometry(self).fingers_at(FINGER_TRAVEL))
-        if not reach < grasp_height:
+        if not self.fingertip_reach < grasp_height:
             raise InputError(f"at a grasp height of {grasp_height} m the Panda's fingertips "
-                             f"({reach:.3f} m below the TCP) would touch the table")
+                             f"({self.fingertip_reach:.3f} m below the TCP) would touch the table")
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
         """The blocks fit the hand, and every cell's grasp pose and a point `REACH_CHECK_HEIGHT` above it are in reach."""
-        geometry, cube = hand_geometry(self), layout.cube
-        if cube.L > geometry.open_gap - 0.01:
-            raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening "
-                             f"{geometry.open_gap:.3f} m")
-        if cube.H + PALM_MARGIN > grasp_height + geometry.palm.bottom + 1e-9:
-            raise InputError(f"blocks of {cube.H} m are too tall for the Panda at a grasp height of {grasp_height} m: "
-                             f"its palm would be {grasp_height + geometry.palm.bottom:.3f} m above the table")
+        self.check_blocks(layout.cube, grasp_height)
         ik = ArmIK(self, np.array(base_position(self, layout)))
         for cell, (x, y) in layout.cell_xy.items():
             for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
@@ -217,13 +192,9 @@ def arm_model(spec: PandaSpec) -> mujoco.MjModel:
 
 
 @dataclass(frozen=True)
-class HandGeometry:
-    """The Panda hand's collision geometry relative to the TCP, hand down (m).
-
-    `finger_closed` are the two fingers' boxes at zero opening; a finger moves by its joint value
-    along its slide direction `finger_axis` (±1 in Y).  `pad_inset` is how far the pads' innermost
-    points reach past the finger's joint origin towards the centre, so that the gap between the
-    pads is 2 q − 2 pad_inset."""
+class MeasuredHand:
+    """The Panda hand's collision boxes relative to the TCP, hand down, measured on the compiled model
+    (`world.hands.PandaGeometry` holds the same numbers, which planning uses without MuJoCo)."""
 
     wrist: Box
     palm: Box
@@ -231,22 +202,8 @@ class HandGeometry:
     finger_axis: tuple[float, float]
     pad_inset: float
 
-    @property
-    def open_gap(self) -> float:
-        return 2 * (FINGER_TRAVEL - self.pad_inset)
 
-    def fingers_at(self, opening: float) -> list[Box]:
-        return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
-                for b, sign in zip(self.finger_closed, self.finger_axis)]
-
-
-def finger_opening(geometry: HandGeometry, width: float) -> float:
-    """The finger joint value at which the pads touch a block `width` wide."""
-    return width / 2 + geometry.pad_inset
-
-
-@functools.lru_cache(maxsize=4)
-def hand_geometry(spec: PandaSpec) -> HandGeometry:
+def measure_hand(spec: PandaSpec) -> MeasuredHand:
     """Measured on the compiled model: every vertex of the hand's meshes, exact extents of its capsules and boxes."""
     model = arm_model(spec)
     data = mujoco.MjData(model)
@@ -281,7 +238,7 @@ def hand_geometry(spec: PandaSpec) -> HandGeometry:
         return float(-lo[1] if sign > 0 else hi[1])
 
     inset = max(reach_past_centre(f, s) for f, s in zip(FINGER_BODIES, axis))
-    return HandGeometry(wrist=box([g for g in wrist_geoms if g != palm_geom]), palm=box([palm_geom]),
+    return MeasuredHand(wrist=box([g for g in wrist_geoms if g != palm_geom]), palm=box([palm_geom]),
                         finger_closed=(fingers[0], fingers[1]), finger_axis=(axis[0], axis[1]), pad_inset=inset)
 
 
@@ -363,7 +320,7 @@ class PandaController:
                                and (model.geom_contype[g] or model.geom_conaffinity[g])])
         fingers = [model.body(f).id for f in FINGER_BODIES]
         self.pad_geoms = np.array([g for g in self.geoms if model.geom_bodyid[g] in fingers])
-        self._pad_inset = hand_geometry(spec).pad_inset
+        self._pad_inset = spec.pad_inset
         self._ik = ArmIK(spec, model.body(BASE_BODY).pos.copy())
         self._fk = mujoco.MjData(self._ik.model)
         self._period = spec.ik_period

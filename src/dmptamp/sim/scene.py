@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import colorsys
 
-import numpy as np
 
 from dmptamp.sim.hand import HandSpec
-from dmptamp.world.grid import Layout, State, check_state, cube_cells, cube_order
+from dmptamp.world.grid import TABLE, TABLE_MARGIN, TABLE_THICKNESS, Layout, State, check_state, cube_cells, cube_order
+from dmptamp.world.grid import table_extent
 
-TABLE = "table"
-TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
-TABLE_THICKNESS = 0.05
+__all__ = ["CUBE_DENSITY", "TABLE", "TABLE_MARGIN", "TABLE_THICKNESS", "build_scene", "cube_names", "cube_rgba",
+           "table_extent"]
+
 CUBE_DENSITY = 781.0    # kg/m³: a 0.04 m cube weighs 50 g
 
 
@@ -37,13 +37,6 @@ def cube_rgba(i: int) -> tuple[float, float, float, float]:
 def cube_names(state: State) -> list[str]:
     """The cubes of a state, in their natural order (cube2 before cube10)."""
     return sorted(cube_cells(state), key=cube_order)
-
-
-def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-    """Centre (x, y) and half size (x, y) of the table top."""
-    xy = np.array(list(layout.cell_xy.values()))
-    lo, hi = xy.min(axis=0) - TABLE_MARGIN, xy.max(axis=0) + TABLE_MARGIN
-    return (lo + hi) / 2, (hi - lo) / 2
 
 
 def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, cell_width: float) -> str:

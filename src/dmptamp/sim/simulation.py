@@ -29,11 +29,16 @@ import numpy as np
 
 from dmptamp.errors import ExecutionError, InputError
 from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.hand import GRASP_HEIGHT, HandSpec
-from dmptamp.sim.monitor import ActionOutcome, ContactWatch, CubePose, Observation, SuccessCriteria, check_action, observe
+from dmptamp.sim.hand import HandSpec
+from dmptamp.sim.monitor import ContactWatch
 from dmptamp.sim.paths import trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
-from dmptamp.world.grid import Layout, State, check_state
+from dmptamp.world.grid import TABLE, Layout, State, check_state, table_extent
+from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
+from dmptamp.world.observation import ActionReport, CubePose, Observation, SuccessCriteria, Tracking, check_action, observe
+
+__all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulation", "Tracking", "grasp_check_index",
+           "grasp_pose", "start_pose"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
 
@@ -65,70 +70,16 @@ class SimSettings:
         self.hand.check(self.timestep, self.grasp_height)
 
 
-@dataclass(frozen=True)
-class Tracking:
-    """Where the TCP went along an action's pick and place paths, against where the paths told it to go.
-
-    `pick` and `place` are the measured TCP at each path's waypoint times (the paths' shapes, so
-    they overlay them); `errors` the distance from the commanded path at every time step of both (m)."""
-
-    pick: np.ndarray
-    place: np.ndarray
-    errors: np.ndarray
-
-    @property
-    def max(self) -> float:
-        return float(self.errors.max())
-
-    @property
-    def median(self) -> float:
-        return float(np.median(self.errors))
-
-
 class Recorder(Protocol):
     """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
 
     def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
 
 
-@dataclass(frozen=True)
-class ActionReport:
-    """One executed pick-and-place: the verdict, its measurements, and the time it took."""
-
-    cube: str
-    source: str | None  # None: the cube lay on no cell
-    target: str
-    outcome: ActionOutcome
-    sim_time: float     # s of simulated time
-    wall_time: float    # s of wall-clock time
-    tracking: Tracking
-
-    @property
-    def success(self) -> bool:
-        return self.outcome.success
-
-    @property
-    def failure(self) -> str | None:
-        return self.outcome.failure
-
-
 def grasp_check_index(place_path: np.ndarray, rise: float) -> int:
     """The first waypoint of a place path `rise` above its start (the last one if it never rises that much)."""
     up = np.flatnonzero(place_path[:, 2] >= place_path[0, 2] + rise)
     return int(up[0]) if len(up) else len(place_path) - 1
-
-
-def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
-    """The TCP position for grasping or releasing a block on `cell`."""
-    return np.array([*layout.xy(cell), grasp_height])
-
-
-def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
-    """Where a task's first pick starts: the grasp pose over the first free cell."""
-    free = [cell for cell in layout.grid.cells if state[cell] is None]
-    if not free:
-        raise InputError("every cell holds a cube: there is no free cell for the hand to start over")
-    return grasp_pose(layout, free[0], grasp_height)
 
 
 class Simulation:
@@ -171,6 +122,11 @@ class Simulation:
     def jaw_gap(self) -> float:
         return self._hand.gap(self.data)
 
+    @property
+    def criteria(self) -> SuccessCriteria:
+        """The thresholds of the success check and the observation."""
+        return self.settings.criteria
+
     def grasp_pose(self, cell: str) -> np.ndarray:
         return grasp_pose(self.layout, cell, self.settings.grasp_height)
 
@@ -183,6 +139,42 @@ class Simulation:
     def observe(self) -> Observation:
         """The symbolic state the simulator shows now (see `monitor.observe`)."""
         return observe(self.cube_poses(), self.layout, self.settings.criteria)
+
+    # -- someone else acting on the world (fault injection, `experiments.faults`) ----------------
+
+    def set_cube_down(self, cube: str, xy: np.ndarray, *, clearance: float, settle: float) -> bool:
+        """Set `cube` down at rest, upright on the table with its centre over `xy`, keeping its
+        orientation, then let the world settle for `settle` s.  Refused (False, nothing changed)
+        when it would come closer than `clearance` to anything but the table."""
+        model, data = self.model, self.data
+        saved = data.qpos.copy(), data.qvel.copy()
+        self._put(cube, np.array([xy[0], xy[1], self.layout.cube.H / 2]))
+        mujoco.mj_forward(model, data)
+        own, table = model.body(cube).id, model.geom(TABLE).id
+        for g in range(model.ngeom):
+            if model.geom_bodyid[g] == own or g == table or not (model.geom_contype[g] or model.geom_conaffinity[g]):
+                continue
+            if mujoco.mj_geomDistance(model, data, model.geom(cube).id, g, clearance, None) < clearance:
+                data.qpos[:], data.qvel[:] = saved
+                mujoco.mj_forward(model, data)
+                return False
+        self.hold(settle, "someone else")
+        return True
+
+    def take_off_table(self, cube: str, *, settle: float) -> None:
+        """Take `cube` off the table (1 m beside it, 1 m below its top), then settle for `settle` s."""
+        centre, half = table_extent(self.layout)
+        self._put(cube, np.array([centre[0] + half[0] + 1.0, centre[1], -1.0]))
+        self.hold(settle, "someone else")
+
+    def _put(self, cube: str, pos: np.ndarray) -> None:
+        """Write the position of `cube`'s free joint (its orientation kept) and stop it."""
+        if cube not in self._cube_body:
+            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
+        joint = self.model.joint(cube).id
+        q, v = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
+        self.data.qpos[q:q + 3] = pos
+        self.data.qvel[v:v + 6] = 0.0
 
     # -- motion ----------------------------------------------------------------------------------
 

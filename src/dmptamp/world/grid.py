@@ -158,3 +158,17 @@ def random_task(grid: GridSpec, n_cubes: int, rng: np.random.Generator) -> tuple
 def cube_cells(state: State) -> dict[str, str]:
     """Inverse view of a state: cube → the cell it is on."""
     return {cube: cell for cell, cube in state.items() if cube is not None}
+
+
+# -- the table ----------------------------------------------------------------------------------
+
+TABLE = "table"         # the table's name in the scene and in contact records
+TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
+TABLE_THICKNESS = 0.05
+
+
+def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (x, y) and half size (x, y) of the table top, whose plane is Z = 0."""
+    xy = np.array(list(layout.cell_xy.values()))
+    lo, hi = xy.min(axis=0) - TABLE_MARGIN, xy.max(axis=0) + TABLE_MARGIN
+    return (lo + hi) / 2, (hi - lo) / 2

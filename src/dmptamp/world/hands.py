@@ -1,0 +1,264 @@
+"""The hands' geometry that planning and grounding need: collision boxes, grasp height and poses.
+
+Nothing here needs a simulator.  A hand is described relative to its tool-centre point (TCP),
+midway between the finger pads, with the jaws closing along world Y and the fingers pointing down.
+Its parts are world-aligned boxes (`obstacles.Box`) relative to the TCP: open, or closed on a
+carried block, which is then the last part (its bottom `grasp_height` below the TCP).  The
+obstacle sweep (`world.obstacles`) and the collision check of `grounding` use exactly these boxes;
+the simulator (`sim.gripper`, `sim.panda`) builds its hands from the same numbers.
+
+Two hands are known:
+
+* `GripperGeometry`, the floating parallel-jaw gripper::
+
+              palm  (bottom face at z = +finger_length)
+           ┌──────────┐
+           │ │      │ │   two fingers, inner faces (the pads) at y = ±q, q = half the jaw gap
+           │ │      │ │   the jaws close along world Y (thesis ch. 4)
+           │ │  +   │ │   + = TCP
+           └─┘      └─┘   fingertips at z = −finger_reach
+
+* `PandaGeometry`, the Franka Emika Panda's hand, hand down: boxes measured on the collision
+  geometry of the model that `sim.panda` loads (every vertex of its meshes), stored here so that
+  planning needs no MuJoCo; `tests/test_sim_panda.py` measures them again on the compiled model.
+
+Any object with `name`, `parts`, `grasp_height` and `check_blocks` (the `HandGeometry` protocol)
+can stand for another robot's hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+import numpy as np
+
+from dmptamp.errors import InputError
+from dmptamp.world.grid import CubeSize, Layout, State
+from dmptamp.world.obstacles import Box
+
+GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
+
+
+class HandGeometry(Protocol):
+    """What the grounding needs of a hand: its boxes and the height at which it grasps."""
+
+    @property
+    def name(self) -> str: ...
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block,
+        which is the last part (its bottom `grasp_height` below the TCP)."""
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """The TCP height above the table at which this hand grasps and releases blocks of `cube`."""
+
+    def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
+        """Raise `InputError` when blocks of `cube` do not fit between the open jaws or under the palm."""
+
+
+def carried_box(carried: CubeSize, grasp_height: float) -> Box:
+    """The carried block relative to the TCP: centred between the pads, its bottom `grasp_height` below."""
+    return Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height)
+
+
+def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+    """The TCP position for grasping or releasing a block on `cell`."""
+    return np.array([*layout.xy(cell), grasp_height])
+
+
+def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+    """Where a task's first pick starts: the grasp pose over the first free cell."""
+    free = [cell for cell in layout.grid.cells if state[cell] is None]
+    if not free:
+        raise InputError("every cell holds a cube: there is no free cell for the hand to start over")
+    return grasp_pose(layout, free[0], grasp_height)
+
+
+# -- the floating gripper ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """Dimensions (m) of the floating gripper (see the module docstring).
+
+    finger_length reaches from the TCP up to the palm: at the grasp height 0.02 m the palm is
+    0.13 m above the table, clear of the tallest blocks of Table 3.4 (0.112 m).
+    finger_reach is how far the fingertips hang below the TCP: 0.008 m above the table at
+    the grasp height, so the fingers never touch the table while grasping.
+    """
+
+    finger_length: float = 0.11
+    finger_reach: float = 0.012
+    finger_width: float = 0.02       # along X
+    finger_thickness: float = 0.01   # along Y
+    open_gap: float = 0.08           # distance between the pads when open
+    palm_height: float = 0.02
+
+    def __post_init__(self) -> None:
+        values = [getattr(self, f.name) for f in fields(self)]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            raise InputError(f"{type(self).__name__} takes numbers only: {self}")
+        if not all(np.isfinite(values)) or min(values) <= 0:
+            raise InputError(f"the {self.name}'s dimensions, masses, gains and forces must be positive and finite: {self}")
+        if self.finger_reach >= self.finger_length:
+            raise InputError("the fingertips must hang below the TCP by less than the finger length")
+
+    @property
+    def name(self) -> str:
+        return "gripper"
+
+    @property
+    def max_block_width(self) -> float:
+        """Widest block the open jaws straddle with 5 mm to spare on each side."""
+        return self.open_gap - 0.01
+
+    @property
+    def palm_half_width(self) -> float:
+        """Half the palm's extent along the jaw axis (Y)."""
+        return self.open_gap / 2 + self.finger_thickness + 0.005
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """Two fingers (open, or closed on the carried block), the palm, and the carried block."""
+        pad = carried.L / 2 if carried is not None else self.open_gap / 2
+        finger_y = pad + self.finger_thickness / 2
+        fingers = [Box((0.0, sign * finger_y), (self.finger_width / 2, self.finger_thickness / 2),
+                       -self.finger_reach, self.finger_length) for sign in (1, -1)]
+        palm = Box((0.0, 0.0), (self.finger_width, self.palm_half_width),
+                   self.finger_length, self.finger_length + self.palm_height)
+        parts = [*fingers, palm]
+        if carried is not None:
+            parts.append(carried_box(carried, grasp_height))
+        return parts
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """Table 3.2's 0.02 m for every block: the palm clears the tallest blocks of Table 3.4."""
+        return GRASP_HEIGHT
+
+    def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
+        """The blocks fit between the jaws and under the palm."""
+        if cube.L > self.max_block_width:
+            raise InputError(f"blocks of {cube.L} m are too wide for jaws opening {self.open_gap} m")
+        if cube.H >= grasp_height + self.finger_length:
+            raise InputError(f"blocks of {cube.H} m are too tall: the palm is {grasp_height + self.finger_length} m "
+                             "above the table at the grasp height")
+
+
+# -- the Franka Emika Panda's hand ----------------------------------------------------------------
+
+# Measured on the collision geometry of the gymnasium-robotics Franka model (`sim.panda`), hand
+# down, TCP `PANDA_TCP_OFFSET` below link7's origin: (centre x, y), (half x, y), bottom, top, in m
+# relative to the TCP.  Another TCP offset moves every box along Z by the difference (to within
+# 0.05 mm: the model's home posture points the hand down to within 2 mrad).
+PANDA_TCP_OFFSET = 0.245
+PANDA_WRIST = Box((-1.4010729049329651e-05, -0.016895758401535222), (0.0438824597173067, 0.07091355701959498),
+                  0.13816603792162363, 0.1930445519737033)
+PANDA_PALM = Box((-1.1119893948696724e-05, 0.0018646740659765126), (0.03162533033766185, 0.1022303926613919),
+                 0.07197279669993673, 0.16388819272029076)
+PANDA_FINGERS_CLOSED = (
+    Box((1.0681700386538928e-05, -0.012734098212443014), (0.02000118716714694, 0.013734946015679591),
+        -0.014895215745287516, 0.08245406201456462),
+    Box((-1.0738287842482208e-05, 0.012792939550164055), (0.02000118716714694, 0.01380637933079014),
+        -0.014907170157988925, 0.08245002888127251),
+)
+PANDA_FINGER_AXIS = (-1.0, 1.0)               # each finger slides along ±Y as its joint opens
+PANDA_PAD_INSET = 0.0010134397806260864       # how far the pads reach past a finger's joint origin (m)
+PANDA_FINGER_TRAVEL = 0.04                    # each finger's joint range is [0, 0.04] m
+PALM_MARGIN = 0.01                            # m between a block's top and the palm at the grasp height
+
+
+def _lowered(box: Box, dz: float) -> Box:
+    return box if dz == 0.0 else Box(box.centre, box.half, box.bottom + dz, box.top + dz)
+
+
+@dataclass(frozen=True)
+class PandaGeometry:
+    """The Panda hand's collision boxes relative to the TCP, hand down (m).
+
+    `finger_closed` are the two fingers' boxes at zero opening; a finger moves by its joint value
+    along its slide direction `finger_axis` (±1 in Y).  `pad_inset` is how far the pads' innermost
+    points reach past the finger's joint origin towards the centre, so that the gap between the
+    pads is 2 q − 2 pad_inset."""
+
+    tcp_offset: float = PANDA_TCP_OFFSET   # TCP below link7's origin, along the hand's axis
+
+    def __post_init__(self) -> None:
+        if isinstance(self.tcp_offset, bool) or not (np.isfinite(self.tcp_offset) and self.tcp_offset > 0):
+            raise InputError(f"the Panda's TCP offset must be a positive distance in m, got {self.tcp_offset!r}")
+
+    @property
+    def name(self) -> str:
+        return "panda"
+
+    @property
+    def _dz(self) -> float:
+        return self.tcp_offset - PANDA_TCP_OFFSET
+
+    @property
+    def wrist(self) -> Box:
+        return _lowered(PANDA_WRIST, self._dz)
+
+    @property
+    def palm(self) -> Box:
+        return _lowered(PANDA_PALM, self._dz)
+
+    @property
+    def finger_closed(self) -> tuple[Box, Box]:
+        return (_lowered(PANDA_FINGERS_CLOSED[0], self._dz), _lowered(PANDA_FINGERS_CLOSED[1], self._dz))
+
+    @property
+    def finger_axis(self) -> tuple[float, float]:
+        return PANDA_FINGER_AXIS
+
+    @property
+    def pad_inset(self) -> float:
+        return PANDA_PAD_INSET
+
+    @property
+    def open_gap(self) -> float:
+        return 2 * (PANDA_FINGER_TRAVEL - self.pad_inset)
+
+    def fingers_at(self, opening: float) -> list[Box]:
+        return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
+                for b, sign in zip(self.finger_closed, self.finger_axis)]
+
+    def finger_opening(self, width: float) -> float:
+        """The finger joint value at which the pads touch a block `width` wide."""
+        return width / 2 + self.pad_inset
+
+    @property
+    def fingertip_reach(self) -> float:
+        """How far the open fingertips hang below the TCP (m)."""
+        return -min(f.bottom for f in self.fingers_at(PANDA_FINGER_TRAVEL))
+
+    def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
+        """The hand, the wrist link and the two fingers (open, or closed on the carried block),
+        then the carried block."""
+        opening = PANDA_FINGER_TRAVEL if carried is None else self.finger_opening(carried.L)
+        parts = [self.wrist, self.palm, *self.fingers_at(opening)]
+        if carried is not None:
+            parts.append(carried_box(carried, grasp_height))
+        return parts
+
+    def grasp_height(self, cube: CubeSize) -> float:
+        """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top: the
+        Panda's palm is only `palm.bottom` (≈ 0.072 m) above the TCP."""
+        return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - self.palm.bottom)
+
+    def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
+        if cube.L > self.open_gap - 0.01:
+            raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening {self.open_gap:.3f} m")
+        if cube.H + PALM_MARGIN > grasp_height + self.palm.bottom + 1e-9:
+            raise InputError(f"blocks of {cube.H} m are too tall for the Panda at a grasp height of {grasp_height} m: "
+                             f"its palm would be {grasp_height + self.palm.bottom:.3f} m above the table")
+
+
+HANDS = ("gripper", "panda")
+
+
+def hand_geometry(robot: str) -> GripperGeometry | PandaGeometry:
+    """The geometry of the hand `--robot` names."""
+    if robot == "gripper":
+        return GripperGeometry()
+    if robot == "panda":
+        return PandaGeometry()
+    raise InputError(f"unknown robot '{robot}'; known: {', '.join(HANDS)}")

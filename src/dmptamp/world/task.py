@@ -1,0 +1,88 @@
+"""A rearrangement task: where the cells are, how big the blocks are, and the initial and goal arrangements.
+
+A `Task` is what a user describes (a TOML file, a PDDL problem of the grid domain, or code) and
+what the planner, the grounding and the simulator take: its `layout` fixes the geometry (grid,
+pitch v_X × v_Y, block size L̂ × Ĥ; thesis §3, Table 3.2), `initial` and `goal` are whole
+configurations (every cell → the cube on it, or None), so the goal places every cube.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from dmptamp.errors import InputError
+from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, State, check_state, cube_cells, cube_order
+
+_NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # a cube's name must also be a PDDL name
+
+
+@dataclass(frozen=True)
+class Task:
+    """A rearrangement of cubes on a grid (see the module docstring); checked on construction."""
+
+    layout: Layout
+    initial: State
+    goal: State
+    name: str = "task"
+
+    def __post_init__(self) -> None:
+        grid = self.layout.grid
+        for part, state in (("initial", self.initial), ("goal", self.goal)):
+            try:
+                check_state(grid, state)
+            except InputError as exc:
+                raise InputError(f"the {part} arrangement: {exc}") from None
+            bad = sorted(c for c in cube_cells(state) if not _NAME.match(c))
+            if bad:
+                raise InputError(f"cube name '{bad[0]}' in the {part} arrangement: use lower-case letters, "
+                                 f"digits, '-' and '_', starting with a letter (e.g. cube1)")
+        here, there = set(cube_cells(self.initial)), set(cube_cells(self.goal))
+        if here != there:
+            extra = sorted(here ^ there, key=cube_order)[0]
+            where = "initial" if extra in here else "goal"
+            raise InputError(f"{extra} is in the {where} arrangement only; both must hold the same cubes")
+        if AIR in here:
+            raise InputError(f"'{AIR}' is the name of an empty cell, not of a cube")
+
+    @classmethod
+    def on_grid(cls, rows: int, cols: int, *, initial: Mapping[str, str], goal: Mapping[str, str],
+                pitch: tuple[float, float] = (0.10, 0.15), cube: tuple[float, float] = (0.04, 0.04),
+                name: str = "task") -> Task:
+        """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements.
+
+        `pitch` is the cell spacing (v_X, v_Y) and `cube` the block size (L̂, Ĥ), in metres
+        (defaults: Table 3.2)."""
+        grid = GridSpec(rows=rows, cols=cols, v_x=float(pitch[0]), v_y=float(pitch[1]))
+        layout = Layout(grid=grid, cube=CubeSize(L=float(cube[0]), H=float(cube[1])))
+        return cls(layout, arrangement(grid, initial, "initial"), arrangement(grid, goal, "goal"), name)
+
+    @property
+    def grid(self) -> GridSpec:
+        return self.layout.grid
+
+    @property
+    def cubes(self) -> list[str]:
+        return sorted(cube_cells(self.initial), key=cube_order)
+
+    def block_positions(self) -> dict[str, np.ndarray]:
+        """Where each cube stands in the initial arrangement: cube → (x, y) of its cell's centre."""
+        return {cube: self.layout.xy(cell) for cube, cell in cube_cells(self.initial).items()}
+
+
+def arrangement(grid: GridSpec, occupied: Mapping[str, str], what: str) -> State:
+    """A whole configuration from its occupied cells (cell → cube; the other cells hold air)."""
+    state: State = {cell: None for cell in grid.cells}
+    for cell, cube in occupied.items():
+        grid.index(cell)   # an unknown cell is an InputError naming the grid's cells
+        if not isinstance(cube, str) or not cube:
+            raise InputError(f"the {what} arrangement puts {cube!r} on {cell}; give a cube's name")
+        state[cell] = None if cube == AIR else cube
+    cubes = [c for c in state.values() if c is not None]
+    if len(cubes) != len(set(cubes)):
+        twice = sorted({c for c in cubes if cubes.count(c) > 1}, key=cube_order)[0]
+        raise InputError(f"the {what} arrangement puts {twice} on two cells")
+    return state
