@@ -32,7 +32,7 @@ def test_train_writes_policy_json_and_figures(trained):
 def test_trajectory_json(trained, capsys):
     capsys.readouterr()
     code = main(["trajectory", "--rc", "0.4", "--rl", "0.3", "--start", "0.1", "0.2", "0.02",
-                 "--goal", "0.3", "0.35", "0.02", "--policy", str(trained / "policy.npz"), "--json"])
+                 "--goal", "0.3", "0.35", "0.02", "--policy", str(trained / "policy.npz"), "--json", "-"])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
     pos = np.array(data["positions"])
@@ -45,7 +45,7 @@ def test_trajectory_json(trained, capsys):
 def test_trajectory_default_policy_comes_from_the_cache(capsys):
     assert main(["train", "--repeats", "1", "--seed", "1"]) == 0
     capsys.readouterr()
-    assert main(["trajectory", "--rc", "0.2", "--rl", "1", "--json"]) == 0
+    assert main(["trajectory", "--rc", "0.2", "--rl", "1", "--json", "-"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["start"] == [0, 0, 0] and data["goal"] == [0.15, 0, 0]
 

@@ -195,7 +195,7 @@ NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(
 @given(rc=NUMBERS, rl=NUMBERS, start=st.lists(NUMBERS, min_size=3, max_size=3),
        goal=st.one_of(st.none(), st.lists(NUMBERS, min_size=3, max_size=3)))
 def test_trajectory_handles_any_numbers(policy_file, rc, rl, start, goal):
-    argv = ["trajectory", f"--rc={rc}", f"--rl={rl}", "--policy", str(policy_file), "--json", "--start", *map(str, start)]
+    argv = ["trajectory", f"--rc={rc}", f"--rl={rl}", "--policy", str(policy_file), "--json", "-", "--start", *map(str, start)]
     argv += ["--goal", *map(str, start if goal is None else goal)]  # None: a zero-length move y0 = g
     code, out, err = cli(*argv)
     assert_clean_exit(code, err)
@@ -302,7 +302,7 @@ def _with_meta(original: Path, target: Path, key: str, value: object) -> None:
 def test_a_corrupt_or_truncated_policy_is_refused_in_one_line(work, policy_file, data):
     broken = work / "broken.npz"
     broken.write_bytes(data.draw(corrupted(policy_file.read_bytes())))
-    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json")
+    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json", "-")
     assert_clean_exit(code, err)
     assert code in (0, 2)
     if code == 0:   # a flipped byte that zip and numpy do not notice (e.g. in a timestamp) changes nothing
@@ -316,7 +316,7 @@ def test_a_corrupt_or_truncated_policy_is_refused_in_one_line(work, policy_file,
 def test_a_policy_with_nonsense_settings_is_refused_in_one_line(work, policy_file, key, value):
     broken = work / "meta.npz"
     _with_meta(policy_file, broken, key, value)
-    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json")
+    code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json", "-")
     assert_clean_exit(code, err)
     assert code in (0, 2)
     try:

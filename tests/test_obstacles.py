@@ -17,7 +17,7 @@ Y0 = np.array([0.0, 0.0, 0.02])
 def scene(goal, blocks, parts=LOADED, size=CUBE):
     boxes = list(block_boxes({f"b{i}": np.array(p) for i, p in enumerate(blocks)}, size, 0.0).values())
     g = np.array([*goal, 0.02])
-    return describe(Y0, g, sweeps(Y0, g, parts, boxes), 20, 0.1, 0.005)
+    return describe(Y0, g, sweeps(Y0, g, parts, boxes), 20, clearance=0.1, margin=0.005)
 
 
 def test_nothing_in_the_way_gives_the_clearance_alone():
@@ -99,8 +99,8 @@ def test_continuous_steepness_is_no_steeper_than_the_obstacle_needs():
     boxes = list(block_boxes({"b": np.array([0.15, 0.0])}, CUBE, 0.0).values())
     g = np.array([0.3, 0.0, 0.02])
     sw = sweeps(Y0, g, LOADED, boxes)
-    discrete = describe(Y0, g, sw, 20, 0.1, 0.005)
-    continuous = describe(Y0, g, sw, 20, 0.1, 0.005, continuous=True)
+    discrete = describe(Y0, g, sw, 20, clearance=0.1, margin=0.005)
+    continuous = describe(Y0, g, sw, 20, clearance=0.1, margin=0.005, continuous=True)
     step = 0.3 / 21
     assert continuous.pair[0] == pytest.approx(0.11 / step)     # the blocked span starts at s = 0.11
     assert continuous.r_L < discrete.r_L and continuous.r_c == discrete.r_c

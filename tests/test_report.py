@@ -34,7 +34,7 @@ def run_dir(tmp_path_factory, reduced_policy):
     spec = ExperimentSpec(runs=1, seed=3)
     runs = run_experiment(reduced_policy, spec)
     write_json(d / "run.json", to_json(spec, runs))
-    run_figures(runs, d / "figures", spec.vary_sizes)
+    run_figures(runs, d / "figures", vary_sizes=spec.vary_sizes)
     layout = Layout()
     state, _ = random_task(layout.grid, 8, np.random.default_rng(0))
     recorder = VideoRecorder(d / "run1.mp4", fps=10, width=320, height=240, progress=False)

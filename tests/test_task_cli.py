@@ -49,7 +49,7 @@ def test_the_thesis_plan_comes_out_for_its_task(appendix_files):
 
 @pytest.mark.parametrize("planner", ["fd", "fd-lama", "pyperplan"])
 def test_json_output(appendix_files, planner):
-    code, out, _ = run(*appendix_files, "--planner", planner, "--json")
+    code, out, _ = run(*appendix_files, "--planner", planner, "--json", "-")
     data = json.loads(out)
     assert code == 0 and set(data) == {"plan", "length", "planner", "seconds"}
     assert data["planner"] == planner and data["length"] == len(data["plan"]) >= 10
@@ -58,10 +58,10 @@ def test_json_output(appendix_files, planner):
 
 def test_random_task_writes_pddl_that_plans_the_same(tmp_path):
     code, out, _ = run("--random", "--rows", "3", "--cols", "4", "--cubes", "7", "--seed", "5",
-                       "--write-pddl", str(tmp_path / "task"), "--json")
+                       "--write-pddl", str(tmp_path / "task"), "--json", "-")
     first = json.loads(out)
     assert code == 0 and first["length"] > 0
-    code, out, _ = run(str(tmp_path / "task" / "domain.pddl"), str(tmp_path / "task" / "problem.pddl"), "--json")
+    code, out, _ = run(str(tmp_path / "task" / "domain.pddl"), str(tmp_path / "task" / "problem.pddl"), "--json", "-")
     # both optimal; the SAS encoding of --random and the translator's may break ties differently
     second = json.loads(out)
     assert code == 0 and second["length"] == first["length"]
@@ -72,7 +72,7 @@ def test_random_task_writes_pddl_that_plans_the_same(tmp_path):
 
 
 def test_random_task_is_seeded():
-    plans = [json.loads(run("--random", "--seed", str(seed), "--json")[1])["plan"] for seed in (1, 1, 2)]
+    plans = [json.loads(run("--random", "--seed", str(seed), "--json", "-")[1])["plan"] for seed in (1, 1, 2)]
     assert plans[0] == plans[1] != plans[2]
 
 
@@ -125,9 +125,12 @@ def test_time_out_is_exit_code_3(tmp_path):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--random", "x.pddl"], "not both"),
+    (["--random", "x.pddl"], "only one of them"),
+    (["--random", "--task", "x.toml"], "only one of them"),
     (["--rows", "4"], "--rows: only valid with --random"),
-    ([], "give a DOMAIN and a PROBLEM file, or --random"),
+    ([], "give a DOMAIN and a PROBLEM file, --task FILE or --random"),
+    (["--task", "missing.toml"], "cannot read missing.toml"),
+    (["--task", "examples/swap.toml", "--seed", "3"], "--seed: only valid with --random"),
     (["--random", "--cubes", "9"], "holds 1 to 8 cubes"),
     (["--random", "--rows", "0"], "at least one row"),
     (["--random", "--seed", "-1"], "--seed must be 0 or more"),

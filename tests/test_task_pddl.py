@@ -1,13 +1,34 @@
-"""Reading PDDL: the shipped domain, generated problems, and every kind of bad input (with file:line)."""
+"""Reading PDDL: the shipped domain, generated problems, competition (IPC) domains with :equality and
+:negative-preconditions (tests/data/ipc), and every kind of bad input (with file:line)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dmptamp.errors import InputError, PDDLError
-from dmptamp.task import domain, domain_text, parse_domain, parse_problem, problem_text, read_domain
+from dmptamp.task import (domain, domain_text, parse_domain, parse_problem, problem_text, read_domain,
+                          read_problem)
+from dmptamp.task.pddl import Domain, Problem
 from dmptamp.world.grid import AIR, GridSpec, random_task
+
+IPC = Path(__file__).parent / "data" / "ipc"
+# (folder, problem file) of each task in tests/data/ipc; see the comment at the top of each file
+IPC_TASKS = [("satellite", "problem.pddl"), ("satellite", "problem-2.pddl"), ("blocksworld-aima", "problem.pddl"),
+             ("blocksworld-aima", "problem-2.pddl"), ("termes", "problem.pddl"), ("termes", "problem-2.pddl"),
+             ("mprime", "problem.pddl")]
+
+
+def ipc_files(folder: str, problem: str = "problem.pddl") -> tuple[Path, Path]:
+    return IPC / folder / "domain.pddl", IPC / folder / problem
+
+
+def ipc_task(folder: str, problem: str = "problem.pddl") -> tuple[Domain, Problem]:
+    domain_file, problem_file = ipc_files(folder, problem)
+    task_domain = read_domain(domain_file)
+    return task_domain, read_problem(problem_file, task_domain)
 
 GOOD_PROBLEM = """\
 ; a user-written problem: comments and upper case are fine
@@ -100,7 +121,16 @@ def test_user_written_problem_with_comments_and_case():
      "p.pddl:3: object 'air' is a constant of the domain"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:init))", "p.pddl:1: the problem has no (:goal"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init)\n"
-     " (:goal (not (on cell11 air))))", "p.pddl:5: negative conditions are not supported"),
+     " (:goal (not (on cell11 air))))",
+     "p.pddl:5: negative goals need (:requirements :negative-preconditions); add it to the domain or the problem"),
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init)\n"
+     " (:goal (and (on cell11 air)\n (not (= cell11 air)))))",
+     "p.pddl:6: equality (= …) needs (:requirements :equality)"),
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:requirements :equality)\n (:objects cell11 - cell)\n"
+     " (:init (= cell11 cell11))\n (:goal (and)))", "p.pddl:5: (= …) cannot be part of :init"),
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:requirements :adl)\n (:init)\n (:goal (and)))",
+     "p.pddl:3: requirement ':adl' is not supported; dmptamp reads STRIPS domains with :strips, :typing, :equality "
+     "and :negative-preconditions"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init)\n"
      " (:goal (or (on cell11 air))))", "p.pddl:5: 'or' is not supported"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell-1! - cell)\n (:init)\n (:goal (and)))",
@@ -116,6 +146,11 @@ def test_bad_problem_says_file_line_and_what(text, expected):
 DOMAIN_HEAD = "(define (domain d)\n (:requirements :strips :typing)\n (:types cell)\n (:predicates (p ?c - cell))\n"
 
 
+def head(*requirements: str) -> str:
+    """DOMAIN_HEAD with more requirements declared."""
+    return DOMAIN_HEAD.replace(":typing", " ".join([":typing", *requirements]))
+
+
 @pytest.mark.parametrize("text, expected", [
     ("(define (domain d)\n (:requirements :strips :fluents))", "d.pddl:2: requirement ':fluents' is not supported"),
     (DOMAIN_HEAD + " (:action a :parameters (?c - cell) :precondition (q ?c) :effect (p ?c)))",
@@ -128,6 +163,27 @@ DOMAIN_HEAD = "(define (domain d)\n (:requirements :strips :typing)\n (:types ce
     (DOMAIN_HEAD + " (:action a :parameters (c - cell)))", "d.pddl:5: expected a variable like ?x"),
     ("(define (domain d)\n (:types a - b\n b - a))", "d.pddl:2: type 'a' is its own supertype"),
     ("(define (domain d)\n (:functions (f)))", "d.pddl:2: ':functions' is not supported"),
+    # :negative-preconditions and :equality are read only where declared
+    (DOMAIN_HEAD + " (:action a :parameters (?c - cell)\n  :precondition (and (p ?c)\n (not (p ?c))) :effect (p ?c)))",
+     "d.pddl:7: negative preconditions need (:requirements :negative-preconditions); add it to the domain"),
+    (DOMAIN_HEAD + " (:action a :parameters (?c ?d - cell)\n  :precondition (= ?c ?d) :effect (p ?c)))",
+     "d.pddl:6: equality (= …) needs (:requirements :equality); add it to the domain"),
+    (DOMAIN_HEAD + " (:action a :parameters (?c ?d - cell)\n  :precondition (not (= ?c ?d)) :effect (p ?c)))",
+     "d.pddl:6: equality (= …) needs (:requirements :equality)"),
+    (head(":equality") + " (:action a :parameters (?c ?d - cell) :effect (= ?c ?d)))",
+     "d.pddl:5: (= …) cannot be an effect"),
+    (head(":equality") + " (:action a :parameters (?c - cell) :precondition (= ?c)))",
+     "d.pddl:5: '=' takes 2 argument(s), got 1"),
+    (head(":equality") + " (:action a :parameters (?c - cell) :precondition (= ?c ?e)))",
+     "d.pddl:5: unknown variable '?e' in (= …)"),
+    (head(":negative-preconditions") + " (:action a :parameters (?c - cell) :precondition (not (not (p ?c)))))",
+     "d.pddl:5: expected an atom, got '(not …)'"),
+    (head(":negative-preconditions") + " (:action a :parameters (?c - cell) :precondition (not (p ?c) (p ?c))))",
+     "d.pddl:5: (not …) takes exactly one atom"),
+    (head(":negative-preconditions") + " (:action a :parameters (?c - cell) :precondition (not (or (p ?c) (p ?c)))))",
+     "d.pddl:5: 'or' is not supported"),
+    (head(":equality", ":negative-preconditions") + " (:action a :parameters (?c - cell) :precondition "
+     "(forall (?d - cell) (p ?d))))", "d.pddl:5: 'forall' is not supported"),
 ])
 def test_bad_domain_says_file_line_and_what(text, expected):
     assert domain_error(text).startswith(expected)
@@ -147,3 +203,56 @@ def test_deeply_nested_files_are_refused_not_crashed():
     unclosed = "(" * 3000
     with pytest.raises(PDDLError, match="nested more than"):
         read_sexpr(unclosed, "unclosed.pddl")
+
+
+@pytest.mark.parametrize("folder, problem", IPC_TASKS)
+def test_ipc_tasks_are_read(folder, problem):
+    task_domain, task = ipc_task(folder, problem)
+    assert task_domain.requirements & {":equality", ":negative-preconditions"}
+    assert task.init and (task.goal or task.goal_negative)
+
+
+def test_ipc_schemas_keep_negative_preconditions_and_inequalities_apart():
+    satellite, problem = ipc_task("satellite")
+    assert satellite.requirements == {":strips", ":equality", ":typing"}
+    turn_to = satellite.actions["turn_to"]
+    assert turn_to.precondition == (("pointing", "?s", "?d_prev"),)  # the positive atoms, as before
+    assert turn_to.distinct == (("?d_new", "?d_prev"),) and turn_to.equal == () and turn_to.negative_precondition == ()
+    assert problem.objects["star0"] == "direction"  # names are lower-cased
+    blocks, _ = ipc_task("blocksworld-aima")
+    assert blocks.actions["move"].distinct == (("?b", "?x"), ("?b", "?y"), ("?x", "?y"))
+    termes, problem = ipc_task("termes")
+    assert termes.requirements == {":typing", ":negative-preconditions"}
+    assert termes.actions["place-block"].negative_precondition == (("is-depot", "?bpos"),)
+    assert termes.actions["remove-block"].negative_precondition == (("has-block",),)
+    assert problem.goal_negative == (("has-block",),) and ("has-block",) not in problem.goal
+    lines = (IPC / "termes" / "problem.pddl").read_text().splitlines()
+    assert lines[problem.goal_negative_lines[("has-block",)] - 1].strip() == "(not (has-block))"
+    assert lines[problem.goal_lines[("height", "pos-2-1", "n2")] - 1].strip() == "(height pos-2-1 n2)"
+    mprime, _ = ipc_task("mprime")
+    assert mprime.actions["drink"].distinct == (("?n1", "?n2"),)
+
+
+def test_an_ipc_domain_without_its_requirement_is_refused_at_the_line():
+    text = (IPC / "termes" / "domain.pddl").read_text()
+    stripped = text.replace("(:requirements :typing :negative-preconditions)", "(:requirements :typing)")
+    assert stripped != text
+    line = next(i for i, x in enumerate(text.splitlines(), start=1) if "(not (IS-DEPOT ?bpos))" in x)
+    with pytest.raises(PDDLError, match=f"^termes.pddl:{line}: negative preconditions need "
+                                        r"\(:requirements :negative-preconditions\)"):
+        parse_domain(stripped, "termes.pddl")
+    text = (IPC / "satellite" / "domain.pddl").read_text()
+    line = next(i for i, x in enumerate(text.splitlines(), start=1) if "(not (= ?d_new ?d_prev))" in x)
+    with pytest.raises(PDDLError, match=f"^satellite.pddl:{line}: equality .* needs \\(:requirements :equality\\)"):
+        parse_domain(text.replace(":strips :equality :typing", ":strips :typing"), "satellite.pddl")
+
+
+def test_the_problem_may_declare_negative_goals():
+    text = GOOD_PROBLEM.replace("(:goal (and (ON cell12 cube1))))",
+                                "(:requirements :negative-preconditions :equality)\n"
+                                "  (:goal (and (ON cell12 cube1) (not (on cell11 cube1)) (not (= cell11 cell12)))))")
+    problem = parse_problem(text, domain(), "tiny.pddl")
+    assert problem.goal == (("on", "cell12", "cube1"),) and problem.goal_negative == (("on", "cell11", "cube1"),)
+    assert problem.goal_distinct == (("cell11", "cell12"),)
+    assert problem.goal_negative_lines == {("on", "cell11", "cube1"): 7}
+    assert set(problem.goal_lines) == {("on", "cell12", "cube1")}

@@ -1,4 +1,5 @@
-"""Planner backends on random grid tasks, checked by unified-planning's validator; unsolvable tasks; time-outs."""
+"""Planner backends on random grid tasks and competition (IPC) tasks, checked by unified-planning's validator;
+unsolvable tasks; time-outs; pyperplan's refusal of what it cannot read."""
 
 from __future__ import annotations
 
@@ -7,22 +8,34 @@ import time
 import numpy as np
 import pytest
 
-from dmptamp.errors import InputError, NoPlanError, PlannerTimeout
-from dmptamp.task import PLANNERS, domain_text, grid_problem, min_moves, parse_domain, parse_problem, plan_task, solve
+from dmptamp.cli import main
+from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PlannerTimeout
+from dmptamp.task import (PLANNERS, Action, domain_text, grid_problem, min_moves, parse_domain, parse_problem,
+                          plan_task, solve, validate_plan)
 from dmptamp.world.grid import GridSpec, random_task
+from test_task_pddl import IPC_TASKS, ipc_files, ipc_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL
 
 
-def independently_valid(domain_pddl: str, problem_pddl: str, plan: list) -> bool:
-    """unified-planning's SequentialPlanValidator, which shares no code with dmptamp or the planners."""
+def independent_verdicts(domain_pddl: str, problem_pddl: str, plans: list[list]) -> list[bool]:
+    """unified-planning's SequentialPlanValidator, which shares no code with dmptamp or the planners:
+    whether each plan is valid (the task is read once)."""
     from unified_planning.engines.plan_validator import SequentialPlanValidator
     from unified_planning.engines.results import ValidationResultStatus
     from unified_planning.io import PDDLReader
 
     reader = PDDLReader()
     problem = reader.parse_problem_string(domain_pddl, problem_pddl)
-    up_plan = reader.parse_plan_string(problem, "\n".join(f"({action})" for action in plan))
-    return SequentialPlanValidator().validate(problem, up_plan).status == ValidationResultStatus.VALID
+    validator = SequentialPlanValidator()
+    verdicts = []
+    for plan in plans:
+        up_plan = reader.parse_plan_string(problem, "\n".join(f"({action})" for action in plan))
+        verdicts.append(validator.validate(problem, up_plan).status == ValidationResultStatus.VALID)
+    return verdicts
+
+
+def independently_valid(domain_pddl: str, problem_pddl: str, plan: list) -> bool:
+    return independent_verdicts(domain_pddl, problem_pddl, [plan])[0]
 
 
 SIZES = {  # planner → (rows, cols, cubes) of the random tasks it gets
@@ -133,3 +146,94 @@ def test_time_limit_must_be_positive_and_finite(limit):
     with pytest.raises(InputError, match="positive number of seconds"):
         plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL, time_limit=limit)
 
+
+
+# ---------------------------------------------------------------- competition domains (tests/data/ipc)
+
+def our_verdict(task: tuple, plan: list) -> bool:
+    try:
+        validate_plan(*task, plan)
+    except InvalidPlanError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("folder, problem", IPC_TASKS)
+def test_ipc_tasks_get_plans_both_validators_accept(folder, problem):
+    """Fast Downward plans; our validator and unified-planning's agree on the plan and on its mutations."""
+    task = ipc_task(folder, problem)
+    plan = solve(*task, "fd").actions
+    assert plan
+    dropped = [plan[:i] + plan[i + 1:] for i in range(len(plan))]
+    swapped = [plan[:i] + [plan[i + 1], plan[i]] + plan[i + 2:] for i in range(len(plan) - 1)]
+    texts = [path.read_text() for path in ipc_files(folder, problem)]
+    theirs = independent_verdicts(*texts, [plan, *dropped, *swapped])
+    ours = [our_verdict(task, p) for p in [plan, *dropped, *swapped]]
+    assert theirs[0] and ours[0]
+    # A* + LM-cut is optimal with unit costs, so no plan one step shorter is valid
+    assert not any(theirs[1:len(plan) + 1]) and not any(ours[1:len(plan) + 1])
+    assert ours == theirs  # on the swaps too, valid or not
+    assert not all(ours[len(plan) + 1:]) or len(plan) == 1  # some swap breaks the plan
+
+
+@pytest.mark.parametrize("plan, valid", [
+    (["turn_to satellite0 groundstation2 phenomenon6", "turn_to satellite0 groundstation2 groundstation2"], False),
+    (["turn_to satellite0 phenomenon6 phenomenon6"], False),
+    (["turn_to satellite0 groundstation2 phenomenon6", "turn_to satellite0 phenomenon6 groundstation2"], True),
+])
+def test_the_independent_validator_sees_the_inequality_too(plan, valid):
+    """An action that breaks (not (= ?d_new ?d_prev)) is invalid for both (the goal aside: checked on the prefix)."""
+    satellite, problem = ipc_task("satellite")
+    steps = [Action.parse(line) for line in plan]
+    domain_file, problem_file = ipc_files("satellite")
+    # a goal that any applicable plan reaches: what is left to check is applicability
+    problem_text = problem_file.read_text().split("(:goal")[0] + "(:goal (and)))"
+    task = satellite, parse_problem(problem_text, satellite, "sat.pddl")
+    assert our_verdict(task, steps) == valid
+    assert independent_verdicts(domain_file.read_text(), problem_text, [plan]) == [valid]
+
+
+@pytest.mark.parametrize("folder, problem", IPC_TASKS)
+def test_pyperplan_refuses_negative_preconditions_and_equality(folder, problem):
+    with pytest.raises(InputError, match=r"^pyperplan does not read negative preconditions or equality \(.*"
+                                         r"domain.pddl, action '.*': \(not .*\); use --planner fd or fd-lama$"):
+        solve(*ipc_task(folder, problem), "pyperplan")
+
+
+def test_pyperplan_refuses_a_negative_goal_and_reads_what_is_only_declared():
+    domain_pddl, problem_pddl = sliding_tiles(2, solvable=True)
+    domain_pddl = domain_pddl.replace(":strips :typing", ":strips :typing :equality :negative-preconditions")
+    solved = problem_pddl.split("(:goal")[0]  # the solved board, blank at p11
+    board = solved + "(:goal (at t3 p11)))"
+    assert len(solve(*parsed(domain_pddl, board), "pyperplan").actions) == 1  # declared, not used: pyperplan reads it
+    negative = solved + "(:goal (and (at t3 p11) (not (blank p10)))))"
+    for planner in ("fd", "fd-lama"):
+        assert len(solve(*parsed(domain_pddl, negative), planner).actions) == 2
+    with pytest.raises(InputError, match=r"\(tiles.pddl, goal: \(not \(blank p10\)\)\); use --planner fd"):
+        solve(*parsed(domain_pddl, negative), "pyperplan")
+
+
+@pytest.mark.parametrize("goal, length", [("(and (on A B) (not (= A B)))", 2), ("(and (on A B) (= A A))", 2),
+                                          ("(and (on A B) (= A B))", None), ("(not (= A A))", None)])
+def test_goal_equalities_are_static(goal, length):
+    blocks, _ = ipc_task("blocksworld-aima")
+    problem = parse_problem("(define (problem p) (:domain blocksworld-aima) (:objects A B C - block)\n"
+                            f"(:init (on A Table) (on B Table) (on C A) (clear B) (clear C))\n(:goal {goal}))",
+                            blocks, "p.pddl")
+    if length is None:
+        with pytest.raises(NoPlanError, match="no plan exists for p.pddl"):
+            solve(blocks, problem, "fd")
+        with pytest.raises(InvalidPlanError, match=r"without reaching the goal: \((not \()?= a [ab]\)+ does not hold"):
+            validate_plan(blocks, problem, [])
+    else:
+        assert len(solve(blocks, problem, "fd").actions) == length
+
+
+def test_cli_plans_the_ipc_satellite_task(capsys):
+    domain_file, problem_file = ipc_files("satellite")
+    assert main(["plan", str(domain_file), str(problem_file)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 10 and out[-1].startswith("; 9 action(s), planner fd:")
+    assert main(["plan", str(domain_file), str(problem_file), "--planner", "pyperplan"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("dmptamp: error: pyperplan does not read") and "--planner fd" in err

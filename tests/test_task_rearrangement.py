@@ -13,7 +13,7 @@ from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task import (Action, apply, check_plan, check_problem, domain, grid_problem, min_moves, parse_problem,
                           problem_text)
 from dmptamp.task.rearrangement import task_of_length
-from dmptamp.task.strips import ground, successor
+from dmptamp.task.strips import instantiate, successor
 from dmptamp.world.grid import AIR, GridSpec, State, cube_cells, cube_name, random_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL, APPENDIX_PLAN
 
@@ -41,10 +41,10 @@ def state_and_action(draw):
 def test_apply_is_the_strips_successor(case):
     grid, state, action = case
     problem = grid_problem(grid, state, {})
-    grounded = ground(domain(), problem, action)
-    applicable = grounded.precondition <= problem.init
+    instantiated = instantiate(domain(), problem, action)
+    applicable = instantiated.precondition <= problem.init
     if applicable:
-        assert atoms(apply(state, action)) == successor(problem.init, grounded)
+        assert atoms(apply(state, action)) == successor(problem.init, instantiated)
     else:
         with pytest.raises(InvalidPlanError):
             apply(state, action)

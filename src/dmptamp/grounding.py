@@ -103,12 +103,13 @@ class Grounder:
         if length < 1e-6:
             raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
         swept = sweeps(y0, g, parts, blocks)
-        obst = describe(y0, g, swept, self.n_borders, self.cfg.clearance, self.cfg.margin, self.policy.continuous)
+        obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
+                        continuous=self.policy.continuous)
         lowest = min(p.bottom for p in parts)
         if kind == "pick" or obst.r_L is not None:
-            r_l = 1.0 if kind == "pick" else obst.r_L
+            r_L = 1.0 if kind == "pick" else obst.r_L
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
-            r_l = float(self.rng.choice(self.policy.r_L_values))
+            r_L = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c
         placement = Placement.between(y0, g, self.dmp.cfg.demo_length)
         for corrections in range(self.cfg.max_corrections + 1):
@@ -118,9 +119,9 @@ class Grounder:
                 raise OutOfRangeError(
                     f"the {kind} needs r_c = {r_c:.2f} ({why}), beyond the policy's trained "
                     f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
-            path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_l)))
+            path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
-                return Motion(kind, path, float(r_c), float(r_l), obst, corrections, time.perf_counter() - start)
+                return Motion(kind, path, float(r_c), float(r_L), obst, corrections, time.perf_counter() - start)
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")

@@ -25,8 +25,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
+DESCRIPTION = """\
+Task and motion planning for rearranging cubes on a grid: Fast Downward plans pickplace actions, a
+policy trained by PI^BB and Levenberg-Marquardt turns each into obstacle-avoiding DMP hand paths, and
+MuJoCo executes them with a floating gripper or a Franka Panda, replanning when the world differs."""
+
+EPILOG = """\
+start here:
+  dmptamp demo                          train a policy (seconds), run the 20 tasks of thesis §3.4, write a report
+  dmptamp run --task examples/swap.toml run your own task end to end in the simulator
+  dmptamp plan --task FILE              plan it only (FILE: TOML, or a PDDL problem of the grid domain)
+
+every --json takes a PATH, or '-' for stdout.  Exit codes: 0 success; 1 an action or run failed in the
+world; 2 bad input (options, files, values); 3 no plan exists, or the planner ran out of time."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="dmptamp", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="dmptamp", description=DESCRIPTION, epilog=EPILOG,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"dmptamp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):

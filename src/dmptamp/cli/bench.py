@@ -10,11 +10,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from dmptamp import config as config_mod
-from dmptamp.cli.common import default_policy_path, finite_float, info, positive_int, seed
-from dmptamp.cli.demo import cached_policy
+from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float, info, positive_int, seed
+from dmptamp.cli.demo import matching_policy
 from dmptamp.cli.train import DEFAULT_SEED, run_training
 from dmptamp.experiments.comparison import ComparisonSpec, TaskComparison, compare, to_json
-from dmptamp.io import check_writable, write_json
 from dmptamp.motion.policy import Policy
 
 TARGET_RATIO = 100.0  # the issue's bar at the longest plan; the thesis: "more than one order of magnitude"
@@ -48,7 +47,7 @@ def add_planning(sub: argparse._SubParsersAction) -> None:
                    help="seconds for one baseline call; a length it cannot finish is reported unsolved (default 60)")
     p.add_argument("--no-sim", action="store_true", help="plan only, do not execute the plans in the simulator")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default {default_policy_path()}, trained when missing)")
-    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    add_json_option(p, "the results")
     p.add_argument("--figures", metavar="DIR", help="write the Fig. 3.7-like times figure")
     p.set_defaults(func=run_planning)
 
@@ -59,22 +58,20 @@ BENCHMARKS: dict[str, Callable[[argparse._SubParsersAction], None]] = {"planning
 def run_planning(args: argparse.Namespace) -> int:
     spec = ComparisonSpec(max_length=args.max_length, tasks_per_length=args.tasks, seed=args.seed, cubes=args.cubes,
                           time_limit=args.time_limit, execute=not args.no_sim)
-    if args.json:
-        check_writable(args.json)
-    policy = Policy.load(args.policy) if args.policy else cached_policy(default_policy_path())
+    output = JsonOutput(args.json)
+    policy = Policy.load(args.policy) if args.policy else matching_policy(default_policy_path())
     if policy is None:  # not saved: `dmptamp train` writes the cached policy
         policy = run_training(config_mod.Config(), DEFAULT_SEED).policy
     info(f"dmptamp bench planning: lengths 1 … {spec.max_length}, {spec.tasks_per_length} task(s) each, "
          f"seed {spec.seed}")
     runs = compare(policy, spec, on_task=_progress)
     data = to_json(spec, runs)
-    print(report(data))
-    if args.json:
-        print(f"results written to {write_json(args.json, data)}")
+    output.say(report(data))
+    output.write(data)
     if args.figures:
         from dmptamp.experiments.comparison import times_figure
 
-        print(f"figure written to {times_figure(data, Path(args.figures) / 'fig3_7_comparison.png')}")
+        output.say(f"figure written to {times_figure(data, Path(args.figures) / 'fig3_7_comparison.png')}")
     return 0
 
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
-from pathlib import Path
+from typing import Any
 
+from dmptamp.api import default_policy_path
 from dmptamp.errors import InputError
-from dmptamp.io import cache_dir
+from dmptamp.io import check_writable, write_json
 
 MAX_CELLS = 100  # 10 × 10: Fast Downward's grounding of a larger grid task outgrows these machines' memory
 
@@ -53,11 +55,41 @@ def seed(text: str) -> int:
     return _whole(text, 0, "a seed")
 
 
-def default_policy_path() -> Path:
-    """Where `train` writes and every other command looks for the policy by default."""
-    return cache_dir() / "policy.npz"
+__all__ = ["JsonOutput", "MAX_CELLS", "add_json_option", "check_grid_size", "default_policy_path", "finite_float",
+           "info", "positive_int", "probability", "seed"]
 
 
 def info(message: str) -> None:
     """Progress and status lines go to stderr, so that stdout stays clean for --json."""
     print(message, file=sys.stderr, flush=True)
+
+
+def add_json_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """The one `--json PATH` of every command: PATH, or '-' for stdout."""
+    parser.add_argument("--json", metavar="PATH", help=f"write {what} as JSON to PATH ('-': to stdout)")
+
+
+class JsonOutput:
+    """A command's results: JSON to `--json PATH` (or stdout for '-'), the human-readable lines to stdout,
+    or to stderr when the JSON takes stdout."""
+
+    def __init__(self, path: str | None) -> None:
+        self.path = path
+        if path is not None and path != "-":
+            check_writable(path)   # fail before the long work, not after it
+
+    @property
+    def to_stdout(self) -> bool:
+        return self.path == "-"
+
+    def say(self, text: str) -> None:
+        print(text, file=sys.stderr if self.to_stdout else sys.stdout, flush=True)
+
+    def write(self, data: Any, what: str = "results") -> None:
+        """Write the JSON (nothing without --json)."""
+        if self.path is None:
+            return
+        if self.to_stdout:
+            print(json.dumps(data, indent=2))
+        else:
+            self.say(f"{what} written to {write_json(self.path, data)}")

@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def cached_policy(path: Path) -> Policy | None:
+def matching_policy(path: Path) -> Policy | None:
     """The policy at `path` if it exists and was trained with the default settings."""
     if not path.exists():
         info(f"no policy at {path}: training one (seed {DEFAULT_SEED})")
@@ -39,7 +39,7 @@ def cached_policy(path: Path) -> Policy | None:
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     policy_path = Path(args.policy) if args.policy else default_policy_path()
-    policy = cached_policy(policy_path)
+    policy = matching_policy(policy_path)
     if policy is None:
         result = run_training(config_mod.Config(), DEFAULT_SEED)
         # a policy that is there but does not fit stays untouched; the new one goes beside the results

@@ -1,19 +1,19 @@
-"""`dmptamp plan`: a task plan for PDDL files or a random grid task, in the thesis' notation."""
+"""`dmptamp plan`: a task plan for PDDL files, a task file or a random grid task, in the thesis' notation."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from dmptamp.cli.common import check_grid_size
+from dmptamp.cli.common import JsonOutput, add_json_option, check_grid_size
 from dmptamp.errors import InputError
 from dmptamp.io import write_text
 from dmptamp.task import (PLANNERS, PlanResult, check_problem, domain_text, plan_task, problem_text, read_domain,
                           read_problem, solve)
+from dmptamp.task.files import read_task
 from dmptamp.world.grid import GridSpec, random_task
 
 RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
@@ -21,17 +21,18 @@ RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "plan", help="plan a task: PDDL files or a random grid task",
+        "plan", help="plan a task: PDDL files, a task file (--task) or a random grid task (--random)",
         description="Print a plan, one action a line (pickplace cell11 cell19 cube3), then its times. "
                     "Exit code 2: bad input; 3: no plan exists or time-out.")
     parser.add_argument("domain", nargs="?", metavar="DOMAIN", help="PDDL domain file")
     parser.add_argument("problem", nargs="?", metavar="PROBLEM", help="PDDL problem file")
+    parser.add_argument("--task", metavar="FILE",
+                        help="a grid task: TOML (see examples/) or a PDDL problem of the grid domain")
     parser.add_argument("--planner", choices=PLANNERS, default="fd",
                         help="fd: A* + LM-cut, optimal (default); fd-lama: LAMA's first iteration, for large "
                              "tasks; pyperplan: pure-Python A* + LM-cut")
     parser.add_argument("--time-limit", type=float, metavar="S", help="give up after S seconds (exit code 3)")
-    parser.add_argument("--json", action="store_true",
-                        help="print {plan, length, planner, seconds: {translate, search, wall}}")
+    add_json_option(parser, "{plan, length, planner, seconds: {translate, search, wall}}")
     random = parser.add_argument_group("random task (thesis §3.4)")
     random.add_argument("--random", action="store_true", help="plan a random task instead of PDDL files")
     random.add_argument("--rows", type=int, help=f"grid rows (default {RANDOM_DEFAULTS['rows']})")
@@ -44,36 +45,47 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
+    output = JsonOutput(args.json)
     random_options = [f"--{name.replace('_', '-')}" for name in (*RANDOM_DEFAULTS, "write_pddl")
                       if getattr(args, name) is not None]
+    files = [f for f in (args.domain, args.problem) if f]
+    if sum(map(bool, (args.random, args.task, files))) > 1:
+        raise InputError("give DOMAIN and PROBLEM files, --task FILE or --random, only one of them")
     if args.random:
-        if args.domain or args.problem:
-            raise InputError("give DOMAIN and PROBLEM files or --random, not both")
-        options = {name: RANDOM_DEFAULTS[name] if getattr(args, name) is None else getattr(args, name)
-                   for name in RANDOM_DEFAULTS}
-        if options["seed"] < 0:
-            raise InputError(f"--seed must be 0 or more, got {options['seed']}")
-        check_grid_size(options["rows"], options["cols"])
-        grid = GridSpec(options["rows"], options["cols"])
-        initial, goal = random_task(grid, options["cubes"], np.random.default_rng(options["seed"]))
-        name = "random-{rows}x{cols}-{cubes}cubes-seed{seed}".format(**options)
-        text = problem_text(grid, initial, goal, name)
-        if args.write_pddl:
-            folder = Path(args.write_pddl)
-            write_text(folder / "domain.pddl", domain_text())
-            write_text(folder / "problem.pddl", text)
-        result = plan_task(grid, initial, goal, args.planner, args.time_limit)
+        result = _random(args)
     else:
-        if random_options:
+        if random_options and not (args.task and set(random_options) <= {"--rows", "--cols"}):
             raise InputError(f"{', '.join(random_options)}: only valid with --random")
-        if not (args.domain and args.problem):
-            raise InputError("give a DOMAIN and a PROBLEM file, or --random (see 'dmptamp plan --help')")
-        task_domain = read_domain(args.domain)
-        task = read_problem(args.problem, task_domain)
-        check_problem(task_domain, task)
-        result = solve(task_domain, task, args.planner, args.time_limit, started=started)
-    print(json.dumps(as_json(result), indent=2) if args.json else as_text(result))
+        if args.task:
+            task = read_task(args.task, rows=args.rows, cols=args.cols)
+            check_grid_size(task.grid.rows, task.grid.cols)
+            result = plan_task(task.grid, task.initial, task.goal, args.planner, args.time_limit)
+        elif len(files) == 2:
+            task_domain = read_domain(args.domain)
+            problem = read_problem(args.problem, task_domain)
+            check_problem(task_domain, problem)
+            result = solve(task_domain, problem, args.planner, args.time_limit, started=started)
+        else:
+            raise InputError("give a DOMAIN and a PROBLEM file, --task FILE or --random (see 'dmptamp plan --help')")
+    output.say(as_text(result))
+    output.write(as_json(result), "plan")
     return 0
+
+
+def _random(args: argparse.Namespace) -> PlanResult:
+    options = {name: RANDOM_DEFAULTS[name] if getattr(args, name) is None else getattr(args, name)
+               for name in RANDOM_DEFAULTS}
+    if options["seed"] < 0:
+        raise InputError(f"--seed must be 0 or more, got {options['seed']}")
+    check_grid_size(options["rows"], options["cols"])
+    grid = GridSpec(options["rows"], options["cols"])
+    initial, goal = random_task(grid, options["cubes"], np.random.default_rng(options["seed"]))
+    name = "random-{rows}x{cols}-{cubes}cubes-seed{seed}".format(**options)
+    if args.write_pddl:
+        folder = Path(args.write_pddl)
+        write_text(folder / "domain.pddl", domain_text())
+        write_text(folder / "problem.pddl", problem_text(grid, initial, goal, name))
+    return plan_task(grid, initial, goal, args.planner, args.time_limit)
 
 
 def as_json(result: PlanResult) -> dict:

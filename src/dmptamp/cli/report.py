@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from dmptamp.cli.common import info
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,8 +17,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dmptamp.experiments.report import write_report
+    from dmptamp.experiments.report import find_figures, write_report
 
     path = write_report(args.run_dir, args.out)
+    figures = find_figures(Path(args.run_dir))
+    if figures:
+        info(f"embedded {len(figures)} figure(s) from {', '.join(sorted({str(f.parent) for f in figures}))}")
+    else:
+        info(f"warning: no figures (*.png) in {args.run_dir}/figures/ or {args.run_dir}/; write them with "
+             f"`dmptamp run --figures {args.run_dir}/figures`")
     print(f"report written to {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0

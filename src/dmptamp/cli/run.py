@@ -1,39 +1,46 @@
-"""`dmptamp run`: the rearrangement experiments of thesis §3.4 (and §3.5 with --vary-sizes) in MuJoCo."""
+"""`dmptamp run`: rearrangement tasks end to end in MuJoCo — the experiments of thesis §3.4 (random tasks),
+§3.5 (--vary-sizes), or your own task (--task FILE)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from dmptamp import thesis as thesis_numbers
-from dmptamp.cli.common import check_grid_size, default_policy_path, info, positive_int, probability, seed
+from dmptamp.cli.common import (JsonOutput, add_json_option, check_grid_size, default_policy_path, info, positive_int,
+                                probability, seed)
 from dmptamp.errors import InputError
-from dmptamp.io import check_writable, write_json
+from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.rearrangement import ExperimentSpec, Run
 
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run random rearrangement tasks end to end in the simulator", description=__doc__)
+    p = sub.add_parser("run", help="run rearrangement tasks end to end in the simulator: random ones, or yours",
+                       description=__doc__)
     add_experiment_options(p)
     p.set_defaults(func=run)
 
 
 def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
-    p.add_argument("--runs", type=positive_int, default=runs, metavar="N", help=f"number of random tasks (default {runs})")
+    p.add_argument("--task", metavar="FILE", help="run this task (TOML, see examples/, or a PDDL problem of the grid "
+                                                  "domain) instead of random ones; --runs then defaults to 1")
+    p.add_argument("--runs", type=positive_int, default=None, metavar="N",
+                   help=f"number of tasks (default {runs}; 1 with --task)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed of the experiment (default 0)")
     p.add_argument("--vary-sizes", action="store_true", help="§3.5: random block size and cell noise per run (Table 3.4)")
-    p.add_argument("--rows", type=positive_int, default=3, metavar="R", help="grid rows (default 3)")
-    p.add_argument("--cols", type=positive_int, default=3, metavar="C", help="grid columns (default 3)")
+    p.add_argument("--rows", type=positive_int, default=None, metavar="R", help="grid rows (default 3)")
+    p.add_argument("--cols", type=positive_int, default=None, metavar="C", help="grid columns (default 3)")
     p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
+    p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
     p.add_argument("--robot", choices=("gripper", "panda"), default="gripper",
                    help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
-    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    add_json_option(p, "the results")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
     p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
@@ -46,14 +53,25 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
     from dmptamp.experiments.rearrangement import ExperimentSpec
 
-    check_grid_size(args.rows, args.cols)
-    cells = args.rows * args.cols
+    options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
+                                   faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
+    if args.task:
+        from dmptamp.task.files import read_task
+
+        if args.cubes is not None:
+            raise InputError("--cubes: the task file says which cubes there are")
+        task = read_task(args.task, rows=args.rows, cols=args.cols)
+        check_grid_size(task.grid.rows, task.grid.cols)
+        if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):
+            raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
+        return ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)
+    rows, cols = args.rows or 3, args.cols or 3
+    check_grid_size(rows, cols)
+    cells = rows * cols
     cubes = args.cubes if args.cubes is not None else cells - 1
     if cubes >= cells:
-        raise InputError(f"a {args.rows}×{args.cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
-    return ExperimentSpec(runs=args.runs, seed=args.seed, vary_sizes=args.vary_sizes, rows=args.rows,
-                          cols=args.cols, cubes=cubes, planner=args.planner, robot=args.robot, faults=args.faults,
-                          fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
+        raise InputError(f"a {rows}×{cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
+    return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, **options)
 
 
 def print_run(k: int, total: int, run: Run) -> None:
@@ -75,13 +93,15 @@ def print_run(k: int, total: int, run: Run) -> None:
 
 def summary(spec: ExperimentSpec, data: dict) -> str:
     t = data["totals"]
-    as_thesis = thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes)
+    as_thesis = spec.task is None and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes)
     reported = thesis_numbers.RUN[spec.vary_sizes]
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
               else {"actions": "—", "shapes": "—"})
     section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
+    if spec.task_file:
+        section = f": the task of {spec.task_file}"
     lines = [
-        f"seed {spec.seed}, {t['runs']} runs on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
+        f"seed {spec.seed}, {t['runs']} run{'s' if t['runs'] != 1 else ''} on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
         f"{'':<34}{'this run':>10}{'thesis':>10}",
         f"  {'pickplace actions':<32}{t['actions']:>10}{thesis['actions']:>10}",
         f"  {'succeeded':<32}{t['succeeded']:>10}{thesis['actions']:>10}",
@@ -106,22 +126,22 @@ def execute(args: argparse.Namespace, policy: Policy) -> dict:
     from dmptamp.experiments.rearrangement import run_experiment, to_json
 
     spec = spec_from(args)
-    for path in (args.json, args.video):
-        if path:
-            check_writable(path)
-    info(f"dmptamp run: seed {spec.seed}, {spec.runs} runs")
+    output = JsonOutput(args.json)
+    if args.video:
+        check_writable(args.video)
+    what = f"the task of {spec.task_file}" if spec.task_file else "random tasks"
+    info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what}")
     runs = run_experiment(policy, spec, on_run=lambda k, r: print_run(k, spec.runs, r), video=args.video)
     data = to_json(spec, runs)
-    print(summary(spec, data))
-    if args.json:
-        print(f"results written to {write_json(args.json, data)}")
+    output.say(summary(spec, data))
+    output.write(data)
     if args.figures:
         from dmptamp.experiments.run_figures import run_figures
 
-        for fig in run_figures(runs, args.figures, spec.vary_sizes):
-            print(f"figure written to {fig}")
+        for fig in run_figures(runs, args.figures, vary_sizes=spec.vary_sizes):
+            output.say(f"figure written to {fig}")
     if args.video:
-        print(f"video of run 1 written to {Path(args.video)}")
+        output.say(f"video of run 1 written to {Path(args.video)}")
     return data
 
 

@@ -10,9 +10,9 @@ from tqdm import tqdm
 
 from dmptamp import config as config_mod
 from dmptamp import thesis as thesis_numbers
-from dmptamp.cli.common import default_policy_path, info, positive_int, seed
+from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
-from dmptamp.io import check_writable, write_json
+from dmptamp.io import check_writable
 from dmptamp.motion.shaping import library_jobs
 
 DEFAULT_SEED = 0
@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N optimizations over a continuum of r_L instead of the ten shapes (try 300): "
                         "the policy then takes any r_L in [0.1, 1]")
     p.add_argument("--seed", type=seed, default=DEFAULT_SEED, metavar="S", help=f"random seed (default {DEFAULT_SEED})")
-    p.add_argument("--json", metavar="PATH", help="write the training summary as JSON")
+    add_json_option(p, "the training summary")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 2.3, 3.4, 3.5, 3.6 equivalents as PNG")
     p.add_argument("--config", metavar="FILE", help="TOML file overriding the thesis parameters")
     p.set_defaults(func=run)
@@ -95,20 +95,18 @@ def run(args: argparse.Namespace) -> int:
     if args.continuous:
         cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, continuous=args.continuous))
     out = check_writable(args.out or default_policy_path())
-    if args.json:
-        check_writable(args.json)
+    output = JsonOutput(args.json)
     shapes = (f"{cfg.shaping.continuous} steepness values in [0.1, 1]" if cfg.shaping.continuous
               else f"{cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")
     info(f"dmptamp train: seed {args.seed}, {shapes}")
     result = run_training(cfg, args.seed)
     path = result.policy.save(out)
-    print(summary_table(result))
-    print(f"\npolicy written to {path}")
-    if args.json:
-        print(f"summary written to {write_json(args.json, result.summary())}")
+    output.say(summary_table(result))
+    output.say(f"\npolicy written to {path}")
+    output.write(result.summary(), "summary")
     if args.figures:
         from dmptamp.experiments.figures import training_figures
 
         for fig in training_figures(result, args.figures):
-            print(f"figure written to {fig}")
+            output.say(f"figure written to {fig}")
     return 0

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 
-from dmptamp.cli.common import default_policy_path, finite_float
+from dmptamp import config as config_mod
+from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
-from dmptamp import config as config_mod
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,22 +20,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--start", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), help="start y0 (default 0 0 0)")
     p.add_argument("--goal", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), help="goal g (default l_D 0 0)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
-    p.add_argument("--json", action="store_true", help="print {r_c, r_L, start, goal, positions} as JSON")
+    add_json_option(p, "{r_c, r_L, start, goal, positions}")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    output = JsonOutput(args.json)
     policy = Policy.load(args.policy or default_policy_path())
     cfg = config_mod.from_dict({k: policy.settings[k] for k in ("dmp",)})
     dmp = DMP(cfg.dmp)
     start = np.array(args.start if args.start else dmp.demo_start, float)
     goal = np.array(args.goal if args.goal else dmp.demo_goal, float)
     positions = dmp.rollout_between(policy.theta(args.rc, args.rl), start, goal)
-    if args.json:
-        print(json.dumps({"r_c": args.rc, "r_L": args.rl, "start": start.tolist(), "goal": goal.tolist(),
-                          "positions": positions.round(9).tolist()}))
-    else:
-        print("# x y z (m), one line per time step")
-        for x, y, z in positions:
-            print(f"{x:.6f} {y:.6f} {z:.6f}")
+    lines = ["# x y z (m), one line per time step", *(f"{x:.6f} {y:.6f} {z:.6f}" for x, y, z in positions)]
+    output.say("\n".join(lines))
+    output.write({"r_c": args.rc, "r_L": args.rl, "start": start.tolist(), "goal": goal.tolist(),
+                  "positions": positions.round(9).tolist()}, "trajectory")
     return 0

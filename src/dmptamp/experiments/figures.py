@@ -108,19 +108,19 @@ def policy_precision(precision: list[Precision], path: str | Path) -> Path:
     return save(fig, path)
 
 
-def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, n: int = 50) -> Path:
+def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, *, n: int = 50) -> Path:
     """Fig. 3.6: the trajectories of n uniformly spaced r_c ∈ [0, r_c*] for each of the thesis' ten r_L."""
     values = sorted((steepness(p, n_borders) for p in library_pairs(n_borders)), reverse=True)
     cols = 5
     rows = int(np.ceil(len(values) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
     r_c = np.linspace(*policy.rc_range, n)
-    for ax, r_l in zip(axes.flat, values):
-        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_l)))
+    for ax, r_L in zip(axes.flat, values):
+        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_L)))
         for k, c in enumerate(plt.cm.viridis(np.linspace(0, 1, n))):
             ax.plot(traj[k, :, X], traj[k, :, Z], color=c, lw=0.6)
-        pair = pair_for_steepness(r_l, n_borders)
-        ax.set_title(f"L̃ = ({pair[0]:g}, {pair[1]:g}), r_L = {r_l:g}", fontsize=9)
+        pair = pair_for_steepness(r_L, n_borders)
+        ax.set_title(f"L̃ = ({pair[0]:g}, {pair[1]:g}), r_L = {r_L:g}", fontsize=9)
     for ax in axes.flat[len(values):]:
         ax.axis("off")
     fig.supxlabel("X (m)")

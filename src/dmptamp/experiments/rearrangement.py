@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess
+from dmptamp.errors import InputError
+from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.grounding import Grounder
 from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
@@ -28,6 +29,8 @@ from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout, random_task
+from dmptamp.world.hands import HANDS
+from dmptamp.world.task import Task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
 VIEW = {"gripper": 60.0, "panda": 125.0}   # the video camera's azimuth: the Panda's base stands at −X
@@ -36,6 +39,8 @@ FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), a
 
 @dataclass(frozen=True)
 class ExperimentSpec:
+    """What `dmptamp run` runs: random tasks on a rows × cols grid, or `task` (a user's) `runs` times."""
+
     runs: int = 20
     seed: int = 0
     vary_sizes: bool = False
@@ -46,6 +51,31 @@ class ExperimentSpec:
     robot: str = "gripper"
     faults: float = 0.0                         # probability of a fault per action (`experiments.faults`)
     fault_kinds: tuple[str, ...] = RECOVERABLE
+    task: Task | None = None                    # a given task instead of random ones (its grid and cubes)
+    task_file: str | None = None                # where `task` was read from, for the JSON
+
+    def __post_init__(self) -> None:
+        if self.runs < 1 or self.seed < 0:
+            raise InputError(f"an experiment needs at least one run and a seed ≥ 0, got {self.runs} runs, seed {self.seed}")
+        if self.robot not in HANDS:
+            raise InputError(f"unknown robot '{self.robot}'; known: {', '.join(HANDS)}")
+        if not 0.0 <= self.faults <= 1.0:
+            raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
+        parse_kinds(self.fault_kinds)
+        if self.task is not None:
+            if self.vary_sizes:
+                raise InputError("--vary-sizes draws random blocks; a given task has its own")
+            grid = self.task.grid
+            if (self.rows, self.cols, self.cubes) != (grid.rows, grid.cols, len(self.task.cubes)):
+                raise InputError("rows, cols and cubes of an experiment on a given task are the task's")
+        elif not 1 <= self.cubes < self.rows * self.cols:
+            raise InputError(f"a {self.rows}×{self.cols} grid holds 1 to {self.rows * self.cols - 1} cubes "
+                             f"(one cell must stay free), got {self.cubes}")
+
+    @classmethod
+    def of_task(cls, task: Task, **options: Any) -> ExperimentSpec:
+        """An experiment that runs `task` (grid and cubes taken from it)."""
+        return cls(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, **options)
 
 
 @dataclass
@@ -85,6 +115,7 @@ def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
 def run_experiment(
     policy: Policy,
     spec: ExperimentSpec,
+    *,
     on_action: Callable[[int, ActionRecord], None] | None = None,
     on_run: Callable[[int, Run], None] | None = None,
     video: str | Path | None = None,
@@ -95,8 +126,11 @@ def run_experiment(
     runs = []
     for k, run_seed in enumerate(int(s) for s in seeds):
         rng = np.random.default_rng(run_seed)
-        layout = draw_layout(spec, rng)
-        initial, goal = random_task(layout.grid, spec.cubes, rng)
+        if spec.task is None:
+            layout = draw_layout(spec, rng)
+            initial, goal = random_task(layout.grid, spec.cubes, rng)
+        else:
+            layout, initial, goal = spec.task.layout, spec.task.initial, spec.task.goal
         recording = _video(video, VIEW[spec.robot]) if video is not None and k == 0 else nullcontext(None)
         start = time.perf_counter()
         injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
@@ -170,7 +204,8 @@ def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict[str, Any]:
     """The JSON of `dmptamp run --json` (a public interface)."""
     return {
         "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
-        "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "planner": spec.planner,
+        "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "task": spec.task_file,
+        "planner": spec.planner,
         "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
         "runs": [r.to_json() for r in runs],
         "totals": totals(runs).to_json(),

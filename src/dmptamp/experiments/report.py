@@ -66,8 +66,13 @@ class RunDirectory:
         if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
             raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
         videos = sorted(p for p in path.glob("*.mp4") if not p.name.startswith("."))
-        return cls(path, run, _read_json(path / "train.json"), sorted((path / "figures").glob("*.png")),
-                   videos[0] if videos else None)
+        return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None)
+
+
+def find_figures(path: Path) -> list[Path]:
+    """The PNG figures of a run directory: in ``figures/``, or in the directory itself (`run --figures DIR`)."""
+    found = [p for folder in (path / "figures", path) for p in sorted(folder.glob("*.png"))]
+    return [p for p in found if not p.name.startswith(".")]
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:

@@ -64,9 +64,9 @@ def shapes_used(runs: list[Run], path: str | Path, title: str) -> Path:
             ax.scatter(pts[:, 0], pts[:, 1], color=KINDS[kind], s=30, alpha=0.7,
                        label=f"{kind}: {sum(c.values())} motions, {len(c)} shapes")
         total.update(c)
-    for (rc, rl), n in total.items():
+    for (r_c, r_L), n in total.items():
         if n > 1:
-            ax.annotate(str(n), (rc, rl), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
+            ax.annotate(str(n), (r_c, r_L), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
     ax.set(xlabel="r_c", ylabel="r_L", title=f"{title}: {len(total)} distinct shapes")
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
@@ -128,7 +128,7 @@ def tracking(runs: list[Run], path: str | Path) -> Path:
     return save(fig, path)
 
 
-def run_figures(runs: list[Run], directory: str | Path, vary_sizes: bool) -> list[Path]:
+def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool) -> list[Path]:
     d = Path(directory)
     title = "Shapes used, varying sizes (cf. Fig. 3.9)" if vary_sizes else "Shapes used (cf. Fig. 3.8)"
     return [

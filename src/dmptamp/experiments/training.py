@@ -98,9 +98,9 @@ def sample_dataset(library: ShapeLibrary, cfg: Config, rng: np.random.Generator)
     per_run = max(1, min(min(len(r.r_c) for r in runs), cfg.policy.samples // len(runs)))
     picks = [rng.choice(len(r.r_c), size=per_run, replace=False) for r in runs]
     r_c = np.concatenate([r.r_c[i] for r, i in zip(runs, picks)])
-    r_l = np.concatenate([np.full(per_run, r.r_L) for r in runs])
+    r_L = np.concatenate([np.full(per_run, r.r_L) for r in runs])
     theta = np.concatenate([r.thetas[i] for r, i in zip(runs, picks)])
-    return r_c, r_l, theta
+    return r_c, r_L, theta
 
 
 def evaluation_steepness(policy: Policy, n_borders: int) -> list[tuple[float, bool]]:
@@ -117,12 +117,12 @@ def evaluate_precision(policy: Policy, dmp: DMP, cfg: Config, n: int = 5000) -> 
     """Fig. 3.5: n uniformly spaced r_c ∈ [0, r_c*] for each r_L of `evaluation_steepness`."""
     b, length = cfg.shaping.n_borders, dmp.cfg.demo_length
     out = []
-    for r_l, held_out in evaluation_steepness(policy, b):
-        pair = pair_for_steepness(r_l, b)
+    for r_L, held_out in evaluation_steepness(policy, b):
+        pair = pair_for_steepness(r_L, b)
         r_c = np.linspace(policy.rc_range[0], policy.rc_range[1], n)
-        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_l)))
+        traj = dmp.rollout(policy.theta(r_c, np.full(n, r_L)))
         height = trajectory_height(traj, ObservationPoints.for_pair(pair, b, length))
-        out.append(Precision(r_L=r_l, pair=pair, r_c=r_c, d_g=precision_cost(traj, dmp.demo_goal) / length,
+        out.append(Precision(r_L=r_L, pair=pair, r_c=r_c, d_g=precision_cost(traj, dmp.demo_goal) / length,
                              d_H=r_c - height / length, held_out=held_out))
     return out
 
@@ -130,6 +130,7 @@ def evaluate_precision(policy: Policy, dmp: DMP, cfg: Config, n: int = 5000) -> 
 def train(
     cfg: Config,
     seed: int,
+    *,
     on_pi2: Callable[[int, int], None] | None = None,
     on_epoch: Callable[[int, float], None] | None = None,
     precision_samples: int = 5000,
@@ -144,8 +145,8 @@ def train(
         raise ExecutionError("no PI^BB optimization reached r_c*; raise [pi2] max_iterations or lower [shaping] rc_star")
 
     t_policy = time.perf_counter()
-    r_c, r_l, theta = sample_dataset(library, cfg, rng)
-    policy, mse = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch,
+    r_c, r_L, theta = sample_dataset(library, cfg, rng)
+    policy, mse = fit_policy(r_c, r_L, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch=on_epoch,
                              continuous=cfg.shaping.continuous > 0)
     policy_seconds = time.perf_counter() - t_policy
 

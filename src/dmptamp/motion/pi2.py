@@ -67,6 +67,7 @@ def optimize(
     sigma: float,
     cfg: PI2Config,
     rng: np.random.Generator,
+    *,
     explore: np.ndarray | None = None,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> list[Optimization]:

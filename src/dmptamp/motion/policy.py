@@ -119,7 +119,7 @@ def lm_system(net: MLP, x: np.ndarray, h: np.ndarray, err: np.ndarray):
 
 
 def train_lm(
-    x: np.ndarray, t: np.ndarray, net: MLP, cfg: PolicyConfig,
+    x: np.ndarray, t: np.ndarray, net: MLP, cfg: PolicyConfig, *,
     on_epoch: Callable[[int, float], None] | None = None,
 ) -> tuple[MLP, list[float]]:
     """Levenberg–Marquardt on unit-scaled inputs x (S, I) and targets t (S, O); returns the net and MSE per epoch."""
@@ -197,13 +197,13 @@ class Policy:
 
     def theta(self, r_c: float | np.ndarray, r_L: float | np.ndarray) -> np.ndarray:
         """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
-        rc, rl = np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)), np.atleast_1d(np.asarray(r_L, float)))
-        self.check(rc, rl)
-        inputs = np.empty((len(rc), 2))
-        inputs[:, 0], inputs[:, 1] = rc, rl
+        inputs = np.column_stack(np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)),
+                                                     np.atleast_1d(np.asarray(r_L, float))))
+        self.check(inputs[:, 0], inputs[:, 1])
+        n = len(inputs)
         y, _ = self.net.forward(self.x_scale.to_unit(inputs))
-        out = np.zeros((len(rc), self.n_basis, 3))
-        out[:, :, list(self.dims)] = self.y_scale.from_unit(y).reshape(len(rc), len(self.dims), self.n_basis).transpose(0, 2, 1)
+        out = np.zeros((n, self.n_basis, 3))
+        out[:, :, list(self.dims)] = self.y_scale.from_unit(y).reshape(n, len(self.dims), self.n_basis).transpose(0, 2, 1)
         return out[0] if np.ndim(r_c) == 0 and np.ndim(r_L) == 0 else out
 
     # ---- portable file ------------------------------------------------------------------------
@@ -290,7 +290,7 @@ class Policy:
 
 def fit_policy(
     r_c: np.ndarray, r_L: np.ndarray, theta: np.ndarray, dims: tuple[int, ...], cfg: Config,
-    rng: np.random.Generator, rc_range: tuple[float, float],
+    rng: np.random.Generator, rc_range: tuple[float, float], *,
     on_epoch: Callable[[int, float], None] | None = None, continuous: bool = False,
 ) -> tuple[Policy, list[float]]:
     """Train on samples (r_c, r_L) → θ (S, N, 3), learning the dimensions `dims` of θ."""
@@ -298,7 +298,7 @@ def fit_policy(
     targets = theta[:, :, list(dims)].transpose(0, 2, 1).reshape(len(theta), -1)
     x_scale, y_scale = Scaling.fit(inputs), Scaling.fit(targets)
     net = MLP.initial(2, cfg.policy.hidden, targets.shape[1], rng)
-    net, history = train_lm(x_scale.to_unit(inputs), y_scale.to_unit(targets), net, cfg.policy, on_epoch)
+    net, history = train_lm(x_scale.to_unit(inputs), y_scale.to_unit(targets), net, cfg.policy, on_epoch=on_epoch)
     policy = Policy(net=net, x_scale=x_scale, y_scale=y_scale, dims=dims, n_basis=theta.shape[1],
                     rc_range=rc_range, r_L_values=tuple(sorted(set(np.round(r_L, 9).tolist()))),
                     continuous=continuous, settings=cfg.to_dict())

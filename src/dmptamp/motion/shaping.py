@@ -191,13 +191,15 @@ def optimize_shapes(
     weight: np.ndarray,
     rng: np.random.Generator,
     explore: np.ndarray,
+    *,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> list[pi2.Optimization]:
     """Run one PI^BB optimization per row of x/weight (M, P), all from the demonstration."""
     shaping = Shaping(dmp, cfg.shaping, np.asarray(x, float), np.asarray(axis), np.asarray(weight, float))
     theta0 = np.broadcast_to(dmp.theta_demo, (len(shaping.x),) + dmp.theta_demo.shape)
     sigma = noise_scale(dmp, cfg.pi2.noise)
-    return pi2.optimize(theta0, shaping.cost, shaping.score, sigma, cfg.pi2, rng, explore, on_iteration)
+    return pi2.optimize(theta0, shaping.cost, shaping.score, sigma, cfg.pi2, rng, explore=explore,
+                        on_iteration=on_iteration)
 
 
 def library_jobs(shaping: ShapingConfig) -> list[tuple[tuple[float, float], int]]:
@@ -213,6 +215,7 @@ def build_library(
     dmp: DMP,
     cfg: Config,
     rng: np.random.Generator,
+    *,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> ShapeLibrary:
     """The optimizations of §3.2 (`library_jobs`), batched; the 2D shapes bend X and Z only (§2.3.1)."""
@@ -221,7 +224,7 @@ def build_library(
     length = dmp.cfg.demo_length
     x = np.array([ObservationPoints.for_pair(pair, b, length).x for pair, _ in jobs])
     explore = np.array([True, False, True])
-    results = optimize_shapes(dmp, cfg, x, np.array([Z, Z]), np.ones_like(x), rng, explore, on_iteration)
+    results = optimize_shapes(dmp, cfg, x, np.array([Z, Z]), np.ones_like(x), rng, explore, on_iteration=on_iteration)
     runs = [
         ShapeRun(pair=pair, repeat=r, r_L=steepness(pair, b), thetas=o.thetas, r_c=o.scores,
                  rc_star=cfg.shaping.rc_star, seconds=o.seconds, converged=o.converged, restarts=o.restarts)

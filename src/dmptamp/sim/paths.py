@@ -34,7 +34,7 @@ def trapezoid_path(start: np.ndarray, goal: np.ndarray, height: float, n: int = 
 
 
 def trapezoid_pickplace(hand: np.ndarray, source: np.ndarray, target: np.ndarray, block_height: float,
-                        grasp_height: float, clearance: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
+                        grasp_height: float, *, clearance: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
     """Pick and place paths that pass `clearance` above every block of height `block_height`.
 
     The pick path goes from the hand's position to the `source` grasp pose, the place path from

@@ -40,7 +40,7 @@ class VideoRecorder:
 
     `azimuth` is the camera's heading in degrees (MuJoCo's convention: 90 looks along +Y)."""
 
-    def __init__(self, path: str | Path, fps: int = 30, width: int = 640, height: int = 480,
+    def __init__(self, path: str | Path, *, fps: int = 30, width: int = 640, height: int = 480,
                  azimuth: float = 60.0, progress: bool = True) -> None:
         if fps <= 0 or width < 16 or height < 16 or width % 16 or height % 16:
             raise InputError(f"video needs fps > 0 and a size in multiples of 16 pixels, got {fps}, {width}×{height}")

@@ -268,7 +268,7 @@ class Simulation:
         """`execute_pickplace` along `paths.trapezoid_pickplace`: straight up, across and down,
         `clearance` above every block, the cube carried too — the reference motion needing no learning."""
         pick, place = trapezoid_pickplace(self.tcp, self.grasp_pose(source), self.grasp_pose(target),
-                                          self.layout.cube.H, self.settings.grasp_height, clearance)
+                                          self.layout.cube.H, self.settings.grasp_height, clearance=clearance)
         return self.execute_pickplace(pick, place, cube, source, target, pad_friction=pad_friction)
 
     # -- internals -------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """Task planning (thesis §2.1, §3): PDDL for grid rearrangement, solved by Fast Downward or pyperplan.
 
-- `pddl`: reading and checking PDDL (STRIPS with typing) with file:line errors;
-- `strips`: plan steps (`Action`), STRIPS successor and plan validation;
+- `pddl`: reading and checking PDDL (STRIPS with :typing, :equality, :negative-preconditions) with
+  file:line errors;
+- `strips`: plan steps (`Action`), STRIPS instantiation, successor and plan validation;
 - `planner`: the backends "fd" (A* + LM-cut), "fd-lama" (LAMA's first iteration), "pyperplan";
 - `rearrangement`: the grid domain of Table 3.1: problems from grid states, `plan_task`, `apply`.
 """

@@ -3,7 +3,13 @@
 The fragment read is STRIPS with typing — what Tables 2.1, 2.2 and 3.1 use: typed objects and
 constants, predicates, actions whose precondition is a conjunction of atoms and whose effect is a
 conjunction of atoms and negated atoms, an initial state of atoms and a goal that is a conjunction
-of atoms.  Anything outside it is refused with a message, not half-understood.
+of atoms — plus two requirements of many competition (IPC) domains, each only where declared:
+
+- ``:negative-preconditions``: ``(not atom)`` in a precondition or the goal (the atom must not hold);
+- ``:equality``: ``(= t1 t2)`` and ``(not (= t1 t2))`` in a precondition or the goal, over parameters,
+  constants and objects (``=`` is built in, not a declared predicate).
+
+Anything outside it is refused with a message, not half-understood.
 
 Every error names the file and the line: this reader is the gate in front of both planner
 backends, so once a domain and problem pass it, Fast Downward and pyperplan see exactly the tokens
@@ -13,20 +19,22 @@ checked here (lower-cased, as PDDL is case-insensitive).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from dmptamp.errors import InputError, PDDLError
 
-# A ground or lifted atom: the predicate's name followed by its arguments, e.g. ("on", "cell11", "cube3").
+# An atom: the predicate's name followed by its arguments (objects, or variables in a schema),
+# e.g. ("on", "cell11", "cube3").
 Atom = tuple[str, ...]
 
 ROOT_TYPE = "object"
-SUPPORTED_REQUIREMENTS = (":strips", ":typing")
+SUPPORTED_REQUIREMENTS = (":strips", ":typing", ":equality", ":negative-preconditions")
+EQUALITY = "="  # the built-in predicate of :equality; a literal (= t1 t2) is kept as the atom ("=", t1, t2)
 _NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")
 _VARIABLE = re.compile(r"\?[a-z][a-z0-9_-]*\Z")
 _TOKEN = re.compile(r"[()]|[^\s()]+")
-_UNSUPPORTED_FORMULAS = ("or", "imply", "exists", "forall", "when", "=", "increase", "decrease", "assign")
+_UNSUPPORTED_FORMULAS = ("or", "imply", "exists", "forall", "when", "increase", "decrease", "assign")
 
 
 class Token(str):
@@ -114,6 +122,12 @@ def _missing_paren(expr: SList) -> SList | None:
     return None
 
 
+def literal_text(positive: bool, atom: Atom) -> str:
+    """A literal as PDDL text: (on a b), (not (on a b)), (= a b) or (not (= a b))."""
+    text = f"({' '.join(atom)})"
+    return text if positive else f"(not {text})"
+
+
 def plain(expr: SExpr) -> str | list:
     """The expression as plain nested lists of plain strings (what Fast Downward's parser takes)."""
     if isinstance(expr, SList):
@@ -121,15 +135,27 @@ def plain(expr: SExpr) -> str | list:
     return str(expr)
 
 
+# A literal of a conjunction: (positive, atom, line); (= t1 t2) is the atom ("=", t1, t2).
+Literal = tuple[bool, Atom, int]
+
+
 @dataclass(frozen=True)
 class ActionSchema:
-    """A STRIPS operator schema: applicable when every precondition atom holds; s' = (s − delete) ∪ add."""
+    """A STRIPS operator schema; s' = (s − delete) ∪ add.
+
+    Applicable (once its parameters are bound) when every `precondition` atom holds, no
+    `negative_precondition` atom holds, the two terms of each pair in `equal` are the same object
+    and those of each pair in `distinct` are different objects.
+    """
 
     name: str
     parameters: tuple[tuple[str, str], ...]  # (variable, type)
-    precondition: tuple[Atom, ...]  # atoms over the parameters and the domain's constants
+    precondition: tuple[Atom, ...]  # the positive atoms, over the parameters and the domain's constants
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
+    negative_precondition: tuple[Atom, ...] = ()  # (not atom): must not hold (:negative-preconditions)
+    equal: tuple[tuple[str, str], ...] = ()  # (= t1 t2) (:equality)
+    distinct: tuple[tuple[str, str], ...] = ()  # (not (= t1 t2)) (:equality)
 
 
 @dataclass(frozen=True)
@@ -142,6 +168,7 @@ class Domain:
     constants: dict[str, str]  # name → type
     predicates: dict[str, tuple[str, ...]]  # name → types of its parameters
     actions: dict[str, ActionSchema]
+    requirements: frozenset[str] = frozenset()  # as declared, e.g. {":strips", ":typing"}
 
     def is_subtype(self, type_: str, of: str) -> bool:
         while type_ != of:
@@ -153,15 +180,24 @@ class Domain:
 
 @dataclass(frozen=True)
 class Problem:
+    """The goal holds in a state s when every `goal` atom is in s, no `goal_negative` atom is, and each
+    pair of `goal_equal` names one object and each pair of `goal_distinct` two (true or false
+    whatever the state: the goal's terms are objects)."""
+
     name: str
     path: str
     text: str
     sexpr: SList
     objects: dict[str, str]  # name → type; the domain's constants included
     init: frozenset[Atom]
-    goal: tuple[Atom, ...]
+    goal: tuple[Atom, ...]  # the positive atoms
     init_lines: dict[Atom, int]  # line of each atom, for messages
     goal_lines: dict[Atom, int]
+    goal_negative: tuple[Atom, ...] = ()  # (not atom) (:negative-preconditions)
+    goal_negative_lines: dict[Atom, int] = field(default_factory=dict)
+    goal_equal: tuple[tuple[str, str], ...] = ()  # (= o1 o2) (:equality)
+    goal_distinct: tuple[tuple[str, str], ...] = ()  # (not (= o1 o2)) (:equality)
+    requirements: frozenset[str] = frozenset()  # those of the domain and of the problem
 
 
 def read_text(path: str | Path) -> str:
@@ -225,11 +261,14 @@ class _Reader:
             result.append((section[0], section))
         return result
 
-    def requirements(self, section: SList) -> None:
+    def requirements(self, section: SList) -> frozenset[str]:
+        """The keywords of `(:requirements …)`, each one of SUPPORTED_REQUIREMENTS."""
         for item in section[1:]:
             if not isinstance(item, Token) or item not in SUPPORTED_REQUIREMENTS:
+                *first, last = SUPPORTED_REQUIREMENTS
                 raise self.fail(item, f"requirement '{plain(item)}' is not supported; dmptamp reads STRIPS domains "
-                                      f"with {' and '.join(SUPPORTED_REQUIREMENTS)}")
+                                      f"with {', '.join(first)} and {last}")
+        return frozenset(map(str, section[1:]))
 
     def typed_list(self, items: list[SExpr], kind: str, variables: bool = False) -> list[tuple[Token, Token]]:
         """`a b - t c - u d` → [(a, t), (b, t), (c, u), (d, object)]; `kind` names one item ("object")."""
@@ -270,11 +309,18 @@ class _Reader:
             raise self.fail(expr, "expected a predicate name after '('")
         if head in _UNSUPPORTED_FORMULAS:
             raise self.fail(head, f"'{head}' is not supported; dmptamp reads STRIPS: conjunctions of atoms")
-        if head not in predicates:
+        if head in ("and", "not"):
+            raise self.fail(expr, f"expected an atom, got '({head} …)'; (not …) takes one atom, "
+                                  "and (and …) only joins literals at the top")
+        if head == EQUALITY:
+            arity = 2
+        elif head not in predicates:
             raise self.fail(head, f"unknown predicate '{head}' (declared: {', '.join(sorted(predicates)) or 'none'})")
+        else:
+            arity = len(predicates[head])
         args = expr[1:]
-        if len(args) != len(predicates[head]):
-            raise self.fail(expr, f"'{head}' takes {len(predicates[head])} argument(s), got {len(args)}")
+        if len(args) != arity:
+            raise self.fail(expr, f"'{head}' takes {arity} argument(s), got {len(args)}")
         for arg in args:
             if not isinstance(arg, Token):
                 raise self.fail(arg, f"expected a name as argument of '{head}', got a list")
@@ -284,20 +330,46 @@ class _Reader:
                 raise self.fail(arg, f"unknown {kind} '{arg}' in ({head} …); {hint}")
         return (str(head), *map(str, args))
 
-    def conjunction(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str],
-                    negation: bool) -> list[tuple[bool, Atom, int]]:
-        """Flatten `()`, an atom, `(not atom)` (if allowed) or `(and …)` into (positive, atom, line) triples."""
+    def conjunction(self, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str], where: str,
+                    requirements: frozenset[str]) -> list[Literal]:
+        """Flatten `()`, a literal or `(and …)` into (positive, atom, line) triples.
+
+        `where` is "effect" (atoms and (not atom): the add and delete lists), "precondition" or
+        "goal" (atoms; (not atom) with :negative-preconditions; (= t1 t2) and (not (= t1 t2)) with
+        :equality, both among the `requirements` declared).
+        """
         if isinstance(expr, SList) and not expr:
             return []
         if isinstance(expr, SList) and expr[0] == "and":
-            return [lit for part in expr[1:] for lit in self.conjunction(part, predicates, terms, negation)]
-        if isinstance(expr, SList) and expr[0] == "not":
-            if not negation:
-                raise self.fail(expr, "negative conditions are not supported here; dmptamp reads STRIPS")
-            if len(expr) != 2:
-                raise self.fail(expr, "(not …) takes exactly one atom")
-            return [(False, self.atom(expr[1], predicates, terms), expr.line)]
-        return [(True, self.atom(expr, predicates, terms), expr.line)]
+            return [lit for part in expr[1:] for lit in self.conjunction(part, predicates, terms, where, requirements)]
+        positive = not (isinstance(expr, SList) and expr[0] == "not")
+        if not positive and len(expr) != 2:
+            raise self.fail(expr, "(not …) takes exactly one atom")
+        atom = self.atom(expr if positive else expr[1], predicates, terms)
+        self.check_literal(expr, atom, positive, where, requirements)
+        return [(positive, atom, expr.line)]
+
+    def check_literal(self, expr: SExpr, atom: Atom, positive: bool, where: str, requirements: frozenset[str]) -> None:
+        """Refuse a literal that `where` does not allow, or that needs a requirement not declared."""
+        declare = "the domain" if where == "precondition" else "the domain or the problem"
+        if atom[0] == EQUALITY:
+            if where == "effect":
+                raise self.fail(expr, "(= …) cannot be an effect; equality is tested in a precondition or goal")
+            if ":equality" not in requirements:
+                raise self.fail(expr, f"equality (= …) needs (:requirements :equality); add it to {declare}")
+        elif not positive and where != "effect" and ":negative-preconditions" not in requirements:
+            raise self.fail(expr, f"negative {where}s need (:requirements :negative-preconditions); "
+                                  f"add it to {declare}")
+
+
+def _atoms(literals: list[Literal], positive: bool) -> dict[Atom, int]:
+    """The atoms of the literals of one sign, equalities left out, each with its line (in their order)."""
+    return {atom: line for sign, atom, line in literals if sign == positive and atom[0] != EQUALITY}
+
+
+def _pairs(literals: list[Literal], positive: bool) -> tuple[tuple[str, str], ...]:
+    """The two terms of each (= t1 t2) (positive) or (not (= t1 t2)) among the literals."""
+    return tuple((atom[1], atom[2]) for sign, atom, _ in literals if sign == positive and atom[0] == EQUALITY)
 
 
 def _check_type(reader: _Reader, types: dict[str, str], type_: Token) -> None:
@@ -314,9 +386,10 @@ def parse_domain(text: str, path: str = "<domain>") -> Domain:
     predicates: dict[str, tuple[str, ...]] = {}
     actions: dict[str, ActionSchema] = {}
     action_sections: list[SList] = []
+    requirements: frozenset[str] = frozenset()
     for keyword, section in reader.sections(top):
         if keyword == ":requirements":
-            reader.requirements(section)
+            requirements = reader.requirements(section)
         elif keyword == ":types":
             for type_name, parent in reader.typed_list(section[1:], "type"):
                 types[type_name] = parent
@@ -337,7 +410,8 @@ def parse_domain(text: str, path: str = "<domain>") -> Domain:
         elif keyword == ":action":
             action_sections.append(section)
         elif keyword in (":functions", ":derived", ":durative-action", ":axiom"):
-            raise reader.fail(keyword, f"'{keyword}' is not supported; dmptamp reads STRIPS domains with :typing")
+            raise reader.fail(keyword, f"'{keyword}' is not supported; dmptamp reads STRIPS domains "
+                                       f"with {', '.join(SUPPORTED_REQUIREMENTS[1:])}")
         else:
             raise reader.fail(keyword, f"unknown domain section '{keyword}'")
     # Types may name parents declared later in the list: check them once all are known.
@@ -353,15 +427,15 @@ def parse_domain(text: str, path: str = "<domain>") -> Domain:
     for type_ in [*constants.values(), *(t for types_of in predicates.values() for t in types_of)]:
         _check_type(reader, types, type_)
     for section in action_sections:
-        schema = _parse_action(reader, section, types, constants, predicates)
+        schema = _parse_action(reader, section, types, constants, predicates, requirements)
         if schema.name in actions:
             raise reader.fail(section, f"action '{schema.name}' is defined twice")
         actions[schema.name] = schema
-    return Domain(str(name), path, text, top, types, constants, predicates, actions)
+    return Domain(str(name), path, text, top, types, constants, predicates, actions, requirements)
 
 
 def _parse_action(reader: _Reader, section: SList, types: dict[str, str], constants: dict[str, str],
-                  predicates: dict[str, tuple[str, ...]]) -> ActionSchema:
+                  predicates: dict[str, tuple[str, ...]], requirements: frozenset[str]) -> ActionSchema:
     """`(:action NAME :parameters (…) :precondition F :effect F)`."""
     if len(section) < 2:
         raise reader.fail(section, "missing action name after ':action'")
@@ -381,15 +455,27 @@ def _parse_action(reader: _Reader, section: SList, types: dict[str, str], consta
     for _, type_ in params:
         _check_type(reader, types, type_)
     terms = {str(v) for v, _ in params} | set(constants)
-    pre = reader.conjunction(fields.get(":precondition", SList(section.line)), predicates, terms, negation=False)
-    eff = reader.conjunction(fields.get(":effect", SList(section.line)), predicates, terms, negation=True)
+    pre = reader.conjunction(fields.get(":precondition", SList(section.line)), predicates, terms, "precondition",
+                             requirements)
+    eff = reader.conjunction(fields.get(":effect", SList(section.line)), predicates, terms, "effect", requirements)
     return ActionSchema(
         name=str(name),
         parameters=tuple((str(v), t) for v, t in params),
-        precondition=tuple(atom for _, atom, _ in pre),
-        add=tuple(atom for positive, atom, _ in eff if positive),
-        delete=tuple(atom for positive, atom, _ in eff if not positive),
+        precondition=tuple(_atoms(pre, True)),
+        add=tuple(_atoms(eff, True)),
+        delete=tuple(_atoms(eff, False)),
+        negative_precondition=tuple(_atoms(pre, False)),
+        equal=_pairs(pre, True),
+        distinct=_pairs(pre, False),
     )
+
+
+def _init_atom(reader: _Reader, expr: SExpr, predicates: dict[str, tuple[str, ...]], terms: set[str]) -> Atom:
+    """An atom of `(:init …)`: over a declared predicate, not `=`."""
+    atom = reader.atom(expr, predicates, terms)
+    if atom[0] == EQUALITY:
+        raise reader.fail(expr, "(= …) cannot be part of :init; an object equals itself and nothing else")
+    return atom
 
 
 def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem:
@@ -399,13 +485,14 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
     objects = dict(domain.constants)
     init_section: SList | None = None
     goal_expr: SExpr | None = None
+    requirements = domain.requirements
     for keyword, section in reader.sections(top):
         if keyword == ":domain":
             if len(section) != 2 or section[1] != domain.name:
                 raise reader.fail(section, f"expected (:domain {domain.name}): {domain.path} defines domain "
                                            f"'{domain.name}', not {' '.join(map(str, plain(section)[1:])) or 'nothing'}")
         elif keyword == ":requirements":
-            reader.requirements(section)
+            requirements = requirements | reader.requirements(section)
         elif keyword == ":objects":
             for obj, type_ in reader.typed_list(section[1:], "object"):
                 if obj in objects:
@@ -428,12 +515,14 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
     if goal_expr is None:
         raise reader.fail(top, "the problem has no (:goal …) section")
     terms = set(objects)
-    init = [(True, reader.atom(a, domain.predicates, terms), a.line) for a in init_section[1:]]
-    goal = reader.conjunction(goal_expr, domain.predicates, terms, negation=False)
+    init = [(True, _init_atom(reader, a, domain.predicates, terms), a.line) for a in init_section[1:]]
+    goal = reader.conjunction(goal_expr, domain.predicates, terms, "goal", requirements)
     for _, atom, line in init + goal:
-        for k, (arg, wanted) in enumerate(zip(atom[1:], domain.predicates[atom[0]]), start=1):
+        for k, (arg, wanted) in enumerate(zip(atom[1:], domain.predicates.get(atom[0], ())), start=1):
             if not domain.is_subtype(objects[arg], wanted):
                 raise PDDLError(f"{path}:{line}: ({' '.join(atom)}): '{arg}' is a {objects[arg]}, "
                                 f"but argument {k} of '{atom[0]}' must be a {wanted}")
-    return Problem(str(name), path, text, top, objects, frozenset(a for _, a, _ in init),
-                   tuple(a for _, a, _ in goal), {a: line for _, a, line in init}, {a: line for _, a, line in goal})
+    goal_lines, negative_lines = _atoms(goal, True), _atoms(goal, False)
+    return Problem(str(name), path, text, top, objects, frozenset(a for _, a, _ in init), tuple(goal_lines),
+                   {a: line for _, a, line in init}, goal_lines, tuple(negative_lines), negative_lines,
+                   _pairs(goal, True), _pairs(goal, False), requirements)

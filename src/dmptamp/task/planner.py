@@ -5,11 +5,13 @@ Fast Downward comes from the ``up-fast-downward`` wheel (search binary) and the
 on small tasks, so the translator runs in this process on the already-parsed s-expressions (no
 interpreter start, no re-reading files) and only the search binary is a subprocess, reading the
 SAS task on stdin.  pyperplan is the pure-Python fallback: A* with its own LM-cut heuristic, so
-both "fd" and "pyperplan" return optimal (shortest) plans.
+both "fd" and "pyperplan" return optimal (shortest) plans.  Fast Downward reads every requirement
+of `pddl.py`; pyperplan (2.1) reads plain STRIPS only, so a task with a negative precondition or
+goal, or an (in)equality, is refused before it reaches pyperplan (whose parser would raise).
 
 Every plan is validated against the STRIPS semantics of `strips.py` before it is returned.
 
-Times (`Seconds`): ``translate`` — from the request to the grounded task (parsing included);
+Times (`Seconds`): ``translate`` — from the request to the instantiated SAS task (parsing included);
 ``search`` — the search itself as the planner reports it (Fast Downward's "Search time");
 ``wall`` — everything from the request to the validated plan.
 """
@@ -30,7 +32,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
-from dmptamp.task.pddl import Domain, Problem, plain
+from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text, plain
 from dmptamp.task.strips import Action, validate_plan
 
 PLANNERS = ("fd", "fd-lama", "pyperplan")
@@ -227,7 +229,30 @@ def _quiet_logging() -> Iterator[None]:
         logging.root.handlers[:] = handlers
 
 
+def pyperplan_unsupported(domain: Domain, problem: Problem) -> str | None:
+    """Where the task uses what pyperplan cannot read: "FILE, action 'turn_to': (not (= ?d_new ?d_prev))".
+
+    pyperplan 2.1's parser takes preconditions and goals as conjunctions of atoms: it raises
+    SemanticError on (not …) ("unknown predicate not") and (= …) ("unknown predicate =").
+    """
+    def beyond_strips(negative: tuple[Atom, ...], equal: tuple[tuple[str, str], ...],
+                      distinct: tuple[tuple[str, str], ...]) -> list[tuple[bool, Atom]]:
+        return [*((False, atom) for atom in negative), *((True, (EQUALITY, *pair)) for pair in equal),
+                *((False, (EQUALITY, *pair)) for pair in distinct)]
+
+    for schema in domain.actions.values():
+        literals = beyond_strips(schema.negative_precondition, schema.equal, schema.distinct)
+        if literals:
+            return f"{domain.path}, action '{schema.name}': {literal_text(*literals[0])}"
+    goal = beyond_strips(problem.goal_negative, problem.goal_equal, problem.goal_distinct)
+    return f"{problem.path}, goal: {literal_text(*goal[0])}" if goal else None
+
+
 def _pyperplan(domain: Domain, problem: Problem, deadline: _Deadline) -> tuple[list[Action], float, float]:
+    unsupported = pyperplan_unsupported(domain, problem)
+    if unsupported is not None:
+        raise InputError(f"pyperplan does not read negative preconditions or equality ({unsupported}); "
+                         "use --planner fd or fd-lama")
     from pyperplan import grounding
     from pyperplan.heuristics.lm_cut import LmCutHeuristic
     from pyperplan.pddl.parser import Parser

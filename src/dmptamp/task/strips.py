@@ -1,20 +1,29 @@
-"""STRIPS semantics: plan steps, grounding, successor states and plan validation.
+"""STRIPS semantics: plan steps, instantiation, successor states and plan validation.
 
-A state s is the set of ground atoms that hold.  A ground action a with precondition pre(a),
-add list add(a) and delete list del(a) is applicable in s when pre(a) ⊆ s, and leads to
+A state s is the set of atoms over objects that hold.  Instantiating an action schema substitutes
+a plan step's arguments (objects) for its parameters.  (In this project "grounding" means something
+else: turning an action into hand paths, see `dmptamp.grounding`.)  An instantiated action a with
+positive precondition pre⁺(a), negative precondition pre⁻(a), add list add(a) and delete list
+del(a) is applicable in s when
+
+    pre⁺(a) ⊆ s,  pre⁻(a) ∩ s = ∅,  and each (= x y) of a has x = y and each (not (= x y)) has x ≠ y,
+
+and leads to
 
     s' = (s − del(a)) ∪ add(a)
 
 (delete before add, the convention of PDDL and Fast Downward).  A plan a1 … an is valid when each
-a_i is applicable in s_{i−1}, starting from the initial state s_0, and the goal G ⊆ s_n.
+a_i is applicable in s_{i−1}, starting from the initial state s_0, and the goal holds in s_n:
+G⁺ ⊆ s_n, G⁻ ∩ s_n = ∅, and its (in)equalities between objects hold.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from dmptamp.errors import InvalidPlanError, PDDLError
-from dmptamp.task.pddl import Atom, Domain, Problem
+from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text
 
 
 @dataclass(frozen=True)
@@ -55,13 +64,41 @@ class Action:
 
 
 @dataclass(frozen=True)
-class GroundAction:
-    precondition: frozenset[Atom]
+class InstantiatedAction:
+    """An action schema with objects for its parameters: the sets of the module's semantics."""
+
+    precondition: frozenset[Atom]  # pre⁺: must hold
     add: frozenset[Atom]
     delete: frozenset[Atom]
+    negative_precondition: frozenset[Atom] = frozenset()  # pre⁻: must not hold
+    equal: tuple[tuple[str, str], ...] = ()  # pairs of objects that must be the same
+    distinct: tuple[tuple[str, str], ...] = ()  # pairs of objects that must differ
+
+    def violated(self, state: frozenset[Atom]) -> str | None:
+        """The first precondition literal that does not hold in `state`, as PDDL text; None when applicable."""
+        return _violated(state, self.precondition, self.negative_precondition, self.equal, self.distinct)
 
 
-def ground(domain: Domain, problem: Problem, action: Action) -> GroundAction:
+def _violated(state: frozenset[Atom], positive: Iterable[Atom], negative: Iterable[Atom],
+              equal: Iterable[tuple[str, str]], distinct: Iterable[tuple[str, str]]) -> str | None:
+    """The first literal of a conjunction over objects that is false in `state`: an (in)equality (they
+    depend on the objects alone), then a missing atom, then a present negated one, each in sorted order."""
+    for x, y in equal:
+        if x != y:
+            return literal_text(True, (EQUALITY, x, y))
+    for x, y in distinct:
+        if x == y:
+            return literal_text(False, (EQUALITY, x, y))
+    missing = sorted(atom for atom in positive if atom not in state)
+    if missing:
+        return literal_text(True, missing[0])
+    present = sorted(atom for atom in negative if atom in state)
+    if present:
+        return literal_text(False, present[0])
+    return None
+
+
+def instantiate(domain: Domain, problem: Problem, action: Action) -> InstantiatedAction:
     """Substitute the action's arguments into its schema; names and types must match the problem."""
     schema = domain.actions.get(action.name)
     if schema is None:
@@ -80,10 +117,15 @@ def ground(domain: Domain, problem: Problem, action: Action) -> GroundAction:
     def substitute(atoms: tuple[Atom, ...]) -> frozenset[Atom]:
         return frozenset((atom[0], *(binding.get(t, t) for t in atom[1:])) for atom in atoms)
 
-    return GroundAction(substitute(schema.precondition), substitute(schema.add), substitute(schema.delete))
+    def pairs(terms: tuple[tuple[str, str], ...]) -> tuple[tuple[str, str], ...]:
+        return tuple((binding.get(x, x), binding.get(y, y)) for x, y in terms)
+
+    return InstantiatedAction(substitute(schema.precondition), substitute(schema.add), substitute(schema.delete),
+                              substitute(schema.negative_precondition), pairs(schema.equal), pairs(schema.distinct))
 
 
-def successor(state: frozenset[Atom], action: GroundAction) -> frozenset[Atom]:
+
+def successor(state: frozenset[Atom], action: InstantiatedAction) -> frozenset[Atom]:
     """s' = (s − del(a)) ∪ add(a), for an action applicable in s."""
     return (state - action.delete) | action.add
 
@@ -92,14 +134,13 @@ def validate_plan(domain: Domain, problem: Problem, plan: list[Action]) -> froze
     """Check `plan` from the problem's initial state; return the final state, or raise InvalidPlanError."""
     state = problem.init
     for step, action in enumerate(plan, start=1):
-        grounded = ground(domain, problem, action)
-        missing = sorted(grounded.precondition - state)
-        if missing:
-            raise InvalidPlanError(f"step {step} ({action}) is not applicable: "
-                                   f"({' '.join(missing[0])}) does not hold")
-        state = successor(state, grounded)
-    unmet = [atom for atom in problem.goal if atom not in state]
+        instantiated = instantiate(domain, problem, action)
+        failing = instantiated.violated(state)
+        if failing:
+            raise InvalidPlanError(f"step {step} ({action}) is not applicable: {failing} does not hold")
+        state = successor(state, instantiated)
+    unmet = _violated(state, problem.goal, problem.goal_negative, problem.goal_equal, problem.goal_distinct)
     if unmet:
         raise InvalidPlanError(f"the plan ends after {len(plan)} step(s) without reaching the goal: "
-                               f"({' '.join(unmet[0])}) does not hold")
+                               f"{unmet} does not hold")
     return state

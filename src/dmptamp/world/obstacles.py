@@ -67,7 +67,7 @@ def sweep_interval(part: Box, block: Box, start: np.ndarray, u: np.ndarray) -> t
     return (lo, hi) if lo < hi else None
 
 
-def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: int,
+def borders_for(intervals: list[tuple[float, float]], length: float, n_borders: int, *,
                 continuous: bool = False) -> tuple[float, float]:
     """L̃ from the blocked intervals (§3.1): the activated border closest to y_0 or g, and its mirror.
 
@@ -114,6 +114,7 @@ def describe(
     goal: np.ndarray,
     swept: list[Sweep],
     n_borders: int,
+    *,
     clearance: float,
     margin: float,
     continuous: bool = False,
@@ -131,7 +132,7 @@ def describe(
         height = max(height, need)
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
-    pair = borders_for(intervals, length, n_borders, continuous)
+    pair = borders_for(intervals, length, n_borders, continuous=continuous)
     return Obstacles(pair=pair, r_L=steepness(pair, n_borders), height=height, r_c=height / length + clearance, blocked=tuple(intervals))
 
 

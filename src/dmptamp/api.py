@@ -1,0 +1,95 @@
+"""The few calls a user of the library needs: a policy, a plan, the hand paths of a plan, a simulated run.
+
+Each is a thin composition of the library's layers (see the package docstring); none imports
+MuJoCo unless it simulates (`simulate`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from dmptamp.config import Config
+from dmptamp.errors import PolicyError
+from dmptamp.grounding import GroundedAction, Grounder
+from dmptamp.io import cache_dir
+from dmptamp.motion.policy import Policy
+from dmptamp.tamp import RunRecord, run_task
+from dmptamp.task.planner import PlanResult
+from dmptamp.task.rearrangement import apply, plan_task
+from dmptamp.task.strips import Action
+from dmptamp.world.hands import HandGeometry, start_pose
+from dmptamp.world.task import Task
+
+
+def default_policy_path() -> Path:
+    """Where `dmptamp train` writes the policy and every command looks for it: ``$DMPTAMP_CACHE/policy.npz``."""
+    return cache_dir() / "policy.npz"
+
+
+def load_policy(path: str | Path | None = None) -> Policy:
+    """The policy file at `path` (default: the cached one); `PolicyError` when it is missing or corrupt."""
+    return Policy.load(default_policy_path() if path is None else path)
+
+
+def train_policy(config: Config | None = None, *, seed: int = 0) -> Policy:
+    """Build the shape library and train a policy (thesis §3.2–3.3; a few seconds with the thesis' settings)."""
+    from dmptamp.experiments.training import train
+
+    return train(config or Config(), seed).policy
+
+
+def cached_policy(path: str | Path | None = None, *, seed: int = 0) -> Policy:
+    """The policy at `path` (default: the cache) if it was trained with the thesis' settings; otherwise one
+    trained now with `seed` and saved there — unless a policy of other settings is there: that file
+    stays untouched and the new policy is only returned."""
+    target = Path(default_policy_path() if path is None else path)
+    if target.exists():
+        try:
+            return Policy.load(target, expect=Config())
+        except PolicyError:
+            return train_policy(seed=seed)
+    policy = train_policy(seed=seed)
+    policy.save(target)
+    return policy
+
+
+def plan(task: Task, *, planner: str = "fd", time_limit: float | None = None) -> PlanResult:
+    """A validated plan of `pickplace` actions from the task's initial to its goal arrangement."""
+    return plan_task(task.grid, task.initial, task.goal, planner=planner, time_limit=time_limit)
+
+
+def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: HandGeometry | None = None,
+                seed: int = 0) -> list[GroundedAction]:
+    """The pick and place paths of every action, as a robot would execute them open loop: each action
+    starts where the previous one released its cube, with every cube where the plan has put it.
+
+    `hand` is the geometry the paths must clear (default: the floating gripper's); `seed` draws the
+    steepness of moves with nothing in the way (§3.4.2)."""
+    grounder = Grounder(policy, task.layout, hand=hand, rng=np.random.default_rng(seed))
+    state, tcp = dict(task.initial), start_pose(task.layout, task.initial, grounder.grasp_height)
+    blocks = task.block_positions()
+    grounded = []
+    for action in actions:
+        paths = grounder.ground(action, blocks, tcp)
+        grounded.append(paths)
+        state = apply(state, action)
+        blocks[action.cube] = task.layout.xy(action.target)
+        tcp = paths.place.positions[-1]
+    return grounded
+
+
+def simulate(task: Task, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
+             max_actions: int = 100) -> RunRecord:
+    """Run the task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute,
+    observe, replan), with the floating gripper or the Franka Panda (`robot`)."""
+    from dmptamp.sim.robots import hand_spec, sim_settings
+    from dmptamp.sim.simulation import Simulation
+
+    hand = hand_spec(robot)
+    settings = sim_settings(hand, task.layout.cube)
+    world = Simulation(task.layout, task.initial, settings=settings)
+    grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,
+                        rng=np.random.default_rng(seed))
+    return run_task(world, grounder, task.goal, planner=planner, max_actions=max_actions)

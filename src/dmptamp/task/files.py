@@ -1,0 +1,145 @@
+"""Reading a user's task (`--task FILE`): a TOML description, or a PDDL problem of the grid domain.
+
+TOML (``examples/swap.toml`` is a complete example)::
+
+    [grid]
+    rows = 2
+    cols = 3
+    pitch = [0.10, 0.15]     # optional: cell spacing v_X, v_Y in m (Table 3.2)
+
+    [cube]                   # optional: block size in m (Table 3.2: 0.04 × 0.04)
+    L = 0.04
+    H = 0.04
+
+    [initial]                # occupied cells: cell = "cube"; every other cell holds air
+    cell11 = "cube1"
+
+    [goal]                   # the whole goal arrangement, every cube placed
+    cell16 = "cube1"
+
+PDDL: a problem of the domain of Table 3.1 (``dmptamp plan --random --write-pddl`` writes one).
+PDDL has no geometry: the grid's rows and columns come from the problem's name (``grid3x3``,
+``random-3x3-8cubes-seed0``, as dmptamp names its problems) or from the caller, and the pitch and
+block size are Table 3.2's.  Its goal must place every cube.
+
+Every problem is an `InputError` (exit code 2) naming the file: unknown sections or keys, wrong
+types, cells off the grid, a cube on two cells, blocks that do not fit their cells.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from dmptamp.errors import InputError
+from dmptamp.task.pddl import Problem, parse_problem, read_text
+from dmptamp.task.rearrangement import check_problem, domain
+from dmptamp.world.grid import AIR, cell_name
+from dmptamp.world.task import Task
+
+_SECTIONS = {"grid": {"rows", "cols", "pitch"}, "cube": {"L", "H"}, "initial": None, "goal": None}
+_GRID_SIZE = re.compile(r"(\d+)x(\d+)")
+
+
+def read_task(path: str | Path, *, rows: int | None = None, cols: int | None = None) -> Task:
+    """The task in `path`: TOML if it ends in ``.toml``, else PDDL.  `rows` and `cols` give a PDDL
+    problem's grid when its name does not."""
+    path = Path(path)
+    text = read_text(path)
+    if path.suffix.lower() == ".toml":
+        try:
+            return task_from_toml(text, str(path))
+        except InputError as exc:
+            message = str(exc)
+            raise InputError(message if message.startswith(str(path)) else f"{path}: {message}") from None
+    return task_from_pddl(text, str(path), rows=rows, cols=cols)
+
+
+def task_from_toml(text: str, path: str = "<task>") -> Task:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path} is not valid TOML: {exc}") from None
+    for section, values in data.items():
+        if section not in _SECTIONS:
+            raise InputError(f"unknown section [{section}]; a task has {', '.join(f'[{s}]' for s in _SECTIONS)}")
+        if not isinstance(values, dict):
+            raise InputError(f"[{section}] must be a table of keys")
+        allowed = _SECTIONS[section]
+        if allowed is not None and set(values) - allowed:
+            key = sorted(set(values) - allowed)[0]
+            raise InputError(f"unknown key '{key}' in [{section}]; known: {', '.join(sorted(allowed))}")
+    for section in ("grid", "initial", "goal"):
+        if section not in data:
+            raise InputError(f"the task has no [{section}] section")
+    grid, cube = data["grid"], data.get("cube", {})
+    return Task.on_grid(_count(grid, "rows"), _count(grid, "cols"), initial=_cells(data["initial"], "initial"),
+                        goal=_cells(data["goal"], "goal"), pitch=_pair(grid.get("pitch", [0.10, 0.15]), "[grid] pitch"),
+                        cube=(_length(cube, "L", 0.04), _length(cube, "H", 0.04)), name=Path(path).stem)
+
+
+def _count(section: dict[str, Any], key: str) -> int:
+    value = section.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InputError(f"[grid] {key} must be a whole number of at least 1, got {value!r}")
+    return value
+
+
+def _length(section: dict[str, Any], key: str, default: float) -> float:
+    value = section.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1:
+        raise InputError(f"[cube] {key} must be a length in metres between 0 and 1, got {value!r}")
+    return float(value)
+
+
+def _pair(value: Any, what: str) -> tuple[float, float]:
+    if (not isinstance(value, list) or len(value) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 10 for v in value)):
+        raise InputError(f"{what} must be two positive lengths in metres, [v_X, v_Y], got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def _cells(section: dict[str, Any], what: str) -> dict[str, str]:
+    for cell, cube in section.items():
+        if not isinstance(cube, str):
+            raise InputError(f"[{what}] {cell} must name a cube in quotes (e.g. {cell} = \"cube1\"), got {cube!r}")
+    return dict(section)
+
+
+def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = None, cols: int | None = None) -> Task:
+    """A grid-domain problem as a `Task` (see the module docstring for its geometry)."""
+    problem = parse_problem(text, domain(), path)
+    check_problem(domain(), problem)
+    cells = sorted((o for o, t in problem.objects.items() if t == "cell"), key=lambda c: (len(c), c))
+    rows, cols = _grid_size(problem, len(cells), rows, cols)
+    expected = [cell_name(k) for k in range(1, rows * cols + 1)]
+    if cells != expected:
+        raise InputError(f"{path}: a {rows}×{cols} grid has the cells {expected[0]} … {expected[-1]}, "
+                         f"the problem declares {', '.join(cells[:3])}{' …' if len(cells) > 3 else ''}")
+    initial = {cell: content for _, cell, content in (a for a in problem.init if a[0] == "on") if content != AIR}
+    goal = {cell: content for _, cell, content in (a for a in problem.goal if a[0] == "on") if content != AIR}
+    loose = sorted(set(initial.values()) - set(goal.values()))
+    if loose:
+        raise InputError(f"{path}: the goal leaves {loose[0]}'s cell open; a task's goal places every cube "
+                         f"(add (on CELL {loose[0]}))")
+    try:
+        return Task.on_grid(rows, cols, initial=initial, goal=goal, name=problem.name)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def _grid_size(problem: Problem, n_cells: int, rows: int | None, cols: int | None) -> tuple[int, int]:
+    if rows is not None and cols is not None:
+        size = (rows, cols)
+    else:
+        found = _GRID_SIZE.search(problem.name)
+        if found is None:
+            raise InputError(f"{problem.path}: PDDL has no grid geometry and the problem's name "
+                             f"'{problem.name}' has no RxC in it; give --rows and --cols")
+        size = (int(found.group(1)), int(found.group(2)))
+    if size[0] * size[1] != n_cells:
+        raise InputError(f"{problem.path}: a {size[0]}×{size[1]} grid has {size[0] * size[1]} cells, "
+                         f"the problem declares {n_cells}")
+    return size
