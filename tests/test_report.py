@@ -103,3 +103,25 @@ def test_the_thesis_numbers_stand_beside_a_run_of_its_own_set_up():
         assert cells[cells.index("distinct (r_c, r_L) shapes") + 1: cells.index("distinct (r_c, r_L) shapes") + 3] \
             == ["80", str(shapes)]
         assert cells[cells.index("pickplace actions") + 1: cells.index("pickplace actions") + 3] == ["157", "159"]
+
+
+def test_figures_beside_run_json_are_embedded_and_counted(run_dir, tmp_path):
+    flat = tmp_path / "flat"
+    flat.mkdir()
+    (flat / "run.json").write_bytes((run_dir / "run.json").read_bytes())
+    for png in (run_dir / "figures").glob("*.png"):                    # `run --figures DIR` beside run.json
+        (flat / png.name).write_bytes(png.read_bytes())
+    done = run_cli("report", str(flat))
+    assert done.returncode == 0, done.stderr
+    assert "embedded 4 figure(s)" in done.stderr
+    html = (flat / "report.html").read_text(encoding="utf-8")
+    assert html.count("data:image/png;base64,") == 4
+
+
+def test_a_run_directory_without_figures_gets_a_warning(run_dir, tmp_path):
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "run.json").write_bytes((run_dir / "run.json").read_bytes())
+    done = run_cli("report", str(bare))
+    assert done.returncode == 0 and "warning: no figures" in done.stderr
+    assert "No figures in this run directory" in (bare / "report.html").read_text(encoding="utf-8")

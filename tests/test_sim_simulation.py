@@ -140,3 +140,21 @@ def test_bad_requests_are_refused():
         Simulation(Layout(cube=CubeSize(0.08, 0.04)), {c: None for c in GridSpec().cells})
     with pytest.raises(InputError, match="no free cell"):
         start_pose(Layout(grid=GridSpec(1, 2)), {"cell11": "cube1", "cell12": "cube2"})
+
+
+def test_someone_else_sets_cubes_down_and_takes_them_away_through_the_simulation():
+    """The methods fault injection uses: a set-down too close to a cube is refused and changes nothing."""
+    layout = Layout()
+    state = {c: None for c in layout.grid.cells}
+    state.update(cell11="cube1", cell12="cube2")
+    sim = Simulation(layout, state)
+    before = sim.data.qpos.copy()
+    too_close = layout.xy("cell12") + np.array([-0.042, 0.0])          # 2 mm from cube2's face
+    assert not sim.set_cube_down("cube1", too_close, clearance=0.005, settle=0.05)
+    assert np.array_equal(sim.data.qpos, before)
+    assert sim.set_cube_down("cube1", layout.xy("cell19"), clearance=0.005, settle=0.05)
+    assert sim.observe().state["cell19"] == "cube1" and sim.observe().state["cell11"] is None
+    sim.take_off_table("cube2", settle=0.05)
+    assert sim.cube_poses()["cube2"].pos[2] < -0.5 and sim.observe().elsewhere == ("cube2",)
+    with pytest.raises(InputError, match="unknown cube 'cube9'"):
+        sim.take_off_table("cube9", settle=0.05)

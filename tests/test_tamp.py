@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dmptamp.config import Config
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.sim.simulation import Simulation
@@ -94,3 +94,37 @@ def test_a_large_grid_run_succeeds_end_to_end(policy):
     assert data["runs"][0]["plan_length"] >= 10
     assert t["succeeded"] == t["first_attempt"] == t["actions"] and t["tasks_completed"] == 1
     assert t["task_s"] < 1.0
+
+
+class FlatPlaces:
+    """A grounder whose place paths skim the table at the grasp height: straight through whatever stands between."""
+
+    def __init__(self, grounder: Grounder) -> None:
+        self.grounder = grounder
+
+    def ground(self, action, blocks, hand):
+        g = self.grounder.ground(action, blocks, hand)
+        flat = g.place.positions.copy()
+        flat[:, 2] = flat[0, 2]
+        return dataclasses.replace(g, place=dataclasses.replace(g.place, positions=flat))
+
+
+def test_a_collision_is_recorded_on_the_action_that_made_it_with_what_it_touched(policy):
+    layout = Layout()
+    initial = {c: None for c in layout.grid.cells}
+    initial.update(cell11="cube1", cell12="cube2")
+    goal = dict(initial, cell11=None, cell13="cube1")     # cube1 passes over cube2 on its way
+    sim = Simulation(layout, initial)
+    record = run_task(sim, FlatPlaces(Grounder(policy, layout)), goal, max_attempts=1)
+    [action] = record.actions
+    assert action.collision and not action.success
+    assert "cube2" in action.contacts and set(action.contacts) <= {"cube2", "table"}
+    assert all(t.other in action.contacts for t in action.touches)
+    data = action.to_json()
+    assert data["collision"] is True and data["contacts"] == action.contacts
+    assert data["failure"] == action.failure and "cube2" in data["failure"]
+
+    spec = ExperimentSpec(runs=1)
+    run = Run(seed=0, layout=layout, record=record, seconds=1.0)
+    totals = to_json(spec, [run])["totals"]
+    assert totals["collisions"] == 1 == sum(a["collision"] for a in to_json(spec, [run])["runs"][0]["actions"])

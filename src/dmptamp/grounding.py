@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +48,10 @@ class Motion:
     corrections: int              # how often r_c was raised after the collision check
     seconds: float                # obstacle description + policy + DMP + check
 
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "r_c": self.r_c, "r_L": self.r_L, "corrections": self.corrections,
+                "seconds": self.seconds, "positions": self.positions.tolist()}
+
 
 @dataclass(frozen=True)
 class GroundedAction:
@@ -57,6 +62,9 @@ class GroundedAction:
     @property
     def seconds(self) -> float:
         return self.pick.seconds + self.place.seconds
+
+    def to_json(self) -> dict[str, Any]:
+        return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
 
 
 def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float) -> dict[str, Box]:

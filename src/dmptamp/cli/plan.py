@@ -59,16 +59,16 @@ def run(args: argparse.Namespace) -> int:
         if args.task:
             task = read_task(args.task, rows=args.rows, cols=args.cols)
             check_grid_size(task.grid.rows, task.grid.cols)
-            result = plan_task(task.grid, task.initial, task.goal, args.planner, args.time_limit)
+            result = plan_task(task.grid, task.initial, task.goal, args.planner, time_limit=args.time_limit)
         elif len(files) == 2:
             task_domain = read_domain(args.domain)
             problem = read_problem(args.problem, task_domain)
             check_problem(task_domain, problem)
-            result = solve(task_domain, problem, args.planner, args.time_limit, started=started)
+            result = solve(task_domain, problem, args.planner, time_limit=args.time_limit, started=started)
         else:
             raise InputError("give a DOMAIN and a PROBLEM file, --task FILE or --random (see 'dmptamp plan --help')")
     output.say(as_text(result))
-    output.write(as_json(result), "plan")
+    output.write(result.to_json(), "plan")
     return 0
 
 
@@ -85,12 +85,7 @@ def _random(args: argparse.Namespace) -> PlanResult:
         folder = Path(args.write_pddl)
         write_text(folder / "domain.pddl", domain_text())
         write_text(folder / "problem.pddl", problem_text(grid, initial, goal, name))
-    return plan_task(grid, initial, goal, args.planner, args.time_limit)
-
-
-def as_json(result: PlanResult) -> dict:
-    return {"plan": [str(a) for a in result.actions], "length": len(result.actions), "planner": result.planner,
-            "seconds": result.seconds.as_dict()}
+    return plan_task(grid, initial, goal, args.planner, time_limit=args.time_limit)
 
 
 def as_text(result: PlanResult) -> str:

@@ -57,11 +57,13 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
     if args.task:
         from dmptamp.task.files import read_task
+        from dmptamp.task.rearrangement import min_moves
 
         if args.cubes is not None:
             raise InputError("--cubes: the task file says which cubes there are")
         task = read_task(args.task, rows=args.rows, cols=args.cols)
         check_grid_size(task.grid.rows, task.grid.cols)
+        min_moves(task.initial, task.goal)   # a full grid whose goal differs: no plan (exit code 3), before the simulator
         if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):
             raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
         return ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)

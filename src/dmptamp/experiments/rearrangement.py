@@ -29,7 +29,7 @@ from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout, random_task
-from dmptamp.world.hands import HANDS
+from dmptamp.world.hands import HANDS, hand_geometry
 from dmptamp.world.task import Task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
@@ -68,6 +68,8 @@ class ExperimentSpec:
             grid = self.task.grid
             if (self.rows, self.cols, self.cubes) != (grid.rows, grid.cols, len(self.task.cubes)):
                 raise InputError("rows, cols and cubes of an experiment on a given task are the task's")
+            hand, cube = hand_geometry(self.robot), self.task.layout.cube
+            hand.check_blocks(cube, hand.grasp_height(cube))   # before any simulation starts
         elif not 1 <= self.cubes < self.rows * self.cols:
             raise InputError(f"a {self.rows}×{self.cols} grid holds 1 to {self.rows * self.cols - 1} cubes "
                              f"(one cell must stay free), got {self.cubes}")

@@ -30,6 +30,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
 from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text, plain
@@ -64,9 +65,16 @@ class Seconds:
 
 @dataclass(frozen=True)
 class PlanResult:
+    """A validated plan, the backend that found it and how long it took."""
+
     actions: list[Action]
     planner: str
     seconds: Seconds
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON of `dmptamp plan --json` (a public interface)."""
+        return {"plan": [str(a) for a in self.actions], "length": len(self.actions), "planner": self.planner,
+                "seconds": self.seconds.as_dict()}
 
 
 @dataclass(frozen=True)
@@ -90,7 +98,7 @@ class _Deadline:
                               f"raise --time-limit, or use --planner fd-lama for large tasks")
 
 
-def solve(domain: Domain, problem: Problem, planner: str = "fd", time_limit: float | None = None,
+def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: float | None = None,
           started: float | None = None) -> PlanResult:
     """Plan for a parsed problem and validate the plan.
 
@@ -112,7 +120,7 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", time_limit: flo
     return PlanResult(actions, planner, Seconds(translated - started, search, time.perf_counter() - started))
 
 
-def solve_sas(sas: str, name: str, planner: str = "fd", time_limit: float | None = None,
+def solve_sas(sas: str, name: str, planner: str = "fd", *, time_limit: float | None = None,
               started: float | None = None) -> PlanResult:
     """Search a task already in SAS form (see `sas.py`) with Fast Downward; the caller validates the plan."""
     started = time.perf_counter() if started is None else started

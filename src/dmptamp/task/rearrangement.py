@@ -85,7 +85,7 @@ def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
     return parse_problem(text, domain(), name or f"grid{grid.rows}x{grid.cols}")
 
 
-def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd",
+def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *,
               time_limit: float | None = None) -> PlanResult:
     """A validated plan of pickplace actions from `initial` to `goal` (times include writing the task).
 
@@ -94,11 +94,11 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd",
     """
     started = time.perf_counter()
     if planner == "pyperplan":
-        return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit, started=started)
+        return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit=time_limit, started=started)
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
     sas = grid_sas(grid, initial, conditions)
-    result = solve_sas(sas, f"the {grid.rows}×{grid.cols} grid task", planner, time_limit, started)
+    result = solve_sas(sas, f"the {grid.rows}×{grid.cols} grid task", planner, time_limit=time_limit, started=started)
     check_plan(grid, initial, goal, result.actions)
     return result
 

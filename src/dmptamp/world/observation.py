@@ -17,10 +17,12 @@ loop (`tamp.World`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from dmptamp.errors import InputError
 from dmptamp.world.grid import TABLE, Layout, State
 
 
@@ -34,6 +36,14 @@ class SuccessCriteria:
     slip_tolerance: float = 0.005
     grasp_tolerance: float = 0.003
     rest_tolerance: float = 0.003   # |centre height − Ĥ/2| of a cube resting on the table
+
+    def __post_init__(self) -> None:
+        values = [getattr(self, f.name) for f in fields(self)]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                   for v in values):
+            raise InputError(f"success criteria must be positive, finite numbers: {self}")
+        if self.max_tilt_deg >= 90:
+            raise InputError(f"the largest tilt of an upright cube must be below 90°, got {self.max_tilt_deg}")
 
 
 @dataclass(frozen=True)
