@@ -15,7 +15,7 @@ from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
-    from dmptamp.experiments.rearrangement import ExperimentSpec, Run
+    from dmptamp.experiments.rearrangement import ExperimentSpec, Run, Totals
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -93,8 +93,7 @@ def print_run(k: int, total: int, run: Run) -> None:
          f"{faults}{tracking}  {run.seconds:5.1f} s{size}  {status}")
 
 
-def summary(spec: ExperimentSpec, data: dict) -> str:
-    t = data["totals"]
+def summary(spec: ExperimentSpec, t: Totals) -> str:
     as_thesis = spec.task is None and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes)
     reported = thesis_numbers.RUN[spec.vary_sizes]
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
@@ -103,29 +102,29 @@ def summary(spec: ExperimentSpec, data: dict) -> str:
     if spec.task_file:
         section = f": the task of {spec.task_file}"
     lines = [
-        f"seed {spec.seed}, {t['runs']} run{'s' if t['runs'] != 1 else ''} on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
+        f"seed {spec.seed}, {t.runs} run{'s' if t.runs != 1 else ''} on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
         f"{'':<34}{'this run':>10}{'thesis':>10}",
-        f"  {'pickplace actions':<32}{t['actions']:>10}{thesis['actions']:>10}",
-        f"  {'succeeded':<32}{t['succeeded']:>10}{thesis['actions']:>10}",
-        f"  {'succeeded at the first attempt':<32}{t['first_attempt']:>10}{thesis['actions']:>10}",
-        f"  {'collisions':<32}{t['collisions']:>10}{0 if as_thesis else '—':>10}",
-        f"  {'tasks completed':<32}{t['tasks_completed']:>10}{20 if as_thesis else '—':>10}",
-        f"  {'distinct (r_c, r_L) shapes':<32}{t['distinct_shapes']:>10}{thesis['shapes']:>10}",
+        f"  {'pickplace actions':<32}{t.actions:>10}{thesis['actions']:>10}",
+        f"  {'succeeded':<32}{t.succeeded:>10}{thesis['actions']:>10}",
+        f"  {'succeeded at the first attempt':<32}{t.first_attempt:>10}{thesis['actions']:>10}",
+        f"  {'collisions':<32}{t.collisions:>10}{0 if as_thesis else '—':>10}",
+        f"  {'tasks completed':<32}{t.tasks_completed:>10}{20 if as_thesis else '—':>10}",
+        f"  {'distinct (r_c, r_L) shapes':<32}{t.distinct_shapes:>10}{thesis['shapes']:>10}",
     ]
     if spec.faults:
-        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {t['faults_injected']} injected,"
-                     f" {t['faults_detected']} detected, {t['faults_recovered']} recovered")
-    if t["tracking_max_mm"] is not None:
-        lines.append(f"  {spec.robot} tracking the DMP paths: {t['tracking_max_mm']:.2f} mm at worst, "
-                     f"{t['tracking_median_mm']:.2f} mm median")
-    if t["motion_s_median_per_action"] is not None:
-        lines.append(f"  motion planning per action (median): {t['motion_s_median_per_action'] * 1000:.2f} ms;"
-                     f" task planning in total: {t['task_s']:.2f} s; execution: {t['exec_s']:.1f} s; wall {t['wall_s']:.1f} s")
+        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {t.faults_injected} injected,"
+                     f" {t.faults_detected} detected, {t.faults_recovered} recovered")
+    if t.tracking_max_mm is not None:
+        lines.append(f"  {spec.robot} tracking the DMP paths: {t.tracking_max_mm:.2f} mm at worst, "
+                     f"{t.tracking_median_mm:.2f} mm median")
+    if t.motion_s_median_per_action is not None:
+        lines.append(f"  motion planning per action (median): {t.motion_s_median_per_action * 1000:.2f} ms;"
+                     f" task planning in total: {t.task_s:.2f} s; execution: {t.exec_s:.1f} s; wall {t.wall_s:.1f} s")
     return "\n".join(lines)
 
 
-def execute(args: argparse.Namespace, policy: Policy) -> dict:
-    from dmptamp.experiments.rearrangement import run_experiment, to_json
+def execute(args: argparse.Namespace, policy: Policy) -> Totals:
+    from dmptamp.experiments.rearrangement import run_experiment, to_json, totals
 
     spec = spec_from(args)
     output = JsonOutput(args.json)
@@ -134,9 +133,9 @@ def execute(args: argparse.Namespace, policy: Policy) -> dict:
     what = f"the task of {spec.task_file}" if spec.task_file else "random tasks"
     info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what}")
     runs = run_experiment(policy, spec, on_run=lambda k, r: print_run(k, spec.runs, r), video=args.video)
-    data = to_json(spec, runs)
-    output.say(summary(spec, data))
-    output.write(data)
+    done = totals(runs)
+    output.say(summary(spec, done))
+    output.write(to_json(spec, runs))
     if args.figures:
         from dmptamp.experiments.run_figures import run_figures
 
@@ -144,13 +143,12 @@ def execute(args: argparse.Namespace, policy: Policy) -> dict:
             output.say(f"figure written to {fig}")
     if args.video:
         output.say(f"video of run 1 written to {Path(args.video)}")
-    return data
+    return done
 
 
 def run(args: argparse.Namespace) -> int:
     policy = Policy.load(args.policy or default_policy_path())
-    data = execute(args, policy)
-    t = data["totals"]
+    t = execute(args, policy)
     # with faults, failed actions are expected; every fault must be seen and every task completed
-    actions_ok = t["succeeded"] == t["actions"] or args.faults > 0
-    return 0 if actions_ok and t["tasks_completed"] == t["runs"] and t["faults_detected"] == t["faults_injected"] else 1
+    actions_ok = t.succeeded == t.actions or args.faults > 0
+    return 0 if actions_ok and t.tasks_completed == t.runs and t.faults_detected == t.faults_injected else 1
