@@ -17,7 +17,8 @@ def main(argv: list[str]) -> int:
     if argv:
         unknown = [a for a in argv if f"bench_{a}" not in names and a not in names]
         if unknown:
-            print(f"unknown benchmark(s): {', '.join(unknown)}; known: {', '.join(n[6:] for n in names)}", file=sys.stderr)
+            known = ", ".join(n[6:] for n in names)
+            print(f"unknown benchmark(s): {', '.join(unknown)}; known: {known}", file=sys.stderr)
             return 2
         names = [n for n in names if n in argv or n[6:] in argv]
     for name in names:

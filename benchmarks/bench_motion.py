@@ -50,12 +50,14 @@ def policy_query(policy: Policy) -> None:
     y0, g = np.array([0.0, 0.0, 0.02]), np.array([0.2, 0.15, 0.02])
     query_s = per_call(lambda: policy.theta(0.4, 0.5), 2000)
     traj_s = per_call(lambda: dmp.rollout_between(policy.theta(0.4, 0.5), y0, g), 2000)
-    print(f"  policy query (r_c, r_L) → θ: {query_s * 1e6:.1f} µs; with the rolled-out, placed trajectory: {traj_s * 1e6:.1f} µs")
+    print(f"  policy query (r_c, r_L) → θ: {query_s * 1e6:.1f} µs; "
+          f"with the rolled-out, placed trajectory: {traj_s * 1e6:.1f} µs")
 
 
 def training(seeds=(0, 1, 2)) -> None:
     print(f"\n{'dmptamp train (default: 100 optimizations + policy)':<52}")
-    print(f"  {'seed':<6}{'wall s':>8}{'PI^BB s':>9}{'policy s':>10}{'conv.':>7}{'restarts':>9}{'d_g max':>9}{'d_H max':>9}{'d_H min':>9}")
+    print(f"  {'seed':<6}{'wall s':>8}{'PI^BB s':>9}{'policy s':>10}{'conv.':>7}{'restarts':>9}"
+          f"{'d_g max':>9}{'d_H max':>9}{'d_H min':>9}")
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
@@ -67,7 +69,8 @@ def training(seeds=(0, 1, 2)) -> None:
             s = json.loads(js.read_text())
             conv = sum(o["converged"] for o in s["optimizations"])
             restarts = sum(o["restarts"] for o in s["optimizations"])
-            print(f"  {seed:<6}{walls[-1]:>8.2f}{s['pi2_seconds']:>9.2f}{s['policy_seconds']:>10.2f}{conv:>7}{restarts:>9}"
+            print(f"  {seed:<6}{walls[-1]:>8.2f}{s['pi2_seconds']:>9.2f}{s['policy_seconds']:>10.2f}"
+                  f"{conv:>7}{restarts:>9}"
                   f"{100 * s['d_g']['max']:>8.2f}%{100 * s['d_H']['max']:>8.2f}%{100 * s['d_H']['min']:>8.2f}%")
         policy_query(Policy.load(Path(tmp) / f"p{seeds[0]}.npz"))
     print(f"  median wall {np.median(walls):.2f} s (target ≤ 10 s, aim ≤ 5 s; the thesis: 520 s on an i7-4790)")

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import time
 
+import mujoco
+import numpy as np
+
+from dmptamp.errors import InputError
 from dmptamp.sim import Simulation  # first: it sets MUJOCO_GL=egl before MuJoCo loads
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from dmptamp.errors import InputError  # noqa: E402
-from dmptamp.sim.render import VideoRecorder  # noqa: E402
-from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells, perturbed_layout, random_task  # noqa: E402
+from dmptamp.sim.render import VideoRecorder
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells, perturbed_layout, random_task
 
 
 def random_run(sim: Simulation, state: dict, rng: np.random.Generator, n: int) -> tuple[int, float, float]:

@@ -82,7 +82,7 @@ def test_ground_plan_follows_the_plan_from_where_each_action_ends(reduced_policy
     assert [g.action for g in grounded] == plan.actions
     start = dmptamp.start_pose(task.layout, task.initial)
     assert np.allclose(grounded[0].pick.positions[0], start)
-    for before, after in zip(grounded, grounded[1:]):
+    for before, after in zip(grounded, grounded[1:], strict=False):
         assert np.allclose(after.pick.positions[0], before.place.positions[-1])   # a path starts where the last ended
     for g in grounded:   # each place ends on its target cell, within the DMP's goal deviation d_g (Fig. 3.5)
         assert np.linalg.norm(g.place.positions[-1][:2] - task.layout.xy(g.action.target)) < 1e-3
@@ -99,7 +99,8 @@ def test_the_plan_result_serialises_as_the_cli_does():
 
 def test_cached_policy_trains_and_saves_when_missing_and_keeps_a_foreign_file(tmp_path, monkeypatch, reduced_policy):
     calls = []
-    monkeypatch.setattr(dmptamp.api, "train_policy", lambda config=None, *, seed=0: calls.append(seed) or reduced_policy)
+    monkeypatch.setattr(dmptamp.api, "train_policy",
+                        lambda config=None, *, seed=0: calls.append(seed) or reduced_policy)
     path = tmp_path / "p.npz"
     assert dmptamp.cached_policy(path, seed=4) is reduced_policy and calls == [4] and path.exists()
     loaded = dmptamp.cached_policy(path)                     # now it is there: loaded, not trained

@@ -10,9 +10,8 @@ import pytest
 from dmptamp.cli import main
 from dmptamp.config import Config
 from dmptamp.experiments.comparison import ComparisonSpec, compare, growth, times_figure, to_json
-from dmptamp.task.rearrangement import task_of_length
 from dmptamp.experiments.training import train
-from dmptamp.task.rearrangement import min_moves
+from dmptamp.task.rearrangement import min_moves, task_of_length
 from dmptamp.world.grid import GridSpec
 
 

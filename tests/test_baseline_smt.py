@@ -5,8 +5,7 @@ import pytest
 
 from dmptamp.baselines.smt import TaskEncoding
 from dmptamp.errors import InputError, PlannerTimeout
-from dmptamp.task.rearrangement import task_of_length
-from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves
+from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, task_of_length
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, random_task
 

@@ -6,8 +6,16 @@ import dataclasses
 
 import pytest
 
-from dmptamp.config import Config, ConfigError, DMPConfig, GroundingConfig, PI2Config, PolicyConfig, ShapingConfig
-from dmptamp.config import from_dict
+from dmptamp.config import (
+    Config,
+    ConfigError,
+    DMPConfig,
+    GroundingConfig,
+    PI2Config,
+    PolicyConfig,
+    ShapingConfig,
+    from_dict,
+)
 from dmptamp.errors import InputError
 from dmptamp.world.hands import GripperGeometry, PandaGeometry
 from dmptamp.world.observation import SuccessCriteria

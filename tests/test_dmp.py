@@ -33,7 +33,7 @@ def test_affine_rollout_equals_euler_loop():
     thetas = dmp.theta_demo + rng.normal(0, 2.0, (5, dmp.cfg.n_basis, 3))
     batch = dmp.rollout(thetas)
     assert batch.shape == (5, dmp.cfg.n_steps + 1, 3)
-    for theta, traj in zip(thetas, batch):
+    for theta, traj in zip(thetas, batch, strict=True):
         ref = euler_rollout(dmp.cfg, theta, dmp.demo_start, dmp.demo_goal)
         assert np.abs(ref - traj).max() < 1e-10
 

@@ -104,7 +104,8 @@ def test_detected_means_seen_by_the_loop_at_that_action_and_about_that_cube():
     faults = [Fault(2, "move", "cube3", "moved"), Fault(4, "slip", "cube1", "slip"), Fault(5, "nudge", "cube2", "")]
     anomalies = [Anomaly(2, ("cube3",), "cube3 on cell16 instead of cell13", recovered=True),
                  Anomaly(4, ("cube5",), "another cube"), Anomaly(6, ("cube2",), "too late")]
-    assert [(a.detected, a.recovered) for a in assess(faults, anomalies)] == [(True, True), (False, False), (False, False)]
+    assert [(a.detected, a.recovered) for a in assess(faults, anomalies)] == \
+        [(True, True), (False, False), (False, False)]
 
 
 def test_why_a_cube_on_no_cell_cannot_be_put_back():
@@ -112,7 +113,8 @@ def test_why_a_cube_on_no_cell_cannot_be_put_back():
     upright, H = np.eye(3), layout.cube.H
     tipped = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
     assert unreachable("cube1", CubePose(np.array([0.03, 0.0, H / 2]), upright), layout, criteria) is None
-    assert "no longer on the table" in unreachable("cube1", CubePose(np.array([2.0, 0, -1.0]), upright), layout, criteria)
+    assert "no longer on the table" in unreachable("cube1", CubePose(np.array([2.0, 0, -1.0]), upright),
+                                                   layout, criteria)
     assert "tipped over (90°)" in unreachable("cube1", CubePose(np.array([0.03, 0, 0.02]), tipped), layout, criteria)
     assert "centre 60 mm up" in unreachable("cube1", CubePose(np.array([0, 0, 1.5 * H]), upright), layout, criteria)
 
@@ -138,7 +140,8 @@ def test_the_same_seed_gives_the_same_plans_trajectories_and_json(reduced_policy
     first, again = run_experiment(reduced_policy, spec), run_experiment(reduced_policy, spec)
     assert without_timings(to_json(spec, first)) == without_timings(to_json(spec, again))
     assert sum(len(r.faults) for r in first) > 0
-    for a, b in zip((a for r in first for a in r.record.actions), (b for r in again for b in r.record.actions)):
+    for a, b in zip((a for r in first for a in r.record.actions), (b for r in again for b in r.record.actions),
+                    strict=True):
         assert (a.grounded is None) == (b.grounded is None)
         if a.grounded is not None:
             assert np.array_equal(a.grounded.pick.positions, b.grounded.pick.positions)

@@ -104,7 +104,7 @@ def mutated(draw, text: str) -> str:
         if edit == "swap":
             old, new = draw(st.sampled_from(words)), draw(st.sampled_from(words))
             occurrences = draw(st.integers(0, 2))   # 0: every one
-            text = re.sub(rf"(?<![^\s(]){re.escape(old)}(?![^\s)])", lambda _: new, text, count=occurrences)
+            text = re.sub(rf"(?<![^\s(]){re.escape(old)}(?![^\s)])", lambda _, new=new: new, text, count=occurrences)
         else:
             text = {"truncate": text[:i], "delete": text[:i] + text[j:], "duplicate": text[:j] + text[i:j] + text[j:],
                     "insert": text[:i] + draw(PDDL_NOISE) + text[i:]}[edit]
@@ -195,7 +195,8 @@ NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(
 @given(rc=NUMBERS, rl=NUMBERS, start=st.lists(NUMBERS, min_size=3, max_size=3),
        goal=st.one_of(st.none(), st.lists(NUMBERS, min_size=3, max_size=3)))
 def test_trajectory_handles_any_numbers(policy_file, rc, rl, start, goal):
-    argv = ["trajectory", f"--rc={rc}", f"--rl={rl}", "--policy", str(policy_file), "--json", "-", "--start", *map(str, start)]
+    argv = ["trajectory", f"--rc={rc}", f"--rl={rl}", "--policy", str(policy_file), "--json", "-",
+            "--start", *map(str, start)]
     argv += ["--goal", *map(str, start if goal is None else goal)]  # None: a zero-length move y0 = g
     code, out, err = cli(*argv)
     assert_clean_exit(code, err)
@@ -277,7 +278,8 @@ def corrupted(draw, original: bytes) -> bytes:
 
 
 META_VALUES = st.one_of(st.none(), st.integers(-3, 30), st.floats(allow_nan=True), st.text(max_size=4),
-                        st.lists(st.integers(-1, 3), max_size=3), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+                        st.lists(st.integers(-1, 3), max_size=3),
+                        st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
 
 
 def _with_meta(original: Path, target: Path, key: str, value: object) -> None:
@@ -346,7 +348,8 @@ def test_a_failing_command_leaves_existing_outputs_untouched(work, policy_file):
     for path in outputs.values():
         path.write_bytes(b"precious\n")
     bad_config = _write(work / "bad.toml", "[shaping]\nrc_star = -1\n")
-    for argv in (["train", "--config", bad_config, "--out", str(outputs["keep.npz"]), "--json", str(outputs["keep.json"])],
+    for argv in (["train", "--config", bad_config, "--out", str(outputs["keep.npz"]),
+                  "--json", str(outputs["keep.json"])],
                  ["run", "--policy", str(work / "missing.npz"), "--json", str(outputs["keep.json"])],
                  ["run", "--policy", str(policy_file), "--rows", "2", "--cols", "2", "--cubes", "4",
                   "--json", str(outputs["keep.json"]), "--video", str(outputs["keep.mp4"])]):

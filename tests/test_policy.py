@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dmptamp.config import Config, PolicyConfig
-from dmptamp.errors import OutOfRangeError, PolicyError
+from dmptamp.errors import InputError, OutOfRangeError, PolicyError
 from dmptamp.motion.dmp import X, Z
 from dmptamp.motion.policy import MLP, Policy, Scaling, fit_policy, lm_system, train_lm
 
@@ -50,7 +50,7 @@ def test_lm_fits_a_smooth_function():
     t = np.column_stack([np.sin(2 * x[:, 0]) * x[:, 1], x[:, 0] ** 2 - x[:, 1]])
     net, history = train_lm(x, t, MLP.initial(2, 15, 2, rng), PolicyConfig(max_epochs=100))
     assert history[-1] < 1e-4 < history[0]
-    assert all(b <= a for a, b in zip(history, history[1:]))
+    assert all(b <= a for a, b in zip(history, history[1:], strict=False))
 
 
 def test_scaling_maps_onto_unit_interval_and_back():
@@ -127,7 +127,7 @@ def test_save_is_atomic(tmp_path, small_policy, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(np, "savez", boom)
-    with pytest.raises(Exception):
+    with pytest.raises(InputError, match=r"cannot write .*p\.npz: No space left on device"):
         policy.save(path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["p.npz"]

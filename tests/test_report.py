@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dmptamp.sim  # noqa: F401, I001  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
-
 import io
 import json
 import os
@@ -16,6 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+import dmptamp.sim  # noqa: F401  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
 from dmptamp.errors import InputError
 from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
 from dmptamp.experiments.report import FIGURES, summary_section, write_report

@@ -5,9 +5,18 @@ import pytest
 
 from dmptamp.config import Config
 from dmptamp.motion.dmp import DMP, Y, Z
-from dmptamp.motion.shaping import (ObservationPoints, border_position, heights, library_pairs,
-                                    optimize_shapes, pair_for_steepness, precision_cost, scope_cost,
-                                    steepness, trajectory_height)
+from dmptamp.motion.shaping import (
+    ObservationPoints,
+    border_position,
+    heights,
+    library_pairs,
+    optimize_shapes,
+    pair_for_steepness,
+    precision_cost,
+    scope_cost,
+    steepness,
+    trajectory_height,
+)
 
 L = 0.15
 

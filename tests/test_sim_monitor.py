@@ -20,9 +20,9 @@ def rot_x(deg):
     return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
 
 
-def on(cell, dx=0.0, dy=0.0, dz=0.0, rot=np.eye(3)):
+def on(cell, dx=0.0, dy=0.0, dz=0.0, rot=None):
     x, y = LAYOUT.xy(cell)
-    return CubePose(np.array([x + dx, y + dy, 0.02 + dz]), rot)
+    return CubePose(np.array([x + dx, y + dy, 0.02 + dz]), np.eye(3) if rot is None else rot)
 
 
 def test_bottom_vertices_and_tilt():
@@ -37,7 +37,8 @@ def test_corner_excess_measures_the_worst_vertex_against_the_wg_square():
     assert corner_excess(on("cell15"), LAYOUT, "cell15", 0.05) == pytest.approx(-0.005)
     assert corner_excess(on("cell15", dx=0.008), LAYOUT, "cell15", 0.05) == pytest.approx(0.003)
     # a 45° yaw turns the 20 mm half-width into a 28 mm half-diagonal
-    assert corner_excess(on("cell15", rot=rot_z(45)), LAYOUT, "cell15", 0.05) == pytest.approx(0.02 * np.sqrt(2) - 0.025)
+    assert corner_excess(on("cell15", rot=rot_z(45)), LAYOUT, "cell15", 0.05) == \
+        pytest.approx(0.02 * np.sqrt(2) - 0.025)
 
 
 def judge(after, touches=(), grip_gap=0.0395, slip=0.0):

@@ -22,13 +22,14 @@ def test_the_stored_geometry_is_the_one_measured_on_the_model(tcp_offset):
     """Planning uses `world.hands.PandaGeometry` without MuJoCo; it must be the model's own geometry."""
     measured, stored = measure_hand(PandaSpec(tcp_offset=tcp_offset)), PandaGeometry(tcp_offset=tcp_offset)
     for got, want in [(measured.wrist, stored.wrist), (measured.palm, stored.palm),
-                      *zip(measured.finger_closed, stored.finger_closed)]:
+                      *zip(measured.finger_closed, stored.finger_closed, strict=True)]:
         assert np.allclose([*got.centre, *got.half, got.bottom, got.top],
                            [*want.centre, *want.half, want.bottom, want.top], atol=1e-4, rtol=0)
     assert measured.finger_axis == stored.finger_axis
     assert measured.pad_inset == pytest.approx(stored.pad_inset, abs=1e-4)
     if tcp_offset == 0.245:  # the default: bit for bit, so that grounding gives the very same paths
-        assert (measured.wrist, measured.palm, measured.finger_closed) == (stored.wrist, stored.palm, stored.finger_closed)
+        assert (measured.wrist, measured.palm, measured.finger_closed) == \
+            (stored.wrist, stored.palm, stored.finger_closed)
 
 
 def test_the_hand_geometry_is_measured_on_the_model():
@@ -73,7 +74,8 @@ def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
     assert report.success, report.failure
     assert abs(report.outcome.grip_gap - 0.048) < 0.002 and report.outcome.slip < 0.002
     assert report.tracking.max < 0.005 and report.tracking.median < 0.001
-    assert report.tracking.pick.shape[1] == 3 and np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
+    assert report.tracking.pick.shape[1] == 3
+    assert np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
 
 
 def test_two_panda_actions_end_to_end(reduced_policy):
@@ -83,7 +85,8 @@ def test_two_panda_actions_end_to_end(reduced_policy):
     goal = dict(initial, cell11=None, cell13="cube1", cell14=None, cell16="cube3")
     settings = sim_settings(PANDA, layout.cube)
     sim = Simulation(layout, initial, settings=settings)
-    grounder = Grounder(reduced_policy, layout, hand=PANDA, grasp_height=settings.grasp_height, rng=np.random.default_rng(0))
+    grounder = Grounder(reduced_policy, layout, hand=PANDA, grasp_height=settings.grasp_height,
+                        rng=np.random.default_rng(0))
     record = run_task(sim, grounder, goal)
     assert record.completed and len(record.actions) == 2
     for a in record.actions:

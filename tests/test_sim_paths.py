@@ -21,7 +21,8 @@ def test_trapezoid_goes_up_across_and_down():
     np.testing.assert_allclose(path[-1], goal)
     assert path[:, 2].max() == pytest.approx(0.1)
     # wherever the path is off the start and goal columns, it is at the top
-    away = (np.linalg.norm(path[:, :2] - start[:2], axis=1) > 1e-9) & (np.linalg.norm(path[:, :2] - goal[:2], axis=1) > 1e-9)
+    away = ((np.linalg.norm(path[:, :2] - start[:2], axis=1) > 1e-9)
+            & (np.linalg.norm(path[:, :2] - goal[:2], axis=1) > 1e-9))
     np.testing.assert_allclose(path[away, 2], 0.1)
 
 

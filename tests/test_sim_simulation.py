@@ -22,7 +22,10 @@ def random_pickplaces(sim, state, rng, n):
     return reports
 
 
-def run_task(seed, cube=CubeSize(), n=6):
+DEFAULT_CUBE = CubeSize()
+
+
+def run_task(seed, cube=DEFAULT_CUBE, n=6):
     rng = np.random.default_rng(seed)
     layout = perturbed_layout(GridSpec(), cube, rng)
     state, _ = random_task(layout.grid, 8, rng)
@@ -69,7 +72,8 @@ def test_a_place_path_through_a_neighbouring_cube_is_a_collision():
 
 def test_an_open_hand_sweeping_along_the_jaw_axis_hits_cubes_and_then_the_table():
     sim = three_cubes(hand_over="cell17")
-    sweep = np.concatenate([np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100), [sim.grasp_pose("cell11") - [0, 0, 0.015]]])
+    sweep = np.concatenate([np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100),
+                            [sim.grasp_pose("cell11") - [0, 0, 0.015]]])
     place = trapezoid_path(sweep[-1], sim.grasp_pose("cell17"), 0.1)
     report = sim.execute_pickplace(sweep, place, "cube1", "cell11", "cell17")
     touched = {(t.actor, t.other) for t in report.outcome.touches if t.phase == "pick"}

@@ -38,7 +38,8 @@ def test_plan_prints_actions_in_thesis_notation_then_times(appendix_files):
     lines = out.splitlines()
     assert code == 0 and err == ""
     assert len(lines) == 11 and all(line.startswith("pickplace cell1") for line in lines[:10])
-    assert lines[-1].startswith("; 10 action(s), planner fd: translate ") and "search" in lines[-1] and "wall" in lines[-1]
+    assert lines[-1].startswith("; 10 action(s), planner fd: translate ")
+    assert "search" in lines[-1] and "wall" in lines[-1]
 
 
 def test_the_thesis_plan_comes_out_for_its_task(appendix_files):

@@ -101,7 +101,8 @@ def test_tasks_are_checked_in_their_constructor():
         Task.on_grid(1, 3, initial={"cell11": "cube1"}, goal={"cell13": "cube1"}, pitch=(0.04, 0.15))
     with pytest.raises(InputError, match="the initial arrangement"):
         Task(read_task(SWAP).layout, {"cell11": "cube1"}, {"cell11": "cube1"})
-    assert Task.on_grid(1, 3, initial={"cell11": "cube1", "cell12": "air"}, goal={"cell13": "cube1"}).initial["cell12"] is None
+    task = Task.on_grid(1, 3, initial={"cell11": "cube1", "cell12": "air"}, goal={"cell13": "cube1"})
+    assert task.initial["cell12"] is None
 
 
 def cli(capsys, *argv: str) -> tuple[int, str, str]:
@@ -163,7 +164,8 @@ def test_run_refuses_impossible_tasks_with_exit_code_2(capsys, tmp_path, policy_
         text = text.replace("[grid]\nrows = 1\ncols = 3", "[grid]\nrows = 1\ncols = 3\npitch = [0.12, 0.15]") + change
     path = tmp_path / "t.toml"
     path.write_text(text)
-    code, out, err = cli(capsys, "run", "--task", str(path), "--policy", str(policy_file), "--json", str(tmp_path / "r.json"))
+    code, out, err = cli(capsys, "run", "--task", str(path), "--policy", str(policy_file),
+                         "--json", str(tmp_path / "r.json"))
     assert code == 2 and fragment in err and err.startswith("dmptamp: error: ") and err.count("\n") == 1
     assert not (tmp_path / "r.json").exists()
 

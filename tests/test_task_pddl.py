@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from dmptamp.errors import InputError, PDDLError
-from dmptamp.task import (domain, domain_text, parse_domain, parse_problem, problem_text, read_domain,
-                          read_problem)
+from dmptamp.task import domain, domain_text, parse_domain, parse_problem, problem_text, read_domain, read_problem
 from dmptamp.task.pddl import Domain, Problem
 from dmptamp.world.grid import AIR, GridSpec, random_task
 
@@ -103,13 +102,16 @@ def test_user_written_problem_with_comments_and_case():
     ("define (problem p)", "p.pddl:1: expected '(' to start the definition"),
     ("", "p.pddl: empty file"),
     ("(define (domain p))", "p.pddl:1: expected (problem NAME)"),
-    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init)\n (:goal (and (onn cell11 air))))",
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init)\n"
+     " (:goal (and (onn cell11 air))))",
      "p.pddl:5: unknown predicate 'onn' (declared: on)"),
-    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init (on cell11 cube7))\n (:goal (and)))",
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init (on cell11 cube7))\n"
+     " (:goal (and)))",
      "p.pddl:4: unknown object 'cube7'"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell cube1 - cube)\n"
      " (:init (on cube1 cell11))\n (:goal (and)))", "p.pddl:4: (on cube1 cell11): 'cube1' is a cube, but argument 1"),
-    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init (on cell11))\n (:goal (and)))",
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - cell)\n (:init (on cell11))\n"
+     " (:goal (and)))",
      "p.pddl:4: 'on' takes 2 argument(s), got 1"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell11 - room)\n (:init)\n (:goal (and)))",
      "p.pddl:3: unknown type 'room'"),
@@ -135,7 +137,8 @@ def test_user_written_problem_with_comments_and_case():
      " (:goal (or (on cell11 air))))", "p.pddl:5: 'or' is not supported"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:objects cell-1! - cell)\n (:init)\n (:goal (and)))",
      "p.pddl:3: 'cell-1!' is not a valid object name"),
-    ("(define (problem p)\n (:domain grid-rearrangement)\n (:goals (and)))", "p.pddl:3: unknown problem section ':goals'"),
+    ("(define (problem p)\n (:domain grid-rearrangement)\n (:goals (and)))",
+     "p.pddl:3: unknown problem section ':goals'"),
     ("(define (problem p)\n (:domain grid-rearrangement)\n (:init)\n (:init)\n (:goal (and)))",
      "p.pddl:4: ':init' appears twice"),
 ])
@@ -158,7 +161,8 @@ def head(*requirements: str) -> str:
     (DOMAIN_HEAD + " (:action a :parameters (?c - cell) :precondition (p ?d) :effect (p ?c)))",
      "d.pddl:5: unknown variable '?d' in (p …); declare it in :parameters"),
     (DOMAIN_HEAD + " (:action a :parameters (?c - room) :effect (p ?c)))", "d.pddl:5: unknown type 'room'"),
-    (DOMAIN_HEAD + " (:action a :parameters (?c - cell) :effect (when (p ?c) (p ?c))))", "d.pddl:5: 'when' is not supported"),
+    (DOMAIN_HEAD + " (:action a :parameters (?c - cell) :effect (when (p ?c) (p ?c))))",
+     "d.pddl:5: 'when' is not supported"),
     (DOMAIN_HEAD + " (:action a :parameters (?c - cell) :cost 1))", "d.pddl:5: unexpected ':cost' in action 'a'"),
     (DOMAIN_HEAD + " (:action a :parameters (c - cell)))", "d.pddl:5: expected a variable like ?x"),
     ("(define (domain d)\n (:types a - b\n b - a))", "d.pddl:2: type 'a' is its own supertype"),

@@ -10,8 +10,18 @@ import pytest
 
 from dmptamp.cli import main
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PlannerTimeout
-from dmptamp.task import (PLANNERS, Action, domain_text, grid_problem, min_moves, parse_domain, parse_problem,
-                          plan_task, solve, validate_plan)
+from dmptamp.task import (
+    PLANNERS,
+    Action,
+    domain_text,
+    grid_problem,
+    min_moves,
+    parse_domain,
+    parse_problem,
+    plan_task,
+    solve,
+    validate_plan,
+)
 from dmptamp.world.grid import GridSpec, random_task
 from test_task_pddl import IPC_TASKS, ipc_files, ipc_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL
@@ -90,14 +100,15 @@ def sliding_tiles(side: int, solvable: bool) -> tuple[str, str]:
     :precondition (and (at ?t ?from) (blank ?to) (adjacent ?from ?to))
     :effect (and (at ?t ?to) (blank ?from) (not (at ?t ?from)) (not (blank ?to)))))"""
     cells = [(r, c) for r in range(side) for c in range(side)]
-    pos = {cell: f"p{r}{c}" for cell, (r, c) in zip(cells, cells)}
-    adjacent = [f"(adjacent {pos[a]} {pos[b]})" for a in cells for b in cells if abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1]
+    pos = {cell: f"p{r}{c}" for cell, (r, c) in zip(cells, cells, strict=True)}
+    adjacent = [f"(adjacent {pos[a]} {pos[b]})" for a in cells for b in cells
+                if abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1]
     tiles = [f"t{i}" for i in range(1, side * side)]
     board = list(tiles)
     if not solvable:
         board[0], board[1] = board[1], board[0]
-    init = [f"(at {t} {pos[cell]})" for t, cell in zip(board, cells)] + [f"(blank {pos[cells[-1]]})"]
-    goal = [f"(at {t} {pos[cell]})" for t, cell in zip(tiles, cells)]
+    init = [f"(at {t} {pos[cell]})" for t, cell in zip(board, cells, strict=False)] + [f"(blank {pos[cells[-1]]})"]
+    goal = [f"(at {t} {pos[cell]})" for t, cell in zip(tiles, cells, strict=False)]
     problem_pddl = (f"(define (problem tiles{side}) (:domain sliding-tiles)\n"
                     f"  (:objects {' '.join(tiles)} - tile {' '.join(pos.values())} - position)\n"
                     f"  (:init {' '.join(init + adjacent)})\n  (:goal (and {' '.join(goal)})))")
@@ -125,7 +136,8 @@ def test_full_grid_has_no_plan(planner):
 
 def test_a_user_domain_is_solved_and_validated():
     domain_pddl, problem_pddl = sliding_tiles(2, solvable=True)
-    board = problem_pddl.replace("(at t1 p00) (at t2 p01)", "(at t1 p01) (at t2 p11)").replace("(at t3 p10)", "(at t3 p00)")
+    board = problem_pddl.replace("(at t1 p00) (at t2 p01)", "(at t1 p01) (at t2 p11)")
+    board = board.replace("(at t3 p10)", "(at t3 p00)")
     board = board.replace("(blank p11)", "(blank p10)")
     for planner in PLANNERS:
         result = solve(*parsed(domain_pddl, board), planner)

@@ -10,8 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
-from dmptamp.task import (Action, apply, check_plan, check_problem, domain, grid_problem, min_moves, parse_problem,
-                          problem_text)
+from dmptamp.task import (
+    Action,
+    apply,
+    check_plan,
+    check_problem,
+    domain,
+    grid_problem,
+    min_moves,
+    parse_problem,
+    problem_text,
+)
 from dmptamp.task.rearrangement import task_of_length
 from dmptamp.task.strips import instantiate, successor
 from dmptamp.world.grid import AIR, GridSpec, State, cube_cells, cube_name, random_task
@@ -124,7 +133,8 @@ PROBLEM_HEAD = "(define (problem p) (:domain grid-rearrangement)\n (:objects cel
      "p.pddl:5: the goal puts both cube1 and cube2 on cell12"),
     (" (:init (on cell11 cube1) (on cell12 air))\n (:goal (and (on cell11 cube1)\n (on cell12 cube1))))",
      "p.pddl:5: the goal puts cube1 on both cell11 and cell12"),
-    (" (:init (on cell11 cube1)\n (on cell11 cube2))\n (:goal (and)))", "p.pddl:4: the initial state puts both cube1 and cube2"),
+    (" (:init (on cell11 cube1)\n (on cell11 cube2))\n (:goal (and)))",
+     "p.pddl:4: the initial state puts both cube1 and cube2"),
 ])
 def test_check_problem_finds_contradictions_with_their_line(body, message):
     problem = parse_problem(PROBLEM_HEAD + body, domain(), "p.pddl")

@@ -61,7 +61,8 @@ def test_appendix_plan_is_valid():
 
 def test_inapplicable_step_is_named():
     plan = [Action.parse(line) for line in APPENDIX_PLAN[1:]]
-    with pytest.raises(InvalidPlanError, match=r"step 1 \(pickplace cell12 cell11 cube8\).*\(on cell11 air\) does not hold"):
+    with pytest.raises(InvalidPlanError,
+                       match=r"step 1 \(pickplace cell12 cell11 cube8\).*\(on cell11 air\) does not hold"):
         validate_plan(domain(), appendix_problem(), plan)
 
 

@@ -20,7 +20,7 @@ Results are typed dataclasses with `to_json()`.  Everything imports without MuJo
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from dmptamp.api import cached_policy, default_policy_path, ground_plan, load_policy, plan, simulate, train_policy
 from dmptamp.config import Config
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     """The simulator's classes load MuJoCo, so they are imported on first use only."""
     if name in _SIMULATOR:
         value = getattr(importlib.import_module(_SIMULATOR[name]), name)

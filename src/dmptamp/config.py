@@ -16,11 +16,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar, TypeAlias, TypeVar
 
 from dmptamp.errors import ConfigError
+
+# Config.to_dict(): section → field → value (every field is an int or a float)
+Settings: TypeAlias = "dict[str, dict[str, float]]"
 
 
 class _Checked:
@@ -30,7 +34,7 @@ class _Checked:
     minimum: ClassVar[dict[str, int]] = {}   # integer fields with a lower bound above 1
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]  # every subclass is a dataclass
             value = _check(self.section, f.name, getattr(self, f.name), f.default)
             object.__setattr__(self, f.name, value)
         for name, least in self.minimum.items():
@@ -129,12 +133,11 @@ class Config:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     grounding: GroundingConfig = field(default_factory=GroundingConfig)
 
-    def to_dict(self) -> dict[str, dict[str, Any]]:
+    def to_dict(self) -> Settings:
         return dataclasses.asdict(self)
 
 
-_SECTIONS = {"dmp": DMPConfig, "pi2": PI2Config, "shaping": ShapingConfig, "policy": PolicyConfig,
-             "grounding": GroundingConfig}
+_SECTIONS = ("dmp", "pi2", "shaping", "policy", "grounding")
 
 # Fields that must be strictly positive; everything numeric must be finite.
 _POSITIVE = {
@@ -153,7 +156,7 @@ _MAXIMUM = {
 }
 
 
-def _check(section: str, name: str, value: Any, default: Any) -> Any:
+def _check(section: str, name: str, value: object, default: object) -> float:
     where = f"[{section}] {name}"
     if isinstance(default, bool) or not isinstance(default, (int, float)):
         raise ConfigError(f"{where}: unsupported field")
@@ -172,22 +175,31 @@ def _check(section: str, name: str, value: Any, default: Any) -> Any:
     return type(default)(value)
 
 
-def from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
+def from_dict(data: Mapping[str, object], base: Config | None = None) -> Config:
     """Overlay `data` ({section: {field: value}}) on `base` (default: the thesis values)."""
     base = base or Config()
-    parts: dict[str, Any] = {}
     for section, values in data.items():
         if section not in _SECTIONS:
             raise ConfigError(f"unknown config section [{section}]; known: {', '.join(_SECTIONS)}")
         if not isinstance(values, dict):
             raise ConfigError(f"config section [{section}] must be a table")
-        current = getattr(base, section)
-        known = {f.name for f in dataclasses.fields(current)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ConfigError(f"unknown key '{unknown[0]}' in [{section}]; known: {', '.join(sorted(known))}")
-        parts[section] = dataclasses.replace(current, **values)   # the constructor checks every value
-    return dataclasses.replace(base, **parts)
+    return Config(dmp=_overlay(data, "dmp", base.dmp), pi2=_overlay(data, "pi2", base.pi2),
+                  shaping=_overlay(data, "shaping", base.shaping), policy=_overlay(data, "policy", base.policy),
+                  grounding=_overlay(data, "grounding", base.grounding))
+
+
+_Section = TypeVar("_Section", DMPConfig, PI2Config, ShapingConfig, PolicyConfig, GroundingConfig)
+
+
+def _overlay(data: Mapping[str, object], section: str, current: _Section) -> _Section:
+    """`current` with the fields that `data[section]` gives (the constructor checks every value)."""
+    values = data.get(section, {})
+    assert isinstance(values, dict)   # from_dict checked it
+    known = {f.name for f in dataclasses.fields(current)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"unknown key '{unknown[0]}' in [{section}]; known: {', '.join(sorted(known))}")
+    return dataclasses.replace(current, **values)
 
 
 def load(path: str | Path | None) -> Config:

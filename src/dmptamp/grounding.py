@@ -9,27 +9,29 @@ For ``pickplace ?from ?to ?cube`` and the observed blocks:
 
 Each (r_c, r_L) goes through the policy to θ; the DMP is rolled out, rotated and dilated onto the
 actual start and goal.  The rolled-out path is then checked against every block, box by box in 3D
-(`world.obstacles.penetration`), and the lowest part against the table.  The policy's height is precise to a few per cent (Fig. 3.5), and the
-thesis' H is measured only at the two observation points, so a rare path can still graze a block;
-then r_c is raised by the missing height and the policy asked again (at most `max_corrections`
-times).  A situation that needs an r_c beyond the policy's range, or whose path cannot be made
-collision-free, is refused with `OutOfRangeError` and never executed.
+(`world.obstacles.penetration`), and the lowest part against the table.  The policy's height is
+precise to a few per cent (Fig. 3.5), and the thesis' H is measured only at the two observation
+points, so a rare path can still graze a block; then r_c is raised by the missing height and the
+policy asked again (at most `max_corrections` times).  A situation that needs an r_c beyond the
+policy's range, or whose path cannot be made collision-free, is refused with `OutOfRangeError` and
+never executed.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from dmptamp.config import DMPConfig, GroundingConfig
+from dmptamp.arrays import FloatArray
+from dmptamp.config import GroundingConfig, from_dict
 from dmptamp.errors import OutOfRangeError
+from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import Layout
+from dmptamp.world.grid import CubeSize, Layout
 from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Obstacles, describe, penetration, sweeps
 
@@ -41,14 +43,14 @@ class Motion:
     """One hand path: the situation the policy was asked for and the T + 1 TCP positions it gave."""
 
     kind: str                     # "pick" or "place"
-    positions: np.ndarray         # (T+1, 3)
+    positions: FloatArray         # (T+1, 3)
     r_c: float
     r_L: float
     obstacles: Obstacles
     corrections: int              # how often r_c was raised after the collision check
     seconds: float                # obstacle description + policy + DMP + check
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         return {"kind": self.kind, "r_c": self.r_c, "r_L": self.r_L, "corrections": self.corrections,
                 "seconds": self.seconds, "positions": self.positions.tolist()}
 
@@ -63,11 +65,11 @@ class GroundedAction:
     def seconds(self) -> float:
         return self.pick.seconds + self.place.seconds
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
 
 
-def block_boxes(positions: dict[str, np.ndarray], size: CubeSize, margin: float) -> dict[str, Box]:
+def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float) -> dict[str, Box]:
     """Each block as a box standing on the table, its footprint grown by `margin`."""
     half = size.L / 2 + margin
     return {name: Box((float(p[0]), float(p[1])), (half, half), 0.0, size.H) for name, p in positions.items()}
@@ -86,7 +88,7 @@ class Grounder:
                  rng: np.random.Generator | None = None) -> None:
         self.policy, self.layout = policy, layout
         self.cfg = cfg or GroundingConfig()
-        self.dmp = DMP(DMPConfig(**policy.settings["dmp"]))
+        self.dmp = DMP(from_dict({"dmp": policy.settings["dmp"]}).dmp)   # the DMP θ was trained for
         self.n_borders = int(policy.settings["shaping"]["n_borders"])
         self.hand = hand if hand is not None else GripperGeometry()
         self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
@@ -95,7 +97,7 @@ class Grounder:
         self.open_hand = self.hand.parts(None, self.grasp_height)
         self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
 
-    def ground(self, action: Action, blocks: dict[str, np.ndarray], hand: np.ndarray) -> GroundedAction:
+    def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray) -> GroundedAction:
         """Paths for `action`, given every block's observed XY position (cube → (x, y)) and the TCP."""
         boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin)
         grasp = np.array([*blocks[action.cube][:2], self.grasp_height])
@@ -105,7 +107,7 @@ class Grounder:
         place = self._motion("place", grasp, target, self.loaded_hand, others)
         return GroundedAction(action, pick, place)
 
-    def _motion(self, kind: str, y0: np.ndarray, g: np.ndarray, parts: list[Box], blocks: list[Box]) -> Motion:
+    def _motion(self, kind: str, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box]) -> Motion:
         start = time.perf_counter()
         length = float(np.linalg.norm(g - y0))
         if length < 1e-6:
@@ -114,8 +116,10 @@ class Grounder:
         obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
                         continuous=self.policy.continuous)
         lowest = min(p.bottom for p in parts)
-        if kind == "pick" or obst.r_L is not None:
-            r_L = 1.0 if kind == "pick" else obst.r_L
+        if kind == "pick":
+            r_L = 1.0   # L̃ = (1, 20), §3.4
+        elif obst.r_L is not None:
+            r_L = obst.r_L
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_L = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c

@@ -29,17 +29,26 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Generic, Protocol, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.errors import DmptampError, InvalidPlanError, OutOfRangeError
-from dmptamp.grounding import Grounder, GroundedAction, Motion
+from dmptamp.grounding import GroundedAction, Grounder, Motion
+from dmptamp.io import JSONObject
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import AIR, Layout, State, cube_cells, cube_order
-from dmptamp.world.observation import ActionReport, CubePose, Observation, SuccessCriteria, Touch, Tracking
-from dmptamp.world.observation import rests_on_table
+from dmptamp.world.observation import (
+    ActionReport,
+    CubePose,
+    Observation,
+    SuccessCriteria,
+    Touch,
+    Tracking,
+    rests_on_table,
+)
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
 
@@ -54,14 +63,14 @@ class World(Protocol):
     def criteria(self) -> SuccessCriteria: ...
 
     @property
-    def tcp(self) -> np.ndarray:
+    def tcp(self) -> FloatArray:
         """Where the hand's tool-centre point is now."""
 
     def cube_poses(self) -> dict[str, CubePose]: ...
 
     def observe(self) -> Observation: ...
 
-    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
+    def execute_pickplace(self, pick_path: FloatArray, place_path: FloatArray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None, label: str = "") -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and report how it went."""
 
@@ -79,7 +88,7 @@ class Disturbance(Protocol, Generic[W]):
         """The action on `cube` is over and observed; the hand stands open until the next one."""
 
 
-def motion_json(motion: Motion | None) -> dict[str, Any]:
+def motion_json(motion: Motion | None) -> JSONObject:
     """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
     if motion is None:
         return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None}
@@ -87,7 +96,7 @@ def motion_json(motion: Motion | None) -> dict[str, Any]:
             "corrections": motion.corrections}
 
 
-def tracking_json(tracking: Tracking | None) -> dict[str, float] | None:
+def tracking_json(tracking: Tracking | None) -> JSONObject | None:
     return None if tracking is None else {"max_mm": round(tracking.max * 1000, 3),
                                           "median_mm": round(tracking.median * 1000, 3)}
 
@@ -128,7 +137,7 @@ class ActionRecord:
         """What the hand or the carried block touched that it must not touch: cubes, or the table."""
         return list(dict.fromkeys(t.other for t in self.touches))
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
                 "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
                 "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
@@ -144,7 +153,7 @@ class Anomaly:
     what: str
     recovered: bool = False     # an action succeeded after it, or the goal was reached
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
 
 
@@ -166,7 +175,7 @@ class RunRecord:
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "plan_length": self.plan_length,
                 "replans": self.replans, "completed": self.completed, "reason": self.reason,
                 "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}

@@ -84,7 +84,7 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
     """The polyline `path` with points inserted so that neighbours are at most `step` apart."""
     pieces = np.maximum(1, np.ceil(np.linalg.norm(np.diff(path, axis=0), axis=1) / step).astype(int))
     segments = [a + np.linspace(0.0, 1.0, k, endpoint=False)[:, None] * (b - a)
-                for a, b, k in zip(path[:-1], path[1:], pieces)]
+                for a, b, k in zip(path[:-1], path[1:], pieces, strict=True)]
     return np.vstack([*segments, path[-1:]])
 
 

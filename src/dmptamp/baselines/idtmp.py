@@ -29,10 +29,10 @@ import numpy as np
 from dmptamp.baselines.rrt import MotionResult, RRTConnectPlanner, RRTSettings
 from dmptamp.baselines.smt import TaskEncoding
 from dmptamp.errors import InputError, PlannerTimeout
-from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
 from dmptamp.task.rearrangement import Goal, apply
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import Layout, State
+from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
 
 
 class MotionPlanner(Protocol):
@@ -105,7 +105,8 @@ def plan(layout: Layout, initial: State, goal: Goal, *, hand: np.ndarray | None 
     candidates = failures = 0
 
     def result(solved: bool, refined: tuple[RefinedAction, ...] = (), reason: str | None = None) -> IDTMPResult:
-        return IDTMPResult(solved, refined, clock.seconds["task"], clock.seconds["motion"], encoding.horizon, candidates, failures, reason)
+        return IDTMPResult(solved, refined, clock.seconds["task"], clock.seconds["motion"], encoding.horizon,
+                           candidates, failures, reason)
 
     with clock.timing("task"):
         encoding = TaskEncoding(layout.grid, initial, goal)
@@ -138,7 +139,7 @@ def plan(layout: Layout, initial: State, goal: Goal, *, hand: np.ndarray | None 
 def _refine(planner: MotionPlanner, layout: Layout, initial: State, actions: list[Action], hand: np.ndarray,
             grasp_height: float, deadline: float) -> tuple[tuple[RefinedAction, ...], _Failure | None]:
     """Paths for each action in turn, until one has none: the refined prefix and the failure."""
-    state, refined = dict(initial), []
+    state, refined = dict(initial), list[RefinedAction]()
     hand_cell: str | None = None
     for step, action in enumerate(actions):
         pick = planner.pick(state, action.source, hand, deadline - time.perf_counter())

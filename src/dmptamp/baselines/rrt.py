@@ -32,8 +32,8 @@ from ompl import util as ou
 from dmptamp.baselines.collision import Scene, pick_scene, place_scene
 from dmptamp.errors import InputError
 from dmptamp.motion.dmp import minimum_jerk_profile
-from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, HandGeometry, grasp_pose
 from dmptamp.world.grid import Layout, State, table_extent
+from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, HandGeometry, grasp_pose
 
 ou.setLogLevel(ou.LOG_WARN)  # OMPL reports every query at its default level, INFO
 
@@ -99,7 +99,10 @@ class RRTConnectPlanner:
     def place(self, state: State, source: str, target: str, time_limit: float | None = None) -> MotionResult:
         """The hand carrying the block of `source` to the grasp pose over `target`."""
         started = time.perf_counter()
-        scene = place_scene(self.layout, state, state[source], self.gripper, self.grasp_height)
+        cube = state[source]
+        if cube is None:
+            raise InputError(f"there is no block on {source} to carry")
+        scene = place_scene(self.layout, state, cube, self.gripper, self.grasp_height)
         start, goal = grasp_pose(self.layout, source, self.grasp_height), grasp_pose(self.layout, target,
                                                                                       self.grasp_height)
         up = np.array([0.0, 0.0, self.settings.lift])
@@ -110,7 +113,8 @@ class RRTConnectPlanner:
             vertices = np.vstack([start, vertices, goal])
         return self._result("place", vertices, started)
 
-    def _connect(self, scene: Scene, start: np.ndarray, goal: np.ndarray, time_limit: float | None) -> np.ndarray | None:
+    def _connect(self, scene: Scene, start: np.ndarray, goal: np.ndarray,
+                 time_limit: float | None) -> np.ndarray | None:
         """RRT-Connect from `start` to `goal`, simplified; the path's vertices, or None."""
         s = self.settings
         if not (scene.free(start, s.margin) and scene.free(goal, s.margin)):

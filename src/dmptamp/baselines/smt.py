@@ -46,9 +46,9 @@ class TaskEncoding:
         self.ctx = z3.Context()
         cubes = sorted(cube_cells(initial), key=cube_order)
         self.content_sort, values = z3.EnumSort("Content", [AIR, *cubes], ctx=self.ctx)
-        self.content = dict(zip([AIR, *cubes], values))
+        self.content = dict(zip([AIR, *cubes], values, strict=True))
         self.cell_sort, cell_values = z3.EnumSort("Cell", self.cells, ctx=self.ctx)
-        self.cell = dict(zip(self.cells, cell_values))
+        self.cell = dict(zip(self.cells, cell_values, strict=True))
         self.goal = {cell: self.content[content] for cell, content in conditions.items()}
         self.solver = z3.Solver(ctx=self.ctx)
         self.on: list[dict[str, z3.ExprRef]] = [self._state_vars(0)]
@@ -104,7 +104,7 @@ class TaskEncoding:
             raise PlannerTimeout(f"Z3 gave up on plans of {self.horizon} actions: {self.solver.reason_unknown()}")
         model = self.solver.model()
         return [Action("pickplace", (str(model.eval(src)), str(model.eval(dst)), str(model.eval(obj))))
-                for src, dst, obj in zip(self.src, self.dst, self.obj)]
+                for src, dst, obj in zip(self.src, self.dst, self.obj, strict=True)]
 
     def forbid(self, step: int, state: State, action: Action, hand_cell: str | None = None) -> None:
         """A motion failure: `action` cannot be refined as step `step` (0-based) from `state`, with the

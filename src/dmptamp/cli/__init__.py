@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         print("dmptamp: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader of stdout went away (e.g. `| head`): not an error of ours
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keeps the interpreter's final flush quiet
+        sys.stdout = open(os.devnull, "w")
         return 0
 
 

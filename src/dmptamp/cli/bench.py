@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from dmptamp import config as config_mod
 from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float, info, positive_int, seed
@@ -19,7 +20,7 @@ from dmptamp.motion.policy import Policy
 TARGET_RATIO = 100.0  # the issue's bar at the longest plan; the thesis: "more than one order of magnitude"
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="benchmarks: planning (ours vs the IDTMP-style baseline)",
                        description=__doc__.splitlines()[0])
     p.set_defaults(func=lambda args: _usage(p))
@@ -33,7 +34,7 @@ def _usage(parser: argparse.ArgumentParser) -> int:
     return 2
 
 
-def add_planning(sub: argparse._SubParsersAction) -> None:
+def add_planning(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "planning", help="task + motion planning times by plan length, ours vs IDTMP-style (Fig. 3.7)",
         description="Random 3×3 tasks whose shortest plans have 1 … --max-length actions, planned by Fast Downward + "
@@ -46,13 +47,16 @@ def add_planning(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-limit", type=finite_float, default=60.0, metavar="S",
                    help="seconds for one baseline call; a length it cannot finish is reported unsolved (default 60)")
     p.add_argument("--no-sim", action="store_true", help="plan only, do not execute the plans in the simulator")
-    p.add_argument("--policy", metavar="PATH", help=f"policy file (default {default_policy_path()}, trained when missing)")
+    p.add_argument("--policy", metavar="PATH",
+                   help=f"policy file (default {default_policy_path()}, trained when missing)")
     add_json_option(p, "the results")
     p.add_argument("--figures", metavar="DIR", help="write the Fig. 3.7-like times figure")
     p.set_defaults(func=run_planning)
 
 
-BENCHMARKS: dict[str, Callable[[argparse._SubParsersAction], None]] = {"planning": add_planning}
+BENCHMARKS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None]] = {
+    "planning": add_planning,
+}
 
 
 def run_planning(args: argparse.Namespace) -> int:
@@ -81,7 +85,7 @@ def _progress(run: TaskComparison) -> None:
          f"{f'{b.total_s:7.3f} s' if b.solved else 'unsolved (' + str(b.reason) + ')'}")
 
 
-def report(data: dict) -> str:
+def report(data: dict[str, Any]) -> str:
     """The table by plan length, the motion-only comparison, and the claims checked."""
     head = (f"{'length':>6} | {'ours task':>9} {'motion':>8} {'total':>8} | {'IDTMP task':>10} {'motion':>8} "
             f"{'total':>8} {'exec':>6} | {'ratio':>7}")
@@ -116,6 +120,7 @@ def report(data: dict) -> str:
     line = (f"\nat {last['length']} actions: " + ("the baseline did not finish" if ratio is None else
                                                   f"ours is {ratio:.0f}× faster in total planning time"))
     if last["length"] >= 10:
-        line += f" (target ≥ {TARGET_RATIO:.0f}×: {'met' if ratio is not None and ratio >= TARGET_RATIO else 'NOT met'})"
+        line += (f" (target ≥ {TARGET_RATIO:.0f}×: "
+                 f"{'met' if ratio is not None and ratio >= TARGET_RATIO else 'NOT met'})")
     lines.append(line)
     return "\n".join(lines)

@@ -14,8 +14,9 @@ from dmptamp.io import write_json
 from dmptamp.motion.policy import Policy
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="train if needed, run the 20-task experiment, write results, figures, a video, a report",
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("demo",
+                       help="train if needed, run the 20-task experiment, write results, figures, a video, a report",
                        description=__doc__)
     add_experiment_options(p)
     p.add_argument("--out", metavar="DIR", default="results/demo", help="results folder (default results/demo)")

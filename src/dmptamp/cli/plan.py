@@ -11,15 +11,24 @@ import numpy as np
 from dmptamp.cli.common import JsonOutput, add_json_option, check_grid_size
 from dmptamp.errors import InputError
 from dmptamp.io import write_text
-from dmptamp.task import (PLANNERS, PlanResult, check_problem, domain_text, plan_task, problem_text, read_domain,
-                          read_problem, solve)
+from dmptamp.task import (
+    PLANNERS,
+    PlanResult,
+    check_problem,
+    domain_text,
+    plan_task,
+    problem_text,
+    read_domain,
+    read_problem,
+    solve,
+)
 from dmptamp.task.files import read_task
 from dmptamp.world.grid import GridSpec, random_task
 
 RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "plan", help="plan a task: PDDL files, a task file (--task) or a random grid task (--random)",
         description="Print a plan, one action a line (pickplace cell11 cell19 cube3), then its times. "

@@ -8,7 +8,7 @@ from pathlib import Path
 from dmptamp.cli.common import info
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("report", help="write a self-contained HTML report of a run directory", description=__doc__)
     p.add_argument("run_dir", metavar="RUN_DIR", help="a folder with run.json (and train.json, figures/, *.mp4), "
                                                      "as `dmptamp demo` writes")

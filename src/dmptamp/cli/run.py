@@ -8,8 +8,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from dmptamp import thesis as thesis_numbers
-from dmptamp.cli.common import (JsonOutput, add_json_option, check_grid_size, default_policy_path, info, positive_int,
-                                probability, seed)
+from dmptamp.cli.common import (
+    JsonOutput,
+    add_json_option,
+    check_grid_size,
+    default_policy_path,
+    info,
+    positive_int,
+    probability,
+    seed,
+)
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
@@ -18,7 +26,7 @@ if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (f
     from dmptamp.experiments.rearrangement import ExperimentSpec, Run, Totals
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("run", help="run rearrangement tasks end to end in the simulator: random ones, or yours",
                        description=__doc__)
     add_experiment_options(p)
@@ -31,7 +39,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--runs", type=positive_int, default=None, metavar="N",
                    help=f"number of tasks (default {runs}; 1 with --task)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed of the experiment (default 0)")
-    p.add_argument("--vary-sizes", action="store_true", help="§3.5: random block size and cell noise per run (Table 3.4)")
+    p.add_argument("--vary-sizes", action="store_true",
+                   help="§3.5: random block size and cell noise per run (Table 3.4)")
     p.add_argument("--rows", type=positive_int, default=None, metavar="R", help="grid rows (default 3)")
     p.add_argument("--cols", type=positive_int, default=None, metavar="C", help="grid columns (default 3)")
     p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
@@ -46,7 +55,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
                    help="inject a fault into each action with probability RATE (default 0; README: fault model)")
     p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
-                   help="among slip, nudge, move, remove (default: slip nudge move; a removal makes the goal unreachable)")
+                   help="among slip, nudge, move, remove "
+                        "(default: slip nudge move; a removal makes the goal unreachable)")
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
@@ -63,7 +73,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
             raise InputError("--cubes: the task file says which cubes there are")
         task = read_task(args.task, rows=args.rows, cols=args.cols)
         check_grid_size(task.grid.rows, task.grid.cols)
-        min_moves(task.initial, task.goal)   # a full grid whose goal differs: no plan (exit code 3), before the simulator
+        # a full grid whose goal differs: no plan (exit code 3), before the simulator
+        min_moves(task.initial, task.goal)
         if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):
             raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
         return ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)
@@ -79,7 +90,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
 def print_run(k: int, total: int, run: Run) -> None:
     rec = run.record
     ok = sum(a.success for a in rec.actions)
-    size = f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm" if run.layout.cube.H != 0.04 or run.layout.cube.L != 0.04 else ""
+    size = (f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm"
+            if run.layout.cube.H != 0.04 or run.layout.cube.L != 0.04 else "")
     status = "done" if rec.completed else f"FAILED: {rec.reason}"
     faults = ""
     if run.faults:
@@ -102,7 +114,8 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
     if spec.task_file:
         section = f": the task of {spec.task_file}"
     lines = [
-        f"seed {spec.seed}, {t.runs} run{'s' if t.runs != 1 else ''} on a {spec.rows}×{spec.cols} grid with {spec.cubes} cubes{section}",
+        f"seed {spec.seed}, {t.runs} run{'s' if t.runs != 1 else ''} on a {spec.rows}×{spec.cols} grid "
+        f"with {spec.cubes} cubes{section}",
         f"{'':<34}{'this run':>10}{'thesis':>10}",
         f"  {'pickplace actions':<32}{t.actions:>10}{thesis['actions']:>10}",
         f"  {'succeeded':<32}{t.succeeded:>10}{thesis['actions']:>10}",
@@ -112,8 +125,8 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
         f"  {'distinct (r_c, r_L) shapes':<32}{t.distinct_shapes:>10}{thesis['shapes']:>10}",
     ]
     if spec.faults:
-        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {t.faults_injected} injected,"
-                     f" {t.faults_detected} detected, {t.faults_recovered} recovered")
+        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): "
+                     f"{t.faults_injected} injected, {t.faults_detected} detected, {t.faults_recovered} recovered")
     if t.tracking_max_mm is not None:
         lines.append(f"  {spec.robot} tracking the DMP paths: {t.tracking_max_mm:.2f} mm at worst, "
                      f"{t.tracking_median_mm:.2f} mm median")

@@ -20,7 +20,7 @@ DEFAULT_SEED = 0
 THESIS = {k: thesis_numbers.TRAINING[k] for k in thesis_numbers.PRECISION_KEYS}  # Fig. 3.5, percent
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("train", help="build the PI^BB shape library and train the action policy",
                        description=__doc__)
     p.add_argument("--out", metavar="PATH", help=f"policy file to write (default: {default_policy_path()})")
@@ -45,7 +45,8 @@ def run_training(cfg: config_mod.Config, seed_value: int) -> TrainingResult:
                 bar.set_postfix(iteration=j, refresh=False)
                 bar.refresh()
 
-        epochs = tqdm(total=cfg.policy.max_epochs, desc="policy (LM)", unit="epoch", file=sys.stderr, leave=False, disable=None)
+        epochs = tqdm(total=cfg.policy.max_epochs, desc="policy (LM)", unit="epoch", file=sys.stderr, leave=False,
+                      disable=None)
         with epochs:
             def on_epoch(epoch: int, mse: float) -> None:
                 epochs.update(1)
@@ -65,7 +66,8 @@ def summary_table(result: TrainingResult) -> str:
         f"seed {s['seed']}",
         f"PI^BB        {conv}/{len(its)} optimizations reached r_c* (restarts: {restarts}); "
         f"iterations median {its[len(its) // 2]}, range {its[0]}–{its[-1]}; sigma {s['sigma']:.3f}",
-        f"policy       {s['samples']} samples, {s['epochs']} Levenberg-Marquardt epochs, MSE {s['mse']:.3g} (scaled units)",
+        f"policy       {s['samples']} samples, {s['epochs']} Levenberg-Marquardt epochs, "
+        f"MSE {s['mse']:.3g} (scaled units)",
         "",
         f"{'precision (Fig. 3.5)':<22}{'this run':>10}{'thesis':>10}",
     ]
@@ -84,7 +86,8 @@ def summary_table(result: TrainingResult) -> str:
         f"  {'total':<20}{s['total_seconds']:>10.2f}{thesis_numbers.TRAINING['total_seconds']:>10.0f}",
     ]
     if conv < len(its):
-        lines.append(f"WARNING: {len(its) - conv} optimizations hit the iteration cap and were left out of the training data")
+        lines.append(f"WARNING: {len(its) - conv} optimizations hit the iteration cap "
+                     "and were left out of the training data")
     return "\n".join(lines)
 
 

@@ -12,7 +12,7 @@ from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("trajectory", help="roll out the policy's DMP for (r_c, r_L) between a start and a goal",
                        description=__doc__)
     p.add_argument("--rc", type=finite_float, required=True, metavar="X", help="height ratio r_c (eq. 2.12)")

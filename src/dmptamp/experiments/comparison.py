@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,10 +37,10 @@ from dmptamp.errors import InputError, InvalidPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
-from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, grasp_pose, start_pose
 from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task, task_of_length
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, Layout, State, cube_cells
+from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, grasp_pose, start_pose
 
 # (action, pick path, place path); a path is None when the method found none
 Steps = list[tuple[Action, np.ndarray | None, np.ndarray | None]]
@@ -174,7 +175,8 @@ def _ours(grounder: Grounder, layout: Layout, initial: State, goal: State) -> tu
     return side, steps, seconds
 
 
-def _rrt(planner: RRTConnectPlanner, layout: Layout, initial: State, actions: list[Action]) -> tuple[Steps, list[float]]:
+def _rrt(planner: RRTConnectPlanner, layout: Layout, initial: State,
+         actions: list[Action]) -> tuple[Steps, list[float]]:
     """RRT-Connect paths for given actions, in the situations they are met in (stops at the first failure)."""
     steps: Steps = []
     seconds: list[float] = []
@@ -220,7 +222,7 @@ def _with_execution(side: Side, verdicts: list[bool] | None) -> Side:
 def _stats(layout: Layout, initial: State, steps: Steps, seconds: list[float],
            verdicts: list[bool] | None) -> tuple[MotionStats, ...]:
     gripper, state, out = GripperGeometry(), dict(initial), []
-    for k, ((action, pick, place), s) in enumerate(zip(steps, seconds)):
+    for k, ((action, pick, place), s) in enumerate(zip(steps, seconds, strict=True)):
         if pick is None or place is None:
             out.append(MotionStats(s, float("nan"), float("nan"), False))
             break
@@ -238,12 +240,12 @@ def path_length(path: np.ndarray) -> float:
 
 # -- summaries ----------------------------------------------------------------------------------------
 
-def by_length(runs: list[TaskComparison]) -> list[dict]:
+def by_length(runs: list[TaskComparison]) -> list[dict[str, Any]]:
     """One row per plan length: medians over its tasks of each side's times; ratio of the total medians."""
     rows = []
     for length in sorted({r.length for r in runs}):
         group = [r for r in runs if r.length == length]
-        row: dict = {"length": length, "tasks": len(group)}
+        row: dict[str, Any] = {"length": length, "tasks": len(group)}
         for name in ("ours", "baseline"):
             sides = [getattr(r, name) for r in group]
             row[name] = {
@@ -261,7 +263,7 @@ def by_length(runs: list[TaskComparison]) -> list[dict]:
     return rows
 
 
-def growth(rows: list[dict], side: str, key: str = "task_s") -> float | None:
+def growth(rows: list[dict[str, Any]], side: str, key: str = "task_s") -> float | None:
     """Factor by which `side`'s time grows per added action: exp(b) of the least-squares fit
     log t = a + b·length over the solved lengths of the longer half (where fixed start-up costs no
     longer hide the trend).  About 1: flat or linear; a constant well above 1: exponential.
@@ -275,7 +277,7 @@ def growth(rows: list[dict], side: str, key: str = "task_s") -> float | None:
     return float(np.exp(np.polyfit(x, np.log(t), 1)[0]))
 
 
-def motion_summary(runs: list[TaskComparison]) -> dict:
+def motion_summary(runs: list[TaskComparison]) -> dict[str, Any]:
     """Per method over every action of the motion-only comparison: median seconds and path length,
     smallest and median clearance, and successes in the simulator."""
     out = {}
@@ -295,7 +297,7 @@ def motion_summary(runs: list[TaskComparison]) -> dict:
     return out
 
 
-def to_json(spec: ComparisonSpec, runs: list[TaskComparison]) -> dict:
+def to_json(spec: ComparisonSpec, runs: list[TaskComparison]) -> dict[str, Any]:
     """The JSON of `dmptamp bench planning --json`."""
     rows = by_length(runs)
     return {
@@ -316,7 +318,7 @@ def _cells(state: State) -> dict[str, str]:
     return {cell: cube for cell, cube in state.items() if cube is not None}
 
 
-def times_figure(data: dict, path: str | Path) -> Path:
+def times_figure(data: dict[str, Any], path: str | Path) -> Path:
     """Like Fig. 3.7: task- and motion-planning seconds of both planners over plan length, log scale."""
     import matplotlib.pyplot as plt
 

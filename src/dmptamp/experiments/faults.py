@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class Fault:
     cube: str
     detail: str
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"action": self.action, "kind": self.kind, "cube": self.cube, "detail": self.detail}
 
 
@@ -62,7 +63,7 @@ class Assessment:
     detected: bool       # the loop noted an anomaly involving the fault's cube at the fault's action
     recovered: bool      # ... and got over it
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {**self.fault.to_json(), "detected": self.detected, "recovered": self.recovered}
 
 

@@ -10,18 +10,25 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from dmptamp.experiments.training import Precision, TrainingResult  # noqa: E402
-from dmptamp.io import atomic_write  # noqa: E402
-from dmptamp.motion.dmp import DMP, X, Z  # noqa: E402
-from dmptamp.motion.policy import Policy  # noqa: E402
-from dmptamp.motion.shaping import (ObservationPoints, Shaping, library_pairs, pair_for_steepness,  # noqa: E402
-                                    precision_cost, steepness)
+from dmptamp.experiments.training import Precision, TrainingResult
+from dmptamp.io import atomic_write
+from dmptamp.motion.dmp import DMP, X, Z
+from dmptamp.motion.policy import Policy
+from dmptamp.motion.shaping import (
+    ObservationPoints,
+    Shaping,
+    library_pairs,
+    pair_for_steepness,
+    precision_cost,
+    steepness,
+)
 
 
-def save(fig: plt.Figure, path: str | Path) -> Path:
+def save(fig: Figure, path: str | Path) -> Path:
     def write(tmp: Path) -> None:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
 
@@ -45,7 +52,7 @@ def optimization_evolution(result: TrainingResult, path: str | Path, pair: tuple
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.2))
     shown = list(range(0, run.iterations + 1, 100)) + [run.iterations]
     colors = plt.cm.viridis(np.linspace(0, 1, len(shown)))
-    for j, c in zip(shown, colors):
+    for j, c in zip(shown, colors, strict=False):
         ax.plot(traj[j, :, X], traj[j, :, Z], color="black" if j == 0 else c, lw=1.2,
                 label="demonstration" if j == 0 else (f"j = {j}" if j in (shown[1], shown[-1]) else None))
         if j:
@@ -94,7 +101,7 @@ def policy_precision(precision: list[Precision], path: str | Path) -> Path:
     """Fig. 3.5: d_H and d_g of the reproduced trajectories, per r_L, over r_c."""
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     colors = plt.cm.turbo(np.linspace(0, 1, len(precision)))
-    for p, c in zip(precision, colors):
+    for p, c in zip(precision, colors, strict=False):
         style = "--" if p.held_out else "-"
         label = f"r_L = {p.r_L:g}" + (" (held out)" if p.held_out else "")
         ax.plot(p.r_c, 100 * p.d_H, color=c, lw=0.9, ls=style, label=label)
@@ -115,7 +122,7 @@ def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, *
     rows = int(np.ceil(len(values) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
     r_c = np.linspace(*policy.rc_range, n)
-    for ax, r_L in zip(axes.flat, values):
+    for ax, r_L in zip(axes.flat, values, strict=False):
         traj = dmp.rollout(policy.theta(r_c, np.full(n, r_L)))
         for k, c in enumerate(plt.cm.viridis(np.linspace(0, 1, n))):
             ax.plot(traj[k, :, X], traj[k, :, Z], color=c, lw=0.6)

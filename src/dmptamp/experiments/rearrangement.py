@@ -56,7 +56,8 @@ class ExperimentSpec:
 
     def __post_init__(self) -> None:
         if self.runs < 1 or self.seed < 0:
-            raise InputError(f"an experiment needs at least one run and a seed ≥ 0, got {self.runs} runs, seed {self.seed}")
+            raise InputError("an experiment needs at least one run and a seed ≥ 0, "
+                             f"got {self.runs} runs, seed {self.seed}")
         if self.robot not in HANDS:
             raise InputError(f"unknown robot '{self.robot}'; known: {', '.join(HANDS)}")
         if not 0.0 <= self.faults <= 1.0:
@@ -141,14 +142,20 @@ def run_experiment(
             settings = sim_settings(hand, layout.cube)
             sim = Simulation(layout, initial, settings=settings, recorder=recorder)
             grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng)
-            record = run_task(sim, grounder, goal, planner=spec.planner,
-                              on_action=(lambda a, k=k: on_action(k, a)) if on_action else None,
+            record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
                               disturbance=injector)
         run = Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
         runs.append(run)
         if on_run:
             on_run(k, run)
     return runs
+
+
+def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> Callable[[ActionRecord], None] | None:
+    """`on_action` told which run (k) each action belongs to."""
+    if on_action is None:
+        return None
+    return lambda action: on_action(k, action)
 
 
 @contextmanager

@@ -16,10 +16,9 @@ from html import escape
 from pathlib import Path
 from typing import Any
 
-from dmptamp.errors import InputError
 from dmptamp import thesis as thesis_numbers
+from dmptamp.errors import InputError
 from dmptamp.io import write_text
-
 
 FIGURES = {   # file stem → caption
     "fig2_3_optimization": "Fig. 2.3 — one PI^BB optimization: the mean trajectory every 100 iterations, and its cost",

@@ -9,16 +9,21 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from dmptamp.experiments.figures import save  # noqa: E402
-from dmptamp.experiments.rearrangement import Run  # noqa: E402
+from dmptamp.experiments.figures import save
+from dmptamp.experiments.rearrangement import Run
+from dmptamp.grounding import Motion
+from dmptamp.tamp import ActionRecord
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import Layout
+from dmptamp.world.observation import Tracking
 
 KINDS = {"pick": "tab:blue", "place, obstacle": "tab:red", "place, free": "tab:green"}
 
 
-def _kind(motion) -> str:
+def _kind(motion: Motion) -> str:
     if motion.kind == "pick":
         return "pick"
     return "place, obstacle" if motion.obstacles.pair is not None else "place, free"
@@ -49,7 +54,7 @@ def computation_times(runs: list[Run], path: str | Path) -> Path:
 
 def shapes_used(runs: list[Run], path: str | Path, title: str) -> Path:
     """Fig. 3.8 / 3.9: every executed (r_c, r_L), by action type, with how often it was used."""
-    counts: dict[str, Counter] = {k: Counter() for k in KINDS}
+    counts: dict[str, Counter[tuple[float, float]]] = {k: Counter() for k in KINDS}
     for r in runs:
         for a in r.record.actions:
             if a.grounded is None:
@@ -57,7 +62,7 @@ def shapes_used(runs: list[Run], path: str | Path, title: str) -> Path:
             for m in (a.grounded.pick, a.grounded.place):
                 counts[_kind(m)][(round(m.r_c, 2), round(m.r_L, 2))] += 1
     fig, ax = plt.subplots(figsize=(8, 5))
-    total = Counter()
+    total: Counter[tuple[float, float]] = Counter()
     for kind, c in counts.items():
         if c:
             pts = np.array(list(c))
@@ -75,7 +80,7 @@ def shapes_used(runs: list[Run], path: str | Path, title: str) -> Path:
 
 def example_trajectories(runs: list[Run], path: str | Path) -> Path:
     """One executed path of each action type, as height over distance along the move, with the blocked spans."""
-    examples = {}
+    examples: dict[str, tuple[Action, Motion, Layout]] = {}
     for r in runs:
         for a in r.record.actions:
             if a.grounded is None:
@@ -83,7 +88,7 @@ def example_trajectories(runs: list[Run], path: str | Path) -> Path:
             for m in (a.grounded.pick, a.grounded.place):
                 examples.setdefault(_kind(m), (a.action, m, r.layout))
     fig, axes = plt.subplots(1, len(KINDS), figsize=(5 * len(KINDS), 3.8), squeeze=False)
-    for ax, kind in zip(axes[0], KINDS):
+    for ax, kind in zip(axes[0], KINDS, strict=False):
         if kind not in examples:
             ax.axis("off")
             continue
@@ -92,13 +97,18 @@ def example_trajectories(runs: list[Run], path: str | Path) -> Path:
         u = (p[-1] - p[0])[:2] / np.linalg.norm((p[-1] - p[0])[:2])
         along = (p[:, :2] - p[0, :2]) @ u
         ax.plot(along, p[:, 2], color=KINDS[kind], lw=1.5, label="TCP path")
-        for a, b in m.obstacles.blocked:
-            ax.axvspan(a, b, color="gray", alpha=0.25)
+        for s_a, s_b in m.obstacles.blocked:
+            ax.axvspan(s_a, s_b, color="gray", alpha=0.25)
         ax.axhline(layout.cube.H, color="gray", ls=":", lw=1, label=f"block top Ĥ = {layout.cube.H:.3f} m")
         ax.set(xlabel="distance along the move (m)", ylabel="Z (m)",
                title=f"{kind}: r_c = {m.r_c:.2f}, r_L = {m.r_L:.2f}\n{action}")
         ax.legend(fontsize=7)
     return save(fig, path)
+
+
+def _tracking(action: ActionRecord) -> Tracking:
+    assert action.tracking is not None   # only executed actions are plotted
+    return action.tracking
 
 
 def tracking(runs: list[Run], path: str | Path) -> Path:
@@ -107,7 +117,7 @@ def tracking(runs: list[Run], path: str | Path) -> Path:
     executed = [(r, a) for r in runs for a in r.record.actions if a.tracking is not None and a.grounded is not None]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
     if executed:
-        _, worst = max(executed, key=lambda ra: ra[1].tracking.max)
+        _, worst = max(executed, key=lambda ra: _tracking(ra[1]).max)
         assert worst.tracking is not None and worst.grounded is not None
         for m, done, color in ((worst.grounded.pick, worst.tracking.pick, "tab:blue"),
                                (worst.grounded.place, worst.tracking.place, "tab:red")):
@@ -119,8 +129,8 @@ def tracking(runs: list[Run], path: str | Path) -> Path:
                title=f"(a) worst tracked action: {worst.tracking.max * 1000:.2f} mm\n{worst.action}")
         ax.legend(fontsize=7)
         k = np.arange(1, len(executed) + 1)
-        bx.plot(k, [a.tracking.max * 1000 for _, a in executed], ".", color="tab:orange", label="largest")
-        bx.plot(k, [a.tracking.median * 1000 for _, a in executed], ".", color="tab:green", label="median")
+        bx.plot(k, [_tracking(a).max * 1000 for _, a in executed], ".", color="tab:orange", label="largest")
+        bx.plot(k, [_tracking(a).median * 1000 for _, a in executed], ".", color="tab:green", label="median")
         bx.legend(fontsize=8)
     bx.set(xlabel="action (all runs, in order)", ylabel="TCP deviation from the DMP path (mm)",
            title="(b) tracking error per action")

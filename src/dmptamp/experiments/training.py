@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +23,16 @@ from dmptamp.config import Config
 from dmptamp.errors import ExecutionError
 from dmptamp.motion.dmp import DMP, X, Z
 from dmptamp.motion.policy import Policy, fit_policy
-from dmptamp.motion.shaping import (ObservationPoints, ShapeLibrary, build_library, library_pairs,
-                                    pair_for_steepness, precision_cost, steepness, trajectory_height)
+from dmptamp.motion.shaping import (
+    ObservationPoints,
+    ShapeLibrary,
+    build_library,
+    library_pairs,
+    pair_for_steepness,
+    precision_cost,
+    steepness,
+    trajectory_height,
+)
 
 
 @dataclass
@@ -51,7 +60,7 @@ class TrainingResult:
     policy_seconds: float
     total_seconds: float
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %).
 
         d_g and d_H cover the r_L values the policy was trained on; `held_out` (continuous policies)
@@ -92,14 +101,15 @@ class TrainingResult:
         return out
 
 
-def sample_dataset(library: ShapeLibrary, cfg: Config, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sample_dataset(library: ShapeLibrary, cfg: Config,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r_c, r_L, θ) with the same number of uniformly drawn iterations from every optimization (§3.3)."""
     runs = [r for r in library.runs if r.converged]
     per_run = max(1, min(min(len(r.r_c) for r in runs), cfg.policy.samples // len(runs)))
     picks = [rng.choice(len(r.r_c), size=per_run, replace=False) for r in runs]
-    r_c = np.concatenate([r.r_c[i] for r, i in zip(runs, picks)])
+    r_c = np.concatenate([r.r_c[i] for r, i in zip(runs, picks, strict=True)])
     r_L = np.concatenate([np.full(per_run, r.r_L) for r in runs])
-    theta = np.concatenate([r.thetas[i] for r, i in zip(runs, picks)])
+    theta = np.concatenate([r.thetas[i] for r, i in zip(runs, picks, strict=True)])
     return r_c, r_L, theta
 
 
@@ -108,7 +118,7 @@ def evaluation_steepness(policy: Policy, n_borders: int) -> list[tuple[float, bo
     if not policy.continuous:
         return [(r, False) for r in policy.r_L_values]
     grid = sorted(steepness(p, n_borders) for p in library_pairs(n_borders))   # 0.1, 0.2, … 1.0 for B = 20
-    mids = [round((a + b) / 2, 9) for a, b in zip(grid, grid[1:])]
+    mids = [round((a + b) / 2, 9) for a, b in zip(grid, grid[1:], strict=False)]
     trained = np.array(policy.r_L_values)
     return [(r, False) for r in grid] + [(r, bool(np.abs(trained - r).min() > 1e-6)) for r in mids]
 
@@ -142,7 +152,8 @@ def train(
     library = build_library(dmp, cfg, rng, on_iteration=on_pi2)
     pi2_seconds = time.perf_counter() - start
     if not any(r.converged for r in library.runs):
-        raise ExecutionError("no PI^BB optimization reached r_c*; raise [pi2] max_iterations or lower [shaping] rc_star")
+        raise ExecutionError("no PI^BB optimization reached r_c*; "
+                             "raise [pi2] max_iterations or lower [shaping] rc_star")
 
     t_policy = time.perf_counter()
     r_c, r_L, theta = sample_dataset(library, cfg, rng)

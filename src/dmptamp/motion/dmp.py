@@ -37,9 +37,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import cast
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.config import DMPConfig
 from dmptamp.errors import InputError
 
@@ -47,16 +49,17 @@ from dmptamp.errors import InputError
 X, Y, Z = 0, 1, 2
 
 
-def basis_matrix(cfg: DMPConfig) -> np.ndarray:
+def basis_matrix(cfg: DMPConfig) -> FloatArray:
     """Normalised basis activations Φ[k, i] = Ψ_i(s_k) / Σ_j Ψ_j(s_k) at s_k = k / T (eq. 2.2)."""
     s = np.arange(cfg.n_steps + 1) / cfg.n_steps
     centres = np.linspace(0.0, 1.0, cfg.n_basis)
     width = cfg.basis_width / (cfg.n_basis - 1)
     psi = np.exp(-0.5 * ((s[:, None] - centres[None, :]) / width) ** 2)
-    return psi / psi.sum(axis=1, keepdims=True)
+    phi: FloatArray = psi / psi.sum(axis=1, keepdims=True)
+    return phi
 
 
-def euler_rollout(cfg: DMPConfig, theta: np.ndarray, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+def euler_rollout(cfg: DMPConfig, theta: FloatArray, y0: FloatArray, g: FloatArray) -> FloatArray:
     """Plain step-by-step integration of the recurrence above: the reference for `DMP.rollout`.
 
     theta: (N, D), y0 and g: (D,).  Returns (T+1, D) positions.
@@ -75,7 +78,7 @@ def euler_rollout(cfg: DMPConfig, theta: np.ndarray, y0: np.ndarray, g: np.ndarr
 
 
 @lru_cache(maxsize=16)
-def _operator(cfg: DMPConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _operator(cfg: DMPConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(A, b_0, b_g) of Y = A θ + b_0 y_0 + b_g g, by running the recurrence on unit inputs."""
     phi = basis_matrix(cfg)
     n, a, al, be = cfg.n_basis, 1.0 / cfg.n_steps, cfg.alpha, cfg.beta
@@ -96,19 +99,20 @@ def _operator(cfg: DMPConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return m[:, :n], m[:, n], m[:, n + 1]
 
 
-def minimum_jerk_profile(n: int) -> np.ndarray:
+def minimum_jerk_profile(n: int) -> FloatArray:
     """n samples, evenly spaced in time, of the minimum-jerk profile 10s³ − 15s⁴ + 6s⁵ from 0 to 1."""
     s = np.linspace(0.0, 1.0, n)
     return s**3 * (10 - 15 * s + 6 * s**2)
 
 
-def minimum_jerk(cfg: DMPConfig, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+def minimum_jerk(cfg: DMPConfig, y0: FloatArray, g: FloatArray) -> FloatArray:
     """A straight, minimum-jerk demonstration from y0 to g over τ̂: (T+1, D) positions at s_k = k/T."""
     y0 = np.asarray(y0, dtype=float)
-    return y0 + minimum_jerk_profile(cfg.n_steps + 1)[:, None] * (np.asarray(g, dtype=float) - y0)
+    demo: FloatArray = y0 + minimum_jerk_profile(cfg.n_steps + 1)[:, None] * (np.asarray(g, dtype=float) - y0)
+    return demo
 
 
-def frame(direction: np.ndarray) -> np.ndarray:
+def frame(direction: FloatArray) -> FloatArray:
     """Orthonormal frame (columns: along, sideways, up) of a move direction; see roto-dilatation above."""
     d = np.asarray(direction, dtype=float)
     length = np.linalg.norm(d)
@@ -127,25 +131,27 @@ def frame(direction: np.ndarray) -> np.ndarray:
 class Placement:
     """The similarity y = y0 + s R (y_canonical − y0_D) that puts a canonical primitive on (y0, g)."""
 
-    y0: np.ndarray
+    y0: FloatArray
     scale: float
-    rotation: np.ndarray
+    rotation: FloatArray
 
     @classmethod
-    def between(cls, y0: np.ndarray, g: np.ndarray, demo_length: float) -> Placement:
+    def between(cls, y0: FloatArray, g: FloatArray, demo_length: float) -> Placement:
         y0, g = np.asarray(y0, float), np.asarray(g, float)
         if y0.shape != (3,) or g.shape != (3,) or not (np.isfinite(y0).all() and np.isfinite(g).all()):
             raise InputError("start and goal must be finite 3-vectors (x, y, z)")
         rot = frame(g - y0)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
         return cls(y0=y0, scale=float(np.linalg.norm(g - y0)) / demo_length, rotation=rot)
 
-    def apply(self, canonical: np.ndarray) -> np.ndarray:
+    def apply(self, canonical: FloatArray) -> FloatArray:
         """Map canonical positions (..., 3), starting at the origin, into the world."""
-        return self.y0 + self.scale * canonical @ self.rotation.T
+        world: FloatArray = self.y0 + self.scale * canonical @ self.rotation.T
+        return world
 
-    def apply_theta(self, theta: np.ndarray) -> np.ndarray:
+    def apply_theta(self, theta: FloatArray) -> FloatArray:
         """θ = s R θ_D: the forcing-term weights that generate the mapped trajectory directly."""
-        return self.scale * theta @ self.rotation.T
+        mapped: FloatArray = self.scale * theta @ self.rotation.T
+        return mapped
 
 
 class DMP:
@@ -163,7 +169,7 @@ class DMP:
         self.b_demo = np.outer(self.bg, demo_goal)
         self.theta_demo = self.fit(minimum_jerk(self.cfg, self.demo_start, demo_goal))
 
-    def fit(self, demo: np.ndarray) -> np.ndarray:
+    def fit(self, demo: FloatArray) -> FloatArray:
         """θ (N, 3) from one demonstration (T+1, 3) that starts at the origin and ends at (l_D, 0, 0).
 
         Eq. 2.1 solved for the forcing term along the demonstration, in the discretised system:
@@ -174,9 +180,9 @@ class DMP:
         if demo.shape != self.b_demo.shape:
             raise InputError(f"a demonstration must have shape {self.b_demo.shape}, got {demo.shape}")
         theta, *_ = np.linalg.lstsq(self.A, demo - self.b_demo, rcond=None)
-        return theta
+        return cast(FloatArray, theta)  # numpy types lstsq's solution floating[Any]; from float64 inputs it is float64
 
-    def rollout(self, theta: np.ndarray) -> np.ndarray:
+    def rollout(self, theta: FloatArray) -> FloatArray:
         """Canonical trajectories, from the origin to (l_D, 0, 0), for θ of shape (..., N, 3).
 
         Returns (..., T+1, 3).  One matrix product for the whole batch; the result is laid out
@@ -190,6 +196,6 @@ class DMP:
         flat = weights.reshape(-1, n + 1) @ self._operator_t          # one (R·3 × N+1)(N+1 × T+1) product
         return np.swapaxes(flat.reshape(weights.shape[:-1] + (self.cfg.n_steps + 1,)), -1, -2)
 
-    def rollout_between(self, theta: np.ndarray, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def rollout_between(self, theta: FloatArray, y0: FloatArray, g: FloatArray) -> FloatArray:
         """World trajectory (T+1, 3) from y0 to g: the canonical rollout rotated and dilated (Ginesi 2019)."""
         return Placement.between(y0, g, self.cfg.demo_length).apply(self.rollout(theta))

@@ -12,8 +12,8 @@ cost function, and each optimization leaves the batch when its own termination t
 the iteration cap, when it is reported as not converged).  Convergence has a heavy tail: a rare run
 stalls in a poor local optimum (on the steepest shapes H stays near 0 for thousands of iterations),
 so a run that has not finished `restart_after` iterations after its (re)start begins again from θ⁰
-with fresh noise; its trace then holds the final attempt only, and the restarts are counted.  All randomness comes from the generator
-passed in, so a seed reproduces a run exactly.
+with fresh noise; its trace then holds the final attempt only, and the restarts are counted.  All
+randomness comes from the generator passed in, so a seed reproduces a run exactly.
 """
 
 from __future__ import annotations
@@ -24,20 +24,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmptamp.arrays import BoolArray, FloatArray, IntArray
 from dmptamp.config import PI2Config
 
 # cost(samples (M_active, K, N, D), active indices (M_active,)) -> S (M_active, K)
-CostFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+CostFn = Callable[[FloatArray, IntArray], FloatArray]
 # score(means (M_active, N, D), active indices) -> (value (M_active,), done (M_active,) bool)
-ScoreFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+ScoreFn = Callable[[FloatArray, IntArray], tuple[FloatArray, BoolArray]]
 
 
 @dataclass
 class Optimization:
     """The trace of one optimization: the mean θ^j and its score for j = 0 … J."""
 
-    thetas: np.ndarray      # (J+1, N, D)
-    scores: np.ndarray      # (J+1,)
+    thetas: FloatArray      # (J+1, N, D)
+    scores: FloatArray      # (J+1,)
     converged: bool
     seconds: float          # wall time from the batch's start until this optimization stopped
     restarts: int = 0
@@ -47,28 +48,30 @@ class Optimization:
         return len(self.scores) - 1
 
 
-def weights(costs: np.ndarray, gamma: float) -> np.ndarray:
+def weights(costs: FloatArray, gamma: float) -> FloatArray:
     """Eq. 2.5 along the last axis; equal weights when all K costs are equal."""
     lo = costs.min(axis=-1, keepdims=True)
     span = costs.max(axis=-1, keepdims=True) - lo
-    return np.exp(-gamma * (costs - lo) / np.where(span > 0, span, 1.0))
+    w: FloatArray = np.exp(-gamma * (costs - lo) / np.where(span > 0, span, 1.0))
+    return w
 
 
-def update(samples: np.ndarray, costs: np.ndarray, gamma: float) -> np.ndarray:
+def update(samples: FloatArray, costs: FloatArray, gamma: float) -> FloatArray:
     """Eq. 2.6: the cost-weighted mean of samples (M, K, N, D) with costs (M, K)."""
     w = weights(costs, gamma)
-    return np.einsum("mk,mknd->mnd", w, samples) / w.sum(axis=1)[:, None, None]
+    mean: FloatArray = np.einsum("mk,mknd->mnd", w, samples) / w.sum(axis=1)[:, None, None]
+    return mean
 
 
 def optimize(
-    theta0: np.ndarray,
+    theta0: FloatArray,
     cost: CostFn,
     score: ScoreFn,
     sigma: float,
     cfg: PI2Config,
     rng: np.random.Generator,
     *,
-    explore: np.ndarray | None = None,
+    explore: BoolArray | None = None,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> list[Optimization]:
     """Run M optimizations from theta0 (M, N, D) until each one's `score` reports done.
@@ -83,7 +86,7 @@ def optimize(
     restarts = np.zeros(m, int)
 
     value, done = score(theta, np.arange(m))
-    traces: list[list[np.ndarray]] = [[theta[i].copy()] for i in range(m)]
+    traces: list[list[FloatArray]] = [[theta[i].copy()] for i in range(m)]
     values: list[list[float]] = [[float(value[i])] for i in range(m)]
     stopped_at = np.where(done, 0.0, np.nan)
     active = np.flatnonzero(~done)

@@ -30,10 +30,10 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.config import Config, PolicyConfig, from_dict
 from dmptamp.errors import ConfigError, OutOfRangeError, PolicyError
 from dmptamp.io import atomic_write
@@ -45,28 +45,30 @@ FORMAT = "dmptamp-policy/1"
 class Scaling:
     """Affine map of each component from [lo, hi] onto [−1, 1] (mapminmax)."""
 
-    lo: np.ndarray
-    hi: np.ndarray
+    lo: FloatArray
+    hi: FloatArray
 
     @classmethod
-    def fit(cls, values: np.ndarray) -> Scaling:
+    def fit(cls, values: FloatArray) -> Scaling:
         lo, hi = values.min(axis=0), values.max(axis=0)
         flat = hi - lo < 1e-12
         return cls(lo=np.where(flat, lo - 1.0, lo), hi=np.where(flat, hi + 1.0, hi))
 
-    def to_unit(self, v: np.ndarray) -> np.ndarray:
-        return 2.0 * (v - self.lo) / (self.hi - self.lo) - 1.0
+    def to_unit(self, v: FloatArray) -> FloatArray:
+        u: FloatArray = 2.0 * (v - self.lo) / (self.hi - self.lo) - 1.0
+        return u
 
-    def from_unit(self, u: np.ndarray) -> np.ndarray:
-        return self.lo + 0.5 * (u + 1.0) * (self.hi - self.lo)
+    def from_unit(self, u: FloatArray) -> FloatArray:
+        v: FloatArray = self.lo + 0.5 * (u + 1.0) * (self.hi - self.lo)
+        return v
 
 
 @dataclass
 class MLP:
-    w1: np.ndarray  # (H, I)
-    b1: np.ndarray  # (H,)
-    w2: np.ndarray  # (O, H)
-    b2: np.ndarray  # (O,)
+    w1: FloatArray  # (H, I)
+    b1: FloatArray  # (H,)
+    w2: FloatArray  # (O, H)
+    b2: FloatArray  # (O,)
 
     @classmethod
     def initial(cls, n_in: int, n_hidden: int, n_out: int, rng: np.random.Generator) -> MLP:
@@ -78,17 +80,19 @@ class MLP:
         w2 = rng.uniform(-0.5, 0.5, (n_out, n_hidden)) / math.sqrt(n_hidden)
         return cls(w1, b1, w2, np.zeros(n_out))
 
-    def forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def forward(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         h = np.tanh(x @ self.w1.T + self.b1)
         return h @ self.w2.T + self.b2, h
 
-    def step(self, d_out: np.ndarray, d_hidden: np.ndarray) -> MLP:
+    def step(self, d_out: FloatArray, d_hidden: FloatArray) -> MLP:
         """The network moved by δ: d_out (O, H+1) for [W₂ b₂], d_hidden (H, I+1) for [W₁ b₁]."""
         return MLP(self.w1 + d_hidden[:, :-1], self.b1 + d_hidden[:, -1],
                    self.w2 + d_out[:, :-1], self.b2 + d_out[:, -1])
 
 
-def lm_system(net: MLP, x: np.ndarray, h: np.ndarray, err: np.ndarray):
+def lm_system(
+    net: MLP, x: FloatArray, h: FloatArray, err: FloatArray,
+) -> tuple[Callable[[float], tuple[FloatArray, FloatArray]], float]:
     """Blocks of JᵀJ and Jᵀe at the current weights.
 
     Returns (solve, gradient): solve(μ) gives the step δ = −(JᵀJ + μI)⁻¹ Jᵀe as (d_out, d_hidden),
@@ -107,7 +111,7 @@ def lm_system(net: MLP, x: np.ndarray, h: np.ndarray, err: np.ndarray):
     g_out = err.T @ ht                                       # Jᵀe over W̃₂ (O, H+1)
     g_hid = np.einsum("nj,nja->ja", err @ net.w2, u.reshape(n, n_hidden, n_in + 1)).reshape(-1)
 
-    def solve(mu: float) -> tuple[np.ndarray, np.ndarray]:
+    def solve(mu: float) -> tuple[FloatArray, FloatArray]:
         d_inv = np.linalg.inv(hh + mu * np.eye(len(hh)))
         schur = (uu - hu.T @ d_inv @ hu) * k + mu * np.eye(len(uu))
         rhs = g_hid - ((g_out @ d_inv) @ hu * r).sum(axis=0)
@@ -119,7 +123,7 @@ def lm_system(net: MLP, x: np.ndarray, h: np.ndarray, err: np.ndarray):
 
 
 def train_lm(
-    x: np.ndarray, t: np.ndarray, net: MLP, cfg: PolicyConfig, *,
+    x: FloatArray, t: FloatArray, net: MLP, cfg: PolicyConfig, *,
     on_epoch: Callable[[int, float], None] | None = None,
 ) -> tuple[MLP, list[float]]:
     """Levenberg–Marquardt on unit-scaled inputs x (S, I) and targets t (S, O); returns the net and MSE per epoch."""
@@ -150,6 +154,28 @@ def train_lm(
     return net, history
 
 
+def _numbers(values: object, what: str) -> dict[str, int | float]:
+    """A JSON object of numbers from a policy file's metadata, checked: {name: int or float}."""
+    if not isinstance(values, dict):
+        raise ValueError(f"{what} is not a JSON object")
+    numbers: dict[str, int | float] = {}
+    for name, value in values.items():
+        if not isinstance(name, str) or not isinstance(value, (int, float)):
+            raise ValueError(f"{what} {name!r} is not a number")
+        numbers[name] = value
+    return numbers
+
+
+def _settings(sections: dict[object, object]) -> dict[str, dict[str, int | float]]:
+    """The metadata's settings, checked: {section: {field: int or float}}, as `Config.to_dict` gives them."""
+    settings: dict[str, dict[str, int | float]] = {}
+    for section, values in sections.items():
+        if not isinstance(section, str):
+            raise ValueError(f"settings section {section!r} is not a name")
+        settings[section] = _numbers(values, f"settings [{section}]")
+    return settings
+
+
 @dataclass
 class Policy:
     """θ for a situation (r_c, r_L): the trained network plus what it was trained on."""
@@ -162,10 +188,10 @@ class Policy:
     rc_range: tuple[float, float]
     r_L_values: tuple[float, ...]    # the steepness values trained
     continuous: bool = False         # trained over a continuum of r_L: any value in their range is valid
-    settings: dict[str, Any] = field(default_factory=dict)   # Config.to_dict() of the training run
-    info: dict[str, Any] = field(default_factory=dict)       # seed, timings: informational
+    settings: dict[str, dict[str, int | float]] = field(default_factory=dict)  # Config.to_dict() of the training run
+    info: dict[str, int | float] = field(default_factory=dict)  # seed, sample count, timings: informational
 
-    def check(self, r_c: np.ndarray, r_L: np.ndarray) -> None:
+    def check(self, r_c: FloatArray, r_L: FloatArray) -> None:
         lo, hi = self.rc_range
         tol = 1e-9
         if not (np.isfinite(r_c).all() and np.isfinite(r_L).all()):
@@ -173,7 +199,8 @@ class Policy:
         if (r_c < lo - tol).any() or (r_c > hi + tol).any():
             bad = r_c[(r_c < lo - tol) | (r_c > hi + tol)][0]
             raise OutOfRangeError(
-                f"r_c = {bad:g} is outside the trained range [{lo:g}, {hi:g}]; train with a larger rc_star to go higher")
+                f"r_c = {bad:g} is outside the trained range [{lo:g}, {hi:g}]; "
+                "train with a larger rc_star to go higher")
         if self.continuous:
             lo, hi = self.r_L_range
             off = (r_L < lo - tol) | (r_L > hi + tol)
@@ -184,7 +211,8 @@ class Policy:
         off = np.abs(r_L[:, None] - known[None, :]).min(axis=1) > 1e-6
         if off.any():
             raise OutOfRangeError(
-                f"r_L = {r_L[off][0]:g} was not trained; this policy knows r_L ∈ {{{', '.join(f'{v:g}' for v in known)}}}"
+                f"r_L = {r_L[off][0]:g} was not trained; "
+                f"this policy knows r_L ∈ {{{', '.join(f'{v:g}' for v in known)}}}"
                 " (train with --continuous N for any value in between)")
 
     @property
@@ -192,10 +220,10 @@ class Policy:
         return (min(self.r_L_values), max(self.r_L_values))
 
     @functools.cached_property
-    def _known_r_L(self) -> np.ndarray:
+    def _known_r_L(self) -> FloatArray:
         return np.array(self.r_L_values)
 
-    def theta(self, r_c: float | np.ndarray, r_L: float | np.ndarray) -> np.ndarray:
+    def theta(self, r_c: float | FloatArray, r_L: float | FloatArray) -> FloatArray:
         """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
         inputs = np.column_stack(np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)),
                                                      np.atleast_1d(np.asarray(r_L, float))))
@@ -203,7 +231,8 @@ class Policy:
         n = len(inputs)
         y, _ = self.net.forward(self.x_scale.to_unit(inputs))
         out = np.zeros((n, self.n_basis, 3))
-        out[:, :, list(self.dims)] = self.y_scale.from_unit(y).reshape(n, len(self.dims), self.n_basis).transpose(0, 2, 1)
+        weights = self.y_scale.from_unit(y).reshape(n, len(self.dims), self.n_basis)
+        out[:, :, list(self.dims)] = weights.transpose(0, 2, 1)
         return out[0] if np.ndim(r_c) == 0 and np.ndim(r_L) == 0 else out
 
     # ---- portable file ------------------------------------------------------------------------
@@ -212,13 +241,14 @@ class Policy:
         meta = {"format": FORMAT, "dims": list(self.dims), "n_basis": self.n_basis,
                 "rc_range": list(self.rc_range), "r_L_values": list(self.r_L_values), "continuous": self.continuous,
                 "settings": self.settings, "info": self.info}
-        arrays = dict(w1=self.net.w1, b1=self.net.b1, w2=self.net.w2, b2=self.net.b2,
-                      x_lo=self.x_scale.lo, x_hi=self.x_scale.hi, y_lo=self.y_scale.lo, y_hi=self.y_scale.hi,
-                      meta=np.array(json.dumps(meta)))
+        meta_array = np.array(json.dumps(meta))
 
         def write(tmp: Path) -> None:
             with open(tmp, "wb") as fh:
-                np.savez(fh, **arrays)
+                # by keyword, not `**dict`: mypy matches a dict's values against savez's `allow_pickle: bool` too
+                np.savez(fh, w1=self.net.w1, b1=self.net.b1, w2=self.net.w2, b2=self.net.b2,
+                         x_lo=self.x_scale.lo, x_hi=self.x_scale.hi, y_lo=self.y_scale.lo, y_hi=self.y_scale.hi,
+                         meta=meta_array)
 
         return atomic_write(path, write)
 
@@ -266,10 +296,11 @@ class Policy:
                          y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis,
                          rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values,
                          continuous=bool(meta.get("continuous", False)),
-                         settings=settings, info=dict(meta.get("info", {})))
+                         settings=_settings(settings), info=_numbers(dict(meta.get("info", {})), "info"))
         except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
                 EOFError) as exc:
-            raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); retrain with 'dmptamp train'") from None
+            raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); "
+                              "retrain with 'dmptamp train'") from None
         if expect is not None:
             policy.require(expect)
         return policy
@@ -289,7 +320,7 @@ class Policy:
 
 
 def fit_policy(
-    r_c: np.ndarray, r_L: np.ndarray, theta: np.ndarray, dims: tuple[int, ...], cfg: Config,
+    r_c: FloatArray, r_L: FloatArray, theta: FloatArray, dims: tuple[int, ...], cfg: Config,
     rng: np.random.Generator, rc_range: tuple[float, float], *,
     on_epoch: Callable[[int, float], None] | None = None, continuous: bool = False,
 ) -> tuple[Policy, list[float]]:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmptamp.arrays import BoolArray, FloatArray, IntArray
 from dmptamp.config import Config, ShapingConfig
 from dmptamp.motion import pi2
 from dmptamp.motion.dmp import DMP, X, Z
@@ -64,9 +65,9 @@ def library_pairs(n_borders: int) -> list[tuple[int, int]]:
 class ObservationPoints:
     """Where (x along the move), in which coordinate (axis Y or Z) and with which weight W_p to measure."""
 
-    x: np.ndarray
-    axis: np.ndarray
-    weight: np.ndarray
+    x: FloatArray
+    axis: IntArray
+    weight: FloatArray
 
     @classmethod
     def for_pair(cls, pair: tuple[float, float], n_borders: int, length: float) -> ObservationPoints:
@@ -75,7 +76,7 @@ class ObservationPoints:
         return cls(x=x, axis=np.array([Z, Z]), weight=np.ones(2))
 
 
-def heights(traj: np.ndarray, x: np.ndarray, axis: np.ndarray, weight: np.ndarray) -> np.ndarray:
+def heights(traj: FloatArray, x: FloatArray, axis: IntArray, weight: FloatArray) -> FloatArray:
     """z_p (eq. 2.8) at the worst crossing of X = p, for trajectories (..., T+1, 3).
 
     x and weight broadcast against traj.shape[:-2] + (P,); axis (P,) is shared.  Crossings are
@@ -101,20 +102,23 @@ def heights(traj: np.ndarray, x: np.ndarray, axis: np.ndarray, weight: np.ndarra
     return z.reshape(batch + (n_p,))
 
 
-def trajectory_height(traj: np.ndarray, points: ObservationPoints) -> np.ndarray:
+def trajectory_height(traj: FloatArray, points: ObservationPoints) -> FloatArray:
     """H = min_p z_p (eq. 2.7)."""
-    return heights(traj, points.x, points.axis, points.weight).min(axis=-1)
+    h: FloatArray = heights(traj, points.x, points.axis, points.weight).min(axis=-1)
+    return h
 
 
-def scope_cost(traj: np.ndarray, length: float, margin: float) -> np.ndarray:
+def scope_cost(traj: FloatArray, length: float, margin: float) -> FloatArray:
     """S_scope (eq. 3.2): how far, summed over time, X leaves [−m, l + m]."""
     half = 0.5 * length  # −min(0, m + X) − min(0, m + l − X) = max(0, |X − l/2| − (l/2 + m))
-    return np.maximum(np.abs(traj[..., X] - half) - (half + margin), 0.0).sum(axis=-1)
+    cost: FloatArray = np.maximum(np.abs(traj[..., X] - half) - (half + margin), 0.0).sum(axis=-1)
+    return cost
 
 
-def precision_cost(traj: np.ndarray, goal: np.ndarray) -> np.ndarray:
+def precision_cost(traj: FloatArray, goal: FloatArray) -> FloatArray:
     """S_prec = ‖g − y_end‖ (eq. 2.10)."""
-    return np.linalg.norm(traj[..., -1, :] - goal, axis=-1)
+    cost: FloatArray = np.linalg.norm(traj[..., -1, :] - goal, axis=-1)
+    return cost
 
 
 @dataclass(frozen=True)
@@ -123,26 +127,28 @@ class Shaping:
 
     dmp: DMP
     cfg: ShapingConfig
-    x: np.ndarray        # (M, P)
-    axis: np.ndarray     # (P,)
-    weight: np.ndarray   # (M, P)
+    x: FloatArray        # (M, P)
+    axis: IntArray       # (P,)
+    weight: FloatArray   # (M, P)
 
-    def cost(self, samples: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def cost(self, samples: FloatArray, active: IntArray) -> FloatArray:
         """S (eq. 2.11) of samples (M_active, K, N, 3)."""
         traj = self.dmp.rollout(samples)
         length = self.dmp.cfg.demo_length
         z = heights(traj, self.x[active, None, :], self.axis, self.weight[active, None, :])
-        return (-z.min(axis=-1)
-                + self.cfg.c_prec * precision_cost(traj, self.dmp.demo_goal)
-                + self.cfg.c_scope * scope_cost(traj, length, self.cfg.margin))
+        s: FloatArray = (-z.min(axis=-1)
+                         + self.cfg.c_prec * precision_cost(traj, self.dmp.demo_goal)
+                         + self.cfg.c_scope * scope_cost(traj, length, self.cfg.margin))
+        return s
 
-    def ratio(self, theta: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def ratio(self, theta: FloatArray, active: IntArray) -> FloatArray:
         """r_c = H / l_D (eq. 2.12) of the mean policies (M_active, N, 3)."""
         traj = self.dmp.rollout(theta)
         z = heights(traj, self.x[active], self.axis, self.weight[active])
-        return z.min(axis=-1) / self.dmp.cfg.demo_length
+        rc: FloatArray = z.min(axis=-1) / self.dmp.cfg.demo_length
+        return rc
 
-    def score(self, theta: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def score(self, theta: FloatArray, active: IntArray) -> tuple[FloatArray, BoolArray]:
         rc = self.ratio(theta, active)
         return rc, rc >= self.cfg.rc_star * (1.0 + self.cfg.rc_margin)
 
@@ -163,8 +169,8 @@ class ShapeRun:
     pair: tuple[float, float]
     repeat: int
     r_L: float
-    thetas: np.ndarray     # (J+1, N, 3), J the last iteration run (a little past r_c*, see rc_margin)
-    r_c: np.ndarray        # (J+1,)
+    thetas: FloatArray     # (J+1, N, 3), J the last iteration run (a little past r_c*, see rc_margin)
+    r_c: FloatArray        # (J+1,)
     rc_star: float
     seconds: float
     converged: bool
@@ -186,11 +192,11 @@ class ShapeLibrary:
 def optimize_shapes(
     dmp: DMP,
     cfg: Config,
-    x: np.ndarray,
-    axis: np.ndarray,
-    weight: np.ndarray,
+    x: FloatArray,
+    axis: IntArray,
+    weight: FloatArray,
     rng: np.random.Generator,
-    explore: np.ndarray,
+    explore: BoolArray,
     *,
     on_iteration: Callable[[int, int], None] | None = None,
 ) -> list[pi2.Optimization]:
@@ -228,6 +234,6 @@ def build_library(
     runs = [
         ShapeRun(pair=pair, repeat=r, r_L=steepness(pair, b), thetas=o.thetas, r_c=o.scores,
                  rc_star=cfg.shaping.rc_star, seconds=o.seconds, converged=o.converged, restarts=o.restarts)
-        for (pair, r), o in zip(jobs, results)
+        for (pair, r), o in zip(jobs, results, strict=True)
     ]
     return ShapeLibrary(runs=runs, sigma=noise_scale(dmp, cfg.pi2.noise))

@@ -8,11 +8,17 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from dmptamp.sim.gripper import GripperSpec  # noqa: E402
-from dmptamp.sim.monitor import ActionOutcome, CubePose, Observation, SuccessCriteria, Touch, observe  # noqa: E402
-from dmptamp.sim.paths import trapezoid_path, trapezoid_pickplace  # noqa: E402
-from dmptamp.sim.simulation import (  # noqa: E402
-    GRASP_HEIGHT, ActionReport, SimSettings, Simulation, grasp_pose, start_pose)
+from dmptamp.sim.gripper import GripperSpec
+from dmptamp.sim.monitor import ActionOutcome, CubePose, Observation, SuccessCriteria, Touch, observe
+from dmptamp.sim.paths import trapezoid_path, trapezoid_pickplace
+from dmptamp.sim.simulation import (
+    GRASP_HEIGHT,
+    ActionReport,
+    SimSettings,
+    Simulation,
+    grasp_pose,
+    start_pose,
+)
 
 __all__ = [
     "GRASP_HEIGHT", "ActionOutcome", "ActionReport", "CubePose", "GripperSpec", "Observation", "SimSettings",

@@ -146,7 +146,8 @@ class GripperController:
 
     def tcp(self, data: mujoco.MjData) -> np.ndarray:
         """The measured TCP position."""
-        return data.qpos[self._tcp_qpos].copy()
+        tcp: np.ndarray = data.qpos[self._tcp_qpos].copy()
+        return tcp
 
     def gap(self, data: mujoco.MjData) -> float:
         """The measured distance between the pads."""

@@ -7,7 +7,8 @@ pointing down; the simulator moves the TCP along Cartesian paths and never sees 
 
 A `HandSpec` is the frozen description that builds the MJCF and the controller: a
 `world.hands.HandGeometry` (the boxes and grasp height that the grounding uses, no MuJoCo) plus
-masses and gains; a `HandController` reads and commands the hand of one compiled model.  The success check (`sim.monitor`) is the same for every hand: it watches the geoms that
+masses and gains; a `HandController` reads and commands the hand of one compiled model.  The
+success check (`sim.monitor`) is the same for every hand: it watches the geoms that
 `HandController.geoms` lists.
 """
 
@@ -77,4 +78,5 @@ class HandSpec(HandGeometry, Protocol):
         """Raise `InputError` when this hand cannot be simulated at `timestep` or grasp at `grasp_height`."""
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
-        """Raise `InputError` when this hand cannot grasp the blocks of `layout` at `grasp_height` or reach its cells."""
+        """Raise `InputError` when this hand cannot grasp the blocks of `layout` at `grasp_height` or
+        reach its cells."""

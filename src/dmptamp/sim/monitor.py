@@ -10,8 +10,17 @@ import mujoco
 import numpy as np
 
 from dmptamp.world.grid import TABLE
-from dmptamp.world.observation import (ActionOutcome, CubePose, Observation, SuccessCriteria, Touch, check_action,
-                                       corner_excess, observe, rests_on_table)
+from dmptamp.world.observation import (
+    ActionOutcome,
+    CubePose,
+    Observation,
+    SuccessCriteria,
+    Touch,
+    check_action,
+    corner_excess,
+    observe,
+    rests_on_table,
+)
 
 __all__ = ["HAND", "ActionOutcome", "ContactWatch", "CubePose", "Observation", "SuccessCriteria", "Touch",
            "check_action", "corner_excess", "observe", "rests_on_table"]

@@ -78,9 +78,9 @@ class PandaSpec(PandaGeometry):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        values = [self.ik_period, self.tcp_offset, self.base_distance, *self.arm_kp, self.arm_damping_ratio, self.arm_armature,
-                  *self.arm_torque, self.grip_force, self.jaw_kp, self.jaw_damping, self.pad_friction,
-                  self.pad_solref, self.posture_cost, self.ik_damping]
+        values = [self.ik_period, self.tcp_offset, self.base_distance, *self.arm_kp, self.arm_damping_ratio,
+                  self.arm_armature, *self.arm_torque, self.grip_force, self.jaw_kp, self.jaw_damping,
+                  self.pad_friction, self.pad_solref, self.posture_cost, self.ik_damping]
         if len(self.arm_kp) != 7 or len(self.arm_torque) != 7:
             raise InputError("the Panda has seven arm joints: give seven gains and seven torque limits")
         if not all(np.isfinite(values)) or min(values) <= 0:
@@ -101,7 +101,8 @@ class PandaSpec(PandaGeometry):
                              f"({self.fingertip_reach:.3f} m below the TCP) would touch the table")
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
-        """The blocks fit the hand, and every cell's grasp pose and a point `REACH_CHECK_HEIGHT` above it are in reach."""
+        """The blocks fit the hand, and every cell's grasp pose and a point `REACH_CHECK_HEIGHT` above it are
+        in reach."""
         self.check_blocks(layout.cube, grasp_height)
         ik = ArmIK(self, np.array(base_position(self, layout)))
         for cell, (x, y) in layout.cell_xy.items():
@@ -161,7 +162,7 @@ def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
              'contype="0" conaffinity="0" rgba="0.3 0.3 0.32 1"/>')
     kv = [spec.arm_damping_ratio * 2 * np.sqrt(kp) for kp in spec.arm_kp]
     arm = "".join(f'\n    <position name="{j}" joint="{j}" kp="{kp}" kv="{v:.1f}" forcerange="{-t} {t}"/>'
-                  for j, kp, v, t in zip(ARM_JOINTS, spec.arm_kp, kv, spec.arm_torque))
+                  for j, kp, v, t in zip(ARM_JOINTS, spec.arm_kp, kv, spec.arm_torque, strict=True))
     jaws = "".join(f'\n    <position name="{j}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {FINGER_TRAVEL}" '
                    f'forcerange="{-spec.grip_force} {spec.grip_force}"/>' for j in FINGER_JOINTS)
     return HandMJCF(
@@ -237,7 +238,7 @@ def measure_hand(spec: PandaSpec) -> MeasuredHand:
         lo, hi = extent(collision(body))
         return float(-lo[1] if sign > 0 else hi[1])
 
-    inset = max(reach_past_centre(f, s) for f, s in zip(FINGER_BODIES, axis))
+    inset = max(reach_past_centre(f, s) for f, s in zip(FINGER_BODIES, axis, strict=True))
     return MeasuredHand(wrist=box([g for g in wrist_geoms if g != palm_geom]), palm=box([palm_geom]),
                         finger_closed=(fingers[0], fingers[1]), finger_axis=(axis[0], axis[1]), pad_inset=inset)
 
@@ -250,14 +251,17 @@ def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarr
     if kind == mujoco.mjtGeom.mjGEOM_MESH:
         m = model.geom_dataid[g]
         local = model.mesh_vert[model.mesh_vertadr[m]: model.mesh_vertadr[m] + model.mesh_vertnum[m]]
-        return pos + local @ rot.T
+        vertices: np.ndarray = pos + local @ rot.T
+        return vertices
     if kind == mujoco.mjtGeom.mjGEOM_BOX:
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
-        return pos + corners @ rot.T
+        box: np.ndarray = pos + corners @ rot.T
+        return box
     if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
         ends = pos + np.outer([-size[1], size[1]], rot[:, 2])
         ball = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size[0]
-        return (ends[:, None, :] + ball[None]).reshape(-1, 3)   # the bounding cube of each end sphere
+        capsule: np.ndarray = (ends[:, None, :] + ball[None]).reshape(-1, 3)   # the bounding cube of each end sphere
+        return capsule
     raise InputError(f"unexpected geom type {kind} in the Panda's hand")
 
 
@@ -367,7 +371,8 @@ class PandaController:
         self._fk.qpos[:n] = data.qpos[self._arm_qpos]
         self._fk.qpos[n:] = data.qpos[self._jaw_qpos]
         mujoco.mj_kinematics(self._ik.model, self._fk)
-        return self._fk.site(TCP_SITE).xpos + self._ik.base
+        tcp: np.ndarray = self._fk.site(TCP_SITE).xpos + self._ik.base
+        return tcp
 
     def gap(self, data: mujoco.MjData) -> float:
         return float(data.qpos[self._jaw_qpos].sum() - 2 * self._pad_inset)

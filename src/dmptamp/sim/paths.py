@@ -29,7 +29,8 @@ def trapezoid_path(start: np.ndarray, goal: np.ndarray, height: float, n: int = 
     # samples per leg (each leg repeats the previous corner, hence n + 2 in total), at least 2
     counts = np.maximum(2, np.floor(lengths / lengths.sum() * (n + 2)).astype(int))
     counts[np.argmax(lengths)] += n + 2 - counts.sum()
-    legs = [a + minimum_jerk_profile(k)[:, None] * (b - a) for a, b, k in zip(corners[:-1], corners[1:], counts)]
+    legs = [a + minimum_jerk_profile(k)[:, None] * (b - a)
+            for a, b, k in zip(corners[:-1], corners[1:], counts, strict=True)]
     return np.concatenate([legs[0], *(leg[1:] for leg in legs[1:])])
 
 

@@ -95,7 +95,7 @@ class VideoRecorder:
         self._data.qpos[:] = qpos
         mujoco.mj_forward(model, self._data)
         self._renderer.update_scene(self._data, self._camera, self._options)
-        image = self._renderer.render()
+        image: np.ndarray = self._renderer.render()
         self.render_seconds += time.perf_counter() - start
         if caption:
             canvas = Image.fromarray(image)
@@ -125,10 +125,11 @@ class VideoRecorder:
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._model, self._data = model, mujoco.MjData(model)
         fixed = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
-        reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else model.geom_size[g, [0, 0]]
+        reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+                 else model.geom_size[g, [0, 0]]
                  for g in fixed]   # half sizes in X and Y: a box's, or a cylinder's radius
-        lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach)], axis=0)
-        hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach)], axis=0)
+        lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach, strict=True)], axis=0)
+        hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach, strict=True)], axis=0)
         half = (hi - lo) / 2
         # a robot standing beside the table (the Panda's base) widens the view, and the arm rises above it
         beside = float(np.max(half - model.geom("table").size[:2]))

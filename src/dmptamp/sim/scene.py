@@ -16,10 +16,18 @@ from __future__ import annotations
 
 import colorsys
 
-
 from dmptamp.sim.hand import HandSpec
-from dmptamp.world.grid import TABLE, TABLE_MARGIN, TABLE_THICKNESS, Layout, State, check_state, cube_cells, cube_order
-from dmptamp.world.grid import table_extent
+from dmptamp.world.grid import (
+    TABLE,
+    TABLE_MARGIN,
+    TABLE_THICKNESS,
+    Layout,
+    State,
+    check_state,
+    cube_cells,
+    cube_order,
+    table_extent,
+)
 
 __all__ = ["CUBE_DENSITY", "TABLE", "TABLE_MARGIN", "TABLE_THICKNESS", "build_scene", "cube_names", "cube_rgba",
            "table_extent"]
@@ -63,6 +71,9 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     <geom name="mark_{cell}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
           pos="{x} {y} 0.0001" size="{cell_width / 2} {cell_width / 2} 0.0001"/>"""
                     for cell, (x, y) in layout.cell_xy.items())
+    bodies = "".join(cubes)
+    sky = ('<texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" '
+           'width="64" height="64"/>')
     parts = hand.mjcf(layout)
     return f"""<mujoco model="dmptamp grid">
   <compiler angle="radian" autolimits="true"/>
@@ -76,13 +87,13 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
   </visual>
   <asset>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" width="64" height="64"/>{parts.asset}
+    {sky}{parts.asset}
   </asset>
   <worldbody>
     <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5"/>
     <geom name="{TABLE}" type="box" pos="{centre[0]} {centre[1]} {-TABLE_THICKNESS / 2}"
-          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{"".join(cubes)}{parts.worldbody}
+          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{bodies}{parts.worldbody}
   </worldbody>
   <equality>{parts.equality}
   </equality>

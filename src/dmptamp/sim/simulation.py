@@ -35,7 +35,15 @@ from dmptamp.sim.paths import trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
 from dmptamp.world.grid import TABLE, Layout, State, check_state, table_extent
 from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
-from dmptamp.world.observation import ActionReport, CubePose, Observation, SuccessCriteria, Tracking, check_action, observe
+from dmptamp.world.observation import (
+    ActionReport,
+    CubePose,
+    Observation,
+    SuccessCriteria,
+    Tracking,
+    check_action,
+    observe,
+)
 
 __all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulation", "Tracking", "grasp_check_index",
            "grasp_pose", "start_pose"]
@@ -251,7 +259,8 @@ class Simulation:
             if not lost:
                 if k < n:
                     rest, rest_errors = self.follow(place[k:], s.motion_time * (n - k) / n, "place")
-                    tracked_place, place_errors = np.vstack([tracked_place, rest[1:]]), np.concatenate([place_errors, rest_errors])
+                    tracked_place, place_errors = (np.vstack([tracked_place, rest[1:]]),
+                                                   np.concatenate([place_errors, rest_errors]))
                 self.hold(s.settle_time, "place")
             slip = float(np.linalg.norm(self._grip_offset(cube) - held))
             self.open_jaws()
@@ -287,7 +296,8 @@ class Simulation:
         while moving (about 0.2 mm, see `ActionOutcome.slip`), so the slip is measured with the hand
         at rest; the grasp check early in the place path reads it in motion, where that lead is far
         below its tolerance of a cube left behind."""
-        return self.cube_poses()[cube].pos - self.tcp
+        offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp
+        return offset
 
     @staticmethod
     def _point(p: np.ndarray, what: str) -> np.ndarray:

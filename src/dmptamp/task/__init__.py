@@ -9,8 +9,17 @@
 
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem, read_domain, read_problem
 from dmptamp.task.planner import PLANNERS, PlanResult, Seconds, solve
-from dmptamp.task.rearrangement import (apply, check_plan, check_problem, domain, domain_text, grid_problem,
-                                        min_moves, plan_task, problem_text)
+from dmptamp.task.rearrangement import (
+                                        apply,
+                                        check_plan,
+                                        check_problem,
+                                        domain,
+                                        domain_text,
+                                        grid_problem,
+                                        min_moves,
+                                        plan_task,
+                                        problem_text,
+)
 from dmptamp.task.strips import Action, validate_plan
 
 __all__ = [

@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import re
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 from dmptamp.errors import InputError
 from dmptamp.task.pddl import Problem, parse_problem, read_text
@@ -80,32 +80,34 @@ def task_from_toml(text: str, path: str = "<task>") -> Task:
                         cube=(_length(cube, "L", 0.04), _length(cube, "H", 0.04)), name=Path(path).stem)
 
 
-def _count(section: dict[str, Any], key: str) -> int:
+def _count(section: Mapping[str, object], key: str) -> int:
     value = section.get(key)
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise InputError(f"[grid] {key} must be a whole number of at least 1, got {value!r}")
     return value
 
 
-def _length(section: dict[str, Any], key: str, default: float) -> float:
+def _length(section: Mapping[str, object], key: str, default: float) -> float:
     value = section.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1:
         raise InputError(f"[cube] {key} must be a length in metres between 0 and 1, got {value!r}")
     return float(value)
 
 
-def _pair(value: Any, what: str) -> tuple[float, float]:
+def _pair(value: object, what: str) -> tuple[float, float]:
     if (not isinstance(value, list) or len(value) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 10 for v in value)):
         raise InputError(f"{what} must be two positive lengths in metres, [v_X, v_Y], got {value!r}")
     return float(value[0]), float(value[1])
 
 
-def _cells(section: dict[str, Any], what: str) -> dict[str, str]:
+def _cells(section: Mapping[str, object], what: str) -> dict[str, str]:
+    cells = {}
     for cell, cube in section.items():
         if not isinstance(cube, str):
             raise InputError(f"[{what}] {cell} must name a cube in quotes (e.g. {cell} = \"cube1\"), got {cube!r}")
-    return dict(section)
+        cells[cell] = cube
+    return cells
 
 
 def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = None, cols: int | None = None) -> Task:

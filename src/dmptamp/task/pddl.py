@@ -21,6 +21,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeAlias
 
 from dmptamp.errors import InputError, PDDLError
 
@@ -48,7 +49,7 @@ class Token(str):
         return token
 
 
-class SList(list):
+class SList(list["SExpr"]):
     """A parenthesised list of the input (tokens and lists) that remembers the line of its '('."""
 
     def __init__(self, line: int) -> None:
@@ -57,6 +58,7 @@ class SList(list):
 
 
 SExpr = Token | SList
+Plain: TypeAlias = "str | list[Plain]"   # an expression as nested lists of plain strings
 
 
 MAX_DEPTH = 200  # the readers below recurse; a deeper file is refused before they see it
@@ -128,7 +130,7 @@ def literal_text(positive: bool, atom: Atom) -> str:
     return text if positive else f"(not {text})"
 
 
-def plain(expr: SExpr) -> str | list:
+def plain(expr: SExpr) -> Plain:
     """The expression as plain nested lists of plain strings (what Fast Downward's parser takes)."""
     if isinstance(expr, SList):
         return [plain(item) for item in expr]
@@ -230,7 +232,8 @@ class _Reader:
         if not isinstance(expr, Token):
             raise self.fail(expr, f"expected {what}, got a list")
         if not _NAME.match(expr):
-            raise self.fail(expr, f"'{expr}' is not a valid {what} (letters, digits, '-' and '_', starting with a letter)")
+            raise self.fail(expr, f"'{expr}' is not a valid {what} "
+                                  "(letters, digits, '-' and '_', starting with a letter)")
         return expr
 
     def list_(self, expr: SExpr | None, what: str, parent: SList) -> SList:
@@ -342,10 +345,12 @@ class _Reader:
             return []
         if isinstance(expr, SList) and expr[0] == "and":
             return [lit for part in expr[1:] for lit in self.conjunction(part, predicates, terms, where, requirements)]
-        positive = not (isinstance(expr, SList) and expr[0] == "not")
-        if not positive and len(expr) != 2:
-            raise self.fail(expr, "(not …) takes exactly one atom")
-        atom = self.atom(expr if positive else expr[1], predicates, terms)
+        inner, positive = expr, True
+        if isinstance(expr, SList) and expr[0] == "not":
+            if len(expr) != 2:
+                raise self.fail(expr, "(not …) takes exactly one atom")
+            inner, positive = expr[1], False
+        atom = self.atom(inner, predicates, terms)
         self.check_literal(expr, atom, positive, where, requirements)
         return [(positive, atom, expr.line)]
 
@@ -416,16 +421,19 @@ def parse_domain(text: str, path: str = "<domain>") -> Domain:
             raise reader.fail(keyword, f"unknown domain section '{keyword}'")
     # Types may name parents declared later in the list: check them once all are known.
     # (The dictionaries hold Tokens, which are strings that remember their line.)
-    for type_name, parent in types.items():
-        _check_type(reader, types, parent)
-        seen = {type_name}
-        while parent != ROOT_TYPE:
-            if parent in seen:
-                raise reader.fail(type_name, f"type '{type_name}' is its own supertype")
-            seen.add(parent)
-            parent = types[parent]
-    for type_ in [*constants.values(), *(t for types_of in predicates.values() for t in types_of)]:
-        _check_type(reader, types, type_)
+    for declared, declared_parent in types.items():
+        assert isinstance(declared, Token) and isinstance(declared_parent, Token)   # the reader stored Tokens
+        _check_type(reader, types, declared_parent)
+        seen: set[str] = {declared}
+        above: str = declared_parent
+        while above != ROOT_TYPE:
+            if above in seen:
+                raise reader.fail(declared, f"type '{declared}' is its own supertype")
+            seen.add(above)
+            above = types[above]
+    for used in [*constants.values(), *(t for types_of in predicates.values() for t in types_of)]:
+        assert isinstance(used, Token)   # the reader stored Tokens
+        _check_type(reader, types, used)
     for section in action_sections:
         schema = _parse_action(reader, section, types, constants, predicates, requirements)
         if schema.name in actions:
@@ -489,8 +497,9 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
     for keyword, section in reader.sections(top):
         if keyword == ":domain":
             if len(section) != 2 or section[1] != domain.name:
-                raise reader.fail(section, f"expected (:domain {domain.name}): {domain.path} defines domain "
-                                           f"'{domain.name}', not {' '.join(map(str, plain(section)[1:])) or 'nothing'}")
+                raise reader.fail(section, f"expected (:domain {domain.name}): "
+                                           f"{domain.path} defines domain '{domain.name}', "
+                                           f"not {' '.join(map(str, plain(section)[1:])) or 'nothing'}")
         elif keyword == ":requirements":
             requirements = requirements | reader.requirements(section)
         elif keyword == ":objects":
@@ -518,7 +527,7 @@ def parse_problem(text: str, domain: Domain, path: str = "<problem>") -> Problem
     init = [(True, _init_atom(reader, a, domain.predicates, terms), a.line) for a in init_section[1:]]
     goal = reader.conjunction(goal_expr, domain.predicates, terms, "goal", requirements)
     for _, atom, line in init + goal:
-        for k, (arg, wanted) in enumerate(zip(atom[1:], domain.predicates.get(atom[0], ())), start=1):
+        for k, (arg, wanted) in enumerate(zip(atom[1:], domain.predicates.get(atom[0], ()), strict=False), start=1):
             if not domain.is_subtype(objects[arg], wanted):
                 raise PDDLError(f"{path}:{line}: ({' '.join(atom)}): '{arg}' is a {objects[arg]}, "
                                 f"but argument {k} of '{atom[0]}' must be a {wanted}")

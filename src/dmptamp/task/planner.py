@@ -30,9 +30,9 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
+from dmptamp.io import JSONObject
 from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text, plain
 from dmptamp.task.strips import Action, validate_plan
 
@@ -71,7 +71,7 @@ class PlanResult:
     planner: str
     seconds: Seconds
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JSONObject:
         """The JSON of `dmptamp plan --json` (a public interface)."""
         return {"plan": [str(a) for a in self.actions], "length": len(self.actions), "planner": self.planner,
                 "seconds": self.seconds.as_dict()}
@@ -154,8 +154,8 @@ def _translate(domain: Domain, problem: Problem) -> str:
     the options are set to their defaults for this call and restored after it, and its output
     is captured (it is only read to learn why a task was found unsolvable).
     """
-    from fast_downward.translate import normalize, options
     from fast_downward.translate import main as translator
+    from fast_downward.translate import normalize, options
     from fast_downward.translate.pddl_parser import ParseError, parsing_functions
 
     log = io.StringIO()
@@ -167,7 +167,8 @@ def _translate(domain: Domain, problem: Problem) -> str:
             normalize.normalize(task)
             sas_task = translator.pddl_to_sas(task)
     except ParseError as exc:
-        raise PDDLError(f"{problem.path}: Fast Downward's translator refused the task: {' '.join(str(exc).split())}") from None
+        raise PDDLError(f"{problem.path}: Fast Downward's translator refused the task: "
+                        f"{' '.join(str(exc).split())}") from None
     finally:
         options.options = previous
     unsolvable = [line for line in log.getvalue().splitlines() if "Generating unsolvable task" in line]
@@ -276,7 +277,8 @@ def _pyperplan(domain: Domain, problem: Problem, deadline: _Deadline) -> tuple[l
 
         def heuristic(node: object) -> float:  # A* calls it for every generated node
             deadline.remaining()
-            return lm_cut(node)
+            value: float = lm_cut(node)
+            return value
 
         plan = astar_search(task, heuristic)
         search = time.perf_counter() - translated

@@ -44,7 +44,7 @@ def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str
     """
     present = cube_cells(initial)
     if any(key in grid.cells for key in goal):  # a whole configuration
-        state: State = goal  # type: ignore[assignment]
+        state: State = {cell: cube for cell, cube in goal.items()}
         check_state(grid, state)
         missing = sorted(set(present) - set(cube_cells(state)), key=cube_order)
         if missing:
@@ -53,7 +53,9 @@ def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str
         conditions = {cell: AIR if cube is None else cube for cell, cube in state.items()}
     else:
         conditions = {}
-        for cube, cell in goal.items():  # type: ignore[assignment]
+        for cube, cell in goal.items():
+            if cell is None:
+                raise InputError(f"the goal gives {cube} no cell; map each cube to a cell, or each cell to its content")
             grid.index(cell)
             if cell in conditions:
                 raise InputError(f"the goal puts both {conditions[cell]} and {cube} on {cell}")
@@ -212,10 +214,10 @@ def task_of_length(grid: GridSpec, cubes: int, length: int, rng: np.random.Gener
     path = order[used:used + budget]
     goal_cell = {}
     for cycle in cycles:  # x1 → cell of x2 → … → xk → cell of x1
-        for cube, nxt in zip(cycle, cycle[1:] + cycle[:1]):
+        for cube, nxt in zip(cycle, cycle[1:] + cycle[:1], strict=True):
             goal_cell[cube] = where[nxt]
     free = str(rng.choice([c for c, x in initial.items() if x is None]))
-    for cube, cell in zip(path, [free] + [where[c] for c in path]):  # y1 → free, y2 → cell of y1, …
+    for cube, cell in zip(path, [free] + [where[c] for c in path], strict=False):  # y1 → free, y2 → cell of y1, …
         goal_cell[cube] = cell
     goal: State = {cell: None for cell in initial}
     for cube, cell in where.items():

@@ -36,7 +36,8 @@ def grid_sas(grid: GridSpec, initial: State, goal: dict[str, str]) -> str:
         out += ["begin_mutex_group", str(len(cells))]
         out += [f"{var[cell]} {index[cube]}" for cell in cells]
         out.append("end_mutex_group")
-    out += ["begin_state"] + [str(index[initial[c]] if initial[c] is not None else air) for c in cells] + ["end_state"]
+    out += ["begin_state"] + [str(air if (content := initial[c]) is None else index[content]) for c in cells]
+    out.append("end_state")
     out += ["begin_goal", str(len(goal))] + [f"{var[cell]} {index[content]}" for cell, content in goal.items()]
     out.append("end_goal")
     out.append(str(len(cells) * (len(cells) - 1) * len(cubes)))

@@ -107,7 +107,7 @@ def instantiate(domain: Domain, problem: Problem, action: Action) -> Instantiate
     if len(action.args) != len(schema.parameters):
         raise PDDLError(f"'{action}': {action.name} takes {len(schema.parameters)} argument(s), got {len(action.args)}")
     binding: dict[str, str] = {}
-    for arg, (var, type_) in zip(action.args, schema.parameters):
+    for arg, (var, type_) in zip(action.args, schema.parameters, strict=True):
         if arg not in problem.objects:
             raise PDDLError(f"'{action}': unknown object '{arg}' (not declared in {problem.path})")
         if not domain.is_subtype(problem.objects[arg], type_):

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 
 AIR = "air"  # the PDDL constant for an empty cell (thesis §3)
@@ -74,7 +75,8 @@ class GridSpec:
             k = int(cell[len(prefix):])
             if 1 <= k <= self.n_cells and cell == cell_name(k):
                 return k
-        raise InputError(f"unknown cell '{cell}' on a {self.rows}×{self.cols} grid (cells are cell11 … {cell_name(self.n_cells)})")
+        raise InputError(f"unknown cell '{cell}' on a {self.rows}×{self.cols} grid "
+                         f"(cells are cell11 … {cell_name(self.n_cells)})")
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,7 @@ class Layout:
             raise InputError(
                 f"blocks of {self.cube.L:.3f} m do not fit cells spaced {self.grid.v_x:.3f} × {self.grid.v_y:.3f} m")
 
-    def xy(self, cell: str) -> np.ndarray:
+    def xy(self, cell: str) -> FloatArray:
         self.grid.index(cell)
         return np.asarray(self.cell_xy[cell], dtype=float)
 
@@ -144,7 +146,7 @@ def random_task(grid: GridSpec, n_cubes: int, rng: np.random.Generator) -> tuple
     def draw() -> State:
         order = rng.permutation(grid.n_cells)
         state: State = {c: None for c in grid.cells}
-        for cube, k in zip(cubes, order):
+        for cube, k in zip(cubes, order, strict=False):
             state[cell_name(int(k) + 1)] = cube
         return state
 
@@ -167,7 +169,7 @@ TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
 TABLE_THICKNESS = 0.05
 
 
-def table_extent(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+def table_extent(layout: Layout) -> tuple[FloatArray, FloatArray]:
     """Centre (x, y) and half size (x, y) of the table top, whose plane is Z = 0."""
     xy = np.array(list(layout.cell_xy.values()))
     lo, hi = xy.min(axis=0) - TABLE_MARGIN, xy.max(axis=0) + TABLE_MARGIN

@@ -33,6 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import CubeSize, Layout, State
 from dmptamp.world.obstacles import Box
@@ -62,12 +63,12 @@ def carried_box(carried: CubeSize, grasp_height: float) -> Box:
     return Box((0.0, 0.0), (carried.L / 2, carried.L / 2), -grasp_height, carried.H - grasp_height)
 
 
-def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> FloatArray:
     """The TCP position for grasping or releasing a block on `cell`."""
     return np.array([*layout.xy(cell), grasp_height])
 
 
-def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> np.ndarray:
+def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> FloatArray:
     """Where a task's first pick starts: the grasp pose over the first free cell."""
     free = [cell for cell in layout.grid.cells if state[cell] is None]
     if not free:
@@ -99,7 +100,8 @@ class GripperGeometry:
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
             raise InputError(f"{type(self).__name__} takes numbers only: {self}")
         if not all(np.isfinite(values)) or min(values) <= 0:
-            raise InputError(f"the {self.name}'s dimensions, masses, gains and forces must be positive and finite: {self}")
+            raise InputError(f"the {self.name}'s dimensions, masses, gains and forces must be positive and finite: "
+                             f"{self}")
         if self.finger_reach >= self.finger_length:
             raise InputError("the fingertips must hang below the TCP by less than the finger length")
 
@@ -219,7 +221,7 @@ class PandaGeometry:
 
     def fingers_at(self, opening: float) -> list[Box]:
         return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
-                for b, sign in zip(self.finger_closed, self.finger_axis)]
+                for b, sign in zip(self.finger_closed, self.finger_axis, strict=True)]
 
     def finger_opening(self, width: float) -> float:
         """The finger joint value at which the pads touch a block `width` wide."""

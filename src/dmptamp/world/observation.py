@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import TABLE, Layout, State
 
@@ -50,14 +51,14 @@ class SuccessCriteria:
 class CubePose:
     """Position of a cube's centre and its rotation matrix (columns: the cube's axes in world)."""
 
-    pos: np.ndarray
-    rot: np.ndarray
+    pos: FloatArray
+    rot: FloatArray
 
     def tilt_deg(self) -> float:
         """Angle between the cube's Z axis and the world's vertical."""
         return float(np.degrees(np.arccos(np.clip(self.rot[2, 2], -1.0, 1.0))))
 
-    def bottom_vertices(self, L: float, H: float) -> np.ndarray:
+    def bottom_vertices(self, L: float, H: float) -> FloatArray:
         """The four corners of the face that is the bottom when upright, shape (4, 3)."""
         corners = np.array([[sx * L / 2, sy * L / 2, -H / 2] for sx in (-1, 1) for sy in (-1, 1)])
         return self.pos + corners @ self.rot.T
@@ -169,9 +170,9 @@ class Tracking:
     `pick` and `place` are the measured TCP at each path's waypoint times (the paths' shapes, so
     they overlay them); `errors` the distance from the commanded path at every time step of both (m)."""
 
-    pick: np.ndarray
-    place: np.ndarray
-    errors: np.ndarray
+    pick: FloatArray
+    place: FloatArray
+    errors: FloatArray
 
     @property
     def max(self) -> float:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dmptamp.arrays import FloatArray
 from dmptamp.motion.shaping import steepness
 
 
@@ -52,7 +53,7 @@ class Obstacles:
     blocked: tuple[tuple[float, float], ...]   # the [s_a, s_b] intervals, clipped to [0, l]
 
 
-def sweep_interval(part: Box, block: Box, start: np.ndarray, u: np.ndarray) -> tuple[float, float] | None:
+def sweep_interval(part: Box, block: Box, start: FloatArray, u: FloatArray) -> tuple[float, float] | None:
     """The s for which `part` (relative to a TCP at start + s·u) overlaps `block`'s footprint, or None."""
     lo, hi = -math.inf, math.inf
     for axis in (0, 1):
@@ -96,7 +97,7 @@ class Sweep:
     s_b: float
 
 
-def sweeps(start: np.ndarray, goal: np.ndarray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
+def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
     """Every (part, block) pair whose footprints meet somewhere on the line through start and goal."""
     d = np.asarray(goal, float) - np.asarray(start, float)
     u = d / np.hypot(d[0], d[1])
@@ -110,8 +111,8 @@ def sweeps(start: np.ndarray, goal: np.ndarray, parts: list[Box], blocks: list[B
 
 
 def describe(
-    start: np.ndarray,
-    goal: np.ndarray,
+    start: FloatArray,
+    goal: FloatArray,
     swept: list[Sweep],
     n_borders: int,
     *,
@@ -133,10 +134,11 @@ def describe(
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
     pair = borders_for(intervals, length, n_borders, continuous=continuous)
-    return Obstacles(pair=pair, r_L=steepness(pair, n_borders), height=height, r_c=height / length + clearance, blocked=tuple(intervals))
+    return Obstacles(pair=pair, r_L=steepness(pair, n_borders), height=height, r_c=height / length + clearance,
+                     blocked=tuple(intervals))
 
 
-def penetration(path: np.ndarray, start: np.ndarray, goal: np.ndarray, swept: list[Sweep]) -> float:
+def penetration(path: FloatArray, start: FloatArray, goal: FloatArray, swept: list[Sweep]) -> float:
     """How far a TCP path in the vertical plane through start and goal dips into a block.
 
     The path's footprint stays on the line (the DMP's lateral coordinate is zero), so a part is over a

@@ -12,8 +12,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-import numpy as np
-
+from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, State, check_state, cube_cells, cube_order
 
@@ -68,7 +67,7 @@ class Task:
     def cubes(self) -> list[str]:
         return sorted(cube_cells(self.initial), key=cube_order)
 
-    def block_positions(self) -> dict[str, np.ndarray]:
+    def block_positions(self) -> dict[str, FloatArray]:
         """Where each cube stands in the initial arrangement: cube → (x, y) of its cell's centre."""
         return {cube: self.layout.xy(cell) for cube, cell in cube_cells(self.initial).items()}
 
