@@ -31,6 +31,7 @@ from dmptamp.world.grid import GridSpec, State, random_task
 
 TASKS_PER_LENGTH = 5
 TARGET_SEARCH, TARGET_WALL = 0.01, 0.1  # seconds, at 10 actions on 3×3
+TARGET_FILES = 0.02                     # seconds for the same task given as PDDL files
 
 
 def driver_baseline(grid: GridSpec, initial: State, goal: State) -> float:
@@ -81,6 +82,31 @@ def bench_5x5(rng: np.random.Generator) -> None:
         print(f"{length:>8} {len(result.actions):>5} {s.translate:>11.3f} {s.search:>9.4f} {s.wall:>7.3f}")
 
 
+def bench_files(rng: np.random.Generator) -> None:
+    """`dmptamp plan DOMAIN PROBLEM` in-process on the grid domain: the SAS fast path, against the translator."""
+    from dmptamp.task import check_problem, read_domain, read_problem, solve, solve_problem
+
+    grid = GridSpec(3, 3)
+    fast, slow = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        (folder / "domain.pddl").write_text(domain_text())
+        for _ in range(TASKS_PER_LENGTH):
+            (folder / "problem.pddl").write_text(problem_text(grid, *task_of_length(grid, 8, 10, rng)))
+            for plan, walls in ((solve_problem, fast), (solve, slow)):
+                started = time.perf_counter()
+                domain = read_domain(folder / "domain.pddl")
+                problem = read_problem(folder / "problem.pddl", domain)
+                check_problem(domain, problem)
+                assert len(plan(domain, problem, "fd", started=started).actions) == 10
+                walls.append(time.perf_counter() - started)
+    wall, translator = statistics.median(fast), statistics.median(slow)
+    verdict = "met" if wall <= TARGET_FILES else "NOT met"
+    print(f"\ngrid-domain PDDL files, 3×3, 10 actions, fd, reading included (median of {TASKS_PER_LENGTH}): "
+          f"{wall:.4f} s on the SAS fast path, {translator:.4f} s through the translator "
+          f"({translator / wall:.1f}×); target ≤ {TARGET_FILES} s: {verdict}")
+
+
 def bench_shell() -> None:
     walls = []
     for _ in range(3):
@@ -96,8 +122,113 @@ def main() -> None:
     rng = np.random.default_rng(2024)
     bench_3x3(rng)
     bench_5x5(rng)
+    bench_files(rng)
     bench_shell()
+    bench_scaling()
 
 
 if __name__ == "__main__":
     main()
+
+
+# -- scaling: both SAS encodings on grids up to 10 × 10 ------------------------------------------
+
+SCALING_GRIDS = (3, 5, 7, 10)
+FREE_FRACTIONS = (0.01, 0.10, 0.40)   # of the cells left free (at least one)
+OLD_ENCODING_LIMIT = 30.0             # s: Table 3.1's encoding beyond this is reported as "> limit"
+FIGURE = Path(__file__).resolve().parents[1] / "docs" / "img" / "task_planning_scale.png"
+
+_CHILD = """
+import json, sys, time
+import numpy as np
+from dmptamp.errors import PlannerTimeout
+from dmptamp.task.rearrangement import min_moves, plan_task
+from dmptamp.world.grid import GridSpec, random_task
+n, cubes, encoding, limit = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
+grid = GridSpec(n, n)
+initial, goal = random_task(grid, cubes, np.random.default_rng(1))
+out = {"bound": min_moves(initial, goal)}
+try:
+    r = plan_task(grid, initial, goal, "fd-lama", time_limit=limit, encoding=encoding)
+    out.update(length=len(r.actions), wall=r.seconds.wall, search=r.seconds.search)
+except PlannerTimeout:
+    out.update(length=None, wall=None, search=None)
+print(json.dumps(out))
+"""
+
+
+def plan_in_child(n: int, cubes: int, encoding: str) -> dict[str, float | None]:
+    """One plan in a fresh interpreter; its peak memory (MB) is the largest of the interpreter's and
+    Fast Downward's resident sets (wait4's rusage covers the process and the children it waited for)."""
+    import json
+    import os
+
+    with tempfile.TemporaryFile("w+") as out:
+        child = subprocess.Popen([sys.executable, "-c", _CHILD, str(n), str(cubes), encoding, str(OLD_ENCODING_LIMIT)],
+                                 stdout=out, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(child.pid, 0)
+        child.returncode = os.waitstatus_to_exitcode(status)
+        if child.returncode != 0:
+            raise RuntimeError(f"planning {n}×{n} with {cubes} cubes ({encoding}) failed")
+        out.seek(0)
+        result: dict[str, float | None] = json.loads(out.read())
+    result["memory_mb"] = usage.ru_maxrss / 1024
+    return result
+
+
+def bench_scaling() -> None:
+    print(f"\nscaling, fd-lama, seed-1 random tasks: the split encoding (2·cells·cubes operators) against "
+          f"Table 3.1's (cells²·cubes), each in a fresh interpreter; the latter stopped at {OLD_ENCODING_LIMIT:g} s")
+    head = (f"{'grid':>6} {'cubes':>5} {'free':>5} | {'bound':>5} | {'split: len':>10} {'search s':>8} {'wall s':>7} "
+            f"{'MB':>5} | {'Table 3.1: len':>14} {'search s':>8} {'wall s':>7} {'MB':>5} | {'ratio':>6}")
+    print(head + "\n" + "-" * len(head))
+    rows = []
+    for n in SCALING_GRIDS:
+        cells, done = n * n, {}
+        for fraction in FREE_FRACTIONS:   # one row per nominal fraction; a free-cell count is planned once
+            free = max(1, round(fraction * cells))
+            cubes = cells - free
+            if free not in done:
+                done[free] = plan_in_child(n, cubes, "split"), plan_in_child(n, cubes, "pickplace")
+            new, old = done[free]
+            rows.append((cells, fraction, new, old))
+            ratio = (f"{old['wall'] / new['wall']:>5.1f}×" if old["wall"] is not None
+                     else f"{'> ' + format(OLD_ENCODING_LIMIT / new['wall'], '.0f') + '×':>6}")
+            print(f"{n}×{n:<4} {cubes:>5} {free / cells:>5.0%} | {new['bound']:>5} | {_cols(new, 10)} | "
+                  f"{_cols(old, 14)} | {ratio}")
+    _figure(rows)
+    print(f"figure written to {FIGURE}")
+
+
+def _cols(r: dict[str, float | None], width: int) -> str:
+    if r["length"] is None:
+        return f"{'> ' + format(OLD_ENCODING_LIMIT, 'g') + ' s':>{width}} {'':>8} {'':>7} {r['memory_mb']:>5.0f}"
+    return f"{r['length']:>{width}.0f} {r['search']:>8.3f} {r['wall']:>7.3f} {r['memory_mb']:>5.0f}"
+
+
+def _figure(rows: list[tuple[int, float, dict[str, float | None], dict[str, float | None]]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for fraction, marker in zip(FREE_FRACTIONS, "os^", strict=True):
+        pts = [(c, new, old) for c, f, new, old in rows if f == fraction]
+        label = f"{fraction:.0%} of the cells free"
+        ax.plot([c for c, _, _ in pts], [new["wall"] for _, new, _ in pts], marker=marker, color="tab:blue",
+                label=f"split, {label}")
+        done = [(c, old["wall"]) for c, _, old in pts if old["wall"] is not None]
+        ax.plot([c for c, _ in done], [w for _, w in done], marker=marker, ls="--", color="tab:red",
+                label=f"Table 3.1, {label}")
+    ax.axhline(OLD_ENCODING_LIMIT, color="gray", ls=":", lw=1, label=f"Table 3.1 stopped at {OLD_ENCODING_LIMIT:g} s")
+    ax.set_xscale("log")
+    ax.set_xticks([n * n for n in SCALING_GRIDS], [f"{n}×{n}" for n in SCALING_GRIDS])
+    ax.minorticks_off()
+    ax.set(yscale="log", xlabel="grid (cells, log scale)", ylabel="wall seconds (fd-lama)",
+           title="Task planning by grid size: pick/place split vs Table 3.1's pickplace")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3, which="both")
+    FIGURE.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(FIGURE, dpi=110, bbox_inches="tight")
+    plt.close(fig)

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from dmptamp.task import check_plan, domain_text, grid_problem
+from dmptamp.task import check_plan, domain_text, grid_problem, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import GridSpec, random_task
 from test_task_planner import sliding_tiles
@@ -42,10 +42,17 @@ def test_plan_prints_actions_in_thesis_notation_then_times(appendix_files):
     assert "search" in lines[-1] and "wall" in lines[-1]
 
 
-def test_the_thesis_plan_comes_out_for_its_task(appendix_files):
-    # A* + LM-cut breaks ties its own way; this one it breaks as the thesis' planner did.
+def test_the_thesis_task_gets_a_plan_as_short_as_the_thesis_one(appendix_files):
     code, out, _ = run(*appendix_files)
-    assert code == 0 and out.splitlines()[:10] == APPENDIX_PLAN
+    plan = [Action.parse(line) for line in out.splitlines()[:-1]]
+    assert code == 0 and len(plan) == len(APPENDIX_PLAN) == 10
+    check_plan(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL, plan)
+
+
+def test_with_table_3_1_as_the_encoding_the_thesis_plan_itself_comes_out():
+    # A* + LM-cut breaks ties its own way; on the pickplace encoding it breaks them as the thesis' planner did.
+    plan = plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL, encoding="pickplace").actions
+    assert [str(a) for a in plan] == APPENDIX_PLAN
 
 
 @pytest.mark.parametrize("planner", ["fd", "fd-lama", "pyperplan"])

@@ -20,7 +20,7 @@ from dmptamp.task import (
     problem_text,
     read_domain,
     read_problem,
-    solve,
+    solve_problem,
 )
 from dmptamp.task.files import read_task
 from dmptamp.world.grid import GridSpec, random_task
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
             task_domain = read_domain(args.domain)
             problem = read_problem(args.problem, task_domain)
             check_problem(task_domain, problem)
-            result = solve(task_domain, problem, args.planner, time_limit=args.time_limit, started=started)
+            result = solve_problem(task_domain, problem, args.planner, time_limit=args.time_limit, started=started)
         else:
             raise InputError("give a DOMAIN and a PROBLEM file, --task FILE or --random (see 'dmptamp plan --help')")
     output.say(as_text(result))

@@ -4,26 +4,31 @@
   file:line errors;
 - `strips`: plan steps (`Action`), STRIPS instantiation, successor and plan validation;
 - `planner`: the backends "fd" (A* + LM-cut), "fd-lama" (LAMA's first iteration), "pyperplan";
-- `rearrangement`: the grid domain of Table 3.1: problems from grid states, `plan_task`, `apply`.
+- `rearrangement`: the grid domain of Table 3.1: problems from grid states, `plan_task`, `apply`,
+  and `solve_problem` for PDDL files (the grid domain's on the SAS fast path of `sas`);
+- `sas`: grid tasks in Fast Downward's SAS format, in the pick/place encoding;
+- `files`: a user's task from a TOML file or a grid-domain PDDL problem.
 """
 
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem, read_domain, read_problem
 from dmptamp.task.planner import PLANNERS, PlanResult, Seconds, solve
 from dmptamp.task.rearrangement import (
-                                        apply,
-                                        check_plan,
-                                        check_problem,
-                                        domain,
-                                        domain_text,
-                                        grid_problem,
-                                        min_moves,
-                                        plan_task,
-                                        problem_text,
+    apply,
+    check_plan,
+    check_problem,
+    domain,
+    domain_text,
+    grid_problem,
+    is_grid_domain,
+    min_moves,
+    plan_task,
+    problem_text,
+    solve_problem,
 )
 from dmptamp.task.strips import Action, validate_plan
 
 __all__ = [
     "PLANNERS", "Action", "Domain", "PlanResult", "Problem", "Seconds", "apply", "check_plan", "check_problem",
-    "domain", "domain_text", "grid_problem", "min_moves", "parse_domain", "parse_problem", "plan_task",
-    "problem_text", "read_domain", "read_problem", "solve", "validate_plan",
+    "domain", "domain_text", "grid_problem", "is_grid_domain", "min_moves", "parse_domain", "parse_problem",
+    "plan_task", "problem_text", "read_domain", "read_problem", "solve", "solve_problem", "validate_plan",
 ]

@@ -17,10 +17,10 @@ from importlib import resources
 import numpy as np
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
-from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
-from dmptamp.task.planner import PlanResult, solve, solve_sas
-from dmptamp.task.sas import grid_sas
-from dmptamp.task.strips import Action
+from dmptamp.task.pddl import Atom, Domain, Problem, parse_domain, parse_problem
+from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
+from dmptamp.task.sas import encoding_for, pickplace_steps, task_sas
+from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order, random_task
 
 Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
@@ -88,10 +88,11 @@ def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
 
 
 def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *,
-              time_limit: float | None = None) -> PlanResult:
+              time_limit: float | None = None, encoding: str = "auto") -> PlanResult:
     """A validated plan of pickplace actions from `initial` to `goal` (times include writing the task).
 
-    Fast Downward gets the task in SAS form directly (`sas.grid_sas`, no translator run); pyperplan
+    Fast Downward gets the task in SAS form directly (`sas.task_sas`, no translator run), in the
+    encoding `sas.encoding_for` chooses ("split" or Table 3.1's "pickplace" forces one); pyperplan
     gets the PDDL problem.
     """
     started = time.perf_counter()
@@ -99,10 +100,82 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
         return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit=time_limit, started=started)
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
-    sas = grid_sas(grid, initial, conditions)
-    result = solve_sas(sas, f"the {grid.rows}×{grid.cols} grid task", planner, time_limit=time_limit, started=started)
+    result = _plan_sas(grid.cells, initial, conditions, f"the {grid.rows}×{grid.cols} grid task", planner,
+                       time_limit=time_limit, started=started, encoding=encoding)
     check_plan(grid, initial, goal, result.actions)
-    return result
+    return _timed(result, started)
+
+
+def _plan_sas(cells: list[str], initial: State, conditions: dict[str, str], name: str, planner: str, *,
+              time_limit: float | None, started: float, encoding: str) -> PlanResult:
+    encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding)
+    sas = task_sas(cells, initial, conditions, encoding=encoding)
+    result = solve_sas(sas, name, planner, time_limit=time_limit, started=started)
+    return PlanResult(pickplace_steps(result.actions, encoding=encoding), result.planner, result.seconds)
+
+
+def _timed(result: PlanResult, started: float) -> PlanResult:
+    """`result` with its wall time running to now (the validation included)."""
+    seconds = Seconds(result.seconds.translate, result.seconds.search, time.perf_counter() - started)
+    return PlanResult(result.actions, result.planner, seconds)
+
+
+def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: float | None = None,
+                  started: float | None = None) -> PlanResult:
+    """Plan PDDL files: a problem of the grid domain (any names, same structure as Table 3.1) takes the
+    SAS fast path of `plan_task` and is validated against its own domain; every other task goes
+    through Fast Downward's translator (`planner.solve`)."""
+    started = time.perf_counter() if started is None else started
+    grid_state = grid_problem_state(task_domain, problem) if planner != "pyperplan" else None
+    if grid_state is None:
+        return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
+    cells, initial, conditions = grid_state
+    result = _plan_sas(cells, initial, conditions, str(problem.path), planner, time_limit=time_limit,
+                       started=started, encoding="auto")
+    validate_plan(task_domain, problem, result.actions)
+    return _timed(result, started)
+
+
+def is_grid_domain(task_domain: Domain) -> bool:
+    """Whether `task_domain` is Table 3.1's domain: the same types, constant, predicate and action, up
+    to the domain's name and the names of the action's parameters."""
+    return _structure(task_domain) == _structure(domain())
+
+
+def _structure(task_domain: Domain) -> tuple[object, ...]:
+    actions = []
+    for name, schema in sorted(task_domain.actions.items()):
+        rename = {var: f"?{k}" for k, (var, _) in enumerate(schema.parameters)}
+
+        def terms(atoms: tuple[Atom, ...], rename: dict[str, str] = rename) -> frozenset[Atom]:
+            return frozenset((a[0], *(rename.get(t, t) for t in a[1:])) for a in atoms)
+
+        actions.append((name, tuple(t for _, t in schema.parameters), terms(schema.precondition), terms(schema.add),
+                        terms(schema.delete), terms(schema.negative_precondition), schema.equal, schema.distinct))
+    return (sorted(task_domain.types.items()), sorted(task_domain.constants.items()),
+            sorted(task_domain.predicates.items()), actions)
+
+
+def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str], State, dict[str, str]] | None:
+    """(cells, initial state, goal conditions) of a grid-domain problem whose initial state gives every
+    cell exactly one content and whose goal names only cubes on the grid; None for anything else
+    (another domain, negative or equality goals), which the translator then plans."""
+    if not is_grid_domain(task_domain) or problem.goal_negative or problem.goal_equal or problem.goal_distinct:
+        return None
+    cells = [o for o, t in problem.objects.items() if t == "cell"]
+    initial: dict[str, str | None] = {}
+    for atom in problem.init:
+        if atom[0] != "on" or atom[1] in initial:
+            return None
+        initial[atom[1]] = None if atom[2] == AIR else atom[2]
+    conditions = {atom[1]: atom[2] for atom in problem.goal}
+    placed = [c for c in initial.values() if c is not None]
+    present = set(placed)
+    consistent = (len(placed) == len(present) and len(conditions) == len(problem.goal)
+                  and set(conditions.values()) <= present | {AIR})
+    if set(initial) != set(cells) or not consistent:
+        return None
+    return cells, initial, conditions
 
 
 def apply(state: State, action: Action) -> State:
