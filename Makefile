@@ -28,5 +28,9 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
+.PHONY: mutants
+mutants: $(STAMP)
+	$(BIN)/python scripts/mutants.py
+
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

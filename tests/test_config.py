@@ -26,6 +26,8 @@ from dmptamp.world.observation import SuccessCriteria
     (lambda: DMPConfig(n_basis=1), "[dmp] n_basis must be at least 2"),
     (lambda: DMPConfig(alpha=float("nan")), "[dmp] alpha must be finite"),
     (lambda: DMPConfig(n_steps=2.5), "[dmp] n_steps must be an integer"),
+    (lambda: DMPConfig(n_steps=9), "[dmp] n_steps must be at least n_basis (10), got 9"),   # rank A = min(T, N)
+    (lambda: DMPConfig(n_steps=20, n_basis=21), "[dmp] n_steps must be at least n_basis (21), got 20"),
     (lambda: PI2Config(n_samples=1), "[pi2] n_samples must be at least 2"),
     (lambda: PI2Config(noise=True), "[pi2] noise must be a number"),
     (lambda: ShapingConfig(n_borders=10**6), "[shaping] n_borders must be at most 1,000"),

@@ -3,6 +3,7 @@ its own observations, re-observes, replans and carries on, or ends with the reas
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 from contextlib import redirect_stderr, redirect_stdout
@@ -13,6 +14,7 @@ import pytest
 
 from dmptamp.cli import main
 from dmptamp.errors import InputError
+from dmptamp.experiments import rearrangement
 from dmptamp.experiments.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
 from dmptamp.grounding import Grounder
@@ -148,16 +150,50 @@ def test_the_same_seed_gives_the_same_plans_trajectories_and_json(reduced_policy
             assert np.array_equal(a.grounded.place.positions, b.grounded.place.positions)
 
 
-def test_faults_draw_from_their_own_stream(reduced_policy):
-    """--faults 0 is exactly the run without faults, and faults leave the task draw unchanged."""
-    plain = to_json(ExperimentSpec(runs=2, seed=7), run_experiment(reduced_policy, ExperimentSpec(runs=2, seed=7)))
-    zero = ExperimentSpec(runs=2, seed=7, faults=0.0)
-    assert without_timings(to_json(zero, run_experiment(reduced_policy, zero))) == without_timings(plain)
+def test_faults_draw_from_their_own_stream(reduced_policy, monkeypatch):
+    """The injector's generator is seeded (run seed, 1): a stream of its own, apart from the task draw and
+    from the grounding's r_L draws.  An injector that draws for every action but never fires leaves the runs
+    exactly those without faults, and its draws are those of an independent generator of that seed."""
+    made = []
+
+    class Recording(FaultInjector):
+        def __init__(self, rate, kinds, rng):
+            super().__init__(rate, kinds, rng)
+            made.append(copy.deepcopy(rng.bit_generator.state))
+
+    monkeypatch.setattr(rearrangement, "FaultInjector", Recording)
+    plain_spec = ExperimentSpec(runs=2, seed=7)
+    plain = to_json(plain_spec, run_experiment(reduced_policy, plain_spec))
+    assert made == []                                     # no faults: no injector at all
+    never = ExperimentSpec(runs=2, seed=7, faults=1e-12)
+    quiet = to_json(never, run_experiment(reduced_policy, never))
+    assert quiet["totals"]["faults_injected"] == 0 and len(made) == 2
+    assert [state == np.random.default_rng((run["seed"], 1)).bit_generator.state
+            for state, run in zip(made, plain["runs"], strict=True)] == [True, True]
+    assert without_timings(quiet["runs"]) == without_timings(plain["runs"])
+    free_places = {a["place"]["r_L"] for r in plain["runs"] for a in r["actions"]}
+    assert len(free_places) > 2      # the grounding did draw r_L from the run's generator: a shared stream shows
     faulty = ExperimentSpec(runs=2, seed=7, faults=0.5)
     data = to_json(faulty, run_experiment(reduced_policy, faulty))
     task = [(r["seed"], r["initial"], r["goal"], r["cube_size"], r["plan_length"]) for r in data["runs"]]
     assert task == [(r["seed"], r["initial"], r["goal"], r["cube_size"], r["plan_length"]) for r in plain["runs"]]
     assert data["totals"]["faults_injected"] > 0 and plain["totals"]["faults_injected"] == 0
+
+
+def test_an_action_that_keeps_failing_ends_the_run_after_max_attempts(reduced_policy):
+    """Every grasp slips: the same action is tried again after each failure, max_attempts times (default 3)."""
+    layout, initial, goal = three_cubes_to_the_last_row()
+    for max_attempts in (None, 1):
+        sim = Simulation(layout, initial)
+        injector = FaultInjector(1.0, ["slip"], np.random.default_rng(0))
+        options = {} if max_attempts is None else {"max_attempts": max_attempts}
+        record = run_task(sim, Grounder(reduced_policy, layout), goal, disturbance=injector, **options)
+        attempts = 3 if max_attempts is None else max_attempts
+        first = record.actions[0]
+        assert [a.action for a in record.actions] == [first.action] * attempts and not record.completed
+        assert not any(a.success for a in record.actions) and first.failure.startswith(f"{first.action.cube} slipped")
+        assert record.reason == f"{first.action} failed {attempts} times; last: {record.actions[-1].failure}"
+        assert record.replans == attempts - 1 and len(injector.faults) == attempts
 
 
 def test_run_reports_the_faults(reduced_policy, tmp_path):

@@ -311,26 +311,73 @@ def test_a_corrupt_or_truncated_policy_is_refused_in_one_line(work, policy_file,
         assert np.isfinite(json.loads(out)["positions"]).all()
 
 
+def _trainable(key: str, value: object) -> bool:
+    """The oracle: does the policy file, with `value` under `key`, still describe a policy that `train`
+    could have written under the settings it records (the fixture's: the thesis' B = 20, N = 10, r_c* = 1,
+    r_L ∈ {0.1, 0.5, 1.0}, θ over X and Z)?  Written from the README and eq. 3.3, not from the loader."""
+    def integer(v: object) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool)
+
+    def number(v: object) -> bool:
+        return (isinstance(v, (int, float)) and not isinstance(v, bool)) and math.isfinite(v)
+
+    if key == "dims":
+        return isinstance(value, list) and all(integer(v) for v in value) and value == [0, 2]
+    if key == "n_basis":
+        return integer(value) and value == 10
+    if key == "rc_range":   # [0, r_c*]
+        return isinstance(value, list) and all(number(v) for v in value) and value == [0, 1]
+    if key == "r_L_values":  # steepness values of the library's pairs (b, B + 1 − b), eq. 3.3, increasing
+        library = [(20 + 2 - 2 * b) / 20 for b in range(1, 11)]
+        return (isinstance(value, list) and len(value) > 0 and all(number(v) for v in value)
+                and all(min(abs(v - r) for r in library) < 1e-9 for v in value)
+                and all(b > a for a, b in zip(value, value[1:], strict=False)))
+    if key == "settings.dmp.n_steps":   # at least one time step per basis function (N = 10)
+        return integer(value) and 10 <= value <= 100_000
+    if key == "settings.dmp.duration":
+        return number(value) and value > 0
+    if key == "settings.shaping.n_borders":   # 0.1, 0.5 and 1.0 must be steepness values of B borders
+        return integer(value) and 2 <= value <= 1000 and all(
+            any(abs((value + 2 - 2 * b) / value - r) < 1e-9 for b in range(1, value // 2 + 1)) for r in (0.1, 0.5, 1.0))
+    return False   # format, or a whole settings section replaced: never a policy of ours
+
+
 @HOSTILE
 @given(key=st.sampled_from(["format", "dims", "n_basis", "rc_range", "r_L_values", "settings", "settings.dmp",
                             "settings.dmp.n_steps", "settings.dmp.duration", "settings.shaping.n_borders"]),
        value=META_VALUES)
 def test_a_policy_with_nonsense_settings_is_refused_in_one_line(work, policy_file, key, value):
+    """Exit 0 only for what training could have written; everything else is a one-line exit 2."""
     broken = work / "meta.npz"
     _with_meta(policy_file, broken, key, value)
     code, out, err = cli("trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(broken), "--json", "-")
     assert_clean_exit(code, err)
-    assert code in (0, 2)
+    trainable = _trainable(key, value)
+    assert code == (0 if trainable else 2), (key, value, err)
     try:
         Policy.load(broken)
     except PolicyError as exc:
-        assert "\n" not in str(exc)
+        assert not trainable and "\n" not in str(exc)
+    else:
+        assert trainable
+
+
+def test_the_oracle_knows_the_settings_of_the_fixture(work, policy_file):
+    """The unmodified values are trainable, and so are the few others the README allows."""
+    with np.load(policy_file, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+    for key in ("dims", "n_basis", "rc_range", "r_L_values"):
+        assert _trainable(key, meta[key]), key
+    assert _trainable("settings.dmp.n_steps", meta["settings"]["dmp"]["n_steps"])
+    assert _trainable("settings.dmp.n_steps", 10)
+    assert not _trainable("settings.dmp.n_steps", 9) and not _trainable("settings.shaping.n_borders", 10)
+    assert _trainable("settings.shaping.n_borders", 20) and _trainable("settings.dmp.duration", 3)
 
 
 # -- output paths and atomic writes ------------------------------------------------------------------
 
 def test_unwritable_outputs_fail_early_in_one_line(work, policy_file, unwritable):
-    existing = work / "existing.json"
+    """Refused before any work (the interrupted writes over existing files are the tests further down)."""
     for bad in unwritable:
         for argv in (["train", "--out", str(bad)], ["train", "--json", str(bad), "--out", str(work / "p.npz")],
                      ["run", "--policy", str(policy_file), "--json", str(bad)],
@@ -340,7 +387,7 @@ def test_unwritable_outputs_fail_early_in_one_line(work, policy_file, unwritable
             assert code == 2, argv
             assert_clean_exit(code, err)
             assert "cannot write" in err
-    assert not existing.exists() and not (work / "p.npz").exists()
+    assert not (work / "p.npz").exists()
 
 
 def test_a_failing_command_leaves_existing_outputs_untouched(work, policy_file):
@@ -356,6 +403,53 @@ def test_a_failing_command_leaves_existing_outputs_untouched(work, policy_file):
         code, _, err = cli(*argv)
         assert code == 2 and ERROR_LINE.match(err)
     assert all(path.read_bytes() == b"precious\n" for path in outputs.values())
+
+
+@pytest.mark.parametrize("interruption, code", [(OSError(28, "No space left on device"), 2),
+                                               (KeyboardInterrupt(), 130)])
+def test_an_interrupted_train_leaves_the_existing_policy_byte_for_byte(tmp_path, policy_file, monkeypatch,
+                                                                        interruption, code):
+    """`train --out` over an existing policy, cut off while the new one is half written (disk full, or ^C):
+    the old file stays as it was, and no temporary file is left beside it."""
+    existing = tmp_path / "policy.npz"
+    existing.write_bytes(policy_file.read_bytes())
+    before = existing.read_bytes()
+
+    def cut_short(fh, **arrays):
+        fh.write(b"PK\x03\x04 the first bytes of a new policy")
+        raise interruption
+
+    monkeypatch.setattr(np, "savez", cut_short)
+    quick = _write(tmp_path / "quick.toml", "[policy]\nmax_epochs = 2\nsamples = 500\n")
+    got, _, err = cli("train", "--repeats", "1", "--config", quick, "--out", str(existing))
+    assert got == code, err
+    assert existing.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.npz", "quick.toml"]
+    if code == 2:
+        assert_clean_exit(got, err)
+        assert "cannot write" in err and "No space left on device" in err
+
+
+def test_an_interrupted_run_leaves_the_existing_results_byte_for_byte(tmp_path, monkeypatch, reduced_policy):
+    """`run --json` over an existing result, the disk full halfway through writing the new one."""
+    policy = reduced_policy.save(tmp_path / "policy.npz")
+    existing = tmp_path / "run.json"
+    existing.write_text('{"an": "earlier result"}\n')
+    before = existing.read_bytes()
+    write_text = Path.write_text
+
+    def half_then_full(self, text, *args, **kwargs):
+        write_text(self, text[: len(text) // 2], *args, **kwargs)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", half_then_full)
+    swap = str(Path(__file__).resolve().parents[1] / "examples" / "swap.toml")
+    code, _, err = cli("run", "--task", swap, "--policy", str(policy), "--json", str(existing))
+    monkeypatch.undo()
+    assert code == 2 and "cannot write" in err
+    assert_clean_exit(code, err)
+    assert existing.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []      # no temporary file left
 
 
 @HOSTILE

@@ -79,7 +79,10 @@ def test_policy_reproduces_training_targets_and_keeps_y_zero(small_policy):
     assert out.shape == (2, 10, 3)
     assert np.allclose(out[:, :, 1], 0.0)
     assert np.abs(out[1, :, Z] - 0.8).max() < 0.02
-    assert policy.theta(0.2, 0.5).shape == (10, 3)
+    one = policy.theta(0.2, 0.5)    # a single situation: (N, 3), the targets' values (fit to ~1e-6)
+    assert one.shape == (10, 3) and np.allclose(one, out[0], rtol=0, atol=1e-12)
+    assert np.abs(one[:, X] - 0.2 * np.linspace(-1, 1, 10)).max() < 1e-4
+    assert np.abs(one[:, Z] - 0.2 * 0.5).max() < 1e-4 and not one[:, 1].any()
 
 
 def test_out_of_range_queries_are_refused(small_policy):
@@ -134,17 +137,26 @@ def test_save_is_atomic(tmp_path, small_policy, monkeypatch):
 
 
 def test_continuous_policy_takes_any_steepness_in_its_range(tmp_path):
+    """Trained on 19 steepness values, it interpolates θ at the 18 midway (never trained) to 1e-3."""
     rng = np.random.default_rng(0)
-    r_c = np.tile(np.linspace(0, 1, 20), 5)
-    r_l = np.repeat(np.linspace(0.1, 1.0, 5), 20)
-    theta = np.zeros((100, 10, 3))
+    r_c = np.tile(np.linspace(0, 1, 20), 19)
+    r_l = np.repeat(np.linspace(0.1, 1.0, 19), 20)
+    theta = np.zeros((len(r_c), 10, 3))
+    theta[:, :, X] = (r_c**2)[:, None] * np.linspace(-1, 1, 10)
     theta[:, :, Z] = (r_c * r_l)[:, None]
-    policy, _ = fit_policy(r_c, r_l, theta, (X, Z), Config(), rng, (0.0, 1.0), continuous=True)
-    assert policy.theta(0.5, 0.37).shape == (10, 3)
+    cfg = dataclasses.replace(Config(), shaping=dataclasses.replace(Config().shaping, continuous=19))
+    policy, _ = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, 1.0), continuous=True)
+    trained = np.array(policy.r_L_values)
+    for r_L in (trained[1:] + trained[:-1]) / 2:
+        for rc in (0.1, 0.37, 0.9):
+            got = policy.theta(rc, r_L)
+            assert np.abs(got[:, X] - rc**2 * np.linspace(-1, 1, 10)).max() < 1e-3, (rc, r_L)
+            assert np.abs(got[:, Z] - rc * r_L).max() < 1e-3 and not got[:, 1].any(), (rc, r_L)
     with pytest.raises(OutOfRangeError, match="outside the trained range"):
         policy.theta(0.5, 0.05)
     loaded = Policy.load(policy.save(tmp_path / "c.npz"))
     assert loaded.continuous and loaded.r_L_range == pytest.approx((0.1, 1.0))
+    assert np.array_equal(loaded.theta(0.37, 0.425), policy.theta(0.37, 0.425))
 
 
 def test_written_files_get_the_usual_permissions(tmp_path, small_policy):
@@ -174,3 +186,69 @@ def test_load_refuses_odd_metadata_and_scalings(tmp_path, small_policy):
         np.savez(tmp_path / name, **content)
         with pytest.raises(PolicyError, match="corrupt"):
             Policy.load(tmp_path / name)
+
+
+def _rewritten(good, target, edit):
+    """`good` with its metadata changed by `edit(meta)`."""
+    import json
+
+    with np.load(good, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    edit(meta)
+    np.savez(target, **dict(arrays, meta=np.array(json.dumps(meta))))
+    return target
+
+
+def _set(path, value):
+    def edit(meta):
+        *parents, last = path.split(".")
+        node = meta
+        for key in parents:
+            node = node[key]
+        if value is _DELETE:
+            del node[last]
+        else:
+            node[last] = value
+    return edit
+
+
+_DELETE = object()
+
+
+@pytest.mark.parametrize("path, value, reason", [
+    ("rc_range", [0, 3], "r_c range [0.0, 3.0] is not [0, 1], the [0, r_c*] of its [shaping] rc_star"),
+    ("rc_range", [0.2, 1.0], "r_c range [0.2, 1.0] is not [0, 1]"),
+    ("settings.dmp", {}, "its settings [dmp] lack alpha, basis_width, demo_length, duration, n_basis, n_steps"),
+    ("settings.shaping", _DELETE, "its settings [shaping] lack c_prec"),
+    ("settings.shaping.rc_margin", _DELETE, "its settings [shaping] lack rc_margin"),
+    ("settings.dmp.n_steps", 3, "[dmp] n_steps must be at least n_basis (10), got 3"),
+    ("settings.dmp.n_basis", 12, "n_basis 10 differs from its [dmp] n_basis 12"),
+    ("settings.shaping.n_borders", 10, "r_L = 0.5 is no steepness of its [shaping] n_borders = 10 library pairs"),
+    ("settings.shaping.continuous", 5, "continuous is false but its [shaping] continuous is 5"),
+    ("settings.grounding.max_corrections", -1, "[grounding] max_corrections must be >= 0"),
+    ("settings.robot", {"x": 1}, "unknown config section [robot]"),
+    ("n_basis", 10.0, "n_basis: 10.0 is not an integer"),
+    ("n_basis", True, "n_basis: True is not an integer"),
+    ("dims", [0, 1], "dims [0, 1] are not [0, 2]"),
+    ("r_L_values", [1.0, 0.5], "r_L values [1.0, 0.5] are not strictly increasing"),
+    ("r_L_values", [0.5, 0.55], "r_L = 0.55 is no steepness"),
+    ("continuous", 1, "continuous 1 is not true or false"),
+])
+def test_load_refuses_settings_the_policy_cannot_have_been_trained_with(tmp_path, small_policy, capsys, path, value,
+                                                                        reason):
+    """What `train` writes follows from the settings it records: anything else is refused in one line, and
+    at the command line with exit code 2."""
+    from dmptamp.cli import main
+
+    good = small_policy[0].save(tmp_path / "good.npz")
+    bad = _rewritten(good, tmp_path / "bad.npz", _set(path, value))
+    with pytest.raises(PolicyError) as refused:
+        Policy.load(bad)
+    message = str(refused.value)
+    assert reason in message and "\n" not in message and message.startswith(f"policy file {bad} is corrupt")
+    capsys.readouterr()
+    assert main(["trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(bad), "--json", "-"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err == f"dmptamp: error: {message}\n"
+    assert main(["trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(good), "--json", "-"]) == 0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import re
 import subprocess
 import sys
@@ -24,23 +23,31 @@ from dmptamp.sim import Simulation
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.world.grid import Layout, random_task
 from headless_chromium import Chromium, available
+from needs import missing
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory, reduced_policy):
-    """run.json and the run's figures of one §3.4 task, and a four-frame video of its scene."""
+def results(tmp_path_factory, reduced_policy):
+    """run.json and the run's figures of one §3.4 task."""
     d = tmp_path_factory.mktemp("run")
     spec = ExperimentSpec(runs=1, seed=3)
     runs = run_experiment(reduced_policy, spec)
     write_json(d / "run.json", to_json(spec, runs))
     run_figures(runs, d / "figures", vary_sizes=spec.vary_sizes)
+    return d
+
+
+@pytest.fixture(scope="module")
+def run_dir(results):
+    """`results` and a four-frame video of its scene (offscreen rendering: EGL)."""
+    d = results
     layout = Layout()
     state, _ = random_task(layout.grid, 8, np.random.default_rng(0))
     recorder = VideoRecorder(d / "run1.mp4", fps=10, width=320, height=240, progress=False)
     try:
         Simulation(layout, state, recorder=recorder).hold(0.3)
     except InputError as exc:
-        pytest.skip(str(exc))
+        missing("EGL (offscreen rendering for the video)", str(exc))
     finally:
         recorder.close()
     return d
@@ -48,17 +55,13 @@ def run_dir(tmp_path_factory, reduced_policy):
 
 def test_the_report_embeds_everything_and_every_image_loads_in_chromium(run_dir):
     if not available():
-        if os.environ.get("CI"):
-            pytest.fail("chromium and chromium-driver are missing: scripts/system-deps.sh installs them")
-        pytest.skip("chromium and chromium-driver are not installed (scripts/system-deps.sh installs them)")
+        missing("chromium and chromium-driver", "not on PATH")
     page = write_report(run_dir)
     html = page.read_text(encoding="utf-8")
     assert re.findall(r'(?:src|href)="(?!data:)', html) == []          # self-contained: nothing to fetch
     pngs = sorted((run_dir / "figures").glob("*.png"))
     assert len(pngs) == 4 and all(p.stem in FIGURES for p in pngs)
     assert "pickplace actions" in html and "The thesis' numbers are for 20 runs" in html   # 1 run: none beside it
-    data = json.loads((run_dir / "run.json").read_text())
-    assert html.count("<tr>") > len(data["runs"][0]["actions"])              # one row per action
     with Chromium() as browser:
         browser.open(page)
         images = browser.run("return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
@@ -80,16 +83,16 @@ def run_cli(*argv: str) -> subprocess.CompletedProcess:
 
 
 def test_a_bad_run_directory_is_one_line_and_exit_2(tmp_path):
-    missing = run_cli("report", str(tmp_path / "none"))
+    absent = run_cli("report", str(tmp_path / "none"))
     (tmp_path / "run.json").write_text("{not json")
     corrupt = run_cli("report", str(tmp_path))
     odd_dir = tmp_path / "odd"
     odd_dir.mkdir()
     (odd_dir / "run.json").write_text('{"totals": {}, "runs": [1]}')
     odd = run_cli("report", str(odd_dir))
-    for done in (missing, corrupt, odd):
+    for done in (absent, corrupt, odd):
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
-    assert "not a directory" in missing.stderr and "cannot read" in corrupt.stderr
+    assert "not a directory" in absent.stderr and "cannot read" in corrupt.stderr
     assert "is not the JSON of 'dmptamp run'" in odd.stderr
 
 
@@ -104,7 +107,8 @@ def test_the_thesis_numbers_stand_beside_a_run_of_its_own_set_up():
         assert cells[cells.index("pickplace actions") + 1: cells.index("pickplace actions") + 3] == ["157", "159"]
 
 
-def test_figures_beside_run_json_are_embedded_and_counted(run_dir, tmp_path):
+def test_figures_beside_run_json_are_embedded_and_counted(results, tmp_path):
+    run_dir = results
     flat = tmp_path / "flat"
     flat.mkdir()
     (flat / "run.json").write_bytes((run_dir / "run.json").read_bytes())
@@ -117,10 +121,30 @@ def test_figures_beside_run_json_are_embedded_and_counted(run_dir, tmp_path):
     assert html.count("data:image/png;base64,") == 4
 
 
-def test_a_run_directory_without_figures_gets_a_warning(run_dir, tmp_path):
+def test_a_run_directory_without_figures_gets_a_warning(results, tmp_path):
+    run_dir = results
     bare = tmp_path / "bare"
     bare.mkdir()
     (bare / "run.json").write_bytes((run_dir / "run.json").read_bytes())
     done = run_cli("report", str(bare))
     assert done.returncode == 0 and "warning: no figures" in done.stderr
     assert "No figures in this run directory" in (bare / "report.html").read_text(encoding="utf-8")
+
+
+def test_the_actions_table_has_one_row_per_action_of_each_run(results, tmp_path):
+    """Each run's table under "Per action": a header and then exactly its actions, numbered, in order."""
+    data = json.loads((results / "run.json").read_text())
+    first = data["runs"][0]
+    assert len(first["actions"]) >= 3
+    second = dict(first, actions=first["actions"][:-2], completed=False, reason="stopped")   # two runs, unequal
+    data["runs"] = [first, second]
+    (tmp_path / "run.json").write_text(json.dumps(data))
+    html = write_report(tmp_path).read_text(encoding="utf-8")
+    tables = re.findall(r"<details[^>]*>.*?</details>", html.split("<h2>Per action</h2>", 1)[1], flags=re.S)
+    assert len(tables) == 2
+    for run, table in zip(data["runs"], tables, strict=True):
+        rows = re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)
+        assert rows[0].startswith("<th>action</th>") and len(rows) == 1 + len(run["actions"])
+        firsts = [re.match(r"<td>(.*?)</td>", row).group(1) for row in rows[1:]]
+        assert firsts == [f"{i}. {a['action']}" for i, a in enumerate(run["actions"], start=1)]
+        assert f"/{len(run['actions'])} succeeded" in table

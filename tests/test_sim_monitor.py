@@ -83,3 +83,24 @@ def test_observe_maps_resting_cubes_to_cells_and_reports_the_rest():
     expected.update(cell11="cube1", cell19="cube5")
     assert obs.state == expected
     assert sorted(obs.elsewhere) == ["cube2", "cube3", "cube4"]
+
+
+@pytest.mark.parametrize("inside, outside, reason", [
+    # jaw gap within grasp_tolerance (3 mm) of L̂ = 40 mm, on either side
+    ({"grip_gap": 0.0375}, {"grip_gap": 0.0365}, "cube1 not grasped (jaws closed to 36 mm)"),
+    ({"grip_gap": 0.0425}, {"grip_gap": 0.0435}, "cube1 grasped askew (jaw gap 44 mm for a 40 mm block)"),
+    ({"slip": 0.0045}, {"slip": 0.0055}, "cube1 slipped from the grasp"),                     # slip_tolerance 5 mm
+    ({"cube2": on("cell12", dy=0.0045)}, {"cube2": on("cell12", dy=0.0055)}, "cube2 moved 6 mm"),   # moved 5 mm
+    ({"cube1": on("cell13", rot=rot_x(9.5))}, {"cube1": on("cell13", rot=rot_x(10.5))}, "cube1 tilted 10°"),
+    ({"cube1": on("cell13", dz=0.0025)}, {"cube1": on("cell13", dz=0.0035)}, "cube1 not resting on the table"),
+    ({"cube1": on("cell13", dx=0.0045)}, {"cube1": on("cell13", dx=0.006)}, "cube1 outside cell13 by 1 mm"),   # w_g
+])
+def test_each_criterion_holds_at_its_threshold(inside, outside, reason):
+    """Just inside each tolerance the action succeeds; just outside it fails for that reason alone."""
+    def verdict(change):
+        after = {"cube1": change.get("cube1", on("cell13")), "cube2": change.get("cube2", on("cell12"))}
+        return judge(after, **{k: v for k, v in change.items() if k not in after})
+
+    assert verdict(inside).success, verdict(inside).failures
+    failed = verdict(outside)
+    assert len(failed.failures) == 1 and failed.failure.startswith(reason), failed.failures

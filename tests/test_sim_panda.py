@@ -73,7 +73,8 @@ def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
     report = sim.execute_trapezoid("cube1", "cell11", "cell13")
     assert report.success, report.failure
     assert abs(report.outcome.grip_gap - 0.048) < 0.002 and report.outcome.slip < 0.002
-    assert report.tracking.max < 0.005 and report.tracking.median < 0.001
+    # a trapezoid's corners are harder to follow than a DMP path: measured 1.27 mm at worst, 0.17 mm median
+    assert report.tracking.max < 0.0015 and report.tracking.median < 0.00025
     assert report.tracking.pick.shape[1] == 3
     assert np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
 
@@ -91,6 +92,7 @@ def test_two_panda_actions_end_to_end(reduced_policy):
     assert record.completed and len(record.actions) == 2
     for a in record.actions:
         assert a.success and a.first_attempt and not a.collision, a.failure
-        assert a.tracking is not None and a.tracking.max < 0.005 and a.tracking.median < 0.001
+        # README: 0.68–0.83 mm for the worst action, 0.06–0.07 mm median; measured here 0.34 and 0.83 mm, 0.08 mm
+        assert a.tracking is not None and a.tracking.max < 0.001 and a.tracking.median < 0.0001
         assert a.to_json()["tracking"] == {"max_mm": round(a.tracking.max * 1000, 3),
                                            "median_mm": round(a.tracking.median * 1000, 3)}

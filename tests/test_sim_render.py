@@ -1,4 +1,4 @@
-"""Offscreen MP4 rendering (skipped where no EGL/OpenGL is available)."""
+"""Offscreen MP4 rendering (skipped where no EGL/OpenGL is available, failed under CI: `tests/needs.py`)."""
 
 import subprocess
 
@@ -11,6 +11,7 @@ from dmptamp.sim import Simulation, trapezoid_pickplace
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.world.grid import Layout, random_task
+from needs import missing
 
 
 def decode(path, height, width):
@@ -29,7 +30,7 @@ def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
         sim = Simulation(layout, state, recorder=recorder)
     except InputError as exc:
         recorder.close()
-        pytest.skip(str(exc))
+        missing("EGL (offscreen rendering)", str(exc))
     cube, source = next((c, cell) for cell, c in state.items() if c is not None)
     free = next(cell for cell, c in state.items() if c is None)
     pick, place = trapezoid_pickplace(sim.tcp, sim.grasp_pose(source), sim.grasp_pose(free), 0.04, 0.02)
@@ -59,7 +60,7 @@ def test_panda_frames_are_rendered_with_the_arm_in_view(tmp_path):
         sim = Simulation(layout, state, settings=sim_settings(hand_spec("panda"), layout.cube), recorder=recorder)
     except InputError as exc:
         recorder.close()
-        pytest.skip(str(exc))
+        missing("EGL (offscreen rendering)", str(exc))
     sim.hold(0.2, "waiting")
     recorder.close()
     frames = decode(path, 240, 320)

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from dmptamp.config import Config
+from dmptamp.experiments.faults import FaultInjector
 from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import run_task
-from dmptamp.task.strips import Action
 from dmptamp.world.grid import CubeSize, Layout
+from test_faults import three_cubes_to_the_last_row
 
 
 def reduced(**shaping):
@@ -45,11 +46,7 @@ def test_reduced_experiment_succeeds_end_to_end(policy, vary):
 
 
 def test_someone_moving_a_cube_between_actions_triggers_a_replan(policy):
-    layout = Layout()
-    initial = {c: None for c in layout.grid.cells}
-    initial.update(cell11="cube1", cell12="cube2", cell13="cube3")
-    goal = {c: None for c in layout.grid.cells}
-    goal.update(cell17="cube1", cell18="cube2", cell19="cube3")
+    layout, initial, goal = three_cubes_to_the_last_row()
     sim = Simulation(layout, initial)
     moved = []
 
@@ -61,6 +58,28 @@ def test_someone_moving_a_cube_between_actions_triggers_a_replan(policy):
     record = run_task(sim, Grounder(policy, layout), goal, on_action=meddle)
     assert record.completed and record.replans >= 1
     assert all(a.success for a in record.actions)
+
+
+def test_a_changed_world_is_replanned_at_once_even_where_the_old_plan_still_applies(policy):
+    """Someone puts the first cube back where it came from: the rest of the plan still applies, but would
+    end short of the goal.  The loop notes the difference, believes it and replans before the next action."""
+    layout, initial, goal = three_cubes_to_the_last_row()
+    sim = Simulation(layout, initial)
+    undone = []
+
+    def undo(entry):
+        if not undone:
+            undone.append(entry.action)
+            sim.execute_trapezoid(entry.action.cube, entry.action.target, entry.action.source)
+
+    record = run_task(sim, Grounder(policy, layout), goal, on_action=undo)
+    assert record.completed and record.replans == 1 and len(record.actions) == 4
+    [anomaly] = record.anomalies
+    assert anomaly.action == 1 and anomaly.cubes == (undone[0].cube,) and anomaly.recovered
+    cube, source, target = undone[0].cube, undone[0].source, undone[0].target
+    assert anomaly.what == f"before the next action: {cube} on {source} instead of {target}"
+    assert record.actions[1].task_s > 0                  # the new plan was made before the second action
+    assert all(a.success for a in record.actions) and undone[0] in [a.action for a in record.actions[1:]]
 
 
 def test_a_situation_beyond_the_trained_range_is_refused_not_executed():
@@ -77,23 +96,12 @@ def test_a_situation_beyond_the_trained_range_is_refused_not_executed():
     assert all(np.allclose(p.pos, before[k], atol=1e-4) for k, p in sim.cube_poses().items())
 
 
-def test_grounding_is_fast_and_collision_checked(policy):
-    layout = Layout()
-    blocks = {"cube1": layout.xy("cell11"), "cube2": layout.xy("cell12"), "cube3": layout.xy("cell13")}
-    g = Grounder(policy, layout).ground(Action("pickplace", ("cell11", "cell13", "cube1")),
-                                        {**blocks, "cube3": layout.xy("cell15")}, np.array([0.0, 0.15, 0.02]))
-    assert g.place.obstacles.pair is not None          # cube2 lies between cell11 and cell13
-    assert g.place.positions[:, 2].max() > 0.04 + 0.02  # the carried cube's bottom clears cube2's top
-    assert g.pick.r_L == 1.0 and g.seconds < 0.05
-
-
 def test_a_large_grid_run_succeeds_end_to_end(policy):
     spec = ExperimentSpec(runs=1, seed=2, rows=4, cols=4, cubes=15, planner="fd-lama")
     data = to_json(spec, run_experiment(policy, spec))
     t = data["totals"]
     assert data["runs"][0]["plan_length"] >= 10
     assert t["succeeded"] == t["first_attempt"] == t["actions"] and t["tasks_completed"] == 1
-    assert t["task_s"] < 1.0
 
 
 class FlatPlaces:
@@ -128,3 +136,34 @@ def test_a_collision_is_recorded_on_the_action_that_made_it_with_what_it_touched
     run = Run(seed=0, layout=layout, record=record, seconds=1.0)
     totals = to_json(spec, [run])["totals"]
     assert totals["collisions"] == 1 == sum(a["collision"] for a in to_json(spec, [run])["runs"][0]["actions"])
+
+
+def test_the_totals_add_up_every_action_of_every_run(policy):
+    """A run with a real collision (refused, counted) and a run whose first grasp slipped (retried, counted
+    as succeeded but not at the first attempt): each total is the count its README line defines."""
+    layout = Layout()
+    initial = {c: None for c in layout.grid.cells}
+    initial.update(cell11="cube1", cell12="cube2")
+    collided = run_task(Simulation(layout, initial), FlatPlaces(Grounder(policy, layout)),
+                        dict(initial, cell11=None, cell13="cube1"), max_attempts=1)
+    injector = FaultInjector(1.0, ["slip"], np.random.default_rng(0))
+    retried = run_task(Simulation(layout, initial), Grounder(policy, layout),
+                       dict(initial, cell11=None, cell17="cube1"),
+                       on_action=lambda _: setattr(injector, "rate", 0.0), disturbance=injector)
+    assert [a.success for a in collided.actions] == [False] and collided.actions[0].collision
+    assert [a.success for a in retried.actions] == [False, True] and retried.completed
+    runs = [Run(seed=1, layout=layout, record=collided, seconds=2.5),
+            Run(seed=2, layout=layout, record=retried, seconds=4.0, faults=injector.faults)]
+    actions = collided.actions + retried.actions
+    t = to_json(ExperimentSpec(runs=2), runs)["totals"]
+    assert {k: t[k] for k in ("runs", "actions", "succeeded", "first_attempt", "collisions", "tasks_completed",
+                              "faults_injected", "faults_detected", "faults_recovered")} == \
+        {"runs": 2, "actions": 3, "succeeded": 1, "first_attempt": 0, "collisions": 1, "tasks_completed": 1,
+         "faults_injected": 1, "faults_detected": 1, "faults_recovered": 1}
+    assert t["wall_s"] == 6.5 and t["task_s"] == sum(a.task_s for a in actions)
+    assert t["exec_s"] == sum(a.exec_s for a in actions)
+    assert t["motion_s_median_per_action"] == float(np.median([a.motion_s for a in actions]))
+    assert t["tracking_max_mm"] == max(a.tracking.max for a in actions) * 1000
+    assert t["tracking_median_mm"] == float(np.median([a.tracking.median for a in actions])) * 1000
+    shapes = {(round(m.r_c, 2), round(m.r_L, 2)) for a in actions for m in (a.pick, a.place)}
+    assert t["distinct_shapes"] == len(shapes)

@@ -12,6 +12,8 @@ The public API (README, "Python API"), by what a user does:
   the hands' geometry is `GripperGeometry` or `PandaGeometry` (any `HandGeometry` will do);
 - a simulated run: `simulate(task, policy, robot=…)` → `RunRecord`; the online loop itself is
   `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's).
+- Gymnasium environments: ``gymnasium.make("dmptamp/Rearrange-v0")`` (the task level) and
+  ``"dmptamp/Shape-v0"`` (the motion level), registered by this import (`dmptamp.envs`).
 
 Results are typed dataclasses with `to_json()`.  Everything imports without MuJoCo except
 `Simulation` and `SimSettings`, which load it when first used.
@@ -24,6 +26,7 @@ from typing import TYPE_CHECKING
 
 from dmptamp.api import cached_policy, default_policy_path, ground_plan, load_policy, plan, simulate, train_policy
 from dmptamp.config import Config
+from dmptamp.envs import register as _register_envs
 from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
 from dmptamp.grounding import GroundedAction, Grounder, Motion
 from dmptamp.motion.policy import Policy
@@ -40,6 +43,8 @@ if TYPE_CHECKING:
     from dmptamp.sim.simulation import SimSettings, Simulation
 
 __version__ = "0.1.0"
+
+_register_envs()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0: string entry points, no simulator loaded
 
 _SIMULATOR = {"Simulation": "dmptamp.sim.simulation", "SimSettings": "dmptamp.sim.simulation"}
 

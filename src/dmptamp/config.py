@@ -57,6 +57,15 @@ class DMPConfig(_Checked):
     basis_width: float = 0.5    # standard deviation of each Gaussian, relative to the centre spacing
     demo_length: float = 0.15   # l_D in metres (Table 3.2)
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        # Y = Aθ + b: A's first row is zero (y_0 is given), so rank A = min(T, N); with fewer steps than
+        # basis functions different θ give the same path, and neither the demonstration fit nor a policy
+        # trained on the shapes' θ is determined by the paths.
+        if self.n_steps < self.n_basis:
+            raise ConfigError(f"[dmp] n_steps must be at least n_basis ({self.n_basis}), got {self.n_steps}: "
+                              "with fewer time steps than basis functions the path does not determine θ")
+
     @property
     def beta(self) -> float:
         return self.alpha / 4.0

@@ -51,6 +51,11 @@ def add_planning(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help=f"policy file (default {default_policy_path()}, trained when missing)")
     add_json_option(p, "the results")
     p.add_argument("--figures", metavar="DIR", help="write the Fig. 3.7-like times figure")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="compare the tasks in N local processes (each task's times are measured where it runs)")
+    where.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                       help="compare the tasks as Ray tasks, on the cluster at ADDRESS or a local instance")
     p.set_defaults(func=run_planning)
 
 
@@ -68,7 +73,11 @@ def run_planning(args: argparse.Namespace) -> int:
         policy = run_training(config_mod.Config(), DEFAULT_SEED).policy
     info(f"dmptamp bench planning: lengths 1 … {spec.max_length}, {spec.tasks_per_length} task(s) each, "
          f"seed {spec.seed}")
-    runs = compare(policy, spec, on_task=_progress)
+    from dmptamp.experiments.parallel import engine_for
+
+    address = None if args.ray in (None, "local") else args.ray
+    engine = engine_for(args.workers, address, use_ray=args.ray is not None)
+    runs = compare(policy, spec, on_task=_progress, engine=engine)
     data = to_json(spec, runs)
     output.say(report(data))
     output.write(data)

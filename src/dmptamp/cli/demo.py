@@ -38,6 +38,10 @@ def matching_policy(path: Path) -> Policy | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.viewer is not None:   # no display: exit code 2 now, not after the training
+        from dmptamp.sim.viewer import check_display
+
+        check_display()
     out = Path(args.out)
     policy_path = Path(args.policy) if args.policy else default_policy_path()
     policy = matching_policy(policy_path)

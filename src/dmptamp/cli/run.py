@@ -4,8 +4,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable, Hashable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from tqdm import tqdm
 
 from dmptamp import thesis as thesis_numbers
 from dmptamp.cli.common import (
@@ -23,7 +28,9 @@ from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
+    from dmptamp.experiments.parallel import Engine, Job
     from dmptamp.experiments.rearrangement import ExperimentSpec, Run, Totals
+    from dmptamp.sim.viewer import LiveViewer
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -52,11 +59,72 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     add_json_option(p, "the results")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
     p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
+    p.add_argument("--viewer", nargs="?", type=viewer_speed, const=1.0, metavar="SPEED",
+                   help="show the runs in MuJoCo's viewer while they execute, at SPEED × real time (default 1; "
+                        "0: as fast as they compute); needs a display (headless: under Xvfb)")
+    add_parallel_options(p)
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
                    help="inject a fault into each action with probability RATE (default 0; README: fault model)")
     p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
                    help="among slip, nudge, move, remove "
                         "(default: slip nudge move; a removal makes the goal unreachable)")
+
+
+def add_parallel_options(p: argparse.ArgumentParser) -> None:
+    """--workers, --ray and --resume: where the runs execute, and picking up an interrupted experiment."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="run the tasks in N local processes (results identical to a serial run)")
+    where.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                       help="run the tasks as Ray tasks on the cluster at ADDRESS (HOST:PORT), or on a local "
+                            "instance started for the command when no ADDRESS is given")
+    p.add_argument("--resume", action="store_true",
+                   help="with --json PATH: skip the runs already journaled in PATH.jsonl and finish the rest")
+
+
+def engine_from(args: argparse.Namespace) -> Engine:
+    from dmptamp.experiments.parallel import engine_for
+
+    address = None if args.ray in (None, "local") else args.ray
+    return engine_for(args.workers, address, use_ray=args.ray is not None)
+
+
+def viewer_speed(text: str) -> float:
+    from dmptamp.cli.common import finite_float
+
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"the viewer's speed is a factor of real time ≥ 0, got {value:g}")
+    return value
+
+
+class _Watched:
+    """--viewer: the runs one after the other in this process, each shown in MuJoCo's viewer as it
+    executes (an `experiments.parallel.Engine`); the window closes after the last run."""
+
+    name = "serial"
+
+    def __init__(self, viewer: LiveViewer) -> None:
+        self.viewer = viewer
+
+    def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
+        from dmptamp.experiments.rearrangement import run_one
+
+        with self.viewer:
+            for n, (key, spec, k, run_seed) in enumerate(jobs):
+                yield key, run_one(policy, spec, k, run_seed, video=video if n == 0 else None, viewer=self.viewer)
+
+
+def watched_engine(args: argparse.Namespace) -> Engine | None:
+    """The engine of --viewer (None without it); `InputError` (exit code 2) where no display is usable."""
+    if args.viewer is None:
+        return None
+    if args.workers or args.ray is not None:
+        raise InputError("--viewer shows runs that execute in this process; leave out --workers and --ray")
+    from dmptamp.experiments.rearrangement import VIEW
+    from dmptamp.sim.viewer import LiveViewer
+
+    return _Watched(LiveViewer(speed=args.viewer, azimuth=VIEW[args.robot]))
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
@@ -87,7 +155,24 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, **options)
 
 
-def print_run(k: int, total: int, run: Run) -> None:
+def engine_label(engine: Engine) -> str:
+    from dmptamp.experiments.parallel import Processes, Ray
+
+    if isinstance(engine, Processes):
+        return f"{engine.workers} local worker processes"
+    if isinstance(engine, Ray):
+        return f"Ray at {engine.address}" if engine.address else "Ray, a local instance"
+    return "serially, in this process"
+
+
+@contextmanager
+def progress(total: int) -> Iterator[tqdm[None]]:
+    """One progress bar over all runs, on stderr; lines printed meanwhile go above it (`bar.write`)."""
+    with tqdm(total=total, desc="runs", unit="run", file=sys.stderr, leave=False, disable=None) as bar:
+        yield bar
+
+
+def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | None = None) -> None:
     rec = run.record
     ok = sum(a.success for a in rec.actions)
     size = (f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm"
@@ -101,8 +186,8 @@ def print_run(k: int, total: int, run: Run) -> None:
         faults = f"  faults {len(seen)} ({sum(f.detected for f in seen)} detected)"
     worst = max((a.tracking.max for a in rec.actions if a.tracking is not None), default=None)
     tracking = f"  tracking ≤ {worst * 1000:.1f} mm" if worst is not None else ""
-    info(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  replans {rec.replans}"
-         f"{faults}{tracking}  {run.seconds:5.1f} s{size}  {status}")
+    (write or info)(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  "
+                    f"replans {rec.replans}{faults}{tracking}  {run.seconds:5.1f} s{size}  {status}")
 
 
 def summary(spec: ExperimentSpec, t: Totals) -> str:
@@ -137,29 +222,55 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
 
 
 def execute(args: argparse.Namespace, policy: Policy) -> Totals:
-    from dmptamp.experiments.rearrangement import run_experiment, to_json, totals
+    from dmptamp.experiments.execution import execute as execute_runs
+    from dmptamp.experiments.execution import journal_path
 
     spec = spec_from(args)
     output = JsonOutput(args.json)
+    check_options(args)
+    journal = journal_path(args.json) if args.json not in (None, "-") else None
     if args.video:
         check_writable(args.video)
+    engine = watched_engine(args) or engine_from(args)
     what = f"the task of {spec.task_file}" if spec.task_file else "random tasks"
-    info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what}")
-    runs = run_experiment(policy, spec, on_run=lambda k, r: print_run(k, spec.runs, r), video=args.video)
-    done = totals(runs)
-    output.say(summary(spec, done))
-    output.write(to_json(spec, runs))
+    info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({engine_label(engine)})")
+    with progress(spec.runs) as bar:
+        def finished(k: int, run: Run) -> None:
+            bar.update(1)
+            print_run(k, spec.runs, run, write=lambda line: bar.write(line, file=sys.stderr))
+
+        outcome = execute_runs(policy, spec, engine=engine, journal=journal, resume=args.resume, video=args.video,
+                               on_run=finished)
+    if outcome.resumed:
+        info(f"{outcome.resumed} run(s) taken from {journal}")
+    done = outcome.totals
+    output.say(summary(spec, done) + f"\n  elapsed: {outcome.elapsed_s:.1f} s ({engine_label(engine)})")
+    output.write(outcome.data)
     if args.figures:
         from dmptamp.experiments.run_figures import run_figures
 
-        for fig in run_figures(runs, args.figures, vary_sizes=spec.vary_sizes):
+        for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.vary_sizes):
             output.say(f"figure written to {fig}")
     if args.video:
         output.say(f"video of run 1 written to {Path(args.video)}")
     return done
 
 
+def check_options(args: argparse.Namespace) -> None:
+    """What can be refused before the policy is loaded and any run starts."""
+    if args.resume and args.json in (None, "-"):
+        raise InputError("--resume needs --json PATH: the finished runs are journaled in PATH.jsonl")
+    if args.resume and args.figures:
+        raise InputError("--figures needs every run's paths, which the journal does not keep; "
+                         "draw them in a run without --resume")
+    if args.ray not in (None, "local"):
+        from dmptamp.experiments.parallel import reachable
+
+        reachable(args.ray)
+
+
 def run(args: argparse.Namespace) -> int:
+    check_options(args)
     policy = Policy.load(args.policy or default_policy_path())
     t = execute(args, policy)
     # with faults, failed actions are expected; every fault must be seen and every task completed

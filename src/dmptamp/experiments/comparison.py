@@ -34,6 +34,7 @@ from dmptamp.baselines import idtmp
 from dmptamp.baselines.collision import pick_scene, place_scene
 from dmptamp.baselines.rrt import RRTConnectPlanner
 from dmptamp.errors import InputError, InvalidPlanError, OutOfRangeError
+from dmptamp.experiments.parallel import Engine, Serial, map_items
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
@@ -107,23 +108,51 @@ class TaskComparison:
     motion_rrt: tuple[MotionStats, ...]     # the same actions, by RRT-Connect
 
 
-def compare(policy: Policy, spec: ComparisonSpec,
-            on_task: Callable[[TaskComparison], None] | None = None) -> list[TaskComparison]:
-    """All tasks of the comparison; the first calls of both planners are warmed up first, untimed."""
+def compare(policy: Policy, spec: ComparisonSpec, on_task: Callable[[TaskComparison], None] | None = None, *,
+            engine: Engine | None = None) -> list[TaskComparison]:
+    """All tasks of the comparison; the first calls of both planners are warmed up first, untimed (in
+    each worker too, with an `engine` of worker processes or Ray)."""
     layout = Layout()
     rng = np.random.default_rng(spec.seed)
-    warm_initial, warm_goal = task_of_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
-    _ours(Grounder(policy, layout), layout, warm_initial, warm_goal)
-    idtmp.plan(layout, warm_initial, warm_goal)
-    out = []
+    tasks = []
     for length in range(1, spec.max_length + 1):
         for _ in range(spec.tasks_per_length):
             initial, goal = task_of_length(layout.grid, spec.cubes, length, rng)
-            run = compare_task(policy, layout, initial, goal, spec, int(rng.integers(2**31 - 1)))
-            out.append(run)
+            tasks.append((spec, initial, goal, int(rng.integers(2**31 - 1))))
+    if engine is not None and not isinstance(engine, Serial):
+        out = map_items(engine, _compare_in_worker, policy, tasks)
+        for run in out:
             if on_task:
                 on_task(run)
+        return out
+    _warm_up(policy, spec)
+    out = []
+    for task_spec, initial, goal, seed in tasks:
+        run = compare_task(policy, layout, initial, goal, task_spec, seed)
+        out.append(run)
+        if on_task:
+            on_task(run)
     return out
+
+
+def _warm_up(policy: Policy, spec: ComparisonSpec) -> None:
+    """The first call of each planner imports and compiles what it needs: made once, untimed."""
+    layout = Layout()
+    warm_initial, warm_goal = task_of_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
+    _ours(Grounder(policy, layout), layout, warm_initial, warm_goal)
+    idtmp.plan(layout, warm_initial, warm_goal)
+
+
+_WARM = False
+
+
+def _compare_in_worker(policy: Policy, task: tuple[ComparisonSpec, State, State, int]) -> TaskComparison:
+    global _WARM
+    spec, initial, goal, seed = task
+    if not _WARM:
+        _warm_up(policy, spec)
+        _WARM = True
+    return compare_task(policy, Layout(), initial, goal, spec, seed)
 
 
 def compare_task(policy: Policy, layout: Layout, initial: State, goal: State, spec: ComparisonSpec,

@@ -26,7 +26,8 @@ from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
-from dmptamp.sim.simulation import Simulation
+from dmptamp.sim.simulation import Recorder, Simulation
+from dmptamp.sim.viewer import tee
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout, random_task
 from dmptamp.world.hands import HANDS, hand_geometry
@@ -115,6 +116,11 @@ def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
     return perturbed_layout(grid, cube, rng)
 
 
+def run_seeds(spec: ExperimentSpec) -> list[int]:
+    """The seed of each run, drawn from `spec.seed`."""
+    return [int(s) for s in np.random.default_rng(spec.seed).integers(0, 2**31 - 1, size=spec.runs)]
+
+
 def run_experiment(
     policy: Policy,
     spec: ExperimentSpec,
@@ -122,33 +128,41 @@ def run_experiment(
     on_action: Callable[[int, ActionRecord], None] | None = None,
     on_run: Callable[[int, Run], None] | None = None,
     video: str | Path | None = None,
+    viewer: Recorder | None = None,
 ) -> list[Run]:
-    """All runs of one experiment; run k's randomness comes from a seed drawn from `spec.seed`."""
-    seeds = np.random.default_rng(spec.seed).integers(0, 2**31 - 1, size=spec.runs)
-    hand = hand_spec(spec.robot)
+    """All runs of one experiment, here and in order (`execution.execute` runs them in parallel); `viewer`
+    (`sim.viewer.LiveViewer`) watches every run."""
     runs = []
-    for k, run_seed in enumerate(int(s) for s in seeds):
-        rng = np.random.default_rng(run_seed)
-        if spec.task is None:
-            layout = draw_layout(spec, rng)
-            initial, goal = random_task(layout.grid, spec.cubes, rng)
-        else:
-            layout, initial, goal = spec.task.layout, spec.task.initial, spec.task.goal
-        recording = _video(video, VIEW[spec.robot]) if video is not None and k == 0 else nullcontext(None)
-        start = time.perf_counter()
-        injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
-                    if spec.faults > 0 else None)
-        with recording as recorder:
-            settings = sim_settings(hand, layout.cube)
-            sim = Simulation(layout, initial, settings=settings, recorder=recorder)
-            grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng)
-            record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
-                              disturbance=injector)
-        run = Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
+    for k, run_seed in enumerate(run_seeds(spec)):
+        run = run_one(policy, spec, k, run_seed, on_action=on_action, video=video if k == 0 else None, viewer=viewer)
         runs.append(run)
         if on_run:
             on_run(k, run)
     return runs
+
+
+def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
+            on_action: Callable[[int, ActionRecord], None] | None = None, video: str | Path | None = None,
+            viewer: Recorder | None = None) -> Run:
+    """Run k: its task, layout, grounding and faults all drawn from `run_seed` alone; `viewer` watches it."""
+    rng = np.random.default_rng(run_seed)
+    if spec.task is None:
+        layout = draw_layout(spec, rng)
+        initial, goal = random_task(layout.grid, spec.cubes, rng)
+    else:
+        layout, initial, goal = spec.task.layout, spec.task.initial, spec.task.goal
+    hand = hand_spec(spec.robot)
+    recording = _video(video, VIEW[spec.robot]) if video is not None else nullcontext(None)
+    start = time.perf_counter()
+    injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
+                if spec.faults > 0 else None)
+    with recording as recorder:
+        settings = sim_settings(hand, layout.cube)
+        sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer))
+        grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng)
+        record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
+                          disturbance=injector)
+    return Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
 
 
 def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> Callable[[ActionRecord], None] | None:
@@ -190,32 +204,96 @@ class Totals:
         return dataclasses.asdict(self)
 
 
+@dataclass(frozen=True)
+class RunSummary:
+    """What the totals need of one run, at full precision (a run's JSON rounds some of it): kept in
+    the journal of a resumable experiment (`execution.Journal`) beside the run's JSON."""
+
+    actions: int
+    succeeded: int
+    first_attempt: int
+    collisions: int
+    completed: bool
+    faults_injected: int
+    faults_detected: int
+    faults_recovered: int
+    shapes: tuple[tuple[float, float], ...]     # the distinct (r_c, r_L) of its motions
+    task_s: tuple[float, ...]                   # per action
+    motion_s: tuple[float, ...]                 # per executed action, pick and place together
+    exec_s: tuple[float, ...]                   # per action
+    tracking_max: tuple[float, ...]             # m, per executed action
+    tracking_median: tuple[float, ...]          # m, per executed action
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: object) -> RunSummary:
+        """Read back `to_json()`; ValueError for anything else."""
+        if not isinstance(data, dict) or set(data) != {f.name for f in dataclasses.fields(cls)}:
+            raise ValueError("not a run summary")
+        try:
+            return cls(**{**data, "shapes": tuple((float(a), float(b)) for a, b in data["shapes"]),
+                          **{k: tuple(float(v) for v in data[k])
+                             for k in ("task_s", "motion_s", "exec_s", "tracking_max", "tracking_median")}})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"not a run summary ({exc})") from None
+
+
+def summarize(run: Run) -> RunSummary:
+    actions = run.record.actions
+    assessed = run.assessed
+    tracked = [a.tracking for a in actions if a.tracking is not None]
+    return RunSummary(
+        actions=len(actions), succeeded=sum(a.success for a in actions),
+        first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
+        completed=run.record.completed, faults_injected=len(assessed),
+        faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
+        shapes=tuple(distinct_shapes([run.record])), task_s=tuple(a.task_s for a in actions),
+        motion_s=tuple(a.motion_s for a in actions if a.motion_s is not None),
+        exec_s=tuple(a.exec_s for a in actions), tracking_max=tuple(t.max for t in tracked),
+        tracking_median=tuple(t.median for t in tracked), seconds=run.seconds)
+
+
 def totals(runs: list[Run]) -> Totals:
     """Add up the runs of an experiment."""
-    actions = [a for r in runs for a in r.record.actions]
-    assessed = [f for r in runs for f in r.assessed]
-    motion = [a.motion_s for a in actions if a.motion_s is not None]
-    tracked = [a.tracking for a in actions if a.tracking is not None]
+    return add_up([summarize(r) for r in runs])
+
+
+def add_up(summaries: list[RunSummary]) -> Totals:
+    """The totals of the runs these summarise (in seed order: the sums are taken in that order)."""
+    def every(field: str) -> list[float]:
+        return [v for s in summaries for v in getattr(s, field)]
+
+    motion, maxima, medians = every("motion_s"), every("tracking_max"), every("tracking_median")
     return Totals(
-        runs=len(runs), actions=len(actions), succeeded=sum(a.success for a in actions),
-        first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
-        tasks_completed=sum(r.record.completed for r in runs), faults_injected=len(assessed),
-        faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
-        distinct_shapes=len(distinct_shapes([r.record for r in runs])), task_s=sum(a.task_s for a in actions),
+        runs=len(summaries), actions=sum(s.actions for s in summaries), succeeded=sum(s.succeeded for s in summaries),
+        first_attempt=sum(s.first_attempt for s in summaries), collisions=sum(s.collisions for s in summaries),
+        tasks_completed=sum(s.completed for s in summaries),
+        faults_injected=sum(s.faults_injected for s in summaries),
+        faults_detected=sum(s.faults_detected for s in summaries),
+        faults_recovered=sum(s.faults_recovered for s in summaries),
+        distinct_shapes=len({shape for s in summaries for shape in s.shapes}), task_s=sum(every("task_s")),
         motion_s_median_per_action=float(np.median(motion)) if motion else None,
-        exec_s=sum(a.exec_s for a in actions), wall_s=sum(r.seconds for r in runs),
-        tracking_max_mm=max(t.max for t in tracked) * 1000 if tracked else None,
-        tracking_median_mm=float(np.median([t.median for t in tracked])) * 1000 if tracked else None,
+        exec_s=sum(every("exec_s")), wall_s=sum(s.seconds for s in summaries),
+        tracking_max_mm=max(maxima) * 1000 if maxima else None,
+        tracking_median_mm=float(np.median(medians)) * 1000 if medians else None,
     )
+
+
+def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
+    """The experiment's settings, as the top of `dmptamp run --json` has them."""
+    return {"seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
+            "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "task": spec.task_file,
+            "planner": spec.planner, "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)}}
+
+
+def experiment_json(spec: ExperimentSpec, runs: list[dict[str, Any]], summaries: list[RunSummary]) -> dict[str, Any]:
+    """The JSON of `dmptamp run --json` (a public interface) from the runs' JSON and summaries, in seed order."""
+    return {**spec_json(spec), "runs": runs, "totals": add_up(summaries).to_json()}
 
 
 def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict[str, Any]:
     """The JSON of `dmptamp run --json` (a public interface)."""
-    return {
-        "seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
-        "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "task": spec.task_file,
-        "planner": spec.planner,
-        "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
-        "runs": [r.to_json() for r in runs],
-        "totals": totals(runs).to_json(),
-    }
+    return experiment_json(spec, [r.to_json() for r in runs], [summarize(r) for r in runs])

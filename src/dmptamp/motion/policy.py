@@ -23,6 +23,7 @@ and shaping settings the policy was trained with; loading checks them.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -34,9 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from dmptamp.arrays import FloatArray
-from dmptamp.config import Config, PolicyConfig, from_dict
+from dmptamp.config import Config, DMPConfig, PolicyConfig, ShapingConfig, from_dict
 from dmptamp.errors import ConfigError, OutOfRangeError, PolicyError
 from dmptamp.io import atomic_write
+from dmptamp.motion.dmp import X, Z
+from dmptamp.motion.shaping import library_pairs, steepness
 
 FORMAT = "dmptamp-policy/1"
 
@@ -166,14 +169,72 @@ def _numbers(values: object, what: str) -> dict[str, int | float]:
     return numbers
 
 
-def _settings(sections: dict[object, object]) -> dict[str, dict[str, int | float]]:
+def _settings(sections: object) -> dict[str, dict[str, int | float]]:
     """The metadata's settings, checked: {section: {field: int or float}}, as `Config.to_dict` gives them."""
+    if not isinstance(sections, dict):
+        raise ValueError("its settings are not a JSON object")
     settings: dict[str, dict[str, int | float]] = {}
     for section, values in sections.items():
         if not isinstance(section, str):
             raise ValueError(f"settings section {section!r} is not a name")
         settings[section] = _numbers(values, f"settings [{section}]")
     return settings
+
+
+def _sequence(value: object, what: str) -> list[object]:
+    if not isinstance(value, list):
+        raise ValueError(f"{what} {value!r} is not a list")
+    return value
+
+
+def _integer(value: object, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{what}: {value!r} is not an integer")
+    return value
+
+
+def _number(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what}: {value!r} is not a number")
+    return float(value)
+
+
+TRAINED_DIMS = (X, Z)   # the dimensions of θ that `experiments.training.train` learns: the library bends X and Z
+
+
+def _check_trained_with(trained: Config, settings: dict[str, dict[str, int | float]], n_basis: int,
+                        rc_range: tuple[float, float], r_L_values: tuple[float, ...], continuous: bool) -> None:
+    """Refuse (ValueError) a policy whose metadata no training under its own settings can have written.
+
+    The DMP and shaping settings define what θ means, so they must be complete (no field left to a
+    default); the arrays and ranges must be what `train` builds from them: N basis weights per
+    dimension, r_c ∈ [0, r_c*], r_L among the steepness values of the B borders (eq. 3.3: the library's
+    pairs, or [2/B, 1] for a continuous library), strictly increasing as `fit_policy` writes them.
+    """
+    for section, fields in (("dmp", DMPConfig), ("shaping", ShapingConfig)):
+        missing = sorted({f.name for f in dataclasses.fields(fields)} - set(settings.get(section, {})))
+        if missing:
+            raise ValueError(f"its settings [{section}] lack {', '.join(missing)}")
+    if trained.dmp.n_basis != n_basis:
+        raise ValueError(f"n_basis {n_basis} differs from its [dmp] n_basis {trained.dmp.n_basis}")
+    rc_star = trained.shaping.rc_star
+    if rc_range != (0.0, rc_star):
+        raise ValueError(f"r_c range {list(rc_range)} is not [0, {rc_star:g}], the [0, r_c*] of its [shaping] rc_star")
+    b = trained.shaping.n_borders
+    if continuous != (trained.shaping.continuous > 0):
+        raise ValueError(f"continuous is {str(continuous).lower()} but its [shaping] continuous is "
+                         f"{trained.shaping.continuous}")
+    if any(later <= earlier for earlier, later in zip(r_L_values, r_L_values[1:], strict=False)):
+        raise ValueError(f"r_L values {list(r_L_values)} are not strictly increasing")
+    tol = 1e-9
+    if continuous:
+        off = [r for r in r_L_values if not 2 / b - tol <= r <= 1.0 + tol]
+    else:
+        library = np.array([steepness(pair, b) for pair in library_pairs(b)])
+        off = [r for r in r_L_values if np.abs(library - r).min() > tol]
+    if off:
+        raise ValueError(f"r_L = {off[0]:g} is no steepness of its [shaping] n_borders = {b}"
+                         + (" continuous library, [2/B, 1]" if continuous else " library pairs (eq. 3.3)"))
 
 
 @dataclass
@@ -266,7 +327,8 @@ class Policy:
                 raise ValueError("its metadata is not a JSON object")
             if meta.get("format") != FORMAT:
                 raise ValueError(f"unknown format {meta.get('format')!r}")
-            dims, n_basis = tuple(int(d) for d in meta["dims"]), int(meta["n_basis"])
+            dims = tuple(_integer(d, "dims") for d in _sequence(meta["dims"], "dims"))
+            n_basis = _integer(meta["n_basis"], "n_basis")
             net = MLP(arrays["w1"], arrays["b1"], arrays["w2"], arrays["b2"])
             n_hidden, n_in = net.w1.shape
             if (n_in != 2 or net.b1.shape != (n_hidden,) or net.w2.shape != (len(dims) * n_basis, n_hidden)
@@ -280,23 +342,24 @@ class Policy:
                     raise ValueError(f"scaling {name} has shape {arrays[name].shape}, not ({size},)")
             if not ((arrays["x_hi"] > arrays["x_lo"]).all() and (arrays["y_hi"] > arrays["y_lo"]).all()):
                 raise ValueError("a scaling interval is empty")
-            rc_range = tuple(float(v) for v in meta["rc_range"])
-            r_L_values = tuple(float(v) for v in meta["r_L_values"])
+            rc_range = tuple(_number(v, "r_c range") for v in _sequence(meta["rc_range"], "r_c range"))
+            r_L_values = tuple(_number(v, "r_L values") for v in _sequence(meta["r_L_values"], "r_L values"))
             if len(rc_range) != 2 or not rc_range[0] < rc_range[1] or not np.isfinite(rc_range).all():
                 raise ValueError(f"r_c range {list(rc_range)} is not an interval")
             if not r_L_values or not np.isfinite(r_L_values).all():
                 raise ValueError("no finite r_L values")
-            if not dims or len(set(dims)) != len(dims) or not set(dims) <= {0, 1, 2}:
-                raise ValueError(f"dims {list(dims)} are not distinct axes among 0, 1, 2")
-            settings = dict(meta["settings"])
-            trained = from_dict({section: settings[section] for section in ("dmp", "shaping")})
-            if trained.dmp.n_basis != n_basis:
-                raise ValueError(f"n_basis {n_basis} differs from its [dmp] n_basis {trained.dmp.n_basis}")
+            if dims != TRAINED_DIMS:
+                raise ValueError(f"dims {list(dims)} are not {list(TRAINED_DIMS)}: the shape library bends X and Z")
+            continuous = meta.get("continuous", False)
+            if not isinstance(continuous, bool):
+                raise ValueError(f"continuous {continuous!r} is not true or false")
+            settings = _settings(meta["settings"])
+            trained = from_dict(settings)   # each section checked as a config file's (`config.from_dict`)
+            _check_trained_with(trained, settings, n_basis, (rc_range[0], rc_range[1]), r_L_values, continuous)
             policy = cls(net=net, x_scale=Scaling(arrays["x_lo"], arrays["x_hi"]),
                          y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis,
-                         rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values,
-                         continuous=bool(meta.get("continuous", False)),
-                         settings=_settings(settings), info=_numbers(dict(meta.get("info", {})), "info"))
+                         rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values, continuous=continuous,
+                         settings=settings, info=_numbers(dict(meta.get("info", {})), "info"))
         except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
                 EOFError) as exc:
             raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); "

@@ -97,13 +97,7 @@ class VideoRecorder:
         self._renderer.update_scene(self._data, self._camera, self._options)
         image: np.ndarray = self._renderer.render()
         self.render_seconds += time.perf_counter() - start
-        if caption:
-            canvas = Image.fromarray(image)
-            draw = ImageDraw.Draw(canvas)
-            draw.rectangle((0, 0, self.width, 30), fill=(0, 0, 0))
-            draw.text((10, 5), caption, fill=(255, 255, 255), font=self._font)
-            image = np.asarray(canvas)
-        return image
+        return write_caption(image, caption, self._font)
 
     def __enter__(self) -> VideoRecorder:
         return self
@@ -115,25 +109,47 @@ class VideoRecorder:
         """A renderer for a (new) model, and a camera on its fixed geometry: the table and what stands beside it."""
         if self._renderer is not None:
             self._renderer.close()
-        try:
-            self._renderer = mujoco.Renderer(model, self.height, self.width)
-        except Exception as exc:  # the GL back end raises several types when EGL is missing
-            raise InputError(f"offscreen rendering is unavailable ({type(exc).__name__}: {exc}). MuJoCo picks its "
-                             "GL back end when first imported: import dmptamp.sim before mujoco (or set "
-                             "MUJOCO_GL=egl), and install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1") from None
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._renderer = offscreen_renderer(model, self.height, self.width)
         self._model, self._data = model, mujoco.MjData(model)
-        fixed = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
-        reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
-                 else model.geom_size[g, [0, 0]]
-                 for g in fixed]   # half sizes in X and Y: a box's, or a cylinder's radius
-        lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach, strict=True)], axis=0)
-        hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach, strict=True)], axis=0)
-        half = (hi - lo) / 2
-        # a robot standing beside the table (the Panda's base) widens the view, and the arm rises above it
-        beside = float(np.max(half - model.geom("table").size[:2]))
-        self._camera.lookat[:] = [*(lo + hi) / 2, 0.05 + 1.1 * beside]
-        self._camera.distance = 1.3 * float(np.hypot(*half)) + 0.3 + 2.7 * beside
-        self._camera.azimuth = self.azimuth
-        self._camera.elevation = -35.0 + 27 * beside
+        aim_at_table(self._camera, model, self.azimuth)
+
+
+def offscreen_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """An EGL renderer of `model` with shadows and reflections off; `InputError` when EGL is missing."""
+    try:
+        renderer = mujoco.Renderer(model, height, width)
+    except Exception as exc:  # the GL back end raises several types when EGL is missing
+        raise InputError(f"offscreen rendering is unavailable ({type(exc).__name__}: {exc}). MuJoCo picks its "
+                         "GL back end when first imported: import dmptamp.sim before mujoco (or set "
+                         "MUJOCO_GL=egl), and install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1") from None
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+    return renderer
+
+
+def aim_at_table(camera: mujoco.MjvCamera, model: mujoco.MjModel, azimuth: float) -> None:
+    """Point `camera` at the model's fixed geometry: the table and what stands beside it (the Panda's base)."""
+    fixed = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
+    reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+             else model.geom_size[g, [0, 0]]
+             for g in fixed]   # half sizes in X and Y: a box's, or a cylinder's radius
+    lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach, strict=True)], axis=0)
+    hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach, strict=True)], axis=0)
+    half = (hi - lo) / 2
+    # a robot standing beside the table (the Panda's base) widens the view, and the arm rises above it
+    beside = float(np.max(half - model.geom("table").size[:2]))
+    camera.lookat[:] = [*(lo + hi) / 2, 0.05 + 1.1 * beside]
+    camera.distance = 1.3 * float(np.hypot(*half)) + 0.3 + 2.7 * beside
+    camera.azimuth = azimuth
+    camera.elevation = -35.0 + 27 * beside
+
+
+def write_caption(image: np.ndarray, caption: str, font: ImageFont.FreeTypeFont | ImageFont.ImageFont) -> np.ndarray:
+    """`image` with `caption` in white on a black band along its top (unchanged when `caption` is empty)."""
+    if not caption:
+        return image
+    canvas = Image.fromarray(image)
+    draw = ImageDraw.Draw(canvas)
+    draw.rectangle((0, 0, image.shape[1], 30), fill=(0, 0, 0))
+    draw.text((10, 5), caption, fill=(255, 255, 255), font=font)
+    return np.asarray(canvas)

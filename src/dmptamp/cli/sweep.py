@@ -1,0 +1,60 @@
+"""`dmptamp sweep SPEC.toml`: a grid of `run` settings × runs per cell, with 95 % confidence intervals."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from dmptamp.cli.common import default_policy_path, info
+from dmptamp.cli.run import add_parallel_options, engine_from, engine_label, progress
+from dmptamp.errors import InputError
+from dmptamp.io import check_writable, write_json, write_text
+from dmptamp.motion.policy import Policy
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("sweep", help="run a grid of experiment settings, with confidence intervals",
+                       description=__doc__ + " The file's format: examples/sweep_faults.toml.")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep: [sweep] runs, seed; [base] options; [vary] lists")
+    p.add_argument("--out", metavar="DIR", default="results/sweep", help="results folder (default results/sweep)")
+    p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
+    add_parallel_options(p)
+    p.set_defaults(func=run, json=None, figures=None, video=None)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dmptamp.experiments.execution import execute_all, journal_path
+    from dmptamp.experiments.sweep import cell_summary, rates_figure, read_sweep, table
+
+    sweep = read_sweep(args.spec)
+    if not sweep.cells:
+        raise InputError(f"{args.spec}: the sweep has no cells")
+    out = Path(args.out)
+    check_writable(out / "summary.json")
+    policy = Policy.load(args.policy or default_policy_path())
+    engine = engine_from(args)
+    cells = [(cell.spec, journal_path(out / f"{cell.name}.json")) for cell in sweep.cells]
+    total = sum(cell.spec.runs for cell in sweep.cells)
+    info(f"dmptamp sweep: {len(sweep.cells)} cells × {sweep.runs} runs, seed {sweep.seed} ({engine_label(engine)})")
+    with progress(total) as bar:
+        outcomes = execute_all(policy, cells, engine=engine, resume=args.resume,
+                               on_run=lambda *_: bar.update(1) and None)
+    rows = []
+    for cell, outcome in zip(sweep.cells, outcomes, strict=True):
+        write_json(out / f"{cell.name}.json", outcome.data)
+        seconds = [float(r["seconds"]) for r in outcome.data["runs"]]
+        rows.append(cell_summary(cell, outcome.totals, seconds))
+    summary: dict[str, Any] = {"spec": str(args.spec), "runs_per_cell": sweep.runs, "seed": sweep.seed,
+                               "vary": sweep.vary, "base": sweep.base, "elapsed_s": outcomes[0].elapsed_s,
+                               "cells": rows}
+    write_json(out / "summary.json", summary)
+    text = table(rows)
+    write_text(out / "summary.md", text + "\n")
+    print(text)
+    print(f"\n{len(rows)} cells in {out}/ (cell-NN.json, summary.json, summary.md); "
+          f"figure written to {rates_figure(rows, out / 'rates.png')}")
+    resumed = sum(o.resumed for o in outcomes)
+    if resumed:
+        info(f"{resumed} run(s) taken from the cells' journals")
+    return 0

@@ -1,0 +1,81 @@
+"""What both environments share: their keywords (robot, pitch, policy) and the render modes.
+
+``render_mode="rgb_array"`` renders offscreen through EGL (`sim.viewer.FrameRenderer`, the camera
+of the videos); ``render_mode="human"`` opens MuJoCo's interactive viewer (`sim.viewer.LiveViewer`),
+which needs a display: without one the environment is refused at construction (`InputError`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from dmptamp.api import cached_policy, load_policy
+from dmptamp.errors import InputError
+from dmptamp.motion.policy import Policy
+from dmptamp.sim.simulation import Recorder, Simulation
+from dmptamp.sim.viewer import FrameRenderer, LiveViewer
+from dmptamp.world.grid import GridSpec
+from dmptamp.world.hands import HANDS
+
+RENDER_MODES = ["human", "rgb_array"]
+RENDER_FPS = 30
+VIEW = {"gripper": 60.0, "panda": 125.0}   # the camera's azimuth, as in `dmptamp run --video`
+
+
+def check_robot(robot: str) -> str:
+    if robot not in HANDS:
+        raise InputError(f"unknown robot '{robot}'; known: {', '.join(HANDS)}")
+    return robot
+
+
+def grid_spec(rows: int, cols: int, pitch: Sequence[float]) -> GridSpec:
+    """The grid, its cell spacing `pitch` = (v_X, v_Y) in m (`--pitch` of the command line; Table 3.2)."""
+    try:
+        values = np.asarray(pitch, dtype=float)
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    if values.shape != (2,) or not np.isfinite(values).all():
+        raise InputError(f"pitch is the cell spacing (v_X, v_Y) in m, two finite numbers; got {pitch!r}")
+    return GridSpec(rows=rows, cols=cols, v_x=float(values[0]), v_y=float(values[1]))
+
+
+def resolve_policy(policy: Policy | str | Path | None) -> Policy:
+    """A policy object as given, one read from a path, or (None) the cached one (`api.cached_policy`)."""
+    if policy is None:
+        return cached_policy()
+    if isinstance(policy, Policy):
+        return policy
+    return load_policy(policy)
+
+
+class Screen:
+    """Where an environment's `render` goes: nowhere (None), offscreen frames, or the live viewer."""
+
+    def __init__(self, mode: str | None, robot: str, *, width: int, height: int) -> None:
+        if mode is not None and mode not in RENDER_MODES:
+            raise InputError(f"unknown render_mode {mode!r}; known: {', '.join(RENDER_MODES)} (or None)")
+        self.mode = mode
+        self.viewer = LiveViewer(speed=1.0, fps=RENDER_FPS, azimuth=VIEW[robot]) if mode == "human" else None
+        self.frames = FrameRenderer(width=width, height=height, azimuth=VIEW[robot]) if mode == "rgb_array" else None
+
+    @property
+    def recorder(self) -> Recorder | None:
+        """What watches the simulation step by step: the viewer in human mode."""
+        return self.viewer
+
+    def render(self, sim: Simulation, caption: str, path: tuple[np.ndarray, bool] | None = None) -> np.ndarray | None:
+        """A frame of `sim` (rgb_array), or the viewer updated (human); `path`: positions, and whether they collide."""
+        if self.frames is not None:
+            return self.frames.render(sim.model, sim.data, caption, path)
+        if self.viewer is not None:
+            self.viewer.show(sim.model, sim.data, caption, path)
+        return None
+
+    def close(self) -> None:
+        if self.frames is not None:
+            self.frames.close()
+        if self.viewer is not None:
+            self.viewer.close()

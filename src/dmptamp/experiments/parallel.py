@@ -1,0 +1,211 @@
+"""Where an experiment's runs execute: in this process, in N local processes, or as Ray tasks.
+
+Run k of an experiment depends only on the policy, the `ExperimentSpec` and its own seed
+(`rearrangement.run_one`), so the runs can execute anywhere and in any order; the engines hand them
+back as they finish, and the caller keeps them in seed order.  Every worker uses one BLAS/OpenMP
+thread (`threads.single_blas_thread`, ``OMP_NUM_THREADS=1``), as the CLI does, so that a run gives
+bit for bit the same result wherever it executes.
+
+Ray stays on this machine's loopback unless the user gives another address: a local instance is
+started for the command with ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``, which makes Ray register its
+services under 127.0.0.1 (DESIGN.md), and its start-up counts in the experiment's elapsed time.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Callable, Hashable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol, TypeVar
+
+from dmptamp.errors import InputError
+from dmptamp.motion.policy import Policy
+from dmptamp.threads import single_blas_thread
+
+if TYPE_CHECKING:
+    from dmptamp.experiments.rearrangement import ExperimentSpec, Run
+
+# One run to execute: a key to hand back with it (its experiment and index), its experiment, index k and seed.
+Job = tuple[Hashable, "ExperimentSpec", int, int]
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+
+class Engine(Protocol):
+    """Executes runs and yields (index, run) as each finishes, in any order."""
+
+    name: str
+
+    def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
+        """Yield (key, run) for every job; `video` records the first job's run (index 0)."""
+        ...
+
+
+def _run(policy: Policy, job: Job, video: str | Path | None) -> tuple[Hashable, Run]:
+    from dmptamp.experiments.rearrangement import run_one
+
+    key, spec, k, seed = job
+    return key, run_one(policy, spec, k, seed, video=video)
+
+
+@dataclass
+class Serial:
+    """Every run in this process, one after the other."""
+
+    name: str = "serial"
+
+    def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
+        for n, job in enumerate(jobs):
+            yield _run(policy, job, video if n == 0 else None)
+
+
+_WORKER_POLICY: Policy | None = None
+
+
+def _start_worker(policy: Policy) -> None:
+    global _WORKER_POLICY
+    os.environ.update(WORKER_ENV)
+    single_blas_thread()
+    _WORKER_POLICY = policy
+
+
+def _worker_run(job: Job, video: str | Path | None) -> tuple[Hashable, Run]:
+    assert _WORKER_POLICY is not None, "the worker was not started by Processes"
+    return _run(_WORKER_POLICY, job, video)
+
+
+@dataclass
+class Processes:
+    """N local worker processes (started fresh, each with the policy, one BLAS thread)."""
+
+    workers: int
+    name: str = "processes"
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise InputError(f"--workers must be at least 1, got {self.workers}")
+
+    def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"),
+                                 initializer=_start_worker, initargs=(policy,)) as pool:
+            pending: set[Future[tuple[Hashable, Run]]] = {
+                pool.submit(_worker_run, job, video if n == 0 else None) for n, job in enumerate(jobs)}
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        yield future.result()
+            finally:
+                for future in pending:
+                    future.cancel()
+
+
+def _ray_task(policy: Policy, job: Job) -> tuple[Hashable, Run]:
+    os.environ.update(WORKER_ENV)
+    single_blas_thread()
+    return _run(policy, job, None)
+
+
+@dataclass
+class Ray:
+    """Ray tasks on the cluster at `address`, or on a local instance started for the command (None)."""
+
+    address: str | None = None
+    cpus: int | None = None        # of a local instance (default: this machine's)
+    name: str = "ray"
+
+    def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
+        if video is not None:
+            raise InputError("--video is not written by Ray tasks (they may run on other machines); "
+                             "use --workers N for a local video")
+        ray = connect(self.address, self.cpus)
+        try:
+            task = ray.remote(num_cpus=1)(_ray_task)
+            shared = ray.put(policy)
+            pending = [task.remote(shared, job) for job in jobs]
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                yield ray.get(done[0])
+        finally:
+            ray.shutdown()
+
+
+def connect(address: str | None, cpus: int | None = None):  # type: ignore[no-untyped-def]  # the ray module
+    """`ray`, initialised: on the cluster at `address` (checked for reachability first, so that a wrong
+    address is a one-line error, not minutes of retries), or on a local loopback instance."""
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    if address is not None:
+        reachable(address)
+        if (Path.home() / ".ray" / "auth_token").exists():   # `ray start` turned token authentication on
+            os.environ.setdefault("RAY_AUTH_MODE", "token")
+    import ray
+
+    env = {"env_vars": dict(WORKER_ENV)}
+    if address is None:
+        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, runtime_env=env,
+                 _node_ip_address="127.0.0.1")
+        return ray
+    try:
+        ray.init(address=address, log_to_driver=False, runtime_env=env)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise InputError(f"cannot join the Ray cluster at {address}: {' '.join(str(exc).split())[:200]} "
+                         "(a cluster with token authentication needs RAY_AUTH_MODE=token and its token)") from None
+    return ray
+
+
+def reachable(address: str, timeout: float = 3.0) -> None:
+    """Raise InputError when nothing listens at `address` (host:port)."""
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise InputError(f"--ray takes a cluster address HOST:PORT (e.g. 127.0.0.1:6379), got '{address}'")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise InputError(f"no Ray cluster answers at {address} ({exc.strerror or exc}); start one with "
+                         "'ray start --head' or check the address") from None
+
+
+def engine_for(workers: int | None, ray_address: str | None, *, use_ray: bool) -> Engine:
+    """The engine the options `--workers N` and `--ray [ADDRESS]` ask for (serial without either)."""
+    if use_ray and workers is not None:
+        raise InputError("give --workers N or --ray [ADDRESS], not both")
+    if use_ray:
+        return Ray(ray_address)
+    if workers is not None and workers > 1:
+        return Processes(workers)
+    return Serial()
+
+
+def _apply(fn: Callable[[Policy, Item], Result], item: Item) -> Result:
+    assert _WORKER_POLICY is not None, "the worker was not started by map_items"
+    return fn(_WORKER_POLICY, item)
+
+
+def _ray_apply(fn: Callable[[Policy, Item], Result], policy: Policy, item: Item) -> Result:
+    os.environ.update(WORKER_ENV)
+    single_blas_thread()
+    return fn(policy, item)
+
+
+def map_items(engine: Engine, fn: Callable[[Policy, Item], Result], policy: Policy,
+              items: list[Item]) -> list[Result]:
+    """`[fn(policy, item) for item in items]` on the engine's workers (any other engine: here), in item
+    order; `fn` must be a module-level function, so that workers can import it."""
+    if isinstance(engine, Processes):
+        with ProcessPoolExecutor(max_workers=engine.workers, mp_context=get_context("spawn"),
+                                 initializer=_start_worker, initargs=(policy,)) as pool:
+            return list(pool.map(_apply, [fn] * len(items), items))
+    if isinstance(engine, Ray):
+        ray = connect(engine.address, engine.cpus)
+        try:
+            task = ray.remote(num_cpus=1)(_ray_apply)
+            shared = ray.put(policy)
+            return list(ray.get([task.remote(fn, shared, item) for item in items]))
+        finally:
+            ray.shutdown()
+    return [fn(policy, item) for item in items]

@@ -1,0 +1,209 @@
+"""Sweeps: a grid of `dmptamp run` settings × runs per cell, with 95 % confidence intervals.
+
+A sweep file (``examples/sweep_faults.toml``)::
+
+    [sweep]
+    runs = 20            # per cell
+    seed = 0             # cell i's seed is drawn from (seed, i): the cells' tasks differ, reproducibly
+    [base]               # run options shared by every cell (as on the command line, '-' → '_')
+    robot = "gripper"
+    [vary]               # each a list of values; the cells are every combination, in order
+    faults = [0.0, 0.1, 0.2, 0.3]
+
+Options: robot, planner, vary_sizes, rows, cols, cubes, faults, fault_kinds, task.  Each cell is one
+experiment (`ExperimentSpec`), journaled and written as ``cell-NN.json``.
+
+Intervals (95 %): Wilson's score interval for the rates (actions succeeded, tasks completed),
+
+    p̂ ± …:  (p̂ + z²/2n ± z √(p̂(1 − p̂)/n + z²/4n²)) / (1 + z²/n),   z = 1.96,
+
+and a seeded percentile bootstrap (2,000 resamples of the runs) for the mean seconds per run.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dmptamp.errors import InputError
+from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
+from dmptamp.experiments.rearrangement import ExperimentSpec, Totals
+
+Z95 = 1.959963984540054
+BOOTSTRAP = 2000
+OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of the sweep: its settings (the varied ones named) and its experiment."""
+
+    index: int
+    varied: dict[str, Any]
+    spec: ExperimentSpec
+
+    @property
+    def name(self) -> str:
+        return f"cell-{self.index + 1:02d}"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    runs: int
+    seed: int
+    base: dict[str, Any]
+    vary: dict[str, list[Any]]
+    cells: tuple[Cell, ...]
+
+
+def read_sweep(path: str | Path) -> Sweep:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path} is not valid TOML: {exc}") from None
+    try:
+        return sweep_from(data)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def sweep_from(data: dict[str, Any]) -> Sweep:
+    unknown = sorted(set(data) - {"sweep", "base", "vary"})
+    if unknown:
+        raise InputError(f"unknown section [{unknown[0]}]; a sweep has [sweep], [base] and [vary]")
+    head, base, vary = data.get("sweep", {}), data.get("base", {}), data.get("vary", {})
+    if set(head) - {"runs", "seed"}:
+        raise InputError(f"unknown key '{sorted(set(head) - {'runs', 'seed'})[0]}' in [sweep]; known: runs, seed")
+    runs, seed = head.get("runs", 20), head.get("seed", 0)
+    if not (isinstance(runs, int) and runs >= 1 and isinstance(seed, int) and seed >= 0) or isinstance(runs, bool):
+        raise InputError(f"[sweep] runs must be ≥ 1 and seed ≥ 0 (whole numbers), got runs={runs!r}, seed={seed!r}")
+    for section, values in (("base", base), ("vary", vary)):
+        bad = sorted(set(values) - set(OPTIONS))
+        if bad:
+            raise InputError(f"unknown option '{bad[0]}' in [{section}]; known: {', '.join(OPTIONS)}")
+    both = sorted(set(base) & set(vary))
+    if both:
+        raise InputError(f"'{both[0]}' is both in [base] and in [vary]")
+    for name, values in vary.items():
+        if not isinstance(values, list) or not values:
+            raise InputError(f"[vary] {name} must be a non-empty list of values")
+    names = list(vary)
+    cells = tuple(_cell(i, dict(zip(names, combo, strict=True)), base, runs, seed)
+                  for i, combo in enumerate(itertools.product(*(vary[n] for n in names))))
+    return Sweep(runs, seed, dict(base), {n: list(v) for n, v in vary.items()}, cells)
+
+
+def cell_seed(seed: int, index: int) -> int:
+    """Cell `index`'s experiment seed, drawn from the sweep's seed and the index."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, seed: int) -> Cell:
+    options = {**base, **varied}
+    spec_seed = cell_seed(seed, index)
+    try:
+        kinds = parse_kinds(options.pop("fault_kinds", list(RECOVERABLE)))
+        task_file = options.pop("task", None)
+        if task_file is not None:
+            from dmptamp.task.files import read_task
+
+            spec = ExperimentSpec.of_task(read_task(task_file), runs=runs, seed=spec_seed, fault_kinds=kinds,
+                                          task_file=str(task_file), **options)
+        else:
+            rows, cols = options.pop("rows", 3), options.pop("cols", 3)
+            cubes = options.pop("cubes", rows * cols - 1)
+            spec = ExperimentSpec(runs=runs, seed=spec_seed, rows=rows, cols=cols, cubes=cubes, fault_kinds=kinds,
+                                  **options)
+    except TypeError as exc:
+        raise InputError(f"cell {index + 1} ({varied}): {exc}") from None
+    return Cell(index, varied, spec)
+
+
+def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson's score interval for a binomial rate (see the module docstring); (0, 1) when n = 0."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def bootstrap_mean(values: list[float], seed: int, resamples: int = BOOTSTRAP) -> tuple[float, float]:
+    """Percentile bootstrap 95 % interval of the mean of `values` (seeded)."""
+    data = np.asarray(values, dtype=float)
+    if len(data) == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    means = data[rng.integers(0, len(data), size=(resamples, len(data)))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return (float(low), float(high))
+
+
+def cell_summary(cell: Cell, totals: Totals, seconds: list[float]) -> dict[str, Any]:
+    """One row of the sweep's summary: the varied settings, the rates and times with their intervals."""
+    succeeded = wilson(totals.succeeded, totals.actions)
+    completed = wilson(totals.tasks_completed, totals.runs)
+    times = bootstrap_mean(seconds, cell_seed(cell.spec.seed, 1))
+    return {
+        "cell": cell.name, "settings": cell.varied, "seed": cell.spec.seed, "runs": totals.runs,
+        "actions": totals.actions, "collisions": totals.collisions,
+        "success_rate": totals.succeeded / totals.actions if totals.actions else None, "success_ci95": succeeded,
+        "completion_rate": totals.tasks_completed / totals.runs, "completion_ci95": completed,
+        "faults_injected": totals.faults_injected, "faults_detected": totals.faults_detected,
+        "seconds_per_run": float(np.mean(seconds)) if seconds else None, "seconds_ci95": times,
+    }
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """The summary as a Markdown table."""
+    head = ("| cell | settings | runs | actions | actions succeeded (95 % CI) | tasks completed (95 % CI) | "
+            "collisions | faults detected | s per run (95 % CI) |")
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        settings = ", ".join(f"{k} = {v}" for k, v in r["settings"].items()) or "—"
+        s_lo, s_hi = r["success_ci95"]
+        c_lo, c_hi = r["completion_ci95"]
+        t_lo, t_hi = r["seconds_ci95"]
+        success = "—" if r["success_rate"] is None else f"{r['success_rate']:.1%} ({s_lo:.1%}–{s_hi:.1%})"
+        lines.append(f"| {r['cell']} | {settings} | {r['runs']} | {r['actions']} | {success} | "
+                     f"{r['completion_rate']:.0%} ({c_lo:.0%}–{c_hi:.0%}) | {r['collisions']} | "
+                     f"{r['faults_detected']}/{r['faults_injected']} | "
+                     f"{r['seconds_per_run']:.2f} ({t_lo:.2f}–{t_hi:.2f}) |")
+    return "\n".join(lines)
+
+
+def rates_figure(rows: list[dict[str, Any]], path: Path) -> Path:
+    """The success and completion rates of every cell with their 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dmptamp.experiments.figures import save
+
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(rows) + 2), 4))
+    x = np.arange(len(rows))
+    for offset, key, label, color in ((-0.12, "success", "actions succeeded", "tab:blue"),
+                                      (0.12, "completion", "tasks completed", "tab:green")):
+        rate = [r[f"{key}_rate"] or 0.0 for r in rows]
+        lo = [max(0.0, rate[i] - r[f"{key}_ci95"][0]) for i, r in enumerate(rows)]   # ≥ 0: the bounds are
+        hi = [max(0.0, r[f"{key}_ci95"][1] - rate[i]) for i, r in enumerate(rows)]   # rounded at a rate of 1
+        ax.errorbar(x + offset, rate, yerr=[lo, hi], fmt="o", capsize=4, color=color, label=label)
+    labels = [", ".join(f"{v}" for v in r["settings"].values()) or r["cell"] for r in rows]
+    names = ", ".join(rows[0]["settings"]) if rows and rows[0]["settings"] else "cell"
+    ax.set_xticks(x, labels)
+    ax.set(xlabel=names, ylabel="rate (95 % interval)", ylim=(0, 1.05),
+           title="Sweep: rates per cell (Wilson 95 % intervals)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return save(fig, path)

@@ -1,0 +1,122 @@
+"""Grounding (§3.4): obstacles → policy → DMP, then the collision check after the policy (README: "A
+collision check after the policy"), box by box against the blocks and the table.
+
+The paths are checked here by a geometry of their own (`overlap_depth`: every waypoint, every box of the
+hand, every block, in 3D), not by the sweep intervals the grounder uses.  Policies that are wrong on
+purpose make the check work: one whose paths rise less than r_c asks for must be corrected, one whose
+paths dive into the table must be refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dmptamp.config import GroundingConfig
+from dmptamp.errors import OutOfRangeError
+from dmptamp.grounding import TABLE_TOLERANCE, Grounder, block_boxes
+from dmptamp.motion.dmp import Placement, Z
+from dmptamp.motion.policy import Policy
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import Layout
+from dmptamp.world.obstacles import Box
+
+LAYOUT = Layout()
+ACTION = Action("pickplace", ("cell11", "cell13", "cube1"))           # over cube2, which stands on cell12
+BLOCKS = {"cube1": LAYOUT.xy("cell11"), "cube2": LAYOUT.xy("cell12"), "cube3": LAYOUT.xy("cell15")}
+HAND = np.array([*LAYOUT.xy("cell14"), 0.02])                         # the pick comes from cell14, along Y
+
+
+class Undershooting(Policy):
+    """θ of a situation 0.2 lower than asked: its paths rise 0.2·l less than r_c says."""
+
+    def theta(self, r_c, r_L):
+        return super().theta(np.maximum(np.asarray(r_c, float) - 0.2, 0.0), r_L)
+
+
+class Sinking(Policy):
+    """θ with its Z weights negated: every path dives as deep as it should rise."""
+
+    def theta(self, r_c, r_L):
+        theta = super().theta(r_c, r_L).copy()
+        theta[..., Z] *= -1
+        return theta
+
+
+def variant(cls: type[Policy], policy: Policy) -> Policy:
+    return cls(**{f.name: getattr(policy, f.name) for f in dataclasses.fields(policy)})
+
+
+def overlap_depth(path: np.ndarray, parts: list[Box], blocks: list[Box]) -> float:
+    """How deep any box of the hand dips into any block at any waypoint: two boxes overlap when their
+    footprints overlap on X and on Y and their Z ranges overlap; 0 when no waypoint overlaps."""
+    depth = 0.0
+    for part in parts:
+        for block in blocks:
+            over = np.ones(len(path), bool)
+            for axis in (0, 1):
+                gap = np.abs(path[:, axis] + part.centre[axis] - block.centre[axis])
+                over &= gap < part.half[axis] + block.half[axis]
+            bottom, top = path[:, 2] + part.bottom, path[:, 2] + part.top
+            hit = over & (bottom < block.top) & (top > block.bottom)
+            if hit.any():
+                depth = max(depth, float((block.top - bottom[hit]).max()))
+    return depth
+
+
+def clear_of_everything(grounder: Grounder, grounded, blocks=BLOCKS) -> None:
+    """The pick clears every block and the place every block but the carried one; neither presses the table."""
+    boxes = block_boxes(blocks, LAYOUT.cube, grounder.cfg.footprint_margin)
+    others = [b for name, b in boxes.items() if name != grounded.action.cube]
+    for motion, parts, obstacles in ((grounded.pick, grounder.open_hand, list(boxes.values())),
+                                     (grounded.place, grounder.loaded_hand, others)):
+        assert overlap_depth(motion.positions, parts, obstacles) == 0.0, motion.kind
+        lowest = motion.positions[:, 2].min() + min(p.bottom for p in parts)
+        assert lowest >= -TABLE_TOLERANCE, (motion.kind, lowest)
+
+
+def test_the_policys_paths_clear_every_block_box_by_box(reduced_policy):
+    grounder = Grounder(reduced_policy, LAYOUT)
+    g = grounder.ground(ACTION, BLOCKS, HAND)
+    assert g.place.obstacles.pair is not None and g.pick.r_L == 1.0   # cube2 lies between cell11 and cell13
+    assert g.pick.corrections == g.place.corrections == 0            # the trained policy needs no correction here
+    clear_of_everything(grounder, g)
+
+
+def test_a_policy_that_undershoots_is_corrected_until_its_paths_are_clear(reduced_policy):
+    """The first paths dip into the blocks; r_c is raised by the missing height and the policy asked again."""
+    low = variant(Undershooting, reduced_policy)
+    grounder = Grounder(low, LAYOUT)
+    g = grounder.ground(ACTION, BLOCKS, HAND)
+    assert g.pick.corrections >= 1 and g.place.corrections >= 1
+    assert g.pick.r_c > g.pick.obstacles.r_c and g.place.r_c > g.place.obstacles.r_c
+    clear_of_everything(grounder, g)
+    # without the correction, the place path (at the r_c of the obstacle description) carries cube1 into cube2
+    grasp, target = np.array([*BLOCKS["cube1"], 0.02]), np.array([*LAYOUT.xy("cell13"), 0.02])
+    uncorrected = Placement.between(grasp, target, grounder.dmp.cfg.demo_length).apply(
+        grounder.dmp.rollout(low.theta(g.place.obstacles.r_c, g.place.r_L)))
+    cube2 = block_boxes({"cube2": BLOCKS["cube2"]}, LAYOUT.cube, grounder.cfg.footprint_margin)["cube2"]
+    assert overlap_depth(uncorrected, grounder.loaded_hand, [cube2]) > 0.005
+    # max_corrections bounds the loop: one correction is enough here (none is refused, below)
+    once = Grounder(low, LAYOUT, cfg=GroundingConfig(max_corrections=1)).ground(ACTION, BLOCKS, HAND)
+    assert once.pick.corrections == once.place.corrections == 1
+
+
+def test_a_path_that_cannot_be_made_clear_is_refused_in_one_line(reduced_policy):
+    with pytest.raises(OutOfRangeError) as refused:
+        Grounder(variant(Undershooting, reduced_policy), LAYOUT, cfg=GroundingConfig(max_corrections=0)).ground(
+            ACTION, BLOCKS, HAND)
+    assert str(refused.value) == "no collision-free pick path after 0 corrections of r_c"
+
+
+def test_a_path_into_the_table_is_refused(reduced_policy):
+    """Nothing stands in the way of this pick (along X, the open jaws straddle the cube): only the table
+    check can see that the path dives under the table top."""
+    blocks, hand = {"cube1": LAYOUT.xy("cell11")}, np.array([*LAYOUT.xy("cell12"), 0.02])
+    fine = Grounder(reduced_policy, LAYOUT)
+    clear_of_everything(fine, fine.ground(ACTION, blocks, hand), blocks)
+    sinking = Grounder(variant(Sinking, reduced_policy), LAYOUT)
+    with pytest.raises(OutOfRangeError, match="no collision-free pick path after 3 corrections of r_c"):
+        sinking.ground(ACTION, blocks, hand)

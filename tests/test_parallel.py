@@ -1,0 +1,209 @@
+"""Parallel and distributed experiments: identical results on every engine, a real Ray cluster on
+loopback, nothing lost to a SIGKILL (journal, --resume), and sweeps with confidence intervals."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from dmptamp.cli import main
+from dmptamp.errors import InputError
+from dmptamp.experiments.execution import Journal, execute, journal_path
+from dmptamp.experiments.parallel import Processes, reachable
+from dmptamp.experiments.rearrangement import ExperimentSpec, RunSummary, spec_json
+from dmptamp.experiments.sweep import bootstrap_mean, cell_seed, sweep_from, wilson
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ExperimentSpec(runs=3, seed=11, faults=0.2)
+
+
+def without_clocks(data: object) -> object:
+    """The JSON without its wall-clock fields: `seconds`, and every key ending in `_s`."""
+    if isinstance(data, dict):
+        return {k: without_clocks(v) for k, v in data.items() if k != "seconds" and not k.endswith("_s")
+                and k != "motion_s_median_per_action"}
+    if isinstance(data, list):
+        return [without_clocks(v) for v in data]
+    return data
+
+
+@pytest.fixture(scope="module")
+def serial(reduced_policy) -> dict[str, object]:
+    return execute(reduced_policy, SPEC).data
+
+
+def test_local_worker_processes_give_the_serial_json(reduced_policy, serial):
+    parallel = execute(reduced_policy, SPEC, engine=Processes(2)).data
+    assert without_clocks(parallel) == without_clocks(serial)
+    assert [r["seed"] for r in parallel["runs"]] == [r["seed"] for r in serial["runs"]]   # seed order
+    assert parallel["totals"]["faults_injected"] > 0 and "elapsed_s" in parallel
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def ray_cluster(tmp_path):
+    """A real local Ray cluster (`ray start --head`, 2 CPUs) bound to 127.0.0.1, stopped afterwards."""
+    env = dict(os.environ, RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0", HOME=str(tmp_path))
+    ray = str(Path(sys.executable).parent / "ray")
+    port = free_port()
+    started = subprocess.run([ray, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}", "--num-cpus=2",
+                              "--include-dashboard=false", "--disable-usage-stats"], env=env, capture_output=True,
+                             text=True, timeout=120)
+    assert started.returncode == 0, started.stderr[-2000:]
+    try:
+        yield f"127.0.0.1:{port}", env
+    finally:
+        subprocess.run([ray, "stop", "--force"], env=env, capture_output=True, timeout=120)
+
+
+def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(tmp_path, reduced_policy, serial, ray_cluster):
+    address, env = ray_cluster
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    out = tmp_path / "ray.json"
+    argv = ["run", "--runs", "3", "--seed", "11", "--faults", "0.2", "--ray", address, "--policy", str(policy),
+            "--json", str(out)]
+    done = subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert without_clocks(json.loads(out.read_text())) == without_clocks(serial)
+    listening = subprocess.run(["ss", "-ltnp"], capture_output=True, text=True).stdout.splitlines()
+    ray_sockets = [line.split()[3] for line in listening if "gcs_server" in line or "raylet" in line]
+    loopback = ("127.", "[::ffff:127.", "[::1]")
+    assert ray_sockets and all(address.startswith(loopback) for address in ray_sockets), ray_sockets
+
+
+def test_an_unreachable_cluster_is_one_line_and_exit_2(capsys):
+    port = free_port()
+    assert main(["run", "--runs", "1", "--ray", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert f"no Ray cluster answers at 127.0.0.1:{port}" in err and err.count("\n") == 1
+    with pytest.raises(InputError, match="HOST:PORT"):
+        reachable("nowhere")
+
+
+def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_policy):
+    spec = ExperimentSpec(runs=4, seed=13)
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    out = tmp_path / "run.json"
+    argv = [sys.executable, "-m", "dmptamp.cli", "run", "--runs", "4", "--seed", "13", "--policy", str(policy),
+            "--json", str(out)]
+    child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = journal_path(out)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not journal.exists() or journal.read_text().count("\n") < 3):
+        time.sleep(0.05)
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    assert not out.exists()                                    # no JSON yet: the kill came before the end
+    kept = journal.read_text().count("\n") - 1
+    assert 2 <= kept < 4
+    with open(journal, "a") as torn:
+        torn.write('{"index": 3, "run": {"seed"')              # a write cut short by the kill
+    assert subprocess.run([*argv, "--resume"], capture_output=True).returncode == 0
+    resumed = json.loads(out.read_text())
+    assert without_clocks(resumed) == without_clocks(execute(reduced_policy, spec).data)
+    assert journal.read_text().count("\n") == 1 + 4            # the torn line was replaced by its run
+
+
+def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
+    header = {"experiment": spec_json(SPEC), "runs": SPEC.runs}
+    path = tmp_path / "j.jsonl"
+    book = Journal.open(path, header, resume=False)
+    summary = RunSummary(1, 1, 1, 0, True, 0, 0, 0, ((0.1, 1.0),), (0.01,), (0.001,), (0.5,), (1e-4,), (5e-5,), 0.6)
+    book.append(0, {"seed": 1}, summary)
+    book.close()
+    again = Journal.open(path, header, resume=True)
+    again.close()
+    assert again.done[0] == ({"seed": 1}, summary)             # full precision back
+    with pytest.raises(InputError, match="journal of another experiment"):
+        Journal.open(path, {**header, "runs": 9}, resume=True)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], "{broken", lines[1]]) + "\n")
+    with pytest.raises(InputError, match=":2: a corrupt line in the middle"):
+        Journal.open(path, header, resume=True)
+
+
+def test_resume_needs_a_json_file_and_figures_need_every_run(capsys):
+    assert main(["run", "--runs", "1", "--resume"]) == 2
+    assert main(["run", "--runs", "1", "--resume", "--json", "x.json", "--figures", "f"]) == 2
+    err = capsys.readouterr().err
+    assert "--resume needs --json PATH" in err and "--figures needs every run's paths" in err
+
+
+def test_wilson_and_bootstrap_intervals():
+    low, high = wilson(0, 10)
+    assert low == 0.0 and high == pytest.approx(0.2775, abs=1e-4)          # the textbook value
+    low, high = wilson(8, 10)
+    assert (low, high) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    assert bootstrap_mean([1.0, 2.0, 3.0], seed=1) == bootstrap_mean([1.0, 2.0, 3.0], seed=1)
+    low, high = bootstrap_mean([1.0, 2.0, 3.0, 4.0], seed=1)
+    assert 1.0 <= low < 2.5 < high <= 4.0
+
+
+def test_a_sweep_file_makes_cells_with_their_own_seeds():
+    sweep = sweep_from({"sweep": {"runs": 2, "seed": 3}, "base": {"robot": "gripper"},
+                        "vary": {"faults": [0.0, 0.2], "vary_sizes": [False, True]}})
+    combos = [{"faults": f, "vary_sizes": v} for f in (0.0, 0.2) for v in (False, True)]
+    assert [c.varied for c in sweep.cells] == combos
+    assert [c.spec.seed for c in sweep.cells] == [cell_seed(3, i) for i in range(4)]
+    assert len({c.spec.seed for c in sweep.cells}) == 4 and all(c.spec.runs == 2 for c in sweep.cells)
+    for bad, fragment in (({"vary": {"speed": [1]}}, "unknown option 'speed'"),
+                          ({"vary": {"faults": []}}, "non-empty list"),
+                          ({"base": {"faults": 0.1}, "vary": {"faults": [0.2]}}, "both in [base] and in [vary]"),
+                          ({"vary": {"faults": [2.0]}}, "probability"),
+                          ({"sweep": {"runs": 0}}, "runs must be ≥ 1")):
+        with pytest.raises(InputError, match=fragment.replace("[", "\\[").replace("]", "\\]")):
+            sweep_from(bad)
+
+
+def test_a_small_sweep_end_to_end_with_resume(tmp_path, reduced_policy, capsys):
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('[sweep]\nruns = 2\nseed = 4\n[vary]\nfaults = [0.0, 0.5]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--policy", str(policy)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [c["settings"] for c in summary["cells"]] == [{"faults": 0.0}, {"faults": 0.5}]
+    first = summary["cells"][0]
+    assert first["runs"] == 2 and first["success_rate"] == 1.0 and first["success_ci95"][1] == 1.0
+    assert (out / "rates.png").stat().st_size > 10_000
+    assert "| cell-02 | faults = 0.5 |" in (out / "summary.md").read_text()
+    cell = json.loads((out / "cell-02.json").read_text())
+    assert cell["faults"]["rate"] == 0.5 and cell["totals"]["faults_injected"] >= 1
+    capsys.readouterr()
+    assert main(["sweep", str(spec), "--out", str(out), "--policy", str(policy), "--resume"]) == 0
+    assert "4 run(s) taken from the cells' journals" in capsys.readouterr().err
+    assert without_clocks(json.loads((out / "cell-02.json").read_text())) == without_clocks(cell)
+
+
+def test_the_planning_comparison_runs_its_tasks_in_workers_too(reduced_policy):
+    from dmptamp.experiments.comparison import ComparisonSpec, compare
+
+    spec = ComparisonSpec(max_length=2, tasks_per_length=1, seed=3, execute=False, time_limit=20.0)
+    here, there = compare(reduced_policy, spec), compare(reduced_policy, spec, engine=Processes(2))
+    assert [(r.length, r.initial, r.goal, r.ours.plan_length, r.baseline.plan_length) for r in here] == \
+           [(r.length, r.initial, r.goal, r.ours.plan_length, r.baseline.plan_length) for r in there]
+
+
+def test_the_rates_figure_takes_intervals_rounded_below_a_rate_of_one(tmp_path):
+    from dmptamp.experiments.sweep import rates_figure
+
+    row = {"settings": {"faults": 0.0}, "cell": "cell-01", "success_rate": 1.0, "success_ci95": (0.97, 1 - 1e-16),
+           "completion_rate": 1.0, "completion_ci95": (0.84, 1.0)}
+    assert rates_figure([row], tmp_path / "rates.png").stat().st_size > 5_000
