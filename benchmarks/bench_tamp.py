@@ -37,8 +37,9 @@ def grounding_times(policy, n_tasks: int = 30) -> np.ndarray:
 def main() -> None:
     policy = train(Config(), seed=0).policy
     t = grounding_times(policy)
+    verdict = "met" if np.median(t) <= 1e-3 else "NOT met"   # the unit tests hold no time bound (issue 16)
     print(f"motion planning per action ({len(t)} actions, pick + place): median {np.median(t) * 1e3:.3f} ms, "
-          f"95th percentile {np.percentile(t, 95) * 1e3:.3f} ms (target ≤ 1 ms median)")
+          f"95th percentile {np.percentile(t, 95) * 1e3:.3f} ms (target ≤ 1 ms median: {verdict})")
     for vary in (False, True):
         spec = ExperimentSpec(runs=20, seed=0, vary_sizes=vary)
         start = time.perf_counter()

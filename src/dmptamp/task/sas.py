@@ -12,13 +12,13 @@ Table 3.1.  Two encodings of the action:
     pick(cell, cube):   cell: cube → air,   hand: empty → cube
     place(cell, cube):  cell: air → cube,   hand: cube → empty
     goal: the cells' contents, and the hand empty
-    one mutex group per cube: on at most one cell, or in the hand
 
     2 · cells · cubes operators (12,000 on a 10 × 10 grid with 60 cubes).
 
 ``pickplace`` (Table 3.1 as it stands, kept as the benchmark's baseline)::
 
     pickplace(from, to, cube):  from: cube → air,  to: air → cube
+    one mutex group per cube: on at most one cell
 
     cells · (cells − 1) · cubes operators (594,000 on the same grid): reading and preprocessing them,
     not searching, is where Fast Downward spends its time on large grids.
@@ -73,9 +73,12 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
     if split:
         out += ["begin_variable", f"var{hand}", "-1", str(len(index)),
                 *(f"Atom holding({c})" for c in cubes), "Atom hand-empty()", "end_variable"]
-    out.append(str(len(cubes)))
-    for cube in cubes:
-        facts = [f"{v} {index[cube]}" for v in range(len(cells))] + ([f"{hand} {index[cube]}"] if split else [])
+    # Mutex groups (each cube on one cell at most) are hints the search does not need; the split task
+    # leaves them out: reading them was a tenth of Fast Downward's time on a 10 × 10 grid, for the
+    # same plans.  Table 3.1's task keeps them, so that its plans stay those of earlier versions.
+    out.append("0" if split else str(len(cubes)))
+    for cube in [] if split else cubes:
+        facts = [f"{v} {index[cube]}" for v in range(len(cells))]
         out += ["begin_mutex_group", str(len(facts)), *facts, "end_mutex_group"]
     state = [air if (content := initial[cell]) is None else index[content] for cell in cells]
     out += ["begin_state", *map(str, state + ([air] if split else [])), "end_state"]
