@@ -12,6 +12,7 @@ import importlib
 import os
 import pkgutil
 import sys
+from typing import NoReturn
 
 from dmptamp import __version__
 from dmptamp.errors import DmptampError
@@ -21,7 +22,7 @@ from dmptamp.threads import single_blas_thread
 class _Parser(argparse.ArgumentParser):
     """argparse exits with 2 on bad options already; keep its message to one line."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 

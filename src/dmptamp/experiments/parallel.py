@@ -20,6 +20,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Protocol, TypeVar
 
 from dmptamp.errors import InputError
@@ -135,7 +136,7 @@ class Ray:
             ray.shutdown()
 
 
-def connect(address: str | None, cpus: int | None = None):  # type: ignore[no-untyped-def]  # the ray module
+def connect(address: str | None, cpus: int | None = None) -> ModuleType:
     """`ray`, initialised: on the cluster at `address` (checked for reachability first, so that a wrong
     address is a one-line error, not minutes of retries), or on a local loopback instance."""
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
