@@ -118,6 +118,8 @@ def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_polic
     resumed = json.loads(out.read_text())
     assert without_clocks(resumed) == without_clocks(execute(reduced_policy, spec).data)
     assert journal.read_text().count("\n") == 1 + 4            # the torn line was replaced by its run
+    entries = [json.loads(line) for line in journal.read_text().splitlines()[1:]]   # every line whole again
+    assert sorted(e["index"] for e in entries) == [0, 1, 2, 3]
 
 
 def test_the_journal_refuses_what_it_cannot_trust(tmp_path):

@@ -26,6 +26,7 @@ from dmptamp.cli.common import (
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
+from dmptamp.world.hands import HANDS
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.parallel import Engine, Job
@@ -53,7 +54,7 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
     p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
-    p.add_argument("--robot", choices=("gripper", "panda"), default="gripper",
+    p.add_argument("--robot", choices=HANDS, default="gripper",
                    help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     add_json_option(p, "the results")

@@ -38,8 +38,10 @@ def run(args: argparse.Namespace) -> int:
     total = sum(cell.spec.runs for cell in sweep.cells)
     info(f"dmptamp sweep: {len(sweep.cells)} cells × {sweep.runs} runs, seed {sweep.seed} ({engine_label(engine)})")
     with progress(total) as bar:
-        outcomes = execute_all(policy, cells, engine=engine, resume=args.resume,
-                               on_run=lambda *_: bar.update(1) and None)
+        def finished(*_: object) -> None:
+            bar.update(1)
+
+        outcomes = execute_all(policy, cells, engine=engine, resume=args.resume, on_run=finished)
     rows = []
     for cell, outcome in zip(sweep.cells, outcomes, strict=True):
         write_json(out / f"{cell.name}.json", outcome.data)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Callable, Hashable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -75,9 +75,57 @@ def _start_worker(policy: Policy) -> None:
     _WORKER_POLICY = policy
 
 
-def _worker_run(job: Job, video: str | Path | None) -> tuple[Hashable, Run]:
-    assert _WORKER_POLICY is not None, "the worker was not started by Processes"
-    return _run(_WORKER_POLICY, job, video)
+def _apply(fn: Callable[[Policy, Item], Result], item: Item) -> Result:
+    assert _WORKER_POLICY is not None, "the worker was not started by _in_processes"
+    return fn(_WORKER_POLICY, item)
+
+
+def _in_processes(workers: int, fn: Callable[[Policy, Item], Result], policy: Policy,
+                  items: list[Item]) -> Iterator[tuple[int, Result]]:
+    """(i, fn(policy, items[i])) in `workers` fresh processes, as each finishes."""
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                             initializer=_start_worker, initargs=(policy,)) as pool:
+        pending = {pool.submit(_apply, fn, item): i for i, item in enumerate(items)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield pending.pop(future), future.result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+def _ray_apply(fn: Callable[[Policy, Item], Result], policy: Policy, item: Item) -> Result:
+    os.environ.update(WORKER_ENV)
+    single_blas_thread()
+    return fn(policy, item)
+
+
+def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], Result], policy: Policy,
+            items: list[Item]) -> Iterator[tuple[int, Result]]:
+    """(i, fn(policy, items[i])) as Ray tasks, as each finishes; the policy is shipped once."""
+    ray = connect(address, cpus)
+    try:
+        task = ray.remote(num_cpus=1)(_ray_apply)
+        shared = ray.put(policy)
+        refs = [task.remote(fn, shared, item) for item in items]
+        index = {ref: i for i, ref in enumerate(refs)}
+        while refs:
+            done, refs = ray.wait(refs, num_returns=1)
+            yield index[done[0]], ray.get(done[0])
+    finally:
+        ray.shutdown()
+
+
+def _run_job(policy: Policy, item: tuple[Job, str | Path | None]) -> tuple[Hashable, Run]:
+    job, video = item
+    return _run(policy, job, video)
+
+
+def _with_video(jobs: list[Job], video: str | Path | None) -> list[tuple[Job, str | Path | None]]:
+    """Each job with the video to record: the first one's, the others none."""
+    return [(job, video if n == 0 else None) for n, job in enumerate(jobs)]
 
 
 @dataclass
@@ -92,24 +140,8 @@ class Processes:
             raise InputError(f"--workers must be at least 1, got {self.workers}")
 
     def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"),
-                                 initializer=_start_worker, initargs=(policy,)) as pool:
-            pending: set[Future[tuple[Hashable, Run]]] = {
-                pool.submit(_worker_run, job, video if n == 0 else None) for n, job in enumerate(jobs)}
-            try:
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        yield future.result()
-            finally:
-                for future in pending:
-                    future.cancel()
-
-
-def _ray_task(policy: Policy, job: Job) -> tuple[Hashable, Run]:
-    os.environ.update(WORKER_ENV)
-    single_blas_thread()
-    return _run(policy, job, None)
+        for _, result in _in_processes(self.workers, _run_job, policy, _with_video(jobs, video)):
+            yield result
 
 
 @dataclass
@@ -124,16 +156,8 @@ class Ray:
         if video is not None:
             raise InputError("--video is not written by Ray tasks (they may run on other machines); "
                              "use --workers N for a local video")
-        ray = connect(self.address, self.cpus)
-        try:
-            task = ray.remote(num_cpus=1)(_ray_task)
-            shared = ray.put(policy)
-            pending = [task.remote(shared, job) for job in jobs]
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                yield ray.get(done[0])
-        finally:
-            ray.shutdown()
+        for _, result in _on_ray(self.address, self.cpus, _run_job, policy, _with_video(jobs, None)):
+            yield result
 
 
 def connect(address: str | None, cpus: int | None = None) -> ModuleType:
@@ -182,31 +206,15 @@ def engine_for(workers: int | None, ray_address: str | None, *, use_ray: bool) -
     return Serial()
 
 
-def _apply(fn: Callable[[Policy, Item], Result], item: Item) -> Result:
-    assert _WORKER_POLICY is not None, "the worker was not started by map_items"
-    return fn(_WORKER_POLICY, item)
-
-
-def _ray_apply(fn: Callable[[Policy, Item], Result], policy: Policy, item: Item) -> Result:
-    os.environ.update(WORKER_ENV)
-    single_blas_thread()
-    return fn(policy, item)
-
-
 def map_items(engine: Engine, fn: Callable[[Policy, Item], Result], policy: Policy,
               items: list[Item]) -> list[Result]:
     """`[fn(policy, item) for item in items]` on the engine's workers (any other engine: here), in item
     order; `fn` must be a module-level function, so that workers can import it."""
     if isinstance(engine, Processes):
-        with ProcessPoolExecutor(max_workers=engine.workers, mp_context=get_context("spawn"),
-                                 initializer=_start_worker, initargs=(policy,)) as pool:
-            return list(pool.map(_apply, [fn] * len(items), items))
-    if isinstance(engine, Ray):
-        ray = connect(engine.address, engine.cpus)
-        try:
-            task = ray.remote(num_cpus=1)(_ray_apply)
-            shared = ray.put(policy)
-            return list(ray.get([task.remote(fn, shared, item) for item in items]))
-        finally:
-            ray.shutdown()
-    return [fn(policy, item) for item in items]
+        unordered = _in_processes(engine.workers, fn, policy, items)
+    elif isinstance(engine, Ray):
+        unordered = _on_ray(engine.address, engine.cpus, fn, policy, items)
+    else:
+        return [fn(policy, item) for item in items]
+    results = dict(unordered)
+    return [results[i] for i in range(len(items))]

@@ -7,8 +7,7 @@ from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
 from dmptamp.sim.simulation import SimSettings
 from dmptamp.world.grid import CubeSize
-
-ROBOTS = ("gripper", "panda")
+from dmptamp.world.hands import HANDS as ROBOTS
 
 
 def hand_spec(robot: str) -> HandSpec:
