@@ -48,7 +48,7 @@ def run_with_one_fault(policy, kind: str, seed: int = 0):
     return sim, record, injector.faults
 
 
-@pytest.mark.parametrize("kind", ["slip", "nudge", "move"])
+@pytest.mark.parametrize("kind", ["slip", "nudge", "move", "turn"])
 def test_a_fault_is_seen_in_the_observations_and_the_task_still_completes(reduced_policy, kind):
     sim, record, faults = run_with_one_fault(reduced_policy, kind)
     assert [f.kind for f in faults] == [kind] and faults[0].action == 1
@@ -67,6 +67,12 @@ def test_a_fault_is_seen_in_the_observations_and_the_task_still_completes(reduce
         assert "on no cell instead of" in record.anomalies[0].what
     if kind == "move":
         assert "instead of" in record.anomalies[0].what and faults[0].cube in record.anomalies[0].cubes
+    if kind == "turn":   # grasped at its own yaw, so that the jaws meet its faces, and set down square
+        back = record.actions[1]
+        assert back.action.source == OFF_CELL and back.success and not back.collision
+        turned = float(faults[0].detail.split("°")[0].split()[-1])
+        assert abs(back.pick.yaw_end % 90 - turned % 90) < 3 or abs(back.pick.yaw_end % 90 - turned % 90) > 87
+        assert all(abs(pose.yaw_deg()) < sim.criteria.max_turn_deg for pose in sim.cube_poses().values())
 
 
 def test_a_removed_cube_ends_the_run_with_the_reason(reduced_policy):

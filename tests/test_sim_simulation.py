@@ -162,3 +162,48 @@ def test_someone_else_sets_cubes_down_and_takes_them_away_through_the_simulation
     assert sim.cube_poses()["cube2"].pos[2] < -0.5 and sim.observe().elsewhere == ("cube2",)
     with pytest.raises(InputError, match="unknown cube 'cube9'"):
         sim.take_off_table("cube9", settle=0.05)
+
+
+# -- grasp yaw and fail-safe grasping (issue: two grasp orientations) --------------------------------
+
+def lone_cube(cell="cell11"):
+    layout = Layout()
+    return Simulation(layout, {c: ("cube1" if c == cell else None) for c in layout.grid.cells})
+
+
+def test_the_hand_turns_as_its_path_says_and_grasps_with_the_jaws_along_x():
+    sim = lone_cube()
+    pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
+    place = trapezoid_path(pick[-1], sim.grasp_pose("cell15"), 0.08)
+    turn = np.linspace(0.0, 90.0, len(pick))
+    report = sim.execute_pickplace(pick, place, "cube1", "cell11", "cell15", pick_yaw=turn,
+                                   place_yaw=np.full(len(place), 90.0))
+    assert report.success, report.failure
+    assert abs(sim.hand_yaw - 90.0) < 0.5
+    assert abs(sim.cube_poses()["cube1"].yaw_deg()) < 1.0            # square on its cell
+    with pytest.raises(InputError, match="finite yaws"):
+        sim.execute_pickplace(place[::-1], pick[::-1], "cube1", "cell15", "cell11", pick_yaw=turn[:3])
+
+
+def test_a_slipped_grasp_is_caught_by_the_lift_before_a_short_low_move_drags_the_block():
+    """A put-back move that never rises 10 mm, along the jaw axis, where a finger pushes a block it does not
+    hold: before the lift, its grasp check came only at the end,
+    after dragging the block along (128–144 mm measured in a Panda run)."""
+    sim = lone_cube()
+    pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
+    low = np.linspace(sim.grasp_pose("cell11"), sim.grasp_pose("cell11") + [0.0, 0.03, 0.0], 60) + [0, 0, 0.003]
+    before = sim.cube_poses()["cube1"].pos.copy()
+    report = sim.execute_pickplace(pick, low, "cube1", "cell11", "cell11", pad_friction=0.001)
+    assert report.failure.startswith("cube1 slipped from the grasp")
+    assert np.linalg.norm(sim.cube_poses()["cube1"].pos[:2] - before[:2]) < sim.criteria.slip_tolerance
+    assert len(report.tracking.place) == 1                          # only the lift: no lateral motion at all
+    assert report.outcome.touches == ()
+
+
+def test_jaws_that_close_on_nothing_never_follow_the_place_path():
+    sim = lone_cube()
+    pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell13"), 0.08)   # cube1 is on cell11, not cell13
+    place = trapezoid_path(pick[-1], sim.grasp_pose("cell15"), 0.08)
+    report = sim.execute_pickplace(pick, place, "cube1", "cell13", "cell15")
+    assert report.failure.startswith("cube1 not grasped")
+    assert np.allclose(sim.tcp, pick[-1], atol=0.002)                # it stayed where it closed

@@ -110,8 +110,8 @@ class FlatPlaces:
     def __init__(self, grounder: Grounder) -> None:
         self.grounder = grounder
 
-    def ground(self, action, blocks, hand):
-        g = self.grounder.ground(action, blocks, hand)
+    def ground(self, action, blocks, hand, **yaws):
+        g = self.grounder.ground(action, blocks, hand, **yaws)
         flat = g.place.positions.copy()
         flat[:, 2] = flat[0, 2]
         return dataclasses.replace(g, place=dataclasses.replace(g.place, positions=flat))
@@ -160,6 +160,9 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
                               "faults_injected", "faults_detected", "faults_recovered")} == \
         {"runs": 2, "actions": 3, "succeeded": 1, "first_attempt": 0, "collisions": 1, "tasks_completed": 1,
          "faults_injected": 1, "faults_detected": 1, "faults_recovered": 1}
+    assert {k: t[k] for k in ("unsolvable", "refused", "failed", "plan_length_mean")} == \
+        {"unsolvable": 0, "refused": 0, "failed": 2, "plan_length_mean": 1.0}
+    assert t["yaws"]["0"] + t["yaws"]["90"] == 3          # every executed pick, by its grasp yaw
     assert t["wall_s"] == 6.5 and t["task_s"] == sum(a.task_s for a in actions)
     assert t["exec_s"] == sum(a.exec_s for a in actions)
     assert t["motion_s_median_per_action"] == float(np.median([a.motion_s for a in actions]))

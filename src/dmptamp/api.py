@@ -19,7 +19,8 @@ from dmptamp.tamp import RunRecord, run_task
 from dmptamp.task.planner import PlanResult
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.hands import HandGeometry, start_pose
+from dmptamp.world.grasps import start_grasp
+from dmptamp.world.hands import HandGeometry
 from dmptamp.world.task import Task
 
 
@@ -68,15 +69,16 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     `hand` is the geometry the paths must clear (default: the floating gripper's); `seed` draws the
     steepness of moves with nothing in the way (§3.4.2)."""
     grounder = Grounder(policy, task.layout, hand=hand, rng=np.random.default_rng(seed))
-    state, tcp = dict(task.initial), start_pose(task.layout, task.initial, grounder.grasp_height)
+    state = dict(task.initial)
+    tcp, yaw = start_grasp(grounder.hand, task.layout, task.initial, grounder.grasp_height)
     blocks = task.block_positions()
     grounded = []
     for action in actions:
-        paths = grounder.ground(action, blocks, tcp)
+        paths = grounder.ground(action, blocks, tcp, hand_yaw=yaw)
         grounded.append(paths)
         state = apply(state, action)
         blocks[action.cube] = task.layout.xy(action.target)
-        tcp = paths.place.positions[-1]
+        tcp, yaw = paths.place.positions[-1], paths.place.yaw_end
     return grounded
 
 

@@ -34,6 +34,10 @@ class OutOfRangeError(InputError):
     """A query lies outside the range a policy was trained for."""
 
 
+class GraspError(OutOfRangeError):
+    """No grasp yaw leaves the open hand clear of the neighbouring blocks (the action is refused)."""
+
+
 class PDDLError(InputError):
     """A PDDL file cannot be parsed or refers to unknown names."""
 

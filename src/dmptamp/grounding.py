@@ -15,6 +15,17 @@ points, so a rare path can still graze a block; then r_c is raised by the missin
 policy asked again (at most `max_corrections` times).  A situation that needs an r_c beyond the
 policy's range, or whose path cannot be made collision-free, is refused with `OutOfRangeError` and
 never executed.
+
+Grasp yaw (thesis ch. 4, `world.grasps`).  With `grasp="auto"` the hand may grasp with its jaws along
+Y (0°) or along X (90°), turned further by the block's own observed yaw offset so that the jaws meet
+its faces.  Each yaw is tried: it must leave the open hand clear of every other
+block at the grasp pose and at the release pose (a yaw that needs a neighbour moved is skipped), and
+its pick and place must ground; of those, the one with the lower r_c (pick + place, from the
+obstacle descriptions) is taken, the thesis' 0° on a tie.  The
+pick turns the hand from its current yaw, the place turns the block square to the grid; each turn
+happens in the middle of the move (`grasps.TURN`), and the sweep and the check use the parts at the
+start yaw before it, the bound of the turning parts during it and the end yaw after it.
+`grasp="fixed"` keeps the thesis' constant orientation (0°), refusing a grasp its neighbours block.
 """
 
 from __future__ import annotations
@@ -26,14 +37,26 @@ import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.config import GroundingConfig, from_dict
-from dmptamp.errors import OutOfRangeError
+from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
+from dmptamp.world.grasps import (
+    GRASP_MODES,
+    YAWS,
+    nearest_turn,
+    overlaps,
+    square_offset,
+    turn_stretches,
+    turned,
+    turned_parts,
+    turning_parts,
+    yaw_profile,
+)
 from dmptamp.world.grid import CubeSize, Layout
 from dmptamp.world.hands import GripperGeometry, HandGeometry
-from dmptamp.world.obstacles import Box, Obstacles, describe, penetration, sweeps
+from dmptamp.world.obstacles import Box, Obstacles, Sweep, clipped, describe, penetration, sweeps
 
 TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table top (contact compliance)
 
@@ -49,10 +72,17 @@ class Motion:
     obstacles: Obstacles
     corrections: int              # how often r_c was raised after the collision check
     seconds: float                # obstacle description + policy + DMP + check
+    yaw_start: float = 0.0        # the hand's yaw (degrees, `world.grasps`) at the start and at the end
+    yaw_end: float = 0.0
+
+    @property
+    def yaws(self) -> FloatArray:
+        """The hand's yaw (degrees) at each waypoint: constant, or turning mid-move (`grasps.yaw_profile`)."""
+        return yaw_profile(self.positions, self.positions[0], self.positions[-1], self.yaw_start, self.yaw_end)
 
     def to_json(self) -> JSONObject:
         return {"kind": self.kind, "r_c": self.r_c, "r_L": self.r_L, "corrections": self.corrections,
-                "seconds": self.seconds, "positions": self.positions.tolist()}
+                "seconds": self.seconds, "yaw": self.yaw_end, "positions": self.positions.tolist()}
 
 
 @dataclass(frozen=True)
@@ -69,10 +99,29 @@ class GroundedAction:
         return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
 
 
-def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float) -> dict[str, Box]:
-    """Each block as a box standing on the table, its footprint grown by `margin`."""
-    half = size.L / 2 + margin
-    return {name: Box((float(p[0]), float(p[1])), (half, half), 0.0, size.H) for name, p in positions.items()}
+@dataclass(frozen=True)
+class Situation:
+    """A move before the policy is asked: its ends, the hand's parts, their sweeps and the description."""
+
+    start: FloatArray
+    goal: FloatArray
+    parts: list[Box]
+    swept: list[Sweep]
+    obst: Obstacles
+    yaws: tuple[float, float]     # the hand's yaw at the start and at the end (degrees)
+    seconds: float                # the sweep and the description
+
+
+def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
+                yaws: dict[str, float] | None = None) -> dict[str, Box]:
+    """Each block as a box standing on the table (the bound of a block turned by its yaw in degrees,
+    `grasps.turned`), its footprint grown by `margin`."""
+    out = {}
+    for name, p in positions.items():
+        box = turned(Box((0.0, 0.0), (size.L / 2, size.L / 2), 0.0, size.H), (yaws or {}).get(name, 0.0))
+        half = (box.half[0] + margin, box.half[1] + margin)
+        out[name] = Box((float(p[0]), float(p[1])), half, 0.0, size.H)
+    return out
 
 
 class Grounder:
@@ -80,13 +129,15 @@ class Grounder:
 
     `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
     defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
-    with nothing in the way (§3.4.2).
+    with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
     """
 
     def __init__(self, policy: Policy, layout: Layout, *, hand: HandGeometry | None = None,
                  grasp_height: float | None = None, cfg: GroundingConfig | None = None,
-                 rng: np.random.Generator | None = None) -> None:
-        self.policy, self.layout = policy, layout
+                 rng: np.random.Generator | None = None, grasp: str = "auto") -> None:
+        if grasp not in GRASP_MODES:
+            raise InputError(f"unknown grasp mode '{grasp}'; choose one of {', '.join(GRASP_MODES)}")
+        self.policy, self.layout, self.grasp = policy, layout, grasp
         self.cfg = cfg or GroundingConfig()
         self.dmp = DMP(from_dict({"dmp": policy.settings["dmp"]}).dmp)   # the DMP θ was trained for
         self.n_borders = int(policy.settings["shaping"]["n_borders"])
@@ -97,24 +148,71 @@ class Grounder:
         self.open_hand = self.hand.parts(None, self.grasp_height)
         self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
 
-    def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray) -> GroundedAction:
-        """Paths for `action`, given every block's observed XY position (cube → (x, y)) and the TCP."""
-        boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin)
+    def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray, *, hand_yaw: float = 0.0,
+               block_yaws: dict[str, float] | None = None) -> GroundedAction:
+        """Paths for `action`, given every block's observed XY position (cube → (x, y)), the TCP, the hand's
+        yaw and the blocks' observed yaws (degrees; absent: square to the grid)."""
+        yaws = block_yaws or {}
+        boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin, yaws)
         grasp = np.array([*blocks[action.cube][:2], self.grasp_height])
         target = np.array([*self.layout.xy(action.target), self.grasp_height])
-        pick = self._motion("pick", np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()))
-        others = [b for name, b in boxes.items() if name != action.cube]
-        place = self._motion("place", grasp, target, self.loaded_hand, others)
-        return GroundedAction(action, pick, place)
+        others = {name: b for name, b in boxes.items() if name != action.cube}
+        offset = square_offset(yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
+        candidates, refusals = [], []
+        for yaw in YAWS if self.grasp == "auto" else YAWS[:1]:
+            grasp_yaw = nearest_turn(yaw + offset, hand_yaw)
+            place_yaw = grasp_yaw - offset
+            blocked = self._blocked(grasp, grasp_yaw, others) + self._blocked(target, place_yaw, others)
+            if blocked:
+                refusals.append(f"yaw {yaw:g}°: the open hand would touch {', '.join(dict.fromkeys(blocked))}")
+                continue
+            pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
+                                   (hand_yaw, grasp_yaw))
+            place = self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
+            candidates.append((pick.obst.r_c + place.obst.r_c, yaw, pick, place))
+        first: OutOfRangeError | None = None
+        for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: the thesis' 0° on a tie
+            try:
+                return GroundedAction(action, self._motion("pick", pick), self._motion("place", place))
+            except OutOfRangeError as exc:
+                first = first or exc
+                refusals.append(f"yaw {yaw:g}°: {exc}")
+        if first is not None and len(refusals) == len(candidates):   # no yaw was blocked: the policy's range
+            raise first
+        raise GraspError(f"no grasp of {action.cube} for '{action}': {'; '.join(refusals)}")
 
-    def _motion(self, kind: str, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box]) -> Motion:
+    def _blocked(self, pose: FloatArray, yaw: float, others: dict[str, Box]) -> list[str]:
+        """The blocks that the open hand, turned by `yaw`, would touch with its TCP at `pose`."""
+        parts = turned_parts(self.open_hand, yaw)
+        return [name for name, block in others.items()
+                if any(overlaps(p, block, float(pose[0]), float(pose[1])) for p in parts
+                       if pose[2] + p.bottom < block.top)]
+
+    def _sweeps(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
+                yaws: tuple[float, float]) -> list[Sweep]:
+        """The sweeps of a move that turns the hand from yaws[0] to yaws[1] in its middle stretch."""
+        if yaws[0] == yaws[1]:
+            return sweeps(y0, g, turned_parts(parts, yaws[0]), blocks)
+        stages = (turned_parts(parts, yaws[0]), turning_parts(parts, *yaws), turned_parts(parts, yaws[1]))
+        length = float(np.hypot(*(g - y0)[:2]))
+        return [sw for stage, (lo, hi) in zip(stages, turn_stretches(length), strict=True)
+                for sw in clipped(sweeps(y0, g, stage, blocks), lo, hi)]
+
+    def _situation(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
+                   yaws: tuple[float, float]) -> Situation:
+        """What a move must clear (`obstacles.describe`), before the policy is asked."""
         start = time.perf_counter()
+        swept = self._sweeps(y0, g, parts, blocks, yaws)
+        obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
+                        continuous=self.policy.continuous)
+        return Situation(y0, g, parts, swept, obst, yaws, time.perf_counter() - start)
+
+    def _motion(self, kind: str, situation: Situation) -> Motion:
+        start = time.perf_counter()
+        y0, g, parts, swept, obst = situation.start, situation.goal, situation.parts, situation.swept, situation.obst
         length = float(np.linalg.norm(g - y0))
         if length < 1e-6:
             raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
-        swept = sweeps(y0, g, parts, blocks)
-        obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
-                        continuous=self.policy.continuous)
         lowest = min(p.bottom for p in parts)
         if kind == "pick":
             r_L = 1.0   # L̃ = (1, 20), §3.4
@@ -134,6 +232,7 @@ class Grounder:
             path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
-                return Motion(kind, path, float(r_c), float(r_L), obst, corrections, time.perf_counter() - start)
+                seconds = situation.seconds + time.perf_counter() - start
+                return Motion(kind, path, float(r_c), float(r_L), obst, corrections, seconds, *situation.yaws)
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")

@@ -1,10 +1,12 @@
 """The online loop of thesis Fig. 2.1: plan, ground and execute each action, observe, replan.
 
-    plan ← Fast Downward(observed state, goal)
+    plan ← Fast Downward(observed state, goal, the grasps' neighbour requirements)
+           (no plan: the task is unsolvable and never attempted)
     loop:
         observe, and compare with what the loop believes:
-          a cube on no cell      put it back on the nearest free cell (a pick from where it lies),
-                                 or end the run if it cannot be grasped (tipped over, off the table)
+          a cube on no cell      put it back on the nearest free cell (a pick from where it lies; a
+                                 cube turned on its cell goes to the nearest other one), or end the
+                                 run if it cannot be grasped (tipped over, off the table)
           any other difference   note it, believe the observation, replan
         the plan is done: the run is complete when the observed state satisfies the goal
         a ← the plan's next action (its preconditions fail: replan)
@@ -34,11 +36,12 @@ from typing import Generic, Protocol, TypeVar
 import numpy as np
 
 from dmptamp.arrays import FloatArray
-from dmptamp.errors import DmptampError, InvalidPlanError, OutOfRangeError
+from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import GroundedAction, Grounder, Motion
 from dmptamp.io import JSONObject
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
+from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, Layout, State, cube_cells, cube_order
 from dmptamp.world.observation import (
     ActionReport,
@@ -51,6 +54,7 @@ from dmptamp.world.observation import (
 )
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
+MIN_MOVE = 0.01        # m: a cube turned on its cell is put back on the nearest other free cell (a move needs length)
 
 
 class World(Protocol):
@@ -66,13 +70,19 @@ class World(Protocol):
     def tcp(self) -> FloatArray:
         """Where the hand's tool-centre point is now."""
 
+    @property
+    def hand_yaw(self) -> float:
+        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
+
     def cube_poses(self) -> dict[str, CubePose]: ...
 
     def observe(self) -> Observation: ...
 
     def execute_pickplace(self, pick_path: FloatArray, place_path: FloatArray, cube: str, source: str | None,
-                          target: str, *, pad_friction: float | None = None, label: str = "") -> ActionReport:
-        """Carry out `pickplace source target cube` along the two paths and report how it went."""
+                          target: str, *, pad_friction: float | None = None, label: str = "",
+                          pick_yaw: FloatArray | None = None, place_yaw: FloatArray | None = None) -> ActionReport:
+        """Carry out `pickplace source target cube` along the two paths, the hand turned by the yaws
+        (degrees per waypoint), and report how it went."""
 
 
 W = TypeVar("W", bound=World, contravariant=True)
@@ -91,9 +101,9 @@ class Disturbance(Protocol, Generic[W]):
 def motion_json(motion: Motion | None) -> JSONObject:
     """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
     if motion is None:
-        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None}
+        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None, "yaw": None}
     return {"r_c": round(motion.r_c, 6), "r_L": round(motion.r_L, 6), "motion_s": motion.seconds,
-            "corrections": motion.corrections}
+            "corrections": motion.corrections, "yaw": round(motion.yaw_end, 3)}
 
 
 def tracking_json(tracking: Tracking | None) -> JSONObject | None:
@@ -168,6 +178,7 @@ class RunRecord:
 
     initial: State
     goal: State
+    unsolvable: bool = False        # no plan reaches the goal (with the grasps' requirements): nothing was tried
     plan_length: int = 0
     replans: int = 0
     completed: bool = False
@@ -176,7 +187,8 @@ class RunRecord:
     anomalies: list[Anomaly] = field(default_factory=list)
 
     def to_json(self) -> JSONObject:
-        return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "plan_length": self.plan_length,
+        return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
+                "plan_length": self.plan_length,
                 "replans": self.replans, "completed": self.completed, "reason": self.reason,
                 "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
 
@@ -198,15 +210,17 @@ def run_task(
     max_actions: int = 100,
     on_action: Callable[[ActionRecord], None] | None = None,
     disturbance: Disturbance[WorldT] | None = None,
+    rules: GraspRules | None = None,
 ) -> RunRecord:
-    """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1)."""
-    return _OnlineLoop(world, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance).run()
+    """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1);
+    `rules` are the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`)."""
+    return _OnlineLoop(world, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance, rules).run()
 
 
 class _OnlineLoop(Generic[WorldT]):
     def __init__(self, world: WorldT, grounder: Grounder, goal: State, planner: str, max_attempts: int,
                  max_actions: int, on_action: Callable[[ActionRecord], None] | None,
-                 disturbance: Disturbance[WorldT] | None) -> None:
+                 disturbance: Disturbance[WorldT] | None, rules: GraspRules | None) -> None:
         self.world, self.grounder, self.goal, self.planner = world, grounder, goal, planner
         self.max_attempts, self.max_actions = max_attempts, max_actions
         self.on_action, self.disturbance = on_action, disturbance
@@ -218,9 +232,14 @@ class _OnlineLoop(Generic[WorldT]):
         self.stale = False                              # the plan no longer fits the belief
         self.attempts: Counter[str] = Counter()
         self.task_s = 0.0                               # planning time not yet charged to an action
+        self.rules = rules
 
     def run(self) -> RunRecord:
-        self._plan()
+        try:
+            self._plan()
+        except NoPlanError as exc:
+            self.record.unsolvable, self.record.reason = True, str(exc)
+            return self.record
         self.record.plan_length = len(self.queue)
         while self.record.reason is None:
             observation = self.world.observe()
@@ -251,7 +270,8 @@ class _OnlineLoop(Generic[WorldT]):
 
     def _plan(self) -> None:
         started = time.perf_counter()
-        self.queue = list(plan_task(self.world.layout.grid, self.state, self.goal, planner=self.planner).actions)
+        self.queue = list(plan_task(self.world.layout.grid, self.state, self.goal, planner=self.planner,
+                                    rules=self.rules).actions)
         self.task_s += time.perf_counter() - started
         self.stale = False
 
@@ -289,7 +309,8 @@ class _OnlineLoop(Generic[WorldT]):
             self.record.reason = problem
             return
         free = [cell for cell, content in self.state.items() if content is None]
-        target = min(free, key=lambda cell: float(np.linalg.norm(self.world.layout.xy(cell) - pose.pos[:2])))
+        away = [c for c in free if np.linalg.norm(self.world.layout.xy(c) - pose.pos[:2]) > MIN_MOVE] or free
+        target = min(away, key=lambda cell: float(np.linalg.norm(self.world.layout.xy(cell) - pose.pos[:2])))
         expected = dict(self.state, **{target: cube})
         self._execute(Action("pickplace", (OFF_CELL, target, cube)), None, expected, self.off_cell - {cube})
         self.stale = True  # the plan was made without this cube
@@ -297,9 +318,12 @@ class _OnlineLoop(Generic[WorldT]):
     def _execute(self, action: Action, source: str | None, expected: State, expected_off: set[str]) -> None:
         key = str(action)
         self.attempts[key] += 1
-        blocks = {name: pose.pos[:2] for name, pose in self.world.cube_poses().items()}
+        poses = self.world.cube_poses()
+        blocks = {name: pose.pos[:2] for name, pose in poses.items()}
+        yaws = {name: pose.yaw_deg() for name, pose in poses.items()}
         try:
-            grounded = self.grounder.ground(action, blocks, self.world.tcp)
+            grounded = self.grounder.ground(action, blocks, self.world.tcp, hand_yaw=self.world.hand_yaw,
+                                            block_yaws=yaws)
         except OutOfRangeError as exc:
             entry = ActionRecord(action, False, False, f"refused: {exc}", self.task_s, 0.0)
             self._log(entry)
@@ -309,7 +333,8 @@ class _OnlineLoop(Generic[WorldT]):
         step = len(self.record.actions) + 1
         report = self.world.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
                                             source, action.target, pad_friction=friction,
-                                            label=f"step {step}/{step + len(self.queue)}")
+                                            label=f"step {step}/{step + len(self.queue)}",
+                                            pick_yaw=grounded.pick.yaws, place_yaw=grounded.place.yaws)
         observation = self.world.observe()
         cubes, what = _differences(expected, expected_off, observation)
         ok = report.success and not cubes

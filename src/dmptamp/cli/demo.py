@@ -37,6 +37,24 @@ def matching_policy(path: Path) -> Policy | None:
     return policy
 
 
+DENSE_PITCH = (0.10, 0.065)   # too tight along Y for the jaws: grasps turn to X (README: Two grasp yaws)
+
+
+def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
+    """One run at a dense pitch, for the report: its JSON, video and grasp-yaw figure beside the main run."""
+    from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+    from dmptamp.experiments.run_figures import grasp_yaws
+    from dmptamp.world.hands import hand_geometry
+
+    spec = ExperimentSpec(runs=1, seed=seed, robot=robot, pitch=DENSE_PITCH)
+    info(f"a dense layout for the report: 1 run at a pitch of {DENSE_PITCH[0]} × {DENSE_PITCH[1]} m")
+    runs = run_experiment(policy, spec, video=out / "dense.mp4")
+    write_json(out / "dense.json", to_json(spec, runs))
+    grasp_yaws(runs[0], hand_geometry(robot), out / "figures" / "dense_grasp_yaws.png")
+    info(f"dense run: {'completed' if runs[0].record.completed else runs[0].record.reason}; "
+         f"video {out / 'dense.mp4'}")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.viewer is not None:   # no display: exit code 2 now, not after the training
         from dmptamp.sim.viewer import check_display
@@ -61,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     args.figures = args.figures or str(out / "figures")
     args.video = args.video or str(out / "run1.mp4")
     execute(args, policy)
+    dense_run(policy, out, seed=args.seed, robot=args.robot)
     if Path(args.json) == out / "run.json":   # the report reads the run directory's own files
         from dmptamp.experiments.report import write_report
 

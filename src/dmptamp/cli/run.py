@@ -26,6 +26,7 @@ from dmptamp.cli.common import (
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
+from dmptamp.world.grasps import GRASP_MODES
 from dmptamp.world.hands import HANDS
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
@@ -52,6 +53,12 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--rows", type=positive_int, default=None, metavar="R", help="grid rows (default 3)")
     p.add_argument("--cols", type=positive_int, default=None, metavar="C", help="grid columns (default 3)")
     p.add_argument("--cubes", type=positive_int, default=None, metavar="N", help="cubes (default: all cells but one)")
+    p.add_argument("--pitch", nargs=2, type=distance, default=None, metavar=("VX", "VY"),
+                   help="cell spacing of random tasks in m (default 0.10 0.15, Table 3.2); dense pitches make "
+                        "grasps need neighbouring cells empty, which the task planner then knows")
+    p.add_argument("--grasp", choices=GRASP_MODES, default="auto",
+                   help="grasp yaw: auto chooses jaws along Y or X from the surroundings; fixed keeps the "
+                        "thesis' jaws along Y (default auto)")
     p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
     p.add_argument("--robot", choices=HANDS, default="gripper",
@@ -133,8 +140,11 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     from dmptamp.experiments.rearrangement import ExperimentSpec
 
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
-                                   faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE))
+                                   faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
+                                   grasp=args.grasp)
     if args.task:
+        if args.pitch is not None:
+            raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
         from dmptamp.task.files import read_task
         from dmptamp.task.rearrangement import min_moves
 
@@ -146,14 +156,42 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
         min_moves(task.initial, task.goal)
         if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):
             raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
-        return ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)
+        spec = ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)
+        solvable(spec)   # no plan with the grasps' requirements: exit code 3, before the simulator
+        return spec
     rows, cols = args.rows or 3, args.cols or 3
     check_grid_size(rows, cols)
     cells = rows * cols
     cubes = args.cubes if args.cubes is not None else cells - 1
     if cubes >= cells:
         raise InputError(f"a {rows}×{cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
-    return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, **options)
+    pitch = tuple(args.pitch) if args.pitch is not None else (0.10, 0.15)
+    return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, pitch=pitch,
+                          **options)
+
+
+def solvable(spec: ExperimentSpec) -> None:
+    """Plan a given task once with the grasps' requirements of its pitch and hand (`NoPlanError` if none)."""
+    from dmptamp.config import GroundingConfig
+    from dmptamp.task.rearrangement import plan_task
+    from dmptamp.world.grasps import grasp_rules
+    from dmptamp.world.hands import hand_geometry
+
+    if spec.task is None or spec.grasp == "fixed":
+        return
+    hand, layout = hand_geometry(spec.robot), spec.task.layout
+    rules = grasp_rules(hand, layout.grid, layout.cube, hand.grasp_height(layout.cube),
+                        margin=GroundingConfig().footprint_margin)
+    plan_task(layout.grid, spec.task.initial, spec.task.goal, planner=spec.planner, rules=rules)
+
+
+def distance(text: str) -> float:
+    from dmptamp.cli.common import finite_float
+
+    value = finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"a distance in m must be positive, got {value:g}")
+    return value
 
 
 def engine_label(engine: Engine) -> str:
@@ -178,7 +216,8 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
     ok = sum(a.success for a in rec.actions)
     size = (f"  L {run.layout.cube.L * 100:.1f} cm H {run.layout.cube.H * 100:.1f} cm"
             if run.layout.cube.H != 0.04 or run.layout.cube.L != 0.04 else "")
-    status = "done" if rec.completed else f"FAILED: {rec.reason}"
+    status = ("done" if rec.completed else f"unsolvable, not attempted: {rec.reason}" if rec.unsolvable
+              else f"FAILED: {rec.reason}")
     faults = ""
     if run.faults:
         from dmptamp.experiments.faults import assess
@@ -192,11 +231,14 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
 
 
 def summary(spec: ExperimentSpec, t: Totals) -> str:
-    as_thesis = spec.task is None and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes)
+    as_thesis = (spec.task is None and spec.pitch == (0.10, 0.15)
+                 and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes))
     reported = thesis_numbers.RUN[spec.vary_sizes]
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
               else {"actions": "—", "shapes": "—"})
     section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
+    if spec.pitch != (0.10, 0.15):
+        section = f", pitch {spec.pitch[0]:g} × {spec.pitch[1]:g} m"
     if spec.task_file:
         section = f": the task of {spec.task_file}"
     lines = [
@@ -209,7 +251,11 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
         f"  {'collisions':<32}{t.collisions:>10}{0 if as_thesis else '—':>10}",
         f"  {'tasks completed':<32}{t.tasks_completed:>10}{20 if as_thesis else '—':>10}",
         f"  {'distinct (r_c, r_L) shapes':<32}{t.distinct_shapes:>10}{thesis['shapes']:>10}",
+        f"  grasps ({spec.grasp}): {t.yaws['0']} with the jaws along Y, {t.yaws['90']} along X; "
+        f"{t.refused} action(s) refused, {t.failed} failed",
     ]
+    if t.unsolvable:
+        lines.append(f"  {t.unsolvable} task(s) unsolvable with the grasps' requirements: reported, never attempted")
     if spec.faults:
         lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): "
                      f"{t.faults_injected} injected, {t.faults_detected} detected, {t.faults_recovered} recovered")
@@ -249,8 +295,10 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
     output.write(outcome.data)
     if args.figures:
         from dmptamp.experiments.run_figures import run_figures
+        from dmptamp.world.hands import hand_geometry
 
-        for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.vary_sizes):
+        for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.vary_sizes,
+                               hand=hand_geometry(spec.robot)):
             output.say(f"figure written to {fig}")
     if args.video:
         output.say(f"video of run 1 written to {Path(args.video)}")
@@ -275,5 +323,7 @@ def run(args: argparse.Namespace) -> int:
     policy = Policy.load(args.policy or default_policy_path())
     t = execute(args, policy)
     # with faults, failed actions are expected; every fault must be seen and every task completed
+    # random tasks that no plan solves (dense pitches) are reported and never attempted: they fail nothing
     actions_ok = t.succeeded == t.actions or args.faults > 0
-    return 0 if actions_ok and t.tasks_completed == t.runs and t.faults_detected == t.faults_injected else 1
+    completed = t.tasks_completed == t.runs - t.unsolvable
+    return 0 if actions_ok and completed and t.faults_detected == t.faults_injected else 1

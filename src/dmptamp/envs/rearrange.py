@@ -214,14 +214,17 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
             return _Outcome(str(pickplace), f"refused: {target} is not free, {observation.state[target]} is on it")
         if target == source:
             return _Outcome(str(pickplace), f"refused: {cube} is on {target} already")
-        blocks = {name: pose.pos[:2] for name, pose in self._sim.cube_poses().items()}
+        poses = self._sim.cube_poses()
+        blocks = {name: pose.pos[:2] for name, pose in poses.items()}
         try:
-            grounded = self._grounder.ground(pickplace, blocks, self._sim.tcp)
+            grounded = self._grounder.ground(pickplace, blocks, self._sim.tcp, hand_yaw=self._sim.hand_yaw,
+                                             block_yaws={name: pose.yaw_deg() for name, pose in poses.items()})
         except OutOfRangeError as exc:
             return _Outcome(str(pickplace), f"refused: {exc}")
         try:
             report = self._sim.execute_pickplace(grounded.pick.positions, grounded.place.positions, cube, source,
-                                                 target, label=f"step {self._steps}")
+                                                 target, label=f"step {self._steps}", pick_yaw=grounded.pick.yaws,
+                                                 place_yaw=grounded.place.yaws)
         except DmptampError as exc:   # ExecutionError: the simulation became unstable
             return _Outcome(str(pickplace), str(exc), executed=True, broken=True)
         return _Outcome(str(pickplace), report.failure, executed=True, collision=bool(report.outcome.touches))

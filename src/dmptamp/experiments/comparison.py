@@ -139,7 +139,7 @@ def _warm_up(policy: Policy, spec: ComparisonSpec) -> None:
     """The first call of each planner imports and compiles what it needs: made once, untimed."""
     layout = Layout()
     warm_initial, warm_goal = task_of_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
-    _ours(Grounder(policy, layout), layout, warm_initial, warm_goal)
+    _ours(Grounder(policy, layout, grasp="fixed"), layout, warm_initial, warm_goal)
     idtmp.plan(layout, warm_initial, warm_goal)
 
 
@@ -159,8 +159,8 @@ def compare_task(policy: Policy, layout: Layout, initial: State, goal: State, sp
                  seed: int) -> TaskComparison:
     """Both planners on one task, then the motion-only comparison on our plan's actions."""
     length = min_moves(initial, goal)
-    ours_side, ours_steps, ours_seconds = _ours(Grounder(policy, layout, rng=np.random.default_rng(seed)),
-                                                layout, initial, goal)
+    grounder = Grounder(policy, layout, rng=np.random.default_rng(seed), grasp="fixed")   # the thesis' grasp
+    ours_side, ours_steps, ours_seconds = _ours(grounder, layout, initial, goal)
     result = idtmp.plan(layout, initial, goal, settings=idtmp.IDTMPSettings(time_limit=spec.time_limit), seed=seed)
     baseline_steps: Steps = [(r.action, r.pick.path, r.place.path) for r in result.plan]
     rrt = RRTConnectPlanner(layout, seed=seed)

@@ -8,6 +8,9 @@ Each action, with probability `rate`, gets one fault of a kind drawn uniformly f
             `NUDGE` beyond the w_g square (along the larger axis) in a random direction, upright
     move    after the action, another cube is lifted off its cell and set down on a free cell
     remove  after the action, a cube is taken off the table
+    turn    after the action, the placed cube is turned in place by `TURN` degrees (either way), upright:
+            on its cell but no longer square to it, so the loop must put it back square, grasping
+            it at its own yaw (`grounding`)
 
 Faults act through the physics only, by `Simulation` methods: the pads' friction for one grasp, or
 a cube set down at rest elsewhere (`Simulation.set_cube_down`, `Simulation.take_off_table`) while
@@ -33,13 +36,14 @@ from dmptamp.errors import InputError
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import Anomaly
 
-FAULT_KINDS = ("slip", "nudge", "move", "remove")
+FAULT_KINDS = ("slip", "nudge", "move", "remove", "turn")
 RECOVERABLE = ("slip", "nudge", "move")   # the default: a removed cube makes the goal unreachable
 SLIP_FRICTION = 0.001
 NUDGE = (0.005, 0.020)      # m beyond the cell's w_g square: the range of the nudged centre's offset
 CLEARANCE = 0.005           # m a displaced cube keeps from the hand and from every other cube
 TRIES = 20
 SETTLE_TIME = 0.1           # s of physics after a cube is set down
+TURN = (15.0, 40.0)         # degrees a turned cube is turned by
 
 
 @dataclass(frozen=True)
@@ -112,7 +116,7 @@ class FaultInjector:
         kind, self._pending = self._pending, None
         if kind is None:
             return
-        done = {"nudge": self._nudge, "move": self._move, "remove": self._remove}[kind](sim, cube)
+        done = {"nudge": self._nudge, "move": self._move, "remove": self._remove, "turn": self._turn}[kind](sim, cube)
         if done is not None:
             self.faults.append(Fault(self._actions, kind, *done))
 
@@ -144,6 +148,14 @@ class FaultInjector:
             cube, cell, to = pairs[k]
             if sim.set_cube_down(cube, sim.layout.xy(to), clearance=CLEARANCE, settle=SETTLE_TIME):
                 return cube, f"moved from {cell} to {to}"
+        return None
+
+    def _turn(self, sim: Simulation, placed: str) -> tuple[str, str] | None:
+        pose = sim.cube_poses()[placed]
+        angle = float(self.rng.uniform(*TURN) * self.rng.choice([-1.0, 1.0]))
+        if sim.set_cube_down(placed, pose.pos[:2], clearance=CLEARANCE, settle=SETTLE_TIME,
+                             yaw=pose.yaw_deg() + angle):
+            return placed, f"turned {angle:.0f}° in place"
         return None
 
     def _remove(self, sim: Simulation, placed: str) -> tuple[str, str] | None:

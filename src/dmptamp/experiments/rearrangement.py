@@ -29,8 +29,10 @@ from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.sim.viewer import tee
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
-from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout, random_task
+from dmptamp.world.grasps import GRASP_MODES, grasp_rules
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, cell_noise, perturbed_layout, random_task
 from dmptamp.world.hands import HANDS, hand_geometry
+from dmptamp.world.observation import SuccessCriteria
 from dmptamp.world.task import Task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
@@ -54,6 +56,8 @@ class ExperimentSpec:
     fault_kinds: tuple[str, ...] = RECOVERABLE
     task: Task | None = None                    # a given task instead of random ones (its grid and cubes)
     task_file: str | None = None                # where `task` was read from, for the JSON
+    pitch: tuple[float, float] = (0.10, 0.15)   # cell spacing v_X, v_Y (m, Table 3.2) of random tasks
+    grasp: str = "auto"                         # grasp yaw: "auto" (0° or 90°) or "fixed" (the thesis' 0°)
 
     def __post_init__(self) -> None:
         if self.runs < 1 or self.seed < 0:
@@ -64,6 +68,14 @@ class ExperimentSpec:
         if not 0.0 <= self.faults <= 1.0:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
         parse_kinds(self.fault_kinds)
+        if self.grasp not in GRASP_MODES:
+            raise InputError(f"unknown grasp mode '{self.grasp}'; choose one of {', '.join(GRASP_MODES)}")
+        if not (len(self.pitch) == 2 and all(np.isfinite(self.pitch)) and min(self.pitch) > 0):
+            raise InputError(f"the pitch is two positive distances v_X v_Y in m, got {self.pitch}")
+        width = SuccessCriteria().cell_width
+        if min(self.pitch) < width:
+            raise InputError(f"a pitch of {self.pitch[0]:g} × {self.pitch[1]:g} m is below the success check's "
+                             f"cell width w_g = {width:g} m: the cells' squares would overlap")
         if self.task is not None:
             if self.vary_sizes:
                 raise InputError("--vary-sizes draws random blocks; a given task has its own")
@@ -101,7 +113,7 @@ class Run:
         loop = self.record.to_json()
         assessed = self.assessed
         return {"seed": self.seed, "initial": loop["initial"], "goal": loop["goal"],
-                "cube_size": {"L": self.layout.cube.L, "H": self.layout.cube.H},
+                "cube_size": {"L": self.layout.cube.L, "H": self.layout.cube.H}, "unsolvable": loop["unsolvable"],
                 "plan_length": loop["plan_length"], "replans": loop["replans"], "completed": loop["completed"],
                 "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
                 "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
@@ -109,7 +121,7 @@ class Run:
 
 
 def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
-    grid = GridSpec(rows=spec.rows, cols=spec.cols)
+    grid = GridSpec(rows=spec.rows, cols=spec.cols, v_x=spec.pitch[0], v_y=spec.pitch[1])
     if not spec.vary_sizes:
         return Layout(grid=grid, cube=CubeSize(H_CUBE, H_CUBE))
     cube = CubeSize(L=float(rng.uniform(0.6, 1.2)) * H_CUBE, H=float(rng.uniform(0.8, 2.8)) * H_CUBE)
@@ -159,9 +171,13 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     with recording as recorder:
         settings = sim_settings(hand, layout.cube)
         sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer))
-        grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng)
+        grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng,
+                            grasp=spec.grasp)
+        rules = None if spec.grasp == "fixed" else grasp_rules(
+            hand, layout.grid, layout.cube, settings.grasp_height, margin=grounder.cfg.footprint_margin,
+            noise=cell_noise(layout.grid, layout.cube) if spec.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
-                          disturbance=injector)
+                          disturbance=injector, rules=rules)
     return Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
 
 
@@ -189,6 +205,11 @@ class Totals:
     first_attempt: int
     collisions: int                 # actions with a forbidden contact
     tasks_completed: int
+    unsolvable: int                 # tasks no plan solves (with the grasps' requirements): never attempted
+    refused: int                    # actions refused before execution (out of range, or no grasp)
+    failed: int                     # executed actions that failed
+    yaws: dict[str, int]            # executed picks by grasp yaw: "0" (jaws along Y), "90" (along X)
+    plan_length_mean: float | None  # of the first plans of the tasks attempted (None: none attempted)
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -214,6 +235,10 @@ class RunSummary:
     first_attempt: int
     collisions: int
     completed: bool
+    unsolvable: bool
+    plan_length: int
+    refused: int
+    yaws: tuple[int, int]                       # executed picks with the jaws along Y, along X
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -235,6 +260,7 @@ class RunSummary:
             raise ValueError("not a run summary")
         try:
             return cls(**{**data, "shapes": tuple((float(a), float(b)) for a, b in data["shapes"]),
+                          "yaws": (int(data["yaws"][0]), int(data["yaws"][1])),
                           **{k: tuple(float(v) for v in data[k])
                              for k in ("task_s", "motion_s", "exec_s", "tracking_max", "tracking_median")}})
         except (TypeError, ValueError) as exc:
@@ -248,12 +274,19 @@ def summarize(run: Run) -> RunSummary:
     return RunSummary(
         actions=len(actions), succeeded=sum(a.success for a in actions),
         first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
-        completed=run.record.completed, faults_injected=len(assessed),
+        completed=run.record.completed, unsolvable=run.record.unsolvable, plan_length=run.record.plan_length,
+        refused=sum(a.grounded is None for a in actions), yaws=yaw_counts(actions), faults_injected=len(assessed),
         faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
         shapes=tuple(distinct_shapes([run.record])), task_s=tuple(a.task_s for a in actions),
         motion_s=tuple(a.motion_s for a in actions if a.motion_s is not None),
         exec_s=tuple(a.exec_s for a in actions), tracking_max=tuple(t.max for t in tracked),
         tracking_median=tuple(t.median for t in tracked), seconds=run.seconds)
+
+
+def yaw_counts(actions: list[ActionRecord]) -> tuple[int, int]:
+    """How many executed picks grasped with the jaws along Y (yaw near 0° or 180°) and along X (near ±90°)."""
+    along_x = [abs(round(a.pick.yaw_end / 90.0)) % 2 == 1 for a in actions if a.pick is not None]
+    return (along_x.count(False), along_x.count(True))
 
 
 def totals(runs: list[Run]) -> Totals:
@@ -270,7 +303,12 @@ def add_up(summaries: list[RunSummary]) -> Totals:
     return Totals(
         runs=len(summaries), actions=sum(s.actions for s in summaries), succeeded=sum(s.succeeded for s in summaries),
         first_attempt=sum(s.first_attempt for s in summaries), collisions=sum(s.collisions for s in summaries),
-        tasks_completed=sum(s.completed for s in summaries),
+        tasks_completed=sum(s.completed for s in summaries), unsolvable=sum(s.unsolvable for s in summaries),
+        refused=sum(s.refused for s in summaries),
+        failed=sum(s.actions - s.succeeded - s.refused for s in summaries),
+        yaws={"0": sum(s.yaws[0] for s in summaries), "90": sum(s.yaws[1] for s in summaries)},
+        plan_length_mean=(float(np.mean([s.plan_length for s in summaries if not s.unsolvable]))
+                          if any(not s.unsolvable for s in summaries) else None),
         faults_injected=sum(s.faults_injected for s in summaries),
         faults_detected=sum(s.faults_detected for s in summaries),
         faults_recovered=sum(s.faults_recovered for s in summaries),
@@ -286,6 +324,8 @@ def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
     """The experiment's settings, as the top of `dmptamp run --json` has them."""
     return {"seed": spec.seed, "robot": spec.robot, "vary_sizes": spec.vary_sizes,
             "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "task": spec.task_file,
+            "pitch": list(spec.pitch) if spec.task is None else [spec.task.grid.v_x, spec.task.grid.v_y],
+            "grasp": spec.grasp,
             "planner": spec.planner, "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)}}
 
 

@@ -30,6 +30,9 @@ FIGURES = {   # file stem → caption
     "fig3_9_shapes_varied": "Fig. 3.9 — the (r_c, r_L) shapes used with varying block sizes",
     "trajectories_by_action_type": "Executed TCP paths, one of each action type, with the blocked spans",
     "tracking": "The hand against the DMP: commanded and executed paths, tracking error per action",
+    "grasp_yaws": "The grasp yaw chosen for each pick of run 1 (blue: jaws along Y, orange: along X)",
+    "dense_grasp_yaws": "The grasp yaw per pick of the dense run (pitch 0.10 × 0.065 m): the jaws turn to X "
+                        "where the neighbours along Y leave no room",
 }
 
 STYLE = """
@@ -53,6 +56,7 @@ class RunDirectory:
     train: dict[str, Any] | None
     figures: list[Path]
     video: Path | None
+    more_videos: tuple[Path, ...] = ()    # e.g. `dmptamp demo`'s dense.mp4 beside run1.mp4
 
     @classmethod
     def read(cls, path: str | Path) -> RunDirectory:
@@ -65,7 +69,8 @@ class RunDirectory:
         if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
             raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
         videos = sorted(p for p in path.glob("*.mp4") if not p.name.startswith("."))
-        return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None)
+        return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None,
+                   tuple(videos[1:]))
 
 
 def find_figures(path: Path) -> list[Path]:
@@ -168,8 +173,12 @@ def figures_section(figures: list[Path]) -> str:
     return "<h2>Figures</h2>" + (items or '<p class="muted">No figures in this run directory.</p>')
 
 
+VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws along X where Y is too tight"}
+
+
 def video_section(video: Path) -> str:
-    return (f"<h2>Video of run 1 ({escape(video.name)})</h2>"
+    what = VIDEOS.get(video.stem, "run 1")
+    return (f"<h2>Video of {escape(what)} ({escape(video.name)})</h2>"
             f'<video controls muted playsinline src="{_data_uri(video, "video/mp4")}"></video>')
 
 
@@ -213,8 +222,9 @@ def render_report(directory: RunDirectory) -> str:
     body = [f"<h1>{title}</h1>", source, summary_section(run)]
     if directory.train is not None:
         body.append(training_section(directory.train))
-    if directory.video is not None:
-        body.append(video_section(directory.video))
+    for video in (directory.video, *directory.more_videos):
+        if video is not None:
+            body.append(video_section(video))
     body += [figures_section(directory.figures), actions_section(run)]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{title}</title>'
             f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n")

@@ -11,13 +11,18 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Rectangle
 
 from dmptamp.experiments.figures import save
 from dmptamp.experiments.rearrangement import Run
 from dmptamp.grounding import Motion
 from dmptamp.tamp import ActionRecord
+from dmptamp.task.rearrangement import apply
 from dmptamp.task.strips import Action
+from dmptamp.world.grasps import turned
 from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.observation import Tracking
 
 KINDS = {"pick": "tab:blue", "place, obstacle": "tab:red", "place, free": "tab:green"}
@@ -138,12 +143,67 @@ def tracking(runs: list[Run], path: str | Path) -> Path:
     return save(fig, path)
 
 
-def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool) -> list[Path]:
+YAW_COLOURS = {0: "tab:blue", 1: "tab:orange"}   # jaws along Y, along X
+
+
+def grasp_yaws(run: Run, hand: HandGeometry, path: str | Path, *, max_panels: int = 12) -> Path:
+    """Top view of each executed action of one run: the blocks before it, the open hand's low parts at
+    the grasp pose turned by the chosen yaw (blue: jaws along Y, orange: along X), the move to the target."""
+    layout, record = run.layout, run.record
+    executed = [a for a in record.actions if a.grounded is not None][:max_panels]
+    cols = min(4, max(1, len(executed)))
+    rows = max(1, -(-len(executed) // cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.1 * cols, 3.1 * rows), squeeze=False)
+    state = dict(record.initial)
+    height = hand.grasp_height(layout.cube)
+    low = [p for p in hand.parts(None, height) if height + p.bottom < layout.cube.H]
+    for ax, action in zip(axes.flat, executed, strict=False):
+        _layout_panel(ax, layout, state)
+        assert action.grounded is not None
+        pick = action.grounded.pick
+        along_x = abs(round(pick.yaw_end / 90.0)) % 2
+        g = pick.positions[-1]
+        for part in (turned(p, pick.yaw_end) for p in low):
+            ax.add_patch(Rectangle((g[0] + part.centre[0] - part.half[0], g[1] + part.centre[1] - part.half[1]),
+                                       2 * part.half[0], 2 * part.half[1], color=YAW_COLOURS[along_x], alpha=0.8))
+        t = action.grounded.place.positions[-1]
+        ax.annotate("", xy=(t[0], t[1]), xytext=(g[0], g[1]), arrowprops={"arrowstyle": "->", "color": "k"})
+        ax.set_title(f"{action.action.cube}: yaw {pick.yaw_end:.0f}°{'' if action.success else ' (failed)'}",
+                     fontsize=8)
+        if action.success and action.action.source in state:
+            state = apply(state, action.action)
+    for ax in axes.flat[len(executed):]:
+        ax.axis("off")
+    fig.suptitle(f"grasp yaw per pick, pitch {layout.grid.v_x:g} × {layout.grid.v_y:g} m ({hand.name})", fontsize=10)
+    return save(fig, path)
+
+
+def _layout_panel(ax: Axes, layout: Layout, state: dict[str, str | None]) -> None:
+    L = layout.cube.L
+    for cell, cube in state.items():
+        x, y = layout.xy(cell)
+        ax.add_patch(Rectangle((x - 0.025, y - 0.025), 0.05, 0.05, fill=False, ls=":", color="gray", lw=0.6))
+        if cube is not None:
+            ax.add_patch(Rectangle((x - L / 2, y - L / 2), L, L, color="0.6"))
+            ax.text(x, y, cube.removeprefix("cube"), ha="center", va="center", fontsize=7)
+    xy = np.array(list(layout.cell_xy.values()))
+    ax.set_xlim(xy[:, 0].min() - 0.07, xy[:, 0].max() + 0.07)
+    ax.set_ylim(xy[:, 1].min() - 0.07, xy[:, 1].max() + 0.07)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
+
+
+def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool,
+                hand: HandGeometry | None = None) -> list[Path]:
     d = Path(directory)
     title = "Shapes used, varying sizes (cf. Fig. 3.9)" if vary_sizes else "Shapes used (cf. Fig. 3.8)"
-    return [
+    figures = [
         computation_times(runs, d / "fig3_7_times.png"),
         shapes_used(runs, d / ("fig3_9_shapes_varied.png" if vary_sizes else "fig3_8_shapes.png"), title),
         example_trajectories(runs, d / "trajectories_by_action_type.png"),
         tracking(runs, d / "tracking.png"),
     ]
+    attempted = [r for r in runs if not r.record.unsolvable]
+    if attempted:
+        figures.append(grasp_yaws(attempted[0], hand or GripperGeometry(), d / "grasp_yaws.png"))
+    return figures

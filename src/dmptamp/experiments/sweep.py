@@ -10,7 +10,8 @@ A sweep file (``examples/sweep_faults.toml``)::
     [vary]               # each a list of values; the cells are every combination, in order
     faults = [0.0, 0.1, 0.2, 0.3]
 
-Options: robot, planner, vary_sizes, rows, cols, cubes, faults, fault_kinds, task.  Each cell is one
+Options: robot, planner, vary_sizes, rows, cols, cubes, faults, fault_kinds, task, pitch ([v_X, v_Y]
+in m), grasp ("auto" or "fixed").  Each cell is one
 experiment (`ExperimentSpec`), journaled and written as ``cell-NN.json``.
 
 Intervals (95 %): Wilson's score interval for the rates (actions succeeded, tasks completed),
@@ -37,7 +38,7 @@ from dmptamp.experiments.rearrangement import ExperimentSpec, Totals
 
 Z95 = 1.959963984540054
 BOOTSTRAP = 2000
-OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task")
+OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task", "pitch", "grasp")
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,11 @@ def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, s
     try:
         kinds = parse_kinds(options.pop("fault_kinds", list(RECOVERABLE)))
         task_file = options.pop("task", None)
+        if "pitch" in options:
+            pitch = options.pop("pitch")
+            if not (isinstance(pitch, list) and len(pitch) == 2 and all(isinstance(v, (int, float)) for v in pitch)):
+                raise InputError(f"pitch must be a list of two distances [v_X, v_Y] in m, got {pitch!r}")
+            options["pitch"] = (float(pitch[0]), float(pitch[1]))
         if task_file is not None:
             from dmptamp.task.files import read_task
 
@@ -160,6 +166,8 @@ def cell_summary(cell: Cell, totals: Totals, seconds: list[float]) -> dict[str, 
         "success_rate": totals.succeeded / totals.actions if totals.actions else None, "success_ci95": succeeded,
         "completion_rate": totals.tasks_completed / totals.runs, "completion_ci95": completed,
         "faults_injected": totals.faults_injected, "faults_detected": totals.faults_detected,
+        "unsolvable": totals.unsolvable, "refused": totals.refused, "failed": totals.failed, "yaws": totals.yaws,
+        "plan_length_mean": totals.plan_length_mean,
         "seconds_per_run": float(np.mean(seconds)) if seconds else None, "seconds_ci95": times,
     }
 

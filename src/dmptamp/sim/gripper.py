@@ -5,8 +5,9 @@ which the grounding sweeps; `GripperSpec` adds what only the simulator needs: ma
 forces.
 
 The hand body carries three world-aligned slide joints x, y, z whose values *are* the TCP
-position, each with a position actuator k_p (u − q), joint damping −k_v q̇ (which MuJoCo
-integrates implicitly) and gravity compensation.  Commanding u = p + (k_v / k_p) ṗ turns the
+position, and a hinge about the vertical through the TCP whose value is the hand's yaw, each
+with a position actuator k_p (u − q), joint damping −k_v q̇ (which MuJoCo integrates implicitly) and
+gravity compensation.  Commanding u = p + (k_v / k_p) ṗ turns the
 pair into the tracking servo f = k_p (p − q) + k_v (ṗ − q̇), so a path followed at constant
 speed has no steady lag (see `GripperController.command`).
 
@@ -35,6 +36,7 @@ HAND_BODY = "hand"
 FINGER_BODIES = ("finger_left", "finger_right")
 PAD_GEOMS = ("pad_left", "pad_right")
 TCP_JOINTS = ("tcp_x", "tcp_y", "tcp_z")
+YAW_JOINT = "tcp_yaw"
 FINGER_JOINTS = ("jaw_left", "jaw_right")
 
 
@@ -51,6 +53,8 @@ class GripperSpec(GripperGeometry):
     kv: float = 150.0                # TCP joint damping, N s/m
     jaw_kp: float = 1500.0           # saturates at grip_force 10 mm before closing
     jaw_damping: float = 30.0
+    yaw_kp: float = 10.0             # yaw servo stiffness, N m/rad: ≈ 100 rad/s on the hand's ≈ 1e-3 kg m²
+    yaw_kv: float = 0.2              # yaw joint damping, N m s/rad (critical)
 
     def mjcf(self, layout: Layout) -> HandMJCF:
         body, equality, actuator = gripper_mjcf(self)
@@ -96,6 +100,7 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
       <joint name="tcp_x" type="slide" axis="1 0 0" damping="{s.kv}"/>
       <joint name="tcp_y" type="slide" axis="0 1 0" damping="{s.kv}"/>
       <joint name="tcp_z" type="slide" axis="0 0 1" damping="{s.kv}"/>
+      <joint name="tcp_yaw" type="hinge" axis="0 0 1" damping="{s.yaw_kv}"/>
       <site name="tcp" size="0.004" rgba="1 0 0 0.6"/>
       <geom name="palm" type="box" mass="{s.palm_mass}" rgba="0.55 0.56 0.6 1"
             size="{palm_half[0]} {palm_half[1]} {palm_half[2]}"
@@ -106,6 +111,7 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
     <position name="tcp_x" joint="tcp_x" kp="{s.kp}"/>
     <position name="tcp_y" joint="tcp_y" kp="{s.kp}"/>
     <position name="tcp_z" joint="tcp_z" kp="{s.kp}"/>
+    <position name="tcp_yaw" joint="tcp_yaw" kp="{s.yaw_kp}"/>
     <position name="jaw_left" joint="jaw_left" kp="{s.jaw_kp}" forcerange="{-s.grip_force} {s.grip_force}"/>
     <position name="jaw_right" joint="jaw_right" kp="{s.jaw_kp}" forcerange="{-s.grip_force} {s.grip_force}"/>"""
     return body, equality, actuator
@@ -120,23 +126,34 @@ class GripperController:
         self._tcp_qvel = np.array([model.joint(j).dofadr[0] for j in TCP_JOINTS])
         self._jaw_qpos = np.array([model.joint(j).qposadr[0] for j in FINGER_JOINTS])
         self._tcp_act = np.array([model.actuator(j).id for j in TCP_JOINTS])
+        self._yaw_qpos, self._yaw_qvel = model.joint(YAW_JOINT).qposadr[0], model.joint(YAW_JOINT).dofadr[0]
+        self._yaw_act = model.actuator(YAW_JOINT).id
         self._jaw_act = np.array([model.actuator(j).id for j in FINGER_JOINTS])
         self.pad_geoms = np.array([model.geom(g).id for g in PAD_GEOMS])
         self.geoms = np.array([g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
                                in (HAND_BODY, *FINGER_BODIES)])
         self._lead = spec.kv / spec.kp
+        self._yaw_lead = spec.yaw_kv / spec.yaw_kp
 
-    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
-        """Put the hand, open and at rest, with its TCP at `tcp` (only for resets)."""
+    def place(self, data: mujoco.MjData, tcp: np.ndarray, yaw: float = 0.0) -> None:
+        """Put the hand, open and at rest, with its TCP at `tcp` and turned by `yaw` degrees (only for resets)."""
         data.qpos[self._tcp_qpos] = tcp
         data.qvel[self._tcp_qvel] = 0.0
+        data.qpos[self._yaw_qpos], data.qvel[self._yaw_qvel] = np.radians(yaw), 0.0
         data.qpos[self._jaw_qpos] = self.spec.open_gap / 2
-        self.command(data, tcp, np.zeros(3))
+        self.command(data, tcp, np.zeros(3), yaw)
         self.open(data)
 
-    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Servo the TCP towards `position`, moving at `velocity` (feed-forward, see module doc)."""
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray,
+                yaw: float | None = None, yaw_rate: float = 0.0) -> None:
+        """Servo the TCP towards `position`, moving at `velocity`, and the yaw towards `yaw` degrees
+        (None: as before), turning at `yaw_rate` degrees/s (feed-forward, see module doc)."""
         data.ctrl[self._tcp_act] = position + self._lead * velocity
+        if yaw is not None:
+            data.ctrl[self._yaw_act] = np.radians(yaw + self._yaw_lead * yaw_rate)
+
+    def yaw(self, data: mujoco.MjData) -> float:
+        return float(np.degrees(data.qpos[self._yaw_qpos]))
 
     def open(self, data: mujoco.MjData) -> None:
         data.ctrl[self._jaw_act] = self.spec.open_gap / 2

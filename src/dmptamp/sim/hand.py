@@ -3,7 +3,8 @@
 Two hands implement it: the floating parallel-jaw gripper (`sim.gripper`) and the Franka Emika
 Panda arm with its hand (`sim.panda`).  Both are described relative to the tool-centre point
 (TCP), midway between the finger pads, with the jaws closing along world Y and the fingers
-pointing down; the simulator moves the TCP along Cartesian paths and never sees joints.
+pointing down at yaw 0; the simulator moves the TCP along Cartesian paths, turning the hand
+about the vertical by a yaw (`world.grasps`), and never sees joints.
 
 A `HandSpec` is the frozen description that builds the MJCF and the controller: a
 `world.hands.HandGeometry` (the boxes and grasp height that the grounding uses, no MuJoCo) plus
@@ -43,11 +44,16 @@ class HandController(Protocol):
     geoms: np.ndarray       # every geom of the robot: contacts of these with other cubes or the table are forbidden
     pad_geoms: np.ndarray   # the finger pads (their friction alone acts on a grasped block)
 
-    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
-        """Put the hand, open and at rest, with its TCP at `tcp` (only for resets)."""
+    def place(self, data: mujoco.MjData, tcp: np.ndarray, yaw: float = 0.0) -> None:
+        """Put the hand, open and at rest, with its TCP at `tcp` and turned by `yaw` degrees (only for resets)."""
 
-    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Servo the TCP towards `position`, which moves at `velocity`; called once per time step."""
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray,
+                yaw: float | None = None, yaw_rate: float = 0.0) -> None:
+        """Servo the TCP towards `position`, which moves at `velocity`, and (unless None) the hand's yaw
+        towards `yaw` degrees, turning at `yaw_rate` degrees/s; called once per time step."""
+
+    def yaw(self, data: mujoco.MjData) -> float:
+        """The hand's measured yaw about the vertical (degrees; 0: jaws along Y)."""
 
     def open(self, data: mujoco.MjData) -> None: ...
 

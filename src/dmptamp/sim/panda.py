@@ -11,9 +11,10 @@ by force-limited servos; the pads made the only friction on a grasped block (geo
 the floating gripper.  The base stands `base_distance` behind the grid's first column, on its
 centre line, facing +X.
 
-Orientation.  The hand points down with its jaws closing along world Y for the whole task: the
-TCP frame's target rotation is diag(1, −1, −1).  In this model q = (0, 0, 0, −1.57, 0, 0, 0)
-already points the hand down (joint 6 follows a different convention from the usual Panda home
+Orientation.  The hand points down with its jaws closing along world Y at yaw 0: the TCP frame's
+target rotation is R_z(ψ) diag(1, −1, −1) for a hand yaw ψ (`world.grasps`; 90°: jaws along X).
+In this model q = (0, 0, 0, −1.57, 0, 0, 0) already points the hand down (joint 6 follows a
+different convention from the usual Panda home
 pose), which makes it the posture the IK is drawn to.
 
 Control (`PandaController.command`, once per time step dt).  Differential inverse kinematics
@@ -287,20 +288,21 @@ class ArmIK:
     def q(self) -> np.ndarray:
         return self.configuration.q
 
-    def step(self, position: np.ndarray, dt: float) -> np.ndarray:
-        """Move the configuration one step of `dt` towards the TCP at `position`; the joint velocity taken."""
-        self._target.set_target(_pose(position - self.base))
+    def step(self, position: np.ndarray, dt: float, yaw: float = 0.0) -> np.ndarray:
+        """Move the configuration one step of `dt` towards the TCP at `position`, the hand turned by `yaw`
+        degrees; the joint velocity taken."""
+        self._target.set_target(_pose(position - self.base, yaw))
         v = mink.solve_ik(self.configuration, [self._target, self._posture], dt, "daqp", damping=self._damping,
                           limits=self._limits)
         self.configuration.integrate_inplace(v, dt)
         return v
 
-    def solve(self, position: np.ndarray) -> np.ndarray | None:
+    def solve(self, position: np.ndarray, yaw: float = 0.0) -> np.ndarray | None:
         """Joint values from home that put the TCP at `position` with the hand down, the posture settled
         (so that no self-motion of the elbow is left for the first step), or None if out of reach."""
         self.configuration.update(self.home)
         for _ in range(200):
-            moved = np.abs(self.step(position, 1.0)).max()
+            moved = np.abs(self.step(position, 1.0, yaw)).max()
             error = self._target.compute_error(self.configuration)
             if moved < 1e-6 and np.linalg.norm(error[:3]) < IK_TOLERANCE and np.linalg.norm(error[3:]) < 1e-3:
                 return self.configuration.q.copy()
@@ -330,9 +332,11 @@ class PandaController:
         self._period = spec.ik_period
         self._phase = 0
         self._start = self._velocity = np.zeros(len(ARM_JOINTS))
+        self._yaw = 0.0
 
-    def place(self, data: mujoco.MjData, tcp: np.ndarray) -> None:
-        q = self._ik.solve(tcp)
+    def place(self, data: mujoco.MjData, tcp: np.ndarray, yaw: float = 0.0) -> None:
+        self._yaw = float(yaw)
+        q = self._ik.solve(tcp, self._yaw)
         if q is None:
             raise InputError(f"the Panda cannot reach {np.round(tcp, 3).tolist()} with its hand down")
         n = len(ARM_JOINTS)
@@ -344,17 +348,22 @@ class PandaController:
         self._phase = 0
         self.open(data)
 
-    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Every `ik_period` steps the IK solves for the target one period ahead, position + velocity·period,
-        and the joint reference moves there linearly; a zero `velocity` (hold still) is solved at once."""
+    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray,
+                yaw: float | None = None, yaw_rate: float = 0.0) -> None:
+        """Every `ik_period` steps the IK solves for the target one period ahead, position + velocity·period
+        (and yaw + yaw_rate·period; `yaw` None keeps the last one), and the joint reference moves there
+        linearly; a zero `velocity` and `yaw_rate` (hold still) is solved at once."""
         n = len(ARM_JOINTS)
-        if not np.any(velocity):
-            self._ik.step(position, self.dt)
+        if yaw is not None:
+            self._yaw = float(yaw)
+        if not np.any(velocity) and not yaw_rate:
+            self._ik.step(position, self.dt, self._yaw)
             self._phase, self._start, self._velocity = 0, self._ik.q[:n].copy(), np.zeros(n)
         elif self._phase == 0:
             horizon = self.dt * self._period
             self._start = self._ik.q[:n].copy()
-            self._velocity = self._ik.step(position + velocity * horizon, horizon)[:n]
+            ahead = self._yaw + yaw_rate * horizon
+            self._velocity = self._ik.step(position + velocity * horizon, horizon, ahead)[:n]
         reference = self._start + self._velocity * (self._phase * self.dt)
         self._phase = (self._phase + 1) % self._period
         data.ctrl[self._arm_act] = reference + self._lead * self._velocity
@@ -377,6 +386,12 @@ class PandaController:
     def gap(self, data: mujoco.MjData) -> float:
         return float(data.qpos[self._jaw_qpos].sum() - 2 * self._pad_inset)
 
+    def yaw(self, data: mujoco.MjData) -> float:
+        """The TCP frame's turn about the vertical from R_z(0) diag(1, −1, −1) (forward kinematics)."""
+        self.tcp(data)
+        rot = self._fk.site(TCP_SITE).xmat.reshape(3, 3)
+        return float(np.degrees(np.arctan2(rot[1, 0], rot[0, 0])))
+
     def set_pad_friction(self, model: mujoco.MjModel, friction: float) -> None:
         if not (np.isfinite(friction) and friction >= 0):
             raise InputError(f"pad friction must be finite and non-negative, got {friction}")
@@ -391,5 +406,11 @@ def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
     return False
 
 
-def _pose(position: np.ndarray) -> mink.SE3:
-    return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(HAND_DOWN), np.asarray(position, float))
+def _pose(position: np.ndarray, yaw: float = 0.0) -> mink.SE3:
+    rotation = HAND_DOWN if yaw == 0.0 else _rz(yaw) @ HAND_DOWN
+    return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), np.asarray(position, float))
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = np.cos(np.radians(yaw)), np.sin(np.radians(yaw))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

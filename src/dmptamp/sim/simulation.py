@@ -1,17 +1,23 @@
 """The simulator: a MuJoCo scene of the grid, a hand (`sim.hand`), and pick-and-place execution.
 
-An action (`Simulation.execute_pickplace`) runs four phases, all physics, no welds and no
+An action (`Simulation.execute_pickplace`) runs five phases, all physics, no welds and no
 teleporting — the cube is carried by friction alone:
 
     pick     the open hand follows the pick path to the source cell's grasp pose, then settles;
-    close    the jaws close on the cube;
-    place    the hand follows the place path (cube held) to the target's grasp pose, settles;
-             once the path has risen `grasp_check_rise`, the grasp is checked: a cube that stayed
-             behind (sank more than the slip tolerance between the pads) ends the action there;
+    close    the jaws close on the cube; jaws that closed on nothing or askew (the gap outside the
+             grasp tolerance of L̂) end the action here: they open, and nothing has moved sideways;
+    lift     the hand rises `lift` straight up and the grasp is checked before any lateral motion:
+             a cube that stayed behind (sank more than the slip tolerance between the pads) ends
+             the action there, so a bad grasp never drags a block, however short the move;
+    place    the hand follows the place path (cube held), raised by the lift at its start and
+             lowered onto it by its end (`lifted`: never below the path, so no less clear of the
+             blocks), to the target's grasp pose, settles; once the path has risen
+             `grasp_check_rise`, the grasp is checked again;
     release  the jaws open; the hand stays there, open, around the released cube.
 
 A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
-is sampled that way); between waypoints the TCP target is interpolated linearly and the
+is sampled that way), each with the hand's yaw (degrees, `world.grasps`; none: unchanged); between
+waypoints the TCP target is interpolated linearly and the
 segment's velocity is fed forward to the hand's controller.  The TCP the hand actually reaches
 is recorded at every step (`Tracking`).  The next action's pick path starts where the hand
 stands.  Throughout, `ContactWatch` records forbidden contacts; at the end `check_action` gives
@@ -33,6 +39,7 @@ from dmptamp.sim.hand import HandSpec
 from dmptamp.sim.monitor import ContactWatch
 from dmptamp.sim.paths import trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
+from dmptamp.world.grasps import start_grasp
 from dmptamp.world.grid import TABLE, Layout, State, check_state, table_extent
 from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
 from dmptamp.world.observation import (
@@ -65,6 +72,8 @@ class SimSettings:
     grasp_height: float = GRASP_HEIGHT
     path_tolerance: float = 0.005   # how far a path may start from where the hand stands
     grasp_check_rise: float = 0.01  # the grasp is checked when the place path has risen this much (m)
+    lift: float = 0.012             # straight up after closing, before the place path (m; > slip tolerance)
+    lift_time: float = 0.1          # s for the lift; the grasp is checked after it
     hand: HandSpec = field(default_factory=GripperSpec)
     criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
 
@@ -72,6 +81,9 @@ class SimSettings:
         times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
         if not all(np.isfinite(times)) or min(times) <= 0:
             raise InputError(f"time step and phase durations must be positive, got {times}")
+        if not (self.lift > self.criteria.slip_tolerance and self.lift_time > 0):
+            raise InputError(f"the lift before the place path ({self.lift} m in {self.lift_time} s) must rise more "
+                             f"than the slip tolerance ({self.criteria.slip_tolerance} m)")
         if not self.grasp_check_rise > self.criteria.slip_tolerance:
             raise InputError(f"the grasp check must come after a rise ({self.grasp_check_rise} m) larger than "
                              f"the slip tolerance ({self.criteria.slip_tolerance} m)")
@@ -90,6 +102,14 @@ def grasp_check_index(place_path: np.ndarray, rise: float) -> int:
     return int(up[0]) if len(up) else len(place_path) - 1
 
 
+def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
+    """The place path starting `lift` above its start, lowered onto it by a smoothstep over its waypoints:
+    never below the path (so no less clear of blocks standing on the table), the same from its end."""
+    u = np.linspace(0.0, 1.0, len(place_path))
+    raised: np.ndarray = place_path + np.outer(lift * (1.0 - u * u * (3.0 - 2.0 * u)), [0.0, 0.0, 1.0])
+    return raised
+
+
 class Simulation:
     """A MuJoCo world of one task: built from a layout and a state (again by `reset`),
     acted in by `execute_pickplace`.  `model` and `data` are MuJoCo's, for reading."""
@@ -102,12 +122,15 @@ class Simulation:
 
     # -- world -----------------------------------------------------------------------------------
 
-    def reset(self, layout: Layout, state: State, tcp: np.ndarray | None = None) -> None:
+    def reset(self, layout: Layout, state: State, tcp: np.ndarray | None = None, yaw: float = 0.0) -> None:
         """Build the scene of `layout` with the cubes of `state` at rest on their cells and the
-        open hand at `tcp` (default: `start_pose`)."""
+        open hand at `tcp`, turned by `yaw` degrees (default: `grasps.start_grasp`, the first free
+        cell whose neighbours leave the open hand clear, and its yaw)."""
         check_state(layout.grid, state)
         self.settings.hand.check_layout(layout, self.settings.grasp_height)
-        tcp = start_pose(layout, state, self.settings.grasp_height) if tcp is None else self._point(tcp, "tcp")
+        if tcp is None:
+            tcp, yaw = start_grasp(self.settings.hand, layout, state, self.settings.grasp_height)
+        tcp = self._point(tcp, "tcp")
         s = self.settings
         xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width)
         self.model = mujoco.MjModel.from_xml_string(xml)
@@ -116,7 +139,7 @@ class Simulation:
         self.cubes = cube_names(state)
         self._cube_body = {c: self.model.body(c).id for c in self.cubes}
         self._hand = s.hand.controller(self.model, s.timestep)
-        self._hand.place(self.data, tcp)
+        self._hand.place(self.data, tcp, yaw)
         self._watch: ContactWatch | None = None
         self.caption = ""
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
@@ -125,6 +148,11 @@ class Simulation:
     def tcp(self) -> np.ndarray:
         """Where the hand's tool-centre point is now."""
         return self._hand.tcp(self.data)
+
+    @property
+    def hand_yaw(self) -> float:
+        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
+        return self._hand.yaw(self.data)
 
     @property
     def jaw_gap(self) -> float:
@@ -150,13 +178,16 @@ class Simulation:
 
     # -- someone else acting on the world (fault injection, `experiments.faults`) ----------------
 
-    def set_cube_down(self, cube: str, xy: np.ndarray, *, clearance: float, settle: float) -> bool:
+    def set_cube_down(self, cube: str, xy: np.ndarray, *, clearance: float, settle: float,
+                      yaw: float | None = None) -> bool:
         """Set `cube` down at rest, upright on the table with its centre over `xy`, keeping its
-        orientation, then let the world settle for `settle` s.  Refused (False, nothing changed)
-        when it would come closer than `clearance` to anything but the table."""
+        orientation (or upright and turned by `yaw` degrees about the vertical), then let the world
+        settle for `settle` s.  Refused (False, nothing changed) when it would come closer than
+        `clearance` to anything but the table."""
         model, data = self.model, self.data
         saved = data.qpos.copy(), data.qvel.copy()
-        self._put(cube, np.array([xy[0], xy[1], self.layout.cube.H / 2]))
+        quat = None if yaw is None else np.array([np.cos(np.radians(yaw) / 2), 0.0, 0.0, np.sin(np.radians(yaw) / 2)])
+        self._put(cube, np.array([xy[0], xy[1], self.layout.cube.H / 2]), quat)
         mujoco.mj_forward(model, data)
         own, table = model.body(cube).id, model.geom(TABLE).id
         for g in range(model.ngeom):
@@ -175,19 +206,23 @@ class Simulation:
         self._put(cube, np.array([centre[0] + half[0] + 1.0, centre[1], -1.0]))
         self.hold(settle, "someone else")
 
-    def _put(self, cube: str, pos: np.ndarray) -> None:
-        """Write the position of `cube`'s free joint (its orientation kept) and stop it."""
+    def _put(self, cube: str, pos: np.ndarray, quat: np.ndarray | None = None) -> None:
+        """Write the position of `cube`'s free joint (its orientation kept, or `quat`) and stop it."""
         if cube not in self._cube_body:
             raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
         joint = self.model.joint(cube).id
         q, v = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
         self.data.qpos[q:q + 3] = pos
+        if quat is not None:
+            self.data.qpos[q + 3:q + 7] = quat
         self.data.qvel[v:v + 6] = 0.0
 
     # -- motion ----------------------------------------------------------------------------------
 
-    def follow(self, path: np.ndarray, duration: float, phase: str = "move") -> tuple[np.ndarray, np.ndarray]:
-        """Servo the TCP along `path` (waypoints equally spaced over `duration` s).
+    def follow(self, path: np.ndarray, duration: float, phase: str = "move",
+               yaws: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Servo the TCP along `path` (waypoints equally spaced over `duration` s), the hand turned by
+        `yaws` (degrees, one per waypoint; None: as it is).
 
         Each step commands the target of the step's start time, where the hand should be now (the
         servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).  Returns the
@@ -197,15 +232,21 @@ class Simulation:
         steps = max(1, round(duration / self.model.opt.timestep))
         u = np.minimum(np.arange(steps + 1) / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # along the waypoints
         i = u.astype(int)
+        period = duration / (len(path) - 1)
         targets = path[i] + (u - i)[:, None] * (path[i + 1] - path[i])
-        velocities = (path[i + 1] - path[i]) / (duration / (len(path) - 1))
+        velocities = (path[i + 1] - path[i]) / period
+        turn = None if yaws is None else self._yaws(yaws, len(path))
         reached = np.empty((steps + 1, 3))
         reached[0] = self.tcp
         for k in range(steps):
-            self._hand.command(self.data, targets[k], velocities[k])
+            if turn is None:
+                self._hand.command(self.data, targets[k], velocities[k])
+            else:
+                self._hand.command(self.data, targets[k], velocities[k], float(turn[i[k]] + (u[k] - i[k])
+                                   * (turn[i[k] + 1] - turn[i[k]])), float((turn[i[k] + 1] - turn[i[k]]) / period))
             self._step(phase)
             reached[k + 1] = self.tcp
-        self._hand.command(self.data, path[-1], np.zeros(3))
+        self._hand.command(self.data, path[-1], np.zeros(3), None if turn is None else float(turn[-1]))
         at_waypoints = np.round(np.linspace(0, steps, len(path))).astype(int)
         return reached[at_waypoints], np.linalg.norm(reached[1:] - targets[1:], axis=1)
 
@@ -223,11 +264,13 @@ class Simulation:
         self.hold(self.settings.open_time, phase)
 
     def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
-                          target: str, *, pad_friction: float | None = None, label: str = "") -> ActionReport:
+                          target: str, *, pad_friction: float | None = None, label: str = "",
+                          pick_yaw: np.ndarray | None = None, place_yaw: np.ndarray | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and judge it.
 
         `source` is None when the cube lies on no cell (putting a displaced cube back).
-        `pick_path` must start where the hand stands and `place_path` where `pick_path` ends.
+        `pick_path` must start where the hand stands and `place_path` where `pick_path` ends;
+        `pick_yaw` and `place_yaw` give the hand's yaw at their waypoints (degrees; None: unchanged).
         `pad_friction` overrides the pads' friction for this grasp only (fault injection).
         `label` goes before the action in the recorder's caption (e.g. the plan step).
         """
@@ -242,6 +285,8 @@ class Simulation:
                 raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
                                  f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
                                  f"position {np.round(expected, 3).tolist()}")
+        pick_yaws = None if pick_yaw is None else self._yaws(pick_yaw, len(pick))
+        place_yaws = None if place_yaw is None else self._yaws(place_yaw, len(place))
         wall0, sim0 = time.perf_counter(), self.data.time
         self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {target} {cube}"
         before = self.cube_poses()
@@ -249,20 +294,11 @@ class Simulation:
         if pad_friction is not None:
             self._hand.set_pad_friction(self.model, pad_friction)
         try:
-            tracked_pick, pick_errors = self.follow(pick, s.motion_time, "pick")
+            tracked_pick, pick_errors = self.follow(pick, s.motion_time, "pick", pick_yaws)
             self.hold(s.settle_time, "pick")
             self.close_jaws()
-            grip_gap, held = self.jaw_gap, self._grip_offset(cube)
-            n, k = len(place) - 1, grasp_check_index(place, s.grasp_check_rise)
-            tracked_place, place_errors = self.follow(place[:k + 1], s.motion_time * k / n, "place")
-            lost = held[2] - self._grip_offset(cube)[2] > s.criteria.slip_tolerance  # it stayed behind
-            if not lost:
-                if k < n:
-                    rest, rest_errors = self.follow(place[k:], s.motion_time * (n - k) / n, "place")
-                    tracked_place, place_errors = (np.vstack([tracked_place, rest[1:]]),
-                                                   np.concatenate([place_errors, rest_errors]))
-                self.hold(s.settle_time, "place")
-            slip = float(np.linalg.norm(self._grip_offset(cube) - held))
+            grip_gap = self.jaw_gap
+            tracked_place, place_errors, slip = self._carry(cube, place, place_yaws, grip_gap)
             self.open_jaws()
         finally:
             self._hand.set_pad_friction(self.model, s.hand.pad_friction)
@@ -271,6 +307,32 @@ class Simulation:
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
         return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0, tracking)
+
+    def _carry(self, cube: str, place: np.ndarray, yaws: np.ndarray | None,
+               grip_gap: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """After closing: check the jaws, lift and check the grasp, then follow the place path raised by
+        the lift (see the module docstring).  Returns the measured TCP at the waypoints that were
+        followed, the tracking errors, and the slip (m)."""
+        s = self.settings
+        held = self._grip_offset(cube)
+        if abs(grip_gap - self.layout.cube.L) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
+            return self.tcp[None], np.zeros(0), 0.0
+        up = np.vstack([place[0], place[0] + [0.0, 0.0, s.lift]])
+        lifted_at, errors = self.follow(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]])
+        tracked = lifted_at[-1:]
+        if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:   # it came along
+            raised = lifted(place, s.lift)
+            n, k = len(raised) - 1, grasp_check_index(raised, s.grasp_check_rise)
+            part = None if yaws is None else yaws[:k + 1]
+            tracked, first_errors = self.follow(raised[:k + 1], s.motion_time * k / n, "place", part)
+            errors = np.concatenate([errors, first_errors])
+            if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:
+                if k < n:
+                    rest, rest_errors = self.follow(raised[k:], s.motion_time * (n - k) / n, "place",
+                                                    None if yaws is None else yaws[k:])
+                    tracked, errors = np.vstack([tracked, rest[1:]]), np.concatenate([errors, rest_errors])
+                self.hold(s.settle_time, "place")
+        return tracked, errors, float(np.linalg.norm(self._grip_offset(cube) - held))
 
     def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,
                           pad_friction: float | None = None) -> ActionReport:
@@ -298,6 +360,13 @@ class Simulation:
         below its tolerance of a cube left behind."""
         offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp
         return offset
+
+    @staticmethod
+    def _yaws(yaws: np.ndarray, n: int) -> np.ndarray:
+        yaws = np.asarray(yaws, dtype=float)
+        if yaws.shape != (n,) or not np.isfinite(yaws).all():
+            raise InputError(f"a path of {n} waypoints needs {n} finite yaws (degrees), got shape {yaws.shape}")
+        return yaws
 
     @staticmethod
     def _point(p: np.ndarray, what: str) -> np.ndarray:

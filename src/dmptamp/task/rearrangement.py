@@ -19,8 +19,9 @@ import numpy as np
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.pddl import Atom, Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
-from dmptamp.task.sas import encoding_for, pickplace_steps, task_sas
+from dmptamp.task.sas import binding, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action, validate_plan
+from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order, random_task
 
 Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
@@ -88,28 +89,54 @@ def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
 
 
 def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *,
-              time_limit: float | None = None, encoding: str = "auto") -> PlanResult:
+              time_limit: float | None = None, encoding: str = "auto", rules: GraspRules | None = None) -> PlanResult:
     """A validated plan of pickplace actions from `initial` to `goal` (times include writing the task).
 
     Fast Downward gets the task in SAS form directly (`sas.task_sas`, no translator run), in the
     encoding `sas.encoding_for` chooses ("split" or Table 3.1's "pickplace" forces one); pyperplan
-    gets the PDDL problem.
+    gets the PDDL problem.  `rules` (`world.grasps.grasp_rules`) are the grasps' neighbour
+    requirements: where they bind (`sas.binding`), every action of the plan can be grasped and
+    released in some yaw, which is checked (`check_grasps`); a task no such plan solves is a
+    `NoPlanError` that names the requirements.
     """
     started = time.perf_counter()
+    rules = binding(rules)
     if planner == "pyperplan":
+        if rules is not None:
+            raise InputError("pyperplan plans Table 3.1's domain without the grasps' requirements "
+                             f"({rules.describe()}); use --planner fd or fd-lama")
         return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit=time_limit, started=started)
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
-    result = _plan_sas(grid.cells, initial, conditions, f"the {grid.rows}×{grid.cols} grid task", planner,
-                       time_limit=time_limit, started=started, encoding=encoding)
+    name = f"the {grid.rows}×{grid.cols} grid task"
+    if rules is not None:
+        name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
+    result = _plan_sas(grid.cells, initial, conditions, name, planner, time_limit=time_limit, started=started,
+                       encoding=encoding, rules=rules)
     check_plan(grid, initial, goal, result.actions)
+    if rules is not None:
+        check_grasps(rules, initial, result.actions)
     return _timed(result, started)
 
 
+def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
+    """Every action of `plan` can be grasped at its source and released at its target in one yaw whose
+    neighbour requirements hold in the state before it (InvalidPlanError otherwise)."""
+    state = dict(initial)
+    for step, action in enumerate(plan, start=1):
+        ends = (action.source, action.target)
+        if not any(all(state[c] is None for end in ends for c in rules.neighbours(end, k) if c not in ends)
+                   for k in range(len(rules.yaws))):
+            raise InvalidPlanError(f"step {step}: '{action}' cannot be grasped and released in any yaw "
+                                   f"({rules.describe()})")
+        state = apply(state, action)
+
+
 def _plan_sas(cells: list[str], initial: State, conditions: dict[str, str], name: str, planner: str, *,
-              time_limit: float | None, started: float, encoding: str) -> PlanResult:
-    encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding)
-    sas = task_sas(cells, initial, conditions, encoding=encoding)
+              time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None) -> PlanResult:
+    yaws = 1 if rules is None else len(rules.yaws)
+    encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding, yaws)
+    sas = task_sas(cells, initial, conditions, encoding=encoding, rules=rules)
     result = solve_sas(sas, name, planner, time_limit=time_limit, started=started)
     return PlanResult(pickplace_steps(result.actions, encoding=encoding), result.planner, result.seconds)
 

@@ -28,6 +28,20 @@ thesis' 3×3 grid with 8 cubes: 576), where A* + LM-cut searches it about twice 
 task (whose plans are twice as deep) and its plans stay those of earlier versions; the split one
 above, where it is 2–10× faster (measured: `python -m benchmarks task_planning`).
 
+Grasp requirements (`world.grasps.GraspRules`, thesis ch. 4).  Where a dense pitch makes a grasp in
+yaw ψ need neighbouring cells empty, and no yaw needs nothing, the operators take the yaw as a
+parameter with those cells' emptiness as prevail conditions, and the hand remembers the yaw of its
+grasp, so that a cube is placed in the yaw it was picked with::
+
+    pick(cell, cube, ψ):   prevail: every cell ψ needs beside `cell` holds air
+                           cell: cube → air,   hand: empty → holding(cube, ψ)
+    place(cell, cube, ψ):  prevail: the same beside `cell`;  cell: air → cube,  hand: holding(cube, ψ) → empty
+    pickplace(from, to, cube, ψ):  prevail: the cells ψ needs beside `from` and beside `to` (other
+                           than `to` and `from` themselves, which the action empties or needs empty)
+
+Still 2 · cells · cubes · yaws operators: a plan of these is executable as planned, making room first
+where a grasp needs it, and a task no plan solves is reported unsolvable by the search.
+
 A split plan maps one to one onto a `pickplace` plan (`pickplace_steps`): a plan alternates pick and
 place, since the hand holds one cube and the goal wants it empty, and ``pick c x; place d x`` is
 ``pickplace c d x`` (`d` was air before the pick unless d = c, a pair that changes nothing and is
@@ -41,28 +55,36 @@ from collections.abc import Mapping
 
 from dmptamp.errors import InputError, InvalidPlanError
 from dmptamp.task.strips import Action
+from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, cube_order
 
 ENCODINGS = ("auto", "split", "pickplace")
 SMALL_TASK = 1000   # ground pickplace operators up to which "auto" keeps Table 3.1's encoding
 
 
-def encoding_for(n_cells: int, n_cubes: int, encoding: str = "auto") -> str:
+def encoding_for(n_cells: int, n_cubes: int, encoding: str = "auto", yaws: int = 1) -> str:
     """The encoding "auto" stands for on a task of this size (see the module docstring)."""
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding '{encoding}'; choose one of {', '.join(ENCODINGS)}")
     if encoding != "auto":
         return encoding
-    return "pickplace" if n_cells * (n_cells - 1) * n_cubes <= SMALL_TASK else "split"
+    return "pickplace" if n_cells * (n_cells - 1) * n_cubes * yaws <= SMALL_TASK else "split"
+
+
+def binding(rules: GraspRules | None) -> GraspRules | None:
+    """The rules the planner must know: None where some yaw needs nothing (every plan is executable)."""
+    return None if rules is None or rules.free else rules
 
 
 def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[str, str], *,
-             encoding: str = "split") -> str:
+             encoding: str = "split", rules: GraspRules | None = None) -> str:
     """SAS text of the task: `initial` maps every cell to its cube or None, `goal` some cells to the
-    content they must hold (a cube, or air)."""
+    content they must hold (a cube, or air); `rules` (binding ones, see `binding`) add the grasp yaw."""
     cubes = sorted((c for c in initial.values() if c is not None), key=cube_order)
     index = {c: i for i, c in enumerate([*cubes, AIR])}
     air = index[AIR]
+    yaws = [f"yaw{y:g}" for y in rules.yaws] if rules is not None else [""]
+    empty = len(cubes) * len(yaws)   # the hand's value "empty" (the number of air without rules)
     out = ["begin_version", "3", "end_version", "begin_metric", "0", "end_metric"]
     split = encoding == "split"
     out.append(str(len(cells) + split))
@@ -71,8 +93,8 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
         out.append("end_variable")
     hand = len(cells)   # the hand's variable, with the split encoding
     if split:
-        out += ["begin_variable", f"var{hand}", "-1", str(len(index)),
-                *(f"Atom holding({c})" for c in cubes), "Atom hand-empty()", "end_variable"]
+        held = [f"Atom holding({c}{', ' + y if y else ''})" for c in cubes for y in yaws]
+        out += ["begin_variable", f"var{hand}", "-1", str(empty + 1), *held, "Atom hand-empty()", "end_variable"]
     # Mutex groups (each cube on one cell at most) are hints the search does not need; the split task
     # leaves them out: reading them was a tenth of Fast Downward's time on a 10 × 10 grid, for the
     # same plans.  Table 3.1's task keeps them, so that its plans stay those of earlier versions.
@@ -81,46 +103,72 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
         facts = [f"{v} {index[cube]}" for v in range(len(cells))]
         out += ["begin_mutex_group", str(len(facts)), *facts, "end_mutex_group"]
     state = [air if (content := initial[cell]) is None else index[content] for cell in cells]
-    out += ["begin_state", *map(str, state + ([air] if split else [])), "end_state"]
+    out += ["begin_state", *map(str, state + ([empty] if split else [])), "end_state"]
     var = {cell: v for v, cell in enumerate(cells)}
-    wanted = [f"{var[cell]} {index[content]}" for cell, content in goal.items()] + ([f"{hand} {air}"] if split else [])
+    wanted = [f"{var[cell]} {index[content]}" for cell, content in goal.items()]
+    wanted += [f"{hand} {empty}"] if split else []
     out += ["begin_goal", str(len(wanted)), *wanted, "end_goal"]
-    out += _split_operators(cells, cubes, index) if split else _pickplace_operators(cells, cubes, index)
+    out += (_split_operators(cells, cubes, index, rules) if split
+            else _pickplace_operators(cells, cubes, index, rules))
     out.append("0")
     return "\n".join(out) + "\n"
 
 
-def _split_operators(cells: list[str], cubes: list[str], index: dict[str, int]) -> list[str]:
-    air, hand = index[AIR], len(cells)   # the hand's value "empty" has the number of air
-    out = [str(2 * len(cells) * len(cubes))]
+def _prevail(air: int, var: dict[str, int], cells: list[str]) -> list[str]:
+    """The prevail conditions that `cells` hold air, sorted by variable (no duplicates)."""
+    return [str(len(set(cells))), *(f"{v} {air}" for v in sorted({var[c] for c in cells}))]
+
+
+def _split_operators(cells: list[str], cubes: list[str], index: dict[str, int],
+                     rules: GraspRules | None) -> list[str]:
+    air, hand = index[AIR], len(cells)
+    var = {cell: v for v, cell in enumerate(cells)}
+    n_yaws = 1 if rules is None else len(rules.yaws)
+    empty = len(cubes) * n_yaws
+    out = [str(2 * len(cells) * len(cubes) * n_yaws)]
     for v, cell in enumerate(cells):
         for cube in cubes:
             i = index[cube]
-            out += ["begin_operator", f"pick {cell} {cube}", "0", "2",
-                    f"0 {v} {i} {air}", f"0 {hand} {air} {i}", "1", "end_operator"]
-            out += ["begin_operator", f"place {cell} {cube}", "0", "2",
-                    f"0 {v} {air} {i}", f"0 {hand} {i} {air}", "1", "end_operator"]
+            for k in range(n_yaws):
+                yaw = "" if rules is None else f" yaw{rules.yaws[k]:g}"
+                held = i * n_yaws + k
+                prevail = ["0"] if rules is None else _prevail(air, var, rules.neighbours(cell, k))
+                out += ["begin_operator", f"pick {cell} {cube}{yaw}", *prevail, "2",
+                        f"0 {v} {i} {air}", f"0 {hand} {empty} {held}", "1", "end_operator"]
+                out += ["begin_operator", f"place {cell} {cube}{yaw}", *prevail, "2",
+                        f"0 {v} {air} {i}", f"0 {hand} {held} {empty}", "1", "end_operator"]
     return out
 
 
-def _pickplace_operators(cells: list[str], cubes: list[str], index: dict[str, int]) -> list[str]:
+def _pickplace_operators(cells: list[str], cubes: list[str], index: dict[str, int],
+                         rules: GraspRules | None) -> list[str]:
     air = index[AIR]
-    out = [str(len(cells) * (len(cells) - 1) * len(cubes))]
+    var = {cell: v for v, cell in enumerate(cells)}
+    n_yaws = 1 if rules is None else len(rules.yaws)
+    out = [str(len(cells) * (len(cells) - 1) * len(cubes) * n_yaws)]
     for vs, source in enumerate(cells):
         for vt, target in enumerate(cells):
             if target == source:
                 continue
             for cube in cubes:
                 i = index[cube]
-                out += ["begin_operator", f"pickplace {source} {target} {cube}", "0", "2",
-                        f"0 {vs} {i} {air}", f"0 {vt} {air} {i}", "1", "end_operator"]
+                for k in range(n_yaws):
+                    if rules is None:
+                        name, prevail = f"pickplace {source} {target} {cube}", ["0"]
+                    else:
+                        beside = [c for c in rules.neighbours(source, k) + rules.neighbours(target, k)
+                                  if c not in (source, target)]
+                        name, prevail = f"pickplace {source} {target} {cube} yaw{rules.yaws[k]:g}", \
+                            _prevail(air, var, beside)
+                    out += ["begin_operator", name, *prevail, "2",
+                            f"0 {vs} {i} {air}", f"0 {vt} {air} {i}", "1", "end_operator"]
     return out
 
 
 def pickplace_steps(steps: list[Action], *, encoding: str = "split") -> list[Action]:
     """The plan in Table 3.1's `pickplace` actions (a split plan's pick/place pairs joined)."""
     if encoding == "pickplace":
-        return steps
+        return [Action(s.name, s.args[:3]) for s in steps]   # without the yaw of the grasp rules
     if len(steps) % 2:
         raise InvalidPlanError(f"a plan of picks and places has an odd number of steps ({len(steps)})")
     plan = []
@@ -128,5 +176,5 @@ def pickplace_steps(steps: list[Action], *, encoding: str = "split") -> list[Act
         if (pick.name, place.name) != ("pick", "place") or pick.args[1] != place.args[1]:
             raise InvalidPlanError(f"'{pick}' and '{place}' are not a pick and a place of one cube")
         if pick.args[0] != place.args[0]:   # put back where it was: a pair that changes nothing
-            plan.append(Action("pickplace", (pick.args[0], place.args[0], pick.args[1])))
+            plan.append(Action("pickplace", (pick.args[0], place.args[0], pick.args[1])))   # the yaw left to grounding
     return plan

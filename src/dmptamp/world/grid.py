@@ -111,11 +111,15 @@ class Layout:
         return np.asarray(self.cell_xy[cell], dtype=float)
 
 
+def cell_noise(grid: GridSpec, cube: CubeSize) -> float:
+    """e_v = v_X/2 − L̂ − 0.001 (Table 3.4), with the smaller pitch for v_X where v_Y is denser, and none
+    where the blocks leave no room (dense layouts)."""
+    return max(0.0, min(grid.v_x, grid.v_y) / 2 - cube.L - 0.001)
+
+
 def perturbed_layout(grid: GridSpec, cube: CubeSize, rng: np.random.Generator) -> Layout:
-    """Cell centres moved by uniform noise of at most e_v = v_X/2 − L̂ − 0.001 per axis (Table 3.4)."""
-    e_v = grid.v_x / 2 - cube.L - 0.001
-    if e_v < 0:
-        raise InputError(f"blocks of L={cube.L:.3f} m leave no room for cell noise on a v_x={grid.v_x} m grid")
+    """Cell centres moved by uniform noise of at most e_v per axis (`cell_noise`, Table 3.4)."""
+    e_v = cell_noise(grid, cube)
     cell_xy = {}
     for c in grid.cells:
         x, y = grid.nominal_xy(c)

@@ -7,8 +7,9 @@ Success of a pick-and-place (stricter than the thesis' §3.4, which checks only 
 2. neither the hand nor the carried cube touched another cube, and the hand never touched the
    table (the `Touch`es the simulator's contact watch records, `sim.monitor.ContactWatch`);
 3. no other cube moved more than `moved_tolerance`;
-4. the moved cube is upright (tilt of its Z axis < `max_tilt_deg`), rests on the table, and its
-   four bottom vertices lie inside the w_g × w_g square centred on the goal cell.
+4. the moved cube is upright (tilt of its Z axis < `max_tilt_deg`), rests on the table, stands
+   square to its cell (its yaw within `max_turn_deg` of a multiple of 90°), and its four bottom
+   vertices lie inside the w_g × w_g square centred on the goal cell.
 
 Everything here is geometry over `CubePose`s and plain records, independent of any simulator: a
 real robot's perception can produce the same `Observation`s and `ActionReport`s for the online
@@ -33,6 +34,7 @@ class SuccessCriteria:
 
     cell_width: float = 0.05        # w_g (Table 3.2)
     max_tilt_deg: float = 10.0
+    max_turn_deg: float = 10.0      # a placed block's yaw from square to its cell (modulo 90°)
     moved_tolerance: float = 0.005
     slip_tolerance: float = 0.005
     grasp_tolerance: float = 0.003
@@ -45,6 +47,8 @@ class SuccessCriteria:
             raise InputError(f"success criteria must be positive, finite numbers: {self}")
         if self.max_tilt_deg >= 90:
             raise InputError(f"the largest tilt of an upright cube must be below 90°, got {self.max_tilt_deg}")
+        if self.max_turn_deg >= 45:
+            raise InputError(f"the largest turn of a square block must be below 45°, got {self.max_turn_deg}")
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,12 @@ class CubePose:
     def tilt_deg(self) -> float:
         """Angle between the cube's Z axis and the world's vertical."""
         return float(np.degrees(np.arccos(np.clip(self.rot[2, 2], -1.0, 1.0))))
+
+    def yaw_deg(self) -> float:
+        """The cube's turn about the vertical from square to the grid, in [−45°, 45°) (its X axis's
+        heading, modulo the cube's 90° symmetry)."""
+        heading = float(np.degrees(np.arctan2(self.rot[1, 0], self.rot[0, 0])))
+        return (heading + 45.0) % 90.0 - 45.0
 
     def bottom_vertices(self, L: float, H: float) -> FloatArray:
         """The four corners of the face that is the bottom when upright, shape (4, 3)."""
@@ -135,6 +145,8 @@ def check_action(layout: Layout, cube: str, target: str, before: dict[str, CubeP
         failures.append(f"{cube} tilted {tilt:.0f}°")
     elif not rests_on_table(pose, layout, criteria):
         failures.append(f"{cube} not resting on the table (centre at {pose.pos[2] * 1000:.0f} mm)")
+    elif abs(pose.yaw_deg()) >= criteria.max_turn_deg:
+        failures.append(f"{cube} turned {pose.yaw_deg():.0f}° from square on {target}")
     if excess > 0:
         failures.append(f"{cube} outside {target} by {excess * 1000:.0f} mm")
     return ActionOutcome(tuple(failures), tuple(touches), grip_gap, slip, excess, tilt, moved)
@@ -146,21 +158,24 @@ class Observation:
 
     state: State
     elsewhere: tuple[str, ...]
+    yaws: dict[str, float] = field(default_factory=dict)   # each cube's turn from square (degrees, `yaw_deg`)
 
 
 def observe(poses: dict[str, CubePose], layout: Layout, criteria: SuccessCriteria) -> Observation:
-    """Each cube resting upright on the table with its footprint centre inside a cell's w_g square
-    is on that cell; every other cube is reported in `elsewhere`."""
+    """Each cube resting upright on the table, square to the grid (within `max_turn_deg`), with its
+    footprint centre inside a cell's w_g square is on that cell; every other cube is reported in
+    `elsewhere` (and put back by the online loop)."""
     state: State = {cell: None for cell in layout.grid.cells}
     elsewhere = []
     half = criteria.cell_width / 2
     for cube, pose in poses.items():
         cell = next((c for c in layout.grid.cells if np.all(np.abs(pose.pos[:2] - layout.xy(c)) <= half)), None)
-        if cell is None or state[cell] is not None or not rests_on_table(pose, layout, criteria):
+        if (cell is None or state[cell] is not None or not rests_on_table(pose, layout, criteria)
+                or abs(pose.yaw_deg()) >= criteria.max_turn_deg):
             elsewhere.append(cube)
         else:
             state[cell] = cube
-    return Observation(state, tuple(elsewhere))
+    return Observation(state, tuple(elsewhere), {cube: pose.yaw_deg() for cube, pose in poses.items()})
 
 
 @dataclass(frozen=True)

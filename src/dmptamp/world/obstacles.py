@@ -98,16 +98,27 @@ class Sweep:
 
 
 def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
-    """Every (part, block) pair whose footprints meet somewhere on the line through start and goal."""
-    d = np.asarray(goal, float) - np.asarray(start, float)
+    """Every (part, block) pair whose footprints meet somewhere on the line through start and goal:
+    `sweep_interval` for all pairs at once (the same arithmetic, element by element)."""
+    start = np.asarray(start, float)
+    d = np.asarray(goal, float) - start
     u = d / np.hypot(d[0], d[1])
-    out = []
-    for block in blocks:
-        for part in parts:
-            span = sweep_interval(part, block, start, u)
-            if span is not None:
-                out.append(Sweep(part, block, *span))
-    return out
+    if not parts or not blocks:
+        return []
+    part_c, part_h = np.array([p.centre for p in parts]), np.array([p.half for p in parts])
+    block_c, block_h = np.array([b.centre for b in blocks]), np.array([b.half for b in blocks])
+    reach = part_h[None, :, :] + block_h[:, None, :]                   # (blocks, parts, axis)
+    gap = block_c[:, None, :] - (start[:2] + part_c)[None, :, :]
+    lo, hi = np.full(reach.shape[:2], -math.inf), np.full(reach.shape[:2], math.inf)
+    apart = np.zeros(reach.shape[:2], bool)
+    for axis in (0, 1):
+        if abs(u[axis]) < 1e-12:
+            apart |= np.abs(gap[..., axis]) >= reach[..., axis]
+            continue
+        a, b = (gap[..., axis] - reach[..., axis]) / u[axis], (gap[..., axis] + reach[..., axis]) / u[axis]
+        lo, hi = np.maximum(lo, np.minimum(a, b)), np.minimum(hi, np.maximum(a, b))
+    meet = ~apart & (lo < hi)
+    return [Sweep(parts[j], blocks[i], lo[i, j], hi[i, j]) for i, j in zip(*np.nonzero(meet), strict=True)]
 
 
 def describe(
@@ -161,3 +172,13 @@ def penetration(path: FloatArray, start: FloatArray, goal: FloatArray, swept: li
         if hit.any():
             depth = max(depth, float((sw.block.top - bottom[hit]).max()))
     return depth
+
+
+def clipped(swept: list[Sweep], lo: float, hi: float) -> list[Sweep]:
+    """The sweeps restricted to lo < s < hi (a stretch of the move in which the hand keeps one set of parts)."""
+    out = []
+    for sw in swept:
+        a, b = max(sw.s_a, lo), min(sw.s_b, hi)
+        if a < b:
+            out.append(Sweep(sw.part, sw.block, a, b))
+    return out
