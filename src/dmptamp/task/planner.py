@@ -11,6 +11,14 @@ goal, or an (in)equality, is refused before it reaches pyperplan (whose parser w
 
 Every plan is validated against the STRIPS semantics of `strips.py` before it is returned.
 
+The search binary plans one task per process, and starting it (exec, loading, static set-up) costs
+about 2–3 ms of a 3×3 replan.  So with ``warm=True`` (replanning during a motion), or `WARM_SEARCH`
+(``DMPTAMP_WARM_SEARCH=1``) for every call, one search process per configuration is kept started ahead
+of time, blocked reading its stdin in its own folder: a request writes the SAS task to it and reads the
+plan, exactly as the cold path does with a process of its own, and starts the next spare.  The cold path
+stays the default: an experiment's plans between motions do not need the 2–3 ms, and no idle search
+process then outlives a plan.
+
 Times (`Seconds`): ``translate`` — from the request to the instantiated SAS task (parsing included);
 ``search`` — the search itself as the planner reports it (Fast Downward's "Search time");
 ``wall`` — everything from the request to the validated plan.
@@ -18,14 +26,19 @@ Times (`Seconds`): ``translate`` — from the request to the instantiated SAS ta
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import importlib.util
 import io
 import logging
 import math
+import os
 import re
+import shutil
 import subprocess
+import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
@@ -51,6 +64,10 @@ SEARCH_OPTIONS = {
 }
 SEARCH_UNSOLVABLE = (11, 12)  # Fast Downward exit codes: proved unsolvable / search space exhausted
 SEARCH_OUT_OF_MEMORY = 22
+
+# Whether Fast Downward's searches use a spare process started ahead of the request (see `_SparePool`);
+# False (the default): each search starts its own process (the cold path).  A call's ``warm=`` overrides it.
+WARM_SEARCH = os.environ.get("DMPTAMP_WARM_SEARCH", "0") == "1"
 
 
 @dataclass(frozen=True)
@@ -99,12 +116,13 @@ class _Deadline:
 
 
 def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: float | None = None,
-          started: float | None = None) -> PlanResult:
+          started: float | None = None, warm: bool | None = None) -> PlanResult:
     """Plan for a parsed problem and validate the plan.
 
     `started` is the perf_counter() time at which the caller's request began (default: now), so
     that ``translate`` and ``wall`` include the caller's own preparation (reading, parsing); the
-    time limit counts from there too.
+    time limit counts from there too.  `warm`: whether Fast Downward's search takes a spare process
+    (None: `WARM_SEARCH`); the plan is the same either way.
     """
     started = time.perf_counter() if started is None else started
     if planner not in PLANNERS:
@@ -115,21 +133,26 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: 
     if planner == "pyperplan":
         actions, translated, search = _pyperplan(domain, problem, deadline)
     else:
-        actions, translated, search = _fast_downward(domain, problem, SEARCH_OPTIONS[planner], deadline)
+        actions, translated, search = _fast_downward(domain, problem, SEARCH_OPTIONS[planner], deadline,
+                                                     WARM_SEARCH if warm is None else warm)
     validate_plan(domain, problem, actions)
     return PlanResult(actions, planner, Seconds(translated - started, search, time.perf_counter() - started))
 
 
 def solve_sas(sas: str, name: str, planner: str = "fd", *, time_limit: float | None = None,
-              started: float | None = None) -> PlanResult:
-    """Search a task already in SAS form (see `sas.py`) with Fast Downward; the caller validates the plan."""
+              started: float | None = None, warm: bool | None = None) -> PlanResult:
+    """Search a task already in SAS form (see `sas.py`) with Fast Downward; the caller validates the plan.
+
+    `warm` as in `solve`: a spare search process (the default, `WARM_SEARCH`) or one of its own.
+    """
     started = time.perf_counter() if started is None else started
     if planner not in SEARCH_OPTIONS:
         raise InputError(f"planner '{planner}' does not read SAS tasks; choose one of {', '.join(SEARCH_OPTIONS)}")
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
     translated = time.perf_counter()
-    actions, search = _search(sas, SEARCH_OPTIONS[planner], _Deadline(started, time_limit), name)
+    actions, search = _search(sas, SEARCH_OPTIONS[planner], _Deadline(started, time_limit), name,
+                              WARM_SEARCH if warm is None else warm)
     return PlanResult(actions, planner, Seconds(translated - started, search, time.perf_counter() - started))
 
 
@@ -140,10 +163,10 @@ def _no_plan(name: str, why: str) -> NoPlanError:
 # ---------------------------------------------------------------- Fast Downward
 
 def _fast_downward(domain: Domain, problem: Problem, search_options: list[str],
-                   deadline: _Deadline) -> tuple[list[Action], float, float]:
+                   deadline: _Deadline, warm: bool) -> tuple[list[Action], float, float]:
     sas = _translate(domain, problem)
     translated = time.perf_counter()
-    actions, search = _search(sas, search_options, deadline, str(problem.path))
+    actions, search = _search(sas, search_options, deadline, str(problem.path), warm)
     return actions, translated, search
 
 
@@ -193,9 +216,15 @@ def search_binary() -> Path:
     return binary
 
 
-def _search(sas: str, search_options: list[str], deadline: _Deadline,
-            name: str) -> tuple[list[Action], float]:
-    """Run the search binary on the SAS task; return the plan and the search time it reports."""
+def _search(sas: str, search_options: list[str], deadline: _Deadline, name: str,
+            warm: bool) -> tuple[list[Action], float]:
+    """Run the search binary on the SAS task; return the plan and the search time it reports.
+
+    Cold: a process of its own in a temporary folder.  Warm: the spare process of `_SparePool`,
+    started with the same command in a folder of its own; both end in `_outcome`.
+    """
+    if warm:
+        return _search_warm(sas, search_options, deadline, name)
     with tempfile.TemporaryDirectory(prefix="dmptamp-fd-") as tmp:
         plan_file = Path(tmp) / "plan"
         command = [str(search_binary()), *search_options, "--internal-plan-file", str(plan_file)]
@@ -205,22 +234,277 @@ def _search(sas: str, search_options: list[str], deadline: _Deadline,
         except subprocess.TimeoutExpired:
             raise deadline.expired() from None
         except OSError as exc:
-            raise DmptampError(f"cannot run Fast Downward's search binary {command[0]} ({exc.strerror}); "
-                               "reinstall up-fast-downward==1.0.0, or use --planner pyperplan") from None
-        if run.returncode in SEARCH_UNSOLVABLE:
-            raise _no_plan(name, "Fast Downward's search proved that the goal cannot be reached")
-        if run.returncode == SEARCH_OUT_OF_MEMORY:
-            raise NoPlanError(f"Fast Downward ran out of memory on {name}; try --planner fd-lama")
-        if run.returncode != 0:
-            last = (run.stderr.strip() or run.stdout.strip() or "no output").splitlines()[-1]
-            raise NoPlanError(f"Fast Downward's search failed on {name} (exit code {run.returncode}): {last}")
-        if not plan_file.is_file():
-            raise NoPlanError(f"Fast Downward's search ended without a plan for {name}")
-        steps = [line for line in plan_file.read_text().splitlines() if line.startswith("(")]
+            raise _cannot_run(command[0], exc) from None
+        return _outcome(run, plan_file, name)
+
+
+def _cannot_run(binary: str, exc: OSError) -> DmptampError:
+    return DmptampError(f"cannot run Fast Downward's search binary {binary} ({exc.strerror}); "
+                        "reinstall up-fast-downward==1.0.0, or use --planner pyperplan")
+
+
+def _outcome(run: subprocess.CompletedProcess[str], plan_file: Path, name: str) -> tuple[list[Action], float]:
+    """The plan and reported search time of a finished search, or the error its exit code means."""
+    if run.returncode in SEARCH_UNSOLVABLE:
+        raise _no_plan(name, "Fast Downward's search proved that the goal cannot be reached")
+    if run.returncode == SEARCH_OUT_OF_MEMORY:
+        raise NoPlanError(f"Fast Downward ran out of memory on {name}; try --planner fd-lama")
+    if run.returncode != 0:
+        last = (run.stderr.strip() or run.stdout.strip() or "no output").splitlines()[-1]
+        raise NoPlanError(f"Fast Downward's search failed on {name} (exit code {run.returncode}): {last}")
+    if not plan_file.is_file():
+        raise NoPlanError(f"Fast Downward's search ended without a plan for {name}")
+    steps = [line for line in plan_file.read_text().splitlines() if line.startswith("(")]
     reported = re.search(r"Search time: ([0-9.eE+-]+)s", run.stdout)
     if reported is None:
         raise NoPlanError("Fast Downward's search log has no 'Search time' line; is the up-fast-downward wheel intact?")
     return [Action.parse(step) for step in steps], float(reported.group(1))
+
+
+def _search_warm(sas: str, search_options: list[str], deadline: _Deadline, name: str) -> tuple[list[Action], float]:
+    """`_search` on a spare process: what `subprocess.run` does, on a process that is already running.
+
+    The time limit counts as on the cold path (the process is killed, waited for, and the request
+    raises PlannerTimeout); the spare's folder goes with it, whatever the outcome.
+    """
+    key = (str(search_binary()), *search_options)
+    spare = _POOL.take(key)
+    try:
+        with spare.process as process:  # on leaving: pipes closed, process waited for (no zombie)
+            try:
+                stdout, stderr = process.communicate(sas, timeout=deadline.remaining())
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+                raise deadline.expired() from None
+            except BaseException:  # PlannerTimeout from remaining(), KeyboardInterrupt: the process goes too
+                process.kill()
+                raise
+        run = subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+        return _outcome(run, spare.folder / "plan", name)
+    finally:
+        _POOL.release(spare)
+        shutil.rmtree(spare.folder, ignore_errors=True)
+        _POOL.refill_later(key)
+
+
+# ---------------------------------------------------------------- spare search processes
+
+@dataclass(frozen=True, eq=False)
+class _Spare:
+    """A search process started before its request, blocked reading the SAS task on stdin.
+
+    It runs in a folder of its own (its plan file is ``folder/plan``), which is made with mkdtemp
+    rather than TemporaryDirectory: a finalizer would delete it from a forked child too, under the
+    parent's process.
+    """
+
+    process: subprocess.Popen[str]
+    folder: Path
+
+
+def _pid_namespace() -> str | None:
+    """This process's PID namespace ("4026531836"; None off Linux): pids only mean something within it."""
+    try:
+        return os.readlink("/proc/self/ns/pid").removeprefix("pid:[").removesuffix("]")
+    except OSError:
+        return None
+
+
+def _start_spare(key: tuple[str, ...]) -> _Spare:
+    """Start the search binary key[0] with options key[1:], exactly as the cold path does.
+
+    The folder's name carries the PID namespace and pid of its owner, for `_sweep_stale_folders`.
+    """
+    folder = Path(tempfile.mkdtemp(prefix=f"dmptamp-fd-spare-{_pid_namespace()}-{os.getpid()}-"))
+    command = [*key, "--internal-plan-file", str(folder / "plan")]
+    try:
+        process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True, cwd=folder)
+    except OSError as exc:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise _cannot_run(key[0], exc) from None
+    return _Spare(process, folder)
+
+
+def _sweep_stale_folders() -> None:
+    """Delete the folders of spares whose owner died without its exit hooks.
+
+    A process killed by a signal (SIGKILL; SIGTERM, which multiprocessing.Pool's terminate sends)
+    runs no exit hook: its spare ends by itself, at end of file on its stdin, but its folder stays.
+    A folder goes only if its owner's pid is in this PID namespace and no process has it; a pid since
+    reused only keeps a stale folder a while longer.
+    """
+    namespace = _pid_namespace()
+    if namespace is None:
+        return
+    for folder in Path(tempfile.gettempdir()).glob(f"dmptamp-fd-spare-{namespace}-*-*"):
+        pid = folder.name.split("-")[4]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except OSError:  # someone else's process: alive
+            pass
+
+
+def _discard(spare: _Spare) -> None:
+    """Kill an unused spare, wait for it (no zombie) and delete its folder."""
+    with spare.process as process:
+        process.kill()
+    shutil.rmtree(spare.folder, ignore_errors=True)
+
+
+class _SparePool:
+    """One spare search process per (binary, search options), owned by the process that started it.
+
+    After a search, the replacement starts in a thread of its own, off the request's path (Popen alone
+    takes about 0.4 ms), and its start-up then overlaps whatever the caller does next.
+
+    A forked child inherits the parent's spares as objects and as pipe descriptors.  It must not use
+    them (the process is the parent's child, and the parent will write to it), kill them or delete their
+    folders, and it must close its copies of their stdin: Fast Downward reads its task until end of file,
+    which the parent's process would never see while a child holds the write end open.  `forget` does that
+    at fork, for the waiting spares and those in use, and a fork waits (`lock`) until no spare is half
+    started, so that every pipe it copies belongs to a spare `forget` knows.  Where os.getpid() changed
+    without the fork hooks (a fork from C), `_adopt` forgets all the same.
+    """
+
+    def __init__(self) -> None:
+        self.spares: dict[tuple[str, ...], _Spare] = {}  # waiting, one per command
+        self.busy: set[_Spare] = set()                 # taken by a request, not yet waited for
+        self.threads: list[threading.Thread] = []      # refills under way
+        self.lock = threading.Lock()
+        self.owner = os.getpid()
+        self.finalized = 0  # pid whose multiprocessing exit hook is registered
+        self.swept = False  # whether `_sweep_stale_folders` ran (in a refill)
+
+    def take(self, key: tuple[str, ...]) -> _Spare:
+        """The spare for this command, or one started now if there is none (or it died waiting)."""
+        self._adopt()
+        with self.lock:
+            spare = self.spares.pop(key, None)
+            if spare is not None and spare.process.poll() is not None:  # killed from outside while it waited
+                _discard(spare)
+                spare = None
+            spare = spare or _start_spare(key)
+            self.busy.add(spare)
+            self._hook_multiprocessing_exit()
+            return spare
+
+    def release(self, spare: _Spare) -> None:
+        with self.lock:
+            self.busy.discard(spare)
+
+    def refill(self, key: tuple[str, ...]) -> None:
+        """Start the spare for this command unless a live one waits already."""
+        self._adopt()
+        with self.lock:
+            spare = self.spares.get(key)
+            if spare is None or spare.process.poll() is not None:
+                if spare is not None:
+                    _discard(spare)
+                self.spares[key] = _start_spare(key)
+            self._hook_multiprocessing_exit()
+
+    def refill_later(self, key: tuple[str, ...]) -> None:
+        """`refill` in a thread; if it fails, the next request starts its own process, or says why it cannot.
+
+        Not a daemon thread: the interpreter waits for it before the exit hooks, which then kill its spare.
+        """
+        def refill() -> None:
+            if sweep:
+                _sweep_stale_folders()
+            with contextlib.suppress(DmptampError):
+                self.refill(key)
+
+        sweep, self.swept = not self.swept, True  # the sweep: once a process, off the request's path
+        thread = threading.Thread(target=refill, name="dmptamp-fd-spare")
+        with self.lock:  # started under the lock, so that `shutdown` never sees it unstarted
+            self.threads = [t for t in self.threads if t.is_alive()]
+            thread.start()
+            self.threads.append(thread)
+
+    def pids(self) -> list[int]:
+        """Process ids of the waiting spares, once the refills under way have started theirs."""
+        self._join()
+        with self.lock:
+            return [spare.process.pid for spare in self.spares.values()]
+
+    def shutdown(self) -> None:
+        """Kill and wait for this process's waiting spares and delete their folders (at exit, or on request)."""
+        self._join()
+        with self.lock:
+            spares, self.spares, self.threads = list(self.spares.values()), {}, []
+        for spare in spares:
+            _discard(spare)
+
+    def forget(self) -> None:
+        """In a forked child: drop the parent's spares, closing only this process's copies of their pipes."""
+        for spare in [*self.spares.values(), *self.busy]:
+            for stream in (spare.process.stdin, spare.process.stdout, spare.process.stderr):
+                if stream is not None:
+                    with contextlib.suppress(OSError, ValueError):
+                        stream.close()
+        self.spares, self.busy, self.threads = {}, set(), []
+        self.lock, self.owner = threading.Lock(), os.getpid()
+
+    def _join(self) -> None:
+        self._adopt()
+        with self.lock:
+            threads = list(self.threads)
+        for thread in threads:
+            thread.join()
+
+    def _adopt(self) -> None:
+        if self.owner != os.getpid():
+            self.forget()
+
+    def _before_fork(self) -> None:
+        self.lock.acquire()
+
+    def _after_fork_in_parent(self) -> None:
+        self.lock.release()
+
+    def _hook_multiprocessing_exit(self) -> None:
+        """A multiprocessing worker started by fork (or forkserver) leaves with os._exit, skipping atexit;
+        its own exit hooks (multiprocessing.util.Finalize, run on every worker's way out) do run."""
+        if self.finalized != os.getpid() and "multiprocessing.util" in sys.modules:
+            from multiprocessing import util
+
+            util.Finalize(None, self.shutdown, exitpriority=0)
+            self.finalized = os.getpid()
+
+
+_POOL = _SparePool()
+atexit.register(_POOL.shutdown)
+os.register_at_fork(before=_POOL._before_fork, after_in_parent=_POOL._after_fork_in_parent,
+                    after_in_child=_POOL.forget)
+
+
+def warm_up(*planners: str) -> None:
+    """Start the spare search process of each planner now (default: "fd"), e.g. before a motion begins,
+    so that even the first plan finds one waiting; later plans start their own replacements."""
+    for planner in planners or ("fd",):
+        if planner not in SEARCH_OPTIONS:
+            raise InputError(f"planner '{planner}' has no search process; choose one of {', '.join(SEARCH_OPTIONS)}")
+        _POOL.refill((str(search_binary()), *SEARCH_OPTIONS[planner]))
+
+
+def spare_pids() -> list[int]:
+    """Process ids of this process's spare search processes (started by it, not inherited)."""
+    return _POOL.pids()
+
+
+def shutdown_spares() -> None:
+    """Kill this process's spare search processes and delete their folders; runs at exit by itself.
+
+    A process that leaves with os._exit outside multiprocessing (a bare os.fork child) should call it
+    first: its spares would end at end of file on their stdin all the same, but leave their folders.
+    """
+    _POOL.shutdown()
 
 
 # ---------------------------------------------------------------- pyperplan
