@@ -214,3 +214,24 @@ def test_the_hand_starts_where_its_open_jaws_are_clear():
     default = Layout()
     pose, yaw = start_grasp(hand, default, state, 0.02)
     assert np.allclose(pose[:2], default.xy("cell12")) and yaw == 0.0   # the thesis' start
+
+
+def test_a_regrasp_in_another_yaw_turns_the_open_hand_in_place_when_its_ring_is_clear(reduced_policy):
+    """The planner may place a cube with the jaws along X and pick it again along Y (a regrasp): the pick is
+    then a turn in place over the block, allowed when no other block reaches into the fingers' ring."""
+    grounder = Grounder(reduced_policy, Layout(grid=DENSE), rng=np.random.default_rng(0))
+    layout = grounder.layout
+    # cube1 goes down to cell14, whose neighbour along X (cube5 on cell15) rules out the jaws along X
+    blocks = {"cube1": layout.xy("cell11"), "cube5": layout.xy("cell15")}   # cube5: diagonal to cell11
+    over_cube1 = np.array([*layout.xy("cell11"), 0.02])
+    action = Action("pickplace", ("cell11", "cell14", "cube1"))
+    grounded = grounder.ground(action, blocks, over_cube1, hand_yaw=90.0)
+    pick = grounded.pick
+    assert pick.kind == "turn" and np.allclose(pick.positions, over_cube1)
+    assert (pick.yaw_start, pick.yaw_end) == (90.0, 0.0) and grounded.place.yaw_end == 0.0
+    assert pick.yaws[0] == 90.0 and pick.yaws[-1] == 0.0 and (np.diff(pick.yaws) <= 0).all()
+    # a block within the fingers' reach (51 mm) on the diagonal, clear of them at 0° and 90° alike
+    ringed = blocks | {"cube7": layout.xy("cell11") + [0.05, 0.05]}
+    with pytest.raises(GraspError, match="cannot turn in place"):
+        grounder.ground(action, ringed, over_cube1, hand_yaw=90.0)
+    assert grounder.ground(action, ringed, over_cube1, hand_yaw=0.0).pick.kind == "turn"   # no turn: it stays

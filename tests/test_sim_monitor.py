@@ -77,12 +77,15 @@ def test_observe_maps_resting_cubes_to_cells_and_reports_the_rest():
         "cube3": on("cell13", rot=rot_x(20)),          # tipped over
         "cube4": on("cell14", dz=0.05),                # in the air (held)
         "cube5": on("cell19"),
+        "cube6": on("cell15", rot=rot_z(20)),          # on cell15, but turned 20° from square
+        "cube7": on("cell16", rot=rot_z(95)),          # square (modulo 90°): on cell16
     }
     obs = observe(poses, LAYOUT, CRITERIA)
     expected = {c: None for c in LAYOUT.grid.cells}
-    expected.update(cell11="cube1", cell19="cube5")
+    expected.update(cell11="cube1", cell19="cube5", cell16="cube7")
     assert obs.state == expected
-    assert sorted(obs.elsewhere) == ["cube2", "cube3", "cube4"]
+    assert sorted(obs.elsewhere) == ["cube2", "cube3", "cube4", "cube6"]
+    assert obs.yaws["cube6"] == pytest.approx(20) and obs.yaws["cube7"] == pytest.approx(5)
 
 
 @pytest.mark.parametrize("inside, outside, reason", [
@@ -94,6 +97,10 @@ def test_observe_maps_resting_cubes_to_cells_and_reports_the_rest():
     ({"cube1": on("cell13", rot=rot_x(9.5))}, {"cube1": on("cell13", rot=rot_x(10.5))}, "cube1 tilted 10°"),
     ({"cube1": on("cell13", dz=0.0025)}, {"cube1": on("cell13", dz=0.0035)}, "cube1 not resting on the table"),
     ({"cube1": on("cell13", dx=0.0045)}, {"cube1": on("cell13", dx=0.006)}, "cube1 outside cell13 by 1 mm"),   # w_g
+    ({"cube1": on("cell13", rot=rot_z(-9.5))}, {"cube1": on("cell13", rot=rot_z(-10.5))},   # square within 10°
+     "cube1 turned -10° from square on cell13"),
+    ({"cube1": on("cell13", rot=rot_z(80.5))}, {"cube1": on("cell13", rot=rot_z(79.5))},    # modulo 90°
+     "cube1 turned -10° from square on cell13"),
 ])
 def test_each_criterion_holds_at_its_threshold(inside, outside, reason):
     """Just inside each tolerance the action succeeds; just outside it fails for that reason alone."""

@@ -99,7 +99,7 @@ def test_a_slippery_grasp_is_reported_and_the_friction_restored():
 
 def test_a_cube_that_slips_out_of_the_grasp_is_left_behind_not_dragged():
     """Along the jaw axis a closed, slippery grip pushes the cube with a finger: without the grasp
-    check after the first 10 mm of rise, this arc pushes it 35 mm, off its cell."""
+    check of the lift, this arc pushes it 35 mm, off its cell."""
     layout = Layout()
     sim = Simulation(layout, {c: ("cube1" if c == "cell11" else None) for c in layout.grid.cells})
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
@@ -109,8 +109,8 @@ def test_a_cube_that_slips_out_of_the_grasp_is_left_behind_not_dragged():
     assert report.failure.startswith("cube1 slipped from the grasp")
     assert sim.observe().state["cell11"] == "cube1" and sim.observe().elsewhere == ()
     assert len(report.tracking.place) < len(arc)     # the action ended at the check
-    with pytest.raises(InputError, match="grasp check"):
-        SimSettings(grasp_check_rise=0.004)
+    with pytest.raises(InputError, match="lift before the place path"):
+        SimSettings(lift=0.004)
 
 
 def test_the_first_pick_starts_over_the_free_cell():

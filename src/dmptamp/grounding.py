@@ -44,10 +44,12 @@ from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
+    IN_PLACE,
     YAWS,
     nearest_turn,
     overlaps,
     square_offset,
+    turn_in_place_clear,
     turn_stretches,
     turned,
     turned_parts,
@@ -65,7 +67,7 @@ TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table
 class Motion:
     """One hand path: the situation the policy was asked for and the T + 1 TCP positions it gave."""
 
-    kind: str                     # "pick" or "place"
+    kind: str                     # "pick" or "place"; "turn": a pick that only turns the hand over its block
     positions: FloatArray         # (T+1, 3)
     r_c: float
     r_L: float
@@ -166,20 +168,42 @@ class Grounder:
             if blocked:
                 refusals.append(f"yaw {yaw:g}°: the open hand would touch {', '.join(dict.fromkeys(blocked))}")
                 continue
-            pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
-                                   (hand_yaw, grasp_yaw))
+            pick: Motion | Situation
+            if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
+                turn = self._turn(np.asarray(hand, float), grasp, boxes[action.cube], others, (hand_yaw, grasp_yaw))
+                if turn is None:
+                    refusals.append(f"yaw {yaw:g}°: the open hand cannot turn in place between the blocks")
+                    continue
+                pick = turn
+            else:
+                pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
+                                       (hand_yaw, grasp_yaw))
             place = self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
-            candidates.append((pick.obst.r_c + place.obst.r_c, yaw, pick, place))
+            rise = pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
+            candidates.append((rise + place.obst.r_c, yaw, pick, place))
         first: OutOfRangeError | None = None
         for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: the thesis' 0° on a tie
             try:
-                return GroundedAction(action, self._motion("pick", pick), self._motion("place", place))
+                first_move = pick if isinstance(pick, Motion) else self._motion("pick", pick)
+                return GroundedAction(action, first_move, self._motion("place", place))
             except OutOfRangeError as exc:
                 first = first or exc
                 refusals.append(f"yaw {yaw:g}°: {exc}")
         if first is not None and len(refusals) == len(candidates):   # no yaw was blocked: the policy's range
             raise first
         raise GraspError(f"no grasp of {action.cube} for '{action}': {'; '.join(refusals)}")
+
+    def _turn(self, hand: FloatArray, grasp: FloatArray, block: Box, others: dict[str, Box],
+              yaws: tuple[float, float]) -> Motion | None:
+        """A pick that only turns the open hand in place over the block, or stays (None: it would touch a
+        neighbour)."""
+        start = time.perf_counter()
+        low = [p for p in self.open_hand if self.grasp_height + p.bottom < self.layout.cube.H]
+        if yaws[0] != yaws[1] and not turn_in_place_clear(low, block, list(others.values()), grasp):
+            return None
+        path = np.linspace(hand, grasp, self.dmp.cfg.n_steps + 1)
+        still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())
+        return Motion("turn", path, 0.0, 1.0, still, 0, time.perf_counter() - start, *yaws)
 
     def _blocked(self, pose: FloatArray, yaw: float, others: dict[str, Box]) -> list[str]:
         """The blocks that the open hand, turned by `yaw`, would touch with its TCP at `pose`."""

@@ -389,6 +389,6 @@ def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:
     for run in records:
         for a in run.actions:
             for m in (a.pick, a.place):
-                if m is not None:
+                if m is not None and m.kind != "turn":   # a turn in place is no DMP shape
                     shapes[(round(float(np.round(round(m.r_c, 6), 2)), 2), round(round(m.r_L, 6), 2))] += 1
     return shapes

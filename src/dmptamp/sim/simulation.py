@@ -11,8 +11,7 @@ teleporting — the cube is carried by friction alone:
              the action there, so a bad grasp never drags a block, however short the move;
     place    the hand follows the place path (cube held), raised by the lift at its start and
              lowered onto it by its end (`lifted`: never below the path, so no less clear of the
-             blocks), to the target's grasp pose, settles; once the path has risen
-             `grasp_check_rise`, the grasp is checked again;
+             blocks), to the target's grasp pose, and settles;
     release  the jaws open; the hand stays there, open, around the released cube.
 
 A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
@@ -52,7 +51,7 @@ from dmptamp.world.observation import (
     observe,
 )
 
-__all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulation", "Tracking", "grasp_check_index",
+__all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulation", "Tracking",
            "grasp_pose", "start_pose"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
@@ -71,7 +70,6 @@ class SimSettings:
     open_time: float = 0.25
     grasp_height: float = GRASP_HEIGHT
     path_tolerance: float = 0.005   # how far a path may start from where the hand stands
-    grasp_check_rise: float = 0.01  # the grasp is checked when the place path has risen this much (m)
     lift: float = 0.012             # straight up after closing, before the place path (m; > slip tolerance)
     lift_time: float = 0.1          # s for the lift; the grasp is checked after it
     hand: HandSpec = field(default_factory=GripperSpec)
@@ -84,9 +82,6 @@ class SimSettings:
         if not (self.lift > self.criteria.slip_tolerance and self.lift_time > 0):
             raise InputError(f"the lift before the place path ({self.lift} m in {self.lift_time} s) must rise more "
                              f"than the slip tolerance ({self.criteria.slip_tolerance} m)")
-        if not self.grasp_check_rise > self.criteria.slip_tolerance:
-            raise InputError(f"the grasp check must come after a rise ({self.grasp_check_rise} m) larger than "
-                             f"the slip tolerance ({self.criteria.slip_tolerance} m)")
         self.hand.check(self.timestep, self.grasp_height)
 
 
@@ -94,12 +89,6 @@ class Recorder(Protocol):
     """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
 
     def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
-
-
-def grasp_check_index(place_path: np.ndarray, rise: float) -> int:
-    """The first waypoint of a place path `rise` above its start (the last one if it never rises that much)."""
-    up = np.flatnonzero(place_path[:, 2] >= place_path[0, 2] + rise)
-    return int(up[0]) if len(up) else len(place_path) - 1
 
 
 def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
@@ -321,17 +310,9 @@ class Simulation:
         lifted_at, errors = self.follow(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]])
         tracked = lifted_at[-1:]
         if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:   # it came along
-            raised = lifted(place, s.lift)
-            n, k = len(raised) - 1, grasp_check_index(raised, s.grasp_check_rise)
-            part = None if yaws is None else yaws[:k + 1]
-            tracked, first_errors = self.follow(raised[:k + 1], s.motion_time * k / n, "place", part)
-            errors = np.concatenate([errors, first_errors])
-            if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:
-                if k < n:
-                    rest, rest_errors = self.follow(raised[k:], s.motion_time * (n - k) / n, "place",
-                                                    None if yaws is None else yaws[k:])
-                    tracked, errors = np.vstack([tracked, rest[1:]]), np.concatenate([errors, rest_errors])
-                self.hold(s.settle_time, "place")
+            tracked, place_errors = self.follow(lifted(place, s.lift), s.motion_time, "place", yaws)
+            errors = np.concatenate([errors, place_errors])
+            self.hold(s.settle_time, "place")
         return tracked, errors, float(np.linalg.norm(self._grip_offset(cube) - held))
 
     def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,

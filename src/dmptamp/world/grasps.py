@@ -168,6 +168,26 @@ def grasp_rules(hand: HandGeometry, grid: GridSpec, cube: CubeSize, grasp_height
 
 
 TURN = (0.3, 0.7)   # a move turns the hand while the TCP is between these fractions of the way (high up)
+IN_PLACE = 0.005    # m: a pick shorter than this is a turn in place over the block (a regrasp in another yaw)
+
+
+def turn_in_place_clear(parts: list[Box], block: Box, others: list[Box], tcp: FloatArray) -> bool:
+    """Whether the open hand can turn about the vertical through `tcp` without touching anything: each low
+    part sweeps the ring between its nearest and farthest points from the axis, so the block between the
+    jaws must lie inside every part's nearest radius and every other block outside every farthest one."""
+    x, y = float(tcp[0]), float(tcp[1])
+    near = min(_distance(p, 0.0, 0.0) for p in parts)
+    far = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1]) for p in parts)
+    inner = math.hypot(abs(block.centre[0] - x) + block.half[0], abs(block.centre[1] - y) + block.half[1])
+    moved = [Box((b.centre[0] - x, b.centre[1] - y), b.half, b.bottom, b.top) for b in others]
+    return inner < near and all(_distance(b, 0.0, 0.0) > far for b in moved)
+
+
+def _distance(box: Box, x: float, y: float) -> float:
+    """The distance from (x, y) to the box's footprint (0 inside)."""
+    dx = max(abs(x - box.centre[0]) - box.half[0], 0.0)
+    dy = max(abs(y - box.centre[1]) - box.half[1], 0.0)
+    return math.hypot(dx, dy)
 
 
 def turn_stretches(length: float) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
@@ -183,7 +203,10 @@ def yaw_profile(positions: FloatArray, start: FloatArray, goal: FloatArray, yaw_
         return np.full(len(positions), float(yaw_start))
     d = np.asarray(goal, float)[:2] - np.asarray(start, float)[:2]
     length = float(np.hypot(*d))
-    along = (np.asarray(positions, float)[:, :2] - np.asarray(start, float)[:2]) @ (d / length) / length
+    if length < IN_PLACE:   # a turn in place: over the waypoints, i.e. over time
+        along = np.linspace(0.0, 1.0, len(positions))
+    else:
+        along = (np.asarray(positions, float)[:, :2] - np.asarray(start, float)[:2]) @ (d / length) / length
     w = np.clip((along - TURN[0]) / (TURN[1] - TURN[0]), 0.0, 1.0)
     yaws: FloatArray = yaw_start + (yaw_end - yaw_start) * w * w * (3.0 - 2.0 * w)
     return yaws
