@@ -23,7 +23,7 @@ from dmptamp.world.grasps import (
     turning_parts,
     yaw_profile,
 )
-from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells
+from dmptamp.world.grid import CubeSize, GridSpec, Layout, cell_noise, cube_cells
 from dmptamp.world.hands import GripperGeometry, PandaGeometry
 from dmptamp.world.obstacles import Box
 
@@ -235,3 +235,18 @@ def test_a_regrasp_in_another_yaw_turns_the_open_hand_in_place_when_its_ring_is_
     with pytest.raises(GraspError, match="cannot turn in place"):
         grounder.ground(action, ringed, over_cube1, hand_yaw=90.0)
     assert grounder.ground(action, ringed, over_cube1, hand_yaw=0.0).pick.kind == "turn"   # no turn: it stays
+
+
+def test_parts_above_a_block_need_nothing_of_its_neighbours():
+    """The Panda's palm, 0.205 m wide along the jaw axis, passes over the neighbours of small tall blocks
+    (Table 3.4's range): heights are compared in the table's frame, the parts lifted by the grasp height."""
+    hand, grid = PandaGeometry(), GridSpec()
+    cube = CubeSize(0.028, 0.082)
+    height = hand.grasp_height(cube)
+    assert needs(hand, grid, cube, height, 0.0, margin=MARGIN, noise=cell_noise(grid, cube)) == ()
+    # at v_Y = 0.11 m the palm reaches over the neighbours along Y, the fingers do not: only blocks as tall
+    # as the palm's bottom above the table matter
+    near = GridSpec(v_y=0.11)
+    assert needs(hand, near, cube, height, 0.0, margin=MARGIN) == ()
+    tall = CubeSize(0.028, height + hand.palm.bottom + 0.001)
+    assert needs(hand, near, tall, height, 0.0, margin=MARGIN) == ((-1, 0), (1, 0))

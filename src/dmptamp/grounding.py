@@ -45,6 +45,7 @@ from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
     IN_PLACE,
+    YAW_TOLERANCE,
     YAWS,
     nearest_turn,
     overlaps,
@@ -164,20 +165,21 @@ class Grounder:
         for yaw in YAWS if self.grasp == "auto" else YAWS[:1]:
             grasp_yaw = nearest_turn(yaw + offset, hand_yaw)
             place_yaw = grasp_yaw - offset
+            start_yaw = grasp_yaw if abs(grasp_yaw - hand_yaw) < YAW_TOLERANCE else hand_yaw   # measured: no turn
             blocked = self._blocked(grasp, grasp_yaw, others) + self._blocked(target, place_yaw, others)
             if blocked:
                 refusals.append(f"yaw {yaw:g}°: the open hand would touch {', '.join(dict.fromkeys(blocked))}")
                 continue
             pick: Motion | Situation
             if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
-                turn = self._turn(np.asarray(hand, float), grasp, boxes[action.cube], others, (hand_yaw, grasp_yaw))
+                turn = self._turn(np.asarray(hand, float), grasp, boxes[action.cube], others, (start_yaw, grasp_yaw))
                 if turn is None:
                     refusals.append(f"yaw {yaw:g}°: the open hand cannot turn in place between the blocks")
                     continue
                 pick = turn
             else:
                 pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
-                                       (hand_yaw, grasp_yaw))
+                                       (start_yaw, grasp_yaw))
             place = self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
             rise = pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
             candidates.append((rise + place.obst.r_c, yaw, pick, place))
@@ -208,9 +210,7 @@ class Grounder:
     def _blocked(self, pose: FloatArray, yaw: float, others: dict[str, Box]) -> list[str]:
         """The blocks that the open hand, turned by `yaw`, would touch with its TCP at `pose`."""
         parts = turned_parts(self.open_hand, yaw)
-        return [name for name, block in others.items()
-                if any(overlaps(p, block, float(pose[0]), float(pose[1])) for p in parts
-                       if pose[2] + p.bottom < block.top)]
+        return [name for name, block in others.items() if any(overlaps(p, block, pose) for p in parts)]
 
     def _sweeps(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
                 yaws: tuple[float, float]) -> list[Sweep]:

@@ -29,6 +29,8 @@ from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
 from dmptamp.world.hands import HANDS
 
+DYNAMIC_KINDS = ("intruder", "moved-target")   # `sim.dynamic.DYNAMIC_KINDS`, here without loading MuJoCo
+
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.parallel import Engine, Job
     from dmptamp.experiments.rearrangement import ExperimentSpec, Run, Totals
@@ -56,6 +58,13 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--pitch", nargs=2, type=distance, default=None, metavar=("VX", "VY"),
                    help="cell spacing of random tasks in m (default 0.10 0.15, Table 3.2); dense pitches make "
                         "grasps need neighbouring cells empty, which the task planner then knows")
+    p.add_argument("--dynamic", nargs="+", metavar="KIND", choices=DYNAMIC_KINDS,
+                   help="people and things moving during actions: intruder (a forearm crossing the hand's path), "
+                        "moved-target (the cube to pick is moved while the hand approaches)")
+    p.add_argument("--dynamic-rate", type=probability, default=0.5, metavar="P",
+                   help="the probability that an action gets a dynamic event (default 0.5)")
+    p.add_argument("--reactive", choices=("on", "off"), default="on",
+                   help="react while moving (default on); off runs the same episodes open loop, as the thesis")
     p.add_argument("--grasp", choices=GRASP_MODES, default="auto",
                    help="grasp yaw: auto chooses jaws along Y or X from the surroundings; fixed keeps the "
                         "thesis' jaws along Y (default auto)")
@@ -141,7 +150,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
 
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
-                                   grasp=args.grasp)
+                                   grasp=args.grasp, dynamic=tuple(args.dynamic or ()),
+                                   dynamic_rate=args.dynamic_rate, reactive=args.reactive == "on")
     if args.task:
         if args.pitch is not None:
             raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
@@ -256,6 +266,11 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
     ]
     if t.unsolvable:
         lines.append(f"  {t.unsolvable} task(s) unsolvable with the grasps' requirements: reported, never attempted")
+    if spec.dynamic:
+        least = "—" if t.min_separation_m is None else f"{t.min_separation_m * 1000:.0f} mm"
+        lines.append(f"  dynamic ({', '.join(spec.dynamic)}, {spec.dynamic_rate:g} per action, reactive "
+                     f"{'on' if spec.reactive else 'off'}): {t.events} events, {t.contacts} contacts "
+                     f"({t.robot_caused_contacts} robot-caused), least separation {least}")
     if spec.faults:
         lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): "
                      f"{t.faults_injected} injected, {t.faults_detected} detected, {t.faults_recovered} recovered")

@@ -19,11 +19,13 @@ from typing import Any
 
 import numpy as np
 
+from dmptamp.config import from_dict
 from dmptamp.errors import InputError
 from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.grounding import Grounder
 from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
+from dmptamp.sim.dynamic import DynamicSettings, Event, Scenario
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Recorder, Simulation
@@ -38,6 +40,7 @@ from dmptamp.world.task import Task
 H_CUBE = 0.04  # h_cube (Table 3.2)
 VIEW = {"gripper": 60.0, "panda": 125.0}   # the video camera's azimuth: the Panda's base stands at −X
 FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
+DYNAMIC_STREAM = 2  # the dynamic scenario's generator: seeded (run seed, DYNAMIC_STREAM)
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,9 @@ class ExperimentSpec:
     task_file: str | None = None                # where `task` was read from, for the JSON
     pitch: tuple[float, float] = (0.10, 0.15)   # cell spacing v_X, v_Y (m, Table 3.2) of random tasks
     grasp: str = "auto"                         # grasp yaw: "auto" (0° or 90°) or "fixed" (the thesis' 0°)
+    dynamic: tuple[str, ...] = ()               # what moves during actions (`sim.dynamic`); () nothing
+    dynamic_rate: float = 0.5                   # the probability that an action gets a dynamic event
+    reactive: bool = True                       # react to it (False: the same episodes open loop)
 
     def __post_init__(self) -> None:
         if self.runs < 1 or self.seed < 0:
@@ -68,6 +74,8 @@ class ExperimentSpec:
         if not 0.0 <= self.faults <= 1.0:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
         parse_kinds(self.fault_kinds)
+        if self.dynamic:
+            DynamicSettings(self.dynamic, self.dynamic_rate)   # checks the kinds and the rate
         if self.grasp not in GRASP_MODES:
             raise InputError(f"unknown grasp mode '{self.grasp}'; choose one of {', '.join(GRASP_MODES)}")
         if not (len(self.pitch) == 2 and all(np.isfinite(self.pitch)) and min(self.pitch) > 0):
@@ -103,6 +111,7 @@ class Run:
     record: RunRecord
     seconds: float
     faults: list[Fault] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
 
     @property
     def assessed(self) -> list[Assessment]:
@@ -117,7 +126,8 @@ class Run:
                 "plan_length": loop["plan_length"], "replans": loop["replans"], "completed": loop["completed"],
                 "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
                 "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
-                "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"]}
+                "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"],
+                **({"events": [e.to_json() for e in self.events]} if self.events else {})}
 
 
 def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
@@ -168,9 +178,12 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     start = time.perf_counter()
     injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                 if spec.faults > 0 else None)
+    scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate, reactive=spec.reactive,
+                                         dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp),
+                         np.random.default_rng((run_seed, DYNAMIC_STREAM))) if spec.dynamic else None)
     with recording as recorder:
         settings = sim_settings(hand, layout.cube)
-        sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer))
+        sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer), dynamic=scenario)
         grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng,
                             grasp=spec.grasp)
         rules = None if spec.grasp == "fixed" else grasp_rules(
@@ -178,7 +191,8 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             noise=cell_noise(layout.grid, layout.cube) if spec.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
                           disturbance=injector, rules=rules)
-    return Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [])
+    return Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [],
+               scenario.events if scenario else [])
 
 
 def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> Callable[[ActionRecord], None] | None:
@@ -210,6 +224,10 @@ class Totals:
     failed: int                     # executed actions that failed
     yaws: dict[str, int]            # executed picks by grasp yaw: "0" (jaws along Y), "90" (along X)
     plan_length_mean: float | None  # of the first plans of the tasks attempted (None: none attempted)
+    events: int                     # dynamic events (`sim.dynamic`)
+    contacts: int                   # events in which something touched the robot or its block
+    robot_caused_contacts: int      # ... while the robot was moving
+    min_separation_m: float | None  # the least intruder–robot separation of all events (None: no intruder)
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -239,6 +257,10 @@ class RunSummary:
     plan_length: int
     refused: int
     yaws: tuple[int, int]                       # executed picks with the jaws along Y, along X
+    events: int
+    contacts: int
+    robot_caused: int
+    min_separation: float | None
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -261,6 +283,7 @@ class RunSummary:
         try:
             return cls(**{**data, "shapes": tuple((float(a), float(b)) for a, b in data["shapes"]),
                           "yaws": (int(data["yaws"][0]), int(data["yaws"][1])),
+                          "min_separation": None if data["min_separation"] is None else float(data["min_separation"]),
                           **{k: tuple(float(v) for v in data[k])
                              for k in ("task_s", "motion_s", "exec_s", "tracking_max", "tracking_median")}})
         except (TypeError, ValueError) as exc:
@@ -269,13 +292,16 @@ class RunSummary:
 
 def summarize(run: Run) -> RunSummary:
     actions = run.record.actions
+    separations = [e.min_separation_m for e in run.events if e.min_separation_m is not None]
     assessed = run.assessed
     tracked = [a.tracking for a in actions if a.tracking is not None]
     return RunSummary(
         actions=len(actions), succeeded=sum(a.success for a in actions),
         first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
         completed=run.record.completed, unsolvable=run.record.unsolvable, plan_length=run.record.plan_length,
-        refused=sum(a.grounded is None for a in actions), yaws=yaw_counts(actions), faults_injected=len(assessed),
+        refused=sum(a.grounded is None for a in actions), yaws=yaw_counts(actions), events=len(run.events),
+        contacts=sum(e.contact for e in run.events), robot_caused=sum(e.robot_caused for e in run.events),
+        min_separation=min(separations) if separations else None, faults_injected=len(assessed),
         faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
         shapes=tuple(distinct_shapes([run.record])), task_s=tuple(a.task_s for a in actions),
         motion_s=tuple(a.motion_s for a in actions if a.motion_s is not None),
@@ -309,6 +335,9 @@ def add_up(summaries: list[RunSummary]) -> Totals:
         yaws={"0": sum(s.yaws[0] for s in summaries), "90": sum(s.yaws[1] for s in summaries)},
         plan_length_mean=(float(np.mean([s.plan_length for s in summaries if not s.unsolvable]))
                           if any(not s.unsolvable for s in summaries) else None),
+        events=sum(s.events for s in summaries), contacts=sum(s.contacts for s in summaries),
+        robot_caused_contacts=sum(s.robot_caused for s in summaries),
+        min_separation_m=min((s.min_separation for s in summaries if s.min_separation is not None), default=None),
         faults_injected=sum(s.faults_injected for s in summaries),
         faults_detected=sum(s.faults_detected for s in summaries),
         faults_recovered=sum(s.faults_recovered for s in summaries),
@@ -326,7 +355,9 @@ def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
             "grid": {"rows": spec.rows, "cols": spec.cols, "cubes": spec.cubes}, "task": spec.task_file,
             "pitch": list(spec.pitch) if spec.task is None else [spec.task.grid.v_x, spec.task.grid.v_y],
             "grasp": spec.grasp,
-            "planner": spec.planner, "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)}}
+            "planner": spec.planner, "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
+            **({"dynamic": {"kinds": list(spec.dynamic), "rate": spec.dynamic_rate, "reactive": spec.reactive}}
+               if spec.dynamic else {})}
 
 
 def experiment_json(spec: ExperimentSpec, runs: list[dict[str, Any]], summaries: list[RunSummary]) -> dict[str, Any]:

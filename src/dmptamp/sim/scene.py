@@ -47,11 +47,13 @@ def cube_names(state: State) -> list[str]:
     return sorted(cube_cells(state), key=cube_order)
 
 
-def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, cell_width: float) -> str:
+def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, cell_width: float,
+                extra: str = "") -> str:
     """MJCF text of the benchmark scene with every cube resting on its cell.
 
     Each cell's w_g × w_g goal square (`cell_width`) is drawn on the table, for the eye only.
-    The hand's controller (`HandController.place`) sets its starting pose.
+    The hand's controller (`HandController.place`) sets its starting pose.  `extra` is more of the
+    world body (e.g. `dynamic.intruder_mjcf`).
     """
     check_state(layout.grid, state)
     centre, half = table_extent(layout)
@@ -93,7 +95,8 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5"/>
     <geom name="{TABLE}" type="box" pos="{centre[0]} {centre[1]} {-TABLE_THICKNESS / 2}"
-          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{bodies}{parts.worldbody}
+          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{bodies}
+    {parts.worldbody}{extra}
   </worldbody>
   <equality>{parts.equality}
   </equality>

@@ -25,6 +25,7 @@ the verdict.  Every hand of `sim.hand` (the floating gripper, the Panda) runs th
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -32,7 +33,10 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from dmptamp.config import DMPConfig
 from dmptamp.errors import ExecutionError, InputError
+from dmptamp.motion.reactive import GoalFilter, ReactivePhase, moved_goal
+from dmptamp.sim.dynamic import Scenario, intruder_mjcf
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
 from dmptamp.sim.monitor import ContactWatch
@@ -55,6 +59,7 @@ __all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulatio
            "grasp_pose", "start_pose"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
+TARGET_TOLERANCE = 0.002  # m a cube to be picked may sit off the pick's goal before the goal follows it
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,14 @@ class Recorder(Protocol):
     def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
 
 
+def shifted(place_path: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """The place path starting `moved` away (a grasp that followed its cube), blended back onto the path
+    by a smoothstep over its waypoints: the same from its end."""
+    u = np.linspace(0.0, 1.0, len(place_path))
+    out: np.ndarray = place_path + np.outer(1.0 - u * u * (3.0 - 2.0 * u), moved)
+    return out
+
+
 def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
     """The place path starting `lift` above its start, lowered onto it by a smoothstep over its waypoints:
     never below the path (so no less clear of blocks standing on the table), the same from its end."""
@@ -104,9 +117,11 @@ class Simulation:
     acted in by `execute_pickplace`.  `model` and `data` are MuJoCo's, for reading."""
 
     def __init__(self, layout: Layout, state: State, *, settings: SimSettings | None = None,
-                 recorder: Recorder | None = None, tcp: np.ndarray | None = None) -> None:
+                 recorder: Recorder | None = None, tcp: np.ndarray | None = None,
+                 dynamic: Scenario | None = None) -> None:
         self.settings = settings or SimSettings()
         self.recorder = recorder
+        self.dynamic = dynamic     # people and things moving during actions (`sim.dynamic`); None: nothing moves
         self.reset(layout, state, tcp)
 
     # -- world -----------------------------------------------------------------------------------
@@ -121,7 +136,8 @@ class Simulation:
             tcp, yaw = start_grasp(self.settings.hand, layout, state, self.settings.grasp_height)
         tcp = self._point(tcp, "tcp")
         s = self.settings
-        xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width)
+        extra = intruder_mjcf() if self.dynamic is not None and "intruder" in self.dynamic.settings.kinds else ""
+        xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width, extra)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.layout = layout
@@ -239,6 +255,65 @@ class Simulation:
         at_waypoints = np.round(np.linspace(0, steps, len(path))).astype(int)
         return reached[at_waypoints], np.linalg.norm(reached[1:] - targets[1:], axis=1)
 
+    def _move(self, path: np.ndarray, duration: float, phase: str, yaws: np.ndarray | None, *,
+              target: str | None = None, carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`follow`, or with something moving (`dynamic`) `follow_reactive`; also how far the path's goal
+        moved after a target that moved (zero for `follow`)."""
+        if self.dynamic is None:
+            return (*self.follow(path, duration, phase, yaws), np.zeros(3))
+        return self.follow_reactive(path, duration, phase, yaws, target=target, carried=carried)
+
+    def follow_reactive(self, path: np.ndarray, duration: float, phase: str = "move",
+                        yaws: np.ndarray | None = None, *, target: str | None = None,
+                        carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`follow` step by step with the world moving (`dynamic.Scenario`): the phase slows and stops
+        while the intruder is near (`motion.reactive.ReactivePhase`; open loop with `reactive` off), and
+        the goal follows a `target` cube that moved, through `GoalFilter` (`moved_goal` bends the rest).
+
+        Returns the measured TCP at the waypoints' times, the tracking errors, and the goal's move."""
+        dyn = self.dynamic
+        assert dyn is not None
+        cfg = dyn.settings
+        path = self._path(path, "path")
+        run = ReactivePhase(path, duration, timestep=self.model.opt.timestep, monitoring=cfg.monitoring,
+                            yaws=None if yaws is None else self._yaws(yaws, len(path)))
+        geoms = self._hand.geoms if carried is None else np.append(self._hand.geoms, self.model.geom(carried).id)
+        goal, applied, smooth = path[-1].copy(), path[-1].copy(), GoalFilter(cfg.goal_filter_s)
+        dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
+        reached, errors, progress = [self.tcp], list[float](), [0.0]
+        while not run.done and len(errors) < limit:
+            dyn.step(self)
+            d = dyn.separation(self, geoms)
+            if target is not None:
+                applied = self._follow_target(run, target, goal, applied, smooth, cfg.dmp)
+            command, velocity = run.advance(d if cfg.reactive else math.inf)
+            turn = run.yaw_command()
+            self._hand.command(self.data, command, velocity, *(turn if turn is not None else (None, 0.0)))
+            self._step(phase)
+            tcp = self.tcp
+            dyn.measure(self, d, run.rate, float(np.linalg.norm(tcp - reached[-1])) / dt)
+            reached.append(tcp)
+            errors.append(float(np.linalg.norm(tcp - run.position)))
+            progress.append(run.tau)
+        self._hand.command(self.data, *run.final(), run.final_yaw)
+        marks = np.searchsorted(np.asarray(progress), np.linspace(0.0, 1.0, len(path)) - 1e-12)
+        at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
+        return at_waypoints, np.asarray(errors), applied - goal
+
+    def _follow_target(self, run: ReactivePhase, cube: str, goal: np.ndarray, applied: np.ndarray,
+                       smooth: GoalFilter, dmp: DMPConfig) -> np.ndarray:
+        """The pick's goal, filtered towards where `cube` is now once it has moved more than the target
+        tolerance; the rest of the path bent onto it (returns the goal applied so far)."""
+        xy = self.data.xpos[self._cube_body[cube]][:2]
+        if np.abs(xy - goal[:2]).max() <= TARGET_TOLERANCE and np.array_equal(applied, goal):
+            return applied
+        wanted = np.array([xy[0], xy[1], goal[2]])
+        filtered = smooth.step(applied, wanted, self.model.opt.timestep)
+        if np.abs(filtered - applied).max() > 1e-9:
+            run.splice(moved_goal(run.path, run.next_waypoint, filtered - applied, dmp))
+            return filtered
+        return applied
+
     def hold(self, duration: float, phase: str = "hold") -> None:
         """Keep the current commands for `duration` s."""
         for _ in range(max(1, round(duration / self.model.opt.timestep))):
@@ -282,8 +357,13 @@ class Simulation:
         self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
         if pad_friction is not None:
             self._hand.set_pad_friction(self.model, pad_friction)
+        if self.dynamic is not None:
+            nominal = 2 * (s.motion_time + s.settle_time) + s.close_time + s.lift_time + s.open_time
+            self.dynamic.begin(self, cube, pick, place, nominal)
         try:
-            tracked_pick, pick_errors = self.follow(pick, s.motion_time, "pick", pick_yaws)
+            tracked_pick, pick_errors, moved = self._move(pick, s.motion_time, "pick", pick_yaws, target=cube)
+            if moved.any():   # the target moved: the place path starts where the grasp ended up
+                place = shifted(place, moved)
             self.hold(s.settle_time, "pick")
             self.close_jaws()
             grip_gap = self.jaw_gap
@@ -292,6 +372,8 @@ class Simulation:
         finally:
             self._hand.set_pad_friction(self.model, s.hand.pad_friction)
             touches, self._watch = self._watch.touches, None
+            if self.dynamic is not None:
+                self.dynamic.end(self, touched=bool(touches))
         outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
@@ -307,10 +389,10 @@ class Simulation:
         if abs(grip_gap - self.layout.cube.L) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
             return self.tcp[None], np.zeros(0), 0.0
         up = np.vstack([place[0], place[0] + [0.0, 0.0, s.lift]])
-        lifted_at, errors = self.follow(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]])
+        lifted_at, errors, _ = self._move(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]], carried=cube)
         tracked = lifted_at[-1:]
         if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:   # it came along
-            tracked, place_errors = self.follow(lifted(place, s.lift), s.motion_time, "place", yaws)
+            tracked, place_errors, _ = self._move(lifted(place, s.lift), s.motion_time, "place", yaws, carried=cube)
             errors = np.concatenate([errors, place_errors])
             self.hold(s.settle_time, "place")
         return tracked, errors, float(np.linalg.norm(self._grip_offset(cube) - held))

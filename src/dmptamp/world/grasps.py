@@ -36,6 +36,7 @@ from dmptamp.world.hands import HandGeometry, grasp_pose
 from dmptamp.world.obstacles import Box
 
 YAWS = (0.0, 90.0)          # degrees: the jaws along Y (the thesis' grasp), along X
+YAW_TOLERANCE = 1.0         # degrees: a measured hand yaw this close to a grasp's is that yaw (no turn)
 GRASP_MODES = ("auto", "fixed")
 NEIGHBOURS = tuple((dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0))
 
@@ -101,11 +102,13 @@ def nearest_turn(target: float, current: float) -> float:
     return yaw - 180.0 if yaw > 135.0 else yaw + 180.0 if yaw < -135.0 else yaw
 
 
-def overlaps(a: Box, b: Box, ax: float = 0.0, ay: float = 0.0) -> bool:
-    """Whether box `a`, shifted by (ax, ay), and box `b` intersect (open intervals on every axis)."""
-    return (abs(a.centre[0] + ax - b.centre[0]) < a.half[0] + b.half[0]
-            and abs(a.centre[1] + ay - b.centre[1]) < a.half[1] + b.half[1]
-            and a.bottom < b.top and b.bottom < a.top)
+def overlaps(a: Box, b: Box, at: FloatArray | tuple[float, float, float] = (0.0, 0.0, 0.0)) -> bool:
+    """Whether box `a` (relative to a TCP at `at`) and box `b` (in the table's frame) intersect (open
+    intervals on every axis)."""
+    x, y, z = (float(v) for v in at)
+    return (abs(a.centre[0] + x - b.centre[0]) < a.half[0] + b.half[0]
+            and abs(a.centre[1] + y - b.centre[1]) < a.half[1] + b.half[1]
+            and a.bottom + z < b.top and b.bottom < a.top + z)
 
 
 def needs(hand: HandGeometry, grid: GridSpec, cube: CubeSize, grasp_height: float, yaw: float, *,
@@ -118,7 +121,7 @@ def needs(hand: HandGeometry, grid: GridSpec, cube: CubeSize, grasp_height: floa
     out = []
     for dr, dc in NEIGHBOURS:
         block = Box((dc * grid.v_x, dr * grid.v_y), (grow, grow), 0.0, cube.H)
-        if any(overlaps(p, block) for p in parts):
+        if any(overlaps(p, block, (0.0, 0.0, grasp_height)) for p in parts):
             out.append((dr, dc))
     return tuple(out)
 
@@ -227,10 +230,9 @@ def start_grasp(hand: HandGeometry, layout: Layout, state: State, grasp_height: 
     beside = ((grid.cells[grid.cols - 1::grid.cols], (grid.v_x, 0.0)), (grid.cells[:grid.cols], (0.0, -grid.v_y)))
     for cells, step in beside:
         spots += [grasp_pose(layout, cell, grasp_height) + [*step, 0.0] for cell in cells]
-    low = {yaw: [p for p in turned_parts(hand.parts(None, grasp_height), yaw) if grasp_height + p.bottom < block.top]
-           for yaw in YAWS}
     for spot in spots:
         for yaw in YAWS:
-            if not any(overlaps(p, b, float(spot[0]), float(spot[1])) for p in low[yaw] for b in blocks):
+            if not any(overlaps(p, b, spot) for p in turned_parts(hand.parts(None, grasp_height), yaw)
+                       for b in blocks):
                 return spot, yaw
     raise InputError(f"no place beside the blocks leaves the open {hand.name} clear in either yaw; use a larger pitch")

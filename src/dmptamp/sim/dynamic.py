@@ -1,0 +1,270 @@
+"""People and things that change the scene during an action (`dmptamp run --dynamic KIND …`).
+
+Each action, with probability `DynamicSettings.rate`, gets one event of a kind drawn uniformly from
+`kinds`, drawn from the run's own stream (`Scenario`); the robot knows nothing of it beforehand and
+sees only what it can measure each control step:
+
+    intruder       a kinematic forearm (a capsule, radius 0.05 m, length 0.35 m) enters over the table
+                   along a random line across the hand's path, wrist first, at 0.2–1.0 m/s; it reaches
+                   the crossing point 0–0.5 s before the hand would pass it open loop, lingers there
+                   0–2 s, in the way, and leaves the way it came.  It passes through nothing (no
+                   collision geometry); touching is measured as a separation of zero
+    moved-target   while the hand approaches the cube it is to pick, the cube is set down 10–24 mm
+                   away within its cell (at rest, keeping `fault`-style clearance from everything)
+
+Per event (`Event`): the least separation between the intruder and the robot (every geom the
+contact watch watches, and the carried cube), whether it touched and whether the robot was moving
+faster than `MOVING` then (`robot_caused`), the reaction latency (from the separation entering the
+monitored band, `SeparationMonitoring.slowdown_m`, to the first slowed command), the time the event
+cost against the open-loop schedule, and the replans.
+
+The intruder's height follows the hand's path at the crossing point (its axis 0.05 m above the TCP
+there, and never lower than a block's top plus its radius and 5 mm, so it never sweeps the blocks).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from dmptamp.config import DMPConfig
+from dmptamp.errors import InputError
+from dmptamp.io import JSONObject
+from dmptamp.motion.reactive import FOREARM_LENGTH, FOREARM_RADIUS, SeparationMonitoring
+
+if TYPE_CHECKING:   # the simulator calls the scenario; the scenario only reads and moves its world
+    from dmptamp.sim.simulation import Simulation
+
+DYNAMIC_KINDS = ("intruder", "moved-target")
+INTRUDER = "intruder"
+PARKED = np.array([0.0, 0.0, -2.0])     # where the forearm waits, out of sight, between events
+APPROACH = 0.6                          # m the wrist travels to the crossing point
+SPEED = (0.2, 1.0)                      # m/s
+LINGER = (0.0, 2.0)                     # s in the way
+LEAD = (0.0, 0.5)                       # s the forearm is there before the hand would be (open loop)
+ABOVE_TCP = 0.05                        # m: the forearm's axis above the hand's TCP at the crossing
+MOVING = 0.005                          # m/s: a robot slower than this does not cause a contact
+SHIFT = (0.010, 0.024)                  # m a moved target goes, within its cell (w_g/2 = 0.025)
+MOVE_AT = (0.2, 0.6)                    # fraction of the pick's duration at which the target moves
+CLEARANCE = 0.005                       # m a moved cube keeps from everything else
+
+
+def intruder_mjcf() -> str:
+    """The forearm: a mocap body with one capsule that collides with nothing (touching is measured)."""
+    return f"""
+    <body name="{INTRUDER}" mocap="true" pos="{PARKED[0]} {PARKED[1]} {PARKED[2]}">
+      <geom name="{INTRUDER}" type="capsule" size="{FOREARM_RADIUS} {FOREARM_LENGTH / 2}" contype="0"
+            conaffinity="0" rgba="0.85 0.66 0.55 1"/>
+    </body>"""
+
+
+@dataclass(frozen=True)
+class DynamicSettings:
+    """What moves (`kinds`), how often (`rate`: the probability that an action gets an event), and the
+    robot's reaction: `reactive` False runs the same episodes open loop (the thesis' behaviour)."""
+
+    kinds: tuple[str, ...]
+    rate: float = 0.5
+    reactive: bool = True
+    monitoring: SeparationMonitoring = field(default_factory=SeparationMonitoring)
+    goal_filter_s: float = 0.1      # s, the time constant through which a moved target reaches the path
+    dmp: DMPConfig = field(default_factory=DMPConfig)   # the DMP the paths are rollouts of (its goal response)
+    max_wait: float = 10.0          # s a motion may take beyond its own duration before it is given up
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.kinds) - set(DYNAMIC_KINDS))
+        if unknown or not self.kinds:
+            raise InputError(f"dynamic scenarios must be among {', '.join(DYNAMIC_KINDS)}, got "
+                             f"{', '.join(unknown) or 'none'}")
+        if not 0.0 <= self.rate <= 1.0:
+            raise InputError(f"the dynamic rate is a probability in [0, 1], got {self.rate}")
+        if not self.goal_filter_s > 0:
+            raise InputError(f"the goal filter's time constant must be > 0 s, got {self.goal_filter_s}")
+
+
+@dataclass
+class Event:
+    """One event and what it did (see the module docstring); `action` is 1-based."""
+
+    action: int
+    kind: str
+    t: float                              # s after the action began: the forearm set off, or the cube moved
+    min_separation_m: float | None = None
+    contact: bool = False
+    robot_caused: bool = False
+    reaction_s: float | None = None
+    extra_s: float = 0.0
+    replans: int = 0
+    trace: list[tuple[float, float, float]] = field(default_factory=list, repr=False)   # (t, d, rate)
+
+    def to_json(self) -> JSONObject:
+        return {"action": self.action, "kind": self.kind, "t": round(self.t, 4),
+                "min_separation_m": None if self.min_separation_m is None else round(self.min_separation_m, 5),
+                "contact": self.contact, "robot_caused": self.robot_caused,
+                "reaction_s": None if self.reaction_s is None else round(self.reaction_s, 4),
+                "extra_s": round(self.extra_s, 4), "replans": self.replans}
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """The forearm's schedule: from `start` (s after the action began) the wrist moves from `origin` at
+    `speed` along `direction` to `point`, stays `linger` s, and goes back."""
+
+    origin: np.ndarray
+    point: np.ndarray
+    direction: np.ndarray
+    start: float
+    speed: float
+    linger: float
+
+    def wrist(self, t: float) -> np.ndarray | None:
+        """Where the wrist is at time t (None: not over the table yet, or gone)."""
+        travel = APPROACH / self.speed
+        s = t - self.start
+        if s < 0 or s > 2 * travel + self.linger:
+            return None
+        along = min(s, travel) if s <= travel + self.linger else 2 * travel + self.linger - s
+        out: np.ndarray = self.origin + self.direction * along * self.speed
+        return out
+
+
+class Scenario:
+    """The events of one run, drawn from `rng` (its own stream), acted out each control step."""
+
+    def __init__(self, settings: DynamicSettings, rng: np.random.Generator) -> None:
+        self.settings, self.rng = settings, rng
+        self.events: list[Event] = []
+        self._actions = 0
+        self._current: Event | None = None
+        self._crossing: Crossing | None = None
+        self._move: tuple[float, str, np.ndarray] | None = None    # (t, cube, new xy) of a moved target
+        self._t0 = 0.0
+        self._slowed = False
+        self._entered: float | None = None
+
+    # -- the action's course -----------------------------------------------------------------------
+
+    def begin(self, sim: Simulation, cube: str, pick: np.ndarray, place: np.ndarray, nominal: float) -> None:
+        """An action starts: draw whether it gets an event, and schedule it against the hand's open-loop
+        course (pick over [0, T], place over [nominal − T − settle − open, …])."""
+        self._actions += 1
+        self._current, self._crossing, self._move = None, None, None
+        self._t0, self._slowed, self._entered = float(sim.data.time), False, None
+        if self.rng.random() >= self.settings.rate:
+            return
+        kind = self.settings.kinds[int(self.rng.integers(len(self.settings.kinds)))]
+        if kind == "intruder":
+            self._crossing = self._draw_crossing(sim, pick, place, nominal)
+        else:
+            self._move = self._draw_move(sim, cube)
+        if self._crossing is not None or self._move is not None:
+            t = self._crossing.start if self._crossing is not None else self._move[0] if self._move else 0.0
+            self._current = Event(self._actions, kind, max(t, 0.0))
+            self._nominal = nominal
+
+    def _draw_crossing(self, sim: Simulation, pick: np.ndarray, place: np.ndarray, nominal: float) -> Crossing:
+        s = sim.settings
+        motion = s.motion_time
+        place_start = nominal - motion - s.settle_time - s.open_time
+        use_place = bool(self.rng.random() < 0.5)
+        path, t_begin = (place, place_start) if use_place else (pick, 0.0)
+        u = float(self.rng.uniform(0.25, 0.75))
+        k = int(round(u * (len(path) - 1)))
+        t_pass = t_begin + motion * k / (len(path) - 1)
+        phi = float(self.rng.uniform(0.0, 2 * math.pi))
+        direction = np.array([math.cos(phi), math.sin(phi), 0.0])
+        floor = sim.layout.cube.H + FOREARM_RADIUS + 0.005
+        point = np.array([path[k, 0], path[k, 1], max(path[k, 2] + ABOVE_TCP, floor)])
+        speed = float(self.rng.uniform(*SPEED))
+        lead = float(self.rng.uniform(*LEAD))
+        linger = float(self.rng.uniform(*LINGER))
+        start = t_pass - lead - APPROACH / speed
+        return Crossing(point - direction * APPROACH, point, direction, start, speed, linger)
+
+    def _draw_move(self, sim: Simulation, cube: str) -> tuple[float, str, np.ndarray]:
+        phi = float(self.rng.uniform(0.0, 2 * math.pi))
+        shift = float(self.rng.uniform(*SHIFT))
+        at = float(self.rng.uniform(*MOVE_AT)) * sim.settings.motion_time
+        xy = sim.cube_poses()[cube].pos[:2] + shift * np.array([math.cos(phi), math.sin(phi)])
+        return at, cube, xy
+
+    def step(self, sim: Simulation) -> None:
+        """Before each control step: move the forearm; set the moved target down at its time."""
+        t = float(sim.data.time) - self._t0
+        if self._crossing is not None:
+            wrist = self._crossing.wrist(t)
+            model, data = sim.model, sim.data
+            mocap = model.body_mocapid[model.body(INTRUDER).id]
+            if wrist is None:
+                data.mocap_pos[mocap] = PARKED
+            else:
+                d = self._crossing.direction
+                data.mocap_pos[mocap] = wrist - d * FOREARM_LENGTH / 2
+                data.mocap_quat[mocap] = _z_to(d)
+        if self._move is not None and t >= self._move[0]:
+            at, cube, xy = self._move
+            self._move = None
+            if not sim.set_cube_down(cube, xy, clearance=CLEARANCE, settle=0.0):
+                self._current = None   # no room: no event
+            elif self._current is not None:
+                self._current.t = t
+
+    def measure(self, sim: Simulation, separation: float, rate: float, speed: float) -> None:
+        """After each control step: the separation (m), the phase rate and the TCP speed (m/s)."""
+        event = self._current
+        if event is None or event.kind != "intruder" or not math.isfinite(separation):
+            return
+        t = float(sim.data.time) - self._t0
+        event.trace.append((t, separation, rate))
+        least = max(separation, 0.0)   # mj_geomDistance is negative in contact: the depth; a separation is ≥ 0
+        event.min_separation_m = least if event.min_separation_m is None else min(event.min_separation_m, least)
+        if separation <= 0.0:
+            event.contact = True
+            event.robot_caused = event.robot_caused or speed > MOVING
+        if self._entered is None and separation <= self.settings.monitoring.slowdown_m:
+            self._entered = t   # measured before this step's command, which is the first that can react
+        if self._entered is not None and event.reaction_s is None and rate < 1.0:   # that step's command
+            event.reaction_s = t - self._entered + float(sim.model.opt.timestep)
+
+    def separation(self, sim: Simulation, geoms: np.ndarray) -> float:
+        """The least distance between the forearm and `geoms` (m; inf when it is not over the table)."""
+        if self._crossing is None or self._current is None:
+            return math.inf
+        if self._crossing.wrist(float(sim.data.time) - self._t0) is None:
+            return math.inf
+        model, data = sim.model, sim.data
+        g = model.geom(INTRUDER).id
+        reach = self.settings.monitoring.slowdown_m + 0.05
+        return float(min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms))
+
+    def end(self, sim: Simulation, touched: bool) -> None:
+        """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube)."""
+        event, self._current = self._current, None
+        if self._crossing is not None:
+            sim.data.mocap_pos[sim.model.body_mocapid[sim.model.body(INTRUDER).id]] = PARKED
+        self._crossing, self._move = None, None
+        if event is None:
+            return
+        event.extra_s = max(0.0, float(sim.data.time) - self._t0 - self._nominal)
+        if event.kind == "moved-target":
+            event.contact = event.robot_caused = touched
+        self.events.append(event)
+
+    @property
+    def moving_target(self) -> bool:
+        """Whether this action's event moves the cube to be picked."""
+        return self._current is not None and self._current.kind == "moved-target"
+
+
+def _z_to(direction: np.ndarray) -> np.ndarray:
+    """The quaternion that turns the Z axis onto a horizontal `direction` (w, x, y, z)."""
+    axis = np.cross([0.0, 0.0, 1.0], direction)
+    n = float(np.linalg.norm(axis))
+    if n < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    half = math.pi / 4    # the angle from Z to a horizontal direction is 90°
+    return np.array([math.cos(half), *(math.sin(half) * axis / n)])
