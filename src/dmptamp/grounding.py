@@ -41,6 +41,7 @@ from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
+from dmptamp.motion.reactive import reroll
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
@@ -194,6 +195,33 @@ class Grounder:
         if first is not None and len(refusals) == len(candidates):   # no yaw was blocked: the policy's range
             raise first
         raise GraspError(f"no grasp of {action.cube} for '{action}': {'; '.join(refusals)}")
+
+    def reground(self, start: FloatArray, velocity: FloatArray, target: str, blocks: dict[str, FloatArray], *,
+                 cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
+        """The rest of a place, from where the hand is now and as fast as it moves (`velocity`, m/s), to
+        `target`'s grasp pose (a replan while carrying `cube`): obstacles → policy → the DMP re-rolled from
+        that state (`motion.reactive.reroll`, continuous in position and velocity) → the collision check,
+        r_c raised as in `ground`.  The hand keeps its `yaw`."""
+        started = time.perf_counter()
+        boxes = block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
+                            self.cfg.footprint_margin, block_yaws)
+        goal = np.array([*self.layout.xy(target), self.grasp_height])
+        start = np.asarray(start, float)
+        situation = self._situation(start, goal, self.loaded_hand, list(boxes.values()), (yaw, yaw))
+        obst, length = situation.obst, float(np.linalg.norm(goal - start))
+        r_L = obst.r_L if obst.r_L is not None else 1.0
+        r_c, lowest = obst.r_c, min(p.bottom for p in situation.parts)
+        for corrections in range(self.cfg.max_corrections + 1):
+            if r_c > self.policy.rc_range[1] or length < 1e-6:
+                break
+            path = reroll(self.dmp, self.policy.theta(r_c, r_L), start, velocity, goal, duration)
+            deficit = max(penetration(path, start, goal, situation.swept),
+                          -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
+            if deficit <= 0.0:
+                return Motion("place", path, float(r_c), float(r_L), obst, corrections,
+                              time.perf_counter() - started, yaw, yaw)
+            r_c += deficit / length + self.cfg.correction_step
+        raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
 
     def _turn(self, hand: FloatArray, grasp: FloatArray, block: Box, others: dict[str, Box],
               yaws: tuple[float, float]) -> Motion | None:

@@ -39,7 +39,7 @@ from dmptamp.arrays import FloatArray
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import GroundedAction, Grounder, Motion
 from dmptamp.io import JSONObject
-from dmptamp.task.rearrangement import apply, plan_task
+from dmptamp.task.rearrangement import apply, plan_holding, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, Layout, State, cube_cells, cube_order
@@ -80,10 +80,16 @@ class World(Protocol):
 
     def execute_pickplace(self, pick_path: FloatArray, place_path: FloatArray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None, label: str = "",
-                          pick_yaw: FloatArray | None = None, place_yaw: FloatArray | None = None) -> ActionReport:
+                          pick_yaw: FloatArray | None = None, place_yaw: FloatArray | None = None,
+                          retarget: Retarget | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths, the hand turned by the yaws
-        (degrees per waypoint), and report how it went."""
+        (degrees per waypoint), and report how it went; `retarget` is asked for a new target and path when
+        the target is taken during the motion (a world that cannot tell may ignore it)."""
 
+
+# A replan during a motion: (carried cube, position m, velocity m/s, hand yaw °, duration s) → (new target,
+# the rest of the path from that position), or None (no plan: carry on).
+Retarget = Callable[[str, FloatArray, FloatArray, float, float], "tuple[str, FloatArray] | None"]
 
 W = TypeVar("W", bound=World, contravariant=True)
 
@@ -233,6 +239,7 @@ class _OnlineLoop(Generic[WorldT]):
         self.attempts: Counter[str] = Counter()
         self.task_s = 0.0                               # planning time not yet charged to an action
         self.rules = rules
+        self.retargeted: tuple[str, State, set[str]] | None = None   # a replan during the current motion
 
     def run(self) -> RunRecord:
         try:
@@ -334,7 +341,12 @@ class _OnlineLoop(Generic[WorldT]):
         report = self.world.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
                                             source, action.target, pad_friction=friction,
                                             label=f"step {step}/{step + len(self.queue)}",
-                                            pick_yaw=grounded.pick.yaws, place_yaw=grounded.place.yaws)
+                                            pick_yaw=grounded.pick.yaws, place_yaw=grounded.place.yaws,
+                                            retarget=self._retarget)
+        moved = self._taken_retarget()
+        if moved is not None:   # the target was taken during the motion: the new plan's first place
+            new_target, expected, expected_off = moved
+            action = Action("pickplace", (action.args[0], new_target, action.cube))
         observation = self.world.observe()
         cubes, what = _differences(expected, expected_off, observation)
         ok = report.success and not cubes
@@ -353,6 +365,38 @@ class _OnlineLoop(Generic[WorldT]):
                 self.record.reason = f"{key} failed {self.max_attempts} times; last: {failure}"
         if self.disturbance and self.record.reason is None:
             self.disturbance.after_action(self.world, action.cube)
+
+    def _retarget(self, cube: str, position: FloatArray, velocity: FloatArray, yaw: float,
+                  duration: float) -> tuple[str, FloatArray] | None:
+        """A replan while the hand carries `cube`: from the world as observed now, the cube in the hand
+        (`plan_holding`, a warm search); its first place becomes the motion's new end, re-grounded from
+        the hand's state (`Grounder.reground`).  The rest of the plan replaces the queue."""
+        observation = self.world.observe()
+        poses = self.world.cube_poses()
+        rules = self.rules
+        k = 0 if rules is None else min(range(len(rules.yaws)),
+                                        key=lambda i: abs((yaw - rules.yaws[i] + 90) % 180 - 90))   # its grasp
+        started = time.perf_counter()
+        try:
+            plan = plan_holding(self.world.layout.grid, observation.state, self.goal, cube, self.planner,
+                                rules=self.rules, yaw=k)
+            target = plan.actions[0].target
+            motion = self.grounder.reground(position, velocity, target, {n: p.pos[:2] for n, p in poses.items()},
+                                            cube=cube, yaw=yaw, duration=duration,
+                                            block_yaws={n: p.yaw_deg() for n, p in poses.items()})
+        except DmptampError as exc:
+            self._note((cube,), f"replanning during the motion failed: {exc}")
+            return None
+        finally:
+            self.task_s += time.perf_counter() - started
+        self.record.replans += 1
+        self.retargeted = (target, dict(observation.state, **{target: cube}), set(observation.elsewhere) - {cube})
+        self.queue = list(plan.actions[1:])
+        return target, motion.positions
+
+    def _taken_retarget(self) -> tuple[str, State, set[str]] | None:
+        moved, self.retargeted = self.retargeted, None
+        return moved
 
     def _log(self, entry: ActionRecord) -> None:
         self.task_s = 0.0

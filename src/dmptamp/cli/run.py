@@ -29,7 +29,7 @@ from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
 from dmptamp.world.hands import HANDS
 
-DYNAMIC_KINDS = ("intruder", "moved-target")   # `sim.dynamic.DYNAMIC_KINDS`, here without loading MuJoCo
+DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic.DYNAMIC_KINDS`, without MuJoCo
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.parallel import Engine, Job
@@ -60,7 +60,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
                         "grasps need neighbouring cells empty, which the task planner then knows")
     p.add_argument("--dynamic", nargs="+", metavar="KIND", choices=DYNAMIC_KINDS,
                    help="people and things moving during actions: intruder (a forearm crossing the hand's path), "
-                        "moved-target (the cube to pick is moved while the hand approaches)")
+                        "moved-target (the cube to pick is moved while the hand approaches), occupied-target (a "
+                        "cube is set down on the target while the hand carries its own there)")
     p.add_argument("--dynamic-rate", type=probability, default=0.5, metavar="P",
                    help="the probability that an action gets a dynamic event (default 0.5)")
     p.add_argument("--reactive", choices=("on", "off"), default="on",

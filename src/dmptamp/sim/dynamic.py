@@ -7,10 +7,14 @@ sees only what it can measure each control step:
     intruder       a kinematic forearm (a capsule, radius 0.05 m, length 0.35 m) enters over the table
                    along a random line across the hand's path, wrist first, at 0.2–1.0 m/s; it reaches
                    the crossing point 0–0.5 s before the hand would pass it open loop, lingers there
-                   0–2 s, in the way, and leaves the way it came.  It passes through nothing (no
-                   collision geometry); touching is measured as a separation of zero
+                   0–2 s, in the way, and leaves the way it came; it stops short (`KEEP_OFF`) of a robot
+                   that stands still, as a person would, lingers there and leaves on time.  It passes through
+                   nothing (no collision geometry); touching is measured as a separation of zero
     moved-target   while the hand approaches the cube it is to pick, the cube is set down 10–24 mm
                    away within its cell (at rest, keeping `fault`-style clearance from everything)
+    occupied-target  while the hand carries its cube to the target cell, another cube is set down there
+                   (taken from its own cell, 50 mm clear of the hand and its cube); the hand brakes to
+                   rest, the loop replans (`tamp`) and the carried cube goes where the new plan says
 
 Per event (`Event`): the least separation between the intruder and the robot (every geom the
 contact watch watches, and the carried cube), whether it touched and whether the robot was moving
@@ -35,11 +39,12 @@ from dmptamp.config import DMPConfig
 from dmptamp.errors import InputError
 from dmptamp.io import JSONObject
 from dmptamp.motion.reactive import FOREARM_LENGTH, FOREARM_RADIUS, SeparationMonitoring
+from dmptamp.world.observation import CubePose
 
 if TYPE_CHECKING:   # the simulator calls the scenario; the scenario only reads and moves its world
     from dmptamp.sim.simulation import Simulation
 
-DYNAMIC_KINDS = ("intruder", "moved-target")
+DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")
 INTRUDER = "intruder"
 PARKED = np.array([0.0, 0.0, -2.0])     # where the forearm waits, out of sight, between events
 APPROACH = 0.6                          # m the wrist travels to the crossing point
@@ -48,9 +53,11 @@ LINGER = (0.0, 2.0)                     # s in the way
 LEAD = (0.0, 0.5)                       # s the forearm is there before the hand would be (open loop)
 ABOVE_TCP = 0.05                        # m: the forearm's axis above the hand's TCP at the crossing
 MOVING = 0.005                          # m/s: a robot slower than this does not cause a contact
+KEEP_OFF = 0.02                         # m: the forearm stops this close to a robot standing still
 SHIFT = (0.010, 0.024)                  # m a moved target goes, within its cell (w_g/2 = 0.025)
 MOVE_AT = (0.2, 0.6)                    # fraction of the pick's duration at which the target moves
 CLEARANCE = 0.005                       # m a moved cube keeps from everything else
+OCCUPY_CLEARANCE = 0.05                 # m a cube set down on the target keeps from the hand and its cube
 
 
 def intruder_mjcf() -> str:
@@ -121,15 +128,22 @@ class Crossing:
     speed: float
     linger: float
 
-    def wrist(self, t: float) -> np.ndarray | None:
-        """Where the wrist is at time t (None: not over the table yet, or gone)."""
+    def wrist(self, t: float, cap: float = math.inf) -> np.ndarray | None:
+        """Where the wrist is at time t (None: not over the table yet, or gone), never more than `cap` m
+        along its line (where it stopped short of the robot)."""
         travel = APPROACH / self.speed
         s = t - self.start
         if s < 0 or s > 2 * travel + self.linger:
             return None
         along = min(s, travel) if s <= travel + self.linger else 2 * travel + self.linger - s
-        out: np.ndarray = self.origin + self.direction * along * self.speed
+        out: np.ndarray = self.origin + self.direction * min(along * self.speed, cap)
         return out
+
+    def along(self, t: float) -> float:
+        """How far along its line (m) the wrist is scheduled to be at time t."""
+        travel = APPROACH / self.speed
+        s = min(max(t - self.start, 0.0), 2 * travel + self.linger)
+        return (min(s, travel) if s <= travel + self.linger else 2 * travel + self.linger - s) * self.speed
 
 
 class Scenario:
@@ -145,22 +159,30 @@ class Scenario:
         self._t0 = 0.0
         self._slowed = False
         self._entered: float | None = None
+        self.displaced: dict[str, CubePose] = {}    # the cubes this action's event set down, and where
+        self._cap = math.inf      # m along its line where the forearm stopped short of a robot standing still
+        self._last = (math.inf, 0.0)   # the last step's separation (m) and TCP speed (m/s)
 
     # -- the action's course -----------------------------------------------------------------------
 
-    def begin(self, sim: Simulation, cube: str, pick: np.ndarray, place: np.ndarray, nominal: float) -> None:
+    def begin(self, sim: Simulation, cube: str, target: str, pick: np.ndarray, place: np.ndarray,
+              nominal: float) -> None:
         """An action starts: draw whether it gets an event, and schedule it against the hand's open-loop
         course (pick over [0, T], place over [nominal − T − settle − open, …])."""
         self._actions += 1
         self._current, self._crossing, self._move = None, None, None
         self._t0, self._slowed, self._entered = float(sim.data.time), False, None
+        self.displaced = {}
+        self._cap, self._last = math.inf, (math.inf, 0.0)
         if self.rng.random() >= self.settings.rate:
             return
         kind = self.settings.kinds[int(self.rng.integers(len(self.settings.kinds)))]
         if kind == "intruder":
             self._crossing = self._draw_crossing(sim, pick, place, nominal)
-        else:
+        elif kind == "moved-target":
             self._move = self._draw_move(sim, cube)
+        else:
+            self._move = self._draw_occupation(sim, cube, target, nominal)
         if self._crossing is not None or self._move is not None:
             t = self._crossing.start if self._crossing is not None else self._move[0] if self._move else 0.0
             self._current = Event(self._actions, kind, max(t, 0.0))
@@ -182,7 +204,7 @@ class Scenario:
         speed = float(self.rng.uniform(*SPEED))
         lead = float(self.rng.uniform(*LEAD))
         linger = float(self.rng.uniform(*LINGER))
-        start = t_pass - lead - APPROACH / speed
+        start = max(t_pass - lead - APPROACH / speed, 0.0)   # it enters during the action, not before
         return Crossing(point - direction * APPROACH, point, direction, start, speed, linger)
 
     def _draw_move(self, sim: Simulation, cube: str) -> tuple[float, str, np.ndarray]:
@@ -192,11 +214,29 @@ class Scenario:
         xy = sim.cube_poses()[cube].pos[:2] + shift * np.array([math.cos(phi), math.sin(phi)])
         return at, cube, xy
 
+    def _draw_occupation(self, sim: Simulation, carried: str, target: str,
+                         nominal: float) -> tuple[float, str, np.ndarray] | None:
+        s = sim.settings
+        others = sorted(c for c in sim.observe().state.values() if c is not None and c != carried)
+        if not others:
+            return None
+        cube = others[int(self.rng.integers(len(others)))]
+        place_start = nominal - s.motion_time - s.settle_time - s.open_time
+        at = place_start + float(self.rng.uniform(*MOVE_AT)) * s.motion_time
+        return at, cube, np.asarray(sim.layout.xy(target), dtype=float)
+
+    def replanned(self) -> None:
+        """The loop replanned during this action's motion."""
+        if self._current is not None:
+            self._current.replans += 1
+
     def step(self, sim: Simulation) -> None:
         """Before each control step: move the forearm; set the moved target down at its time."""
         t = float(sim.data.time) - self._t0
         if self._crossing is not None:
-            wrist = self._crossing.wrist(t)
+            if self._last[0] < KEEP_OFF and self._last[1] <= MOVING and math.isinf(self._cap):
+                self._cap = self._crossing.along(t)   # a person does not push a robot standing still
+            wrist = self._crossing.wrist(t, self._cap)
             model, data = sim.model, sim.data
             mocap = model.body_mocapid[model.body(INTRUDER).id]
             if wrist is None:
@@ -208,13 +248,18 @@ class Scenario:
         if self._move is not None and t >= self._move[0]:
             at, cube, xy = self._move
             self._move = None
-            if not sim.set_cube_down(cube, xy, clearance=CLEARANCE, settle=0.0):
+            near = OCCUPY_CLEARANCE if self._current is not None and self._current.kind == "occupied-target" \
+                else CLEARANCE
+            if not sim.set_cube_down(cube, xy, clearance=near, settle=0.0):
                 self._current = None   # no room: no event
-            elif self._current is not None:
-                self._current.t = t
+            else:
+                self.displaced[cube] = sim.cube_poses()[cube]
+                if self._current is not None:
+                    self._current.t = t
 
     def measure(self, sim: Simulation, separation: float, rate: float, speed: float) -> None:
         """After each control step: the separation (m), the phase rate and the TCP speed (m/s)."""
+        self._last = (separation, speed)
         event = self._current
         if event is None or event.kind != "intruder" or not math.isfinite(separation):
             return

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -90,6 +91,11 @@ class SimSettings:
         self.hand.check(self.timestep, self.grasp_height)
 
 
+# A replan while carrying `cube` (`execute_pickplace`): (cube, commanded position m, velocity m/s, hand yaw °,
+# the duration s of the rest) → (new target cell, the rest of the place path from that position), or None.
+Retarget = Callable[[str, np.ndarray, np.ndarray, float, float], "tuple[str, np.ndarray] | None"]
+
+
 class Recorder(Protocol):
     """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
 
@@ -146,6 +152,8 @@ class Simulation:
         self._hand = s.hand.controller(self.model, s.timestep)
         self._hand.place(self.data, tcp, yaw)
         self._watch: ContactWatch | None = None
+        self._target: str = ""                      # the current action's target (a replan may change it)
+        self._retarget: Retarget | None = None
         self.caption = ""
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
 
@@ -275,18 +283,25 @@ class Simulation:
         assert dyn is not None
         cfg = dyn.settings
         path = self._path(path, "path")
-        run = ReactivePhase(path, duration, timestep=self.model.opt.timestep, monitoring=cfg.monitoring,
-                            yaws=None if yaws is None else self._yaws(yaws, len(path)))
         geoms = self._hand.geoms if carried is None else np.append(self._hand.geoms, self.model.geom(carried).id)
+        near = dyn.separation(self, geoms) if cfg.reactive else math.inf   # a motion starts no faster than allowed
+        run = ReactivePhase(path, duration, timestep=self.model.opt.timestep, monitoring=cfg.monitoring,
+                            rate=cfg.monitoring.speed_limit(near),
+                            yaws=None if yaws is None else self._yaws(yaws, len(path)))
         goal, applied, smooth = path[-1].copy(), path[-1].copy(), GoalFilter(cfg.goal_filter_s)
         dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
         reached, errors, progress = [self.tcp], list[float](), [0.0]
+        braking = False
         while not run.done and len(errors) < limit:
             dyn.step(self)
             d = dyn.separation(self, geoms)
             if target is not None:
                 applied = self._follow_target(run, target, goal, applied, smooth, cfg.dmp)
-            command, velocity = run.advance(d if cfg.reactive else math.inf)
+            if carried is not None and phase == "place" and not braking and self._occupied(carried):
+                braking = True    # the target is taken: brake to rest (R.3), then replan from there
+            if braking and run.rate == 0.0:
+                run, braking = self._replan_motion(run, carried or ""), False
+            command, velocity = run.advance(0.0 if braking else d if cfg.reactive else math.inf)
             turn = run.yaw_command()
             self._hand.command(self.data, command, velocity, *(turn if turn is not None else (None, 0.0)))
             self._step(phase)
@@ -299,6 +314,28 @@ class Simulation:
         marks = np.searchsorted(np.asarray(progress), np.linspace(0.0, 1.0, len(path)) - 1e-12)
         at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
         return at_waypoints, np.asarray(errors), applied - goal
+
+    def _occupied(self, carried: str) -> bool:
+        """Whether another cube stands on the target cell now (someone else set it down there)."""
+        if self._retarget is None:
+            return False
+        centre, half = self.layout.xy(self._target), self.settings.criteria.cell_width / 2
+        return any(c != carried and self.data.xpos[b][2] < self.layout.cube.H
+                   and np.abs(self.data.xpos[b][:2] - centre).max() <= half for c, b in self._cube_body.items())
+
+    def _replan_motion(self, run: ReactivePhase, carried: str) -> ReactivePhase:
+        """Ask for a new target and the rest of the path from the commanded position, at rest; switch to it."""
+        assert self._retarget is not None and self.dynamic is not None
+        turn = run.yaw_command()
+        yaw = self.hand_yaw if turn is None else turn[0]
+        answer = self._retarget(carried, run.position, np.zeros(3), yaw, self.settings.motion_time)
+        self.dynamic.replanned()
+        if answer is None:   # no plan: carry on; the action fails at the occupied target and the loop replans
+            self._retarget = None
+            return run
+        self._target, path = answer
+        yaws = None if run.yaws is None else np.full(len(path), yaw)
+        return run.switch(path, self.settings.motion_time, yaws=yaws)
 
     def _follow_target(self, run: ReactivePhase, cube: str, goal: np.ndarray, applied: np.ndarray,
                        smooth: GoalFilter, dmp: DMPConfig) -> np.ndarray:
@@ -329,7 +366,8 @@ class Simulation:
 
     def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None, label: str = "",
-                          pick_yaw: np.ndarray | None = None, place_yaw: np.ndarray | None = None) -> ActionReport:
+                          pick_yaw: np.ndarray | None = None, place_yaw: np.ndarray | None = None,
+                          retarget: Retarget | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and judge it.
 
         `source` is None when the cube lies on no cell (putting a displaced cube back).
@@ -337,6 +375,9 @@ class Simulation:
         `pick_yaw` and `place_yaw` give the hand's yaw at their waypoints (degrees; None: unchanged).
         `pad_friction` overrides the pads' friction for this grasp only (fault injection).
         `label` goes before the action in the recorder's caption (e.g. the plan step).
+        `retarget` (with `dynamic`): asked for a new target and the rest of the place path when someone
+        else sets a cube down on the target while the hand carries its own there (`Retarget`); the
+        report's `target` is then the new one.
         """
         s = self.settings
         if cube not in self._cube_body:
@@ -359,7 +400,8 @@ class Simulation:
             self._hand.set_pad_friction(self.model, pad_friction)
         if self.dynamic is not None:
             nominal = 2 * (s.motion_time + s.settle_time) + s.close_time + s.lift_time + s.open_time
-            self.dynamic.begin(self, cube, pick, place, nominal)
+            self.dynamic.begin(self, cube, target, pick, place, nominal)
+        self._target, self._retarget = target, retarget
         try:
             tracked_pick, pick_errors, moved = self._move(pick, s.motion_time, "pick", pick_yaws, target=cube)
             if moved.any():   # the target moved: the place path starts where the grasp ended up
@@ -374,6 +416,9 @@ class Simulation:
             touches, self._watch = self._watch.touches, None
             if self.dynamic is not None:
                 self.dynamic.end(self, touched=bool(touches))
+        target = self._target   # where the cube went: the target, or the one a replan during the motion gave
+        if self.dynamic is not None:   # a cube someone else set down moved by their hand, not by this action
+            before.update(self.dynamic.displaced)
         outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))

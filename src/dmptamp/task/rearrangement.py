@@ -119,6 +119,32 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     return _timed(result, started)
 
 
+def plan_holding(grid: GridSpec, state: State, goal: Goal, cube: str, planner: str = "fd", *,
+                 rules: GraspRules | None = None, yaw: int = 0, warm: bool = True) -> PlanResult:
+    """A plan from `state` with `cube` in the hand (on no cell), e.g. while carrying it to a cell someone
+    else has just taken: its first action is ``pickplace hand <cell> <cube>`` (`sas.HELD`), the rest
+    Table 3.1's.  `yaw` is the index in `rules.yaws` of the grasp the hand holds it with.  The search
+    takes a warm process by default (`planner.solve_sas`): this is a replan during a motion."""
+    started = time.perf_counter()
+    check_state(grid, state)
+    rules = binding(rules)
+    free = [cell for cell, content in state.items() if content is None]
+    if not free:
+        raise NoPlanError(f"every cell holds a cube: there is nowhere to put {cube} down")
+    conditions = goal_conditions(grid, dict(state, **{free[0]: cube}), goal)   # the cube counts as present
+    sas = task_sas(grid.cells, state, conditions, encoding="split", rules=rules, holding=(cube, yaw))
+    result = solve_sas(sas, f"the {grid.rows}×{grid.cols} grid task with {cube} in the hand", planner,
+                       started=started, warm=warm)
+    actions = pickplace_steps(result.actions, holding=cube)
+    first = actions[0]
+    if state.get(first.target, cube) is not None:
+        raise InvalidPlanError(f"'{first}' places {cube} on {first.target}, which is not empty")
+    check_plan(grid, dict(state, **{first.target: cube}), goal, actions[1:])
+    if rules is not None:
+        check_grasps(rules, dict(state, **{first.target: cube}), actions[1:])
+    return _timed(PlanResult(actions, result.planner, result.seconds), started)
+
+
 def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
     """Every action of `plan` can be grasped at its source and released at its target in one yaw whose
     neighbour requirements hold in the state before it (InvalidPlanError otherwise)."""

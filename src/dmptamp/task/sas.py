@@ -77,10 +77,15 @@ def binding(rules: GraspRules | None) -> GraspRules | None:
 
 
 def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[str, str], *,
-             encoding: str = "split", rules: GraspRules | None = None) -> str:
+             encoding: str = "split", rules: GraspRules | None = None, holding: tuple[str, int] | None = None) -> str:
     """SAS text of the task: `initial` maps every cell to its cube or None, `goal` some cells to the
-    content they must hold (a cube, or air); `rules` (binding ones, see `binding`) add the grasp yaw."""
-    cubes = sorted((c for c in initial.values() if c is not None), key=cube_order)
+    content they must hold (a cube, or air); `rules` (binding ones, see `binding`) add the grasp yaw.
+    `holding` (cube, yaw index): the hand starts with that cube (split encoding only), e.g. a replan
+    while it carries one."""
+    if holding is not None and encoding != "split":
+        raise InputError("a task that starts with a cube in the hand needs the split encoding")
+    cubes = sorted([*(c for c in initial.values() if c is not None), *([holding[0]] if holding else [])],
+                   key=cube_order)
     index = {c: i for i, c in enumerate([*cubes, AIR])}
     air = index[AIR]
     yaws = [f"yaw{y:g}" for y in rules.yaws] if rules is not None else [""]
@@ -103,7 +108,8 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
         facts = [f"{v} {index[cube]}" for v in range(len(cells))]
         out += ["begin_mutex_group", str(len(facts)), *facts, "end_mutex_group"]
     state = [air if (content := initial[cell]) is None else index[content] for cell in cells]
-    out += ["begin_state", *map(str, state + ([empty] if split else [])), "end_state"]
+    hand_start = empty if holding is None else index[holding[0]] * len(yaws) + holding[1]
+    out += ["begin_state", *map(str, state + ([hand_start] if split else [])), "end_state"]
     var = {cell: v for v, cell in enumerate(cells)}
     wanted = [f"{var[cell]} {index[content]}" for cell, content in goal.items()]
     wanted += [f"{hand} {empty}"] if split else []
@@ -165,10 +171,19 @@ def _pickplace_operators(cells: list[str], cubes: list[str], index: dict[str, in
     return out
 
 
-def pickplace_steps(steps: list[Action], *, encoding: str = "split") -> list[Action]:
-    """The plan in Table 3.1's `pickplace` actions (a split plan's pick/place pairs joined)."""
+HELD = "hand"   # the source of a plan's first action when the hand starts with a cube (`task_sas` holding)
+
+
+def pickplace_steps(steps: list[Action], *, encoding: str = "split", holding: str | None = None) -> list[Action]:
+    """The plan in Table 3.1's `pickplace` actions (a split plan's pick/place pairs joined); with the hand
+    `holding` a cube, its first place is ``pickplace hand <cell> <cube>``."""
     if encoding == "pickplace":
         return [Action(s.name, s.args[:3]) for s in steps]   # without the yaw of the grasp rules
+    if holding is not None:
+        if not steps or steps[0].name != "place" or steps[0].args[1] != holding:
+            raise InvalidPlanError(f"a plan that starts with {holding} in the hand must first place it")
+        return [Action("pickplace", (HELD, steps[0].args[0], holding)),
+                *pickplace_steps(steps[1:], encoding=encoding)]
     if len(steps) % 2:
         raise InvalidPlanError(f"a plan of picks and places has an odd number of steps ({len(steps)})")
     plan = []
