@@ -126,7 +126,11 @@ def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
     header = {"experiment": spec_json(SPEC), "runs": SPEC.runs}
     path = tmp_path / "j.jsonl"
     book = Journal.open(path, header, resume=False)
-    summary = RunSummary(1, 1, 1, 0, True, 0, 0, 0, ((0.1, 1.0),), (0.01,), (0.001,), (0.5,), (1e-4,), (5e-5,), 0.6)
+    summary = RunSummary(actions=1, succeeded=1, first_attempt=1, collisions=0, completed=True, unsolvable=False,
+                         plan_length=1, refused=0, yaws=(1, 0), events=1, contacts=0, robot_caused=0,
+                         min_separation=0.0123, faults_injected=0, faults_detected=0, faults_recovered=0,
+                         shapes=((0.1, 1.0),), task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,),
+                         tracking_max=(1e-4,), tracking_median=(5e-5,), seconds=0.6)
     book.append(0, {"seed": 1}, summary)
     book.close()
     again = Journal.open(path, header, resume=True)

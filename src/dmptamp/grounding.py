@@ -21,7 +21,7 @@ Y (0°) or along X (90°), turned further by the block's own observed yaw offset
 its faces.  Each yaw is tried: it must leave the open hand clear of every other
 block at the grasp pose and at the release pose (a yaw that needs a neighbour moved is skipped), and
 its pick and place must ground; of those, the one with the lower r_c (pick + place, from the
-obstacle descriptions) is taken, the thesis' 0° on a tie.  The
+obstacle descriptions) is taken, the thesis' 0° unless 90° is lower by more than `TURNED_BIAS`.  The
 pick turns the hand from its current yaw, the place turns the block square to the grid; each turn
 happens in the middle of the move (`grasps.TURN`), and the sweep and the check use the parts at the
 start yaw before it, the bound of the turning parts during it and the end yaw after it.
@@ -63,6 +63,10 @@ from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Obstacles, Sweep, clipped, describe, penetration, sweeps
 
 TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table top (contact compliance)
+# r_c (pick + place) by which the turned grasp must do better than the thesis' 0° to be taken: a release
+# with the jaws along X leaves the next pick along X to lift a finger over the released block (measured:
+# a Panda run at the default pitch refused such a pick of 85 mm blocks, r_c 1.29, beyond the trained 1)
+TURNED_BIAS = 0.1
 
 
 @dataclass(frozen=True)
@@ -173,7 +177,7 @@ class Grounder:
                 continue
             pick: Motion | Situation
             if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
-                turn = self._turn(np.asarray(hand, float), grasp, boxes[action.cube], others, (start_yaw, grasp_yaw))
+                turn = self._turn(np.asarray(hand, float), grasp, others, (start_yaw, grasp_yaw))
                 if turn is None:
                     refusals.append(f"yaw {yaw:g}°: the open hand cannot turn in place between the blocks")
                     continue
@@ -183,9 +187,10 @@ class Grounder:
                                        (start_yaw, grasp_yaw))
             place = self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
             rise = pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
-            candidates.append((rise + place.obst.r_c, yaw, pick, place))
+            bias = 0.0 if yaw == YAWS[0] else TURNED_BIAS
+            candidates.append((rise + place.obst.r_c + bias, yaw, pick, place))
         first: OutOfRangeError | None = None
-        for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: the thesis' 0° on a tie
+        for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: 0° first on a tie
             try:
                 first_move = pick if isinstance(pick, Motion) else self._motion("pick", pick)
                 return GroundedAction(action, first_move, self._motion("place", place))
@@ -223,13 +228,15 @@ class Grounder:
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
 
-    def _turn(self, hand: FloatArray, grasp: FloatArray, block: Box, others: dict[str, Box],
+    def _turn(self, hand: FloatArray, grasp: FloatArray, others: dict[str, Box],
               yaws: tuple[float, float]) -> Motion | None:
         """A pick that only turns the open hand in place over the block, or stays (None: it would touch a
         neighbour)."""
         start = time.perf_counter()
         low = [p for p in self.open_hand if self.grasp_height + p.bottom < self.layout.cube.H]
-        if yaws[0] != yaws[1] and not turn_in_place_clear(low, block, list(others.values()), grasp):
+        # the block between the jaws reaches its corners' radius (whatever its yaw) from the axis, if centred
+        inner = float(np.hypot(*(grasp - hand)[:2])) + self.layout.cube.L / np.sqrt(2) + self.cfg.footprint_margin
+        if yaws[0] != yaws[1] and not turn_in_place_clear(low, inner, list(others.values()), hand):
             return None
         path = np.linspace(hand, grasp, self.dmp.cfg.n_steps + 1)
         still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())

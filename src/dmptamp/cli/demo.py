@@ -55,6 +55,26 @@ def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
          f"video {out / 'dense.mp4'}")
 
 
+def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
+    """One run with an intruding forearm, reactive and the same episode open loop, for the report: both
+    videos, and the separation and phase rate over time of the closest intrusion."""
+    from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+    from dmptamp.experiments.run_figures import intrusion
+    from dmptamp.sim.dynamic import DynamicSettings
+
+    runs = {}
+    for reactive, name in ((True, "intrusion"), (False, "intrusion_open_loop")):
+        spec = ExperimentSpec(runs=1, seed=seed, robot=robot, dynamic=("intruder",), reactive=reactive)
+        info(f"an intruding forearm for the report: 1 run, reactive {'on' if reactive else 'off'}")
+        runs[reactive] = run_experiment(policy, spec, video=out / f"{name}.mp4")[0]
+        write_json(out / f"{name}.json", to_json(spec, [runs[reactive]]))
+    events = [e for e in runs[True].events if e.trace]
+    if events:
+        closest = min(events, key=lambda e: e.min_separation_m or 0.0)
+        blind = next((e for e in runs[False].events if e.action == closest.action and e.trace), None)
+        intrusion(closest, blind, DynamicSettings(("intruder",)).monitoring, out / "figures" / "intrusion.png")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.viewer is not None:   # no display: exit code 2 now, not after the training
         from dmptamp.sim.viewer import check_display
@@ -80,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
     args.video = args.video or str(out / "run1.mp4")
     execute(args, policy)
     dense_run(policy, out, seed=args.seed, robot=args.robot)
+    intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
     if Path(args.json) == out / "run.json":   # the report reads the run directory's own files
         from dmptamp.experiments.report import write_report
 

@@ -31,6 +31,8 @@ FIGURES = {   # file stem → caption
     "trajectories_by_action_type": "Executed TCP paths, one of each action type, with the blocked spans",
     "tracking": "The hand against the DMP: commanded and executed paths, tracking error per action",
     "grasp_yaws": "The grasp yaw chosen for each pick of run 1 (blue: jaws along Y, orange: along X)",
+    "intrusion": "One intrusion: the forearm's separation from the robot, reactive and open loop, with S_p, S_w "
+                 "and the reactive phase rate",
     "dense_grasp_yaws": "The grasp yaw per pick of the dense run (pitch 0.10 × 0.065 m): the jaws turn to X "
                         "where the neighbours along Y leave no room",
 }
@@ -68,7 +70,8 @@ class RunDirectory:
             raise InputError(f"{path} holds no run.json: write one with `dmptamp run --json {path}/run.json`")
         if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
             raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
-        videos = sorted(p for p in path.glob("*.mp4") if not p.name.startswith("."))
+        videos = sorted((p for p in path.glob("*.mp4") if not p.name.startswith(".")),
+                        key=lambda p: (p.stem != "run1", p.name))   # run 1's first
         return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None,
                    tuple(videos[1:]))
 
@@ -173,7 +176,9 @@ def figures_section(figures: list[Path]) -> str:
     return "<h2>Figures</h2>" + (items or '<p class="muted">No figures in this run directory.</p>')
 
 
-VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws along X where Y is too tight"}
+VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws along X where Y is too tight",
+          "intrusion": "an intruding forearm, the robot reacting (it slows and stops, then resumes)",
+          "intrusion_open_loop": "the same episode open loop (the thesis' execution): the hand runs into the forearm"}
 
 
 def video_section(video: Path) -> str:

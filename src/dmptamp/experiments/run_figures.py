@@ -17,6 +17,8 @@ from matplotlib.patches import Rectangle
 from dmptamp.experiments.figures import save
 from dmptamp.experiments.rearrangement import Run
 from dmptamp.grounding import Motion
+from dmptamp.motion.reactive import SeparationMonitoring
+from dmptamp.sim.dynamic import Event
 from dmptamp.tamp import ActionRecord
 from dmptamp.task.rearrangement import apply
 from dmptamp.task.strips import Action
@@ -168,8 +170,8 @@ def grasp_yaws(run: Run, hand: HandGeometry, path: str | Path, *, max_panels: in
                                        2 * part.half[0], 2 * part.half[1], color=YAW_COLOURS[along_x], alpha=0.8))
         t = action.grounded.place.positions[-1]
         ax.annotate("", xy=(t[0], t[1]), xytext=(g[0], g[1]), arrowprops={"arrowstyle": "->", "color": "k"})
-        ax.set_title(f"{action.action.cube}: yaw {pick.yaw_end:.0f}°{'' if action.success else ' (failed)'}",
-                     fontsize=8)
+        failed = "" if action.success else " (failed)"
+        ax.set_title(f"{action.action.cube}: yaw {abs(round(pick.yaw_end)) % 180:.0f}°{failed}", fontsize=8)
         if action.success and action.action.source in state:
             state = apply(state, action.action)
     for ax in axes.flat[len(executed):]:
@@ -191,6 +193,30 @@ def _layout_panel(ax: Axes, layout: Layout, state: dict[str, str | None]) -> Non
     ax.set_ylim(xy[:, 1].min() - 0.07, xy[:, 1].max() + 0.07)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=6)
+
+
+def intrusion(reactive: Event, open_loop: Event | None, monitoring: SeparationMonitoring, path: str | Path) -> Path:
+    """One intrusion: the separation between the forearm and the robot over time, reactive and open loop
+    (the same episode), with the protective and slowdown separations, and the reactive phase rate."""
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    trace = np.array(reactive.trace)
+    ax.plot(trace[:, 0], trace[:, 1] * 1000, color="tab:blue", lw=2, label="separation, reactive")
+    if open_loop is not None and open_loop.trace:
+        blind = np.array(open_loop.trace)
+        ax.plot(blind[:, 0], np.maximum(blind[:, 1], 0.0) * 1000, color="tab:red", lw=1.5, ls="--",
+                label="separation, open loop (the same episode)")
+    ax.axhline(monitoring.protective_m * 1000, color="k", lw=1, ls=":", label=f"S_p = {monitoring.protective_m:.3f} m")
+    ax.axhline(monitoring.slowdown_m * 1000, color="gray", lw=1, ls=":", label=f"S_w = {monitoring.slowdown_m:.3f} m")
+    ax.set(xlabel="time since the action began (s)", ylabel="separation (mm)", ylim=(0, None),
+           title=f"An intrusion during action {reactive.action}: least separation "
+                 f"{(reactive.min_separation_m or 0) * 1000:.0f} mm reactive"
+                 + (f", {(open_loop.min_separation_m or 0) * 1000:.0f} mm open loop" if open_loop else ""))
+    rate = ax.twinx()
+    rate.plot(trace[:, 0], trace[:, 2], color="tab:green", lw=1.2, label="phase rate ṡ (reactive)")
+    rate.set(ylabel="phase rate ṡ", ylim=(-0.05, 1.05))
+    lines = ax.get_legend_handles_labels()[0] + rate.get_legend_handles_labels()[0]
+    ax.legend(lines, [str(h.get_label()) for h in lines], fontsize=7, loc="lower left")
+    return save(fig, path)
 
 
 def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool,

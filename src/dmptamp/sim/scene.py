@@ -52,8 +52,7 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     """MJCF text of the benchmark scene with every cube resting on its cell.
 
     Each cell's w_g × w_g goal square (`cell_width`) is drawn on the table, for the eye only.
-    The hand's controller (`HandController.place`) sets its starting pose.  `extra` is more of the
-    world body (e.g. `dynamic.intruder_mjcf`).
+    The hand's controller (`HandController.place`) sets its starting pose; `extra` adds to the world body.
     """
     check_state(layout.grid, state)
     centre, half = table_extent(layout)

@@ -311,7 +311,9 @@ class Simulation:
             errors.append(float(np.linalg.norm(tcp - run.position)))
             progress.append(run.tau)
         self._hand.command(self.data, *run.final(), run.final_yaw)
-        marks = np.searchsorted(np.asarray(progress), np.linspace(0.0, 1.0, len(path)) - 1e-12)
+        # the steps at which the phase reached each waypoint's time: with nothing near, `follow`'s own
+        wanted = np.round(np.linspace(0, run.steps, len(path))) / run.steps
+        marks = np.searchsorted(np.asarray(progress), wanted - 1e-12)
         at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
         return at_waypoints, np.asarray(errors), applied - goal
 
@@ -380,16 +382,7 @@ class Simulation:
         report's `target` is then the new one.
         """
         s = self.settings
-        if cube not in self._cube_body:
-            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
-        for cell in (target,) if source is None else (source, target):
-            self.layout.grid.index(cell)  # raises InputError for an unknown cell
-        pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
-        for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
-            if np.linalg.norm(start - expected) > s.path_tolerance:
-                raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
-                                 f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
-                                 f"position {np.round(expected, 3).tolist()}")
+        pick, place = self._checked(pick_path, place_path, cube, source, target)
         pick_yaws = None if pick_yaw is None else self._yaws(pick_yaw, len(pick))
         place_yaws = None if place_yaw is None else self._yaws(place_yaw, len(place))
         wall0, sim0 = time.perf_counter(), self.data.time
@@ -423,6 +416,21 @@ class Simulation:
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
         return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0, tracking)
+
+    def _checked(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
+                 target: str) -> tuple[np.ndarray, np.ndarray]:
+        """The two paths as arrays, once the cube, the cells and where the paths start are checked."""
+        if cube not in self._cube_body:
+            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
+        for cell in (target,) if source is None else (source, target):
+            self.layout.grid.index(cell)  # raises InputError for an unknown cell
+        pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
+        for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
+            if np.linalg.norm(start - expected) > self.settings.path_tolerance:
+                raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
+                                 f"{np.linalg.norm(start - expected) * 1000:.0f} mm away from the hand's "
+                                 f"position {np.round(expected, 3).tolist()}")
+        return pick, place
 
     def _carry(self, cube: str, place: np.ndarray, yaws: np.ndarray | None,
                grip_gap: float) -> tuple[np.ndarray, np.ndarray, float]:

@@ -174,14 +174,14 @@ TURN = (0.3, 0.7)   # a move turns the hand while the TCP is between these fract
 IN_PLACE = 0.005    # m: a pick shorter than this is a turn in place over the block (a regrasp in another yaw)
 
 
-def turn_in_place_clear(parts: list[Box], block: Box, others: list[Box], tcp: FloatArray) -> bool:
+def turn_in_place_clear(parts: list[Box], inner: float, others: list[Box], tcp: FloatArray) -> bool:
     """Whether the open hand can turn about the vertical through `tcp` without touching anything: each low
     part sweeps the ring between its nearest and farthest points from the axis, so the block between the
-    jaws must lie inside every part's nearest radius and every other block outside every farthest one."""
+    jaws must lie within `inner` m of the axis, inside every part's nearest radius, and every other block
+    outside every farthest one."""
     x, y = float(tcp[0]), float(tcp[1])
     near = min(_distance(p, 0.0, 0.0) for p in parts)
     far = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1]) for p in parts)
-    inner = math.hypot(abs(block.centre[0] - x) + block.half[0], abs(block.centre[1] - y) + block.half[1])
     moved = [Box((b.centre[0] - x, b.centre[1] - y), b.half, b.bottom, b.top) for b in others]
     return inner < near and all(_distance(b, 0.0, 0.0) > far for b in moved)
 

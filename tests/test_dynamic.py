@@ -1,0 +1,108 @@
+"""Reacting while moving (sim/dynamic.py, Simulation.follow_reactive): an intruding forearm, a target
+that moves, a target that is taken, each against the same episode open loop; nothing moving changes
+nothing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dmptamp.config import from_dict
+from dmptamp.errors import InputError
+from dmptamp.grounding import Grounder
+from dmptamp.sim.dynamic import DynamicSettings, Scenario
+from dmptamp.sim.simulation import Simulation
+from dmptamp.tamp import run_task
+from dmptamp.world.grid import Layout
+
+SEED = 3
+
+
+def three_cubes():
+    layout = Layout()
+    initial = {c: None for c in layout.grid.cells} | {"cell11": "cube1", "cell12": "cube2", "cell13": "cube3"}
+    goal = {c: None for c in layout.grid.cells} | {"cell17": "cube1", "cell18": "cube2", "cell19": "cube3"}
+    return layout, initial, goal
+
+
+def episode(policy, kind, *, reactive=True, rate=1.0, seed=SEED):
+    layout, initial, goal = three_cubes()
+    settings = DynamicSettings((kind,), rate, reactive=reactive, dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
+    scenario = Scenario(settings, np.random.default_rng(seed))
+    sim = Simulation(layout, initial, dynamic=scenario)
+    record = run_task(sim, Grounder(policy, layout, rng=np.random.default_rng(0)), goal)
+    return sim, record, scenario.events
+
+
+def test_the_hand_stops_for_the_forearm_and_open_loop_runs_into_it(reduced_policy):
+    _, record, events = episode(reduced_policy, "intruder")
+    assert record.completed and events and all(e.kind == "intruder" for e in events)
+    assert not any(e.robot_caused for e in events)
+    assert all(e.min_separation_m is not None and e.min_separation_m > 0 for e in events)
+    slowed = [e for e in events if e.reaction_s is not None]
+    assert slowed and all(e.reaction_s <= 0.002 + 1e-9 for e in slowed)      # within one control period
+    assert sum(e.extra_s for e in events) > 0.5                               # waiting costs time
+    _, blind, blind_events = episode(reduced_policy, "intruder", reactive=False)
+    assert [e.t for e in blind_events][:1] == [e.t for e in events][:1]       # the same first event
+    assert any(e.robot_caused for e in blind_events)                          # the scenario tests something
+
+
+def test_the_stop_holds_while_the_forearm_is_within_the_protective_separation(reduced_policy):
+    _, _, events = episode(reduced_policy, "intruder")
+    monitoring = DynamicSettings(("intruder",)).monitoring
+    for event in events:
+        trace = np.array(event.trace)
+        inside = trace[:, 1] <= monitoring.protective_m
+        # the rate drops to zero within the braking time (1/a = 50 ms) of entering S_p, and stays there
+        late = inside & (np.concatenate([[0], np.cumsum(inside)[:-1]]) > round(0.05 / 0.002))
+        assert (trace[late, 2] == 0.0).all()
+
+
+def test_a_moved_target_is_picked_where_it_is_now(reduced_policy):
+    sim, record, events = episode(reduced_policy, "moved-target")
+    assert record.completed and all(a.success and a.first_attempt for a in record.actions)
+    assert events and not any(e.contact for e in events)
+    for event in events:   # the grasp ended where the cube went (10–24 mm away), not where the path was planned
+        action = record.actions[event.action - 1]
+        assert action.tracking is not None and action.grounded is not None
+        assert np.linalg.norm(action.tracking.pick[-1] - action.grounded.pick.positions[-1]) > 0.008
+    assert all(abs(pose.yaw_deg()) < 10 for pose in sim.cube_poses().values())
+
+
+def test_a_taken_target_is_replanned_during_the_motion(reduced_policy):
+    # every other action (at rate 1 someone would take every target, and the goal would never be reached)
+    _, record, events = episode(reduced_policy, "occupied-target", rate=0.5)
+    assert record.completed and not any(a.collision for a in record.actions)
+    assert events and all(e.replans == 1 for e in events)
+    assert record.replans >= len(events)
+    for event in events:   # the action went where the new plan said, not to the cell someone else took
+        action = record.actions[event.action - 1]
+        assert action.success and not action.collision
+
+
+def test_nothing_moving_changes_nothing(reduced_policy):
+    layout, initial, goal = three_cubes()
+    plain = run_task(Simulation(layout, initial), Grounder(reduced_policy, layout), goal)
+    _, still, events = episode(reduced_policy, "intruder", rate=0.0)
+    assert events == []
+
+    def stripped(record):
+        data = record.to_json()
+        for action in data["actions"]:
+            for key in ("task_s", "exec_s"):
+                action.pop(key)
+            for move in ("pick", "place"):
+                action[move].pop("motion_s")
+        return data
+
+    assert stripped(plain) == stripped(still)
+
+
+def test_dynamic_settings_are_checked():
+    with pytest.raises(InputError, match="dynamic scenarios must be among"):
+        DynamicSettings(("ghost",))
+    with pytest.raises(InputError, match="probability"):
+        DynamicSettings(("intruder",), rate=1.5)
+    assert math.isfinite(DynamicSettings(("intruder",)).monitoring.protective_m)
