@@ -11,8 +11,8 @@ A sweep file (``examples/sweep_faults.toml``)::
     faults = [0.0, 0.1, 0.2, 0.3]
 
 Options: robot, planner, vary_sizes, rows, cols, cubes, faults, fault_kinds, task, pitch ([v_X, v_Y]
-in m), grasp ("auto" or "fixed").  Each cell is one
-experiment (`ExperimentSpec`), journaled and written as ``cell-NN.json``.
+in m), grasp ("auto" or "fixed"), dynamic (a list of scenario kinds), dynamic_rate, reactive (true/false).
+Each cell is one experiment (`ExperimentSpec`), journaled and written as ``cell-NN.json``.
 
 Intervals (95 %): Wilson's score interval for the rates (actions succeeded, tasks completed),
 
@@ -38,7 +38,8 @@ from dmptamp.experiments.rearrangement import ExperimentSpec, Totals
 
 Z95 = 1.959963984540054
 BOOTSTRAP = 2000
-OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task", "pitch", "grasp")
+OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task", "pitch", "grasp",
+           "dynamic", "dynamic_rate", "reactive")
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,9 @@ def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, s
             if not (isinstance(pitch, list) and len(pitch) == 2 and all(isinstance(v, (int, float)) for v in pitch)):
                 raise InputError(f"pitch must be a list of two distances [v_X, v_Y] in m, got {pitch!r}")
             options["pitch"] = (float(pitch[0]), float(pitch[1]))
+        if "dynamic" in options:
+            kinds = options.pop("dynamic")
+            options["dynamic"] = tuple(kinds) if isinstance(kinds, list) else (kinds,)
         if task_file is not None:
             from dmptamp.task.files import read_task
 

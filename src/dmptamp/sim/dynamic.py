@@ -257,14 +257,15 @@ class Scenario:
                 if self._current is not None:
                     self._current.t = t
 
-    def measure(self, sim: Simulation, separation: float, rate: float, speed: float) -> None:
-        """After each control step: the separation (m), the phase rate and the TCP speed (m/s)."""
+    def measure(self, sim: Simulation, separation: float, rate: float | None, speed: float) -> None:
+        """After each control step: the separation (m), the phase rate (None: no path is being followed,
+        the hand holds, closes or opens) and the TCP speed (m/s)."""
         self._last = (separation, speed)
         event = self._current
         if event is None or event.kind != "intruder" or not math.isfinite(separation):
             return
         t = float(sim.data.time) - self._t0
-        event.trace.append((t, separation, rate))
+        event.trace.append((t, separation, 0.0 if rate is None else rate))
         least = max(separation, 0.0)   # mj_geomDistance is negative in contact: the depth; a separation is ≥ 0
         event.min_separation_m = least if event.min_separation_m is None else min(event.min_separation_m, least)
         if separation <= 0.0:
@@ -272,7 +273,7 @@ class Scenario:
             event.robot_caused = event.robot_caused or speed > MOVING
         if self._entered is None and separation <= self.settings.monitoring.slowdown_m:
             self._entered = t   # measured before this step's command, which is the first that can react
-        if self._entered is not None and event.reaction_s is None and rate < 1.0:   # that step's command
+        if self._entered is not None and event.reaction_s is None and rate is not None and rate < 1.0:
             event.reaction_s = t - self._entered + float(sim.model.opt.timestep)
 
     def separation(self, sim: Simulation, geoms: np.ndarray) -> float:

@@ -154,6 +154,7 @@ class Simulation:
         self._watch: ContactWatch | None = None
         self._target: str = ""                      # the current action's target (a replan may change it)
         self._retarget: Retarget | None = None
+        self._reacting = False                      # inside `follow_reactive`, which measures for itself
         self.caption = ""
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
 
@@ -292,8 +293,8 @@ class Simulation:
         dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
         reached, errors, progress = [self.tcp], list[float](), [0.0]
         braking = False
+        self._reacting = True
         while not run.done and len(errors) < limit:
-            dyn.step(self)
             d = dyn.separation(self, geoms)
             if target is not None:
                 applied = self._follow_target(run, target, goal, applied, smooth, cfg.dmp)
@@ -310,6 +311,7 @@ class Simulation:
             reached.append(tcp)
             errors.append(float(np.linalg.norm(tcp - run.position)))
             progress.append(run.tau)
+        self._reacting = False
         self._hand.command(self.data, *run.final(), run.final_yaw)
         # the steps at which the phase reached each waypoint's time: with nothing near, `follow`'s own
         wanted = np.round(np.linspace(0, run.steps, len(path))) / run.steps
@@ -461,7 +463,14 @@ class Simulation:
     # -- internals -------------------------------------------------------------------------------
 
     def _step(self, phase: str) -> None:
+        if self.dynamic is not None:
+            self.dynamic.step(self)   # the world moves on, whatever the robot does (holding, closing, moving)
+            if not self._reacting:    # a step outside a path (settling, closing, opening): watched all the same
+                before = self.tcp
         mujoco.mj_step(self.model, self.data)
+        if self.dynamic is not None and not self._reacting:
+            d = self.dynamic.separation(self, self._hand.geoms)
+            self.dynamic.measure(self, d, None, float(np.linalg.norm(self.tcp - before)) / self.model.opt.timestep)
         if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise ExecutionError(f"the simulation became unstable at t = {self.data.time:.3f} s ({phase})")
         if self._watch is not None:
