@@ -57,6 +57,7 @@ KEEP_OFF = 0.02                         # m: the forearm stops this close to a r
 SHIFT = (0.010, 0.024)                  # m a moved target goes, within its cell (w_g/2 = 0.025)
 MOVE_AT = (0.2, 0.6)                    # fraction of the pick's duration at which the target moves
 CLEARANCE = 0.005                       # m a moved cube keeps from everything else
+ENTRY_TRIES = 20                        # directions tried for a forearm that enters clear of the robot
 OCCUPY_CLEARANCE = 0.05                 # m a cube set down on the target keeps from the hand and its cube
 
 
@@ -188,7 +189,8 @@ class Scenario:
             self._current = Event(self._actions, kind, max(t, 0.0))
             self._nominal = nominal
 
-    def _draw_crossing(self, sim: Simulation, pick: np.ndarray, place: np.ndarray, nominal: float) -> Crossing:
+    def _draw_crossing(self, sim: Simulation, pick: np.ndarray, place: np.ndarray,
+                       nominal: float) -> Crossing | None:
         s = sim.settings
         motion = s.motion_time
         place_start = nominal - motion - s.settle_time - s.open_time
@@ -197,15 +199,32 @@ class Scenario:
         u = float(self.rng.uniform(0.25, 0.75))
         k = int(round(u * (len(path) - 1)))
         t_pass = t_begin + motion * k / (len(path) - 1)
-        phi = float(self.rng.uniform(0.0, 2 * math.pi))
-        direction = np.array([math.cos(phi), math.sin(phi), 0.0])
         floor = sim.layout.cube.H + FOREARM_RADIUS + 0.005
         point = np.array([path[k, 0], path[k, 1], max(path[k, 2] + ABOVE_TCP, floor)])
         speed = float(self.rng.uniform(*SPEED))
         lead = float(self.rng.uniform(*LEAD))
         linger = float(self.rng.uniform(*LINGER))
         start = max(t_pass - lead - APPROACH / speed, 0.0)   # it enters during the action, not before
-        return Crossing(point - direction * APPROACH, point, direction, start, speed, linger)
+        for _ in range(ENTRY_TRIES):   # it comes from where nothing of the robot is: not through the arm
+            phi = float(self.rng.uniform(0.0, 2 * math.pi))
+            direction = np.array([math.cos(phi), math.sin(phi), 0.0])
+            crossing = Crossing(point - direction * APPROACH, point, direction, start, speed, linger)
+            if self._clear_entry(sim, crossing):
+                return crossing
+        return None
+
+    def _clear_entry(self, sim: Simulation, crossing: Crossing) -> bool:
+        """Whether the forearm, where it enters, is farther than the slowdown separation from the robot."""
+        model, data = sim.model, sim.data
+        mocap = model.body_mocapid[model.body(INTRUDER).id]
+        data.mocap_pos[mocap] = crossing.origin - crossing.direction * FOREARM_LENGTH / 2
+        data.mocap_quat[mocap] = _z_to(crossing.direction)
+        mujoco.mj_kinematics(model, data)
+        g, reach = model.geom(INTRUDER).id, self.settings.monitoring.slowdown_m + 0.05
+        clear = all(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) >= reach for h in sim.robot_geoms)
+        data.mocap_pos[mocap] = PARKED
+        mujoco.mj_kinematics(model, data)
+        return clear
 
     def _draw_move(self, sim: Simulation, cube: str) -> tuple[float, str, np.ndarray]:
         phi = float(self.rng.uniform(0.0, 2 * math.pi))

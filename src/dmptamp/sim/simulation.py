@@ -164,6 +164,12 @@ class Simulation:
         return self._hand.tcp(self.data)
 
     @property
+    def robot_geoms(self) -> np.ndarray:
+        """Every geom of the robot that the contact watch watches (for the Panda, every link)."""
+        geoms: np.ndarray = self._hand.geoms
+        return geoms
+
+    @property
     def hand_yaw(self) -> float:
         """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
         return self._hand.yaw(self.data)
