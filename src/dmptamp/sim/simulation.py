@@ -302,9 +302,9 @@ class Simulation:
         self._reacting = True
         while not run.done and len(errors) < limit:
             d = dyn.separation(self, geoms)
-            if target is not None:
+            if target is not None and cfg.reactive:   # open loop (the thesis') follows nothing
                 applied = self._follow_target(run, target, goal, applied, smooth, cfg.dmp)
-            if carried is not None and phase == "place" and not braking and self._occupied(carried):
+            if carried is not None and phase == "place" and cfg.reactive and not braking and self._occupied(carried):
                 braking = True    # the target is taken: brake to rest (R.3), then replan from there
             if braking and run.rate == 0.0:
                 run, braking = self._replan_motion(run, carried or ""), False
