@@ -60,7 +60,7 @@ def test_the_report_embeds_everything_and_every_image_loads_in_chromium(run_dir)
     html = page.read_text(encoding="utf-8")
     assert re.findall(r'(?:src|href)="(?!data:)', html) == []          # self-contained: nothing to fetch
     pngs = sorted((run_dir / "figures").glob("*.png"))
-    assert len(pngs) == 4 and all(p.stem in FIGURES for p in pngs)
+    assert len(pngs) == 5 and all(p.stem in FIGURES for p in pngs)
     assert "pickplace actions" in html and "The thesis' numbers are for 20 runs" in html   # 1 run: none beside it
     with Chromium() as browser:
         browser.open(page)
@@ -116,9 +116,9 @@ def test_figures_beside_run_json_are_embedded_and_counted(results, tmp_path):
         (flat / png.name).write_bytes(png.read_bytes())
     done = run_cli("report", str(flat))
     assert done.returncode == 0, done.stderr
-    assert "embedded 4 figure(s)" in done.stderr
+    assert "embedded 5 figure(s)" in done.stderr
     html = (flat / "report.html").read_text(encoding="utf-8")
-    assert html.count("data:image/png;base64,") == 4
+    assert html.count("data:image/png;base64,") == 5
 
 
 def test_a_run_directory_without_figures_gets_a_warning(results, tmp_path):

@@ -168,5 +168,5 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
     assert t["motion_s_median_per_action"] == float(np.median([a.motion_s for a in actions]))
     assert t["tracking_max_mm"] == max(a.tracking.max for a in actions) * 1000
     assert t["tracking_median_mm"] == float(np.median([a.tracking.median for a in actions])) * 1000
-    shapes = {(round(m.r_c, 2), round(m.r_L, 2)) for a in actions for m in (a.pick, a.place)}
+    shapes = {(round(m.r_c, 2), round(m.r_L, 2)) for a in actions for m in (a.pick, a.place) if m.kind != "turn"}
     assert t["distinct_shapes"] == len(shapes)
