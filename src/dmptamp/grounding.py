@@ -30,7 +30,9 @@ start yaw before it, the bound of the turning parts during it and the end yaw af
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +51,7 @@ from dmptamp.world.grasps import (
     YAW_TOLERANCE,
     YAWS,
     nearest_turn,
-    overlaps,
+    overlap_matrix,
     square_offset,
     turn_in_place_clear,
     turn_stretches,
@@ -120,6 +122,24 @@ class Situation:
     seconds: float                # the sweep and the description
 
 
+@dataclass(frozen=True)
+class _Context:
+    """What every yaw of one action is grounded from."""
+
+    offset: float                 # the block's yaw from square (degrees; 0 with `grasp="fixed"`)
+    hand: FloatArray              # the TCP now
+    hand_yaw: float               # degrees
+    grasp: FloatArray             # the grasp pose
+    target: FloatArray            # the release pose
+    boxes: dict[str, Box]         # every block
+    others: dict[str, Box]        # every block but the one to move
+
+
+def _rise(pick: Motion | Situation) -> float:
+    """The r_c of a pick: described (a situation) or already made (a turn in place)."""
+    return pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
+
+
 def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
                 yaws: dict[str, float] | None = None) -> dict[str, Box]:
     """Each block as a box standing on the table (the bound of a block turned by its yaw in degrees,
@@ -155,6 +175,9 @@ class Grounder:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.open_hand = self.hand.parts(None, self.grasp_height)
         self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
+        # how far the open hand reaches from its TCP, whatever its yaw (a turn about the TCP keeps it)
+        self._reach = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1])
+                          for p in self.open_hand)
 
     def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray, *, hand_yaw: float = 0.0,
                block_yaws: dict[str, float] | None = None) -> GroundedAction:
@@ -166,40 +189,52 @@ class Grounder:
         target = np.array([*self.layout.xy(action.target), self.grasp_height])
         others = {name: b for name, b in boxes.items() if name != action.cube}
         offset = square_offset(yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
-        candidates, refusals = [], []
-        for yaw in YAWS if self.grasp == "auto" else YAWS[:1]:
-            grasp_yaw = nearest_turn(yaw + offset, hand_yaw)
-            place_yaw = grasp_yaw - offset
-            start_yaw = grasp_yaw if abs(grasp_yaw - hand_yaw) < YAW_TOLERANCE else hand_yaw   # measured: no turn
-            blocked = self._blocked(grasp, grasp_yaw, others) + self._blocked(target, place_yaw, others)
-            if blocked:
-                refusals.append(f"yaw {yaw:g}°: the open hand would touch {', '.join(dict.fromkeys(blocked))}")
-                continue
-            pick: Motion | Situation
-            if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
-                turn = self._turn(np.asarray(hand, float), grasp, others, (start_yaw, grasp_yaw))
-                if turn is None:
-                    refusals.append(f"yaw {yaw:g}°: the open hand cannot turn in place between the blocks")
-                    continue
-                pick = turn
-            else:
-                pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
-                                       (start_yaw, grasp_yaw))
-            place = self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
-            rise = pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
-            bias = 0.0 if yaw == YAWS[0] else TURNED_BIAS
-            candidates.append((rise + place.obst.r_c + bias, yaw, pick, place))
+        context = _Context(offset, np.asarray(hand, float), hand_yaw, grasp, target, boxes, others)
+        refusals: list[tuple[float, str, bool]] = []   # (yaw, why, whether a neighbour was in the way)
         first: OutOfRangeError | None = None
-        for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: 0° first on a tie
+        for yaw, pick, place in self._in_order(context, refusals):
             try:
                 first_move = pick if isinstance(pick, Motion) else self._motion("pick", pick)
                 return GroundedAction(action, first_move, self._motion("place", place))
             except OutOfRangeError as exc:
                 first = first or exc
-                refusals.append(f"yaw {yaw:g}°: {exc}")
-        if first is not None and len(refusals) == len(candidates):   # no yaw was blocked: the policy's range
+                refusals.append((yaw, str(exc), False))
+        if first is not None and not any(blocked for _, _, blocked in refusals):   # the policy's range alone
             raise first
-        raise GraspError(f"no grasp of {action.cube} for '{action}': {'; '.join(refusals)}")
+        reasons = "; ".join(f"yaw {yaw:g}°: {why}" for yaw, why, _ in refusals)
+        raise GraspError(f"no grasp of {action.cube} for '{action}': {reasons}")
+
+    def _in_order(self, context: _Context, refusals: list[tuple[float, str, bool]]
+                  ) -> Iterator[tuple[float, Motion | Situation, Situation]]:
+        """The yaws' pick and place situations, lower r_c (pick + place, 0° by `TURNED_BIAS` ahead) first.
+
+        A yaw whose pick alone shows that it cannot be the lower one is described only if the lower ones
+        fail to ground; so is every other yaw when 0° is as low as any can be (`_place_floor`)."""
+        candidates: list[tuple[float, float, Motion | Situation, Situation]] = []
+        floor, later = self.cfg.clearance, []
+        yaws = YAWS if self.grasp == "auto" else YAWS[:1]
+        for k, yaw in enumerate(yaws):
+            bias = 0.0 if yaw == YAWS[0] else TURNED_BIAS
+            beat = candidates[0][0] - bias - floor if candidates else math.inf   # what its pick must stay under
+            found = self._candidate(yaw, context, beat)
+            if isinstance(found, str):
+                refusals.append((yaw, found, True))
+            elif found is None:
+                later.append(yaw)
+            else:
+                candidates.append((_rise(found[0]) + found[1].obst.r_c + bias, yaw, *found))
+                floor = self._place_floor(found[1]) if yaw == YAWS[0] else floor
+                if yaw == YAWS[0] and candidates[0][0] <= self.cfg.clearance + floor + TURNED_BIAS:
+                    later += yaws[k + 1:]
+                    break
+        for _, yaw, pick, place in sorted(candidates, key=lambda c: c[0]):   # stable: 0° first on a tie
+            yield yaw, pick, place
+        for yaw in later:
+            found = self._candidate(yaw, context, math.inf)
+            if isinstance(found, str):
+                refusals.append((yaw, found, True))
+            elif found is not None:
+                yield yaw, *found
 
     def reground(self, start: FloatArray, velocity: FloatArray, target: str, blocks: dict[str, FloatArray], *,
                  cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
@@ -242,10 +277,55 @@ class Grounder:
         still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())
         return Motion("turn", path, 0.0, 1.0, still, 0, time.perf_counter() - start, *yaws)
 
+    def _candidate(self, yaw: float, c: _Context, beat: float) -> tuple[Motion | Situation, Situation] | str | None:
+        """The pick and place situations of a grasp in `yaw` (+ the block's offset); why not (a refusal);
+        or None when its pick's r_c alone reaches `beat`, so that it cannot be the lower one."""
+        offset, hand, hand_yaw, grasp, target, boxes, others = (c.offset, c.hand, c.hand_yaw, c.grasp, c.target,
+                                                                c.boxes, c.others)
+        grasp_yaw = nearest_turn(yaw + offset, hand_yaw)
+        place_yaw = grasp_yaw - offset
+        start_yaw = grasp_yaw if abs(grasp_yaw - hand_yaw) < YAW_TOLERANCE else hand_yaw   # measured: no turn
+        blocked = self._blocked(grasp, grasp_yaw, others)
+        if blocked:
+            return f"the open hand would touch {', '.join(blocked)}"
+        pick: Motion | Situation
+        if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
+            turn = self._turn(np.asarray(hand, float), grasp, others, (start_yaw, grasp_yaw))
+            if turn is None:
+                return "the open hand cannot turn in place between the blocks"
+            pick = turn
+        else:
+            pick = self._situation(np.asarray(hand, float), grasp, self.open_hand, list(boxes.values()),
+                                   (start_yaw, grasp_yaw))
+        if _rise(pick) >= beat:
+            return None
+        blocked = self._blocked(target, place_yaw, others)
+        if blocked:
+            return f"the open hand would touch {', '.join(blocked)}"
+        return pick, self._situation(grasp, target, self.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
+
+    def _place_floor(self, place: Situation) -> float:
+        """The least r_c any yaw's place can have: the carried block, the lowest part and square (the same
+        box in every yaw), must clear what it passes over in every yaw: clearance + H_block / l.  (A pick's
+        least r_c is the clearance.)  Without a turn only: a turning place's parts differ by stretch."""
+        if place.yaws[0] != place.yaws[1]:
+            return self.cfg.clearance
+        carried = turned_parts(self.loaded_hand, place.yaws[0])[-1]
+        length = float(np.hypot(*(place.goal - place.start)[:2]))
+        needs = [sw.block.top + self.cfg.margin - sw.part.bottom - float(place.start[2]) for sw in place.swept
+                 if sw.part is carried and sw.s_b > 0.0 and sw.s_a < length]
+        return max([0.0, *needs]) / length + self.cfg.clearance
+
     def _blocked(self, pose: FloatArray, yaw: float, others: dict[str, Box]) -> list[str]:
         """The blocks that the open hand, turned by `yaw`, would touch with its TCP at `pose`."""
+        x, y = float(pose[0]), float(pose[1])
+        near = [(name, b) for name, b in others.items()   # a block farther than the hand reaches is no matter
+                if math.hypot(b.centre[0] - x, b.centre[1] - y) < self._reach + math.hypot(*b.half)]
+        if not near:
+            return []
         parts = turned_parts(self.open_hand, yaw)
-        return [name for name, block in others.items() if any(overlaps(p, block, pose) for p in parts)]
+        hit = np.asarray(overlap_matrix(parts, [b for _, b in near], pose).any(axis=0))
+        return [name for (name, _), touched in zip(near, hit.tolist(), strict=True) if touched]
 
     def _sweeps(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
                 yaws: tuple[float, float]) -> list[Sweep]:
@@ -253,9 +333,10 @@ class Grounder:
         if yaws[0] == yaws[1]:
             return sweeps(y0, g, turned_parts(parts, yaws[0]), blocks)
         stages = (turned_parts(parts, yaws[0]), turning_parts(parts, *yaws), turned_parts(parts, yaws[1]))
-        length = float(np.hypot(*(g - y0)[:2]))
-        return [sw for stage, (lo, hi) in zip(stages, turn_stretches(length), strict=True)
-                for sw in clipped(sweeps(y0, g, stage, blocks), lo, hi)]
+        stretches = turn_stretches(float(np.hypot(*(g - y0)[:2])))
+        stage_of = {id(p): k for k, stage in enumerate(stages) for p in stage}
+        found = sweeps(y0, g, [p for stage in stages for p in stage], blocks)   # one sweep of all stages' parts
+        return [cut for sw in found for cut in clipped([sw], *stretches[stage_of[id(sw.part)]])]
 
     def _situation(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
                    yaws: tuple[float, float]) -> Situation:

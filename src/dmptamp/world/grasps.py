@@ -111,6 +111,19 @@ def overlaps(a: Box, b: Box, at: FloatArray | tuple[float, float, float] = (0.0,
             and a.bottom + z < b.top and b.bottom < a.top + z)
 
 
+def overlap_matrix(parts: list[Box], blocks: list[Box], at: FloatArray | tuple[float, float, float]) -> FloatArray:
+    """`overlaps` of every part (relative to a TCP at `at`) with every block: a (parts, blocks) bool array."""
+    x, y, z = (float(v) for v in at)
+    pc = np.array([[p.centre[0] + x, p.centre[1] + y] for p in parts])
+    ph = np.array([p.half for p in parts])
+    pz = np.array([[p.bottom + z, p.top + z] for p in parts])
+    bc, bh = np.array([b.centre for b in blocks]), np.array([b.half for b in blocks])
+    bz = np.array([[b.bottom, b.top] for b in blocks])
+    over = (np.abs(pc[:, None, :] - bc[None, :, :]) < ph[:, None, :] + bh[None, :, :]).all(axis=2)
+    hit: FloatArray = over & (pz[:, None, 0] < bz[None, :, 1]) & (bz[None, :, 0] < pz[:, None, 1])
+    return hit
+
+
 def needs(hand: HandGeometry, grid: GridSpec, cube: CubeSize, grasp_height: float, yaw: float, *,
           margin: float, noise: float = 0.0) -> tuple[tuple[int, int], ...]:
     """The neighbour offsets (Δrow, Δcol) whose cells must be empty for a grasp or release in `yaw` (see

@@ -23,6 +23,7 @@ H = max over overlapping (part, block) of (Ĥ + d + margin − z_0).  With the c
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -97,6 +98,15 @@ class Sweep:
     s_b: float
 
 
+@functools.lru_cache(maxsize=4096)
+def footprints(boxes: tuple[Box, ...]) -> tuple[FloatArray, FloatArray]:
+    """The boxes' footprint centres and half extents as (n, 2) arrays (remembered: a hand has few sets of
+    parts, and a grounding sweeps the same blocks several times)."""
+    centres, halves = np.array([b.centre for b in boxes]), np.array([b.half for b in boxes])
+    centres.flags.writeable = halves.flags.writeable = False
+    return centres, halves
+
+
 def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
     """Every (part, block) pair whose footprints meet somewhere on the line through start and goal:
     `sweep_interval` for all pairs at once (the same arithmetic, element by element)."""
@@ -105,8 +115,8 @@ def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[B
     u = d / np.hypot(d[0], d[1])
     if not parts or not blocks:
         return []
-    part_c, part_h = np.array([p.centre for p in parts]), np.array([p.half for p in parts])
-    block_c, block_h = np.array([b.centre for b in blocks]), np.array([b.half for b in blocks])
+    part_c, part_h = footprints(tuple(parts))
+    block_c, block_h = footprints(tuple(blocks))
     reach = part_h[None, :, :] + block_h[:, None, :]                   # (blocks, parts, axis)
     gap = block_c[:, None, :] - (start[:2] + part_c)[None, :, :]
     lo, hi = np.full(reach.shape[:2], -math.inf), np.full(reach.shape[:2], math.inf)
