@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from dmptamp.motion.reactive import ReactivePhase
-from dmptamp.sim.dynamic import INTRUDER, Crossing, DynamicSettings, Scenario
+from dmptamp.sim.dynamic import Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.task.rearrangement import plan_holding, task_of_length
@@ -41,22 +41,18 @@ def scene(robot: str) -> tuple[Simulation, Scenario, np.ndarray]:
     point = tcp + [0.15, 0.0, 0.05]
     direction = np.array([0.0, 1.0, 0.0])
     scenario._crossing = Crossing(point - 0.6 * direction, point, direction, -10.0, 1.0, 100.0)
-    scenario._current = None
+    scenario._current = Event(1, "intruder", 0.0)   # an event under way: the separation is measured
     scenario.step(sim)
-    geoms = np.asarray(sim._hand.geoms)
-    return sim, scenario, geoms
+    return sim, scenario, sim.robot_geoms
 
 
 def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
     """µs per step of the open-loop command and of the reactive step (separation, phase, command)."""
     sim, scenario, geoms = scene(robot)
-    scenario._current = object()   # type: ignore[assignment]   # an event under way: measure the separation
     path = np.linspace(sim.tcp, sim.tcp + [0.0, 0.1, 0.0], 201)
     yaws = np.zeros(len(path))
     phase = ReactivePhase(path, STEPS * 0.002, monitoring=scenario.settings.monitoring, yaws=yaws)
     data, hand = sim.data, sim._hand
-    mujoco_model = sim.model
-    _ = mujoco_model.geom(INTRUDER).id
     open_loop, reactive = np.empty(STEPS), np.empty(STEPS)
     for k in range(STEPS):
         t0 = time.perf_counter()

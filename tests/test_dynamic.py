@@ -100,6 +100,13 @@ def test_nothing_moving_changes_nothing(reduced_policy):
     assert stripped(plain) == stripped(still)
 
 
+def test_the_command_line_offers_the_simulators_scenarios():
+    from dmptamp.cli.run import DYNAMIC_KINDS as offered
+    from dmptamp.sim.dynamic import DYNAMIC_KINDS
+
+    assert offered == DYNAMIC_KINDS
+
+
 def test_dynamic_settings_are_checked():
     with pytest.raises(InputError, match="dynamic scenarios must be among"):
         DynamicSettings(("ghost",))

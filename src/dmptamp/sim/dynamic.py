@@ -158,7 +158,6 @@ class Scenario:
         self._crossing: Crossing | None = None
         self._move: tuple[float, str, np.ndarray] | None = None    # (t, cube, new xy) of a moved target
         self._t0 = 0.0
-        self._slowed = False
         self._entered: float | None = None
         self.displaced: dict[str, CubePose] = {}    # the cubes this action's event set down, and where
         self._cap = math.inf      # m along its line where the forearm stopped short of a robot standing still
@@ -172,7 +171,7 @@ class Scenario:
         course (pick over [0, T], place over [nominal − T − settle − open, …])."""
         self._actions += 1
         self._current, self._crossing, self._move = None, None, None
-        self._t0, self._slowed, self._entered = float(sim.data.time), False, None
+        self._t0, self._entered = float(sim.data.time), None
         self.displaced = {}
         self._cap, self._last = math.inf, (math.inf, 0.0)
         if self.rng.random() >= self.settings.rate:
@@ -318,11 +317,6 @@ class Scenario:
         if event.kind == "moved-target":
             event.contact = event.robot_caused = touched
         self.events.append(event)
-
-    @property
-    def moving_target(self) -> bool:
-        """Whether this action's event moves the cube to be picked."""
-        return self._current is not None and self._current.kind == "moved-target"
 
 
 def _z_to(direction: np.ndarray) -> np.ndarray:

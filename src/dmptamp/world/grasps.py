@@ -102,17 +102,11 @@ def nearest_turn(target: float, current: float) -> float:
     return yaw - 180.0 if yaw > 135.0 else yaw + 180.0 if yaw < -135.0 else yaw
 
 
-def overlaps(a: Box, b: Box, at: FloatArray | tuple[float, float, float] = (0.0, 0.0, 0.0)) -> bool:
-    """Whether box `a` (relative to a TCP at `at`) and box `b` (in the table's frame) intersect (open
-    intervals on every axis)."""
-    x, y, z = (float(v) for v in at)
-    return (abs(a.centre[0] + x - b.centre[0]) < a.half[0] + b.half[0]
-            and abs(a.centre[1] + y - b.centre[1]) < a.half[1] + b.half[1]
-            and a.bottom + z < b.top and b.bottom < a.top + z)
-
-
 def overlap_matrix(parts: list[Box], blocks: list[Box], at: FloatArray | tuple[float, float, float]) -> FloatArray:
-    """`overlaps` of every part (relative to a TCP at `at`) with every block: a (parts, blocks) bool array."""
+    """Whether each part (relative to a TCP at `at`) and each block (in the table's frame) intersect, open
+    intervals on every axis: a (parts, blocks) bool array."""
+    if not parts or not blocks:
+        return np.zeros((len(parts), len(blocks)), bool)
     x, y, z = (float(v) for v in at)
     pc = np.array([[p.centre[0] + x, p.centre[1] + y] for p in parts])
     ph = np.array([p.half for p in parts])
@@ -134,7 +128,7 @@ def needs(hand: HandGeometry, grid: GridSpec, cube: CubeSize, grasp_height: floa
     out = []
     for dr, dc in NEIGHBOURS:
         block = Box((dc * grid.v_x, dr * grid.v_y), (grow, grow), 0.0, cube.H)
-        if any(overlaps(p, block, (0.0, 0.0, grasp_height)) for p in parts):
+        if overlap_matrix(parts, [block], (0.0, 0.0, grasp_height)).any():
             out.append((dr, dc))
     return tuple(out)
 
@@ -245,7 +239,6 @@ def start_grasp(hand: HandGeometry, layout: Layout, state: State, grasp_height: 
         spots += [grasp_pose(layout, cell, grasp_height) + [*step, 0.0] for cell in cells]
     for spot in spots:
         for yaw in YAWS:
-            if not any(overlaps(p, b, spot) for p in turned_parts(hand.parts(None, grasp_height), yaw)
-                       for b in blocks):
+            if not overlap_matrix(turned_parts(hand.parts(None, grasp_height), yaw), blocks, spot).any():
                 return spot, yaw
     raise InputError(f"no place beside the blocks leaves the open {hand.name} clear in either yaw; use a larger pitch")
