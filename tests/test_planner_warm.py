@@ -3,9 +3,12 @@ plans and errors, time limits, processes of their own after a fork, and nothing 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -121,6 +124,33 @@ def test_the_time_limit_stops_a_warm_search_as_a_cold_one(own_temp_folder):
         assert time.perf_counter() - started < 0.3 + 0.5
     planner.shutdown_spares()
     assert children() <= before and leftovers(own_temp_folder) == []
+
+
+def answer_of(script: str, limit: float | None = None) -> tuple[subprocess.CompletedProcess[str], float]:
+    """`planner._answer` of a process that runs `script` (reading the task on stdin first), and its seconds."""
+    process = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()\n" + script],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    started = time.perf_counter()
+    try:
+        run = planner._answer(process, "x\n" * 100_000, planner._Deadline(started, limit))  # > a pipe's buffer
+        return run, time.perf_counter() - started
+    finally:
+        process.kill()
+        process.wait()
+        for stream in (process.stdin, process.stdout, process.stderr):
+            with contextlib.suppress(OSError):
+                stream.close()
+
+
+def test_a_solved_search_answers_before_its_process_exits_and_any_other_end_waits_for_the_exit_code():
+    solved = "print('Solution found!'); print('Search time: 0.1s'); print('Total time: 0.2s', flush=True)\n"
+    run, seconds = answer_of(solved + "import time; time.sleep(30)")
+    assert run.returncode == 0 and "Search time: 0.1s" in run.stdout and seconds < 10
+    run, _ = answer_of("print('Completely explored state space -- no solution!'); print('Total time: 0.2s')\n"
+                       "import sys; sys.stderr.write('why'); sys.exit(12)")
+    assert run.returncode == 12 and run.stderr == "why"
+    with pytest.raises(PlannerTimeout):
+        answer_of("import time; time.sleep(30)", limit=0.5)
 
 
 def test_a_spare_killed_while_it_waits_is_replaced():

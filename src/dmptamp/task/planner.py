@@ -15,7 +15,10 @@ The search binary plans one task per process, and starting it (exec, loading, st
 about 2–3 ms of a 3×3 replan.  So with ``warm=True`` (replanning during a motion), or `WARM_SEARCH`
 (``DMPTAMP_WARM_SEARCH=1``) for every call, one search process per configuration is kept started ahead
 of time, blocked reading its stdin in its own folder: a request writes the SAS task to it and reads the
-plan, exactly as the cold path does with a process of its own, and starts the next spare.  The cold path
+plan, as the cold path does with a process of its own, but takes the answer as soon as the search's log
+ends (its exit, about 2 ms of freeing memory, is waited for in a thread that also starts the next spare).
+Of what remains of a 3×3 replan (about 6 ms of the binary's CPU time), reading the task and building
+its option parser take about 3 ms, the search about 2 ms.  The cold path
 stays the default: an experiment's plans between motions do not need the 2–3 ms, and no idle search
 process then outlives a plan.
 
@@ -34,6 +37,7 @@ import logging
 import math
 import os
 import re
+import selectors
 import shutil
 import subprocess
 import sys
@@ -54,7 +58,7 @@ PLANNERS = ("fd", "fd-lama", "pyperplan")
 # Search options of the Fast Downward binary.  "fd-lama" is the driver's alias "lama-first"
 # (driver/aliases.py of the same release): greedy search with FF and landmarks, not optimal.
 SEARCH_OPTIONS = {
-    "fd": ["--search", "astar(lmcut())"],
+    "fd": ["--search", "astar(lmcut(),verbosity=silent)"],  # silent: no line per f-layer (~1 ms of a replan)
     "fd-lama": [
         "--search",
         "let(hlm, eval_modify_costs(landmark_sum(lm_factory=lm_reasonable_orders_hps(lm_rhw()),pref=false),"
@@ -205,7 +209,9 @@ def _translate(domain: Domain, problem: Problem) -> str:
 
 
 def search_binary() -> Path:
-    """Fast Downward's search executable inside the up-fast-downward wheel."""
+    """Fast Downward's search executable inside the up-fast-downward wheel (looked up once, ~1 ms)."""
+    if _BINARY:
+        return _BINARY[0]
     spec = importlib.util.find_spec("up_fast_downward")  # locate the wheel without importing it
     binary = None
     if spec is not None and spec.submodule_search_locations:
@@ -213,7 +219,11 @@ def search_binary() -> Path:
     if binary is None or not binary.is_file():
         raise DmptampError("Fast Downward's search binary is missing; reinstall it with "
                            "'pip install up-fast-downward==1.0.0', or use --planner pyperplan")
+    _BINARY.append(binary)
     return binary
+
+
+_BINARY: list[Path] = []
 
 
 def _search(sas: str, search_options: list[str], deadline: _Deadline, name: str,
@@ -262,30 +272,82 @@ def _outcome(run: subprocess.CompletedProcess[str], plan_file: Path, name: str) 
 
 
 def _search_warm(sas: str, search_options: list[str], deadline: _Deadline, name: str) -> tuple[list[Action], float]:
-    """`_search` on a spare process: what `subprocess.run` does, on a process that is already running.
+    """`_search` on a spare process: the SAS task to a process that is already running, and its answer.
 
-    The time limit counts as on the cold path (the process is killed, waited for, and the request
-    raises PlannerTimeout); the spare's folder goes with it, whatever the outcome.
+    The answer is complete when the search's log says "Total time:" (its last line before the exit
+    handler's); the process then still frees its memory and exits (about 2 ms), which its retirement
+    waits for in a thread (`_SparePool.retire_later`), off the request's path.  The time limit counts as
+    on the cold path (the process is killed and the request raises PlannerTimeout).
     """
     key = (str(search_binary()), *search_options)
     spare = _POOL.take(key)
+    answered = False
     try:
-        with spare.process as process:  # on leaving: pipes closed, process waited for (no zombie)
-            try:
-                stdout, stderr = process.communicate(sas, timeout=deadline.remaining())
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-                raise deadline.expired() from None
-            except BaseException:  # PlannerTimeout from remaining(), KeyboardInterrupt: the process goes too
-                process.kill()
-                raise
-        run = subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+        run = _answer(spare.process, sas, deadline)
+        answered = True
         return _outcome(run, spare.folder / "plan", name)
     finally:
-        _POOL.release(spare)
-        shutil.rmtree(spare.folder, ignore_errors=True)
-        _POOL.refill_later(key)
+        _POOL.retire_later(spare, key, kill=not answered)  # an interrupted search: its process goes too
+
+
+def _answer(process: subprocess.Popen[str], sas: str, deadline: _Deadline) -> subprocess.CompletedProcess[str]:
+    """Write `sas` to the waiting search process and read its log up to "Total time:" or to its exit.
+
+    A log with that line and "Solution found!" means the search succeeded (Fast Downward's exit code is
+    0 exactly when it saved a plan), so the exit is not waited for; any other end waits for the exit code.
+    """
+    assert process.stdin is not None and process.stdout is not None and process.stderr is not None
+    pending = memoryview(sas.encode())
+    out, err = process.stdout.fileno(), process.stderr.fileno()
+    logs = {out: bytearray(), err: bytearray()}
+    with selectors.DefaultSelector() as selector:
+        selector.register(process.stdin.fileno(), selectors.EVENT_WRITE)
+        for fd in logs:
+            selector.register(fd, selectors.EVENT_READ)
+        while selector.get_map() and not _solved(logs[out]):
+            for fd, mask in _ready(selector, process, deadline):
+                if mask & selectors.EVENT_WRITE:
+                    pending = _write(fd, pending)
+                    if not pending:
+                        selector.unregister(fd)
+                        process.stdin.close()
+                elif chunk := os.read(fd, _PIPE_CHUNK):
+                    logs[fd] += chunk
+                else:
+                    selector.unregister(fd)
+    code = 0 if _solved(logs[out]) else process.wait()
+    return subprocess.CompletedProcess(process.args, code, logs[out].decode(), logs[err].decode())
+
+
+def _solved(log: bytearray) -> bool:
+    return log.endswith(b"\n") and b"Total time:" in log and b"Solution found!" in log
+
+
+def _write(fd: int, pending: memoryview) -> memoryview:
+    """What is left of `pending` after one write; nothing where the reader has gone (its exit code says why)."""
+    try:
+        return pending[os.write(fd, pending[:_PIPE_CHUNK]):]
+    except BrokenPipeError:
+        return pending[:0]
+
+
+_PIPE_CHUNK = 1 << 16
+
+
+def _ready(selector: selectors.BaseSelector, process: subprocess.Popen[str],
+           deadline: _Deadline) -> list[tuple[int, int]]:
+    """(descriptor, event mask) of each pipe ready now; past the deadline the process is killed and
+    PlannerTimeout raised."""
+    try:
+        remaining = deadline.remaining()
+    except PlannerTimeout:
+        process.kill()
+        raise
+    events = selector.select(remaining)
+    if not events and remaining is not None:
+        process.kill()
+        raise deadline.expired()
+    return [(key.fd, mask) for key, mask in events]
 
 
 # ---------------------------------------------------------------- spare search processes
@@ -409,19 +471,26 @@ class _SparePool:
                 self.spares[key] = _start_spare(key)
             self._hook_multiprocessing_exit()
 
-    def refill_later(self, key: tuple[str, ...]) -> None:
-        """`refill` in a thread; if it fails, the next request starts its own process, or says why it cannot.
+    def retire_later(self, spare: _Spare, key: tuple[str, ...], *, kill: bool = False) -> None:
+        """In a thread, off the request's path: start the next spare for this command (unless one waits),
+        then wait for the used one to exit (killed first if `kill`) and delete its folder.
+        If the refill fails, the next request starts its own process, or says why it cannot.
 
         Not a daemon thread: the interpreter waits for it before the exit hooks, which then kill its spare.
         """
-        def refill() -> None:
+        def retire() -> None:
             if sweep:
                 _sweep_stale_folders()
             with contextlib.suppress(DmptampError):
                 self.refill(key)
+            with spare.process as process:  # on leaving: pipes closed, process waited for (no zombie)
+                if kill:
+                    process.kill()
+            shutil.rmtree(spare.folder, ignore_errors=True)
+            self.release(spare)
 
         sweep, self.swept = not self.swept, True  # the sweep: once a process, off the request's path
-        thread = threading.Thread(target=refill, name="dmptamp-fd-spare")
+        thread = threading.Thread(target=retire, name="dmptamp-fd-spare")
         with self.lock:  # started under the lock, so that `shutdown` never sees it unstarted
             self.threads = [t for t in self.threads if t.is_alive()]
             thread.start()

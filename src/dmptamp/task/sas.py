@@ -51,6 +51,7 @@ split steps (2 per pickplace), stays optimal in pickplace actions.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 
 from dmptamp.errors import InputError, InvalidPlanError
@@ -114,8 +115,7 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
     wanted = [f"{var[cell]} {index[content]}" for cell, content in goal.items()]
     wanted += [f"{hand} {empty}"] if split else []
     out += ["begin_goal", str(len(wanted)), *wanted, "end_goal"]
-    out += (_split_operators(cells, cubes, index, rules) if split
-            else _pickplace_operators(cells, cubes, index, rules))
+    out += (_split_operators if split else _pickplace_operators)(tuple(cells), tuple(cubes), rules)
     out.append("0")
     return "\n".join(out) + "\n"
 
@@ -125,8 +125,9 @@ def _prevail(air: int, var: dict[str, int], cells: list[str]) -> list[str]:
     return [str(len(set(cells))), *(f"{v} {air}" for v in sorted({var[c] for c in cells}))]
 
 
-def _split_operators(cells: list[str], cubes: list[str], index: dict[str, int],
-                     rules: GraspRules | None) -> list[str]:
+@functools.lru_cache(maxsize=8)   # the same for every state of a grid's cubes: a replan writes only the rest
+def _split_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None) -> tuple[str, ...]:
+    index = {c: i for i, c in enumerate([*cubes, AIR])}
     air, hand = index[AIR], len(cells)
     var = {cell: v for v, cell in enumerate(cells)}
     n_yaws = 1 if rules is None else len(rules.yaws)
@@ -143,11 +144,12 @@ def _split_operators(cells: list[str], cubes: list[str], index: dict[str, int],
                         f"0 {v} {i} {air}", f"0 {hand} {empty} {held}", "1", "end_operator"]
                 out += ["begin_operator", f"place {cell} {cube}{yaw}", *prevail, "2",
                         f"0 {v} {air} {i}", f"0 {hand} {held} {empty}", "1", "end_operator"]
-    return out
+    return tuple(out)
 
 
-def _pickplace_operators(cells: list[str], cubes: list[str], index: dict[str, int],
-                         rules: GraspRules | None) -> list[str]:
+@functools.lru_cache(maxsize=8)
+def _pickplace_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None) -> tuple[str, ...]:
+    index = {c: i for i, c in enumerate([*cubes, AIR])}
     air = index[AIR]
     var = {cell: v for v, cell in enumerate(cells)}
     n_yaws = 1 if rules is None else len(rules.yaws)
@@ -168,7 +170,7 @@ def _pickplace_operators(cells: list[str], cubes: list[str], index: dict[str, in
                             _prevail(air, var, beside)
                     out += ["begin_operator", name, *prevail, "2",
                             f"0 {vs} {i} {air}", f"0 {vt} {air} {i}", "1", "end_operator"]
-    return out
+    return tuple(out)
 
 
 HELD = "hand"   # the source of a plan's first action when the hand starts with a cube (`task_sas` holding)
