@@ -21,7 +21,7 @@ from dmptamp.world.grid import GridSpec, State
 
 TASKS_PER_LENGTH, REPEATS = 5, 3
 PAUSE = 0.02      # s between requests
-TARGET = 0.010    # s: a replan's wall time, warm, median over the 1–10-action tasks
+TARGET = 0.010    # s: the target of a replan during a motion (`bench_dynamic`), shown for comparison
 
 
 def timed(grid: GridSpec, initial: State, goal: State, warm: bool) -> tuple[float, list[str]]:
@@ -91,9 +91,10 @@ def main() -> None:
                "the same back to back, in blocks (the spare has only the caller's own work to start in)")
     finally:
         planner.WARM_SEARCH = setting
-    verdict = "met" if warm <= TARGET else "NOT met"
-    print(f"\ntarget: a replan ≤ {TARGET * 1e3:g} ms wall (warm median, {PAUSE * 1e3:g} ms apart) — {verdict} "
-          f"({warm * 1e3:.2f} ms)")
+    verdict = "within" if warm <= TARGET else "above"
+    print(f"\nplan_task warm median {warm * 1e3:.2f} ms, {verdict} {TARGET * 1e3:g} ms ({PAUSE * 1e3:g} ms apart; "
+          f"Table 3.1's encoding, 576 operators).  The replan during a motion is plan_holding (the split encoding, "
+          f"144 operators): its ≤ {TARGET * 1e3:g} ms target is checked by bench_dynamic")
 
 
 if __name__ == "__main__":
