@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import importlib.util
 import io
 import logging
@@ -68,6 +69,7 @@ SEARCH_OPTIONS = {
 }
 SEARCH_UNSOLVABLE = (11, 12)  # Fast Downward exit codes: proved unsolvable / search space exhausted
 SEARCH_OUT_OF_MEMORY = 22
+_PIPE_CHUNK = 1 << 16   # bytes written to, or read from, a search process's pipe at a time
 
 # Whether Fast Downward's searches use a spare process started ahead of the request (see `_SparePool`);
 # False (the default): each search starts its own process (the cold path).  A call's ``warm=`` overrides it.
@@ -208,10 +210,9 @@ def _translate(domain: Domain, problem: Problem) -> str:
     return out.getvalue()
 
 
+@functools.cache   # looked up once (~1 ms); a missing binary raises, and is looked for again next time
 def search_binary() -> Path:
-    """Fast Downward's search executable inside the up-fast-downward wheel (looked up once, ~1 ms)."""
-    if _BINARY:
-        return _BINARY[0]
+    """Fast Downward's search executable inside the up-fast-downward wheel."""
     spec = importlib.util.find_spec("up_fast_downward")  # locate the wheel without importing it
     binary = None
     if spec is not None and spec.submodule_search_locations:
@@ -219,11 +220,7 @@ def search_binary() -> Path:
     if binary is None or not binary.is_file():
         raise DmptampError("Fast Downward's search binary is missing; reinstall it with "
                            "'pip install up-fast-downward==1.0.0', or use --planner pyperplan")
-    _BINARY.append(binary)
     return binary
-
-
-_BINARY: list[Path] = []
 
 
 def _search(sas: str, search_options: list[str], deadline: _Deadline, name: str,
@@ -330,8 +327,6 @@ def _write(fd: int, pending: memoryview) -> memoryview:
     except BrokenPipeError:
         return pending[:0]
 
-
-_PIPE_CHUNK = 1 << 16
 
 
 def _ready(selector: selectors.BaseSelector, process: subprocess.Popen[str],

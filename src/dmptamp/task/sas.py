@@ -52,7 +52,7 @@ split steps (2 per pickplace), stays optimal in pickplace actions.
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from dmptamp.errors import InputError, InvalidPlanError
 from dmptamp.task.strips import Action
@@ -87,7 +87,7 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
         raise InputError("a task that starts with a cube in the hand needs the split encoding")
     cubes = sorted([*(c for c in initial.values() if c is not None), *([holding[0]] if holding else [])],
                    key=cube_order)
-    index = {c: i for i, c in enumerate([*cubes, AIR])}
+    index = _values(cubes)
     air = index[AIR]
     yaws = [f"yaw{y:g}" for y in rules.yaws] if rules is not None else [""]
     empty = len(cubes) * len(yaws)   # the hand's value "empty" (the number of air without rules)
@@ -120,6 +120,11 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
     return "\n".join(out) + "\n"
 
 
+def _values(cubes: Sequence[str]) -> dict[str, int]:
+    """The value of each cube, and of air after them, in a cell's SAS variable."""
+    return {c: i for i, c in enumerate([*cubes, AIR])}
+
+
 def _prevail(air: int, var: dict[str, int], cells: list[str]) -> list[str]:
     """The prevail conditions that `cells` hold air, sorted by variable (no duplicates)."""
     return [str(len(set(cells))), *(f"{v} {air}" for v in sorted({var[c] for c in cells}))]
@@ -127,7 +132,7 @@ def _prevail(air: int, var: dict[str, int], cells: list[str]) -> list[str]:
 
 @functools.lru_cache(maxsize=8)   # the same for every state of a grid's cubes: a replan writes only the rest
 def _split_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None) -> tuple[str, ...]:
-    index = {c: i for i, c in enumerate([*cubes, AIR])}
+    index = _values(cubes)
     air, hand = index[AIR], len(cells)
     var = {cell: v for v, cell in enumerate(cells)}
     n_yaws = 1 if rules is None else len(rules.yaws)
@@ -149,7 +154,7 @@ def _split_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: Gras
 
 @functools.lru_cache(maxsize=8)
 def _pickplace_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None) -> tuple[str, ...]:
-    index = {c: i for i, c in enumerate([*cubes, AIR])}
+    index = _values(cubes)
     air = index[AIR]
     var = {cell: v for v, cell in enumerate(cells)}
     n_yaws = 1 if rules is None else len(rules.yaws)
