@@ -1,11 +1,15 @@
-"""Reacting in the simulator (`Simulation.follow_reactive`): the robot's own work per control step, and a
-replan during a motion.
+"""Reacting in the simulator (`Simulation.follow_reactive`): the robot's own work per control step, a
+detour, and a replan during a motion.
 
 Per step, with the forearm near the hand (inside the slowdown band), everything the robot does besides
 MuJoCo's physics step: the separation from the forearm to every watched geom (`Scenario.separation`,
-MuJoCo's exact geom distances), the phase's rate and command (`ReactivePhase.advance`), the yaw, and
-the command itself — for the floating gripper (target: p99 ≤ 0.2 ms, a tenth of the 2 ms period) and
-the Panda (every link, for scale).  The open-loop command (`follow`'s) is the baseline, in the same run.
+MuJoCo's exact geom distances), whether the forearm has come to rest (`RestWatch`), the phase's rate and
+command (`ReactivePhase.advance`, with the thresholds of an obstacle at rest), the yaw, and the command
+itself — for the floating gripper (target: p99 ≤ 0.2 ms, a tenth of the 2 ms period) and the Panda
+(every link, for scale).  The open-loop command (`follow`'s) is the baseline, in the same run.
+
+A detour around a forearm at rest (`Grounder.detour`), against re-grounding the same rest without it
+(`Grounder.reground`, the replan's motion), in the same run (no target: the hand stands still meanwhile).
 
 A replan during a motion (`tamp`, occupied-target): `plan_holding` on 3×3 tasks with a cube in the
 hand, with a search process started ahead (warm) against one per plan (cold), alternating, in the same
@@ -14,11 +18,16 @@ run (target: ≤ 10 ms wall, warm, median).
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
 
-from dmptamp.motion.reactive import ReactivePhase
+from benchmarks.bench_reactive import cached_policy_or_none
+from dmptamp.errors import OutOfRangeError
+from dmptamp.grounding import Grounder
+from dmptamp.motion.policy import Policy
+from dmptamp.motion.reactive import Capsule, ReactivePhase, RestWatch
 from dmptamp.sim.dynamic import Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
@@ -53,18 +62,45 @@ def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
     yaws = np.zeros(len(path))
     phase = ReactivePhase(path, STEPS * 0.002, monitoring=scenario.settings.monitoring, yaws=yaws)
     data, hand = sim.data, sim._hand
-    open_loop, reactive = np.empty(STEPS), np.empty(STEPS)
+    open_loop, reactive, watch = np.empty(STEPS), np.empty(STEPS), RestWatch(0.002)
     for k in range(STEPS):
         t0 = time.perf_counter()
         hand.command(data, path[k % len(path)], np.zeros(3))
         t1 = time.perf_counter()
         d = scenario.separation(sim, geoms)
-        target, velocity = phase.advance(max(d, 0.13))
+        capsule = scenario.obstacle(sim)     # whether it has come to rest (R.12), as `Simulation._around` asks
+        watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
+        target, velocity = phase.advance(max(d, 0.13), resting=watch.still)
         turn = phase.yaw_command()
         hand.command(data, target, velocity, *(turn if turn is not None else (None, 0.0)))
         t2 = time.perf_counter()
         open_loop[k], reactive[k] = (t1 - t0) * 1e6, (t2 - t1) * 1e6
     return open_loop, reactive
+
+
+def detour_ms(policy: Policy, repeats: int = 3) -> tuple[list[float], list[float], int]:
+    """ms per `Grounder.detour` around a forearm at rest across a place (18 situations: the hand 0.25–0.3 m
+    from the target, the forearm 0.12–0.2 m up, its wrist on either side of the way), and per `reground`
+    of the same rest without it (the baseline); and how many situations have a way around."""
+    layout = Layout()
+    grounder, goal = Grounder(policy, layout), np.array([*layout.xy("cell17"), 0.02])
+    detours, regrounds, found = [], [], 0
+    for y0, height, wrist in itertools.product((0.0, 0.05), (0.12, 0.16, 0.2), (-0.05, 0.0, 0.05)):
+        hand = np.array([0.0, y0, 0.08])
+        blocks = {"cube1": hand[:2], "cube3": layout.xy("cell14")}
+        arm = Capsule.forearm(np.array([wrist, (y0 + 0.3) / 2, height]), np.array([1.0, 0.0, 0.0]))
+        for k in range(repeats):
+            started = time.perf_counter()
+            try:
+                grounder.detour(hand, goal, blocks, arm, keep=0.039, cube="cube1", yaws=(90.0, 90.0))
+                found += k == 0
+            except OutOfRangeError:
+                pass
+            detours.append((time.perf_counter() - started) * 1e3)
+            started = time.perf_counter()
+            grounder.reground(hand, np.zeros(3), "cell17", blocks, cube="cube1", yaw=90.0, duration=1.5)
+            regrounds.append((time.perf_counter() - started) * 1e3)
+    return detours, regrounds, found
 
 
 Held = tuple[GridSpec, dict[str, str | None], dict[str, str | None], str]   # grid, state, goal, cube in hand
@@ -107,6 +143,14 @@ def main() -> None:
             met = "met" if p99 <= TARGET_STEP_US else "NOT met"
             verdict = f"  gripper step p99 {p99:.1f} µs: target ≤ {TARGET_STEP_US:.0f} µs ({met})"
     print(verdict)
+    policy = cached_policy_or_none()
+    if policy is not None:
+        detours, regrounds, found = detour_ms(policy)
+        d50, r50 = np.median(detours), np.median(regrounds)
+        print(f"\na detour around a forearm at rest (Grounder.detour, 18 situations across a place, {found} "
+              "with a way)")
+        print(f"  detour: median {d50:.2f} ms, p95 {np.percentile(detours, 95):.2f} ms, max {np.max(detours):.2f} ms "
+              f"({d50 / r50:.0f}× the same rest re-grounded without it, median {r50:.2f} ms)")
     tasks = holding_tasks(30)
     replan_s(True, tasks[:3])   # start the spare
     cold, warm = [], []

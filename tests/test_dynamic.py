@@ -27,9 +27,10 @@ def three_cubes():
     return layout, initial, goal
 
 
-def episode(policy, kind, *, reactive=True, rate=1.0, seed=SEED):
+def episode(policy, kind, *, reactive=True, rate=1.0, seed=SEED, detour=True):
     layout, initial, goal = three_cubes()
-    settings = DynamicSettings((kind,), rate, reactive=reactive, dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
+    settings = DynamicSettings((kind,), rate, reactive=reactive, detour=detour,
+                               dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
     scenario = Scenario(settings, np.random.default_rng(seed))
     sim = Simulation(layout, initial, dynamic=scenario)
     record = run_task(sim, Grounder(policy, layout, rng=np.random.default_rng(0)), goal)
@@ -49,15 +50,35 @@ def test_the_hand_stops_for_the_forearm_and_open_loop_runs_into_it(reduced_polic
     assert any(e.robot_caused for e in blind_events)                          # the scenario tests something
 
 
+def stopped_inside(event, monitoring):
+    """Whether the phase rate is zero at every step from the braking time (1/a = 50 ms) after the
+    separation entered S_p until it leaves it."""
+    trace = np.array(event.trace)
+    inside = trace[:, 1] <= monitoring.protective_m
+    late = inside & (np.concatenate([[0], np.cumsum(inside)[:-1]]) > round(0.05 / 0.002))
+    return bool((trace[late, 2] == 0.0).all())
+
+
 def test_the_stop_holds_while_the_forearm_is_within_the_protective_separation(reduced_policy):
-    _, _, events = episode(reduced_policy, "intruder")
+    _, _, events = episode(reduced_policy, "intruder", detour=False)
     monitoring = DynamicSettings(("intruder",)).monitoring
-    for event in events:
-        trace = np.array(event.trace)
-        inside = trace[:, 1] <= monitoring.protective_m
-        # the rate drops to zero within the braking time (1/a = 50 ms) of entering S_p, and stays there
-        late = inside & (np.concatenate([[0], np.cumsum(inside)[:-1]]) > round(0.05 / 0.002))
-        assert (trace[late, 2] == 0.0).all()
+    assert events and all(stopped_inside(event, monitoring) for event in events)
+
+
+def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_policy):
+    _, record, events = episode(reduced_policy, "intruder")
+    _, waiting, waited = episode(reduced_policy, "intruder", detour=False)
+    assert record.completed and waiting.completed and len(events) == len(waited)
+    assert sum(e.detours for e in events) >= 1 and not any(e.detours for e in waited)
+    assert not any(e.contact for e in events)
+    monitoring = DynamicSettings(("intruder",)).monitoring
+    for went, stayed in zip(events, waited, strict=True):
+        if went.detours:   # it moved on inside S_p (the forearm at rest, R.12), and sooner than waiting
+            assert not stopped_inside(went, monitoring) and went.extra_s < stayed.extra_s
+            assert went.min_separation_m >= 0.01                      # C + Z_d + Z_r, never closer
+        else:
+            assert went.extra_s == pytest.approx(stayed.extra_s, abs=1e-9)
+    assert sum(e.extra_s for e in events) < sum(e.extra_s for e in waited) - 0.5
 
 
 def test_a_moved_target_is_picked_where_it_is_now(reduced_policy):

@@ -19,7 +19,9 @@ from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import TABLE_TOLERANCE, Grounder, block_boxes
 from dmptamp.motion.dmp import Placement, Z
 from dmptamp.motion.policy import Policy
+from dmptamp.motion.reactive import Capsule, HandBoxes, separation
 from dmptamp.task.strips import Action
+from dmptamp.world.grasps import turned_parts
 from dmptamp.world.grid import Layout
 from dmptamp.world.obstacles import Box
 
@@ -120,3 +122,60 @@ def test_a_path_into_the_table_is_refused(reduced_policy):
     sinking = Grounder(variant(Sinking, reduced_policy), LAYOUT)
     with pytest.raises(OutOfRangeError, match="no collision-free pick path after 3 corrections of r_c"):
         sinking.ground(ACTION, blocks, hand)
+
+
+# -- a detour around an obstacle at rest (motion/reactive.py R.12–R.13) ----------------------------
+
+KEEP = 0.039                                                              # S_p⁰ at v_r = 1 m/s (R.12)
+
+
+def detour_case(wrist_x, other="cell14"):
+    """A place of cube1 (the jaws along X, yaw 90°) to cell17 (Y = 0.3) from a hand stopped at Y = 0.05, 0.08 m
+    up, a forearm at rest lying across the way (along X, at Y = 0.175, 0.2 m up: too high to pass over within
+    r_c* = 1), its wrist `wrist_x` m beyond the path's line (X = 0), cube3 on `other` (cell14: under the
+    forearm, on the way)."""
+    hand, goal = np.array([0.0, 0.05, 0.08]), np.array([*LAYOUT.xy("cell17"), 0.02])
+    blocks = {"cube1": hand[:2], "cube3": LAYOUT.xy(other)}
+    arm = Capsule.forearm(np.array([wrist_x, 0.175, 0.2]), np.array([1.0, 0.0, 0.0]))
+    return blocks, hand, goal, arm
+
+
+def test_a_detour_goes_beside_a_forearm_at_rest_clear_of_it_and_the_blocks(reduced_policy):
+    grounder = Grounder(reduced_policy, LAYOUT)
+    blocks, hand, goal, arm = detour_case(-0.02)
+    motion = grounder.detour(hand, goal, blocks, arm, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+    path = motion.positions
+    assert motion.kind == "place" and np.array_equal(path[0], hand) and np.allclose(path[-1], goal, atol=1e-3)
+    assert motion.r_c <= reduced_policy.rc_range[1] and motion.yaw_start == motion.yaw_end == 90.0
+    assert path[:, 0].max() > 0.1 and path[:, 2].max() < 0.15              # beside the wrist, not over the arm
+    parts = turned_parts(grounder.loaded_hand, 90.0)
+    cube3 = block_boxes({"cube3": blocks["cube3"]}, LAYOUT.cube, grounder.cfg.footprint_margin)["cube3"]
+    assert overlap_depth(path, parts, [cube3]) == 0.0
+    assert path[:, 2].min() + min(p.bottom for p in parts) >= -TABLE_TOLERANCE
+    hand_boxes = HandBoxes.of(parts)
+    d = np.array([separation(arm, hand_boxes, tcp) for tcp in path])
+    assert d.min() >= min(d[0], KEEP) - 0.001 and d[-1] >= KEEP              # away first, then ≥ S_p⁰ (R.12)
+    # the same move, over: no r_c within r_c* = 1 clears the forearm
+    over = [grounder.dmp.rollout_between(reduced_policy.theta(r_c, 1.0), hand, goal) for r_c in (0.5, 1.0)]
+    assert all(min(separation(arm, hand_boxes, tcp) for tcp in p) < KEEP for p in over)
+
+
+def test_a_detour_is_refused_in_one_line_where_there_is_no_way_around(reduced_policy):
+    grounder = Grounder(reduced_policy, LAYOUT)
+    blocks, hand, goal, _ = detour_case(0.05, other="cell18")   # cube3 beside the goal, on the free side
+    arm = detour_case(0.05)[3]
+    with pytest.raises(OutOfRangeError, match="no way around the obstacle to the place's end") as refused:
+        grounder.detour(hand, goal, blocks, arm, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+    assert "\n" not in str(refused.value)
+    over_goal = Capsule.forearm(np.array([0.05, 0.3, 0.1]), np.array([1.0, 0.0, 0.0]))
+    with pytest.raises(OutOfRangeError, match=r"the obstacle is \d+ mm from the hand at the place's end"):
+        grounder.detour(hand, goal, blocks, over_goal, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+
+
+def test_a_detour_with_nothing_near_is_the_least_shape_over_the_way(reduced_policy):
+    grounder = Grounder(reduced_policy, LAYOUT)
+    blocks, hand, goal, _ = detour_case(0.0)
+    far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
+    motion = grounder.detour(hand, goal, blocks, far, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+    assert motion.r_c == grounder.cfg.clearance and motion.r_L == 1.0
+    assert np.array_equal(motion.positions, grounder.dmp.rollout_between(reduced_policy.theta(0.1, 1.0), hand, goal))

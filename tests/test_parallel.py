@@ -3,6 +3,7 @@ loopback, nothing lost to a SIGKILL (journal, --resume), and sweeps with confide
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -128,14 +129,16 @@ def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
     book = Journal.open(path, header, resume=False)
     summary = RunSummary(actions=1, succeeded=1, first_attempt=1, collisions=0, completed=True, unsolvable=False,
                          plan_length=1, refused=0, yaws=(1, 0), events=1, contacts=0, robot_caused=0,
-                         min_separation=0.0123, faults_injected=0, faults_detected=0, faults_recovered=0,
-                         shapes=((0.1, 1.0),), task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,),
+                         min_separation=0.0123, detours=1, faults_injected=0, faults_detected=0,
+                         faults_recovered=0, shapes=((0.1, 1.0),), task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,),
                          tracking_max=(1e-4,), tracking_median=(5e-5,), seconds=0.6)
     book.append(0, {"seed": 1}, summary)
     book.close()
     again = Journal.open(path, header, resume=True)
     again.close()
     assert again.done[0] == ({"seed": 1}, summary)             # full precision back
+    older = {k: v for k, v in summary.to_json().items() if k != "detours"}   # a journal from before detours
+    assert RunSummary.from_json(older) == dataclasses.replace(summary, detours=0)
     with pytest.raises(InputError, match="journal of another experiment"):
         Journal.open(path, {**header, "runs": 9}, resume=True)
     lines = path.read_text().splitlines()

@@ -15,16 +15,21 @@ from dmptamp.motion.reactive import (
     PROTECTIVE,
     SLOWDOWN,
     Capsule,
+    DetourRequest,
     GoalFilter,
     HandBoxes,
     ReactivePhase,
+    RestWatch,
     SeparationMonitoring,
+    least_duration,
     moved_goal,
+    path_separations,
     point_box_distance,
     protective_separation,
     reroll,
     segment_box_distance,
     separation,
+    turned_about_line,
     unforced_responses,
 )
 from dmptamp.world.grid import CubeSize
@@ -103,6 +108,95 @@ def test_speed_limit_is_zero_below_protective_one_above_slowdown_and_monotone_be
 def test_bad_monitoring_settings_are_refused(kwargs):
     with pytest.raises(InputError):
         SeparationMonitoring(**kwargs)
+
+
+def test_an_obstacle_at_rest_needs_the_robots_share_of_the_separation_only_when_approached():
+    m = SeparationMonitoring()
+    assert m.at_rest(0.0) == m.at_rest(-1.0) == pytest.approx(0.01)                 # C + Z_d + Z_r
+    assert m.at_rest(1.0) == pytest.approx(1.0 * 0.004 + 1.0 * 0.05 / 2 + 0.01)    # v_r (T_r + T_s/2) + C + Z
+    assert m.at_rest(1.0) == pytest.approx(m.protective_m - 1.6 * (0.004 + 0.05))  # S_p − S_h at v = v_r
+    assert SeparationMonitoring.from_iso(uncertainty_m=0.02, intrusion_m=0.01).at_rest(0.0) == pytest.approx(0.03)
+
+
+def test_at_rest_a_hand_moving_away_goes_on_and_one_approaching_stops_at_its_own_share():
+    # the separation grows along the path (moving away), far inside S_p: at rest the hand moves on from a
+    # stop, the moving person's S_p keeps it standing
+    moving, resting = ReactivePhase(straight(), 1.5, rate=0.0), ReactivePhase(straight(), 1.5, rate=0.0)
+    for k in range(300):
+        moving.advance(0.02 + 0.0002 * k)
+        resting.advance(0.02 + 0.0002 * k, resting=True)
+    assert moving.rate == 0.0 and resting.rate == 1.0
+    # approaching at full speed (v_r): stopped once d reaches v_r (T_r + T_s/2) + C + Z = 39 mm, not before
+    phase, d, stopped_at = ReactivePhase(straight(), 1.5), 0.2, None
+    for _ in range(400):
+        phase.advance(d, resting=True)
+        if phase.rate < 1.0 and stopped_at is None:
+            stopped_at = d
+        d -= 1.0 * DT * phase.rate
+    assert stopped_at is not None and 0.039 - 0.002 <= stopped_at <= 0.039 + 0.002
+    assert phase.rate == 0.0 and 0.01 <= d < 0.02           # it stops in v_r T_s / 2, C + Z short of the obstacle
+
+
+def test_a_rest_watch_sees_an_obstacle_still_for_the_rest_time():
+    watch, points = RestWatch(DT), np.array([[0.0, 0.0, 0.1], [0.3, 0.0, 0.1]])
+    watch.update(points)
+    assert not watch.still and not watch.at_rest()
+    for k in range(1, 150):                                           # 0.3 s at 4 mm/s: still
+        watch.update(points + [0.004 * DT * k, 0.0, 0.0])
+    assert watch.still and watch.at_rest(0.29) and not watch.at_rest(0.31)
+    watch.update(points + [0.1, 0.0, 0.0])                            # a jump: it moves again
+    assert not watch.still and not watch.at_rest(0.0 + 1e-6)
+    watch.update(None)
+    assert not watch.still
+    with pytest.raises(InputError):
+        RestWatch(0.0)
+
+
+def test_a_path_turned_about_its_chord_keeps_its_ends_and_its_shape():
+    s = np.linspace(0.0, 1.0, 101)[:, None]
+    path = np.array([0.0, 0.0, 0.02]) + s * [0.25, 0.05, 0.0] + np.sin(np.pi * s) * [0.0, 0.0, 0.04]
+    turned = turned_about_line(path, [0.0, 90.0, -90.0, 30.0])
+    assert turned.shape == (4, len(path), 3)
+    assert np.allclose(turned[0], path, atol=1e-15)
+    for t in turned:
+        assert np.allclose(t[0], path[0], atol=1e-15) and np.allclose(t[-1], path[-1], atol=1e-12)
+        assert np.allclose(np.linalg.norm(t[:, None] - t[None], axis=2),            # every distance kept
+                           np.linalg.norm(path[:, None] - path[None], axis=2), atol=1e-12)
+    rise = path[:, 2] - 0.02                                                    # the bump goes up ...
+    assert np.abs(turned[1][:, 2] - 0.02).max() < 1e-12                          # ... and lies level at ±90°
+    side = np.cross((path[-1] - path[0]) / np.linalg.norm(path[-1] - path[0]), [0, 0, 1.0])   # u × up
+    assert ((turned[1] - path[0]) @ side).max() == pytest.approx(rise.max())    # +90°: towards u × up
+    assert ((turned[2] - path[0]) @ side).min() == pytest.approx(-rise.max())   # −90°: the other side
+    with pytest.raises(InputError):
+        turned_about_line(np.zeros((5, 3)), [0.0])
+
+
+def test_path_separations_are_the_separation_at_each_waypoint():
+    hand = HandBoxes.of(GripperGeometry().parts(None, 0.02))
+    arm = Capsule.forearm(np.array([0.15, 0.1, 0.12]), np.array([0.3, 1.0, -0.2]))
+    _, _, path = dmp_path(goal=(0.3, 0.2, 0.02), bump=0.08)
+    expected = [separation(arm, hand, tcp) for tcp in path]
+    assert np.allclose(path_separations(arm, hand, path), expected, atol=1e-12)
+    assert min(expected) < 0.05 < max(expected)                                 # both near and far
+
+
+def test_least_duration_bounds_the_speed_at_full_rate():
+    path = straight(0.3, 101)
+    assert least_duration(path, 1.0) == pytest.approx(0.3)
+    assert least_duration(path, 0.2) == pytest.approx(1.5)
+    with pytest.raises(InputError):
+        least_duration(path, 0.0)
+
+
+def test_a_detour_request_is_of_a_pick_or_a_place():
+    arm = Capsule(np.zeros(3), np.ones(3))
+    DetourRequest("pick", np.zeros(3), np.ones(3), arm, 0.039, (0.0, 90.0))
+    DetourRequest("place", np.zeros(3), np.ones(3), arm, 0.039, (0.0, 0.0), "cube1")
+    for kind, carried in (("place", None), ("pick", "cube1"), ("turn", None)):
+        with pytest.raises(InputError):
+            DetourRequest(kind, np.zeros(3), np.ones(3), arm, 0.039, (0.0, 0.0), carried)
+    with pytest.raises(InputError):
+        DetourRequest("pick", np.zeros(3), np.full(3, np.nan), arm, 0.039, (0.0, 0.0))
 
 
 # -- the phase -----------------------------------------------------------------------------------

@@ -37,13 +37,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.arrays import FloatArray
+from dmptamp.arrays import FloatArray, IntArray
 from dmptamp.config import GroundingConfig, from_dict
 from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import reroll
+from dmptamp.motion.reactive import Capsule, HandBoxes, path_separations, reroll, turned_about_line
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
@@ -52,6 +52,7 @@ from dmptamp.world.grasps import (
     YAWS,
     nearest_turn,
     overlap_matrix,
+    path_overlaps,
     square_offset,
     turn_in_place_clear,
     turn_stretches,
@@ -69,6 +70,12 @@ TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table
 # with the jaws along X leaves the next pick along X to lift a finger over the released block (measured:
 # a Panda run at the default pitch refused such a pick of 85 mm blocks, r_c 1.29, beyond the trained 1)
 TURNED_BIAS = 0.1
+# A detour (`Grounder.detour`): the planes its bump is tried in, turned about the start–goal line (R.13), in
+# this order (over first, then ever further to either side), and the r_c between two tries
+DETOUR_PLANES = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+DETOUR_STEP = 0.05
+DETOUR_TOLERANCE = 0.001   # m the separation may shrink between two waypoints where a detour moves away (R.12)
+DETOUR_SAMPLING = 8        # every how many waypoints the quick upper bound of the separation looks first
 
 
 @dataclass(frozen=True)
@@ -150,6 +157,63 @@ def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
         half = (box.half[0] + margin, box.half[1] + margin)
         out[name] = Box((float(p[0]), float(p[1])), half, 0.0, size.H)
     return out
+
+
+@dataclass(frozen=True)
+class _DetourCheck:
+    """What each candidate path of one detour must pass (`Grounder.detour`): at every waypoint no part of
+    the hand meets a block or presses into the table, and the separation d from the obstacle never shrinks
+    while below `keep` and stays at least `keep` once there, so that the monitoring of (R.12) never stops
+    the hand on it.  The parts turn as `yaw_profile` turns the hand: before, after and (their bound) while."""
+
+    yaws: tuple[float, float]
+    stages: tuple[tuple[list[Box], HandBoxes], ...]   # the parts at yaws[0], at yaws[1], while turning
+    boxes: list[Box]
+    obstacle: Capsule
+    keep: float                   # m, the separation to keep where the path approaches the obstacle
+    need: float                   # m, the least d anywhere: min(keep, d at the start) − DETOUR_TOLERANCE
+
+    @classmethod
+    def of(cls, parts: list[Box], yaws: tuple[float, float], boxes: list[Box], obstacle: Capsule, keep: float,
+           start: FloatArray) -> _DetourCheck:
+        stages = tuple((p, HandBoxes.of(p)) for p in (turned_parts(parts, yaws[0]), turned_parts(parts, yaws[1]),
+                                                       turning_parts(parts, *yaws)))
+        at_start = path_separations(obstacle, stages[0][1], np.asarray(start, float)[None])[0]
+        return cls(yaws, stages, boxes, obstacle, keep, min(keep, at_start) - DETOUR_TOLERANCE)
+
+    def separation(self, tcp: FloatArray, *, end: bool) -> float:
+        """d with the TCP at `tcp`, the hand at its start yaw or (`end`) its end yaw."""
+        return float(path_separations(self.obstacle, self.stages[1 if end else 0][1], np.asarray(tcp)[None])[0])
+
+    def first_clear(self, paths: FloatArray) -> int | None:
+        """The index of the first of `paths` (k, n, 3) that passes, or None: the blocks, the table and a quick
+        upper bound of d (points on the hand, every `DETOUR_SAMPLING` waypoints) for all at once, then the
+        exact d (R.10) of those left, in order."""
+        k, n = paths.shape[:2]
+        stage = np.stack([self._stages(p) for p in paths])                        # (k, n): 0, 1 or 2
+        ok = paths[..., 2].min(axis=1) + min(p.bottom for p in self.stages[0][0]) >= -TABLE_TOLERANCE
+        flat, sampled = paths.reshape(-1, 3), paths[:, ::DETOUR_SAMPLING]
+        for s, (parts, hand) in enumerate(self.stages):
+            mask = (stage == s) & ok[:, None]
+            if not mask.any():
+                continue
+            ok &= ~(path_overlaps(parts, self.boxes, flat).reshape(k, n) & mask).any(axis=1)
+            points = (sampled[:, :, None, :] + hand.samples).reshape(-1, 3)
+            near = (self.obstacle.axis_distance(points) - self.obstacle.radius).reshape(k, sampled.shape[1], -1)
+            ok &= ~((near.min(axis=2) < self.need) & mask[:, ::DETOUR_SAMPLING]).any(axis=1)
+        for i in np.flatnonzero(ok):
+            d = np.empty(n)
+            for s, (_, hand) in enumerate(self.stages):
+                if (mask := stage[i] == s).any():
+                    d[mask] = path_separations(self.obstacle, hand, paths[i][mask], beyond=self.keep)
+            if (d >= np.minimum(self.keep, np.maximum.accumulate(d)) - DETOUR_TOLERANCE).all():
+                return int(i)
+        return None
+
+    def _stages(self, path: FloatArray) -> IntArray:
+        yaw = yaw_profile(path, path[0], path[-1], *self.yaws)
+        stage: IntArray = np.where(yaw == self.yaws[0], 0, np.where(yaw == self.yaws[1], 1, 2))
+        return stage
 
 
 class Grounder:
@@ -262,6 +326,49 @@ class Grounder:
                               time.perf_counter() - started, yaw, yaw)
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
+
+    def detour(self, start: FloatArray, goal: FloatArray, blocks: dict[str, FloatArray], obstacle: Capsule, *,
+               keep: float, cube: str | None, yaws: tuple[float, float],
+               block_yaws: dict[str, float] | None = None) -> Motion:
+        """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
+        `cube`) from where the hand stands still, around `obstacle` (e.g. a forearm that came to rest in the
+        way), at least `keep` m from it (the separation to keep, `motion.reactive` R.12) plus the vertical
+        margin, and clear of the blocks.
+
+        The steepest shape (r_L = 1) from rest, r_c raised from the clearance by 2 `DETOUR_STEP` and then
+        tried one step lower, each turned into the `DETOUR_PLANES` about the start–goal line (R.13): the
+        first that `_DetourCheck` passes, i.e. the least r_c to a step, over rather than beside on a tie.
+        OutOfRangeError where none within r_c* does, at once where the obstacle is too close to the move's end."""
+        started = time.perf_counter()
+        start, goal = np.asarray(start, float), np.asarray(goal, float)
+        kind = "pick" if cube is None else "place"
+        if float(np.linalg.norm(goal - start)) < 1e-6:
+            raise OutOfRangeError(f"the {kind}'s detour has zero length: the hand stands at its end")
+        boxes = list(block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
+                                 self.cfg.footprint_margin, block_yaws).values())
+        check = _DetourCheck.of(self.open_hand if cube is None else self.loaded_hand, yaws, boxes, obstacle,
+                                keep + self.cfg.margin, start)
+        at_end = check.separation(goal, end=True)
+        if at_end < check.keep:
+            raise OutOfRangeError(f"the obstacle is {at_end * 1000:.0f} mm from the hand at the {kind}'s end, "
+                                  f"within the {check.keep * 1000:.0f} mm to keep: no way around it")
+        for r_c in np.arange(self.cfg.clearance, self.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
+            path = self._detour_at(r_c, start, goal, check)
+            if path is not None:
+                if r_c > self.cfg.clearance:   # the half step below, where the least r_c may lie
+                    finer = self._detour_at(r_c - DETOUR_STEP, start, goal, check)
+                    r_c, path = (r_c, path) if finer is None else (r_c - DETOUR_STEP, finer)
+                obst = Obstacles(pair=None, r_L=1.0, height=r_c * float(np.linalg.norm(goal - start)), r_c=r_c,
+                                 blocked=())
+                return Motion(kind, path, float(r_c), 1.0, obst, 0, time.perf_counter() - started, *yaws)
+        raise OutOfRangeError(f"no way around the obstacle to the {kind}'s end within the policy's trained "
+                              f"r_c* = {self.policy.rc_range[1]:g}, over it or beside it")
+
+    def _detour_at(self, r_c: float, start: FloatArray, goal: FloatArray, check: _DetourCheck) -> FloatArray | None:
+        """The steepest shape at `r_c` from rest, in the first of the `DETOUR_PLANES` that `check` passes."""
+        paths = turned_about_line(self.dmp.rollout_between(self.policy.theta(r_c, 1.0), start, goal), DETOUR_PLANES)
+        first = check.first_clear(paths)
+        return None if first is None else paths[first]
 
     def _turn(self, hand: FloatArray, grasp: FloatArray, others: dict[str, Box],
               yaws: tuple[float, float]) -> Motion | None:

@@ -39,6 +39,7 @@ from dmptamp.arrays import FloatArray
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import GroundedAction, Grounder, Motion
 from dmptamp.io import JSONObject
+from dmptamp.motion.reactive import DetourRequest
 from dmptamp.task.rearrangement import apply, plan_holding, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
@@ -81,15 +82,19 @@ class World(Protocol):
     def execute_pickplace(self, pick_path: FloatArray, place_path: FloatArray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None, label: str = "",
                           pick_yaw: FloatArray | None = None, place_yaw: FloatArray | None = None,
-                          retarget: Retarget | None = None) -> ActionReport:
+                          retarget: Retarget | None = None, detour: Detour | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths, the hand turned by the yaws
         (degrees per waypoint), and report how it went; `retarget` is asked for a new target and path when
-        the target is taken during the motion (a world that cannot tell may ignore it)."""
+        the target is taken during the motion, `detour` for a way around an obstacle that came to rest in
+        the way (a world that cannot tell may ignore them)."""
 
 
 # A replan during a motion: (carried cube, position m, velocity m/s, hand yaw °, duration s) → (new target,
 # the rest of the path from that position), or None (no plan: carry on).
 Retarget = Callable[[str, FloatArray, FloatArray, float, float], "tuple[str, FloatArray] | None"]
+# A detour during a motion: a move stopped for an obstacle at rest in its way → (the rest of the path from where
+# the hand stands, its yaws °), or None (no way around: the hand waits).
+Detour = Callable[[DetourRequest], "tuple[FloatArray, FloatArray] | None"]
 
 W = TypeVar("W", bound=World, contravariant=True)
 
@@ -342,7 +347,7 @@ class _OnlineLoop(Generic[WorldT]):
                                             source, action.target, pad_friction=friction,
                                             label=f"step {step}/{step + len(self.queue)}",
                                             pick_yaw=grounded.pick.yaws, place_yaw=grounded.place.yaws,
-                                            retarget=self._retarget)
+                                            retarget=self._retarget, detour=self._detour)
         moved = self._taken_retarget()
         if moved is not None:   # the target was taken during the motion: the new plan's first place
             new_target, expected, expected_off = moved
@@ -393,6 +398,21 @@ class _OnlineLoop(Generic[WorldT]):
         self.retargeted = (target, dict(observation.state, **{target: cube}), set(observation.elsewhere) - {cube})
         self.queue = list(plan.actions[1:])
         return target, motion.positions
+
+    def _detour(self, request: DetourRequest) -> tuple[FloatArray, FloatArray] | None:
+        """The rest of a pick or place from where the hand stands, around the obstacle at rest and the
+        blocks as observed now (`Grounder.detour`); None where the policy finds no way (the hand waits)."""
+        poses = self.world.cube_poses()
+        started = time.perf_counter()
+        try:
+            motion = self.grounder.detour(request.position, request.goal, {n: p.pos[:2] for n, p in poses.items()},
+                                          request.obstacle, keep=request.keep, cube=request.carried,
+                                          yaws=request.yaws, block_yaws={n: p.yaw_deg() for n, p in poses.items()})
+        except DmptampError:
+            return None
+        finally:
+            self.task_s += time.perf_counter() - started
+        return motion.positions, motion.yaws
 
     def _taken_retarget(self) -> tuple[str, State, set[str]] | None:
         moved, self.retargeted = self.retargeted, None

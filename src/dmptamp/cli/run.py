@@ -66,6 +66,9 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
                    help="the probability that an action gets a dynamic event (default 0.5)")
     p.add_argument("--reactive", choices=("on", "off"), default="on",
                    help="react while moving (default on); off runs the same episodes open loop, as the thesis")
+    p.add_argument("--detour", choices=("on", "off"), default="on",
+                   help="with --reactive on: go around an intruder that came to rest in the way (default on); "
+                        "off waits for it to leave")
     p.add_argument("--grasp", choices=GRASP_MODES, default="auto",
                    help="grasp yaw: auto chooses jaws along Y or X from the surroundings; fixed keeps the "
                         "thesis' jaws along Y (default auto)")
@@ -152,7 +155,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
                                    grasp=args.grasp, dynamic=tuple(args.dynamic or ()),
-                                   dynamic_rate=args.dynamic_rate, reactive=args.reactive == "on")
+                                   dynamic_rate=args.dynamic_rate, reactive=args.reactive == "on",
+                                   detour=args.detour == "on")
     if args.task:
         if args.pitch is not None:
             raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
@@ -271,7 +275,7 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
         least = "—" if t.min_separation_m is None else f"{t.min_separation_m * 1000:.0f} mm"
         lines.append(f"  dynamic ({', '.join(spec.dynamic)}, {spec.dynamic_rate:g} per action, reactive "
                      f"{'on' if spec.reactive else 'off'}): {t.events} events, {t.contacts} contacts "
-                     f"({t.robot_caused_contacts} robot-caused), least separation {least}")
+                     f"({t.robot_caused_contacts} robot-caused), least separation {least}, {t.detours} detour(s)")
     if spec.faults:
         lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): "
                      f"{t.faults_injected} injected, {t.faults_detected} detected, {t.faults_recovered} recovered")

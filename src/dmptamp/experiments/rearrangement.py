@@ -64,6 +64,7 @@ class ExperimentSpec:
     dynamic: tuple[str, ...] = ()               # what moves during actions (`sim.dynamic`); () nothing
     dynamic_rate: float = 0.5                   # the probability that an action gets a dynamic event
     reactive: bool = True                       # react to it (False: the same episodes open loop)
+    detour: bool = True                         # go around an intruder at rest in the way (False: wait for it)
 
     def __post_init__(self) -> None:
         if self.runs < 1 or self.seed < 0:
@@ -178,7 +179,7 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     start = time.perf_counter()
     injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                 if spec.faults > 0 else None)
-    scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate, reactive=spec.reactive,
+    scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate, reactive=spec.reactive, detour=spec.detour,
                                          dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp),
                          np.random.default_rng((run_seed, DYNAMIC_STREAM))) if spec.dynamic else None)
     with recording as recorder:
@@ -228,6 +229,7 @@ class Totals:
     contacts: int                   # events in which something touched the robot or its block
     robot_caused_contacts: int      # ... while the robot was moving
     min_separation_m: float | None  # the least intruder–robot separation of all events (None: no intruder)
+    detours: int                    # moves re-grounded around an intruder at rest in the way
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -261,6 +263,7 @@ class RunSummary:
     contacts: int
     robot_caused: int
     min_separation: float | None
+    detours: int
     faults_injected: int
     faults_detected: int
     faults_recovered: int
@@ -278,6 +281,8 @@ class RunSummary:
     @classmethod
     def from_json(cls, data: object) -> RunSummary:
         """Read back `to_json()`; ValueError for anything else."""
+        if isinstance(data, dict) and "detours" not in data:   # a journal written before detours
+            data = {**data, "detours": 0}
         if not isinstance(data, dict) or set(data) != {f.name for f in dataclasses.fields(cls)}:
             raise ValueError("not a run summary")
         try:
@@ -301,7 +306,8 @@ def summarize(run: Run) -> RunSummary:
         completed=run.record.completed, unsolvable=run.record.unsolvable, plan_length=run.record.plan_length,
         refused=sum(a.grounded is None for a in actions), yaws=yaw_counts(actions), events=len(run.events),
         contacts=sum(e.contact for e in run.events), robot_caused=sum(e.robot_caused for e in run.events),
-        min_separation=min(separations) if separations else None, faults_injected=len(assessed),
+        min_separation=min(separations) if separations else None, detours=sum(e.detours for e in run.events),
+        faults_injected=len(assessed),
         faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
         shapes=tuple(distinct_shapes([run.record])), task_s=tuple(a.task_s for a in actions),
         motion_s=tuple(a.motion_s for a in actions if a.motion_s is not None),
@@ -338,6 +344,7 @@ def add_up(summaries: list[RunSummary]) -> Totals:
         events=sum(s.events for s in summaries), contacts=sum(s.contacts for s in summaries),
         robot_caused_contacts=sum(s.robot_caused for s in summaries),
         min_separation_m=min((s.min_separation for s in summaries if s.min_separation is not None), default=None),
+        detours=sum(s.detours for s in summaries),
         faults_injected=sum(s.faults_injected for s in summaries),
         faults_detected=sum(s.faults_detected for s in summaries),
         faults_recovered=sum(s.faults_recovered for s in summaries),
@@ -356,7 +363,8 @@ def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
             "pitch": list(spec.pitch) if spec.task is None else [spec.task.grid.v_x, spec.task.grid.v_y],
             "grasp": spec.grasp,
             "planner": spec.planner, "faults": {"rate": spec.faults, "kinds": list(spec.fault_kinds)},
-            **({"dynamic": {"kinds": list(spec.dynamic), "rate": spec.dynamic_rate, "reactive": spec.reactive}}
+            **({"dynamic": {"kinds": list(spec.dynamic), "rate": spec.dynamic_rate, "reactive": spec.reactive,
+                            "detour": spec.detour}}
                if spec.dynamic else {})}
 
 

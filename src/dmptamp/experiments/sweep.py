@@ -11,7 +11,8 @@ A sweep file (``examples/sweep_faults.toml``)::
     faults = [0.0, 0.1, 0.2, 0.3]
 
 Options: robot, planner, vary_sizes, rows, cols, cubes, faults, fault_kinds, task, pitch ([v_X, v_Y]
-in m), grasp ("auto" or "fixed"), dynamic (a list of scenario kinds), dynamic_rate, reactive (true/false).
+in m), grasp ("auto" or "fixed"), dynamic (a list of scenario kinds), dynamic_rate, reactive and detour
+(true/false).
 Each cell is one experiment (`ExperimentSpec`), journaled and written as ``cell-NN.json``.
 
 Intervals (95 %): Wilson's score interval for the rates (actions succeeded, tasks completed),
@@ -39,7 +40,7 @@ from dmptamp.experiments.rearrangement import ExperimentSpec, Totals
 Z95 = 1.959963984540054
 BOOTSTRAP = 2000
 OPTIONS = ("robot", "planner", "vary_sizes", "rows", "cols", "cubes", "faults", "fault_kinds", "task", "pitch", "grasp",
-           "dynamic", "dynamic_rate", "reactive")
+           "dynamic", "dynamic_rate", "reactive", "detour")
 
 
 @dataclass(frozen=True)

@@ -68,6 +68,31 @@ response to a unit initial velocity, bent back so that the path still ends at g:
 y_0 = r exactly, and the first segment's velocity is v_1/T' with v_1 the DMP's next velocity: the
 switch changes the velocity by one DMP step, as between any two waypoints of a rollout.
 
+An obstacle at rest.  S_h = v_h (T_r + T_s) is the only term of (R.1) that a person's motion adds;
+an obstacle whose measured speed has stayed below v_rest = 5 mm/s for T_rest = 0.3 s (`RestWatch`)
+has v_h = 0 by measurement.  In ISO/TS 15066, v_r is the robot's speed *towards* the person; with
+v_h = 0 it is the rate at which the separation shrinks, v = max(0, −ḋ), measured as
+(d_{k−1} − d_k)/Δt.  A path re-grounded around an obstacle at rest (a detour, `grounding`) is
+monitored with the thresholds of v_h = 0 (`SeparationMonitoring.at_rest`)::
+
+    S_p⁰(v) = v (T_r + T_s / 2) + C + Z_d + Z_r,    S_w⁰ = S_p⁰ + 1 mm                         (R.12)
+
+so a hand that moves away from the obstacle needs only C + Z_d + Z_r = 0.01 m, and one that approaches
+it at the bound v_r = 1 m/s needs 0.039 m, the separation a detour keeps wherever it approaches (W of
+(R.2) is zero for v_h = 0; 1 mm keeps s_max continuous).  The moment the obstacle moves faster than
+v_rest again, S_p and S_w of (R.1)–(R.2) apply again and the phase brakes by (R.3).
+
+A detour's plane.  The policy's shapes bend a move upwards, in the vertical plane through start and
+goal (`motion.shaping`); an obstacle that lies across the way at the hand's height is often passed
+more easily beside its end than over it.  The same rollout turned rigidly by φ about the line through
+y_0 and g (the unit u = (g − y_0)/‖g − y_0‖, Rodrigues' rotation) bends sideways instead::
+
+    y'_j = y_0 + R_u(φ) (y_j − y_0),   R_u(φ) = I + sin φ [u]_× + (1 − cos φ) [u]_×²              (R.13)
+
+R_u(φ) keeps y_0, g and every distance: the turned path has the same length, speed and jerk, still
+starts at rest at y_0 and ends at g.  φ = 0 is the rollout itself; ±90° bends it level (for a level
+move) to either side.
+
 Separation geometry.  A capsule is the set of points within ρ of a segment a + t(b − a), t ∈ [0, 1].
 For one axis-aligned box [l, h] the squared distance of the segment's point::
 
@@ -112,6 +137,8 @@ MAX_DECEL = 20.0              # 1/s², a: braking of the phase rate, T_s = 1/a =
 MAX_ACCEL = 5.0               # 1/s², a⁺: the rate regains full speed 0.2 s after a stop
 UNCERTAINTY = 0.01            # m, Z_d + Z_r: 5 mm sensing + 5 mm tracking (the path tolerance)
 RESUME_DELAY = 0.1            # s the separation must stay above S_p before a stopped hand moves again
+REST_SPEED = 0.005            # m/s, v_rest: an obstacle slower than this has stopped
+REST_TIME = 0.3               # s, T_rest: how long it must stay that slow to count as at rest (R.12)
 FOREARM_RADIUS = 0.05         # m, ρ of the intruding forearm
 FOREARM_LENGTH = 0.35         # m, elbow to wrist
 _TINY = 1e-300                # keeps 0/0 of (R.10) at 0 (a piece with g ≡ 0) and changes nothing else
@@ -147,6 +174,7 @@ def slowdown_band(human_speed: float, max_decel: float) -> float:
 PROTECTIVE = protective_separation(human_speed=HUMAN_SPEED, robot_speed=ROBOT_SPEED, reaction_s=REACTION_TIME,
                                    stopping_s=1 / MAX_DECEL, uncertainty_m=UNCERTAINTY)   # 0.1254 m
 SLOWDOWN = PROTECTIVE + slowdown_band(HUMAN_SPEED, MAX_DECEL)                              # 0.2454 m
+MIN_BAND = 1e-3               # m: W for v_h = 0, so that s_max stays continuous
 
 
 @dataclass(frozen=True)
@@ -158,12 +186,17 @@ class SeparationMonitoring:
     max_decel: float = MAX_DECEL         # 1/s², a: the phase rate brakes by at most a Δt per step
     max_accel: float = MAX_ACCEL         # 1/s², a⁺: and speeds up by at most a⁺ Δt
     resume_delay_s: float = RESUME_DELAY  # s above S_p, uninterrupted, before a stopped hand moves again
+    floor_m: float = UNCERTAINTY         # m, C + Z_d + Z_r: S_p⁰ of (R.12) for a hand not approaching
+    approach_s: float = REACTION_TIME + 1 / (2 * MAX_DECEL)   # s, T_r + T_s/2: S_p⁰ grows by this × v (R.12)
 
     def __post_init__(self) -> None:
         _finite([getattr(self, f.name) for f in fields(self)], "the separation monitoring's settings")
         if not 0 <= self.protective_m < self.slowdown_m:
             raise InputError(f"separations must satisfy 0 ≤ protective < slowdown, got {self.protective_m} m "
                              f"and {self.slowdown_m} m")
+        if not (0 <= self.floor_m <= self.protective_m and self.approach_s >= 0):
+            raise InputError(f"an obstacle at rest needs 0 ≤ C + Z ≤ protective and T_r + T_s/2 ≥ 0, got "
+                             f"{self.floor_m} m and {self.approach_s} s")
         if self.max_decel <= 0 or self.max_accel <= 0 or self.resume_delay_s < 0:
             raise InputError(f"accelerations must be > 0 and the resume delay ≥ 0, got {self.max_decel}, "
                              f"{self.max_accel} /s² and {self.resume_delay_s} s")
@@ -180,17 +213,28 @@ class SeparationMonitoring:
         s_p = protective_separation(human_speed=human_speed, robot_speed=robot_speed, reaction_s=reaction_s,
                                     stopping_s=1 / max_decel, intrusion_m=intrusion_m, uncertainty_m=uncertainty_m)
         # W > 0 even for a person standing still, so that the rate limit stays continuous
-        band = max(slowdown_band(human_speed, max_decel), 1e-3)
-        return cls(s_p, s_p + band, max_decel, max_accel, resume_delay_s)
+        band = max(slowdown_band(human_speed, max_decel), MIN_BAND)
+        return cls(s_p, s_p + band, max_decel, max_accel, resume_delay_s, intrusion_m + uncertainty_m,
+                   reaction_s + 1 / (2 * max_decel))
+
+    def at_rest(self, approach_speed: float) -> float:
+        """S_p⁰ of (R.12) in m: the protective separation from an obstacle at rest that the hand approaches
+        at `approach_speed` (m/s; ≤ 0: moving away)."""
+        return self.floor_m + max(approach_speed, 0.0) * self.approach_s
 
     def speed_limit(self, separation: float) -> float:
         """s_max(d) of (R.2) in [0, 1]; 0 for a separation that is not a number (nothing measured: stop)."""
-        if not separation > self.protective_m:
-            return 0.0
-        if separation >= self.slowdown_m:
-            return 1.0
-        x = (separation - self.protective_m) / (self.slowdown_m - self.protective_m)
-        return x * x * (3.0 - 2.0 * x)
+        return smoothstep_limit(separation, self.protective_m, self.slowdown_m)
+
+
+def smoothstep_limit(separation: float, protective: float, slowdown: float) -> float:
+    """s_max(d) of (R.2) for S_p = `protective` and S_w = `slowdown` (m); 0 for a separation that is not a number."""
+    if not separation > protective:
+        return 0.0
+    if separation >= slowdown:
+        return 1.0
+    x = (separation - protective) / (slowdown - protective)
+    return x * x * (3.0 - 2.0 * x)
 
 
 def _checked_path(path: FloatArray) -> FloatArray:
@@ -232,6 +276,7 @@ class ReactivePhase:
         self._rate = float(rate)                                  # ṡ
         self._clear_steps = math.inf                              # steps since the separation was ≤ S_p
         self._last = (0.0, 0)                                     # (u, i) of the last command
+        self._separation = math.nan                               # d of the last step (m), for ḋ of (R.12)
 
     @property
     def rate(self) -> float:
@@ -271,17 +316,26 @@ class ReactivePhase:
         velocity: FloatArray = (self.path[i + 1] - self.path[i]) / self._segment_time
         return velocity
 
-    def _target_rate(self, separation: float) -> float:
-        """s* of (R.3): s_max, held at 0 from a stop until d > S_p has lasted the resume delay."""
-        if not separation > self.monitoring.protective_m:
+    def _target_rate(self, separation: float, resting: bool) -> float:
+        """s* of (R.3): s_max, held at 0 from a stop until d > S_p has lasted the resume delay; S_p and
+        S_w of (R.1)–(R.2), or of (R.12) for an obstacle at rest (v from the change of d since the last step)."""
+        m, last, self._separation = self.monitoring, self._separation, separation
+        if resting:
+            approach = (last - separation) / self.timestep if math.isfinite(last - separation) else 0.0
+            protective = m.at_rest(approach)
+            slowdown = protective + MIN_BAND
+        else:
+            protective, slowdown = m.protective_m, m.slowdown_m
+        if not separation > protective:
             self._clear_steps = 0
             return 0.0
         self._clear_steps += 1
-        return self.monitoring.speed_limit(separation) if self._clear_steps > self._resume_steps else 0.0
+        return smoothstep_limit(separation, protective, slowdown) if self._clear_steps > self._resume_steps else 0.0
 
-    def advance(self, separation: float) -> tuple[FloatArray, FloatArray]:
-        """The command (target m, velocity m/s) for this step, given the separation d (m); then one step on."""
-        target_rate = self._target_rate(separation)
+    def advance(self, separation: float, *, resting: bool = False) -> tuple[FloatArray, FloatArray]:
+        """The command (target m, velocity m/s) for this step, given the separation d (m); then one step on.
+        `resting`: the obstacle is measured at rest, and the thresholds of (R.12) apply."""
+        target_rate = self._target_rate(separation, resting)
         m, rate = self.monitoring, self._rate
         if target_rate < rate:
             rate = max(target_rate, rate - m.max_decel * self.timestep)
@@ -332,7 +386,7 @@ class ReactivePhase:
                              f"{np.round(self.position, 4).tolist()}, got {np.round(path[0], 4).tolist()}")
         phase = ReactivePhase(path, duration, timestep=self.timestep, monitoring=self.monitoring, rate=self._rate,
                               yaws=yaws)
-        phase._clear_steps = self._clear_steps
+        phase._clear_steps, phase._separation = self._clear_steps, self._separation
         return phase
 
 
@@ -429,6 +483,84 @@ def reroll(dmp: DMP, theta: FloatArray, start: FloatArray, velocity: FloatArray,
     return path
 
 
+def least_duration(path: FloatArray, speed: float) -> float:
+    """The shortest duration (s) over which `path`'s waypoints, equally spaced in time, move no faster than
+    `speed` (m/s) at full rate: max_i ‖y_{i+1} − y_i‖ (n − 1) / v."""
+    path = _checked_path(path)
+    _finite([speed], "the speed")
+    if speed <= 0:
+        raise InputError(f"the speed must be > 0 m/s, got {speed}")
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).max()) * (len(path) - 1) / speed
+
+
+@dataclass(frozen=True)
+class DetourRequest:
+    """A move stopped for an obstacle at rest in its way (R.12): what a detour around it starts from."""
+
+    kind: str                      # "pick" (the open hand) or "place" (carrying `carried`)
+    position: FloatArray           # (3,) m, where the hand stands
+    goal: FloatArray               # (3,) m, the move's end
+    obstacle: Capsule              # as measured now
+    keep: float                    # m, the separation to keep: S_p⁰ of (R.12)
+    yaws: tuple[float, float]      # degrees, the hand's yaw now and at the move's end
+    carried: str | None = None     # the cube in the hand (a place)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("pick", "place") or (self.kind == "place") != (self.carried is not None):
+            raise InputError(f"a detour is of a pick (nothing carried) or a place (a cube carried), got "
+                             f"{self.kind!r} carrying {self.carried!r}")
+        _finite([*np.ravel(self.position), *np.ravel(self.goal), self.keep, *self.yaws], "a detour's request")
+
+
+def turned_about_line(path: FloatArray, angles_deg: Sequence[float]) -> FloatArray:
+    """(R.13): `path` (T+1, 3) turned rigidly by each angle (degrees) about the line through its first and
+    last point; (len(angles), T+1, 3).  A path whose ends coincide has no such line: InputError."""
+    path = np.asarray(path, dtype=float)
+    chord = path[-1] - path[0]
+    length = float(np.linalg.norm(chord))
+    if not length > 1e-9:
+        raise InputError("a path is turned about the line through its ends, but its ends coincide")
+    ux, uy, uz = chord / length
+    cross = np.array([[0.0, -uz, uy], [uz, 0.0, -ux], [-uy, ux, 0.0]])            # [u]_×
+    phi = np.radians(np.asarray(angles_deg, dtype=float))[:, None, None]
+    rotations = np.eye(3) + np.sin(phi) * cross + (1.0 - np.cos(phi)) * (cross @ cross)
+    turned: FloatArray = path[0] + np.einsum("kij,tj->kti", rotations, path - path[0])
+    return turned
+
+
+class RestWatch:
+    """Whether a moving obstacle has come to rest (R.12): its points' speed, measured step by step.
+
+    `update(points)` once per control step with the obstacle's points as measured (e.g. a capsule's
+    ends; None: nothing there); `still_s` is how long every point has moved slower than v_rest."""
+
+    def __init__(self, timestep: float = CONTROL_PERIOD, *, speed: float = REST_SPEED) -> None:
+        _finite([timestep, speed], "the time step and the rest speed")
+        if timestep <= 0 or speed <= 0:
+            raise InputError(f"the time step and the rest speed must be > 0, got {timestep} s and {speed} m/s")
+        self.timestep, self.speed = float(timestep), float(speed)
+        self.still_s = 0.0
+        self._last: FloatArray | None = None
+
+    def update(self, points: FloatArray | None) -> None:
+        now = None if points is None else np.array(points, dtype=float)
+        if now is None or self._last is None or now.shape != self._last.shape:
+            self.still_s = 0.0
+        elif np.linalg.norm(now - self._last, axis=-1).max() <= self.speed * self.timestep:
+            self.still_s += self.timestep
+        else:
+            self.still_s = 0.0
+        self._last = now
+
+    def at_rest(self, after: float = REST_TIME) -> bool:
+        return self.still_s >= after - 1e-9
+
+    @property
+    def still(self) -> bool:
+        """Slower than v_rest in the last step (the moment it moves, the full thresholds apply again)."""
+        return self.still_s > 0.0
+
+
 # -- separation geometry ------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -448,6 +580,17 @@ class Capsule:
             raise InputError(f"a capsule's radius must be ≥ 0 m, got {self.radius}")
         object.__setattr__(self, "a", ends[0])     # arrays of floats, whatever sequences came in
         object.__setattr__(self, "b", ends[1])
+
+    def axis_distance(self, points: FloatArray) -> FloatArray:
+        """Distances (n,) m of points (n, 3) from the capsule's axis segment a–b (its surface: minus ρ)."""
+        q = np.asarray(points, dtype=float).reshape(-1, 3) - self.a
+        d = self.b - self.a
+        dd = float(d @ d)
+        along = q @ d
+        t = np.clip(along / max(dd, _TINY), 0.0, 1.0)            # ‖q − t d‖² = q·q − 2 t q·d + t² d·d
+        squared = np.einsum("ij,ij->i", q, q) - t * (2.0 * along - t * dd)
+        distance: FloatArray = np.sqrt(np.maximum(squared, 0.0))
+        return distance
 
     @classmethod
     def forearm(cls, wrist: FloatArray, direction: FloatArray, *, length: float = FOREARM_LENGTH,
@@ -491,6 +634,20 @@ class HandBoxes:
     def hi(self) -> FloatArray:
         """(K, 3) m: the upper corners."""
         return self.bounds[:, 1]
+
+    @property
+    def samples(self) -> FloatArray:
+        """(9K, 3) m: each part's 8 corners and centre, relative to the TCP (points on the hand, for an upper
+        bound of the separation)."""
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        corners = [np.where(np.array(pick, bool), hi, lo) for pick in np.ndindex(2, 2, 2)]
+        points: FloatArray = np.concatenate([*corners, (lo + hi) / 2])
+        return points
+
+    @property
+    def reach(self) -> float:
+        """m, how far the farthest corner of any part is from the TCP."""
+        return float(np.linalg.norm(np.abs(self.bounds).max(axis=1), axis=1).max())
 
     def at(self, tcp: FloatArray) -> FloatArray:
         """World bounds (K, 2, 3) of the parts with the TCP at `tcp` (m)."""
@@ -540,7 +697,27 @@ def separation(capsule: Capsule, hand: HandBoxes, tcp: FloatArray) -> float:
     return max(0.0, math.sqrt(max(least, 0.0)) - capsule.radius)
 
 
-__all__ = ["CONTROL_PERIOD", "FOREARM_LENGTH", "FOREARM_RADIUS", "PROTECTIVE", "SLOWDOWN", "Capsule", "GoalFilter",
-           "HandBoxes", "ReactivePhase", "SeparationMonitoring", "moved_goal", "point_box_distance",
-           "protective_separation", "reroll", "segment_box_distance", "separation", "slowdown_band",
-           "unforced_responses"]
+def path_separations(capsule: Capsule, hand: HandBoxes, path: FloatArray, *, beyond: float = math.inf) -> FloatArray:
+    """d of (R.11) with the TCP at each waypoint of `path` (n, 3): (n,) m, in one evaluation of (R.10).
+
+    Waypoints whose TCP is farther than ρ + the hand's reach + `beyond` from the axis get that lower bound
+    of d instead (the triangle inequality, ≥ `beyond`), without evaluating (R.10) there."""
+    path = np.asarray(path, dtype=float).reshape(-1, 3)
+    bound = capsule.axis_distance(path) - capsule.radius - hand.reach
+    distance: FloatArray = np.maximum(bound, 0.0)
+    near = np.flatnonzero(bound < beyond)
+    if near.size:
+        bounds = (hand.bounds[None] + path[near, None, None, :]).reshape(-1, 2, 3)
+        least = _squared_candidates(capsule.a, capsule.b, bounds).min(axis=1).reshape(near.size, -1).min(axis=1)
+        distance[near] = np.maximum(0.0, np.sqrt(np.maximum(least, 0.0)) - capsule.radius)
+    return distance
+
+
+__all__ = ["CONTROL_PERIOD", "FOREARM_LENGTH", "FOREARM_RADIUS", "PROTECTIVE", "ROBOT_SPEED", "SLOWDOWN", "Capsule",
+           "DetourRequest",
+           "GoalFilter",
+           "HandBoxes", "ReactivePhase", "RestWatch", "SeparationMonitoring", "least_duration", "moved_goal",
+           "path_separations",
+           "point_box_distance",
+           "protective_separation", "reroll", "segment_box_distance", "separation", "slowdown_band", "smoothstep_limit",
+           "turned_about_line", "unforced_responses"]

@@ -16,6 +16,11 @@ sees only what it can measure each control step:
                    (taken from its own cell, 50 mm clear of the hand and its cube); the hand brakes to
                    rest, the loop replans (`tamp`) and the carried cube goes where the new plan says
 
+An intruder that lingers in the way comes to rest there: once the hand has stopped for it and it has
+been still for `detour_after_s` (`motion.reactive.RestWatch`, R.12), the rest of the move is
+re-grounded around it (the tamp loop's detour; counted as the event's `detours`), with the separation
+of an obstacle at rest, until it moves again.
+
 Per event (`Event`): the least separation between the intruder and the robot (every geom the
 contact watch watches, and the carried cube), whether it touched and whether the robot was moving
 faster than `MOVING` then (`robot_caused`), the reaction latency (from the separation entering the
@@ -38,7 +43,7 @@ import numpy as np
 from dmptamp.config import DMPConfig
 from dmptamp.errors import InputError
 from dmptamp.io import JSONObject
-from dmptamp.motion.reactive import FOREARM_LENGTH, FOREARM_RADIUS, SeparationMonitoring
+from dmptamp.motion.reactive import FOREARM_LENGTH, FOREARM_RADIUS, REST_TIME, Capsule, SeparationMonitoring
 from dmptamp.world.observation import CubePose
 
 if TYPE_CHECKING:   # the simulator calls the scenario; the scenario only reads and moves its world
@@ -82,6 +87,8 @@ class DynamicSettings:
     goal_filter_s: float = 0.1      # s, the time constant through which a moved target reaches the path
     dmp: DMPConfig = field(default_factory=DMPConfig)   # the DMP the paths are rollouts of (its goal response)
     max_wait: float = 10.0          # s a motion may take beyond its own duration before it is given up
+    detour: bool = True             # re-ground a move around an intruder that came to rest in the way
+    detour_after_s: float = REST_TIME   # s, T_rest of (R.12): how long it must be still first
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.kinds) - set(DYNAMIC_KINDS))
@@ -92,6 +99,8 @@ class DynamicSettings:
             raise InputError(f"the dynamic rate is a probability in [0, 1], got {self.rate}")
         if not self.goal_filter_s > 0:
             raise InputError(f"the goal filter's time constant must be > 0 s, got {self.goal_filter_s}")
+        if not self.detour_after_s >= 0:
+            raise InputError(f"the time before a detour must be ≥ 0 s, got {self.detour_after_s}")
 
 
 @dataclass
@@ -107,6 +116,7 @@ class Event:
     reaction_s: float | None = None
     extra_s: float = 0.0
     replans: int = 0
+    detours: int = 0                      # moves re-grounded around the intruder at rest
     trace: list[tuple[float, float, float]] = field(default_factory=list, repr=False)   # (t, d, rate)
 
     def to_json(self) -> JSONObject:
@@ -114,7 +124,7 @@ class Event:
                 "min_separation_m": None if self.min_separation_m is None else round(self.min_separation_m, 5),
                 "contact": self.contact, "robot_caused": self.robot_caused,
                 "reaction_s": None if self.reaction_s is None else round(self.reaction_s, 4),
-                "extra_s": round(self.extra_s, 4), "replans": self.replans}
+                "extra_s": round(self.extra_s, 4), "replans": self.replans, "detours": self.detours}
 
 
 @dataclass(frozen=True)
@@ -247,6 +257,22 @@ class Scenario:
         """The loop replanned during this action's motion."""
         if self._current is not None:
             self._current.replans += 1
+
+    def detoured(self) -> None:
+        """A move was re-grounded around the intruder at rest."""
+        if self._current is not None:
+            self._current.detours += 1
+
+    def obstacle(self, sim: Simulation) -> Capsule | None:
+        """The intruder as the robot measures it now (its capsule), or None where there is none."""
+        if self._crossing is None or self._current is None:
+            return None
+        if self._crossing.wrist(float(sim.data.time) - self._t0) is None:
+            return None
+        g = sim.model.geom(INTRUDER).id
+        centre, axis = sim.data.geom_xpos[g], sim.data.geom_xmat[g].reshape(3, 3)[:, 2]
+        half = float(sim.model.geom_size[g][1])
+        return Capsule(centre - half * axis, centre + half * axis, float(sim.model.geom_size[g][0]))
 
     def step(self, sim: Simulation) -> None:
         """Before each control step: move the forearm; set the moved target down at its time."""

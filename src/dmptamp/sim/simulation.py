@@ -36,7 +36,15 @@ import numpy as np
 
 from dmptamp.config import DMPConfig
 from dmptamp.errors import ExecutionError, InputError
-from dmptamp.motion.reactive import GoalFilter, ReactivePhase, moved_goal
+from dmptamp.motion.reactive import (
+    ROBOT_SPEED,
+    DetourRequest,
+    GoalFilter,
+    ReactivePhase,
+    RestWatch,
+    least_duration,
+    moved_goal,
+)
 from dmptamp.sim.dynamic import Scenario, intruder_mjcf
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
@@ -94,6 +102,19 @@ class SimSettings:
 # A replan while carrying `cube` (`execute_pickplace`): (cube, commanded position m, velocity m/s, hand yaw °,
 # the duration s of the rest) → (new target cell, the rest of the place path from that position), or None.
 Retarget = Callable[[str, np.ndarray, np.ndarray, float, float], "tuple[str, np.ndarray] | None"]
+# A detour around an obstacle that came to rest in the way (`execute_pickplace`): the stopped move → (the rest
+# of its path from where the hand stands, played over the motion time, and its yaws per waypoint), or None
+# (no way around: wait for it).
+Detour = Callable[[DetourRequest], "tuple[np.ndarray, np.ndarray] | None"]
+
+
+@dataclass
+class _Around:
+    """A motion's watch on the intruder (`Simulation._around`): whether it is at rest, and the detour."""
+
+    watch: RestWatch
+    tried: bool = False      # a detour was asked for during this rest
+    active: bool = False     # the hand follows a detour
 
 
 class Recorder(Protocol):
@@ -154,6 +175,7 @@ class Simulation:
         self._watch: ContactWatch | None = None
         self._target: str = ""                      # the current action's target (a replan may change it)
         self._retarget: Retarget | None = None
+        self._detour: Detour | None = None
         self._reacting = False                      # inside `follow_reactive`, which measures for itself
         self.caption = ""
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
@@ -298,7 +320,7 @@ class Simulation:
         goal, applied, smooth = path[-1].copy(), path[-1].copy(), GoalFilter(cfg.goal_filter_s)
         dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
         reached, errors, progress = [self.tcp], list[float](), [0.0]
-        braking = False
+        braking, around = False, _Around(RestWatch(dt))
         self._reacting = True
         while not run.done and len(errors) < limit:
             d = dyn.separation(self, geoms)
@@ -308,7 +330,10 @@ class Simulation:
                 braking = True    # the target is taken: brake to rest (R.3), then replan from there
             if braking and run.rate == 0.0:
                 run, braking = self._replan_motion(run, carried or ""), False
-            command, velocity = run.advance(0.0 if braking else d if cfg.reactive else math.inf)
+            resting = False
+            if cfg.reactive and cfg.detour and phase in ("pick", "place"):
+                run, resting = self._around(run, around, d, phase, carried)
+            command, velocity = run.advance(0.0 if braking else d if cfg.reactive else math.inf, resting=resting)
             turn = run.yaw_command()
             self._hand.command(self.data, command, velocity, *(turn if turn is not None else (None, 0.0)))
             self._step(phase)
@@ -324,6 +349,37 @@ class Simulation:
         marks = np.searchsorted(np.asarray(progress), wanted - 1e-12)
         at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
         return at_waypoints, np.asarray(errors), applied - goal
+
+    def _around(self, run: ReactivePhase, around: _Around, d: float, phase: str,
+                carried: str | None) -> tuple[ReactivePhase, bool]:
+        """The intruder as measured this step: once it has come to rest in the way (R.12: the hand stopped
+        for it, slower than v_rest for `detour_after_s`), the rest of the move is re-grounded around it
+        (`Detour`, once per motion).  Returns the phase to follow and whether the at-rest thresholds apply
+        (on the detour, while the intruder stays still)."""
+        dyn = self.dynamic
+        assert dyn is not None
+        capsule = dyn.obstacle(self)
+        around.watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
+        still = capsule is not None and around.watch.still
+        if capsule is None or around.active or not still:
+            around.tried = around.tried and still    # it moved: a new rest may get a detour
+            return run, around.active and still
+        ready = around.watch.at_rest(dyn.settings.detour_after_s) and run.rate == 0.0
+        if around.tried or self._detour is None or not ready or d > run.monitoring.protective_m:
+            return run, False
+        around.tried = True
+        turn = run.yaw_command()
+        yaw = self.hand_yaw if turn is None else turn[0]
+        yaws = (yaw, yaw if run.yaws is None else float(run.yaws[-1]))
+        answer = self._detour(DetourRequest(phase, run.position, run.path[-1], capsule,
+                                            run.monitoring.at_rest(ROBOT_SPEED), yaws, carried))
+        if answer is None:
+            return run, False
+        around.active = True
+        dyn.detoured()
+        path, path_yaws = answer   # in the time the move had left, as fast as v_r of (R.1) allows at most
+        duration = max((1.0 - run.tau) * self.settings.motion_time, least_duration(path, ROBOT_SPEED))
+        return run.switch(path, duration, yaws=None if run.yaws is None else path_yaws), True
 
     def _occupied(self, carried: str) -> bool:
         """Whether another cube stands on the target cell now (someone else set it down there)."""
@@ -377,7 +433,7 @@ class Simulation:
     def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
                           target: str, *, pad_friction: float | None = None, label: str = "",
                           pick_yaw: np.ndarray | None = None, place_yaw: np.ndarray | None = None,
-                          retarget: Retarget | None = None) -> ActionReport:
+                          retarget: Retarget | None = None, detour: Detour | None = None) -> ActionReport:
         """Carry out `pickplace source target cube` along the two paths and judge it.
 
         `source` is None when the cube lies on no cell (putting a displaced cube back).
@@ -387,7 +443,8 @@ class Simulation:
         `label` goes before the action in the recorder's caption (e.g. the plan step).
         `retarget` (with `dynamic`): asked for a new target and the rest of the place path when someone
         else sets a cube down on the target while the hand carries its own there (`Retarget`); the
-        report's `target` is then the new one.
+        report's `target` is then the new one.  `detour` (with `dynamic`): asked for the rest of a pick or
+        place path around an intruder that came to rest in the way (`Detour`); without it the hand waits.
         """
         s = self.settings
         pick, place = self._checked(pick_path, place_path, cube, source, target)
@@ -402,7 +459,7 @@ class Simulation:
         if self.dynamic is not None:
             nominal = 2 * (s.motion_time + s.settle_time) + s.close_time + s.lift_time + s.open_time
             self.dynamic.begin(self, cube, target, pick, place, nominal)
-        self._target, self._retarget = target, retarget
+        self._target, self._retarget, self._detour = target, retarget, detour
         try:
             tracked_pick, pick_errors, moved = self._move(pick, s.motion_time, "pick", pick_yaws, target=cube)
             if moved.any():   # the target moved: the place path starts where the grasp ended up

@@ -59,7 +59,9 @@ PLANNERS = ("fd", "fd-lama", "pyperplan")
 # Search options of the Fast Downward binary.  "fd-lama" is the driver's alias "lama-first"
 # (driver/aliases.py of the same release): greedy search with FF and landmarks, not optimal.
 SEARCH_OPTIONS = {
-    "fd": ["--search", "astar(lmcut(),verbosity=silent)"],  # silent: no line per f-layer (~1 ms of a replan)
+    # silent: the same search without a log line per f-layer and per new best h value (each a write the
+    # reader wakes for: ~2 ms of a replan, bench_dynamic)
+    "fd": ["--search", "astar(lmcut(verbosity=silent),verbosity=silent)"],
     "fd-lama": [
         "--search",
         "let(hlm, eval_modify_costs(landmark_sum(lm_factory=lm_reasonable_orders_hps(lm_rhw()),pref=false),"

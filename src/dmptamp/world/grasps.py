@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.arrays import FloatArray
+from dmptamp.arrays import BoolArray, FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, State
 from dmptamp.world.hands import HandGeometry, grasp_pose
@@ -115,6 +115,22 @@ def overlap_matrix(parts: list[Box], blocks: list[Box], at: FloatArray | tuple[f
     bz = np.array([[b.bottom, b.top] for b in blocks])
     over = (np.abs(pc[:, None, :] - bc[None, :, :]) < ph[:, None, :] + bh[None, :, :]).all(axis=2)
     hit: FloatArray = over & (pz[:, None, 0] < bz[None, :, 1]) & (bz[None, :, 0] < pz[:, None, 1])
+    return hit
+
+
+def path_overlaps(parts: list[Box], blocks: list[Box], path: FloatArray) -> BoolArray:
+    """Whether any part (relative to the TCP) meets any block with the TCP at each waypoint of `path`
+    (n, 3): `overlap_matrix` for every waypoint at once, an (n,) bool array."""
+    path = np.asarray(path, float).reshape(-1, 3)
+    if not parts or not blocks:
+        return np.zeros(len(path), bool)
+    lo = np.array([[p.centre[0] - p.half[0], p.centre[1] - p.half[1], p.bottom] for p in parts])
+    hi = np.array([[p.centre[0] + p.half[0], p.centre[1] + p.half[1], p.top] for p in parts])
+    b_lo = np.array([[b.centre[0] - b.half[0], b.centre[1] - b.half[1], b.bottom] for b in blocks])
+    b_hi = np.array([[b.centre[0] + b.half[0], b.centre[1] + b.half[1], b.top] for b in blocks])
+    at = path[:, None, None, :]                                               # (n, parts, blocks, 3)
+    meets = ((lo[None, :, None] + at < b_hi[None, None]) & (b_lo[None, None] < hi[None, :, None] + at)).all(axis=3)
+    hit: BoolArray = np.any(meets.reshape(len(path), -1), axis=1)
     return hit
 
 
