@@ -11,7 +11,9 @@ import pytest
 
 from dmptamp.config import from_dict
 from dmptamp.errors import InputError
+from dmptamp.experiments.run_figures import detour, nearest_detour
 from dmptamp.grounding import Grounder
+from dmptamp.motion.reactive import REST_SPEED
 from dmptamp.sim.dynamic import DynamicSettings, Scenario
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import run_task
@@ -59,13 +61,23 @@ def stopped_inside(event, monitoring):
     return bool((trace[late, 2] == 0.0).all())
 
 
+def moving_for(trace, seconds):
+    """Whether the forearm (its own speed, the trace's fourth column) has moved faster than v_rest for
+    longer than `seconds` at each step of the trace."""
+    run, out = 0, np.zeros(len(trace), bool)
+    for k, speed in enumerate(trace[:, 3]):
+        run = run + 1 if speed > REST_SPEED else 0
+        out[k] = run * 0.002 > seconds
+    return out
+
+
 def test_the_stop_holds_while_the_forearm_is_within_the_protective_separation(reduced_policy):
     _, _, events = episode(reduced_policy, "intruder", detour=False)
     monitoring = DynamicSettings(("intruder",)).monitoring
     assert events and all(stopped_inside(event, monitoring) for event in events)
 
 
-def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_policy):
+def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_policy, tmp_path):
     _, record, events = episode(reduced_policy, "intruder")
     _, waiting, waited = episode(reduced_policy, "intruder", detour=False)
     assert record.completed and waiting.completed and len(events) == len(waited)
@@ -79,6 +91,18 @@ def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_polic
         else:
             assert went.extra_s == pytest.approx(stayed.extra_s, abs=1e-9)
     assert sum(e.extra_s for e in events) < sum(e.extra_s for e in waited) - 0.5
+    # the moment the forearm moves again, S_p applies again: moving for longer than the braking time
+    # (50 ms, + the reaction), inside S_p, the hand stands still
+    late = [moving_for(np.array(e.trace), 0.06) & (np.array(e.trace)[:, 1] <= monitoring.protective_m)
+            for e in events if e.detours]
+    assert sum(int(m.sum()) for m in late) > 50                               # it happens in these episodes
+    assert all((np.array(e.trace)[m, 2] == 0.0).all() for e, m in zip([e for e in events if e.detours], late,
+                                                                         strict=True))
+    nearest = nearest_detour(events)          # the figure of the report (`make demo`) and of `--figures`
+    assert nearest is not None and nearest.around and nearest_detour(waited) is None
+    way = nearest.around[0]
+    assert np.allclose(way.detour[0], way.rest[0]) and np.allclose(way.detour[-1], way.rest[-1], atol=1e-3)
+    assert detour(nearest, monitoring, tmp_path / "detour.png").stat().st_size > 10_000
 
 
 def test_a_moved_target_is_picked_where_it_is_now(reduced_policy):

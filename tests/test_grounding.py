@@ -16,7 +16,7 @@ import pytest
 
 from dmptamp.config import GroundingConfig
 from dmptamp.errors import OutOfRangeError
-from dmptamp.grounding import TABLE_TOLERANCE, Grounder, block_boxes
+from dmptamp.grounding import TABLE_TOLERANCE, Grounder, _DetourCheck, block_boxes
 from dmptamp.motion.dmp import Placement, Z
 from dmptamp.motion.policy import Policy
 from dmptamp.motion.reactive import Capsule, HandBoxes, separation
@@ -179,3 +179,19 @@ def test_a_detour_with_nothing_near_is_the_least_shape_over_the_way(reduced_poli
     motion = grounder.detour(hand, goal, blocks, far, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
     assert motion.r_c == grounder.cfg.clearance and motion.r_L == 1.0
     assert np.array_equal(motion.positions, grounder.dmp.rollout_between(reduced_policy.theta(0.1, 1.0), hand, goal))
+
+
+def test_a_detour_turns_the_hand_as_a_grounded_move_does(reduced_policy):
+    grounder = Grounder(reduced_policy, LAYOUT)
+    blocks, hand, goal, _ = detour_case(0.0)
+    far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
+    motion = grounder.detour(hand, goal, blocks, far, keep=KEEP, cube="cube1", yaws=(0.0, 90.0))
+    assert (motion.yaw_start, motion.yaw_end) == (0.0, 90.0)
+    assert motion.yaws[0] == 0.0 and motion.yaws[-1] == 90.0 and 0.0 < motion.yaws[len(motion.yaws) // 2] < 90.0
+    # checked with the parts at 0° before the turn, at 90° after it, and their bound while turning
+    check = _DetourCheck.of(grounder.loaded_hand, (0.0, 90.0), [], far, KEEP, hand)
+    stages = check._stages(motion.positions)
+    assert stages[0] == 0 and stages[-1] == 1 and (stages == 2).any()
+    assert (np.diff(stages[stages != 2]) >= 0).all()                   # before, (while,) after: in that order
+    assert (_DetourCheck.of(grounder.loaded_hand, (90.0, 90.0), [], far, KEEP, hand)._stages(motion.positions)
+            == 0).all()

@@ -122,9 +122,9 @@ def test_at_rest_a_hand_moving_away_goes_on_and_one_approaching_stops_at_its_own
     # the separation grows along the path (moving away), far inside S_p: at rest the hand moves on from a
     # stop, the moving person's S_p keeps it standing
     moving, resting = ReactivePhase(straight(), 1.5, rate=0.0), ReactivePhase(straight(), 1.5, rate=0.0)
-    for k in range(300):
-        moving.advance(0.02 + 0.0002 * k)
-        resting.advance(0.02 + 0.0002 * k, resting=True)
+    for k in range(300):                                              # 20 → 26 mm: all the while below 39 mm
+        moving.advance(0.02 + 0.00002 * k)
+        resting.advance(0.02 + 0.00002 * k, resting=True)
     assert moving.rate == 0.0 and resting.rate == 1.0
     # approaching at full speed (v_r): stopped once d reaches v_r (T_r + T_s/2) + C + Z = 39 mm, not before
     phase, d, stopped_at = ReactivePhase(straight(), 1.5), 0.2, None

@@ -26,6 +26,12 @@ pick turns the hand from its current yaw, the place turns the block square to th
 happens in the middle of the move (`grasps.TURN`), and the sweep and the check use the parts at the
 start yaw before it, the bound of the turning parts during it and the end yaw after it.
 `grasp="fixed"` keeps the thesis' constant orientation (0°), refusing a grasp its neighbours block.
+
+A detour (`Grounder.detour`, thesis ch. 4).  The rest of a pick or place from where the hand stands
+still, around an obstacle that came to rest in the way (a forearm, `motion.reactive` R.12): no obstacle
+description, since the obstacle hangs in the air across the way; instead the steepest shape (r_L = 1)
+from rest at rising r_c, each rollout turned about the start–goal line (R.13) to go over it or beside
+it, checked waypoint by waypoint against the blocks, the table and the obstacle's separation.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@
           any other difference   note it, believe the observation, replan
         the plan is done: the run is complete when the observed state satisfies the goal
         a ← the plan's next action (its preconditions fail: replan)
-        paths ← ground(a) (obstacles → policy → DMP, no search); execute them in the simulator
+        paths ← ground(a) (obstacles → policy → DMP, no search); execute them in the simulator,
+          which may ask during a motion for a replan (its target taken: `Retarget`) or for a detour
+          (an obstacle at rest in the way: `Detour`)
         observe; compare with a's expected effects.  Match: go on.  Mismatch: note it, believe the
         observation and replan (an action is tried at most `max_attempts` times; then the run ends)
 

@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from pathlib import Path
+from typing import Literal
 
 import matplotlib
 
@@ -211,11 +213,62 @@ def intrusion(reactive: Event, open_loop: Event | None, monitoring: SeparationMo
            title=f"An intrusion during action {reactive.action}: least separation "
                  f"{(reactive.min_separation_m or 0) * 1000:.0f} mm reactive"
                  + (f", {(open_loop.min_separation_m or 0) * 1000:.0f} mm open loop" if open_loop else ""))
+    _with_rate(ax, trace, "phase rate ṡ (reactive)", "lower left")
+    return save(fig, path)
+
+
+def _with_rate(ax: Axes, trace: np.ndarray, label: str, legend: Literal["lower left", "center right"]) -> None:
+    """The phase rate of an event's trace on a second axis of `ax`, and one legend for both."""
     rate = ax.twinx()
-    rate.plot(trace[:, 0], trace[:, 2], color="tab:green", lw=1.2, label="phase rate ṡ (reactive)")
+    rate.plot(trace[:, 0], trace[:, 2], color="tab:green", lw=1.2, label=label)
     rate.set(ylabel="phase rate ṡ", ylim=(-0.05, 1.05))
     lines = ax.get_legend_handles_labels()[0] + rate.get_legend_handles_labels()[0]
-    ax.legend(lines, [str(h.get_label()) for h in lines], fontsize=7, loc="lower left")
+    ax.legend(lines, [str(h.get_label()) for h in lines], fontsize=7, loc=legend)
+
+
+def _stadium(a: np.ndarray, b: np.ndarray, radius: float, n: int = 24) -> np.ndarray:
+    """The outline (m, 2) of the points within `radius` of the 2D segment a–b: a capsule seen along an axis."""
+    d = b - a
+    angle = math.atan2(float(d[1]), float(d[0])) if float(np.hypot(*d)) > 1e-12 else 0.0
+    half = np.linspace(-math.pi / 2, math.pi / 2, n)
+    cap_b = b + radius * np.column_stack([np.cos(half + angle), np.sin(half + angle)])
+    cap_a = a + radius * np.column_stack([np.cos(half + angle + math.pi), np.sin(half + angle + math.pi)])
+    outline: np.ndarray = np.vstack([cap_b, cap_a, cap_b[:1]])
+    return outline
+
+
+def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> Path:
+    """A detour around a forearm at rest (`Event.around`): the rest of the move it left and the detour,
+    from above and from the side (along the move), with the forearm as measured; and the separation and
+    phase rate over the event, with S_p and the thresholds of an obstacle at rest (R.12)."""
+    way = event.around[0]
+    fig, (top, side, over_time) = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1, 1, 1.4]})
+    start, end = way.rest[0], way.rest[-1]
+    u = (end - start)[:2] / max(float(np.hypot(*(end - start)[:2])), 1e-12)
+    def seen_from_side(points: np.ndarray) -> np.ndarray:   # (distance along the move, Z)
+        return np.column_stack([(points[:, :2] - start[:2]) @ u, points[:, 2]])
+
+    ends = np.array([way.obstacle.a, way.obstacle.b])
+    for ax, (a, b) in ((top, ends[:, :2]), (side, seen_from_side(ends))):
+        outline = _stadium(a, b, way.obstacle.radius) * 1000
+        ax.fill(outline[:, 0], outline[:, 1], color="tab:orange", alpha=0.35, label="forearm at rest")
+    for ax, view in ((top, lambda q: q[:, :2]), (side, seen_from_side)):
+        ax.plot(*view(way.rest).T * 1000, color="gray", ls="--", label="the rest it left")
+        ax.plot(*view(way.detour).T * 1000, color="tab:blue", lw=2, label="the detour")
+    top.plot(*(start[:2] * 1000), "ko", ms=4, label="where the hand stood")
+    side.plot(0, start[2] * 1000, "ko", ms=4)
+    top.set(xlabel="X (mm)", ylabel="Y (mm)", title="from above", aspect="equal")
+    side.set(xlabel="along the move (mm)", ylabel="Z (mm)", title="from the side", aspect="equal", ylim=(0, None))
+    top.legend(fontsize=7, loc="best")
+    trace = np.array(event.trace)
+    over_time.plot(trace[:, 0], trace[:, 1] * 1000, color="tab:blue", lw=2, label="separation")
+    for value, style, label in ((monitoring.protective_m, ":", "S_p (a person moving)"),
+                                (monitoring.at_rest(1.0), "--", "S_p⁰ at 1 m/s towards it (R.12)"),
+                                (monitoring.at_rest(0.0), "-.", "S_p⁰ moving away, C + Z")):
+        over_time.axhline(value * 1000, color="k", lw=1, ls=style, label=f"{label}: {value * 1000:.0f} mm")
+    over_time.set(xlabel="time since the action began (s)", ylabel="separation (mm)", ylim=(0, None),
+                  title=f"action {event.action}: {event.detours} detour(s), {event.extra_s:.2f} s extra")
+    _with_rate(over_time, trace, "phase rate ṡ", "center right")
     return save(fig, path)
 
 
@@ -232,4 +285,15 @@ def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool,
     attempted = [r for r in runs if not r.record.unsolvable]
     if attempted:
         figures.append(grasp_yaws(attempted[0], hand or GripperGeometry(), d / "grasp_yaws.png"))
+    around = nearest_detour([e for r in runs for e in r.events])
+    if around is not None:
+        figures.append(detour(around, SeparationMonitoring(), d / "detour.png"))
     return figures
+
+
+def nearest_detour(events: list[Event]) -> Event | None:
+    """The event whose first detour left the rest that came nearest the forearm's axis (the most 'around'
+    of them), or None without detours."""
+    around = [e for e in events if e.around]
+    return min(around, key=lambda e: float(e.around[0].obstacle.axis_distance(e.around[0].rest).min()),
+               default=None)

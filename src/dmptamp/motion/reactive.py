@@ -713,11 +713,8 @@ def path_separations(capsule: Capsule, hand: HandBoxes, path: FloatArray, *, bey
     return distance
 
 
-__all__ = ["CONTROL_PERIOD", "FOREARM_LENGTH", "FOREARM_RADIUS", "PROTECTIVE", "ROBOT_SPEED", "SLOWDOWN", "Capsule",
-           "DetourRequest",
-           "GoalFilter",
-           "HandBoxes", "ReactivePhase", "RestWatch", "SeparationMonitoring", "least_duration", "moved_goal",
-           "path_separations",
-           "point_box_distance",
-           "protective_separation", "reroll", "segment_box_distance", "separation", "slowdown_band", "smoothstep_limit",
-           "turned_about_line", "unforced_responses"]
+__all__ = ["CONTROL_PERIOD", "FOREARM_LENGTH", "FOREARM_RADIUS", "PROTECTIVE", "REST_SPEED", "REST_TIME",
+           "ROBOT_SPEED", "SLOWDOWN", "Capsule", "DetourRequest", "GoalFilter", "HandBoxes", "ReactivePhase",
+           "RestWatch", "SeparationMonitoring", "least_duration", "moved_goal", "path_separations",
+           "point_box_distance", "protective_separation", "reroll", "segment_box_distance", "separation",
+           "slowdown_band", "smoothstep_limit", "turned_about_line", "unforced_responses"]

@@ -103,6 +103,16 @@ class DynamicSettings:
             raise InputError(f"the time before a detour must be ≥ 0 s, got {self.detour_after_s}")
 
 
+@dataclass(frozen=True)
+class Detoured:
+    """A move re-grounded around the intruder at rest: the forearm as measured, the rest of the path it left
+    and the detour it took instead (m, from where the hand stood)."""
+
+    obstacle: Capsule
+    rest: np.ndarray
+    detour: np.ndarray
+
+
 @dataclass
 class Event:
     """One event and what it did (see the module docstring); `action` is 1-based."""
@@ -116,8 +126,14 @@ class Event:
     reaction_s: float | None = None
     extra_s: float = 0.0
     replans: int = 0
-    detours: int = 0                      # moves re-grounded around the intruder at rest
-    trace: list[tuple[float, float, float]] = field(default_factory=list, repr=False)   # (t, d, rate)
+    # (t s, d m, phase rate, the forearm's own speed m/s): each control step of the event
+    trace: list[tuple[float, float, float, float]] = field(default_factory=list, repr=False)
+    around: list[Detoured] = field(default_factory=list, repr=False)   # the moves re-grounded around it
+
+    @property
+    def detours(self) -> int:
+        """How many moves were re-grounded around the intruder at rest."""
+        return len(self.around)
 
     def to_json(self) -> JSONObject:
         return {"action": self.action, "kind": self.kind, "t": round(self.t, 4),
@@ -172,6 +188,7 @@ class Scenario:
         self.displaced: dict[str, CubePose] = {}    # the cubes this action's event set down, and where
         self._cap = math.inf      # m along its line where the forearm stopped short of a robot standing still
         self._last = (math.inf, 0.0)   # the last step's separation (m) and TCP speed (m/s)
+        self._wrist: tuple[np.ndarray | None, float] = (None, 0.0)   # the forearm's wrist now (m), its speed (m/s)
 
     # -- the action's course -----------------------------------------------------------------------
 
@@ -183,7 +200,7 @@ class Scenario:
         self._current, self._crossing, self._move = None, None, None
         self._t0, self._entered = float(sim.data.time), None
         self.displaced = {}
-        self._cap, self._last = math.inf, (math.inf, 0.0)
+        self._cap, self._last, self._wrist = math.inf, (math.inf, 0.0), (None, 0.0)
         if self.rng.random() >= self.settings.rate:
             return
         kind = self.settings.kinds[int(self.rng.integers(len(self.settings.kinds)))]
@@ -258,10 +275,10 @@ class Scenario:
         if self._current is not None:
             self._current.replans += 1
 
-    def detoured(self) -> None:
+    def detoured(self, way: Detoured) -> None:
         """A move was re-grounded around the intruder at rest."""
         if self._current is not None:
-            self._current.detours += 1
+            self._current.around.append(way)
 
     def obstacle(self, sim: Simulation) -> Capsule | None:
         """The intruder as the robot measures it now (its capsule), or None where there is none."""
@@ -281,6 +298,9 @@ class Scenario:
             if self._last[0] < KEEP_OFF and self._last[1] <= MOVING and math.isinf(self._cap):
                 self._cap = self._crossing.along(t)   # a person does not push a robot standing still
             wrist = self._crossing.wrist(t, self._cap)
+            before = self._wrist[0]
+            moved = 0.0 if wrist is None or before is None else float(np.linalg.norm(wrist - before))
+            self._wrist = (wrist, moved / float(sim.model.opt.timestep))
             model, data = sim.model, sim.data
             mocap = model.body_mocapid[model.body(INTRUDER).id]
             if wrist is None:
@@ -309,7 +329,7 @@ class Scenario:
         if event is None or event.kind != "intruder" or not math.isfinite(separation):
             return
         t = float(sim.data.time) - self._t0
-        event.trace.append((t, separation, 0.0 if rate is None else rate))
+        event.trace.append((t, separation, 0.0 if rate is None else rate, self._wrist[1]))
         least = max(separation, 0.0)   # mj_geomDistance is negative in contact: the depth; a separation is ≥ 0
         event.min_separation_m = least if event.min_separation_m is None else min(event.min_separation_m, least)
         if separation <= 0.0:

@@ -45,7 +45,7 @@ from dmptamp.motion.reactive import (
     least_duration,
     moved_goal,
 )
-from dmptamp.sim.dynamic import Scenario, intruder_mjcf
+from dmptamp.sim.dynamic import Detoured, Scenario, intruder_mjcf
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
 from dmptamp.sim.monitor import ContactWatch
@@ -376,8 +376,9 @@ class Simulation:
         if answer is None:
             return run, False
         around.active = True
-        dyn.detoured()
-        path, path_yaws = answer   # in the time the move had left, as fast as v_r of (R.1) allows at most
+        path, path_yaws = answer
+        dyn.detoured(Detoured(capsule, np.vstack([run.position, run.path[run.next_waypoint:]]), path))
+        # in the time the move had left, as fast as v_r of (R.1) allows at most
         duration = max((1.0 - run.tau) * self.settings.motion_time, least_duration(path, ROBOT_SPEED))
         return run.switch(path, duration, yaws=None if run.yaws is None else path_yaws), True
 
