@@ -27,7 +27,7 @@ from benchmarks.bench_reactive import cached_policy_or_none
 from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import Capsule, ReactivePhase, RestWatch
+from dmptamp.motion.reactive import Capsule, ReactivePhase, RestWatch, SeparationMonitoring
 from dmptamp.sim.dynamic import Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
@@ -84,6 +84,7 @@ def detour_ms(policy: Policy, repeats: int = 3) -> tuple[list[float], list[float
     of the same rest without it (the baseline); and how many situations have a way around."""
     layout = Layout()
     grounder, goal = Grounder(policy, layout), np.array([*layout.xy("cell17"), 0.02])
+    monitoring = SeparationMonitoring()
     detours, regrounds, found = [], [], 0
     for y0, height, wrist in itertools.product((0.0, 0.05), (0.12, 0.16, 0.2), (-0.05, 0.0, 0.05)):
         hand = np.array([0.0, y0, 0.08])
@@ -92,7 +93,7 @@ def detour_ms(policy: Policy, repeats: int = 3) -> tuple[list[float], list[float
         for k in range(repeats):
             started = time.perf_counter()
             try:
-                grounder.detour(hand, goal, blocks, arm, keep=0.039, cube="cube1", yaws=(90.0, 90.0))
+                grounder.detour(hand, goal, blocks, arm, monitoring=monitoring, cube="cube1", yaws=(90.0, 90.0))
                 found += k == 0
             except OutOfRangeError:
                 pass

@@ -99,9 +99,9 @@ def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_polic
     assert all((np.array(e.trace)[m, 2] == 0.0).all() for e, m in zip([e for e in events if e.detours], late,
                                                                          strict=True))
     nearest = nearest_detour(events)          # the figure of the report (`make demo`) and of `--figures`
-    assert nearest is not None and nearest.around and nearest_detour(waited) is None
-    way = nearest.around[0]
-    assert np.allclose(way.detour[0], way.rest[0]) and np.allclose(way.detour[-1], way.rest[-1], atol=1e-3)
+    assert nearest is not None and nearest.detoured and nearest_detour(waited) is None
+    way = nearest.detoured[0]
+    assert np.allclose(way.detour[0], way.remaining[0]) and np.allclose(way.detour[-1], way.remaining[-1], atol=1e-3)
     assert detour(nearest, monitoring, tmp_path / "detour.png").stat().st_size > 10_000
 
 

@@ -17,6 +17,8 @@ from dmptamp.world.grasps import (
     grasp_rules,
     nearest_turn,
     needs,
+    overlap_matrix,
+    path_overlaps,
     square_offset,
     start_grasp,
     turned,
@@ -250,3 +252,13 @@ def test_parts_above_a_block_need_nothing_of_its_neighbours():
     assert needs(hand, near, cube, height, 0.0, margin=MARGIN) == ()
     tall = CubeSize(0.028, height + hand.palm.bottom + 0.001)
     assert needs(hand, near, tall, height, 0.0, margin=MARGIN) == ((-1, 0), (1, 0))
+
+
+def test_path_overlaps_is_the_overlap_matrix_at_every_waypoint():
+    rng = np.random.default_rng(5)
+    parts = GripperGeometry().parts(CubeSize(), 0.02)
+    blocks = list(block_boxes({"a": np.array([0.0, 0.0]), "b": np.array([0.1, 0.15])}, CubeSize(), 0.003).values())
+    path = rng.uniform([-0.1, -0.1, -0.05], [0.2, 0.25, 0.2], (2000, 3))
+    expected = [bool(overlap_matrix(parts, blocks, tcp).any()) for tcp in path]
+    assert path_overlaps(parts, blocks, path).tolist() == expected and 100 < sum(expected) < 1900
+    assert not path_overlaps(parts, [], path).any() and path_overlaps([], blocks, path).shape == (2000,)

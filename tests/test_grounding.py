@@ -19,7 +19,7 @@ from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import TABLE_TOLERANCE, Grounder, _DetourCheck, block_boxes
 from dmptamp.motion.dmp import Placement, Z
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import Capsule, HandBoxes, separation
+from dmptamp.motion.reactive import Capsule, HandBoxes, SeparationMonitoring, separation
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import turned_parts
 from dmptamp.world.grid import Layout
@@ -126,7 +126,16 @@ def test_a_path_into_the_table_is_refused(reduced_policy):
 
 # -- a detour around an obstacle at rest (motion/reactive.py R.12–R.13) ----------------------------
 
-KEEP = 0.039                                                              # S_p⁰ at v_r = 1 m/s (R.12)
+AT_REST = SeparationMonitoring()        # its thresholds for an obstacle at rest (R.12)
+KEEP = 0.039                            # S_p⁰ at v_r = 1 m/s: 4 ms · 1 m/s + 50 ms / 2 · 1 m/s + 10 mm
+
+
+def never_stopped(d, path):
+    """The monitoring of R.12 lets the hand move at every waypoint: d ≥ S_p⁰(v) + 1 mm of band, with v the
+    speed towards the obstacle if the hand moved at v_r = 1 m/s: 0.01 m + v · (4 ms + 25 ms)."""
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    towards = np.clip((d[:-1] - d[1:]) / step, 0.0, 1.0)
+    return bool(d[0] > 0.011 and (d[1:] > 0.01 + towards * 0.029 + 0.001).all())
 
 
 def detour_case(wrist_x, other="cell14"):
@@ -143,7 +152,7 @@ def detour_case(wrist_x, other="cell14"):
 def test_a_detour_goes_beside_a_forearm_at_rest_clear_of_it_and_the_blocks(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, arm = detour_case(-0.02)
-    motion = grounder.detour(hand, goal, blocks, arm, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+    motion = grounder.detour(hand, goal, blocks, arm, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
     path = motion.positions
     assert motion.kind == "place" and np.array_equal(path[0], hand) and np.allclose(path[-1], goal, atol=1e-3)
     assert motion.r_c <= reduced_policy.rc_range[1] and motion.yaw_start == motion.yaw_end == 90.0
@@ -154,7 +163,7 @@ def test_a_detour_goes_beside_a_forearm_at_rest_clear_of_it_and_the_blocks(reduc
     assert path[:, 2].min() + min(p.bottom for p in parts) >= -TABLE_TOLERANCE
     hand_boxes = HandBoxes.of(parts)
     d = np.array([separation(arm, hand_boxes, tcp) for tcp in path])
-    assert d.min() >= min(d[0], KEEP) - 0.001 and d[-1] >= KEEP              # away first, then ≥ S_p⁰ (R.12)
+    assert never_stopped(d, path) and d[-1] >= KEEP                          # and it ends ≥ S_p⁰(v_r) away
     # the same move, over: no r_c within r_c* = 1 clears the forearm
     over = [grounder.dmp.rollout_between(reduced_policy.theta(r_c, 1.0), hand, goal) for r_c in (0.5, 1.0)]
     assert all(min(separation(arm, hand_boxes, tcp) for tcp in p) < KEEP for p in over)
@@ -162,21 +171,24 @@ def test_a_detour_goes_beside_a_forearm_at_rest_clear_of_it_and_the_blocks(reduc
 
 def test_a_detour_is_refused_in_one_line_where_there_is_no_way_around(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
-    blocks, hand, goal, _ = detour_case(0.05, other="cell18")   # cube3 beside the goal, on the free side
-    arm = detour_case(0.05)[3]
+    blocks, hand, goal, _ = detour_case(0.0, other="cell18")
+    bar = Capsule(np.array([-0.6, 0.175, 0.25]), np.array([0.6, 0.175, 0.25]))   # across the table, 0.25 m up
     with pytest.raises(OutOfRangeError, match="no way around the obstacle to the place's end") as refused:
-        grounder.detour(hand, goal, blocks, arm, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+        grounder.detour(hand, goal, blocks, bar, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
     assert "\n" not in str(refused.value)
     over_goal = Capsule.forearm(np.array([0.05, 0.3, 0.1]), np.array([1.0, 0.0, 0.0]))
     with pytest.raises(OutOfRangeError, match=r"the obstacle is \d+ mm from the hand at the place's end"):
-        grounder.detour(hand, goal, blocks, over_goal, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+        grounder.detour(hand, goal, blocks, over_goal, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+    at_hand = Capsule.forearm(hand + [0.0, 0.0, 0.188], np.array([1.0, 0.0, 0.0]))   # 8 mm above the palm
+    with pytest.raises(OutOfRangeError, match=r"the obstacle is \d+ mm from the hand, within the 12 mm"):
+        grounder.detour(hand, goal, blocks, at_hand, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
 
 
 def test_a_detour_with_nothing_near_is_the_least_shape_over_the_way(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, _ = detour_case(0.0)
     far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
-    motion = grounder.detour(hand, goal, blocks, far, keep=KEEP, cube="cube1", yaws=(90.0, 90.0))
+    motion = grounder.detour(hand, goal, blocks, far, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
     assert motion.r_c == grounder.cfg.clearance and motion.r_L == 1.0
     assert np.array_equal(motion.positions, grounder.dmp.rollout_between(reduced_policy.theta(0.1, 1.0), hand, goal))
 
@@ -185,13 +197,28 @@ def test_a_detour_turns_the_hand_as_a_grounded_move_does(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, _ = detour_case(0.0)
     far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
-    motion = grounder.detour(hand, goal, blocks, far, keep=KEEP, cube="cube1", yaws=(0.0, 90.0))
+    motion = grounder.detour(hand, goal, blocks, far, monitoring=AT_REST, cube="cube1", yaws=(0.0, 90.0))
     assert (motion.yaw_start, motion.yaw_end) == (0.0, 90.0)
     assert motion.yaws[0] == 0.0 and motion.yaws[-1] == 90.0 and 0.0 < motion.yaws[len(motion.yaws) // 2] < 90.0
     # checked with the parts at 0° before the turn, at 90° after it, and their bound while turning
-    check = _DetourCheck.of(grounder.loaded_hand, (0.0, 90.0), [], far, KEEP, hand)
+    check = _DetourCheck.of(grounder.loaded_hand, (0.0, 90.0), [], far, AT_REST, hand)
     stages = check._stages(motion.positions)
     assert stages[0] == 0 and stages[-1] == 1 and (stages == 2).any()
     assert (np.diff(stages[stages != 2]) >= 0).all()                   # before, (while,) after: in that order
-    assert (_DetourCheck.of(grounder.loaded_hand, (90.0, 90.0), [], far, KEEP, hand)._stages(motion.positions)
+    assert (_DetourCheck.of(grounder.loaded_hand, (90.0, 90.0), [], far, AT_REST, hand)._stages(motion.positions)
             == 0).all()
+
+
+def test_a_detour_from_inside_the_floor_of_the_hands_boxes_first_moves_away(reduced_policy):
+    """The hand's boxes bound it: 8 mm from the forearm by its boxes may be 20 mm as the monitoring measures
+    the hand.  Then the detour's first stretch only moves away from it, and R.12 holds after that."""
+    grounder = Grounder(reduced_policy, LAYOUT)
+    blocks, hand, goal, _ = detour_case(0.0, other="cell13")   # cube3 out of the way
+    above = Capsule.forearm(hand + [0.0, 0.0, 0.188], np.array([1.0, 0.0, 0.0]))   # 8 mm above the palm
+    motion = grounder.detour(hand, goal, blocks, above, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0),
+                             separation=0.02)
+    d = np.array([separation(above, HandBoxes.of(turned_parts(grounder.loaded_hand, 90.0)), tcp)
+                  for tcp in motion.positions])
+    assert d[0] < 0.011 and d[-1] >= KEEP
+    first = int(np.argmax(np.diff(d) < 0)) if (np.diff(d) < 0).any() else len(d) - 1   # where it first approaches
+    assert d[first] > 0.011 and never_stopped(d[first:], motion.positions[first:])

@@ -189,14 +189,14 @@ def test_least_duration_bounds_the_speed_at_full_rate():
 
 
 def test_a_detour_request_is_of_a_pick_or_a_place():
-    arm = Capsule(np.zeros(3), np.ones(3))
-    DetourRequest("pick", np.zeros(3), np.ones(3), arm, 0.039, (0.0, 90.0))
-    DetourRequest("place", np.zeros(3), np.ones(3), arm, 0.039, (0.0, 0.0), "cube1")
+    arm, m = Capsule(np.zeros(3), np.ones(3)), SeparationMonitoring()
+    DetourRequest("pick", np.zeros(3), np.ones(3), arm, m, 0.02, (0.0, 90.0))
+    DetourRequest("place", np.zeros(3), np.ones(3), arm, m, 0.02, (0.0, 0.0), "cube1")
     for kind, carried in (("place", None), ("pick", "cube1"), ("turn", None)):
         with pytest.raises(InputError):
-            DetourRequest(kind, np.zeros(3), np.ones(3), arm, 0.039, (0.0, 0.0), carried)
+            DetourRequest(kind, np.zeros(3), np.ones(3), arm, m, 0.02, (0.0, 0.0), carried)
     with pytest.raises(InputError):
-        DetourRequest("pick", np.zeros(3), np.full(3, np.nan), arm, 0.039, (0.0, 0.0))
+        DetourRequest("pick", np.zeros(3), np.full(3, np.nan), arm, m, 0.02, (0.0, 0.0))
 
 
 # -- the phase -----------------------------------------------------------------------------------

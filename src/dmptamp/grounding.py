@@ -49,7 +49,15 @@ from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import Capsule, HandBoxes, path_separations, reroll, turned_about_line
+from dmptamp.motion.reactive import (
+    ROBOT_SPEED,
+    Capsule,
+    HandBoxes,
+    SeparationMonitoring,
+    path_separations,
+    reroll,
+    turned_about_line,
+)
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
@@ -80,7 +88,8 @@ TURNED_BIAS = 0.1
 # this order (over first, then ever further to either side), and the r_c between two tries
 DETOUR_PLANES = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
 DETOUR_STEP = 0.05
-DETOUR_TOLERANCE = 0.001   # m the separation may shrink between two waypoints where a detour moves away (R.12)
+DETOUR_CLEAR = 0.002       # m a detour keeps above S_p⁰ (R.12): the 1 mm band to full speed, 1 mm to spare
+DETOUR_SLOW = 0.05         # m/s towards the obstacle at most on a detour's first stretch (S_p⁰ + 1.5 mm at most)
 DETOUR_SAMPLING = 8        # every how many waypoints the quick upper bound of the separation looks first
 
 
@@ -168,24 +177,31 @@ def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
 @dataclass(frozen=True)
 class _DetourCheck:
     """What each candidate path of one detour must pass (`Grounder.detour`): at every waypoint no part of
-    the hand meets a block or presses into the table, and the separation d from the obstacle never shrinks
-    while below `keep` and stays at least `keep` once there, so that the monitoring of (R.12) never stops
-    the hand on it.  The parts turn as `yaw_profile` turns the hand: before, after and (their bound) while."""
+    the hand meets a block or presses into the table, and the monitoring of an obstacle at rest never
+    stops the hand on it: d ≥ S_p⁰(v) + `DETOUR_CLEAR` of (R.12), with v the speed towards the obstacle at
+    full rate, v_r Δd/‖Δy‖ between waypoints (the path moves no faster than v_r, and d changes by at most
+    ‖Δy‖).  The parts turn as `yaw_profile` turns the hand: before, after and (their bound) while."""
 
     yaws: tuple[float, float]
     stages: tuple[tuple[list[Box], HandBoxes], ...]   # the parts at yaws[0], at yaws[1], while turning
     boxes: list[Box]
     obstacle: Capsule
-    keep: float                   # m, the separation to keep where the path approaches the obstacle
-    need: float                   # m, the least d anywhere: min(keep, d at the start) − DETOUR_TOLERANCE
+    monitoring: SeparationMonitoring
+    lowest: float                 # m, the least d anywhere on a passing path (the quick bound's threshold)
 
     @classmethod
-    def of(cls, parts: list[Box], yaws: tuple[float, float], boxes: list[Box], obstacle: Capsule, keep: float,
-           start: FloatArray) -> _DetourCheck:
+    def of(cls, parts: list[Box], yaws: tuple[float, float], boxes: list[Box], obstacle: Capsule,
+           monitoring: SeparationMonitoring, start: FloatArray) -> _DetourCheck:
         stages = tuple((p, HandBoxes.of(p)) for p in (turned_parts(parts, yaws[0]), turned_parts(parts, yaws[1]),
                                                        turning_parts(parts, *yaws)))
-        at_start = path_separations(obstacle, stages[0][1], np.asarray(start, float)[None])[0]
-        return cls(yaws, stages, boxes, obstacle, keep, min(keep, at_start) - DETOUR_TOLERANCE)
+        at_start = float(path_separations(obstacle, stages[0][1], np.asarray(start, float)[None])[0])
+        lowest = min(monitoring.at_rest(0.0) + DETOUR_CLEAR, at_start - DETOUR_CLEAR / 2)
+        return cls(yaws, stages, boxes, obstacle, monitoring, lowest)
+
+    @property
+    def floor(self) -> float:
+        """m, the least d anywhere on a detour: S_p⁰ of a hand that does not approach, + `DETOUR_CLEAR`."""
+        return self.monitoring.at_rest(0.0) + DETOUR_CLEAR
 
     def separation(self, tcp: FloatArray, *, end: bool) -> float:
         """d with the TCP at `tcp`, the hand at its start yaw or (`end`) its end yaw."""
@@ -206,15 +222,28 @@ class _DetourCheck:
             ok &= ~(path_overlaps(parts, self.boxes, flat).reshape(k, n) & mask).any(axis=1)
             points = (sampled[:, :, None, :] + hand.samples).reshape(-1, 3)
             near = (self.obstacle.axis_distance(points) - self.obstacle.radius).reshape(k, sampled.shape[1], -1)
-            ok &= ~((near.min(axis=2) < self.need) & mask[:, ::DETOUR_SAMPLING]).any(axis=1)
-        for i in np.flatnonzero(ok):
-            d = np.empty(n)
-            for s, (_, hand) in enumerate(self.stages):
-                if (mask := stage[i] == s).any():
-                    d[mask] = path_separations(self.obstacle, hand, paths[i][mask], beyond=self.keep)
-            if (d >= np.minimum(self.keep, np.maximum.accumulate(d)) - DETOUR_TOLERANCE).all():
-                return int(i)
-        return None
+            ok &= ~((np.maximum(near.min(axis=2), 0.0) < self.lowest) & mask[:, ::DETOUR_SAMPLING]).any(axis=1)
+        return next((int(i) for i in np.flatnonzero(ok) if self._keeps_away(paths[i], stage[i])), None)
+
+    def _keeps_away(self, path: FloatArray, stage: IntArray) -> bool:
+        """d ≥ S_p⁰(v) + `DETOUR_CLEAR` at every waypoint (the class docstring), but for a first stretch that
+        approaches the obstacle no faster than `DETOUR_SLOW` and comes no closer than 1 mm short of where it
+        starts: the hand's boxes bound it, so near the obstacle their d is less than the monitoring
+        measures, and a hand moving away from it is not stopped.  Waypoints farther than
+        S_p⁰(v_r) + `DETOUR_CLEAR` + the longest step get a lower bound of d (`path_separations`), at least
+        that much: they pass, and so do their neighbours, whose d differs by at most a step."""
+        step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        far = self.monitoring.at_rest(ROBOT_SPEED) + DETOUR_CLEAR + float(step.max())
+        d = np.empty(len(path))
+        for s, (_, hand) in enumerate(self.stages):
+            at = stage == s
+            if at.any():
+                d[at] = path_separations(self.obstacle, hand, path[at], beyond=far)
+        towards = np.minimum(ROBOT_SPEED * np.maximum(d[:-1] - d[1:], 0.0) / np.maximum(step, 1e-12), ROBOT_SPEED)
+        least = self.monitoring.floor_m + towards * self.monitoring.approach_s + DETOUR_CLEAR
+        # the boxes bound the hand, so they are closer to the obstacle than the hand the monitoring measures
+        leaving = np.logical_and.accumulate(towards <= DETOUR_SLOW) & (d[1:] >= d[0] - DETOUR_CLEAR / 2)
+        return bool(((d[1:] >= least) | leaving).all())
 
     def _stages(self, path: FloatArray) -> IntArray:
         yaw = yaw_profile(path, path[0], path[-1], *self.yaws)
@@ -334,17 +363,19 @@ class Grounder:
         raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
 
     def detour(self, start: FloatArray, goal: FloatArray, blocks: dict[str, FloatArray], obstacle: Capsule, *,
-               keep: float, cube: str | None, yaws: tuple[float, float],
-               block_yaws: dict[str, float] | None = None) -> Motion:
+               monitoring: SeparationMonitoring, cube: str | None, yaws: tuple[float, float],
+               block_yaws: dict[str, float] | None = None, separation: float | None = None) -> Motion:
         """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
         `cube`) from where the hand stands still, around `obstacle` (e.g. a forearm that came to rest in the
-        way), at least `keep` m from it (the separation to keep, `motion.reactive` R.12) plus the vertical
-        margin, and clear of the blocks.
+        way), on which `monitoring`'s thresholds of an obstacle at rest (`motion.reactive` R.12) never stop
+        the hand, clear of the blocks, and ending no closer to the obstacle than S_p⁰ at v_r plus the
+        vertical margin.
 
         The steepest shape (r_L = 1) from rest, r_c raised from the clearance by 2 `DETOUR_STEP` and then
         tried one step lower, each turned into the `DETOUR_PLANES` about the start–goal line (R.13): the
-        first that `_DetourCheck` passes, i.e. the least r_c to a step, over rather than beside on a tie.
-        OutOfRangeError where none within r_c* does, at once where the obstacle is too close to the move's end."""
+        first that `_DetourCheck` passes, i.e. the lowest r_c of that scan, over rather than beside on a
+        tie.  OutOfRangeError where none within r_c* does, at once where the obstacle is too close to the
+        hand (`separation` as measured, m; default: from the hand's boxes) or to the move's end."""
         started = time.perf_counter()
         start, goal = np.asarray(start, float), np.asarray(goal, float)
         kind = "pick" if cube is None else "place"
@@ -353,15 +384,12 @@ class Grounder:
         boxes = list(block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
                                  self.cfg.footprint_margin, block_yaws).values())
         check = _DetourCheck.of(self.open_hand if cube is None else self.loaded_hand, yaws, boxes, obstacle,
-                                keep + self.cfg.margin, start)
-        at_end = check.separation(goal, end=True)
-        if at_end < check.keep:
-            raise OutOfRangeError(f"the obstacle is {at_end * 1000:.0f} mm from the hand at the {kind}'s end, "
-                                  f"within the {check.keep * 1000:.0f} mm to keep: no way around it")
+                                monitoring, start)
+        self._refuse_detour(check, start, goal, kind, separation)
         for r_c in np.arange(self.cfg.clearance, self.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
             path = self._detour_at(r_c, start, goal, check)
             if path is not None:
-                if r_c > self.cfg.clearance:   # the half step below, where the least r_c may lie
+                if r_c > self.cfg.clearance:   # the half step below
                     finer = self._detour_at(r_c - DETOUR_STEP, start, goal, check)
                     r_c, path = (r_c, path) if finer is None else (r_c - DETOUR_STEP, finer)
                 obst = Obstacles(pair=None, r_L=1.0, height=r_c * float(np.linalg.norm(goal - start)), r_c=r_c,
@@ -369,6 +397,20 @@ class Grounder:
                 return Motion(kind, path, float(r_c), 1.0, obst, 0, time.perf_counter() - started, *yaws)
         raise OutOfRangeError(f"no way around the obstacle to the {kind}'s end within the policy's trained "
                               f"r_c* = {self.policy.rc_range[1]:g}, over it or beside it")
+
+    def _refuse_detour(self, check: _DetourCheck, start: FloatArray, goal: FloatArray, kind: str,
+                       separation: float | None) -> None:
+        """OutOfRangeError where the obstacle is too close to the hand (within S_p⁰ + `DETOUR_CLEAR` of a hand
+        that does not approach: it cannot move at all) or to the move's end (within S_p⁰ at v_r + margin)."""
+        at_start = check.separation(start, end=False) if separation is None else separation
+        at_end = check.separation(goal, end=True)
+        keep = check.monitoring.at_rest(ROBOT_SPEED) + self.cfg.margin
+        if at_start < check.floor:
+            raise OutOfRangeError(f"the obstacle is {at_start * 1000:.0f} mm from the hand, within the "
+                                  f"{check.floor * 1000:.0f} mm a hand keeps from an obstacle at rest: no way round")
+        if at_end < keep:
+            raise OutOfRangeError(f"the obstacle is {at_end * 1000:.0f} mm from the hand at the {kind}'s end, "
+                                  f"within the {keep * 1000:.0f} mm to keep: no way around it")
 
     def _detour_at(self, r_c: float, start: FloatArray, goal: FloatArray, check: _DetourCheck) -> FloatArray | None:
         """The steepest shape at `r_c` from rest, in the first of the `DETOUR_PLANES` that `check` passes."""

@@ -408,8 +408,9 @@ class _OnlineLoop(Generic[WorldT]):
         started = time.perf_counter()
         try:
             motion = self.grounder.detour(request.position, request.goal, {n: p.pos[:2] for n, p in poses.items()},
-                                          request.obstacle, keep=request.keep, cube=request.carried,
-                                          yaws=request.yaws, block_yaws={n: p.yaw_deg() for n, p in poses.items()})
+                                          request.obstacle, monitoring=request.monitoring, cube=request.carried,
+                                          yaws=request.yaws, block_yaws={n: p.yaw_deg() for n, p in poses.items()},
+                                          separation=request.separation)
         except DmptampError:
             return None
         finally:

@@ -238,12 +238,12 @@ def _stadium(a: np.ndarray, b: np.ndarray, radius: float, n: int = 24) -> np.nda
 
 
 def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> Path:
-    """A detour around a forearm at rest (`Event.around`): the rest of the move it left and the detour,
+    """A detour around a forearm at rest (`Event.detoured`): the rest of the move it left and the detour,
     from above and from the side (along the move), with the forearm as measured; and the separation and
     phase rate over the event, with S_p and the thresholds of an obstacle at rest (R.12)."""
-    way = event.around[0]
+    way = event.detoured[0]
     fig, (top, side, over_time) = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1, 1, 1.4]})
-    start, end = way.rest[0], way.rest[-1]
+    start, end = way.remaining[0], way.remaining[-1]
     u = (end - start)[:2] / max(float(np.hypot(*(end - start)[:2])), 1e-12)
     def seen_from_side(points: np.ndarray) -> np.ndarray:   # (distance along the move, Z)
         return np.column_stack([(points[:, :2] - start[:2]) @ u, points[:, 2]])
@@ -253,13 +253,13 @@ def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> 
         outline = _stadium(a, b, way.obstacle.radius) * 1000
         ax.fill(outline[:, 0], outline[:, 1], color="tab:orange", alpha=0.35, label="forearm at rest")
     for ax, view in ((top, lambda q: q[:, :2]), (side, seen_from_side)):
-        ax.plot(*view(way.rest).T * 1000, color="gray", ls="--", label="the rest it left")
+        ax.plot(*view(way.remaining).T * 1000, color="gray", ls="--", label="the remaining path it left")
         ax.plot(*view(way.detour).T * 1000, color="tab:blue", lw=2, label="the detour")
     top.plot(*(start[:2] * 1000), "ko", ms=4, label="where the hand stood")
     side.plot(0, start[2] * 1000, "ko", ms=4)
     top.set(xlabel="X (mm)", ylabel="Y (mm)", title="from above", aspect="equal")
     side.set(xlabel="along the move (mm)", ylabel="Z (mm)", title="from the side", aspect="equal", ylim=(0, None))
-    top.legend(fontsize=7, loc="best")
+    top.legend(fontsize=7, loc="lower left")
     trace = np.array(event.trace)
     over_time.plot(trace[:, 0], trace[:, 1] * 1000, color="tab:blue", lw=2, label="separation")
     for value, style, label in ((monitoring.protective_m, ":", "S_p (a person moving)"),
@@ -294,6 +294,6 @@ def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool,
 def nearest_detour(events: list[Event]) -> Event | None:
     """The event whose first detour left the rest that came nearest the forearm's axis (the most 'around'
     of them), or None without detours."""
-    around = [e for e in events if e.around]
-    return min(around, key=lambda e: float(e.around[0].obstacle.axis_distance(e.around[0].rest).min()),
+    around = [e for e in events if e.detoured]
+    return min(around, key=lambda e: float(e.detoured[0].obstacle.axis_distance(e.detoured[0].remaining).min()),
                default=None)

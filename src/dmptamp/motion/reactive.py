@@ -78,9 +78,12 @@ monitored with the thresholds of v_h = 0 (`SeparationMonitoring.at_rest`)::
     S_p⁰(v) = v (T_r + T_s / 2) + C + Z_d + Z_r,    S_w⁰ = S_p⁰ + 1 mm                         (R.12)
 
 so a hand that moves away from the obstacle needs only C + Z_d + Z_r = 0.01 m, and one that approaches
-it at the bound v_r = 1 m/s needs 0.039 m, the separation a detour keeps wherever it approaches (W of
-(R.2) is zero for v_h = 0; 1 mm keeps s_max continuous).  The moment the obstacle moves faster than
-v_rest again, S_p and S_w of (R.1)–(R.2) apply again and the phase brakes by (R.3).
+it at the bound v_r = 1 m/s needs 0.039 m (W of (R.2) is zero for v_h = 0; 1 mm keeps s_max
+continuous).  Only the directed speed enters, as in the standard: the braking distance v T_s / 2 is
+counted along the direction towards the obstacle, so a path that turned towards it while braking would
+lose more; a detour (`grounding`) is checked to stay above S_p⁰ everywhere, so it never brakes for
+it.  The moment the obstacle moves faster than v_rest again, S_p and S_w of (R.1)–(R.2) apply again
+and the phase brakes by (R.3).
 
 A detour's plane.  The policy's shapes bend a move upwards, in the vertical plane through start and
 goal (`motion.shaping`); an obstacle that lies across the way at the hand's height is often passed
@@ -194,12 +197,12 @@ class SeparationMonitoring:
         if not 0 <= self.protective_m < self.slowdown_m:
             raise InputError(f"separations must satisfy 0 ≤ protective < slowdown, got {self.protective_m} m "
                              f"and {self.slowdown_m} m")
-        if not (0 <= self.floor_m <= self.protective_m and self.approach_s >= 0):
-            raise InputError(f"an obstacle at rest needs 0 ≤ C + Z ≤ protective and T_r + T_s/2 ≥ 0, got "
-                             f"{self.floor_m} m and {self.approach_s} s")
         if self.max_decel <= 0 or self.max_accel <= 0 or self.resume_delay_s < 0:
             raise InputError(f"accelerations must be > 0 and the resume delay ≥ 0, got {self.max_decel}, "
                              f"{self.max_accel} /s² and {self.resume_delay_s} s")
+        if not (0 <= self.floor_m <= self.protective_m and self.approach_s >= 1 / (2 * self.max_decel)):
+            raise InputError(f"an obstacle at rest needs 0 ≤ C + Z ≤ protective and T_r + T_s/2 ≥ T_s/2 = 1/(2a), "
+                             f"got {self.floor_m} m and {self.approach_s} s with a = {self.max_decel} /s²")
 
     @classmethod
     def from_iso(cls, *, human_speed: float = HUMAN_SPEED, robot_speed: float = ROBOT_SPEED,
@@ -319,7 +322,8 @@ class ReactivePhase:
     def _target_rate(self, separation: float, resting: bool) -> float:
         """s* of (R.3): s_max, held at 0 from a stop until d > S_p has lasted the resume delay; S_p and
         S_w of (R.1)–(R.2), or of (R.12) for an obstacle at rest (v from the change of d since the last step)."""
-        m, last, self._separation = self.monitoring, self._separation, separation
+        m, last = self.monitoring, self._separation
+        self._separation = separation
         if resting:
             approach = (last - separation) / self.timestep if math.isfinite(last - separation) else 0.0
             protective = m.at_rest(approach)
@@ -501,7 +505,8 @@ class DetourRequest:
     position: FloatArray           # (3,) m, where the hand stands
     goal: FloatArray               # (3,) m, the move's end
     obstacle: Capsule              # as measured now
-    keep: float                    # m, the separation to keep: S_p⁰ of (R.12)
+    monitoring: SeparationMonitoring   # its thresholds for an obstacle at rest (R.12)
+    separation: float                  # m, d as the monitoring measures it now
     yaws: tuple[float, float]      # degrees, the hand's yaw now and at the move's end
     carried: str | None = None     # the cube in the hand (a place)
 
@@ -509,7 +514,7 @@ class DetourRequest:
         if self.kind not in ("pick", "place") or (self.kind == "place") != (self.carried is not None):
             raise InputError(f"a detour is of a pick (nothing carried) or a place (a cube carried), got "
                              f"{self.kind!r} carrying {self.carried!r}")
-        _finite([*np.ravel(self.position), *np.ravel(self.goal), self.keep, *self.yaws], "a detour's request")
+        _finite([*np.ravel(self.position), *np.ravel(self.goal), *self.yaws, self.separation], "a detour's request")
 
 
 def turned_about_line(path: FloatArray, angles_deg: Sequence[float]) -> FloatArray:

@@ -105,11 +105,11 @@ class DynamicSettings:
 
 @dataclass(frozen=True)
 class Detoured:
-    """A move re-grounded around the intruder at rest: the forearm as measured, the rest of the path it left
-    and the detour it took instead (m, from where the hand stood)."""
+    """A move re-grounded around the intruder at rest: the forearm as measured, the remaining path it
+    left and the detour it took instead (m, from where the hand stood)."""
 
     obstacle: Capsule
-    rest: np.ndarray
+    remaining: np.ndarray
     detour: np.ndarray
 
 
@@ -128,12 +128,12 @@ class Event:
     replans: int = 0
     # (t s, d m, phase rate, the forearm's own speed m/s): each control step of the event
     trace: list[tuple[float, float, float, float]] = field(default_factory=list, repr=False)
-    around: list[Detoured] = field(default_factory=list, repr=False)   # the moves re-grounded around it
+    detoured: list[Detoured] = field(default_factory=list, repr=False)   # the moves re-grounded around it
 
     @property
     def detours(self) -> int:
         """How many moves were re-grounded around the intruder at rest."""
-        return len(self.around)
+        return len(self.detoured)
 
     def to_json(self) -> JSONObject:
         return {"action": self.action, "kind": self.kind, "t": round(self.t, 4),
@@ -278,7 +278,7 @@ class Scenario:
     def detoured(self, way: Detoured) -> None:
         """A move was re-grounded around the intruder at rest."""
         if self._current is not None:
-            self._current.around.append(way)
+            self._current.detoured.append(way)
 
     def obstacle(self, sim: Simulation) -> Capsule | None:
         """The intruder as the robot measures it now (its capsule), or None where there is none."""

@@ -109,12 +109,12 @@ Detour = Callable[[DetourRequest], "tuple[np.ndarray, np.ndarray] | None"]
 
 
 @dataclass
-class _Around:
-    """A motion's watch on the intruder (`Simulation._around`): whether it is at rest, and the detour."""
+class _RestState:
+    """A motion's watch on the intruder (`Simulation._detour_at_rest`): whether it is at rest, and the detour."""
 
     watch: RestWatch
     tried: bool = False      # a detour was asked for during this rest
-    active: bool = False     # the hand follows a detour
+    active: bool = False     # the hand follows a detour planned around the intruder where it rests now
 
 
 class Recorder(Protocol):
@@ -320,7 +320,8 @@ class Simulation:
         goal, applied, smooth = path[-1].copy(), path[-1].copy(), GoalFilter(cfg.goal_filter_s)
         dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
         reached, errors, progress = [self.tcp], list[float](), [0.0]
-        braking, around = False, _Around(RestWatch(dt))
+        braking, rest = False, _RestState(RestWatch(dt))
+        steps, was, (offset, scale) = run.steps, run, (0.0, 1.0)   # a switched path goes on from where it was
         self._reacting = True
         while not run.done and len(errors) < limit:
             d = dyn.separation(self, geoms)
@@ -332,7 +333,9 @@ class Simulation:
                 run, braking = self._replan_motion(run, carried or ""), False
             resting = False
             if cfg.reactive and cfg.detour and phase in ("pick", "place"):
-                run, resting = self._around(run, around, d, phase, carried)
+                run, resting = self._detour_at_rest(run, rest, d, phase, carried)
+            if run is not was:   # re-grounded: its progress counts on from the old path's
+                was, offset, scale = run, progress[-1], 1.0 - progress[-1]
             command, velocity = run.advance(0.0 if braking else d if cfg.reactive else math.inf, resting=resting)
             turn = run.yaw_command()
             self._hand.command(self.data, command, velocity, *(turn if turn is not None else (None, 0.0)))
@@ -341,45 +344,47 @@ class Simulation:
             dyn.measure(self, d, run.rate, float(np.linalg.norm(tcp - reached[-1])) / dt)
             reached.append(tcp)
             errors.append(float(np.linalg.norm(tcp - run.position)))
-            progress.append(run.tau)
+            progress.append(offset + scale * run.tau)
         self._reacting = False
         self._hand.command(self.data, *run.final(), run.final_yaw)
         # the steps at which the phase reached each waypoint's time: with nothing near, `follow`'s own
-        wanted = np.round(np.linspace(0, run.steps, len(path))) / run.steps
+        wanted = np.round(np.linspace(0, steps, len(path))) / steps
         marks = np.searchsorted(np.asarray(progress), wanted - 1e-12)
         at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
         return at_waypoints, np.asarray(errors), applied - goal
 
-    def _around(self, run: ReactivePhase, around: _Around, d: float, phase: str,
-                carried: str | None) -> tuple[ReactivePhase, bool]:
+    def _detour_at_rest(self, run: ReactivePhase, rest: _RestState, d: float, phase: str,
+                        carried: str | None) -> tuple[ReactivePhase, bool]:
         """The intruder as measured this step: once it has come to rest in the way (R.12: the hand stopped
         for it, slower than v_rest for `detour_after_s`), the rest of the move is re-grounded around it
-        (`Detour`, once per motion).  Returns the phase to follow and whether the at-rest thresholds apply
-        (on the detour, while the intruder stays still)."""
+        (`Detour`, once per rest).  Returns the phase to follow and whether the at-rest thresholds apply:
+        on a detour, while the intruder stays where it rested when the detour was planned.  The moment it
+        moves, the detour's thresholds are void (a new rest may get a new detour)."""
         dyn = self.dynamic
         assert dyn is not None
         capsule = dyn.obstacle(self)
-        around.watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
-        still = capsule is not None and around.watch.still
-        if capsule is None or around.active or not still:
-            around.tried = around.tried and still    # it moved: a new rest may get a detour
-            return run, around.active and still
-        ready = around.watch.at_rest(dyn.settings.detour_after_s) and run.rate == 0.0
-        if around.tried or self._detour is None or not ready or d > run.monitoring.protective_m:
+        rest.watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
+        if capsule is None or not rest.watch.still:
+            rest.tried = rest.active = False
             return run, False
-        around.tried = True
+        if rest.active:
+            return run, True
+        ready = rest.watch.at_rest(dyn.settings.detour_after_s) and run.rate == 0.0
+        if rest.tried or self._detour is None or not ready or d > run.monitoring.protective_m:
+            return run, False
+        rest.tried = True
         turn = run.yaw_command()
         yaw = self.hand_yaw if turn is None else turn[0]
         yaws = (yaw, yaw if run.yaws is None else float(run.yaws[-1]))
-        answer = self._detour(DetourRequest(phase, run.position, run.path[-1], capsule,
-                                            run.monitoring.at_rest(ROBOT_SPEED), yaws, carried))
+        request = DetourRequest(phase, run.position, run.path[-1], capsule, run.monitoring, d, yaws, carried)
+        answer = self._detour(request)
         if answer is None:
             return run, False
-        around.active = True
+        rest.active = True
         path, path_yaws = answer
         dyn.detoured(Detoured(capsule, np.vstack([run.position, run.path[run.next_waypoint:]]), path))
         # in the time the move had left, as fast as v_r of (R.1) allows at most
-        duration = max((1.0 - run.tau) * self.settings.motion_time, least_duration(path, ROBOT_SPEED))
+        duration = max((1.0 - run.tau) * run.duration, least_duration(path, ROBOT_SPEED))
         return run.switch(path, duration, yaws=None if run.yaws is None else path_yaws), True
 
     def _occupied(self, carried: str) -> bool:

@@ -120,7 +120,8 @@ def overlap_matrix(parts: list[Box], blocks: list[Box], at: FloatArray | tuple[f
 
 def path_overlaps(parts: list[Box], blocks: list[Box], path: FloatArray) -> BoolArray:
     """Whether any part (relative to the TCP) meets any block with the TCP at each waypoint of `path`
-    (n, 3): `overlap_matrix` for every waypoint at once, an (n,) bool array."""
+    (n, 3): `overlap_matrix` for every waypoint at once, an (n,) bool array.  A part [l, h] meets a block
+    [L, H] (open intervals) exactly where the TCP lies in the open box (L − h, H − l) on every axis."""
     path = np.asarray(path, float).reshape(-1, 3)
     if not parts or not blocks:
         return np.zeros(len(path), bool)
@@ -128,9 +129,10 @@ def path_overlaps(parts: list[Box], blocks: list[Box], path: FloatArray) -> Bool
     hi = np.array([[p.centre[0] + p.half[0], p.centre[1] + p.half[1], p.top] for p in parts])
     b_lo = np.array([[b.centre[0] - b.half[0], b.centre[1] - b.half[1], b.bottom] for b in blocks])
     b_hi = np.array([[b.centre[0] + b.half[0], b.centre[1] + b.half[1], b.top] for b in blocks])
-    at = path[:, None, None, :]                                               # (n, parts, blocks, 3)
-    meets = ((lo[None, :, None] + at < b_hi[None, None]) & (b_lo[None, None] < hi[None, :, None] + at)).all(axis=3)
-    hit: BoolArray = np.any(meets.reshape(len(path), -1), axis=1)
+    forbidden_lo = (b_lo[None] - hi[:, None]).reshape(-1, 3)                 # (parts · blocks, 3)
+    forbidden_hi = (b_hi[None] - lo[:, None]).reshape(-1, 3)
+    inside = (path[:, None] > forbidden_lo) & (path[:, None] < forbidden_hi)
+    hit: BoolArray = np.any(inside.all(axis=2), axis=1)
     return hit
 
 
