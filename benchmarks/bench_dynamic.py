@@ -68,8 +68,7 @@ def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
         hand.command(data, path[k % len(path)], np.zeros(3))
         t1 = time.perf_counter()
         d = scenario.separation(sim, geoms)
-        capsule = scenario.obstacle(sim)     # whether it has come to rest (R.12), as `Simulation._around` asks
-        watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
+        watch.update(scenario.obstacle_ends(sim))   # whether it has come to rest (R.12), as `_detour_at_rest` asks
         target, velocity = phase.advance(max(d, 0.13), resting=watch.still)
         turn = phase.yaw_command()
         hand.command(data, target, velocity, *(turn if turn is not None else (None, 0.0)))

@@ -187,7 +187,7 @@ class _DetourCheck:
     boxes: list[Box]
     obstacle: Capsule
     monitoring: SeparationMonitoring
-    lowest: float                 # m, the least d anywhere on a passing path (the quick bound's threshold)
+    at_start: float               # m, d at the start, from the hand's boxes
 
     @classmethod
     def of(cls, parts: list[Box], yaws: tuple[float, float], boxes: list[Box], obstacle: Capsule,
@@ -195,17 +195,23 @@ class _DetourCheck:
         stages = tuple((p, HandBoxes.of(p)) for p in (turned_parts(parts, yaws[0]), turned_parts(parts, yaws[1]),
                                                        turning_parts(parts, *yaws)))
         at_start = float(path_separations(obstacle, stages[0][1], np.asarray(start, float)[None])[0])
-        lowest = min(monitoring.at_rest(0.0) + DETOUR_CLEAR, at_start - DETOUR_CLEAR / 2)
-        return cls(yaws, stages, boxes, obstacle, monitoring, lowest)
+        return cls(yaws, stages, boxes, obstacle, monitoring, at_start)
 
     @property
     def floor(self) -> float:
-        """m, the least d anywhere on a detour: S_p⁰ of a hand that does not approach, + `DETOUR_CLEAR`."""
+        """m, the least d on a detour past its first stretch: S_p⁰ of a hand that does not approach, +
+        `DETOUR_CLEAR`."""
         return self.monitoring.at_rest(0.0) + DETOUR_CLEAR
 
-    def separation(self, tcp: FloatArray, *, end: bool) -> float:
-        """d with the TCP at `tcp`, the hand at its start yaw or (`end`) its end yaw."""
-        return float(path_separations(self.obstacle, self.stages[1 if end else 0][1], np.asarray(tcp)[None])[0])
+    @property
+    def lowest(self) -> float:
+        """m, the least d anywhere on a passing path (the quick bound's threshold): the floor, or 1 mm short
+        of the start on the first stretch (`_keeps_away`)."""
+        return min(self.floor, self.at_start - DETOUR_CLEAR / 2)
+
+    def at_end(self, goal: FloatArray) -> float:
+        """m, d with the TCP at the move's end `goal`, the hand at its end yaw."""
+        return float(path_separations(self.obstacle, self.stages[1][1], np.asarray(goal, float)[None])[0])
 
     def first_clear(self, paths: FloatArray) -> int | None:
         """The index of the first of `paths` (k, n, 3) that passes, or None: the blocks, the table and a quick
@@ -242,7 +248,7 @@ class _DetourCheck:
         towards = np.minimum(ROBOT_SPEED * np.maximum(d[:-1] - d[1:], 0.0) / np.maximum(step, 1e-12), ROBOT_SPEED)
         least = self.monitoring.floor_m + towards * self.monitoring.approach_s + DETOUR_CLEAR
         # the boxes bound the hand, so they are closer to the obstacle than the hand the monitoring measures
-        leaving = np.logical_and.accumulate(towards <= DETOUR_SLOW) & (d[1:] >= d[0] - DETOUR_CLEAR / 2)
+        leaving = np.logical_and.accumulate(towards <= DETOUR_SLOW) & (d[1:] >= self.at_start - DETOUR_CLEAR / 2)
         return bool(((d[1:] >= least) | leaving).all())
 
     def _stages(self, path: FloatArray) -> IntArray:
@@ -378,32 +384,30 @@ class Grounder:
         hand (`separation` as measured, m; default: from the hand's boxes) or to the move's end."""
         started = time.perf_counter()
         start, goal = np.asarray(start, float), np.asarray(goal, float)
-        kind = "pick" if cube is None else "place"
-        if float(np.linalg.norm(goal - start)) < 1e-6:
+        kind, length = "pick" if cube is None else "place", float(np.linalg.norm(goal - start))
+        if length < 1e-6:
             raise OutOfRangeError(f"the {kind}'s detour has zero length: the hand stands at its end")
         boxes = list(block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
                                  self.cfg.footprint_margin, block_yaws).values())
         check = _DetourCheck.of(self.open_hand if cube is None else self.loaded_hand, yaws, boxes, obstacle,
                                 monitoring, start)
-        self._refuse_detour(check, start, goal, kind, separation)
+        self._refuse_detour(check, goal, kind, separation)
         for r_c in np.arange(self.cfg.clearance, self.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
             path = self._detour_at(r_c, start, goal, check)
             if path is not None:
                 if r_c > self.cfg.clearance:   # the half step below
                     finer = self._detour_at(r_c - DETOUR_STEP, start, goal, check)
                     r_c, path = (r_c, path) if finer is None else (r_c - DETOUR_STEP, finer)
-                obst = Obstacles(pair=None, r_L=1.0, height=r_c * float(np.linalg.norm(goal - start)), r_c=r_c,
-                                 blocked=())
+                obst = Obstacles(pair=None, r_L=1.0, height=r_c * length, r_c=r_c, blocked=())
                 return Motion(kind, path, float(r_c), 1.0, obst, 0, time.perf_counter() - started, *yaws)
         raise OutOfRangeError(f"no way around the obstacle to the {kind}'s end within the policy's trained "
                               f"r_c* = {self.policy.rc_range[1]:g}, over it or beside it")
 
-    def _refuse_detour(self, check: _DetourCheck, start: FloatArray, goal: FloatArray, kind: str,
-                       separation: float | None) -> None:
+    def _refuse_detour(self, check: _DetourCheck, goal: FloatArray, kind: str, separation: float | None) -> None:
         """OutOfRangeError where the obstacle is too close to the hand (within S_p⁰ + `DETOUR_CLEAR` of a hand
         that does not approach: it cannot move at all) or to the move's end (within S_p⁰ at v_r + margin)."""
-        at_start = check.separation(start, end=False) if separation is None else separation
-        at_end = check.separation(goal, end=True)
+        at_start = check.at_start if separation is None else separation
+        at_end = check.at_end(goal)
         keep = check.monitoring.at_rest(ROBOT_SPEED) + self.cfg.margin
         if at_start < check.floor:
             raise OutOfRangeError(f"the obstacle is {at_start * 1000:.0f} mm from the hand, within the "

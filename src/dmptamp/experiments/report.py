@@ -33,7 +33,7 @@ FIGURES = {   # file stem → caption
     "grasp_yaws": "The grasp yaw chosen for each pick of run 1 (blue: jaws along Y, orange: along X)",
     "intrusion": "One intrusion: the forearm's separation from the robot, reactive and open loop, with S_p, S_w "
                  "and the reactive phase rate",
-    "detour": "A detour around the forearm at rest in the way (R.12–R.13): the rest of the move it left and the "
+    "detour": "A detour around the forearm at rest in the way (R.12–R.13): the remaining path it left and the "
               "detour, from above and from the side, and the separation with the thresholds of an obstacle at rest",
     "dense_grasp_yaws": "The grasp yaw per pick of the dense run (pitch 0.10 × 0.065 m): the jaws turn to X "
                         "where the neighbours along Y leave no room",

@@ -238,7 +238,7 @@ def _stadium(a: np.ndarray, b: np.ndarray, radius: float, n: int = 24) -> np.nda
 
 
 def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> Path:
-    """A detour around a forearm at rest (`Event.detoured`): the rest of the move it left and the detour,
+    """A detour around a forearm at rest (`Event.detoured`): the remaining path it left and the detour,
     from above and from the side (along the move), with the forearm as measured; and the separation and
     phase rate over the event, with S_p and the thresholds of an obstacle at rest (R.12)."""
     way = event.detoured[0]
@@ -292,8 +292,8 @@ def run_figures(runs: list[Run], directory: str | Path, *, vary_sizes: bool,
 
 
 def nearest_detour(events: list[Event]) -> Event | None:
-    """The event whose first detour left the rest that came nearest the forearm's axis (the most 'around'
-    of them), or None without detours."""
+    """The event whose first detour left the remaining path that came nearest the forearm's axis (the most
+    'around' of them), or None without detours."""
     around = [e for e in events if e.detoured]
     return min(around, key=lambda e: float(e.detoured[0].obstacle.axis_distance(e.detoured[0].remaining).min()),
                default=None)

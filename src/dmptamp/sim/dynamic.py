@@ -280,8 +280,9 @@ class Scenario:
         if self._current is not None:
             self._current.detoured.append(way)
 
-    def obstacle(self, sim: Simulation) -> Capsule | None:
-        """The intruder as the robot measures it now (its capsule), or None where there is none."""
+    def obstacle_ends(self, sim: Simulation) -> np.ndarray | None:
+        """The ends (2, 3) m of the intruder's axis as the robot measures them now, or None where there is
+        none: what a `RestWatch` follows each control step."""
         if self._crossing is None or self._current is None:
             return None
         if self._crossing.wrist(float(sim.data.time) - self._t0) is None:
@@ -289,7 +290,13 @@ class Scenario:
         g = sim.model.geom(INTRUDER).id
         centre, axis = sim.data.geom_xpos[g], sim.data.geom_xmat[g].reshape(3, 3)[:, 2]
         half = float(sim.model.geom_size[g][1])
-        return Capsule(centre - half * axis, centre + half * axis, float(sim.model.geom_size[g][0]))
+        return np.array([centre - half * axis, centre + half * axis])
+
+    def obstacle(self, sim: Simulation) -> Capsule | None:
+        """The intruder as the robot measures it now (its capsule), or None where there is none."""
+        ends = self.obstacle_ends(sim)
+        radius = float(sim.model.geom_size[sim.model.geom(INTRUDER).id][0])
+        return None if ends is None else Capsule(ends[0], ends[1], radius)
 
     def step(self, sim: Simulation) -> None:
         """Before each control step: move the forearm; set the moved target down at its time."""

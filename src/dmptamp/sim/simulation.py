@@ -362,9 +362,9 @@ class Simulation:
         moves, the detour's thresholds are void (a new rest may get a new detour)."""
         dyn = self.dynamic
         assert dyn is not None
-        capsule = dyn.obstacle(self)
-        rest.watch.update(None if capsule is None else np.array([capsule.a, capsule.b]))
-        if capsule is None or not rest.watch.still:
+        ends = dyn.obstacle_ends(self)
+        rest.watch.update(ends)
+        if ends is None or not rest.watch.still:
             rest.tried = rest.active = False
             return run, False
         if rest.active:
@@ -376,6 +376,8 @@ class Simulation:
         turn = run.yaw_command()
         yaw = self.hand_yaw if turn is None else turn[0]
         yaws = (yaw, yaw if run.yaws is None else float(run.yaws[-1]))
+        capsule = dyn.obstacle(self)
+        assert capsule is not None   # its ends were measured this step
         request = DetourRequest(phase, run.position, run.path[-1], capsule, run.monitoring, d, yaws, carried)
         answer = self._detour(request)
         if answer is None:
