@@ -1,4 +1,4 @@
-"""Reacting in the simulator (`Simulation.follow_reactive`): the robot's own work per control step, a
+"""Reacting in the simulator (`sim.following.ReactiveFollowing`): the robot's own work per control step, a
 detour, and a replan during a motion.
 
 Per step, with the forearm near the hand (inside the slowdown band), everything the robot does besides
@@ -24,10 +24,13 @@ import time
 import numpy as np
 
 from benchmarks.bench_reactive import cached_policy_or_none
+from dmptamp.control.detour import RestWatch
+from dmptamp.control.geometry import Capsule
+from dmptamp.control.phase import ReactivePhase
+from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import Capsule, ReactivePhase, RestWatch, SeparationMonitoring
 from dmptamp.sim.dynamic import Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
@@ -60,7 +63,7 @@ def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
     sim, scenario, geoms = scene(robot)
     path = np.linspace(sim.tcp, sim.tcp + [0.0, 0.1, 0.0], 201)
     yaws = np.zeros(len(path))
-    phase = ReactivePhase(path, STEPS * 0.002, monitoring=scenario.settings.monitoring, yaws=yaws)
+    phase = ReactivePhase(path, STEPS * 0.002, monitoring=sim.settings.reaction.monitoring, yaws=yaws)
     data, hand = sim.data, sim._hand
     open_loop, reactive, watch = np.empty(STEPS), np.empty(STEPS), RestWatch(0.002)
     for k in range(STEPS):

@@ -1,4 +1,4 @@
-"""Reacting while moving: the cost of one 2 ms control step of `motion.reactive`, and of one re-grounding.
+"""Reacting while moving: the cost of one 2 ms control step of `control`, and of one re-grounding.
 
 A forearm (capsule, radius 0.05 m, 0.35 m) sweeps at 1.0 m/s past a place path (DMP rollout over 1.5 s,
 the gripper closed on a 0.04 m block: 4 boxes), so the phase runs at full speed, slows, stops and
@@ -21,20 +21,13 @@ import numpy as np
 
 from dmptamp.api import default_policy_path
 from dmptamp.config import Config
+from dmptamp.control.geometry import Capsule, HandBoxes, separation
+from dmptamp.control.phase import ReactivePhase
+from dmptamp.control.regrounding import GoalFilter, moved_goal, reroll
+from dmptamp.control.separation import CONTROL_PERIOD, SeparationMonitoring
 from dmptamp.errors import PolicyError
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import (
-    CONTROL_PERIOD,
-    Capsule,
-    GoalFilter,
-    HandBoxes,
-    ReactivePhase,
-    SeparationMonitoring,
-    moved_goal,
-    reroll,
-    separation,
-)
 from dmptamp.world.grid import CubeSize
 from dmptamp.world.hands import GripperGeometry
 from dmptamp.world.obstacles import Box, describe, sweeps

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 import dmptamp.task.planner as planner
+from dmptamp.task import fast_downward
 from dmptamp.task.rearrangement import plan_task, task_of_length
 from dmptamp.world.grid import GridSpec, State
 
@@ -83,7 +84,7 @@ def main() -> None:
     setting = planner.WARM_SEARCH
     try:
         timed(grid, tasks[0][1], tasks[0][2], False)  # imports, page cache
-        planner.warm_up("fd")
+        fast_downward.warm_up("fd")
         count = len(tasks) * REPEATS
         warm = report(measure(grid, tasks, PAUSE, interleave=True),
                       f"3×3, 8 cubes, fd: {count} requests each way, {PAUSE * 1e3:g} ms apart, cold and warm in turn")

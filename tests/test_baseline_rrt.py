@@ -7,8 +7,8 @@ from dmptamp.baselines.collision import pick_scene, place_scene
 from dmptamp.baselines.rrt import RRTConnectPlanner, RRTSettings, timed_path
 from dmptamp.errors import InputError
 from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.simulation import GRASP_HEIGHT, grasp_pose
 from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose
 
 LAYOUT = Layout()
 # a full middle row and column: every move from cell14 to cell16 must pass over blocks

@@ -1,4 +1,4 @@
-"""Reacting while moving (sim/dynamic.py, Simulation.follow_reactive): an intruding forearm, a target
+"""Reacting while moving (sim/dynamic.py, sim/following.py): an intruding forearm, a target
 that moves, a target that is taken, each against the same episode open loop; nothing moving changes
 nothing."""
 
@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 from dmptamp.config import from_dict
+from dmptamp.control.separation import REST_SPEED, SeparationMonitoring
+from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
 from dmptamp.experiments.run_figures import detour, nearest_detour
 from dmptamp.grounding import Grounder
-from dmptamp.motion.reactive import REST_SPEED
 from dmptamp.sim.dynamic import DynamicSettings, Scenario
+from dmptamp.sim.settings import SimSettings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import run_task
 from dmptamp.world.grid import Layout
@@ -31,10 +33,9 @@ def three_cubes():
 
 def episode(policy, kind, *, reactive=True, rate=1.0, seed=SEED, detour=True):
     layout, initial, goal = three_cubes()
-    settings = DynamicSettings((kind,), rate, reactive=reactive, detour=detour,
-                               dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
-    scenario = Scenario(settings, np.random.default_rng(seed))
-    sim = Simulation(layout, initial, dynamic=scenario)
+    reaction = ReactiveSettings(reactive=reactive, detour=detour, dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
+    scenario = Scenario(DynamicSettings((kind,), rate), np.random.default_rng(seed))
+    sim = Simulation(layout, initial, settings=SimSettings(reaction=reaction), dynamic=scenario)
     record = run_task(sim, Grounder(policy, layout, rng=np.random.default_rng(0)), goal)
     return sim, record, scenario.events
 
@@ -73,7 +74,7 @@ def moving_for(trace, seconds):
 
 def test_the_stop_holds_while_the_forearm_is_within_the_protective_separation(reduced_policy):
     _, _, events = episode(reduced_policy, "intruder", detour=False)
-    monitoring = DynamicSettings(("intruder",)).monitoring
+    monitoring = SeparationMonitoring()
     assert events and all(stopped_inside(event, monitoring) for event in events)
 
 
@@ -83,7 +84,7 @@ def test_a_forearm_at_rest_in_the_way_is_gone_around_and_no_sooner(reduced_polic
     assert record.completed and waiting.completed and len(events) == len(waited)
     assert sum(e.detours for e in events) >= 1 and not any(e.detours for e in waited)
     assert not any(e.contact for e in events)
-    monitoring = DynamicSettings(("intruder",)).monitoring
+    monitoring = SeparationMonitoring()
     for went, stayed in zip(events, waited, strict=True):
         if went.detours:   # it moved on inside S_p (the forearm at rest, R.12), and sooner than waiting
             assert not stopped_inside(went, monitoring) and went.extra_s < stayed.extra_s
@@ -157,4 +158,4 @@ def test_dynamic_settings_are_checked():
         DynamicSettings(("ghost",))
     with pytest.raises(InputError, match="probability"):
         DynamicSettings(("intruder",), rate=1.5)
-    assert math.isfinite(DynamicSettings(("intruder",)).monitoring.protective_m)
+    assert math.isfinite(SeparationMonitoring().protective_m)

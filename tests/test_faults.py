@@ -18,10 +18,10 @@ from dmptamp.experiments import rearrangement
 from dmptamp.experiments.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
 from dmptamp.grounding import Grounder
-from dmptamp.sim.monitor import CubePose, SuccessCriteria
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import OFF_CELL, Anomaly, run_task, unreachable
 from dmptamp.world.grid import Layout
+from dmptamp.world.observation import CubePose, SuccessCriteria
 
 TIMING_KEYS = {"seconds", "task_s", "exec_s", "motion_s", "wall_s", "motion_s_median_per_action"}
 

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 from dmptamp.config import GroundingConfig
+from dmptamp.control.geometry import Capsule, HandBoxes, separation
+from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import TABLE_TOLERANCE, Grounder, _DetourCheck, block_boxes
 from dmptamp.motion.dmp import Placement, Z
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import Capsule, HandBoxes, SeparationMonitoring, separation
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import turned_parts
 from dmptamp.world.grid import Layout
@@ -124,7 +125,7 @@ def test_a_path_into_the_table_is_refused(reduced_policy):
         sinking.ground(ACTION, blocks, hand)
 
 
-# -- a detour around an obstacle at rest (motion/reactive.py R.12–R.13) ----------------------------
+# -- a detour around an obstacle at rest (control/detour.py R.12–R.13) ----------------------------
 
 AT_REST = SeparationMonitoring()        # its thresholds for an obstacle at rest (R.12)
 KEEP = 0.039                            # S_p⁰ at v_r = 1 m/s: 4 ms · 1 m/s + 50 ms / 2 · 1 m/s + 10 mm

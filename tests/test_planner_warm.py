@@ -21,7 +21,9 @@ import pytest
 
 import dmptamp.task.planner as planner
 from dmptamp.errors import NoPlanError, PlannerTimeout
-from dmptamp.task import plan_task, solve
+from dmptamp.task import fast_downward, plan_task, solve
+from dmptamp.task import warm as warm_pool
+from dmptamp.task.limits import Deadline
 from dmptamp.task.rearrangement import goal_conditions, task_of_length
 from dmptamp.task.sas import task_sas
 from dmptamp.world.grid import GridSpec
@@ -60,13 +62,13 @@ def leftovers(folder: Path) -> list[str]:
 @pytest.fixture(autouse=True)
 def own_temp_folder(tmp_path, monkeypatch):
     """Spares (and cold searches) make their folders in tmp_path, and no test starts with or leaves spares."""
-    planner.shutdown_spares()
+    warm_pool.shutdown_spares()
     monkeypatch.setattr(planner, "WARM_SEARCH", True)  # on (the default is off), whatever DMPTAMP_WARM_SEARCH says,
     monkeypatch.setenv("DMPTAMP_WARM_SEARCH", "1")     # here and in spawned interpreters
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     monkeypatch.setenv("TMPDIR", str(tmp_path))  # for spawned workers
     yield tmp_path
-    planner.shutdown_spares()
+    warm_pool.shutdown_spares()
 
 
 def plan(initial, goal, warm: bool, **kwargs) -> list[str]:
@@ -87,7 +89,7 @@ def tasks(seed: int, lengths=range(1, 11)) -> list[tuple[dict, dict]]:
 def test_warm_and_cold_give_the_same_plans(seed):
     for initial, goal in tasks(seed):
         assert plan(initial, goal, warm=True) == plan(initial, goal, warm=False)
-    assert len(planner.spare_pids()) == 1  # one spare for "fd", replaced after every warm search
+    assert len(warm_pool.spare_pids()) == 1  # one spare for "fd", replaced after every warm search
 
 
 def test_the_keyword_overrides_the_setting_and_lama_has_its_own_spare():
@@ -96,7 +98,7 @@ def test_the_keyword_overrides_the_setting_and_lama_has_its_own_spare():
     for name in ("fd", "fd-lama"):
         warm, cold = (planner.solve_sas(sas, "t", name, warm=w).actions for w in (True, False))
         assert warm == cold
-    assert len(planner.spare_pids()) == 2
+    assert len(warm_pool.spare_pids()) == 2
 
 
 def test_unsolvable_and_broken_tasks_raise_the_same_errors_warm_and_cold():
@@ -122,17 +124,17 @@ def test_the_time_limit_stops_a_warm_search_as_a_cold_one(own_temp_folder):
         with pytest.raises(PlannerTimeout, match="within the time limit of 0.3 s"):
             solve(*task, "fd", time_limit=0.3, warm=warm)
         assert time.perf_counter() - started < 0.3 + 0.5
-    planner.shutdown_spares()
+    warm_pool.shutdown_spares()
     assert children() <= before and leftovers(own_temp_folder) == []
 
 
 def answer_of(script: str, limit: float | None = None) -> tuple[subprocess.CompletedProcess[str], float]:
-    """`planner._answer` of a process that runs `script` (reading the task on stdin first), and its seconds."""
+    """`fast_downward._answer` of a process that runs `script` (reading the task on stdin first), and its seconds."""
     process = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()\n" + script],
                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     started = time.perf_counter()
     try:
-        run = planner._answer(process, "x\n" * 100_000, planner._Deadline(started, limit))  # > a pipe's buffer
+        run = fast_downward._answer(process, "x\n" * 100_000, Deadline(started, limit))  # > a pipe's buffer
         return run, time.perf_counter() - started
     finally:
         process.kill()
@@ -156,13 +158,13 @@ def test_a_solved_search_answers_before_its_process_exits_and_any_other_end_wait
 def test_a_spare_killed_while_it_waits_is_replaced():
     initial, goal = tasks(3, [6])[0]
     expected = plan(initial, goal, warm=False)
-    planner.warm_up("fd")
-    (pid,) = planner.spare_pids()
+    fast_downward.warm_up("fd")
+    (pid,) = warm_pool.spare_pids()
     os.kill(pid, signal.SIGKILL)
     while alive(pid):
         time.sleep(0.001)
     assert plan(initial, goal, warm=True) == expected
-    assert pid not in planner.spare_pids()
+    assert pid not in warm_pool.spare_pids()
 
 
 def test_threads_plan_at_once():
@@ -184,19 +186,19 @@ def test_threads_plan_at_once():
 def test_a_forked_child_plans_with_its_own_process_and_leaves_the_parents_alone(own_temp_folder):
     initial, goal = tasks(6, [8])[0]
     expected = plan(initial, goal, warm=False)
-    planner.warm_up("fd")
-    parents = set(planner.spare_pids())
+    fast_downward.warm_up("fd")
+    parents = set(warm_pool.spare_pids())
     read, write = os.pipe()
     go_read, go_write = os.pipe()
     child = os.fork()
     if child == 0:  # the child: report over the pipe, whatever happens, and leave without pytest's exit
         report: dict[str, object] = {}
         try:
-            report["inherited"] = planner.spare_pids()
+            report["inherited"] = warm_pool.spare_pids()
             report["plan"] = [str(a) for a in plan_task(GRID, initial, goal, time_limit=10).actions]
-            report["spares"] = planner.spare_pids()
+            report["spares"] = warm_pool.spare_pids()
             report["their_parent"] = [p for p in report["spares"] if p in children()]
-            planner.shutdown_spares()
+            warm_pool.shutdown_spares()
             report["left"] = sorted(children())
         except BaseException as exc:
             report["error"] = repr(exc)
@@ -215,7 +217,7 @@ def test_a_forked_child_plans_with_its_own_process_and_leaves_the_parents_alone(
         assert report["their_parent"] == report["spares"] and report["left"] == []
         # the parent's spare is intact and, the child alive, still sees the end of its input: the child
         # closed its copy of the spare's stdin
-        assert set(planner.spare_pids()) == parents
+        assert set(warm_pool.spare_pids()) == parents
         assert plan(initial, goal, warm=True, time_limit=5) == expected
     finally:
         os.write(go_write, b"x")
@@ -225,15 +227,15 @@ def test_a_forked_child_plans_with_its_own_process_and_leaves_the_parents_alone(
 def plan_in_worker(task: tuple[dict, dict]) -> tuple[list[str], list[int], int]:
     """In a worker process: the plan, this worker's spares and its pid."""
     actions = plan_task(GRID, *task).actions
-    return [str(a) for a in actions], planner.spare_pids(), os.getpid()
+    return [str(a) for a in actions], warm_pool.spare_pids(), os.getpid()
 
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_multiprocessing_workers_plan_with_their_own_spares_and_clean_up(method, own_temp_folder):
     work = tasks(7, [3, 9])
     expected = [plan(i, g, warm=False) for i, g in work]
-    planner.warm_up("fd")
-    parents = set(planner.spare_pids())
+    fast_downward.warm_up("fd")
+    parents = set(warm_pool.spare_pids())
     with ProcessPoolExecutor(max_workers=1, mp_context=get_context(method)) as pool:
         results = list(pool.map(plan_in_worker, work))
     assert [r[0] for r in results] == expected
@@ -244,7 +246,7 @@ def test_multiprocessing_workers_plan_with_their_own_spares_and_clean_up(method,
     while any(alive(pid) for pid in spares) and time.monotonic() < deadline:
         time.sleep(0.01)
     assert not any(alive(pid) for pid in spares)
-    planner.shutdown_spares()
+    warm_pool.shutdown_spares()
     assert leftovers(own_temp_folder) == []  # the workers' exit hooks deleted their spares' folders
 
 
@@ -253,11 +255,11 @@ def test_no_child_process_or_folder_remains_after_shutdown(own_temp_folder):
     for initial, goal in tasks(8, [2, 5, 10]):
         plan(initial, goal, warm=True)
         plan(initial, goal, warm=False)
-    planner.warm_up("fd", "fd-lama")
-    spares = planner.spare_pids()
+    fast_downward.warm_up("fd", "fd-lama")
+    spares = warm_pool.spare_pids()
     assert len(spares) == 2 and set(spares) <= children()
-    planner.shutdown_spares()
-    assert planner.spare_pids() == [] and children() <= before  # killed and waited for: no zombies
+    warm_pool.shutdown_spares()
+    assert warm_pool.spare_pids() == [] and children() <= before  # killed and waited for: no zombies
     assert leftovers(own_temp_folder) == []
 
 
@@ -265,7 +267,7 @@ PLAN_AND_EXIT = """
 import os, signal, sys
 import numpy as np
 from dmptamp.task import plan_task
-from dmptamp.task.planner import spare_pids
+from dmptamp.task.warm import spare_pids
 from dmptamp.task.rearrangement import goal_conditions, task_of_length
 from dmptamp.task.sas import task_sas
 from dmptamp.world.grid import GridSpec
@@ -301,7 +303,7 @@ def test_spares_end_with_their_interpreter_and_a_killed_ones_folder_is_swept_lat
     assert wait_gone(plan_in_interpreter("exit", tmp_path)) and leftovers(tmp_path) == []
     assert wait_gone(plan_in_interpreter("kill", tmp_path))
     stale = leftovers(tmp_path)
-    assert len(stale) == 1 and stale[0].startswith(f"dmptamp-fd-spare-{planner._pid_namespace()}-")
+    assert len(stale) == 1 and stale[0].startswith(f"dmptamp-fd-spare-{warm_pool._pid_namespace()}-")
     foreign = tmp_path / "dmptamp-fd-spare-1-1-x"   # another PID namespace: not ours to judge
     foreign.mkdir()
     assert wait_gone(plan_in_interpreter("exit", tmp_path)) and leftovers(tmp_path) == [foreign.name]

@@ -9,29 +9,20 @@ import numpy as np
 import pytest
 
 from dmptamp.config import DMPConfig
-from dmptamp.errors import InputError
-from dmptamp.motion.dmp import DMP, Placement, basis_matrix, euler_rollout, minimum_jerk_profile
-from dmptamp.motion.reactive import (
-    PROTECTIVE,
-    SLOWDOWN,
+from dmptamp.control.detour import DetourRequest, RestWatch, turned_about_line
+from dmptamp.control.geometry import (
     Capsule,
-    DetourRequest,
-    GoalFilter,
     HandBoxes,
-    ReactivePhase,
-    RestWatch,
-    SeparationMonitoring,
-    least_duration,
-    moved_goal,
     path_separations,
     point_box_distance,
-    protective_separation,
-    reroll,
     segment_box_distance,
     separation,
-    turned_about_line,
-    unforced_responses,
 )
+from dmptamp.control.phase import ReactivePhase
+from dmptamp.control.regrounding import GoalFilter, least_duration, moved_goal, reroll, unforced_responses
+from dmptamp.control.separation import PROTECTIVE, SLOWDOWN, SeparationMonitoring, protective_separation
+from dmptamp.errors import InputError
+from dmptamp.motion.dmp import DMP, Placement, basis_matrix, euler_rollout, minimum_jerk_profile
 from dmptamp.world.grid import CubeSize
 from dmptamp.world.hands import GripperGeometry
 from dmptamp.world.obstacles import Box
@@ -518,7 +509,7 @@ def test_bad_geometry_is_refused():
 
 
 def test_the_reactive_core_loads_no_mujoco():
-    code = ("import sys, dmptamp.motion.reactive; "
+    code = ("import sys, dmptamp.control.phase, dmptamp.control.detour, dmptamp.control.regrounding; "
             "print([m for m in sys.modules if m.split('.')[0] in ('mujoco', 'mink')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dmptamp.sim.monitor import CubePose, SuccessCriteria, Touch, check_action, corner_excess, observe
 from dmptamp.world.grid import CubeSize, Layout
+from dmptamp.world.observation import CubePose, SuccessCriteria, Touch, check_action, corner_excess, observe
 
 LAYOUT = Layout(cube=CubeSize(0.04, 0.04))
 CRITERIA = SuccessCriteria()

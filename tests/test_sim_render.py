@@ -6,6 +6,7 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError
 from dmptamp.sim import Simulation, trapezoid_pickplace
 from dmptamp.sim.render import VideoRecorder
@@ -34,7 +35,7 @@ def test_an_action_is_rendered_to_mp4_with_its_caption(tmp_path):
     cube, source = next((c, cell) for cell, c in state.items() if c is not None)
     free = next(cell for cell, c in state.items() if c is None)
     pick, place = trapezoid_pickplace(sim.tcp, sim.grasp_pose(source), sim.grasp_pose(free), 0.04, 0.02)
-    report = sim.execute_pickplace(pick, place, cube, source, free)
+    report = sim.execute_pickplace(PickPlace(pick, place, cube, source, free))
     recorder.close()
     assert report.success
     frames = decode(path, 240, 320)

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError
-from dmptamp.sim import GripperSpec, SimSettings, Simulation, start_pose, trapezoid_path, trapezoid_pickplace
+from dmptamp.sim import GripperSpec, SimSettings, Simulation, trapezoid_path, trapezoid_pickplace
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, cube_cells, perturbed_layout, random_task
+from dmptamp.world.hands import start_pose
 
 
 def random_pickplaces(sim, state, rng, n):
@@ -63,7 +65,7 @@ def test_a_place_path_through_a_neighbouring_cube_is_a_collision():
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
     low = np.linspace(sim.grasp_pose("cell11"), sim.grasp_pose("cell13"), 100) + [0, 0, 0.01]
     place = np.concatenate([pick[-1:], low, [sim.grasp_pose("cell13")]])
-    report = sim.execute_pickplace(pick, place, "cube1", "cell11", "cell13")
+    report = sim.execute_pickplace(PickPlace(pick, place, "cube1", "cell11", "cell13"))
     assert not report.success
     assert {(t.actor, t.other) for t in report.outcome.touches} >= {("cube1", "cube2")}
     assert all(t.phase == "place" for t in report.outcome.touches)
@@ -75,7 +77,7 @@ def test_an_open_hand_sweeping_along_the_jaw_axis_hits_cubes_and_then_the_table(
     sweep = np.concatenate([np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100),
                             [sim.grasp_pose("cell11") - [0, 0, 0.015]]])
     place = trapezoid_path(sweep[-1], sim.grasp_pose("cell17"), 0.1)
-    report = sim.execute_pickplace(sweep, place, "cube1", "cell11", "cell17")
+    report = sim.execute_pickplace(PickPlace(sweep, place, "cube1", "cell11", "cell17"))
     touched = {(t.actor, t.other) for t in report.outcome.touches if t.phase == "pick"}
     assert touched >= {("hand", "cube3"), ("hand", "table")}  # (cube3, pushed, may also hit cube1)
     assert "hand touched cube3" in report.outcome.failures and not report.success
@@ -85,7 +87,7 @@ def test_open_jaws_straddle_cubes_when_sweeping_across_the_jaw_axis():
     sim = three_cubes(hand_over="cell13")
     sweep = np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100)   # along X through cube2, at grasp height
     place = trapezoid_path(sweep[-1], sim.grasp_pose("cell13"), 0.1)
-    report = sim.execute_pickplace(sweep, place, "cube1", "cell11", "cell13")
+    report = sim.execute_pickplace(PickPlace(sweep, place, "cube1", "cell11", "cell13"))
     assert report.success and report.outcome.touches == ()
 
 
@@ -105,7 +107,7 @@ def test_a_cube_that_slips_out_of_the_grasp_is_left_behind_not_dragged():
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
     s = np.linspace(0.0, 1.0, 201)[:, None]
     arc = (1 - s) * sim.grasp_pose("cell11") + s * sim.grasp_pose("cell14") + 0.03 * np.sin(np.pi * s) * [0, 0, 1]
-    report = sim.execute_pickplace(pick, arc, "cube1", "cell11", "cell14", pad_friction=0.001)
+    report = sim.execute_pickplace(PickPlace(pick, arc, "cube1", "cell11", "cell14"), pad_friction=0.001)
     assert report.failure.startswith("cube1 slipped from the grasp")
     assert sim.observe().state["cell11"] == "cube1" and sim.observe().elsewhere == ()
     assert len(report.tracking.place) < len(arc)     # the action ended at the check
@@ -127,15 +129,15 @@ def test_bad_requests_are_refused():
     sim = three_cubes()
     ok_pick, ok_place = trapezoid_pickplace(sim.tcp, sim.grasp_pose("cell11"), sim.grasp_pose("cell13"), 0.04, 0.02)
     with pytest.raises(InputError, match="pick path starts"):
-        sim.execute_pickplace(ok_pick + [0.05, 0, 0], ok_place, "cube1", "cell11", "cell13")
+        sim.execute_pickplace(PickPlace(ok_pick + [0.05, 0, 0], ok_place, "cube1", "cell11", "cell13"))
     with pytest.raises(InputError, match="place path starts"):
-        sim.execute_pickplace(ok_pick, ok_place[1:] + [0, 0, 0.05], "cube1", "cell11", "cell13")
+        sim.execute_pickplace(PickPlace(ok_pick, ok_place[1:] + [0, 0, 0.05], "cube1", "cell11", "cell13"))
     with pytest.raises(InputError, match="unknown cube"):
-        sim.execute_pickplace(ok_pick, ok_place, "cube9", "cell11", "cell13")
+        sim.execute_pickplace(PickPlace(ok_pick, ok_place, "cube9", "cell11", "cell13"))
     with pytest.raises(InputError, match="unknown cell"):
-        sim.execute_pickplace(ok_pick, ok_place, "cube1", "cell11", "cell10")
+        sim.execute_pickplace(PickPlace(ok_pick, ok_place, "cube1", "cell11", "cell10"))
     with pytest.raises(InputError, match=r"\(n, 3\)"):
-        sim.execute_pickplace(ok_pick[:, :2], ok_place, "cube1", "cell11", "cell13")
+        sim.execute_pickplace(PickPlace(ok_pick[:, :2], ok_place, "cube1", "cell11", "cell13"))
     with pytest.raises(InputError, match="two time steps"):
         SimSettings(timestep=0.005)
     with pytest.raises(InputError, match="touch the table"):
@@ -176,13 +178,13 @@ def test_the_hand_turns_as_its_path_says_and_grasps_with_the_jaws_along_x():
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
     place = trapezoid_path(pick[-1], sim.grasp_pose("cell15"), 0.08)
     turn = np.linspace(0.0, 90.0, len(pick))
-    report = sim.execute_pickplace(pick, place, "cube1", "cell11", "cell15", pick_yaw=turn,
-                                   place_yaw=np.full(len(place), 90.0))
+    report = sim.execute_pickplace(PickPlace(pick, place, "cube1", "cell11", "cell15", pick_yaw=turn,
+                                             place_yaw=np.full(len(place), 90.0)))
     assert report.success, report.failure
     assert abs(sim.hand_yaw - 90.0) < 0.5
     assert abs(sim.cube_poses()["cube1"].yaw_deg()) < 1.0            # square on its cell
     with pytest.raises(InputError, match="finite yaws"):
-        sim.execute_pickplace(place[::-1], pick[::-1], "cube1", "cell15", "cell11", pick_yaw=turn[:3])
+        sim.execute_pickplace(PickPlace(place[::-1], pick[::-1], "cube1", "cell15", "cell11", pick_yaw=turn[:3]))
 
 
 def test_a_slipped_grasp_is_caught_by_the_lift_before_a_short_low_move_drags_the_block():
@@ -193,7 +195,7 @@ def test_a_slipped_grasp_is_caught_by_the_lift_before_a_short_low_move_drags_the
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell11"), 0.08)
     low = np.linspace(sim.grasp_pose("cell11"), sim.grasp_pose("cell11") + [0.0, 0.03, 0.0], 60) + [0, 0, 0.003]
     before = sim.cube_poses()["cube1"].pos.copy()
-    report = sim.execute_pickplace(pick, low, "cube1", "cell11", "cell11", pad_friction=0.001)
+    report = sim.execute_pickplace(PickPlace(pick, low, "cube1", "cell11", "cell11"), pad_friction=0.001)
     assert report.failure.startswith("cube1 slipped from the grasp")
     assert np.linalg.norm(sim.cube_poses()["cube1"].pos[:2] - before[:2]) < sim.criteria.slip_tolerance
     assert len(report.tracking.place) == 1                          # only the lift: no lateral motion at all
@@ -204,6 +206,6 @@ def test_jaws_that_close_on_nothing_never_follow_the_place_path():
     sim = lone_cube()
     pick = trapezoid_path(sim.tcp, sim.grasp_pose("cell13"), 0.08)   # cube1 is on cell11, not cell13
     place = trapezoid_path(pick[-1], sim.grasp_pose("cell15"), 0.08)
-    report = sim.execute_pickplace(pick, place, "cube1", "cell13", "cell15")
+    report = sim.execute_pickplace(PickPlace(pick, place, "cube1", "cell13", "cell15"))
     assert report.failure.startswith("cube1 not grasped")
     assert np.allclose(sim.tcp, pick[-1], atol=0.002)                # it stayed where it closed

@@ -40,13 +40,14 @@ from dmptamp.world.observation import ActionReport, CubePose, Observation
 from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
-    from dmptamp.sim.simulation import SimSettings, Simulation
+    from dmptamp.sim.settings import SimSettings
+    from dmptamp.sim.simulation import Simulation
 
 __version__ = "0.1.0"
 
 _register_envs()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0: string entry points, no simulator loaded
 
-_SIMULATOR = {"Simulation": "dmptamp.sim.simulation", "SimSettings": "dmptamp.sim.simulation"}
+_SIMULATOR = {"Simulation": "dmptamp.sim.simulation", "SimSettings": "dmptamp.sim.settings"}
 
 __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "Config", "CubePose", "CubeSize", "DmptampError",

@@ -28,7 +28,7 @@ start yaw before it, the bound of the turning parts during it and the end yaw af
 `grasp="fixed"` keeps the thesis' constant orientation (0°), refusing a grasp its neighbours block.
 
 A detour (`Grounder.detour`, thesis ch. 4).  The rest of a pick or place from where the hand stands
-still, around an obstacle that came to rest in the way (a forearm, `motion.reactive` R.12): no obstacle
+still, around an obstacle that came to rest in the way (a forearm, `control.separation` R.12): no obstacle
 description, since the obstacle hangs in the air across the way; instead the steepest shape (r_L = 1)
 from rest at rising r_c, each rollout turned about the start–goal line (R.13) to go over it or beside
 it, checked waypoint by waypoint against the blocks, the table and the obstacle's separation.
@@ -45,19 +45,15 @@ import numpy as np
 
 from dmptamp.arrays import FloatArray, IntArray
 from dmptamp.config import GroundingConfig, from_dict
+from dmptamp.control.detour import turned_about_line
+from dmptamp.control.execution import PickPlace
+from dmptamp.control.geometry import Capsule, HandBoxes, path_separations
+from dmptamp.control.regrounding import reroll
+from dmptamp.control.separation import ROBOT_SPEED, SeparationMonitoring
 from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
-from dmptamp.motion.reactive import (
-    ROBOT_SPEED,
-    Capsule,
-    HandBoxes,
-    SeparationMonitoring,
-    path_separations,
-    reroll,
-    turned_about_line,
-)
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import (
     GRASP_MODES,
@@ -129,6 +125,11 @@ class GroundedAction:
 
     def to_json(self) -> JSONObject:
         return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
+
+    def pickplace(self, source: str | None, *, label: str = "") -> PickPlace:
+        """What a `tamp.World` executes of it: its paths and yaws, from `source` (None: a cube on no cell)."""
+        return PickPlace(self.pick.positions, self.place.positions, self.action.cube, source, self.action.target,
+                         pick_yaw=self.pick.yaws, place_yaw=self.place.yaws, label=label)
 
 
 @dataclass(frozen=True)
@@ -345,7 +346,7 @@ class Grounder:
                  cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
         """The rest of a place, from where the hand is now and as fast as it moves (`velocity`, m/s), to
         `target`'s grasp pose (a replan while carrying `cube`): obstacles → policy → the DMP re-rolled from
-        that state (`motion.reactive.reroll`, continuous in position and velocity) → the collision check,
+        that state (`control.regrounding.reroll`, continuous in position and velocity) → the collision check,
         r_c raised as in `ground`.  The hand keeps its `yaw`."""
         started = time.perf_counter()
         boxes = block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
@@ -373,7 +374,7 @@ class Grounder:
                block_yaws: dict[str, float] | None = None, separation: float | None = None) -> Motion:
         """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
         `cube`) from where the hand stands still, around `obstacle` (e.g. a forearm that came to rest in the
-        way), on which `monitoring`'s thresholds of an obstacle at rest (`motion.reactive` R.12) never stop
+        way), on which `monitoring`'s thresholds of an obstacle at rest (`control.separation` R.12) never stop
         the hand, clear of the blocks, and ending no closer to the obstacle than S_p⁰ at v_r plus the
         vertical margin.
 

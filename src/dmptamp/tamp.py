@@ -38,10 +38,11 @@ from typing import Generic, Protocol, TypeVar
 import numpy as np
 
 from dmptamp.arrays import FloatArray
+from dmptamp.control.detour import DetourRequest
+from dmptamp.control.execution import PickPlace, Reactions
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import GroundedAction, Grounder, Motion
 from dmptamp.io import JSONObject
-from dmptamp.motion.reactive import DetourRequest
 from dmptamp.task.rearrangement import apply, plan_holding, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
@@ -81,22 +82,13 @@ class World(Protocol):
 
     def observe(self) -> Observation: ...
 
-    def execute_pickplace(self, pick_path: FloatArray, place_path: FloatArray, cube: str, source: str | None,
-                          target: str, *, pad_friction: float | None = None, label: str = "",
-                          pick_yaw: FloatArray | None = None, place_yaw: FloatArray | None = None,
-                          retarget: Retarget | None = None, detour: Detour | None = None) -> ActionReport:
-        """Carry out `pickplace source target cube` along the two paths, the hand turned by the yaws
-        (degrees per waypoint), and report how it went; `retarget` is asked for a new target and path when
-        the target is taken during the motion, `detour` for a way around an obstacle that came to rest in
-        the way (a world that cannot tell may ignore them)."""
+    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
+                          reactions: Reactions | None = None) -> ActionReport:
+        """Carry out `move` (`pickplace source target cube` along its two paths, the hand turned by its
+        yaws) and report how it went; `pad_friction` overrides the pads' friction for this grasp (fault
+        injection); `reactions` are what the robot's controller may ask during the motion (a new target,
+        a detour; a world that cannot tell may ignore them)."""
 
-
-# A replan during a motion: (carried cube, position m, velocity m/s, hand yaw °, duration s) → (new target,
-# the rest of the path from that position), or None (no plan: carry on).
-Retarget = Callable[[str, FloatArray, FloatArray, float, float], "tuple[str, FloatArray] | None"]
-# A detour during a motion: a move stopped for an obstacle at rest in its way → (the rest of the path from where
-# the hand stands, its yaws °), or None (no way around: the hand waits).
-Detour = Callable[[DetourRequest], "tuple[FloatArray, FloatArray] | None"]
 
 W = TypeVar("W", bound=World, contravariant=True)
 
@@ -345,11 +337,9 @@ class _OnlineLoop(Generic[WorldT]):
             return
         friction = self.disturbance.grasp_friction(action.cube) if self.disturbance else None
         step = len(self.record.actions) + 1
-        report = self.world.execute_pickplace(grounded.pick.positions, grounded.place.positions, action.cube,
-                                            source, action.target, pad_friction=friction,
-                                            label=f"step {step}/{step + len(self.queue)}",
-                                            pick_yaw=grounded.pick.yaws, place_yaw=grounded.place.yaws,
-                                            retarget=self._retarget, detour=self._detour)
+        move = grounded.pickplace(source, label=f"step {step}/{step + len(self.queue)}")
+        report = self.world.execute_pickplace(move, pad_friction=friction,
+                                              reactions=Reactions(self._retarget, self._detour))
         moved = self._taken_retarget()
         if moved is not None:   # the target was taken during the motion: the new plan's first place
             new_target, expected, expected_off = moved

@@ -59,9 +59,9 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     """One run with an intruding forearm, reactive and the same episode open loop, for the report: both
     videos, the separation and phase rate over time of the closest intrusion, and a detour around the
     forearm at rest if the run took one."""
+    from dmptamp.control.separation import SeparationMonitoring
     from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
     from dmptamp.experiments.run_figures import detour, intrusion, nearest_detour
-    from dmptamp.sim.dynamic import DynamicSettings
 
     runs = {}
     for reactive, name in ((True, "intrusion"), (False, "intrusion_open_loop")):
@@ -73,10 +73,10 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     if events:
         closest = min(events, key=lambda e: e.min_separation_m or 0.0)
         blind = next((e for e in runs[False].events if e.action == closest.action and e.trace), None)
-        intrusion(closest, blind, DynamicSettings(("intruder",)).monitoring, out / "figures" / "intrusion.png")
+        intrusion(closest, blind, SeparationMonitoring(), out / "figures" / "intrusion.png")
     nearest = nearest_detour(runs[True].events)
     if nearest is not None:
-        detour(nearest, DynamicSettings(("intruder",)).monitoring, out / "figures" / "detour.png")
+        detour(nearest, SeparationMonitoring(), out / "figures" / "detour.png")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -222,9 +222,7 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         except OutOfRangeError as exc:
             return _Outcome(str(pickplace), f"refused: {exc}")
         try:
-            report = self._sim.execute_pickplace(grounded.pick.positions, grounded.place.positions, cube, source,
-                                                 target, label=f"step {self._steps}", pick_yaw=grounded.pick.yaws,
-                                                 place_yaw=grounded.place.yaws)
+            report = self._sim.execute_pickplace(grounded.pickplace(source, label=f"step {self._steps}"))
         except DmptampError as exc:   # ExecutionError: the simulation became unstable
             return _Outcome(str(pickplace), str(exc), executed=True, broken=True)
         return _Outcome(str(pickplace), report.failure, executed=True, collision=bool(report.outcome.touches))

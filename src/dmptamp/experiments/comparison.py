@@ -33,6 +33,7 @@ import numpy as np
 from dmptamp.baselines import idtmp
 from dmptamp.baselines.collision import pick_scene, place_scene
 from dmptamp.baselines.rrt import RRTConnectPlanner
+from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError, InvalidPlanError, OutOfRangeError
 from dmptamp.experiments.parallel import Engine, Serial, map_items
 from dmptamp.grounding import Grounder
@@ -229,7 +230,7 @@ def execute(layout: Layout, initial: State, steps: Steps) -> list[bool]:
         if pick is None or place is None:
             verdicts.append(False)
             break
-        report = sim.execute_pickplace(pick, place, action.cube, action.source, action.target)
+        report = sim.execute_pickplace(PickPlace(pick, place, action.cube, action.source, action.target))
         verdicts.append(report.success)
         if not report.success:
             break

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from dmptamp.config import from_dict
+from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
 from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.grounding import Grounder
@@ -179,11 +180,12 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     start = time.perf_counter()
     injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                 if spec.faults > 0 else None)
-    scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate, reactive=spec.reactive, detour=spec.detour,
-                                         dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp),
+    scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate),
                          np.random.default_rng((run_seed, DYNAMIC_STREAM))) if spec.dynamic else None)
+    reaction = ReactiveSettings(reactive=spec.reactive, detour=spec.detour,
+                                dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
     with recording as recorder:
-        settings = sim_settings(hand, layout.cube)
+        settings = sim_settings(hand, layout.cube, reaction)
         sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer), dynamic=scenario)
         grounder = Grounder(policy, layout, hand=hand, grasp_height=settings.grasp_height, rng=rng,
                             grasp=spec.grasp)

@@ -16,10 +16,10 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Rectangle
 
+from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.experiments.figures import save
 from dmptamp.experiments.rearrangement import Run
 from dmptamp.grounding import Motion
-from dmptamp.motion.reactive import SeparationMonitoring
 from dmptamp.sim.dynamic import Event
 from dmptamp.tamp import ActionRecord
 from dmptamp.task.rearrangement import apply

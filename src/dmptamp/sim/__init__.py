@@ -9,19 +9,8 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.monitor import ActionOutcome, CubePose, Observation, SuccessCriteria, Touch, observe
 from dmptamp.sim.paths import trapezoid_path, trapezoid_pickplace
-from dmptamp.sim.simulation import (
-    GRASP_HEIGHT,
-    ActionReport,
-    SimSettings,
-    Simulation,
-    grasp_pose,
-    start_pose,
-)
+from dmptamp.sim.settings import SimSettings
+from dmptamp.sim.simulation import Simulation
 
-__all__ = [
-    "GRASP_HEIGHT", "ActionOutcome", "ActionReport", "CubePose", "GripperSpec", "Observation", "SimSettings",
-    "Simulation", "SuccessCriteria", "Touch", "grasp_pose", "observe", "start_pose", "trapezoid_path",
-    "trapezoid_pickplace",
-]
+__all__ = ["GripperSpec", "SimSettings", "Simulation", "trapezoid_path", "trapezoid_pickplace"]

@@ -17,7 +17,7 @@ sees only what it can measure each control step:
                    rest, the loop replans (`tamp`) and the carried cube goes where the new plan says
 
 An intruder that lingers in the way comes to rest there: once the hand has stopped for it and it has
-been still for `detour_after_s` (`motion.reactive.RestWatch`, R.12), the rest of the move is
+been still for `detour_after_s` (`control.detour.RestWatch`, R.12), the rest of the move is
 re-grounded around it (the tamp loop's detour; counted as the event's `detours`), with the separation
 of an obstacle at rest, until it moves again.
 
@@ -35,19 +35,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from dmptamp.config import DMPConfig
+from dmptamp.control.geometry import FOREARM_LENGTH, FOREARM_RADIUS, Capsule
 from dmptamp.errors import InputError
 from dmptamp.io import JSONObject
-from dmptamp.motion.reactive import FOREARM_LENGTH, FOREARM_RADIUS, REST_TIME, Capsule, SeparationMonitoring
+from dmptamp.sim.surroundings import Detoured, SimView
 from dmptamp.world.observation import CubePose
-
-if TYPE_CHECKING:   # the simulator calls the scenario; the scenario only reads and moves its world
-    from dmptamp.sim.simulation import Simulation
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")
 INTRUDER = "intruder"
@@ -77,18 +73,11 @@ def intruder_mjcf() -> str:
 
 @dataclass(frozen=True)
 class DynamicSettings:
-    """What moves (`kinds`), how often (`rate`: the probability that an action gets an event), and the
-    robot's reaction: `reactive` False runs the same episodes open loop (the thesis' behaviour)."""
+    """What moves (`kinds`) and how often (`rate`: the probability that an action gets an event).  How
+    the robot reacts is its controller's business (`SimSettings.reaction`), not the scenario's."""
 
     kinds: tuple[str, ...]
     rate: float = 0.5
-    reactive: bool = True
-    monitoring: SeparationMonitoring = field(default_factory=SeparationMonitoring)
-    goal_filter_s: float = 0.1      # s, the time constant through which a moved target reaches the path
-    dmp: DMPConfig = field(default_factory=DMPConfig)   # the DMP the paths are rollouts of (its goal response)
-    max_wait: float = 10.0          # s a motion may take beyond its own duration before it is given up
-    detour: bool = True             # re-ground a move around an intruder that came to rest in the way
-    detour_after_s: float = REST_TIME   # s, T_rest of (R.12): how long it must be still first
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.kinds) - set(DYNAMIC_KINDS))
@@ -97,20 +86,6 @@ class DynamicSettings:
                              f"{', '.join(unknown) or 'none'}")
         if not 0.0 <= self.rate <= 1.0:
             raise InputError(f"the dynamic rate is a probability in [0, 1], got {self.rate}")
-        if not self.goal_filter_s > 0:
-            raise InputError(f"the goal filter's time constant must be > 0 s, got {self.goal_filter_s}")
-        if not self.detour_after_s >= 0:
-            raise InputError(f"the time before a detour must be ≥ 0 s, got {self.detour_after_s}")
-
-
-@dataclass(frozen=True)
-class Detoured:
-    """A move re-grounded around the intruder at rest: the forearm as measured, the remaining path it
-    left and the detour it took instead (m, from where the hand stood)."""
-
-    obstacle: Capsule
-    remaining: np.ndarray
-    detour: np.ndarray
 
 
 @dataclass
@@ -174,7 +149,8 @@ class Crossing:
 
 
 class Scenario:
-    """The events of one run, drawn from `rng` (its own stream), acted out each control step."""
+    """The events of one run, drawn from `rng` (its own stream), acted out each control step: the
+    `sim.surroundings.Surroundings` of a simulation."""
 
     def __init__(self, settings: DynamicSettings, rng: np.random.Generator) -> None:
         self.settings, self.rng = settings, rng
@@ -192,10 +168,14 @@ class Scenario:
 
     # -- the action's course -----------------------------------------------------------------------
 
-    def begin(self, sim: Simulation, cube: str, target: str, pick: np.ndarray, place: np.ndarray,
-              nominal: float) -> None:
+    def mjcf(self) -> str:
+        """The forearm's body where intruders are among the kinds, else nothing."""
+        return intruder_mjcf() if INTRUDER in self.settings.kinds else ""
+
+    def begin(self, sim: SimView, cube: str, target: str, pick: np.ndarray, place: np.ndarray) -> None:
         """An action starts: draw whether it gets an event, and schedule it against the hand's open-loop
         course (pick over [0, T], place over [nominal − T − settle − open, …])."""
+        nominal = sim.settings.nominal_action_s
         self._actions += 1
         self._current, self._crossing, self._move = None, None, None
         self._t0, self._entered = float(sim.data.time), None
@@ -215,7 +195,7 @@ class Scenario:
             self._current = Event(self._actions, kind, max(t, 0.0))
             self._nominal = nominal
 
-    def _draw_crossing(self, sim: Simulation, pick: np.ndarray, place: np.ndarray,
+    def _draw_crossing(self, sim: SimView, pick: np.ndarray, place: np.ndarray,
                        nominal: float) -> Crossing | None:
         s = sim.settings
         motion = s.motion_time
@@ -239,27 +219,27 @@ class Scenario:
                 return crossing
         return None
 
-    def _clear_entry(self, sim: Simulation, crossing: Crossing) -> bool:
+    def _clear_entry(self, sim: SimView, crossing: Crossing) -> bool:
         """Whether the forearm, where it enters, is farther than the slowdown separation from the robot."""
         model, data = sim.model, sim.data
         mocap = model.body_mocapid[model.body(INTRUDER).id]
         data.mocap_pos[mocap] = crossing.origin - crossing.direction * FOREARM_LENGTH / 2
         data.mocap_quat[mocap] = _z_to(crossing.direction)
         mujoco.mj_kinematics(model, data)
-        g, reach = model.geom(INTRUDER).id, self.settings.monitoring.slowdown_m + 0.05
+        g, reach = model.geom(INTRUDER).id, sim.settings.reaction.monitoring.slowdown_m + 0.05
         clear = all(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) >= reach for h in sim.robot_geoms)
         data.mocap_pos[mocap] = PARKED
         mujoco.mj_kinematics(model, data)
         return clear
 
-    def _draw_move(self, sim: Simulation, cube: str) -> tuple[float, str, np.ndarray]:
+    def _draw_move(self, sim: SimView, cube: str) -> tuple[float, str, np.ndarray]:
         phi = float(self.rng.uniform(0.0, 2 * math.pi))
         shift = float(self.rng.uniform(*SHIFT))
         at = float(self.rng.uniform(*MOVE_AT)) * sim.settings.motion_time
         xy = sim.cube_poses()[cube].pos[:2] + shift * np.array([math.cos(phi), math.sin(phi)])
         return at, cube, xy
 
-    def _draw_occupation(self, sim: Simulation, carried: str, target: str,
+    def _draw_occupation(self, sim: SimView, carried: str, target: str,
                          nominal: float) -> tuple[float, str, np.ndarray] | None:
         s = sim.settings
         others = sorted(c for c in sim.observe().state.values() if c is not None and c != carried)
@@ -280,7 +260,7 @@ class Scenario:
         if self._current is not None:
             self._current.detoured.append(way)
 
-    def obstacle_ends(self, sim: Simulation) -> np.ndarray | None:
+    def obstacle_ends(self, sim: SimView) -> np.ndarray | None:
         """The ends (2, 3) m of the intruder's axis as the robot measures them now, or None where there is
         none: what a `RestWatch` follows each control step."""
         if self._crossing is None or self._current is None:
@@ -292,13 +272,13 @@ class Scenario:
         half = float(sim.model.geom_size[g][1])
         return np.array([centre - half * axis, centre + half * axis])
 
-    def obstacle(self, sim: Simulation) -> Capsule | None:
+    def obstacle(self, sim: SimView) -> Capsule | None:
         """The intruder as the robot measures it now (its capsule), or None where there is none."""
         ends = self.obstacle_ends(sim)
         radius = float(sim.model.geom_size[sim.model.geom(INTRUDER).id][0])
         return None if ends is None else Capsule(ends[0], ends[1], radius)
 
-    def step(self, sim: Simulation) -> None:
+    def step(self, sim: SimView) -> None:
         """Before each control step: move the forearm; set the moved target down at its time."""
         t = float(sim.data.time) - self._t0
         if self._crossing is not None:
@@ -328,7 +308,7 @@ class Scenario:
                 if self._current is not None:
                     self._current.t = t
 
-    def measure(self, sim: Simulation, separation: float, rate: float | None, speed: float) -> None:
+    def measure(self, sim: SimView, separation: float, rate: float | None, speed: float) -> None:
         """After each control step: the separation (m), the phase rate (None: no path is being followed,
         the hand holds, closes or opens) and the TCP speed (m/s)."""
         self._last = (separation, speed)
@@ -342,12 +322,12 @@ class Scenario:
         if separation <= 0.0:
             event.contact = True
             event.robot_caused = event.robot_caused or speed > MOVING
-        if self._entered is None and separation <= self.settings.monitoring.slowdown_m:
+        if self._entered is None and separation <= sim.settings.reaction.monitoring.slowdown_m:
             self._entered = t   # measured before this step's command, which is the first that can react
         if self._entered is not None and event.reaction_s is None and rate is not None and rate < 1.0:
             event.reaction_s = t - self._entered + float(sim.model.opt.timestep)
 
-    def separation(self, sim: Simulation, geoms: np.ndarray) -> float:
+    def separation(self, sim: SimView, geoms: np.ndarray) -> float:
         """The least distance between the forearm and `geoms` (m; inf when it is not over the table)."""
         if self._crossing is None or self._current is None:
             return math.inf
@@ -355,10 +335,10 @@ class Scenario:
             return math.inf
         model, data = sim.model, sim.data
         g = model.geom(INTRUDER).id
-        reach = self.settings.monitoring.slowdown_m + 0.05
+        reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
         return float(min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms))
 
-    def end(self, sim: Simulation, touched: bool) -> None:
+    def end(self, sim: SimView, touched: bool) -> None:
         """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube)."""
         event, self._current = self._current, None
         if self._crossing is not None:

@@ -1,7 +1,7 @@
 """Watching an action in MuJoCo: the first contact of every forbidden pair of geoms.
 
-The verdict on an action and the symbolic observation are pure geometry (`world.observation`,
-re-exported here); this module holds the part that reads MuJoCo's contacts.
+The verdict on an action and the symbolic observation are pure geometry (`world.observation`); this
+module holds the part that reads MuJoCo's contacts.
 """
 
 from __future__ import annotations
@@ -10,20 +10,9 @@ import mujoco
 import numpy as np
 
 from dmptamp.world.grid import TABLE
-from dmptamp.world.observation import (
-    ActionOutcome,
-    CubePose,
-    Observation,
-    SuccessCriteria,
-    Touch,
-    check_action,
-    corner_excess,
-    observe,
-    rests_on_table,
-)
+from dmptamp.world.observation import Touch
 
-__all__ = ["HAND", "ActionOutcome", "ContactWatch", "CubePose", "Observation", "SuccessCriteria", "Touch",
-           "check_action", "corner_excess", "observe", "rests_on_table"]
+__all__ = ["HAND", "ContactWatch"]
 
 HAND = "hand"
 

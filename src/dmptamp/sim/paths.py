@@ -1,4 +1,5 @@
-"""Hand-made TCP paths: the straight up–over–down trapezoid, a reference that needs no learning.
+"""Hand-made TCP paths: the straight up–over–down trapezoid, a reference that needs no learning; and the
+place path bent where a grasp did not end where it was planned (`shifted`, `lifted`).
 
 A path is an (n, 3) array of TCP positions sampled at equal time steps (as a DMP rollout is);
 `Simulation` executes it over a fixed duration.  The trapezoid rises vertically from `start`
@@ -46,3 +47,19 @@ def trapezoid_pickplace(hand: np.ndarray, source: np.ndarray, target: np.ndarray
     pick = trapezoid_path(hand, source, max(hand[2], block_height + clearance))
     place = trapezoid_path(source, target, block_height + grasp_height + clearance)
     return pick, place
+
+
+def shifted(place_path: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """The place path starting `moved` away (a grasp that followed its cube), blended back onto the path
+    by a smoothstep over its waypoints: the same from its end."""
+    u = np.linspace(0.0, 1.0, len(place_path))
+    out: np.ndarray = place_path + np.outer(1.0 - u * u * (3.0 - 2.0 * u), moved)
+    return out
+
+
+def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
+    """The place path starting `lift` above its start, lowered onto it by a smoothstep over its waypoints:
+    never below the path (so no less clear of blocks standing on the table), the same from its end."""
+    u = np.linspace(0.0, 1.0, len(place_path))
+    raised: np.ndarray = place_path + np.outer(lift * (1.0 - u * u * (3.0 - 2.0 * u)), [0.0, 0.0, 1.0])
+    return raised

@@ -25,35 +25,23 @@ the verdict.  Every hand of `sim.hand` (the floating gripper, the Panda) runs th
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from dmptamp.config import DMPConfig
+from dmptamp.control.execution import PickPlace, Reactions
 from dmptamp.errors import ExecutionError, InputError
-from dmptamp.motion.reactive import (
-    ROBOT_SPEED,
-    DetourRequest,
-    GoalFilter,
-    ReactivePhase,
-    RestWatch,
-    least_duration,
-    moved_goal,
-)
-from dmptamp.sim.dynamic import Detoured, Scenario, intruder_mjcf
-from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.hand import HandSpec
+from dmptamp.sim.following import ReactiveFollowing
 from dmptamp.sim.monitor import ContactWatch
-from dmptamp.sim.paths import trapezoid_pickplace
+from dmptamp.sim.paths import lifted, shifted, trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
+from dmptamp.sim.settings import SimSettings
+from dmptamp.sim.surroundings import Surroundings
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.grid import TABLE, Layout, State, check_state, table_extent
-from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose, start_pose
+from dmptamp.world.hands import grasp_pose
 from dmptamp.world.observation import (
     ActionReport,
     CubePose,
@@ -64,57 +52,9 @@ from dmptamp.world.observation import (
     observe,
 )
 
-__all__ = ["GRASP_HEIGHT", "ActionReport", "Recorder", "SimSettings", "Simulation", "Tracking",
-           "grasp_pose", "start_pose"]
+__all__ = ["Recorder", "Simulation"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
-TARGET_TOLERANCE = 0.002  # m a cube to be picked may sit off the pick's goal before the goal follows it
-
-
-@dataclass(frozen=True)
-class SimSettings:
-    """Time steps and phase durations (s), the grasp height (m), the hand and the success criteria.
-
-    The grasp height must suit the hand and the blocks: `HandSpec.grasp_height` gives it."""
-
-    timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
-    motion_time: float = 1.5        # per pick or place path
-    settle_time: float = 0.1        # holding a path's end before closing or opening
-    close_time: float = 0.25
-    open_time: float = 0.25
-    grasp_height: float = GRASP_HEIGHT
-    path_tolerance: float = 0.005   # how far a path may start from where the hand stands
-    lift: float = 0.012             # straight up after closing, before the place path (m; > slip tolerance)
-    lift_time: float = 0.1          # s for the lift; the grasp is checked after it
-    hand: HandSpec = field(default_factory=GripperSpec)
-    criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
-
-    def __post_init__(self) -> None:
-        times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
-        if not all(np.isfinite(times)) or min(times) <= 0:
-            raise InputError(f"time step and phase durations must be positive, got {times}")
-        if not (self.lift > self.criteria.slip_tolerance and self.lift_time > 0):
-            raise InputError(f"the lift before the place path ({self.lift} m in {self.lift_time} s) must rise more "
-                             f"than the slip tolerance ({self.criteria.slip_tolerance} m)")
-        self.hand.check(self.timestep, self.grasp_height)
-
-
-# A replan while carrying `cube` (`execute_pickplace`): (cube, commanded position m, velocity m/s, hand yaw °,
-# the duration s of the rest) → (new target cell, the rest of the place path from that position), or None.
-Retarget = Callable[[str, np.ndarray, np.ndarray, float, float], "tuple[str, np.ndarray] | None"]
-# A detour around an obstacle that came to rest in the way (`execute_pickplace`): the stopped move → (the rest
-# of its path from where the hand stands, played over the motion time, and its yaws per waypoint), or None
-# (no way around: wait for it).
-Detour = Callable[[DetourRequest], "tuple[np.ndarray, np.ndarray] | None"]
-
-
-@dataclass
-class _RestState:
-    """A motion's watch on the intruder (`Simulation._detour_at_rest`): whether it is at rest, and the detour."""
-
-    watch: RestWatch
-    tried: bool = False      # a detour was asked for during this rest
-    active: bool = False     # the hand follows a detour planned around the intruder where it rests now
 
 
 class Recorder(Protocol):
@@ -123,32 +63,16 @@ class Recorder(Protocol):
     def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
 
 
-def shifted(place_path: np.ndarray, moved: np.ndarray) -> np.ndarray:
-    """The place path starting `moved` away (a grasp that followed its cube), blended back onto the path
-    by a smoothstep over its waypoints: the same from its end."""
-    u = np.linspace(0.0, 1.0, len(place_path))
-    out: np.ndarray = place_path + np.outer(1.0 - u * u * (3.0 - 2.0 * u), moved)
-    return out
-
-
-def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
-    """The place path starting `lift` above its start, lowered onto it by a smoothstep over its waypoints:
-    never below the path (so no less clear of blocks standing on the table), the same from its end."""
-    u = np.linspace(0.0, 1.0, len(place_path))
-    raised: np.ndarray = place_path + np.outer(lift * (1.0 - u * u * (3.0 - 2.0 * u)), [0.0, 0.0, 1.0])
-    return raised
-
-
 class Simulation:
     """A MuJoCo world of one task: built from a layout and a state (again by `reset`),
     acted in by `execute_pickplace`.  `model` and `data` are MuJoCo's, for reading."""
 
     def __init__(self, layout: Layout, state: State, *, settings: SimSettings | None = None,
                  recorder: Recorder | None = None, tcp: np.ndarray | None = None,
-                 dynamic: Scenario | None = None) -> None:
+                 dynamic: Surroundings | None = None) -> None:
         self.settings = settings or SimSettings()
         self.recorder = recorder
-        self.dynamic = dynamic     # people and things moving during actions (`sim.dynamic`); None: nothing moves
+        self.dynamic = dynamic     # what moves during actions (e.g. `sim.dynamic.Scenario`); None: nothing moves
         self.reset(layout, state, tcp)
 
     # -- world -----------------------------------------------------------------------------------
@@ -163,7 +87,7 @@ class Simulation:
             tcp, yaw = start_grasp(self.settings.hand, layout, state, self.settings.grasp_height)
         tcp = self._point(tcp, "tcp")
         s = self.settings
-        extra = intruder_mjcf() if self.dynamic is not None and "intruder" in self.dynamic.settings.kinds else ""
+        extra = self.dynamic.mjcf() if self.dynamic is not None else ""
         xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width, extra)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
@@ -173,10 +97,8 @@ class Simulation:
         self._hand = s.hand.controller(self.model, s.timestep)
         self._hand.place(self.data, tcp, yaw)
         self._watch: ContactWatch | None = None
-        self._target: str = ""                      # the current action's target (a replan may change it)
-        self._retarget: Retarget | None = None
-        self._detour: Detour | None = None
-        self._reacting = False                      # inside `follow_reactive`, which measures for itself
+        self._following: ReactiveFollowing | None = None   # the reactive controller of the current action
+        self._reacting = False                      # inside `ReactiveFollowing.follow`, which measures for itself
         self.caption = ""
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
 
@@ -286,7 +208,7 @@ class Simulation:
             else:
                 self._hand.command(self.data, targets[k], velocities[k], float(turn[i[k]] + (u[k] - i[k])
                                    * (turn[i[k] + 1] - turn[i[k]])), float((turn[i[k] + 1] - turn[i[k]]) / period))
-            self._step(phase)
+            self.step(phase)
             reached[k + 1] = self.tcp
         self._hand.command(self.data, path[-1], np.zeros(3), None if turn is None else float(turn[-1]))
         at_waypoints = np.round(np.linspace(0, steps, len(path))).astype(int)
@@ -294,141 +216,31 @@ class Simulation:
 
     def _move(self, path: np.ndarray, duration: float, phase: str, yaws: np.ndarray | None, *,
               target: str | None = None, carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`follow`, or with something moving (`dynamic`) `follow_reactive`; also how far the path's goal
-        moved after a target that moved (zero for `follow`)."""
-        if self.dynamic is None:
+        """`follow`, or with something moving (`dynamic`) the reactive controller's (`sim.following`); also
+        how far the path's goal moved after a target that moved (zero for `follow`)."""
+        if self._following is None:
             return (*self.follow(path, duration, phase, yaws), np.zeros(3))
-        return self.follow_reactive(path, duration, phase, yaws, target=target, carried=carried)
-
-    def follow_reactive(self, path: np.ndarray, duration: float, phase: str = "move",
-                        yaws: np.ndarray | None = None, *, target: str | None = None,
-                        carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`follow` step by step with the world moving (`dynamic.Scenario`): the phase slows and stops
-        while the intruder is near (`motion.reactive.ReactivePhase`; open loop with `reactive` off), and
-        the goal follows a `target` cube that moved, through `GoalFilter` (`moved_goal` bends the rest).
-
-        Returns the measured TCP at the waypoints' times, the tracking errors, and the goal's move."""
-        dyn = self.dynamic
-        assert dyn is not None
-        cfg = dyn.settings
         path = self._path(path, "path")
-        geoms = self._hand.geoms if carried is None else np.append(self._hand.geoms, self.model.geom(carried).id)
-        near = dyn.separation(self, geoms) if cfg.reactive else math.inf   # a motion starts no faster than allowed
-        run = ReactivePhase(path, duration, timestep=self.model.opt.timestep, monitoring=cfg.monitoring,
-                            rate=cfg.monitoring.speed_limit(near),
-                            yaws=None if yaws is None else self._yaws(yaws, len(path)))
-        goal, applied, smooth = path[-1].copy(), path[-1].copy(), GoalFilter(cfg.goal_filter_s)
-        dt, limit = self.model.opt.timestep, round((duration + cfg.max_wait) / self.model.opt.timestep)
-        reached, errors, progress = [self.tcp], list[float](), [0.0]
-        braking, rest = False, _RestState(RestWatch(dt))
-        steps, was, (offset, scale) = run.steps, run, (0.0, 1.0)   # a switched path goes on from where it was
         self._reacting = True
-        while not run.done and len(errors) < limit:
-            d = dyn.separation(self, geoms)
-            if target is not None and cfg.reactive:   # open loop (the thesis') follows nothing
-                applied = self._follow_target(run, target, goal, applied, smooth, cfg.dmp)
-            if carried is not None and phase == "place" and cfg.reactive and not braking and self._occupied(carried):
-                braking = True    # the target is taken: brake to rest (R.3), then replan from there
-            if braking and run.rate == 0.0:
-                run, braking = self._replan_motion(run, carried or ""), False
-            resting = False
-            if cfg.reactive and cfg.detour and phase in ("pick", "place"):
-                run, resting = self._detour_at_rest(run, rest, d, phase, carried)
-            if run is not was:   # re-grounded: its progress counts on from the old path's
-                was, offset, scale = run, progress[-1], 1.0 - progress[-1]
-            command, velocity = run.advance(0.0 if braking else d if cfg.reactive else math.inf, resting=resting)
-            turn = run.yaw_command()
-            self._hand.command(self.data, command, velocity, *(turn if turn is not None else (None, 0.0)))
-            self._step(phase)
-            tcp = self.tcp
-            dyn.measure(self, d, run.rate, float(np.linalg.norm(tcp - reached[-1])) / dt)
-            reached.append(tcp)
-            errors.append(float(np.linalg.norm(tcp - run.position)))
-            progress.append(offset + scale * run.tau)
-        self._reacting = False
-        self._hand.command(self.data, *run.final(), run.final_yaw)
-        # the steps at which the phase reached each waypoint's time: with nothing near, `follow`'s own
-        wanted = np.round(np.linspace(0, steps, len(path))) / steps
-        marks = np.searchsorted(np.asarray(progress), wanted - 1e-12)
-        at_waypoints = np.asarray(reached)[np.minimum(marks, len(reached) - 1)]
-        return at_waypoints, np.asarray(errors), applied - goal
+        try:
+            return self._following.follow(path, duration, phase, None if yaws is None else self._yaws(yaws, len(path)),
+                                          target=target, carried=carried)
+        finally:
+            self._reacting = False
 
-    def _detour_at_rest(self, run: ReactivePhase, rest: _RestState, d: float, phase: str,
-                        carried: str | None) -> tuple[ReactivePhase, bool]:
-        """The intruder as measured this step: once it has come to rest in the way (R.12: the hand stopped
-        for it, slower than v_rest for `detour_after_s`), the rest of the move is re-grounded around it
-        (`Detour`, once per rest).  Returns the phase to follow and whether the at-rest thresholds apply:
-        on a detour, while the intruder stays where it rested when the detour was planned.  The moment it
-        moves, the detour's thresholds are void (a new rest may get a new detour)."""
-        dyn = self.dynamic
-        assert dyn is not None
-        ends = dyn.obstacle_ends(self)
-        rest.watch.update(ends)
-        if ends is None or not rest.watch.still:
-            rest.tried = rest.active = False
-            return run, False
-        if rest.active:
-            return run, True
-        ready = rest.watch.at_rest(dyn.settings.detour_after_s) and run.rate == 0.0
-        if rest.tried or self._detour is None or not ready or d > run.monitoring.protective_m:
-            return run, False
-        rest.tried = True
-        turn = run.yaw_command()
-        yaw = self.hand_yaw if turn is None else turn[0]
-        yaws = (yaw, yaw if run.yaws is None else float(run.yaws[-1]))
-        capsule = dyn.obstacle(self)
-        assert capsule is not None   # its ends were measured this step
-        request = DetourRequest(phase, run.position, run.path[-1], capsule, run.monitoring, d, yaws, carried)
-        answer = self._detour(request)
-        if answer is None:
-            return run, False
-        rest.active = True
-        path, path_yaws = answer
-        dyn.detoured(Detoured(capsule, np.vstack([run.position, run.path[run.next_waypoint:]]), path))
-        # in the time the move had left, as fast as v_r of (R.1) allows at most
-        duration = max((1.0 - run.tau) * run.duration, least_duration(path, ROBOT_SPEED))
-        return run.switch(path, duration, yaws=None if run.yaws is None else path_yaws), True
+    def command(self, position: np.ndarray, velocity: np.ndarray, yaw: float | None = None,
+                yaw_rate: float = 0.0) -> None:
+        """Command the hand's TCP towards `position` moving at `velocity` (and its yaw, unless None)."""
+        self._hand.command(self.data, position, velocity, yaw, yaw_rate)
 
-    def _occupied(self, carried: str) -> bool:
-        """Whether another cube stands on the target cell now (someone else set it down there)."""
-        if self._retarget is None:
-            return False
-        centre, half = self.layout.xy(self._target), self.settings.criteria.cell_width / 2
-        return any(c != carried and self.data.xpos[b][2] < self.layout.cube.H
-                   and np.abs(self.data.xpos[b][:2] - centre).max() <= half for c, b in self._cube_body.items())
-
-    def _replan_motion(self, run: ReactivePhase, carried: str) -> ReactivePhase:
-        """Ask for a new target and the rest of the path from the commanded position, at rest; switch to it."""
-        assert self._retarget is not None and self.dynamic is not None
-        turn = run.yaw_command()
-        yaw = self.hand_yaw if turn is None else turn[0]
-        answer = self._retarget(carried, run.position, np.zeros(3), yaw, self.settings.motion_time)
-        self.dynamic.replanned()
-        if answer is None:   # no plan: carry on; the action fails at the occupied target and the loop replans
-            self._retarget = None
-            return run
-        self._target, path = answer
-        yaws = None if run.yaws is None else np.full(len(path), yaw)
-        return run.switch(path, self.settings.motion_time, yaws=yaws)
-
-    def _follow_target(self, run: ReactivePhase, cube: str, goal: np.ndarray, applied: np.ndarray,
-                       smooth: GoalFilter, dmp: DMPConfig) -> np.ndarray:
-        """The pick's goal, filtered towards where `cube` is now once it has moved more than the target
-        tolerance; the rest of the path bent onto it (returns the goal applied so far)."""
-        xy = self.data.xpos[self._cube_body[cube]][:2]
-        if np.abs(xy - goal[:2]).max() <= TARGET_TOLERANCE and np.array_equal(applied, goal):
-            return applied
-        wanted = np.array([xy[0], xy[1], goal[2]])
-        filtered = smooth.step(applied, wanted, self.model.opt.timestep)
-        if np.abs(filtered - applied).max() > 1e-9:
-            run.splice(moved_goal(run.path, run.next_waypoint, filtered - applied, dmp))
-            return filtered
-        return applied
+    def cube_positions(self) -> dict[str, np.ndarray]:
+        """Every cube's centre as the last physics step left it (no kinematics recomputed): views, for reading."""
+        return {c: self.data.xpos[b] for c, b in self._cube_body.items()}
 
     def hold(self, duration: float, phase: str = "hold") -> None:
         """Keep the current commands for `duration` s."""
         for _ in range(max(1, round(duration / self.model.opt.timestep))):
-            self._step(phase)
+            self.step(phase)
 
     def close_jaws(self, phase: str = "close") -> None:
         self._hand.close(self.data)
@@ -438,36 +250,29 @@ class Simulation:
         self._hand.open(self.data)
         self.hold(self.settings.open_time, phase)
 
-    def execute_pickplace(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
-                          target: str, *, pad_friction: float | None = None, label: str = "",
-                          pick_yaw: np.ndarray | None = None, place_yaw: np.ndarray | None = None,
-                          retarget: Retarget | None = None, detour: Detour | None = None) -> ActionReport:
-        """Carry out `pickplace source target cube` along the two paths and judge it.
+    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
+                          reactions: Reactions | None = None) -> ActionReport:
+        """Carry out `move` (`pickplace source target cube` along its two paths) and judge it.
 
-        `source` is None when the cube lies on no cell (putting a displaced cube back).
-        `pick_path` must start where the hand stands and `place_path` where `pick_path` ends;
-        `pick_yaw` and `place_yaw` give the hand's yaw at their waypoints (degrees; None: unchanged).
-        `pad_friction` overrides the pads' friction for this grasp only (fault injection).
-        `label` goes before the action in the recorder's caption (e.g. the plan step).
-        `retarget` (with `dynamic`): asked for a new target and the rest of the place path when someone
-        else sets a cube down on the target while the hand carries its own there (`Retarget`); the
-        report's `target` is then the new one.  `detour` (with `dynamic`): asked for the rest of a pick or
-        place path around an intruder that came to rest in the way (`Detour`); without it the hand waits.
+        `pad_friction` overrides the pads' friction for this grasp only (fault injection).  `reactions`
+        (with `dynamic`): what the controller may ask during the motion (`control.execution.Reactions`); a
+        replan after the target was taken makes the report's `target` the new one.
         """
         s = self.settings
-        pick, place = self._checked(pick_path, place_path, cube, source, target)
-        pick_yaws = None if pick_yaw is None else self._yaws(pick_yaw, len(pick))
-        place_yaws = None if place_yaw is None else self._yaws(place_yaw, len(place))
+        pick, place = self._checked(move)
+        pick_yaws = None if move.pick_yaw is None else self._yaws(move.pick_yaw, len(pick))
+        place_yaws = None if move.place_yaw is None else self._yaws(move.place_yaw, len(place))
+        cube, source = move.cube, move.source
         wall0, sim0 = time.perf_counter(), self.data.time
-        self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {target} {cube}"
+        label = move.label
+        self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {move.target} {cube}"
         before = self.cube_poses()
         self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
         if pad_friction is not None:
             self._hand.set_pad_friction(self.model, pad_friction)
         if self.dynamic is not None:
-            nominal = 2 * (s.motion_time + s.settle_time) + s.close_time + s.lift_time + s.open_time
-            self.dynamic.begin(self, cube, target, pick, place, nominal)
-        self._target, self._retarget, self._detour = target, retarget, detour
+            self.dynamic.begin(self, cube, move.target, pick, place)
+            self._following = ReactiveFollowing(self, self.dynamic, move.target, reactions)
         try:
             tracked_pick, pick_errors, moved = self._move(pick, s.motion_time, "pick", pick_yaws, target=cube)
             if moved.any():   # the target moved: the place path starts where the grasp ended up
@@ -480,9 +285,11 @@ class Simulation:
         finally:
             self._hand.set_pad_friction(self.model, s.hand.pad_friction)
             touches, self._watch = self._watch.touches, None
+            following, self._following = self._following, None
             if self.dynamic is not None:
                 self.dynamic.end(self, touched=bool(touches))
-        target = self._target   # where the cube went: the target, or the one a replan during the motion gave
+        # where the cube went: the target, or the one a replan during the motion gave
+        target = move.target if following is None else following.target
         if self.dynamic is not None:   # a cube someone else set down moved by their hand, not by this action
             before.update(self.dynamic.displaced)
         outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
@@ -490,14 +297,13 @@ class Simulation:
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
         return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0, tracking)
 
-    def _checked(self, pick_path: np.ndarray, place_path: np.ndarray, cube: str, source: str | None,
-                 target: str) -> tuple[np.ndarray, np.ndarray]:
+    def _checked(self, move: PickPlace) -> tuple[np.ndarray, np.ndarray]:
         """The two paths as arrays, once the cube, the cells and where the paths start are checked."""
-        if cube not in self._cube_body:
-            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
-        for cell in (target,) if source is None else (source, target):
+        if move.cube not in self._cube_body:
+            raise InputError(f"unknown cube '{move.cube}'; the scene holds {', '.join(self.cubes)}")
+        for cell in (move.target,) if move.source is None else (move.source, move.target):
             self.layout.grid.index(cell)  # raises InputError for an unknown cell
-        pick, place = self._path(pick_path, "pick path"), self._path(place_path, "place path")
+        pick, place = self._path(move.pick, "pick path"), self._path(move.place, "place path")
         for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
             if np.linalg.norm(start - expected) > self.settings.path_tolerance:
                 raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
@@ -529,11 +335,12 @@ class Simulation:
         `clearance` above every block, the cube carried too — the reference motion needing no learning."""
         pick, place = trapezoid_pickplace(self.tcp, self.grasp_pose(source), self.grasp_pose(target),
                                           self.layout.cube.H, self.settings.grasp_height, clearance=clearance)
-        return self.execute_pickplace(pick, place, cube, source, target, pad_friction=pad_friction)
+        return self.execute_pickplace(PickPlace(pick, place, cube, source, target), pad_friction=pad_friction)
 
     # -- internals -------------------------------------------------------------------------------
 
-    def _step(self, phase: str) -> None:
+    def step(self, phase: str) -> None:
+        """One physics step: the surroundings move on, the contacts are watched, the recorder sees it."""
         if self.dynamic is not None:
             self.dynamic.step(self)   # the world moves on, whatever the robot does (holding, closing, moving)
             if not self._reacting:    # a step outside a path (settling, closing, opening): watched all the same
