@@ -52,7 +52,7 @@ def test_importing_the_package_loads_no_simulator_until_one_is_asked_for():
             " dmptamp.Simulation; assert 'mujoco' in sys.modules; print(dmptamp.SimSettings.__module__)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "dmptamp.sim.simulation"
+    assert done.stdout.strip() == "dmptamp.sim.settings"
 
 
 def test_the_readme_has_both_examples():

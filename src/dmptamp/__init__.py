@@ -13,10 +13,12 @@ The public API (README, "Python API"), by what a user does:
 - a simulated run: `simulate(task, policy, robot=…)` → `RunRecord`; the online loop itself is
   `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's).
 - Gymnasium environments: ``gymnasium.make("dmptamp/Rearrange-v0")`` (the task level) and
-  ``"dmptamp/Shape-v0"`` (the motion level), registered by this import (`dmptamp.envs`).
+  ``"dmptamp/Shape-v0"`` (the motion level), registered by this import as soon as Gymnasium is
+  loaded (`dmptamp.registration`), or by ``gymnasium.make("dmptamp:dmptamp/Rearrange-v0")``.
 
-Results are typed dataclasses with `to_json()`.  Everything imports without MuJoCo except
-`Simulation` and `SimSettings`, which load it when first used.
+Results are typed dataclasses with `to_json()`.  This import loads nothing but itself: each name is
+imported from its module on first use (`_LAZY`), so ``import dmptamp`` or ``import dmptamp.task``
+loads neither MuJoCo, Gymnasium, Ray nor Fast Downward.
 """
 
 from __future__ import annotations
@@ -24,45 +26,71 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from dmptamp.api import cached_policy, default_policy_path, ground_plan, load_policy, plan, simulate, train_policy
-from dmptamp.config import Config
-from dmptamp.envs import register as _register_envs
-from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
-from dmptamp.grounding import GroundedAction, Grounder, Motion
-from dmptamp.motion.policy import Policy
-from dmptamp.tamp import ActionRecord, Anomaly, RunRecord, World, run_task
-from dmptamp.task.files import read_task
-from dmptamp.task.planner import PlanResult
-from dmptamp.task.strips import Action
-from dmptamp.world.grid import CubeSize, GridSpec, Layout
-from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry, grasp_pose, start_pose
-from dmptamp.world.observation import ActionReport, CubePose, Observation
-from dmptamp.world.task import Task
+from dmptamp.registration import register_environments_with_gymnasium as _register_environments
 
 if TYPE_CHECKING:
+    from dmptamp.api import (
+        cached_policy,
+        default_policy_path,
+        ground_plan,
+        load_policy,
+        plan,
+        simulate,
+        train_policy,
+    )
+    from dmptamp.config import Config
+    from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
+    from dmptamp.grounding import GroundedAction, Grounder, Motion
+    from dmptamp.motion.policy import Policy
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
+    from dmptamp.tamp import ActionRecord, Anomaly, RunRecord, World, run_task
+    from dmptamp.task.files import read_task
+    from dmptamp.task.planner import PlanResult
+    from dmptamp.task.strips import Action
+    from dmptamp.world.grid import CubeSize, GridSpec, Layout
+    from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry, grasp_pose, start_pose
+    from dmptamp.world.observation import ActionReport, CubePose, Observation
+    from dmptamp.world.task import Task
 
 __version__ = "0.1.0"
 
-_register_envs()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0: string entry points, no simulator loaded
-
-_SIMULATOR = {"Simulation": "dmptamp.sim.simulation", "SimSettings": "dmptamp.sim.settings"}
+# Where each public name lives: imported from there on first use (`__getattr__`).
+_LAZY = {
+    **dict.fromkeys(["cached_policy", "default_policy_path", "ground_plan", "load_policy", "plan", "simulate",
+                     "train_policy"], "dmptamp.api"),
+    "Config": "dmptamp.config",
+    **dict.fromkeys(["DmptampError", "InputError", "NoPlanError", "OutOfRangeError", "PolicyError"], "dmptamp.errors"),
+    **dict.fromkeys(["GroundedAction", "Grounder", "Motion"], "dmptamp.grounding"),
+    "Policy": "dmptamp.motion.policy",
+    "SimSettings": "dmptamp.sim.settings",
+    "Simulation": "dmptamp.sim.simulation",
+    **dict.fromkeys(["ActionRecord", "Anomaly", "RunRecord", "World", "run_task"], "dmptamp.tamp"),
+    "read_task": "dmptamp.task.files",
+    "PlanResult": "dmptamp.task.planner",
+    "Action": "dmptamp.task.strips",
+    **dict.fromkeys(["CubeSize", "GridSpec", "Layout"], "dmptamp.world.grid"),
+    **dict.fromkeys(["GripperGeometry", "HandGeometry", "PandaGeometry", "grasp_pose", "start_pose"],
+                    "dmptamp.world.hands"),
+    **dict.fromkeys(["ActionReport", "CubePose", "Observation"], "dmptamp.world.observation"),
+    "Task": "dmptamp.world.task",
+}
 
 __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "Config", "CubePose", "CubeSize", "DmptampError",
     "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry", "InputError", "Layout", "Motion",
     "NoPlanError", "Observation", "OutOfRangeError", "PandaGeometry", "PlanResult", "Policy", "PolicyError",
-    "RunRecord", "SimSettings", "Simulation", "Task", "World", "cached_policy", "default_policy_path",
-    "grasp_pose", "ground_plan", "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose",
-    "train_policy",
+    "RunRecord", "SimSettings", "Simulation", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
+    "ground_plan", "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose", "train_policy",
 ]
+
+_register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnasium is loaded
 
 
 def __getattr__(name: str) -> object:
-    """The simulator's classes load MuJoCo, so they are imported on first use only."""
-    if name in _SIMULATOR:
-        value = getattr(importlib.import_module(_SIMULATOR[name]), name)
+    """A public name, imported from its module on first use."""
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'dmptamp' has no attribute '{name}'")

@@ -7,8 +7,9 @@
   blocks (the situation of §3.1), one step the DMP weights θ (or the situation (r_c, r_L) given to
   the policy); the reward is the shaping cost of eq. 2.7–2.11 and a collision penalty.
 
-`register` (called by ``import dmptamp``) adds both to Gymnasium's registry with string entry points:
-the environments' modules, and MuJoCo with them, load only when `gymnasium.make` builds one.
+`register` (called when this package is imported, see `dmptamp.registration`) adds both to
+Gymnasium's registry with string entry points: the environments' modules, and MuJoCo with them,
+load only when `gymnasium.make` builds one.
 `envs.agents` holds the reference agents: Fast Downward's plan, the thesis' policy, random actions.
 """
 
@@ -27,3 +28,6 @@ def register() -> None:
     for env_id, entry_point in ENTRY_POINTS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry_point)
+
+
+register()
