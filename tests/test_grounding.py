@@ -18,7 +18,7 @@ from dmptamp.config import GroundingConfig
 from dmptamp.control.geometry import Capsule, HandBoxes, separation
 from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
-from dmptamp.grounding import TABLE_TOLERANCE, Grounder, _DetourCheck, block_boxes
+from dmptamp.grounding import TABLE_TOLERANCE, DetourCheck, Grounder, block_boxes
 from dmptamp.motion.dmp import Placement, Z
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
@@ -202,11 +202,11 @@ def test_a_detour_turns_the_hand_as_a_grounded_move_does(reduced_policy):
     assert (motion.yaw_start, motion.yaw_end) == (0.0, 90.0)
     assert motion.yaws[0] == 0.0 and motion.yaws[-1] == 90.0 and 0.0 < motion.yaws[len(motion.yaws) // 2] < 90.0
     # checked with the parts at 0° before the turn, at 90° after it, and their bound while turning
-    check = _DetourCheck.of(grounder.loaded_hand, (0.0, 90.0), [], far, AT_REST, hand)
+    check = DetourCheck.of(grounder.loaded_hand, (0.0, 90.0), [], far, AT_REST, hand)
     stages = check._stages(motion.positions)
     assert stages[0] == 0 and stages[-1] == 1 and (stages == 2).any()
     assert (np.diff(stages[stages != 2]) >= 0).all()                   # before, (while,) after: in that order
-    assert (_DetourCheck.of(grounder.loaded_hand, (90.0, 90.0), [], far, AT_REST, hand)._stages(motion.positions)
+    assert (DetourCheck.of(grounder.loaded_hand, (90.0, 90.0), [], far, AT_REST, hand)._stages(motion.positions)
             == 0).all()
 
 

@@ -1,0 +1,100 @@
+"""The grounding core: a move's situation (its sweeps and obstacle description, `world.obstacles`) and its
+path (policy → DMP → the collision check, r_c raised where a path grazes a block).  `Grounder` builds on it;
+the yaw choice (`grounding.yaws`) and the detour (`grounding.detour`) use it."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from dmptamp.arrays import FloatArray
+from dmptamp.config import GroundingConfig, from_dict
+from dmptamp.errors import InputError, OutOfRangeError
+from dmptamp.grounding.records import TABLE_TOLERANCE, Motion, Situation
+from dmptamp.motion.dmp import DMP, Placement
+from dmptamp.motion.policy import Policy
+from dmptamp.world.grasps import GRASP_MODES, turn_stretches, turned_parts, turning_parts
+from dmptamp.world.grid import Layout
+from dmptamp.world.hands import GripperGeometry, HandGeometry
+from dmptamp.world.obstacles import Box, Sweep, clipped, describe, penetration, sweeps
+
+
+class GroundingCore:
+    """The policy, the layout, the hand's parts and the settings every move of a `Grounder` is grounded with.
+
+    `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
+    defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
+    with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
+    """
+
+    def __init__(self, policy: Policy, layout: Layout, *, hand: HandGeometry | None = None,
+                 grasp_height: float | None = None, cfg: GroundingConfig | None = None,
+                 rng: np.random.Generator | None = None, grasp: str = "auto") -> None:
+        if grasp not in GRASP_MODES:
+            raise InputError(f"unknown grasp mode '{grasp}'; choose one of {', '.join(GRASP_MODES)}")
+        self.policy, self.layout, self.grasp = policy, layout, grasp
+        self.cfg = cfg or GroundingConfig()
+        self.dmp = DMP(from_dict({"dmp": policy.settings["dmp"]}).dmp)   # the DMP θ was trained for
+        self.n_borders = int(policy.settings["shaping"]["n_borders"])
+        self.hand = hand if hand is not None else GripperGeometry()
+        self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
+        self.hand.check_blocks(layout.cube, self.grasp_height)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.open_hand = self.hand.parts(None, self.grasp_height)
+        self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
+        # how far the open hand reaches from its TCP, whatever its yaw (a turn about the TCP keeps it)
+        self.reach = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1])
+                          for p in self.open_hand)
+
+    def sweeps(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
+                yaws: tuple[float, float]) -> list[Sweep]:
+        """The sweeps of a move that turns the hand from yaws[0] to yaws[1] in its middle stretch."""
+        if yaws[0] == yaws[1]:
+            return sweeps(y0, g, turned_parts(parts, yaws[0]), blocks)
+        stages = (turned_parts(parts, yaws[0]), turning_parts(parts, *yaws), turned_parts(parts, yaws[1]))
+        stretches = turn_stretches(float(np.hypot(*(g - y0)[:2])))
+        stage_of = {id(p): k for k, stage in enumerate(stages) for p in stage}
+        found = sweeps(y0, g, [p for stage in stages for p in stage], blocks)   # one sweep of all stages' parts
+        return [cut for sw in found for cut in clipped([sw], *stretches[stage_of[id(sw.part)]])]
+
+    def situation(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
+                   yaws: tuple[float, float]) -> Situation:
+        """What a move must clear (`obstacles.describe`), before the policy is asked."""
+        start = time.perf_counter()
+        swept = self.sweeps(y0, g, parts, blocks, yaws)
+        obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
+                        continuous=self.policy.continuous)
+        return Situation(y0, g, parts, swept, obst, yaws, time.perf_counter() - start)
+
+    def motion(self, kind: str, situation: Situation) -> Motion:
+        start = time.perf_counter()
+        y0, g, parts, swept, obst = situation.start, situation.goal, situation.parts, situation.swept, situation.obst
+        length = float(np.linalg.norm(g - y0))
+        if length < 1e-6:
+            raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
+        lowest = min(p.bottom for p in parts)
+        if kind == "pick":
+            r_L = 1.0   # L̃ = (1, 20), §3.4
+        elif obst.r_L is not None:
+            r_L = obst.r_L
+        else:  # nothing in the way: the steepness does not matter (§3.4.2)
+            r_L = float(self.rng.choice(self.policy.r_L_values))
+        r_c = obst.r_c
+        placement = Placement.between(y0, g, self.dmp.cfg.demo_length)
+        for corrections in range(self.cfg.max_corrections + 1):
+            if r_c > self.policy.rc_range[1]:
+                why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0
+                       else f"after {corrections} correction(s) of a path that grazed a block")
+                raise OutOfRangeError(
+                    f"the {kind} needs r_c = {r_c:.2f} ({why}), beyond the policy's trained "
+                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
+            path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
+            deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
+            if deficit <= 0.0:
+                seconds = situation.seconds + time.perf_counter() - start
+                return Motion(kind, path, float(r_c), float(r_L), obst, corrections, seconds, *situation.yaws)
+            r_c += deficit / length + self.cfg.correction_step
+        raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")
+

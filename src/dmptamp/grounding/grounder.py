@@ -1,0 +1,124 @@
+"""Grounding a symbolic action without search (thesis Fig. 2.1, blue): obstacles → policy → DMP.
+
+For ``pickplace ?from ?to ?cube`` and the observed blocks:
+
+  pick   the open hand, from where it stands to the cube's grasp pose: L̃ = (1, 20) (r_L = 1, §3.4),
+         r_c from the blocks its fingers would sweep (`world.obstacles`), the clearance when none;
+  place  the hand with the cube, from the grasp pose to the target cell: L̃ and r_c from the blocks in
+         the way; with none, r_c is the clearance and r_L is drawn at random (§3.4.2).
+
+Each (r_c, r_L) goes through the policy to θ; the DMP is rolled out, rotated and dilated onto the
+actual start and goal.  The rolled-out path is then checked against every block, box by box in 3D
+(`world.obstacles.penetration`), and the lowest part against the table.  The policy's height is
+precise to a few per cent (Fig. 3.5), and the thesis' H is measured only at the two observation
+points, so a rare path can still graze a block; then r_c is raised by the missing height and the
+policy asked again (at most `max_corrections` times).  A situation that needs an r_c beyond the
+policy's range, or whose path cannot be made collision-free, is refused with `OutOfRangeError` and
+never executed.
+
+Grasp yaw (thesis ch. 4, `world.grasps`).  With `grasp="auto"` the hand may grasp with its jaws along
+Y (0°) or along X (90°), turned further by the block's own observed yaw offset so that the jaws meet
+its faces.  Each yaw is tried: it must leave the open hand clear of every other
+block at the grasp pose and at the release pose (a yaw that needs a neighbour moved is skipped), and
+its pick and place must ground; of those, the one with the lower r_c (pick + place, from the
+obstacle descriptions) is taken, the thesis' 0° unless 90° is lower by more than `TURNED_BIAS`.  The
+pick turns the hand from its current yaw, the place turns the block square to the grid; each turn
+happens in the middle of the move (`grasps.TURN`), and the sweep and the check use the parts at the
+start yaw before it, the bound of the turning parts during it and the end yaw after it.
+`grasp="fixed"` keeps the thesis' constant orientation (0°), refusing a grasp its neighbours block.
+
+A detour (`Grounder.detour`, thesis ch. 4).  The rest of a pick or place from where the hand stands
+still, around an obstacle that came to rest in the way (a forearm, `control.separation` R.12): no obstacle
+description, since the obstacle hangs in the air across the way; instead the steepest shape (r_L = 1)
+from rest at rising r_c, each rollout turned about the start–goal line (R.13) to go over it or beside
+it, checked waypoint by waypoint against the blocks, the table and the obstacle's separation.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dmptamp.arrays import FloatArray
+from dmptamp.control.geometry import Capsule
+from dmptamp.control.regrounding import reroll
+from dmptamp.control.separation import SeparationMonitoring
+from dmptamp.errors import GraspError, OutOfRangeError
+from dmptamp.grounding.core import GroundingCore
+from dmptamp.grounding.detour import plan_detour
+from dmptamp.grounding.records import TABLE_TOLERANCE, GroundedAction, Motion, block_boxes
+from dmptamp.grounding.yaws import Context, in_order
+from dmptamp.task.strips import Action
+from dmptamp.world.grasps import square_offset
+from dmptamp.world.obstacles import penetration
+
+
+class Grounder(GroundingCore):
+    """Turns actions into pick and place paths with the learned policy (no search): `ground` an action,
+    `reground` the rest of a place from a moving hand, `detour` around an obstacle at rest.
+
+    `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
+    defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
+    with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
+    """
+
+    def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray, *, hand_yaw: float = 0.0,
+               block_yaws: dict[str, float] | None = None) -> GroundedAction:
+        """Paths for `action`, given every block's observed XY position (cube → (x, y)), the TCP, the hand's
+        yaw and the blocks' observed yaws (degrees; absent: square to the grid)."""
+        yaws = block_yaws or {}
+        boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin, yaws)
+        grasp = np.array([*blocks[action.cube][:2], self.grasp_height])
+        target = np.array([*self.layout.xy(action.target), self.grasp_height])
+        others = {name: b for name, b in boxes.items() if name != action.cube}
+        offset = square_offset(yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
+        context = Context(offset, np.asarray(hand, float), hand_yaw, grasp, target, boxes, others)
+        refusals: list[tuple[float, str, bool]] = []   # (yaw, why, whether a neighbour was in the way)
+        first: OutOfRangeError | None = None
+        for yaw, pick, place in in_order(self, context, refusals):
+            try:
+                first_move = pick if isinstance(pick, Motion) else self.motion("pick", pick)
+                return GroundedAction(action, first_move, self.motion("place", place))
+            except OutOfRangeError as exc:
+                first = first or exc
+                refusals.append((yaw, str(exc), False))
+        if first is not None and not any(blocked for _, _, blocked in refusals):   # the policy's range alone
+            raise first
+        reasons = "; ".join(f"yaw {yaw:g}°: {why}" for yaw, why, _ in refusals)
+        raise GraspError(f"no grasp of {action.cube} for '{action}': {reasons}")
+
+    def reground(self, start: FloatArray, velocity: FloatArray, target: str, blocks: dict[str, FloatArray], *,
+                 cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
+        """The rest of a place, from where the hand is now and as fast as it moves (`velocity`, m/s), to
+        `target`'s grasp pose (a replan while carrying `cube`): obstacles → policy → the DMP re-rolled from
+        that state (`control.regrounding.reroll`, continuous in position and velocity) → the collision check,
+        r_c raised as in `ground`.  The hand keeps its `yaw`."""
+        started = time.perf_counter()
+        boxes = block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
+                            self.cfg.footprint_margin, block_yaws)
+        goal = np.array([*self.layout.xy(target), self.grasp_height])
+        start = np.asarray(start, float)
+        situation = self.situation(start, goal, self.loaded_hand, list(boxes.values()), (yaw, yaw))
+        obst, length = situation.obst, float(np.linalg.norm(goal - start))
+        r_L = obst.r_L if obst.r_L is not None else 1.0
+        r_c, lowest = obst.r_c, min(p.bottom for p in situation.parts)
+        for corrections in range(self.cfg.max_corrections + 1):
+            if r_c > self.policy.rc_range[1] or length < 1e-6:
+                break
+            path = reroll(self.dmp, self.policy.theta(r_c, r_L), start, velocity, goal, duration)
+            deficit = max(penetration(path, start, goal, situation.swept),
+                          -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
+            if deficit <= 0.0:
+                return Motion("place", path, float(r_c), float(r_L), obst, corrections,
+                              time.perf_counter() - started, yaw, yaw)
+            r_c += deficit / length + self.cfg.correction_step
+        raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
+
+    def detour(self, start: FloatArray, goal: FloatArray, blocks: dict[str, FloatArray], obstacle: Capsule, *,
+               monitoring: SeparationMonitoring, cube: str | None, yaws: tuple[float, float],
+               block_yaws: dict[str, float] | None = None, separation: float | None = None) -> Motion:
+        """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
+        `cube`) from where the hand stands still, around `obstacle` (`grounding.detour.plan_detour`)."""
+        return plan_detour(self, start, goal, blocks, obstacle, monitoring=monitoring, cube=cube, yaws=yaws,
+                           block_yaws=block_yaws, separation=separation)

@@ -1,0 +1,84 @@
+"""What grounding gives: a `Motion` (one hand path and the situation it was asked for), a `GroundedAction`
+(an action's pick and place), a `Situation` (a move before the policy is asked), and the blocks as boxes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dmptamp.arrays import FloatArray
+from dmptamp.control.execution import PickPlace
+from dmptamp.io import JSONObject
+from dmptamp.task.strips import Action
+from dmptamp.world.grasps import turned, yaw_profile
+from dmptamp.world.grid import CubeSize
+from dmptamp.world.obstacles import Box, Obstacles, Sweep
+
+TABLE_TOLERANCE = 0.002  # how far (m) the lowest part may press below the table top (contact compliance)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One hand path: the situation the policy was asked for and the T + 1 TCP positions it gave."""
+
+    kind: str                     # "pick" or "place"; "turn": a pick that only turns the hand over its block
+    positions: FloatArray         # (T+1, 3)
+    r_c: float
+    r_L: float
+    obstacles: Obstacles
+    corrections: int              # how often r_c was raised after the collision check
+    seconds: float                # obstacle description + policy + DMP + check
+    yaw_start: float = 0.0        # the hand's yaw (degrees, `world.grasps`) at the start and at the end
+    yaw_end: float = 0.0
+
+    @property
+    def yaws(self) -> FloatArray:
+        """The hand's yaw (degrees) at each waypoint: constant, or turning mid-move (`grasps.yaw_profile`)."""
+        return yaw_profile(self.positions, self.positions[0], self.positions[-1], self.yaw_start, self.yaw_end)
+
+    def to_json(self) -> JSONObject:
+        return {"kind": self.kind, "r_c": self.r_c, "r_L": self.r_L, "corrections": self.corrections,
+                "seconds": self.seconds, "yaw": self.yaw_end, "positions": self.positions.tolist()}
+
+
+@dataclass(frozen=True)
+class GroundedAction:
+    action: Action
+    pick: Motion
+    place: Motion
+
+    @property
+    def seconds(self) -> float:
+        return self.pick.seconds + self.place.seconds
+
+    def to_json(self) -> JSONObject:
+        return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
+
+    def pickplace(self, source: str | None, *, label: str = "") -> PickPlace:
+        """What a `tamp.World` executes of it: its paths and yaws, from `source` (None: a cube on no cell)."""
+        return PickPlace(self.pick.positions, self.place.positions, self.action.cube, source, self.action.target,
+                         pick_yaw=self.pick.yaws, place_yaw=self.place.yaws, label=label)
+
+
+@dataclass(frozen=True)
+class Situation:
+    """A move before the policy is asked: its ends, the hand's parts, their sweeps and the description."""
+
+    start: FloatArray
+    goal: FloatArray
+    parts: list[Box]
+    swept: list[Sweep]
+    obst: Obstacles
+    yaws: tuple[float, float]     # the hand's yaw at the start and at the end (degrees)
+    seconds: float                # the sweep and the description
+
+
+def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
+                yaws: dict[str, float] | None = None) -> dict[str, Box]:
+    """Each block as a box standing on the table (the bound of a block turned by its yaw in degrees,
+    `grasps.turned`), its footprint grown by `margin`."""
+    out = {}
+    for name, p in positions.items():
+        box = turned(Box((0.0, 0.0), (size.L / 2, size.L / 2), 0.0, size.H), (yaws or {}).get(name, 0.0))
+        half = (box.half[0] + margin, box.half[1] + margin)
+        out[name] = Box((float(p[0]), float(p[1])), half, 0.0, size.H)
+    return out
