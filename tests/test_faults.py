@@ -19,7 +19,7 @@ from dmptamp.experiments.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjec
 from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
 from dmptamp.grounding import Grounder
 from dmptamp.sim.simulation import Simulation
-from dmptamp.tamp import OFF_CELL, Anomaly, run_task, unreachable
+from dmptamp.tamp import OFF_CELL, Anomaly, LoopLimits, run_task, unreachable
 from dmptamp.world.grid import Layout
 from dmptamp.world.observation import CubePose, SuccessCriteria
 
@@ -86,7 +86,8 @@ def test_a_world_that_keeps_changing_stops_the_run_after_max_actions(reduced_pol
     layout, initial, goal = three_cubes_to_the_last_row()
     sim = Simulation(layout, initial)
     injector = FaultInjector(1.0, ["move"], np.random.default_rng(1))
-    record = run_task(sim, Grounder(reduced_policy, layout), goal, max_actions=4, disturbance=injector)
+    record = run_task(sim, Grounder(reduced_policy, layout), goal, limits=LoopLimits(max_actions=4),
+                      disturbance=injector)
     assert record.reason == "stopped after 4 actions without reaching the goal" and len(record.actions) == 4
     assert len(injector.faults) == 4 and all(a.detected for a in assess(injector.faults, record.anomalies))
 
@@ -192,7 +193,7 @@ def test_an_action_that_keeps_failing_ends_the_run_after_max_attempts(reduced_po
     for max_attempts in (None, 1):
         sim = Simulation(layout, initial)
         injector = FaultInjector(1.0, ["slip"], np.random.default_rng(0))
-        options = {} if max_attempts is None else {"max_attempts": max_attempts}
+        options = {} if max_attempts is None else {"limits": LoopLimits(max_attempts=max_attempts)}
         record = run_task(sim, Grounder(reduced_policy, layout), goal, disturbance=injector, **options)
         attempts = 3 if max_attempts is None else max_attempts
         first = record.actions[0]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dmptamp.world.grid import CubeSize, Layout
-from dmptamp.world.observation import CubePose, SuccessCriteria, Touch, check_action, corner_excess, observe
+from dmptamp.world.observation import CubePose, Handling, SuccessCriteria, Touch, check_action, corner_excess, observe
 
 LAYOUT = Layout(cube=CubeSize(0.04, 0.04))
 CRITERIA = SuccessCriteria()
@@ -43,7 +43,7 @@ def test_corner_excess_measures_the_worst_vertex_against_the_wg_square():
 
 def judge(after, touches=(), grip_gap=0.0395, slip=0.0):
     before = {"cube1": on("cell11"), "cube2": on("cell12")}
-    return check_action(LAYOUT, "cube1", "cell13", before, after, list(touches), grip_gap, slip, CRITERIA)
+    return check_action(LAYOUT, "cube1", "cell13", before, after, Handling(list(touches), grip_gap, slip), CRITERIA)
 
 
 def test_a_clean_placement_succeeds():

@@ -72,7 +72,7 @@ def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
     sim = Simulation(layout, state, settings=sim_settings(PANDA, layout.cube))
     report = sim.execute_trapezoid("cube1", "cell11", "cell13")
     assert report.success, report.failure
-    assert abs(report.outcome.grip_gap - 0.048) < 0.002 and report.outcome.slip < 0.002
+    assert abs(report.verdict.grip_gap - 0.048) < 0.002 and report.verdict.slip < 0.002
     # a trapezoid's corners are harder to follow than a DMP path: measured 1.27 mm at worst, 0.17 mm median
     assert report.tracking.max < 0.0015 and report.tracking.median < 0.00025
     assert report.tracking.pick.shape[1] == 3

@@ -38,17 +38,17 @@ def run_task(seed, cube=DEFAULT_CUBE, n=6):
 def test_random_pickplaces_succeed_and_are_deterministic():
     sim_a, reports_a = run_task(seed=11, n=30)
     sim_b, reports_b = run_task(seed=11, n=30)
-    assert [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_a] == \
-           [(r.cube, r.source, r.target, r.outcome.slip) for r in reports_b]
+    assert [(r.cube, r.source, r.target, r.verdict.slip) for r in reports_a] == \
+           [(r.cube, r.source, r.target, r.verdict.slip) for r in reports_b]
     for cube, pose in sim_a.cube_poses().items():
         assert np.array_equal(pose.pos, sim_b.cube_poses()[cube].pos)
-    assert all(r.outcome.slip < 0.001 and r.outcome.touches == () for r in reports_a)
+    assert all(r.verdict.slip < 0.001 and r.verdict.touches == () for r in reports_a)
 
 
 @pytest.mark.parametrize("L, H", [(0.048, 0.112), (0.024, 0.112), (0.024, 0.032)])
 def test_tall_wide_and_small_blocks_are_grasped_and_placed(L, H):
     _, reports = run_task(seed=5, cube=CubeSize(L, H), n=3)
-    assert all(abs(r.outcome.grip_gap - L) < 0.002 for r in reports)
+    assert all(abs(r.verdict.grip_gap - L) < 0.002 for r in reports)
 
 
 def three_cubes(hand_over="cell13"):
@@ -67,9 +67,9 @@ def test_a_place_path_through_a_neighbouring_cube_is_a_collision():
     place = np.concatenate([pick[-1:], low, [sim.grasp_pose("cell13")]])
     report = sim.execute_pickplace(PickPlace(pick, place, "cube1", "cell11", "cell13"))
     assert not report.success
-    assert {(t.actor, t.other) for t in report.outcome.touches} >= {("cube1", "cube2")}
-    assert all(t.phase == "place" for t in report.outcome.touches)
-    assert "cube2 moved" in "; ".join(report.outcome.failures)
+    assert {(t.actor, t.other) for t in report.verdict.touches} >= {("cube1", "cube2")}
+    assert all(t.phase == "place" for t in report.verdict.touches)
+    assert "cube2 moved" in "; ".join(report.verdict.failures)
 
 
 def test_an_open_hand_sweeping_along_the_jaw_axis_hits_cubes_and_then_the_table():
@@ -78,9 +78,9 @@ def test_an_open_hand_sweeping_along_the_jaw_axis_hits_cubes_and_then_the_table(
                             [sim.grasp_pose("cell11") - [0, 0, 0.015]]])
     place = trapezoid_path(sweep[-1], sim.grasp_pose("cell17"), 0.1)
     report = sim.execute_pickplace(PickPlace(sweep, place, "cube1", "cell11", "cell17"))
-    touched = {(t.actor, t.other) for t in report.outcome.touches if t.phase == "pick"}
+    touched = {(t.actor, t.other) for t in report.verdict.touches if t.phase == "pick"}
     assert touched >= {("hand", "cube3"), ("hand", "table")}  # (cube3, pushed, may also hit cube1)
-    assert "hand touched cube3" in report.outcome.failures and not report.success
+    assert "hand touched cube3" in report.verdict.failures and not report.success
 
 
 def test_open_jaws_straddle_cubes_when_sweeping_across_the_jaw_axis():
@@ -88,13 +88,13 @@ def test_open_jaws_straddle_cubes_when_sweeping_across_the_jaw_axis():
     sweep = np.linspace(sim.tcp, sim.grasp_pose("cell11"), 100)   # along X through cube2, at grasp height
     place = trapezoid_path(sweep[-1], sim.grasp_pose("cell13"), 0.1)
     report = sim.execute_pickplace(PickPlace(sweep, place, "cube1", "cell11", "cell13"))
-    assert report.success and report.outcome.touches == ()
+    assert report.success and report.verdict.touches == ()
 
 
 def test_a_slippery_grasp_is_reported_and_the_friction_restored():
     sim = three_cubes()
     report = sim.execute_trapezoid("cube1", "cell11", "cell13", pad_friction=0.005)
-    assert report.failure == f"cube1 slipped from the grasp ({report.outcome.slip * 1000:.0f} mm)"
+    assert report.failure == f"cube1 slipped from the grasp ({report.verdict.slip * 1000:.0f} mm)"
     assert sim.observe().state["cell11"] == "cube1"          # it never left its cell
     assert sim.execute_trapezoid("cube1", "cell11", "cell13").success
 
@@ -199,7 +199,7 @@ def test_a_slipped_grasp_is_caught_by_the_lift_before_a_short_low_move_drags_the
     assert report.failure.startswith("cube1 slipped from the grasp")
     assert np.linalg.norm(sim.cube_poses()["cube1"].pos[:2] - before[:2]) < sim.criteria.slip_tolerance
     assert len(report.tracking.place) == 1                          # only the lift: no lateral motion at all
-    assert report.outcome.touches == ()
+    assert report.verdict.touches == ()
 
 
 def test_jaws_that_close_on_nothing_never_follow_the_place_path():

@@ -11,7 +11,7 @@ from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experimen
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.sim.simulation import Simulation
-from dmptamp.tamp import run_task
+from dmptamp.tamp import LoopLimits, run_task
 from dmptamp.world.grid import CubeSize, Layout
 from test_faults import three_cubes_to_the_last_row
 
@@ -123,7 +123,7 @@ def test_a_collision_is_recorded_on_the_action_that_made_it_with_what_it_touched
     initial.update(cell11="cube1", cell12="cube2")
     goal = dict(initial, cell11=None, cell13="cube1")     # cube1 passes over cube2 on its way
     sim = Simulation(layout, initial)
-    record = run_task(sim, FlatPlaces(Grounder(policy, layout)), goal, max_attempts=1)
+    record = run_task(sim, FlatPlaces(Grounder(policy, layout)), goal, limits=LoopLimits(max_attempts=1))
     [action] = record.actions
     assert action.collision and not action.success
     assert "cube2" in action.contacts and set(action.contacts) <= {"cube2", "table"}
@@ -145,7 +145,7 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
     initial = {c: None for c in layout.grid.cells}
     initial.update(cell11="cube1", cell12="cube2")
     collided = run_task(Simulation(layout, initial), FlatPlaces(Grounder(policy, layout)),
-                        dict(initial, cell11=None, cell13="cube1"), max_attempts=1)
+                        dict(initial, cell11=None, cell13="cube1"), limits=LoopLimits(max_attempts=1))
     injector = FaultInjector(1.0, ["slip"], np.random.default_rng(0))
     retried = run_task(Simulation(layout, initial), Grounder(policy, layout),
                        dict(initial, cell11=None, cell17="cube1"),

@@ -15,7 +15,7 @@ from dmptamp.errors import PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
 from dmptamp.io import cache_dir
 from dmptamp.motion.policy import Policy
-from dmptamp.tamp import RunRecord, run_task
+from dmptamp.tamp import LoopLimits, RunRecord, run_task
 from dmptamp.task.planner import PlanResult
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.strips import Action
@@ -94,4 +94,4 @@ def simulate(task: Task, policy: Policy, *, robot: str = "gripper", planner: str
     world = Simulation(task.layout, task.initial, settings=settings)
     grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,
                         rng=np.random.default_rng(seed))
-    return run_task(world, grounder, task.goal, planner=planner, max_actions=max_actions)
+    return run_task(world, grounder, task.goal, planner=planner, limits=LoopLimits(max_actions=max_actions))

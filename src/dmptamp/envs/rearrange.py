@@ -225,7 +225,7 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
             report = self._sim.execute_pickplace(grounded.pickplace(source, label=f"step {self._steps}"))
         except DmptampError as exc:   # ExecutionError: the simulation became unstable
             return _Outcome(str(pickplace), str(exc), executed=True, broken=True)
-        return _Outcome(str(pickplace), report.failure, executed=True, collision=bool(report.outcome.touches))
+        return _Outcome(str(pickplace), report.failure, executed=True, collision=bool(report.verdict.touches))
 
     def _decode(self, action: object) -> tuple[int, int] | str:
         """(source, target) cell indices, or why `action` is none."""

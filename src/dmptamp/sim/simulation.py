@@ -45,6 +45,7 @@ from dmptamp.world.hands import grasp_pose
 from dmptamp.world.observation import (
     ActionReport,
     CubePose,
+    Handling,
     Observation,
     SuccessCriteria,
     Tracking,
@@ -292,10 +293,10 @@ class Simulation:
         target = move.target if following is None else following.target
         if self.dynamic is not None:   # a cube someone else set down moved by their hand, not by this action
             before.update(self.dynamic.displaced)
-        outcome = check_action(self.layout, cube, target, before, self.cube_poses(), touches, grip_gap, slip,
+        verdict = check_action(self.layout, cube, target, before, self.cube_poses(), Handling(touches, grip_gap, slip),
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
-        return ActionReport(cube, source, target, outcome, self.data.time - sim0, time.perf_counter() - wall0, tracking)
+        return ActionReport(cube, source, target, verdict, self.data.time - sim0, time.perf_counter() - wall0, tracking)
 
     def _checked(self, move: PickPlace) -> tuple[np.ndarray, np.ndarray]:
         """The two paths as arrays, once the cube, the cells and where the paths start are checked."""
@@ -358,7 +359,7 @@ class Simulation:
 
     def _grip_offset(self, cube: str) -> np.ndarray:
         """Where `cube` sits relative to the TCP.  A carried cube runs slightly ahead of the fingers
-        while moving (about 0.2 mm, see `ActionOutcome.slip`), so the slip is measured with the hand
+        while moving (about 0.2 mm, see `ActionVerdict.slip`), so the slip is measured with the hand
         at rest; the grasp check early in the place path reads it in motion, where that lead is far
         below its tolerance of a cube left behind."""
         offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp

@@ -88,7 +88,7 @@ class Touch:
 
 
 @dataclass(frozen=True)
-class ActionOutcome:
+class ActionVerdict:
     """The verdict on one action and the measurements behind it."""
 
     failures: tuple[str, ...]
@@ -124,9 +124,19 @@ def rests_on_table(pose: CubePose, layout: Layout, criteria: SuccessCriteria) ->
             and abs(pose.pos[2] - layout.cube.H / 2) < criteria.rest_tolerance)
 
 
+@dataclass(frozen=True)
+class Handling:
+    """What the hand did to the cube it carried, as measured during the action."""
+
+    touches: list[Touch]   # forbidden contacts, in the order they began
+    grip_gap: float        # m between the pads after closing
+    slip: float            # m the cube moved relative to the TCP while carried (`ActionVerdict.slip`)
+
+
 def check_action(layout: Layout, cube: str, target: str, before: dict[str, CubePose], after: dict[str, CubePose],
-                 touches: list[Touch], grip_gap: float, slip: float, criteria: SuccessCriteria) -> ActionOutcome:
+                 handling: Handling, criteria: SuccessCriteria) -> ActionVerdict:
     """Judge a finished pick-and-place of `cube` onto `target` (see the module docstring)."""
+    touches, grip_gap, slip = handling.touches, handling.grip_gap, handling.slip
     failures = []
     L = layout.cube.L
     if grip_gap < L - criteria.grasp_tolerance:
@@ -149,7 +159,7 @@ def check_action(layout: Layout, cube: str, target: str, before: dict[str, CubeP
         failures.append(f"{cube} turned {pose.yaw_deg():.0f}° from square on {target}")
     if excess > 0:
         failures.append(f"{cube} outside {target} by {excess * 1000:.0f} mm")
-    return ActionOutcome(tuple(failures), tuple(touches), grip_gap, slip, excess, tilt, moved)
+    return ActionVerdict(tuple(failures), tuple(touches), grip_gap, slip, excess, tilt, moved)
 
 
 @dataclass(frozen=True)
@@ -205,15 +215,15 @@ class ActionReport:
     cube: str
     source: str | None  # None: the cube lay on no cell
     target: str
-    outcome: ActionOutcome
+    verdict: ActionVerdict
     sim_time: float     # s of simulated time
     wall_time: float    # s of wall-clock time
     tracking: Tracking
 
     @property
     def success(self) -> bool:
-        return self.outcome.success
+        return self.verdict.success
 
     @property
     def failure(self) -> str | None:
-        return self.outcome.failure
+        return self.verdict.failure

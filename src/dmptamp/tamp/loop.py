@@ -32,170 +32,26 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Generic, Protocol, TypeVar
+from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.control.detour import DetourRequest
-from dmptamp.control.execution import PickPlace, Reactions
+from dmptamp.control.execution import Reactions
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
-from dmptamp.grounding import GroundedAction, Grounder, Motion
-from dmptamp.io import JSONObject
+from dmptamp.grounding import Grounder
+from dmptamp.tamp.records import ActionRecord, Anomaly, RunRecord
+from dmptamp.tamp.world import Disturbance, World
 from dmptamp.task.rearrangement import apply, plan_holding, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
-from dmptamp.world.grid import AIR, Layout, State, cube_cells, cube_order
-from dmptamp.world.observation import (
-    ActionReport,
-    CubePose,
-    Observation,
-    SuccessCriteria,
-    Touch,
-    Tracking,
-    rests_on_table,
-)
+from dmptamp.world.grid import Layout, State, cube_cells, cube_order
+from dmptamp.world.observation import CubePose, Observation, SuccessCriteria, rests_on_table
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
 MIN_MOVE = 0.01        # m: a cube turned on its cell is put back on the nearest other free cell (a move needs length)
-
-
-class World(Protocol):
-    """What the online loop needs of the world it acts in (`sim.Simulation` is one)."""
-
-    @property
-    def layout(self) -> Layout: ...
-
-    @property
-    def criteria(self) -> SuccessCriteria: ...
-
-    @property
-    def tcp(self) -> FloatArray:
-        """Where the hand's tool-centre point is now."""
-
-    @property
-    def hand_yaw(self) -> float:
-        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
-
-    def cube_poses(self) -> dict[str, CubePose]: ...
-
-    def observe(self) -> Observation: ...
-
-    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
-                          reactions: Reactions | None = None) -> ActionReport:
-        """Carry out `move` (`pickplace source target cube` along its two paths, the hand turned by its
-        yaws) and report how it went; `pad_friction` overrides the pads' friction for this grasp (fault
-        injection); `reactions` are what the robot's controller may ask during the motion (a new target,
-        a detour; a world that cannot tell may ignore them)."""
-
-
-W = TypeVar("W", bound=World, contravariant=True)
-
-
-class Disturbance(Protocol, Generic[W]):
-    """Someone else acting on the world while the robot works (`experiments.faults.FaultInjector`)."""
-
-    def grasp_friction(self, cube: str) -> float | None:
-        """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
-
-    def after_action(self, world: W, cube: str) -> None:
-        """The action on `cube` is over and observed; the hand stands open until the next one."""
-
-
-def motion_json(motion: Motion | None) -> JSONObject:
-    """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
-    if motion is None:
-        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None, "yaw": None}
-    return {"r_c": round(motion.r_c, 6), "r_L": round(motion.r_L, 6), "motion_s": motion.seconds,
-            "corrections": motion.corrections, "yaw": round(motion.yaw_end, 3)}
-
-
-def tracking_json(tracking: Tracking | None) -> JSONObject | None:
-    return None if tracking is None else {"max_mm": round(tracking.max * 1000, 3),
-                                          "median_mm": round(tracking.median * 1000, 3)}
-
-
-@dataclass(frozen=True)
-class ActionRecord:
-    """One action of the online loop: executed, or refused before execution (`grounded` None)."""
-
-    action: Action
-    success: bool
-    first_attempt: bool
-    failure: str | None
-    task_s: float                       # task planning charged to this action (the plans made since the last one)
-    exec_s: float                       # wall-clock time of its execution
-    grounded: GroundedAction | None = field(default=None, repr=False)
-    touches: tuple[Touch, ...] = ()     # forbidden contacts during the action, first of each pair
-    tracking: Tracking | None = field(default=None, repr=False)   # None: not executed
-
-    @property
-    def pick(self) -> Motion | None:
-        return None if self.grounded is None else self.grounded.pick
-
-    @property
-    def place(self) -> Motion | None:
-        return None if self.grounded is None else self.grounded.place
-
-    @property
-    def motion_s(self) -> float | None:
-        """Motion planning of pick and place (None: refused)."""
-        return None if self.grounded is None else self.grounded.seconds
-
-    @property
-    def collision(self) -> bool:
-        return bool(self.touches)
-
-    @property
-    def contacts(self) -> list[str]:
-        """What the hand or the carried block touched that it must not touch: cubes, or the table."""
-        return list(dict.fromkeys(t.other for t in self.touches))
-
-    def to_json(self) -> JSONObject:
-        return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
-                "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
-                "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
-                "collision": self.collision, "contacts": self.contacts}
-
-
-@dataclass
-class Anomaly:
-    """A difference between what the loop believed and what it observed."""
-
-    action: int                 # how many actions had been executed when it was seen
-    cubes: tuple[str, ...]      # the cubes involved
-    what: str
-    recovered: bool = False     # an action succeeded after it, or the goal was reached
-
-    def to_json(self) -> JSONObject:
-        return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
-
-
-def cells_json(state: State) -> dict[str, str]:
-    """A state as the JSON writes it: cell → cube, or "air"."""
-    return {cell: cube if cube is not None else AIR for cell, cube in state.items()}
-
-
-@dataclass
-class RunRecord:
-    """What one run of the online loop did, action by action."""
-
-    initial: State
-    goal: State
-    unsolvable: bool = False        # no plan reaches the goal (with the grasps' requirements): nothing was tried
-    plan_length: int = 0
-    replans: int = 0
-    completed: bool = False
-    reason: str | None = None
-    actions: list[ActionRecord] = field(default_factory=list)
-    anomalies: list[Anomaly] = field(default_factory=list)
-
-    def to_json(self) -> JSONObject:
-        return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
-                "plan_length": self.plan_length,
-                "replans": self.replans, "completed": self.completed, "reason": self.reason,
-                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
 
 
 def goal_reached(state: State, goal: State) -> bool:
@@ -205,30 +61,48 @@ def goal_reached(state: State, goal: State) -> bool:
 WorldT = TypeVar("WorldT", bound=World)
 
 
+@dataclass(frozen=True)
+class LoopLimits:
+    """How long the loop keeps trying."""
+
+    max_attempts: int = 3     # tries of one action before the run ends
+    max_actions: int = 100    # actions of a run at most
+
+
+@dataclass(frozen=True)
+class _Setup(Generic[WorldT]):
+    """Everything but the world, the grounder and the goal that a run of the loop is given."""
+
+    planner: str
+    limits: LoopLimits
+    rules: GraspRules | None
+    on_action: Callable[[ActionRecord], None] | None
+    disturbance: Disturbance[WorldT] | None
+
+
 def run_task(
     world: WorldT,
     grounder: Grounder,
     goal: State,
     *,
     planner: str = "fd",
-    max_attempts: int = 3,
-    max_actions: int = 100,
+    limits: LoopLimits | None = None,
+    rules: GraspRules | None = None,
     on_action: Callable[[ActionRecord], None] | None = None,
     disturbance: Disturbance[WorldT] | None = None,
-    rules: GraspRules | None = None,
 ) -> RunRecord:
     """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1);
-    `rules` are the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`)."""
-    return _OnlineLoop(world, grounder, goal, planner, max_attempts, max_actions, on_action, disturbance, rules).run()
+    `rules` are the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`),
+    `on_action` sees each action's record as it is made, `disturbance` acts on the world meanwhile."""
+    setup = _Setup(planner, limits or LoopLimits(), rules, on_action, disturbance)
+    return _OnlineLoop(world, grounder, goal, setup).run()
 
 
 class _OnlineLoop(Generic[WorldT]):
-    def __init__(self, world: WorldT, grounder: Grounder, goal: State, planner: str, max_attempts: int,
-                 max_actions: int, on_action: Callable[[ActionRecord], None] | None,
-                 disturbance: Disturbance[WorldT] | None, rules: GraspRules | None) -> None:
-        self.world, self.grounder, self.goal, self.planner = world, grounder, goal, planner
-        self.max_attempts, self.max_actions = max_attempts, max_actions
-        self.on_action, self.disturbance = on_action, disturbance
+    def __init__(self, world: WorldT, grounder: Grounder, goal: State, setup: _Setup[WorldT]) -> None:
+        self.world, self.grounder, self.goal, self.planner = world, grounder, goal, setup.planner
+        self.max_attempts, self.max_actions = setup.limits.max_attempts, setup.limits.max_actions
+        self.on_action, self.disturbance = setup.on_action, setup.disturbance
         observation = world.observe()
         self.record = RunRecord(initial=dict(observation.state), goal=dict(goal))
         self.state: State = observation.state           # what the loop believes
@@ -237,7 +111,7 @@ class _OnlineLoop(Generic[WorldT]):
         self.stale = False                              # the plan no longer fits the belief
         self.attempts: Counter[str] = Counter()
         self.task_s = 0.0                               # planning time not yet charged to an action
-        self.rules = rules
+        self.rules = setup.rules
         self.retargeted: tuple[str, State, set[str]] | None = None   # a replan during the current motion
 
     def run(self) -> RunRecord:
@@ -349,7 +223,7 @@ class _OnlineLoop(Generic[WorldT]):
         ok = report.success and not cubes
         failure = None if ok else (report.failure or what)
         entry = ActionRecord(action, ok, ok and self.attempts[key] == 1, failure, self.task_s, report.wall_time,
-                             grounded=grounded, touches=report.outcome.touches, tracking=report.tracking)
+                             grounded=grounded, touches=report.verdict.touches, tracking=report.tracking)
         self._log(entry)
         if ok:
             self.state, self.off_cell = expected, expected_off
@@ -437,15 +311,3 @@ def _differences(expected: State, expected_off: set[str], observed: Observation)
     diffs = [(c, got.get(c, "no cell"), want.get(c, "no cell")) for c in cubes]
     diffs = [d for d in diffs if d[1] != d[2]]
     return tuple(c for c, _, _ in diffs), "; ".join(f"{c} on {is_} instead of {was}" for c, is_, was in diffs)
-
-
-def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:
-    """(r_c, r_L) pairs of all executed motions, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9 (from the
-    six decimals the JSON records)."""
-    shapes: Counter[tuple[float, float]] = Counter()
-    for run in records:
-        for a in run.actions:
-            for m in (a.pick, a.place):
-                if m is not None and m.kind != "turn":   # a turn in place is no DMP shape
-                    shapes[(round(float(np.round(round(m.r_c, 6), 2)), 2), round(round(m.r_L, 6), 2))] += 1
-    return shapes

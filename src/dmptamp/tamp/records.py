@@ -1,0 +1,122 @@
+"""What a run of the online loop did, action by action (`RunRecord`, `ActionRecord`, `Anomaly`), and their JSON:
+the keys of a run in `dmptamp run --json` (a public interface)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dmptamp.grounding import GroundedAction, Motion
+from dmptamp.io import JSONObject
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import AIR, State
+from dmptamp.world.observation import Touch, Tracking
+
+
+def motion_json(motion: Motion | None) -> JSONObject:
+    """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
+    if motion is None:
+        return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None, "yaw": None}
+    return {"r_c": round(motion.r_c, 6), "r_L": round(motion.r_L, 6), "motion_s": motion.seconds,
+            "corrections": motion.corrections, "yaw": round(motion.yaw_end, 3)}
+
+
+def tracking_json(tracking: Tracking | None) -> JSONObject | None:
+    return None if tracking is None else {"max_mm": round(tracking.max * 1000, 3),
+                                          "median_mm": round(tracking.median * 1000, 3)}
+
+
+@dataclass(frozen=True)
+class ActionRecord:
+    """One action of the online loop: executed, or refused before execution (`grounded` None)."""
+
+    action: Action
+    success: bool
+    first_attempt: bool
+    failure: str | None
+    task_s: float                       # task planning charged to this action (the plans made since the last one)
+    exec_s: float                       # wall-clock time of its execution
+    grounded: GroundedAction | None = field(default=None, repr=False)
+    touches: tuple[Touch, ...] = ()     # forbidden contacts during the action, first of each pair
+    tracking: Tracking | None = field(default=None, repr=False)   # None: not executed
+
+    @property
+    def pick(self) -> Motion | None:
+        return None if self.grounded is None else self.grounded.pick
+
+    @property
+    def place(self) -> Motion | None:
+        return None if self.grounded is None else self.grounded.place
+
+    @property
+    def motion_s(self) -> float | None:
+        """Motion planning of pick and place (None: refused)."""
+        return None if self.grounded is None else self.grounded.seconds
+
+    @property
+    def collision(self) -> bool:
+        return bool(self.touches)
+
+    @property
+    def contacts(self) -> list[str]:
+        """What the hand or the carried block touched that it must not touch: cubes, or the table."""
+        return list(dict.fromkeys(t.other for t in self.touches))
+
+    def to_json(self) -> JSONObject:
+        return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
+                "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
+                "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
+                "collision": self.collision, "contacts": self.contacts}
+
+
+@dataclass
+class Anomaly:
+    """A difference between what the loop believed and what it observed."""
+
+    action: int                 # how many actions had been executed when it was seen
+    cubes: tuple[str, ...]      # the cubes involved
+    what: str
+    recovered: bool = False     # an action succeeded after it, or the goal was reached
+
+    def to_json(self) -> JSONObject:
+        return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
+
+
+def cells_json(state: State) -> dict[str, str]:
+    """A state as the JSON writes it: cell → cube, or "air"."""
+    return {cell: cube if cube is not None else AIR for cell, cube in state.items()}
+
+
+@dataclass
+class RunRecord:
+    """What one run of the online loop did, action by action."""
+
+    initial: State
+    goal: State
+    unsolvable: bool = False        # no plan reaches the goal (with the grasps' requirements): nothing was tried
+    plan_length: int = 0
+    replans: int = 0
+    completed: bool = False
+    reason: str | None = None
+    actions: list[ActionRecord] = field(default_factory=list)
+    anomalies: list[Anomaly] = field(default_factory=list)
+
+    def to_json(self) -> JSONObject:
+        return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
+                "plan_length": self.plan_length,
+                "replans": self.replans, "completed": self.completed, "reason": self.reason,
+                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
+
+
+def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:
+    """(r_c, r_L) pairs of all executed motions, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9 (from the
+    six decimals the JSON records)."""
+    shapes: Counter[tuple[float, float]] = Counter()
+    for run in records:
+        for a in run.actions:
+            for m in (a.pick, a.place):
+                if m is not None and m.kind != "turn":   # a turn in place is no DMP shape
+                    shapes[(round(float(np.round(round(m.r_c, 6), 2)), 2), round(round(m.r_L, 6), 2))] += 1
+    return shapes

@@ -1,0 +1,53 @@
+"""What the online loop acts in and observes (`World`: `sim.Simulation` is one, a real robot with perception
+can be another), and someone else acting on it meanwhile (`Disturbance`, e.g. fault injection)."""
+
+from __future__ import annotations
+
+from typing import Generic, Protocol, TypeVar
+
+from dmptamp.arrays import FloatArray
+from dmptamp.control.execution import PickPlace, Reactions
+from dmptamp.world.grid import Layout
+from dmptamp.world.observation import ActionReport, CubePose, Observation, SuccessCriteria
+
+
+class World(Protocol):
+    """What the online loop needs of the world it acts in (`sim.Simulation` is one)."""
+
+    @property
+    def layout(self) -> Layout: ...
+
+    @property
+    def criteria(self) -> SuccessCriteria: ...
+
+    @property
+    def tcp(self) -> FloatArray:
+        """Where the hand's tool-centre point is now."""
+
+    @property
+    def hand_yaw(self) -> float:
+        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
+
+    def cube_poses(self) -> dict[str, CubePose]: ...
+
+    def observe(self) -> Observation: ...
+
+    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
+                          reactions: Reactions | None = None) -> ActionReport:
+        """Carry out `move` (`pickplace source target cube` along its two paths, the hand turned by its
+        yaws) and report how it went; `pad_friction` overrides the pads' friction for this grasp (fault
+        injection); `reactions` are what the robot's controller may ask during the motion (a new target,
+        a detour; a world that cannot tell may ignore them)."""
+
+
+W = TypeVar("W", bound=World, contravariant=True)
+
+
+class Disturbance(Protocol, Generic[W]):
+    """Someone else acting on the world while the robot works (`experiments.faults.FaultInjector`)."""
+
+    def grasp_friction(self, cube: str) -> float | None:
+        """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
+
+    def after_action(self, world: W, cube: str) -> None:
+        """The action on `cube` is over and observed; the hand stands open until the next one."""
