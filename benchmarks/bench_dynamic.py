@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from benchmarks.bench_reactive import cached_policy_or_none
-from dmptamp.control.detour import RestWatch
+from dmptamp.control.detour import DetourRequest, RestWatch
 from dmptamp.control.geometry import Capsule
 from dmptamp.control.phase import ReactivePhase
 from dmptamp.control.separation import SeparationMonitoring
@@ -95,7 +95,8 @@ def detour_ms(policy: Policy, repeats: int = 3) -> tuple[list[float], list[float
         for k in range(repeats):
             started = time.perf_counter()
             try:
-                grounder.detour(hand, goal, blocks, arm, monitoring=monitoring, cube="cube1", yaws=(90.0, 90.0))
+                request = DetourRequest("place", hand, goal, arm, monitoring, None, (90.0, 90.0), "cube1")
+                grounder.detour(request, blocks)
                 found += k == 0
             except OutOfRangeError:
                 pass

@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from dmptamp.config import from_dict
 from dmptamp.control.separation import REST_SPEED, SeparationMonitoring
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
@@ -33,7 +32,7 @@ def three_cubes():
 
 def episode(policy, kind, *, reactive=True, rate=1.0, seed=SEED, detour=True):
     layout, initial, goal = three_cubes()
-    reaction = ReactiveSettings(reactive=reactive, detour=detour, dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
+    reaction = ReactiveSettings(reactive=reactive, detour=detour, dmp=policy.trained.dmp)
     scenario = Scenario(DynamicSettings((kind,), rate), np.random.default_rng(seed))
     sim = Simulation(layout, initial, settings=SimSettings(reaction=reaction), dynamic=scenario)
     record = run_task(sim, Grounder(policy, layout, rng=np.random.default_rng(0)), goal)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from dmptamp.config import GroundingConfig
+from dmptamp.control.detour import DetourRequest
 from dmptamp.control.geometry import Capsule, HandBoxes, separation
 from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
@@ -153,7 +154,7 @@ def detour_case(wrist_x, other="cell14"):
 def test_a_detour_goes_beside_a_forearm_at_rest_clear_of_it_and_the_blocks(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, arm = detour_case(-0.02)
-    motion = grounder.detour(hand, goal, blocks, arm, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+    motion = grounder.detour(DetourRequest("place", hand, goal, arm, AT_REST, None, (90.0, 90.0), "cube1"), blocks)
     path = motion.positions
     assert motion.kind == "place" and np.array_equal(path[0], hand) and np.allclose(path[-1], goal, atol=1e-3)
     assert motion.r_c <= reduced_policy.rc_range[1] and motion.yaw_start == motion.yaw_end == 90.0
@@ -175,21 +176,21 @@ def test_a_detour_is_refused_in_one_line_where_there_is_no_way_around(reduced_po
     blocks, hand, goal, _ = detour_case(0.0, other="cell18")
     bar = Capsule(np.array([-0.6, 0.175, 0.25]), np.array([0.6, 0.175, 0.25]))   # across the table, 0.25 m up
     with pytest.raises(OutOfRangeError, match="no way around the obstacle to the place's end") as refused:
-        grounder.detour(hand, goal, blocks, bar, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+        grounder.detour(DetourRequest("place", hand, goal, bar, AT_REST, None, (90.0, 90.0), "cube1"), blocks)
     assert "\n" not in str(refused.value)
     over_goal = Capsule.forearm(np.array([0.05, 0.3, 0.1]), np.array([1.0, 0.0, 0.0]))
     with pytest.raises(OutOfRangeError, match=r"the obstacle is \d+ mm from the hand at the place's end"):
-        grounder.detour(hand, goal, blocks, over_goal, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+        grounder.detour(DetourRequest("place", hand, goal, over_goal, AT_REST, None, (90.0, 90.0), "cube1"), blocks)
     at_hand = Capsule.forearm(hand + [0.0, 0.0, 0.188], np.array([1.0, 0.0, 0.0]))   # 8 mm above the palm
     with pytest.raises(OutOfRangeError, match=r"the obstacle is \d+ mm from the hand, within the 12 mm"):
-        grounder.detour(hand, goal, blocks, at_hand, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+        grounder.detour(DetourRequest("place", hand, goal, at_hand, AT_REST, None, (90.0, 90.0), "cube1"), blocks)
 
 
 def test_a_detour_with_nothing_near_is_the_least_shape_over_the_way(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, _ = detour_case(0.0)
     far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
-    motion = grounder.detour(hand, goal, blocks, far, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0))
+    motion = grounder.detour(DetourRequest("place", hand, goal, far, AT_REST, None, (90.0, 90.0), "cube1"), blocks)
     assert motion.r_c == grounder.cfg.clearance and motion.r_L == 1.0
     assert np.array_equal(motion.positions, grounder.dmp.rollout_between(reduced_policy.theta(0.1, 1.0), hand, goal))
 
@@ -198,7 +199,7 @@ def test_a_detour_turns_the_hand_as_a_grounded_move_does(reduced_policy):
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, _ = detour_case(0.0)
     far = Capsule.forearm(np.array([0.6, 0.2, 0.08]), np.array([1.0, 0.0, 0.0]))
-    motion = grounder.detour(hand, goal, blocks, far, monitoring=AT_REST, cube="cube1", yaws=(0.0, 90.0))
+    motion = grounder.detour(DetourRequest("place", hand, goal, far, AT_REST, None, (0.0, 90.0), "cube1"), blocks)
     assert (motion.yaw_start, motion.yaw_end) == (0.0, 90.0)
     assert motion.yaws[0] == 0.0 and motion.yaws[-1] == 90.0 and 0.0 < motion.yaws[len(motion.yaws) // 2] < 90.0
     # checked with the parts at 0° before the turn, at 90° after it, and their bound while turning
@@ -216,8 +217,7 @@ def test_a_detour_from_inside_the_floor_of_the_hands_boxes_first_moves_away(redu
     grounder = Grounder(reduced_policy, LAYOUT)
     blocks, hand, goal, _ = detour_case(0.0, other="cell13")   # cube3 out of the way
     above = Capsule.forearm(hand + [0.0, 0.0, 0.188], np.array([1.0, 0.0, 0.0]))   # 8 mm above the palm
-    motion = grounder.detour(hand, goal, blocks, above, monitoring=AT_REST, cube="cube1", yaws=(90.0, 90.0),
-                             separation=0.02)
+    motion = grounder.detour(DetourRequest("place", hand, goal, above, AT_REST, 0.02, (90.0, 90.0), "cube1"), blocks)
     d = np.array([separation(above, HandBoxes.of(turned_parts(grounder.loaded_hand, 90.0)), tcp)
                   for tcp in motion.positions])
     assert d[0] < 0.011 and d[-1] >= KEEP

@@ -27,9 +27,10 @@ from hypothesis import strategies as st
 
 from dmptamp.cli import main
 from dmptamp.config import Config, ConfigError, load
-from dmptamp.errors import InputError
+from dmptamp.errors import InputError, PolicyError
 from dmptamp.io import atomic_write
-from dmptamp.motion.policy import MLP, Policy, PolicyError, Scaling
+from dmptamp.motion.network import MLP, Scaling
+from dmptamp.motion.policy import Policy
 from dmptamp.task import domain_text, grid_problem, read_domain, read_problem
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, check_state
 

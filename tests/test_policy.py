@@ -6,7 +6,8 @@ import pytest
 from dmptamp.config import Config, PolicyConfig
 from dmptamp.errors import InputError, OutOfRangeError, PolicyError
 from dmptamp.motion.dmp import X, Z
-from dmptamp.motion.policy import MLP, Policy, Scaling, fit_policy, lm_system, train_lm
+from dmptamp.motion.network import MLP, Scaling, lm_system, train_lm
+from dmptamp.motion.policy import Policy, fit_policy
 
 
 def dense_lm_step(net, x, t, mu):
@@ -69,7 +70,7 @@ def small_policy():
     theta = np.zeros((100, 10, 3))
     theta[:, :, X] = r_c[:, None] * np.linspace(-1, 1, 10)
     theta[:, :, Z] = (r_c * r_l)[:, None]
-    policy, _ = fit_policy(r_c, r_l, theta, (X, Z), Config(), rng, (0.0, 1.0))
+    policy, _ = fit_policy((r_c, r_l, theta), (X, Z), Config(), rng, (0.0, 1.0))
     return policy, theta
 
 
@@ -145,7 +146,7 @@ def test_continuous_policy_takes_any_steepness_in_its_range(tmp_path):
     theta[:, :, X] = (r_c**2)[:, None] * np.linspace(-1, 1, 10)
     theta[:, :, Z] = (r_c * r_l)[:, None]
     cfg = dataclasses.replace(Config(), shaping=dataclasses.replace(Config().shaping, continuous=19))
-    policy, _ = fit_policy(r_c, r_l, theta, (X, Z), cfg, rng, (0.0, 1.0), continuous=True)
+    policy, _ = fit_policy((r_c, r_l, theta), (X, Z), cfg, rng, (0.0, 1.0), continuous=True)
     trained = np.array(policy.r_L_values)
     for r_L in (trained[1:] + trained[:-1]) / 2:
         for rc in (0.1, 0.37, 0.9):

@@ -199,7 +199,7 @@ def test_missing_file_is_input_error(tmp_path):
 
 
 def test_deeply_nested_files_are_refused_not_crashed():
-    from dmptamp.task.pddl import MAX_DEPTH, read_sexpr
+    from dmptamp.task.sexpr import MAX_DEPTH, read_sexpr
 
     deep = "(define " + "(and " * (MAX_DEPTH + 50) + ")" * (MAX_DEPTH + 51)
     with pytest.raises(PDDLError, match="nested more than"):

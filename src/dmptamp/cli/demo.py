@@ -44,13 +44,13 @@ def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     """One run at a dense pitch, for the report: its JSON, video and grasp-yaw figure beside the main run."""
     from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
     from dmptamp.experiments.run_figures import grasp_yaws
-    from dmptamp.world.hands import hand_geometry
+    from dmptamp.world.robots import robot as robot_of
 
     spec = ExperimentSpec(runs=1, seed=seed, robot=robot, pitch=DENSE_PITCH)
     info(f"a dense layout for the report: 1 run at a pitch of {DENSE_PITCH[0]} × {DENSE_PITCH[1]} m")
     runs = run_experiment(policy, spec, video=out / "dense.mp4")
     write_json(out / "dense.json", to_json(spec, runs))
-    grasp_yaws(runs[0], hand_geometry(robot), out / "figures" / "dense_grasp_yaws.png")
+    grasp_yaws(runs[0], robot_of(robot).geometry(), out / "figures" / "dense_grasp_yaws.png")
     info(f"dense run: {'completed' if runs[0].record.completed else runs[0].record.reason}; "
          f"video {out / 'dense.mp4'}")
 

@@ -27,7 +27,8 @@ from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
-from dmptamp.world.hands import HANDS
+from dmptamp.world.grid import PITCH
+from dmptamp.world.robots import ROBOT_NAMES
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic.DYNAMIC_KINDS`, without MuJoCo
 
@@ -74,7 +75,7 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
                         "thesis' jaws along Y (default auto)")
     p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
-    p.add_argument("--robot", choices=HANDS, default="gripper",
+    p.add_argument("--robot", choices=ROBOT_NAMES, default="gripper",
                    help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     add_json_option(p, "the results")
@@ -142,10 +143,10 @@ def watched_engine(args: argparse.Namespace) -> Engine | None:
         return None
     if args.workers or args.ray is not None:
         raise InputError("--viewer shows runs that execute in this process; leave out --workers and --ray")
-    from dmptamp.experiments.rearrangement import VIEW
     from dmptamp.sim.viewer import LiveViewer
+    from dmptamp.world.robots import robot
 
-    return _Watched(LiveViewer(speed=args.viewer, azimuth=VIEW[args.robot]))
+    return _Watched(LiveViewer(speed=args.viewer, azimuth=robot(args.robot).camera_azimuth))
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
@@ -180,7 +181,7 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     cubes = args.cubes if args.cubes is not None else cells - 1
     if cubes >= cells:
         raise InputError(f"a {rows}×{cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
-    pitch = tuple(args.pitch) if args.pitch is not None else (0.10, 0.15)
+    pitch = tuple(args.pitch) if args.pitch is not None else PITCH
     return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, pitch=pitch,
                           **options)
 
@@ -190,11 +191,11 @@ def solvable(spec: ExperimentSpec) -> None:
     from dmptamp.config import GroundingConfig
     from dmptamp.task.rearrangement import plan_task
     from dmptamp.world.grasps import grasp_rules
-    from dmptamp.world.hands import hand_geometry
+    from dmptamp.world.robots import robot
 
     if spec.task is None or spec.grasp == "fixed":
         return
-    hand, layout = hand_geometry(spec.robot), spec.task.layout
+    hand, layout = robot(spec.robot).geometry(), spec.task.layout
     rules = grasp_rules(hand, layout.grid, layout.cube, hand.grasp_height(layout.cube),
                         margin=GroundingConfig().footprint_margin)
     plan_task(layout.grid, spec.task.initial, spec.task.goal, planner=spec.planner, rules=rules)
@@ -246,13 +247,13 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
 
 
 def summary(spec: ExperimentSpec, t: Totals) -> str:
-    as_thesis = (spec.task is None and spec.pitch == (0.10, 0.15)
+    as_thesis = (spec.task is None and spec.pitch == PITCH
                  and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes))
     reported = thesis_numbers.RUN[spec.vary_sizes]
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
               else {"actions": "—", "shapes": "—"})
     section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
-    if spec.pitch != (0.10, 0.15):
+    if spec.pitch != PITCH:
         section = f", pitch {spec.pitch[0]:g} × {spec.pitch[1]:g} m"
     if spec.task_file:
         section = f": the task of {spec.task_file}"
@@ -315,10 +316,10 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
     output.write(outcome.data)
     if args.figures:
         from dmptamp.experiments.run_figures import run_figures
-        from dmptamp.world.hands import hand_geometry
+        from dmptamp.world.robots import robot
 
         for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.vary_sizes,
-                               hand=hand_geometry(spec.robot)):
+                               hand=robot(spec.robot).geometry()):
             output.say(f"figure written to {fig}")
     if args.video:
         output.say(f"video of run 1 written to {Path(args.video)}")

@@ -6,7 +6,6 @@ import argparse
 
 import numpy as np
 
-from dmptamp import config as config_mod
 from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
@@ -27,8 +26,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     output = JsonOutput(args.json)
     policy = Policy.load(args.policy or default_policy_path())
-    cfg = config_mod.from_dict({k: policy.settings[k] for k in ("dmp",)})
-    dmp = DMP(cfg.dmp)
+    dmp = DMP(policy.trained.dmp)
     start = np.array(args.start if args.start else dmp.demo_start, float)
     goal = np.array(args.goal if args.goal else dmp.demo_goal, float)
     positions = dmp.rollout_between(policy.theta(args.rc, args.rl), start, goal)

@@ -37,7 +37,7 @@ class DetourRequest:
     goal: FloatArray               # (3,) m, the move's end
     obstacle: Capsule              # as measured now
     monitoring: SeparationMonitoring   # its thresholds for an obstacle at rest (R.12)
-    separation: float                  # m, d as the monitoring measures it now
+    separation: float | None           # m, d as the monitoring measures it now (None: from the hand's boxes)
     yaws: tuple[float, float]      # degrees, the hand's yaw now and at the move's end
     carried: str | None = None     # the cube in the hand (a place)
 
@@ -45,7 +45,8 @@ class DetourRequest:
         if self.kind not in ("pick", "place") or (self.kind == "place") != (self.carried is not None):
             raise InputError(f"a detour is of a pick (nothing carried) or a place (a cube carried), got "
                              f"{self.kind!r} carrying {self.carried!r}")
-        _finite([*np.ravel(self.position), *np.ravel(self.goal), *self.yaws, self.separation], "a detour's request")
+        _finite([*np.ravel(self.position), *np.ravel(self.goal), *self.yaws,
+                 *([] if self.separation is None else [self.separation])], "a detour's request")
 
 
 def turned_about_line(path: FloatArray, angles_deg: Sequence[float]) -> FloatArray:

@@ -18,16 +18,14 @@ from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.sim.viewer import FrameRenderer, LiveViewer
 from dmptamp.world.grid import GridSpec
-from dmptamp.world.hands import HANDS
+from dmptamp.world.robots import robot as robot_of
 
 RENDER_MODES = ["human", "rgb_array"]
 RENDER_FPS = 30
-VIEW = {"gripper": 60.0, "panda": 125.0}   # the camera's azimuth, as in `dmptamp run --video`
 
 
 def check_robot(robot: str) -> str:
-    if robot not in HANDS:
-        raise InputError(f"unknown robot '{robot}'; known: {', '.join(HANDS)}")
+    robot_of(robot)   # InputError for an unknown name
     return robot
 
 
@@ -58,8 +56,9 @@ class Screen:
         if mode is not None and mode not in RENDER_MODES:
             raise InputError(f"unknown render_mode {mode!r}; known: {', '.join(RENDER_MODES)} (or None)")
         self.mode = mode
-        self.viewer = LiveViewer(speed=1.0, fps=RENDER_FPS, azimuth=VIEW[robot]) if mode == "human" else None
-        self.frames = FrameRenderer(width=width, height=height, azimuth=VIEW[robot]) if mode == "rgb_array" else None
+        azimuth = robot_of(robot).camera_azimuth
+        self.viewer = LiveViewer(speed=1.0, fps=RENDER_FPS, azimuth=azimuth) if mode == "human" else None
+        self.frames = FrameRenderer(width=width, height=height, azimuth=azimuth) if mode == "rgb_array" else None
 
     @property
     def recorder(self) -> Recorder | None:

@@ -58,7 +58,7 @@ from dmptamp.tamp import OFF_CELL, goal_reached, unreachable
 from dmptamp.task.planner import PLANNERS
 from dmptamp.task.rearrangement import plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import CubeSize, Layout, State, cube_name, random_task
+from dmptamp.world.grid import PITCH, CubeSize, Layout, State, cube_name, random_task
 from dmptamp.world.observation import Observation
 
 POSITION_BOUND = 5.0   # m: positions are clipped to ±5 m (the table spans well under 2 m)
@@ -101,8 +101,9 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
 
-    def __init__(self, render_mode: str | None = None, *, rows: int = 3, cols: int = 3, cubes: int | None = None,
-                 robot: str = "gripper", pitch: tuple[float, float] = (0.10, 0.15),
+    # Gymnasium passes each keyword of `gymnasium.make` to the constructor: these are the environment's options
+    def __init__(self, render_mode: str | None = None, *, rows: int = 3, cols: int = 3, cubes: int | None = None,  # noqa: PLR0913
+                 robot: str = "gripper", pitch: tuple[float, float] = PITCH,
                  policy: Policy | str | Path | None = None, planner: str = "fd", max_steps: int = 50,
                  goal_bonus: float = 10.0, width: int = 640, height: int = 480) -> None:
         self.layout = Layout(grid=grid_spec(rows, cols, pitch), cube=CubeSize())

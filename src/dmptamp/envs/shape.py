@@ -52,7 +52,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from dmptamp.config import Config, from_dict
+from dmptamp.config import Config
 from dmptamp.envs.common import RENDER_FPS, RENDER_MODES, Screen, check_robot, grid_spec, resolve_policy
 from dmptamp.errors import InputError
 from dmptamp.grounding import TABLE_TOLERANCE
@@ -69,9 +69,9 @@ from dmptamp.motion.shaping import (
 )
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
-from dmptamp.world.grid import CubeSize, Layout, State, random_task
-from dmptamp.world.hands import hand_geometry
+from dmptamp.world.grid import PITCH, CubeSize, Layout, State, random_task
 from dmptamp.world.obstacles import Box, Obstacles, describe, sweeps
+from dmptamp.world.robots import robot as robot_of
 
 THETA_BOUND = 4.0           # θ's box, in units of the demonstration's largest weight max|θ_D|
 SUCCESS_DISTANCE = 0.005    # m: a successful path ends this close to the goal
@@ -105,7 +105,7 @@ def block_box(xy: np.ndarray, cube: CubeSize) -> Box:
 def draw_move(layout: Layout, robot: str, cfg: Config, rc_star: float, r_L_values: tuple[float, ...],
               rng: np.random.Generator) -> Move:
     """A random situation (see the module docstring) whose r_c the policy covers (≤ `rc_star`)."""
-    hand = hand_geometry(robot)
+    hand = robot_of(robot).geometry()
     height = hand.grasp_height(layout.cube)
     grid = layout.grid
     for _ in range(1000):
@@ -166,8 +166,9 @@ class ShapeEnv(gymnasium.Env[ObsDict, np.ndarray]):
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
 
-    def __init__(self, render_mode: str | None = None, *, robot: str = "gripper",
-                 pitch: tuple[float, float] = (0.10, 0.15), rows: int = 3, cols: int = 3, action: str = "theta",
+    # Gymnasium passes each keyword of `gymnasium.make` to the constructor: these are the environment's options
+    def __init__(self, render_mode: str | None = None, *, robot: str = "gripper",  # noqa: PLR0913
+                 pitch: tuple[float, float] = PITCH, rows: int = 3, cols: int = 3, action: str = "theta",
                  policy: Policy | str | Path | None = None, collision_penalty: float = 1.0, width: int = 640,
                  height: int = 480) -> None:
         if action not in ("theta", "situation"):
@@ -179,7 +180,7 @@ class ShapeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         if rows * cols < 2:
             raise InputError("a move needs a grid of at least two cells")
         self.policy = resolve_policy(policy) if action == "situation" or policy is not None else None
-        self.cfg = from_dict(self.policy.settings) if self.policy is not None else Config()
+        self.cfg = self.policy.trained if self.policy is not None else Config()
         self.dmp = DMP(self.cfg.dmp)
         self.rc_star = self.cfg.shaping.rc_star
         b = self.cfg.shaping.n_borders

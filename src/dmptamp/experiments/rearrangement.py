@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from dmptamp.config import from_dict
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
 from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess, parse_kinds
@@ -33,13 +32,12 @@ from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.sim.viewer import tee
 from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
 from dmptamp.world.grasps import GRASP_MODES, grasp_rules
-from dmptamp.world.grid import CubeSize, GridSpec, Layout, cell_noise, perturbed_layout, random_task
-from dmptamp.world.hands import HANDS, hand_geometry
+from dmptamp.world.grid import PITCH, CubeSize, GridSpec, Layout, cell_noise, perturbed_layout, random_task
 from dmptamp.world.observation import SuccessCriteria
+from dmptamp.world.robots import robot
 from dmptamp.world.task import Task
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
-VIEW = {"gripper": 60.0, "panda": 125.0}   # the video camera's azimuth: the Panda's base stands at −X
 FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
 DYNAMIC_STREAM = 2  # the dynamic scenario's generator: seeded (run seed, DYNAMIC_STREAM)
 
@@ -60,7 +58,7 @@ class ExperimentSpec:
     fault_kinds: tuple[str, ...] = RECOVERABLE
     task: Task | None = None                    # a given task instead of random ones (its grid and cubes)
     task_file: str | None = None                # where `task` was read from, for the JSON
-    pitch: tuple[float, float] = (0.10, 0.15)   # cell spacing v_X, v_Y (m, Table 3.2) of random tasks
+    pitch: tuple[float, float] = PITCH          # cell spacing v_X, v_Y (m, Table 3.2) of random tasks
     grasp: str = "auto"                         # grasp yaw: "auto" (0° or 90°) or "fixed" (the thesis' 0°)
     dynamic: tuple[str, ...] = ()               # what moves during actions (`sim.dynamic`); () nothing
     dynamic_rate: float = 0.5                   # the probability that an action gets a dynamic event
@@ -71,8 +69,7 @@ class ExperimentSpec:
         if self.runs < 1 or self.seed < 0:
             raise InputError("an experiment needs at least one run and a seed ≥ 0, "
                              f"got {self.runs} runs, seed {self.seed}")
-        if self.robot not in HANDS:
-            raise InputError(f"unknown robot '{self.robot}'; known: {', '.join(HANDS)}")
+        robot(self.robot)   # InputError for an unknown name
         if not 0.0 <= self.faults <= 1.0:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
         parse_kinds(self.fault_kinds)
@@ -92,7 +89,7 @@ class ExperimentSpec:
             grid = self.task.grid
             if (self.rows, self.cols, self.cubes) != (grid.rows, grid.cols, len(self.task.cubes)):
                 raise InputError("rows, cols and cubes of an experiment on a given task are the task's")
-            hand, cube = hand_geometry(self.robot), self.task.layout.cube
+            hand, cube = robot(self.robot).geometry(), self.task.layout.cube
             hand.check_blocks(cube, hand.grasp_height(cube))   # before any simulation starts
         elif not 1 <= self.cubes < self.rows * self.cols:
             raise InputError(f"a {self.rows}×{self.cols} grid holds 1 to {self.rows * self.cols - 1} cubes "
@@ -176,14 +173,14 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     else:
         layout, initial, goal = spec.task.layout, spec.task.initial, spec.task.goal
     hand = hand_spec(spec.robot)
-    recording = _video(video, VIEW[spec.robot]) if video is not None else nullcontext(None)
+    recording = _video(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
     start = time.perf_counter()
     injector = (FaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                 if spec.faults > 0 else None)
     scenario = (Scenario(DynamicSettings(spec.dynamic, spec.dynamic_rate),
                          np.random.default_rng((run_seed, DYNAMIC_STREAM))) if spec.dynamic else None)
     reaction = ReactiveSettings(reactive=spec.reactive, detour=spec.detour,
-                                dmp=from_dict({"dmp": policy.settings["dmp"]}).dmp)
+                                dmp=policy.trained.dmp)
     with recording as recorder:
         settings = sim_settings(hand, layout.cube, reaction)
         sim = Simulation(layout, initial, settings=settings, recorder=tee(recorder, viewer), dynamic=scenario)

@@ -157,7 +157,7 @@ def train(
 
     t_policy = time.perf_counter()
     r_c, r_L, theta = sample_dataset(library, cfg, rng)
-    policy, mse = fit_policy(r_c, r_L, theta, (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch=on_epoch,
+    policy, mse = fit_policy((r_c, r_L, theta), (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch=on_epoch,
                              continuous=cfg.shaping.continuous > 0)
     policy_seconds = time.perf_counter() - t_policy
 

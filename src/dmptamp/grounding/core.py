@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from dmptamp.arrays import FloatArray
-from dmptamp.config import GroundingConfig, from_dict
+from dmptamp.config import GroundingConfig
 from dmptamp.errors import InputError, OutOfRangeError
 from dmptamp.grounding.records import TABLE_TOLERANCE, Motion, Situation
 from dmptamp.motion.dmp import DMP, Placement
@@ -36,8 +36,8 @@ class GroundingCore:
             raise InputError(f"unknown grasp mode '{grasp}'; choose one of {', '.join(GRASP_MODES)}")
         self.policy, self.layout, self.grasp = policy, layout, grasp
         self.cfg = cfg or GroundingConfig()
-        self.dmp = DMP(from_dict({"dmp": policy.settings["dmp"]}).dmp)   # the DMP θ was trained for
-        self.n_borders = int(policy.settings["shaping"]["n_borders"])
+        self.dmp = DMP(policy.trained.dmp)   # the DMP θ was trained for
+        self.n_borders = policy.trained.shaping.n_borders
         self.hand = hand if hand is not None else GripperGeometry()
         self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
         self.hand.check_blocks(layout.cube, self.grasp_height)

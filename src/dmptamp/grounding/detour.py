@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmptamp.arrays import FloatArray, IntArray
-from dmptamp.control.detour import turned_about_line
+from dmptamp.control.detour import DetourRequest, turned_about_line
 from dmptamp.control.geometry import Capsule, HandBoxes, path_separations
 from dmptamp.control.separation import ROBOT_SPEED, SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
@@ -113,30 +113,30 @@ class DetourCheck:
         return stage
 
 
-def plan_detour(core: GroundingCore, start: FloatArray, goal: FloatArray, blocks: dict[str, FloatArray],
-                obstacle: Capsule, *, monitoring: SeparationMonitoring, cube: str | None, yaws: tuple[float, float],
-                block_yaws: dict[str, float] | None = None, separation: float | None = None) -> Motion:
-    """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
-    `cube`) from where the hand stands still, around `obstacle` (e.g. a forearm that came to rest in the
-    way), on which `monitoring`'s thresholds of an obstacle at rest (`control.separation` R.12) never stop
-    the hand, clear of the blocks, and ending no closer to the obstacle than S_p⁰ at v_r plus the
-    vertical margin.
+def plan_detour(core: GroundingCore, request: DetourRequest, blocks: dict[str, FloatArray],
+                block_yaws: dict[str, float] | None = None) -> Motion:
+    """The rest of a pick (the open hand, to the grasp pose) or a place (carrying `request.carried`) from
+    where the hand stands still, `request.position`, to `request.goal`, around `request.obstacle` (e.g. a
+    forearm that came to rest in the way), on which the monitoring's thresholds of an obstacle at rest
+    (`control.separation` R.12) never stop the hand, clear of the blocks, and ending no closer to the
+    obstacle than S_p⁰ at v_r plus the vertical margin.
 
     The steepest shape (r_L = 1) from rest, r_c raised from the clearance by 2 `DETOUR_STEP` and then
     tried one step lower, each turned into the `DETOUR_PLANES` about the start–goal line (R.13): the
     first that `DetourCheck` passes, i.e. the lowest r_c of that scan, over rather than beside on a
     tie.  OutOfRangeError where none within r_c* does, at once where the obstacle is too close to the
-    hand (`separation` as measured, m; default: from the hand's boxes) or to the move's end."""
+    hand (its separation as measured, m; None: from the hand's boxes) or to the move's end."""
     started = time.perf_counter()
-    start, goal = np.asarray(start, float), np.asarray(goal, float)
-    kind, length = "pick" if cube is None else "place", float(np.linalg.norm(goal - start))
+    start, goal = np.asarray(request.position, float), np.asarray(request.goal, float)
+    cube, kind, yaws = request.carried, request.kind, request.yaws
+    length = float(np.linalg.norm(goal - start))
     if length < 1e-6:
         raise OutOfRangeError(f"the {kind}'s detour has zero length: the hand stands at its end")
     boxes = list(block_boxes({n: xy for n, xy in blocks.items() if n != cube}, core.layout.cube,
                              core.cfg.footprint_margin, block_yaws).values())
-    check = DetourCheck.of(core.open_hand if cube is None else core.loaded_hand, yaws, boxes, obstacle,
-                            monitoring, start)
-    refuse_detour(core, check, goal, kind, separation)
+    check = DetourCheck.of(core.open_hand if cube is None else core.loaded_hand, yaws, boxes, request.obstacle,
+                           request.monitoring, start)
+    refuse_detour(core, check, goal, kind, request.separation)
     for r_c in np.arange(core.cfg.clearance, core.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
         path = detour_at(core, r_c, start, goal, check)
         if path is not None:

@@ -41,9 +41,8 @@ import time
 import numpy as np
 
 from dmptamp.arrays import FloatArray
-from dmptamp.control.geometry import Capsule
+from dmptamp.control.detour import DetourRequest
 from dmptamp.control.regrounding import reroll
-from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import GraspError, OutOfRangeError
 from dmptamp.grounding.core import GroundingCore
 from dmptamp.grounding.detour import plan_detour
@@ -115,10 +114,8 @@ class Grounder(GroundingCore):
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free way from where the hand is to {target} (r_c {r_c:.2f})")
 
-    def detour(self, start: FloatArray, goal: FloatArray, blocks: dict[str, FloatArray], obstacle: Capsule, *,
-               monitoring: SeparationMonitoring, cube: str | None, yaws: tuple[float, float],
-               block_yaws: dict[str, float] | None = None, separation: float | None = None) -> Motion:
-        """The rest of a pick (`cube` None: the open hand, to the grasp pose `goal`) or a place (carrying
-        `cube`) from where the hand stands still, around `obstacle` (`grounding.detour.plan_detour`)."""
-        return plan_detour(self, start, goal, blocks, obstacle, monitoring=monitoring, cube=cube, yaws=yaws,
-                           block_yaws=block_yaws, separation=separation)
+    def detour(self, request: DetourRequest, blocks: dict[str, FloatArray], *,
+               block_yaws: dict[str, float] | None = None) -> Motion:
+        """The rest of the pick or place that `request` stopped, from where the hand stands still, around its
+        obstacle at rest and the blocks as observed (`grounding.detour.plan_detour`)."""
+        return plan_detour(self, request, blocks, block_yaws)

@@ -1,21 +1,4 @@
-"""The action policy: an MLP (r_c, r_L) → θ trained by Levenberg–Marquardt (thesis §2.2.3, §3.3).
-
-Network (inputs and outputs scaled to [−1, 1] per component, as MATLAB's ``mapminmax``)::
-
-    h = tanh(W₁ x + b₁),    y = W₂ h + b₂          (2 inputs, 50 tanh neurons, 2·N outputs)
-
-Levenberg–Marquardt on the sum of squared errors E = ½ Σ ‖y − t‖² takes steps
-δ = −(JᵀJ + μ I)⁻¹ Jᵀe, with μ shrunk after a successful step and grown until a step succeeds
-(MATLAB ``trainlm``'s rule).  The Jacobian of 10⁴ samples × 20 outputs × 1,170 weights is never
-formed.  With x̃ = [x, 1], h̃ = [h, 1], s = 1 − h² and U_n = s_n ⊗ x̃_n (one row per sample)::
-
-    ∂y_o/∂W̃₂[o', l] = δ_oo' h̃_l              →  JᵀJ over W̃₂ = blockdiag_o(H̃ᵀH̃)    =: D
-    ∂y_o/∂W̃₁[j, a]  = W₂[o, j] s_j x̃_a       →  JᵀJ over W̃₁ = (UᵀU) ⊙ (W₂ᵀW₂ ⊗ 1)  =: G
-    cross terms     C_o = (H̃ᵀU) ⊙ (W₂[o] ⊗ 1)
-
-and the damped system is solved through the Schur complement of its block-diagonal part
-(one 51 × 51 inverse shared by all outputs, then a 150 × 150 solve), so one epoch costs a few
-matrix products over the samples.
+"""The action policy: situation (r_c, r_L) → θ through the network of `motion.network` (thesis §2.2.3, §3.3).
 
 The policy file is a plain ``.npz`` (no pickle): weights, scalings, and a JSON record of the DMP
 and shaping settings the policy was trained with; loading checks them.
@@ -26,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import math
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,126 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from dmptamp.arrays import FloatArray
-from dmptamp.config import Config, DMPConfig, PolicyConfig, ShapingConfig, from_dict
+from dmptamp.config import Config, DMPConfig, ShapingConfig, from_dict
 from dmptamp.errors import ConfigError, OutOfRangeError, PolicyError
 from dmptamp.io import atomic_write
 from dmptamp.motion.dmp import X, Z
+from dmptamp.motion.network import MLP, Scaling, train_lm
 from dmptamp.motion.shaping import library_pairs, steepness
 
 FORMAT = "dmptamp-policy/1"
-
-
-@dataclass(frozen=True)
-class Scaling:
-    """Affine map of each component from [lo, hi] onto [−1, 1] (mapminmax)."""
-
-    lo: FloatArray
-    hi: FloatArray
-
-    @classmethod
-    def fit(cls, values: FloatArray) -> Scaling:
-        lo, hi = values.min(axis=0), values.max(axis=0)
-        flat = hi - lo < 1e-12
-        return cls(lo=np.where(flat, lo - 1.0, lo), hi=np.where(flat, hi + 1.0, hi))
-
-    def to_unit(self, v: FloatArray) -> FloatArray:
-        u: FloatArray = 2.0 * (v - self.lo) / (self.hi - self.lo) - 1.0
-        return u
-
-    def from_unit(self, u: FloatArray) -> FloatArray:
-        v: FloatArray = self.lo + 0.5 * (u + 1.0) * (self.hi - self.lo)
-        return v
-
-
-@dataclass
-class MLP:
-    w1: FloatArray  # (H, I)
-    b1: FloatArray  # (H,)
-    w2: FloatArray  # (O, H)
-    b2: FloatArray  # (O,)
-
-    @classmethod
-    def initial(cls, n_in: int, n_hidden: int, n_out: int, rng: np.random.Generator) -> MLP:
-        """Nguyen–Widrow initialisation of the hidden layer, small random output weights."""
-        beta = 0.7 * n_hidden ** (1.0 / n_in)
-        w1 = rng.uniform(-1.0, 1.0, (n_hidden, n_in))
-        w1 *= beta / np.linalg.norm(w1, axis=1, keepdims=True)
-        b1 = rng.uniform(-beta, beta, n_hidden)
-        w2 = rng.uniform(-0.5, 0.5, (n_out, n_hidden)) / math.sqrt(n_hidden)
-        return cls(w1, b1, w2, np.zeros(n_out))
-
-    def forward(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        h = np.tanh(x @ self.w1.T + self.b1)
-        return h @ self.w2.T + self.b2, h
-
-    def step(self, d_out: FloatArray, d_hidden: FloatArray) -> MLP:
-        """The network moved by δ: d_out (O, H+1) for [W₂ b₂], d_hidden (H, I+1) for [W₁ b₁]."""
-        return MLP(self.w1 + d_hidden[:, :-1], self.b1 + d_hidden[:, -1],
-                   self.w2 + d_out[:, :-1], self.b2 + d_out[:, -1])
-
-
-def lm_system(
-    net: MLP, x: FloatArray, h: FloatArray, err: FloatArray,
-) -> tuple[Callable[[float], tuple[FloatArray, FloatArray]], float]:
-    """Blocks of JᵀJ and Jᵀe at the current weights.
-
-    Returns (solve, gradient): solve(μ) gives the step δ = −(JᵀJ + μI)⁻¹ Jᵀe as (d_out, d_hidden),
-    gradient is ‖Jᵀe‖.
-    """
-    n, n_in = x.shape
-    n_hidden = h.shape[1]
-    xt = np.hstack([x, np.ones((n, 1))])                     # x̃ (S, I+1)
-    ht = np.hstack([h, np.ones((n, 1))])                     # h̃ (S, H+1)
-    u = ((1.0 - h**2)[:, :, None] * xt[:, None, :]).reshape(n, -1)   # U (S, H(I+1))
-    hh = ht.T @ ht                                           # one block of D
-    hu = ht.T @ u                                            # (H+1, H(I+1))
-    uu = u.T @ u
-    r = np.repeat(net.w2, n_in + 1, axis=1)                  # W₂[o, j] spread over a: (O, H(I+1))
-    k = np.kron(net.w2.T @ net.w2, np.ones((n_in + 1, n_in + 1)))
-    g_out = err.T @ ht                                       # Jᵀe over W̃₂ (O, H+1)
-    g_hid = np.einsum("nj,nja->ja", err @ net.w2, u.reshape(n, n_hidden, n_in + 1)).reshape(-1)
-
-    def solve(mu: float) -> tuple[FloatArray, FloatArray]:
-        d_inv = np.linalg.inv(hh + mu * np.eye(len(hh)))
-        schur = (uu - hu.T @ d_inv @ hu) * k + mu * np.eye(len(uu))
-        rhs = g_hid - ((g_out @ d_inv) @ hu * r).sum(axis=0)
-        d_hid = np.linalg.solve(schur, rhs)
-        d_out = (g_out - (hu @ (r * d_hid).T).T) @ d_inv
-        return -d_out, -d_hid.reshape(n_hidden, n_in + 1)
-
-    return solve, float(np.sqrt((g_out**2).sum() + (g_hid**2).sum()))
-
-
-def train_lm(
-    x: FloatArray, t: FloatArray, net: MLP, cfg: PolicyConfig, *,
-    on_epoch: Callable[[int, float], None] | None = None,
-) -> tuple[MLP, list[float]]:
-    """Levenberg–Marquardt on unit-scaled inputs x (S, I) and targets t (S, O); returns the net and MSE per epoch."""
-    y, h = net.forward(x)
-    err = y - t
-    sse = float((err**2).sum())
-    history = [sse / err.size]
-    mu = cfg.mu_init
-    for epoch in range(1, cfg.max_epochs + 1):
-        solve, gradient = lm_system(net, x, h, err)
-        if gradient < cfg.min_grad:
-            break
-        while mu <= cfg.mu_max:
-            trial = net.step(*solve(mu))
-            y_new, h_new = trial.forward(x)
-            err_new = y_new - t
-            sse_new = float((err_new**2).sum())
-            if sse_new < sse:
-                net, h, err, sse = trial, h_new, err_new, sse_new
-                mu *= cfg.mu_dec
-                break
-            mu *= cfg.mu_inc
-        else:
-            break  # no step improves: converged to the precision the damping allows
-        history.append(sse / err.size)
-        if on_epoch is not None:
-            on_epoch(epoch, history[-1])
-    return net, history
 
 
 def _numbers(values: object, what: str) -> dict[str, int | float]:
@@ -252,6 +122,11 @@ class Policy:
     settings: dict[str, dict[str, int | float]] = field(default_factory=dict)  # Config.to_dict() of the training run
     info: dict[str, int | float] = field(default_factory=dict)  # seed, sample count, timings: informational
 
+    @functools.cached_property
+    def trained(self) -> Config:
+        """The settings the policy was trained with, typed (`settings` is their JSON form, as the file keeps it)."""
+        return from_dict(self.settings)
+
     def check(self, r_c: FloatArray, r_L: FloatArray) -> None:
         lo, hi = self.rc_range
         tol = 1e-9
@@ -320,46 +195,7 @@ class Policy:
         if not path.is_file():
             raise PolicyError(f"no policy file at {path}; run 'dmptamp train' first (or pass --policy PATH)")
         try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-            meta = json.loads(str(arrays.pop("meta")))
-            if not isinstance(meta, dict):
-                raise ValueError("its metadata is not a JSON object")
-            if meta.get("format") != FORMAT:
-                raise ValueError(f"unknown format {meta.get('format')!r}")
-            dims = tuple(_integer(d, "dims") for d in _sequence(meta["dims"], "dims"))
-            n_basis = _integer(meta["n_basis"], "n_basis")
-            net = MLP(arrays["w1"], arrays["b1"], arrays["w2"], arrays["b2"])
-            n_hidden, n_in = net.w1.shape
-            if (n_in != 2 or net.b1.shape != (n_hidden,) or net.w2.shape != (len(dims) * n_basis, n_hidden)
-                    or net.b2.shape != (len(dims) * n_basis,)):
-                raise ValueError("weight shapes do not fit together")
-            if not all(np.isfinite(a).all() for a in arrays.values()):
-                raise ValueError("weights are not finite")
-            n_out = len(dims) * n_basis
-            for name, size in (("x_lo", 2), ("x_hi", 2), ("y_lo", n_out), ("y_hi", n_out)):
-                if arrays[name].shape != (size,):
-                    raise ValueError(f"scaling {name} has shape {arrays[name].shape}, not ({size},)")
-            if not ((arrays["x_hi"] > arrays["x_lo"]).all() and (arrays["y_hi"] > arrays["y_lo"]).all()):
-                raise ValueError("a scaling interval is empty")
-            rc_range = tuple(_number(v, "r_c range") for v in _sequence(meta["rc_range"], "r_c range"))
-            r_L_values = tuple(_number(v, "r_L values") for v in _sequence(meta["r_L_values"], "r_L values"))
-            if len(rc_range) != 2 or not rc_range[0] < rc_range[1] or not np.isfinite(rc_range).all():
-                raise ValueError(f"r_c range {list(rc_range)} is not an interval")
-            if not r_L_values or not np.isfinite(r_L_values).all():
-                raise ValueError("no finite r_L values")
-            if dims != TRAINED_DIMS:
-                raise ValueError(f"dims {list(dims)} are not {list(TRAINED_DIMS)}: the shape library bends X and Z")
-            continuous = meta.get("continuous", False)
-            if not isinstance(continuous, bool):
-                raise ValueError(f"continuous {continuous!r} is not true or false")
-            settings = _settings(meta["settings"])
-            trained = from_dict(settings)   # each section checked as a config file's (`config.from_dict`)
-            _check_trained_with(trained, settings, n_basis, (rc_range[0], rc_range[1]), r_L_values, continuous)
-            policy = cls(net=net, x_scale=Scaling(arrays["x_lo"], arrays["x_hi"]),
-                         y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis,
-                         rc_range=(rc_range[0], rc_range[1]), r_L_values=r_L_values, continuous=continuous,
-                         settings=settings, info=_numbers(dict(meta.get("info", {})), "info"))
+            policy = cls._read(path)
         except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
                 EOFError) as exc:
             raise PolicyError(f"policy file {path} is corrupt or not a dmptamp policy ({exc}); "
@@ -367,6 +203,30 @@ class Policy:
         if expect is not None:
             policy.require(expect)
         return policy
+
+    @classmethod
+    def _read(cls, path: Path) -> Policy:
+        """The policy in the file, every part checked (ValueError and kin for anything `save` cannot write)."""
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("meta")))
+        if not isinstance(meta, dict):
+            raise ValueError("its metadata is not a JSON object")
+        if meta.get("format") != FORMAT:
+            raise ValueError(f"unknown format {meta.get('format')!r}")
+        dims = tuple(_integer(d, "dims") for d in _sequence(meta["dims"], "dims"))
+        if dims != TRAINED_DIMS:
+            raise ValueError(f"dims {list(dims)} are not {list(TRAINED_DIMS)}: the shape library bends X and Z")
+        n_basis = _integer(meta["n_basis"], "n_basis")
+        net = _network(arrays, len(dims) * n_basis)
+        rc_range, r_L_values, continuous = _ranges(meta)
+        settings = _settings(meta["settings"])
+        trained = from_dict(settings)   # each section checked as a config file's (`config.from_dict`)
+        _check_trained_with(trained, settings, n_basis, rc_range, r_L_values, continuous)
+        return cls(net=net, x_scale=Scaling(arrays["x_lo"], arrays["x_hi"]),
+                   y_scale=Scaling(arrays["y_lo"], arrays["y_hi"]), dims=dims, n_basis=n_basis, rc_range=rc_range,
+                   r_L_values=r_L_values, continuous=continuous, settings=settings,
+                   info=_numbers(dict(meta.get("info", {})), "info"))
 
     def require(self, cfg: Config) -> None:
         """The settings that give θ its meaning must be those the policy was trained with: every DMP
@@ -383,11 +243,12 @@ class Policy:
 
 
 def fit_policy(
-    r_c: FloatArray, r_L: FloatArray, theta: FloatArray, dims: tuple[int, ...], cfg: Config,
+    samples: tuple[FloatArray, FloatArray, FloatArray], dims: tuple[int, ...], cfg: Config,
     rng: np.random.Generator, rc_range: tuple[float, float], *,
     on_epoch: Callable[[int, float], None] | None = None, continuous: bool = False,
 ) -> tuple[Policy, list[float]]:
-    """Train on samples (r_c, r_L) → θ (S, N, 3), learning the dimensions `dims` of θ."""
+    """Train on samples (r_c (S,), r_L (S,)) → θ (S, N, 3), learning the dimensions `dims` of θ."""
+    r_c, r_L, theta = samples
     inputs = np.column_stack([r_c, r_L])
     targets = theta[:, :, list(dims)].transpose(0, 2, 1).reshape(len(theta), -1)
     x_scale, y_scale = Scaling.fit(inputs), Scaling.fit(targets)
@@ -397,3 +258,34 @@ def fit_policy(
                     rc_range=rc_range, r_L_values=tuple(sorted(set(np.round(r_L, 9).tolist()))),
                     continuous=continuous, settings=cfg.to_dict())
     return policy, history
+
+
+def _network(arrays: dict[str, FloatArray], n_out: int) -> MLP:
+    """The 2-H-`n_out` network and its scalings' shapes, checked: finite weights, non-empty intervals."""
+    net = MLP(arrays["w1"], arrays["b1"], arrays["w2"], arrays["b2"])
+    n_hidden, n_in = net.w1.shape
+    if (n_in != 2 or net.b1.shape != (n_hidden,) or net.w2.shape != (n_out, n_hidden)
+            or net.b2.shape != (n_out,)):
+        raise ValueError("weight shapes do not fit together")
+    if not all(np.isfinite(a).all() for a in arrays.values()):
+        raise ValueError("weights are not finite")
+    for name, size in (("x_lo", 2), ("x_hi", 2), ("y_lo", n_out), ("y_hi", n_out)):
+        if arrays[name].shape != (size,):
+            raise ValueError(f"scaling {name} has shape {arrays[name].shape}, not ({size},)")
+    if not ((arrays["x_hi"] > arrays["x_lo"]).all() and (arrays["y_hi"] > arrays["y_lo"]).all()):
+        raise ValueError("a scaling interval is empty")
+    return net
+
+
+def _ranges(meta: dict[str, object]) -> tuple[tuple[float, float], tuple[float, ...], bool]:
+    """The r_c range, the r_L values and whether the policy interpolates, checked."""
+    rc_range = tuple(_number(v, "r_c range") for v in _sequence(meta["rc_range"], "r_c range"))
+    r_L_values = tuple(_number(v, "r_L values") for v in _sequence(meta["r_L_values"], "r_L values"))
+    if len(rc_range) != 2 or not rc_range[0] < rc_range[1] or not np.isfinite(rc_range).all():
+        raise ValueError(f"r_c range {list(rc_range)} is not an interval")
+    if not r_L_values or not np.isfinite(r_L_values).all():
+        raise ValueError("no finite r_L values")
+    continuous = meta.get("continuous", False)
+    if not isinstance(continuous, bool):
+        raise ValueError(f"continuous {continuous!r} is not true or false")
+    return (rc_range[0], rc_range[1]), r_L_values, continuous

@@ -2,24 +2,21 @@
 
 from __future__ import annotations
 
+import importlib
+
 from dmptamp.control.settings import ReactiveSettings
-from dmptamp.errors import InputError
-from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
 from dmptamp.sim.settings import SimSettings
 from dmptamp.world.grid import CubeSize
-from dmptamp.world.hands import HANDS as ROBOTS
+from dmptamp.world.robots import robot
 
 
-def hand_spec(robot: str) -> HandSpec:
-    """The default description of `robot` (the Panda's module, which loads `mink`, only when asked for)."""
-    if robot == "gripper":
-        return GripperSpec()
-    if robot == "panda":
-        from dmptamp.sim.panda import PandaSpec
-
-        return PandaSpec()
-    raise InputError(f"unknown robot '{robot}'; known: {', '.join(ROBOTS)}")
+def hand_spec(name: str) -> HandSpec:
+    """The default description of the robot `name` (`world.robots`), its module imported when first asked
+    for (the Panda's loads `mink`)."""
+    module, _, cls = robot(name).spec.partition(":")
+    spec: HandSpec = getattr(importlib.import_module(module), cls)()
+    return spec
 
 
 def sim_settings(hand: HandSpec, cube: CubeSize, reaction: ReactiveSettings | None = None) -> SimSettings:

@@ -271,10 +271,8 @@ class _OnlineLoop(Generic[WorldT]):
         poses = self.world.cube_poses()
         started = time.perf_counter()
         try:
-            motion = self.grounder.detour(request.position, request.goal, {n: p.pos[:2] for n, p in poses.items()},
-                                          request.obstacle, monitoring=request.monitoring, cube=request.carried,
-                                          yaws=request.yaws, block_yaws={n: p.yaw_deg() for n, p in poses.items()},
-                                          separation=request.separation)
+            motion = self.grounder.detour(request, {n: p.pos[:2] for n, p in poses.items()},
+                                          block_yaws={n: p.yaw_deg() for n, p in poses.items()})
         except DmptampError:
             return None
         finally:

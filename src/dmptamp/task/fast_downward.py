@@ -23,7 +23,8 @@ from pathlib import Path
 
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
 from dmptamp.task.limits import Deadline, no_plan
-from dmptamp.task.pddl import Domain, Problem, plain
+from dmptamp.task.pddl import Domain, Problem
+from dmptamp.task.sexpr import plain
 from dmptamp.task.strips import Action
 from dmptamp.task.warm import cannot_run, pool
 

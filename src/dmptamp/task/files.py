@@ -36,7 +36,7 @@ from pathlib import Path
 from dmptamp.errors import InputError
 from dmptamp.task.pddl import Problem, parse_problem, read_text
 from dmptamp.task.rearrangement import check_problem, domain
-from dmptamp.world.grid import AIR, cell_name
+from dmptamp.world.grid import AIR, PITCH, cell_name
 from dmptamp.world.task import Task
 
 _SECTIONS = {"grid": {"rows", "cols", "pitch"}, "cube": {"L", "H"}, "initial": None, "goal": None}
@@ -76,7 +76,7 @@ def task_from_toml(text: str, path: str = "<task>") -> Task:
             raise InputError(f"the task has no [{section}] section")
     grid, cube = data["grid"], data.get("cube", {})
     return Task.on_grid(_count(grid, "rows"), _count(grid, "cols"), initial=_cells(data["initial"], "initial"),
-                        goal=_cells(data["goal"], "goal"), pitch=_pair(grid.get("pitch", [0.10, 0.15]), "[grid] pitch"),
+                        goal=_cells(data["goal"], "goal"), pitch=_pair(grid.get("pitch", list(PITCH)), "[grid] pitch"),
                         cube=(_length(cube, "L", 0.04), _length(cube, "H", 0.04)), name=Path(path).stem)
 
 

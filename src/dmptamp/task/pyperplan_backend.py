@@ -11,7 +11,8 @@ from collections.abc import Iterator
 
 from dmptamp.errors import InputError
 from dmptamp.task.limits import Deadline, no_plan
-from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text
+from dmptamp.task.pddl import Domain, Problem
+from dmptamp.task.pddl_syntax import EQUALITY, Atom, literal_text
 from dmptamp.task.strips import Action
 
 

@@ -17,7 +17,8 @@ from importlib import resources
 import numpy as np
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
-from dmptamp.task.pddl import Atom, Domain, Problem, parse_domain, parse_problem
+from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
+from dmptamp.task.pddl_syntax import Atom
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
 from dmptamp.task.sas import binding, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action, validate_plan
@@ -111,7 +112,7 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     name = f"the {grid.rows}×{grid.cols} grid task"
     if rules is not None:
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
-    result = _plan_sas(grid.cells, initial, conditions, name, planner, time_limit=time_limit, started=started,
+    result = _plan_sas((grid.cells, initial, conditions), name, planner, time_limit=time_limit, started=started,
                        encoding=encoding, rules=rules)
     check_plan(grid, initial, goal, result.actions)
     if rules is not None:
@@ -158,8 +159,10 @@ def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
         state = apply(state, action)
 
 
-def _plan_sas(cells: list[str], initial: State, conditions: dict[str, str], name: str, planner: str, *,
+def _plan_sas(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str, *,
               time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None) -> PlanResult:
+    """Plan the grid task (cells, initial state, goal conditions) in its SAS encoding."""
+    cells, initial, conditions = grid_state
     yaws = 1 if rules is None else len(rules.yaws)
     encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding, yaws)
     sas = task_sas(cells, initial, conditions, encoding=encoding, rules=rules)
@@ -182,9 +185,8 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
     grid_state = grid_problem_state(task_domain, problem) if planner != "pyperplan" else None
     if grid_state is None:
         return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
-    cells, initial, conditions = grid_state
-    result = _plan_sas(cells, initial, conditions, str(problem.path), planner, time_limit=time_limit,
-                       started=started, encoding="auto")
+    result = _plan_sas(grid_state, str(problem.path), planner, time_limit=time_limit, started=started,
+                       encoding="auto")
     validate_plan(task_domain, problem, result.actions)
     return _timed(result, started)
 

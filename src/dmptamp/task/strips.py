@@ -23,7 +23,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from dmptamp.errors import InvalidPlanError, PDDLError
-from dmptamp.task.pddl import EQUALITY, Atom, Domain, Problem, literal_text
+from dmptamp.task.pddl import Domain, Problem
+from dmptamp.task.pddl_syntax import EQUALITY, Atom, literal_text
 
 
 @dataclass(frozen=True)

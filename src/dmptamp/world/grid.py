@@ -19,6 +19,7 @@ from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 
 AIR = "air"  # the PDDL constant for an empty cell (thesis §3)
+PITCH = (0.10, 0.15)   # m, the cell spacing v_X × v_Y of Table 3.2: the default everywhere
 
 # A symbolic state: every cell maps to the cube on it, or None when it holds air.
 State = dict[str, str | None]
@@ -45,8 +46,8 @@ class GridSpec:
 
     rows: int = 3
     cols: int = 3
-    v_x: float = 0.10
-    v_y: float = 0.15
+    v_x: float = PITCH[0]
+    v_y: float = PITCH[1]
     origin: tuple[float, float] = (0.0, 0.0)  # centre of cell 1
 
     def __post_init__(self) -> None:

@@ -253,14 +253,3 @@ class PandaGeometry:
             raise InputError(f"blocks of {cube.H} m are too tall for the Panda at a grasp height of {grasp_height} m: "
                              f"its palm would be {grasp_height + self.palm.bottom:.3f} m above the table")
 
-
-HANDS = ("gripper", "panda")
-
-
-def hand_geometry(robot: str) -> GripperGeometry | PandaGeometry:
-    """The geometry of the hand `--robot` names."""
-    if robot == "gripper":
-        return GripperGeometry()
-    if robot == "panda":
-        return PandaGeometry()
-    raise InputError(f"unknown robot '{robot}'; known: {', '.join(HANDS)}")

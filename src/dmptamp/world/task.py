@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
-from dmptamp.world.grid import AIR, CubeSize, GridSpec, Layout, State, check_state, cube_cells, cube_order
+from dmptamp.world.grid import AIR, PITCH, CubeSize, GridSpec, Layout, State, check_state, cube_cells, cube_order
 
 _NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # a cube's name must also be a PDDL name
 
@@ -49,7 +49,7 @@ class Task:
 
     @classmethod
     def on_grid(cls, rows: int, cols: int, *, initial: Mapping[str, str], goal: Mapping[str, str],
-                pitch: tuple[float, float] = (0.10, 0.15), cube: tuple[float, float] = (0.04, 0.04),
+                pitch: tuple[float, float] = PITCH, cube: tuple[float, float] = (0.04, 0.04),
                 name: str = "task") -> Task:
         """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements.
 

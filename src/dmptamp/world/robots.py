@@ -1,0 +1,34 @@
+"""The robots `--robot` names: one registry for planning (the hand's geometry), the simulator (its
+MuJoCo description, named by module path so that nothing here loads MuJoCo) and the cameras."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from dmptamp.errors import InputError
+from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A robot the tools know by name."""
+
+    name: str
+    geometry: Callable[[], HandGeometry]   # what planning and grounding must clear (`world.hands`)
+    spec: str                              # "module:Class" of its `sim.hand.HandSpec`, imported by `sim.robots`
+    camera_azimuth: float                  # degrees: the view of videos and environments (the Panda's base at −X)
+
+
+ROBOTS = {
+    "gripper": Robot("gripper", GripperGeometry, "dmptamp.sim.gripper:GripperSpec", 60.0),
+    "panda": Robot("panda", PandaGeometry, "dmptamp.sim.panda:PandaSpec", 125.0),
+}
+ROBOT_NAMES = tuple(ROBOTS)
+
+
+def robot(name: str) -> Robot:
+    """The robot `name` names; InputError for any other name."""
+    if name not in ROBOTS:
+        raise InputError(f"unknown robot '{name}'; known: {', '.join(ROBOTS)}")
+    return ROBOTS[name]
