@@ -63,7 +63,7 @@ def test_the_same_seed_gives_the_same_json_in_two_fresh_processes(policy_path):
     assert all(x["tracking"] is not None or not x["success"] for x in actions)   # the physics' own numbers compared
     kept = without_wall_clock(a)["totals"]
     assert {"actions", "succeeded", "collisions", "faults_injected", "tracking_max_mm"} <= set(kept)
-    assert not {"task_s", "exec_s", "wall_s", "motion_s_median_per_action"} & set(kept)
+    assert not {"task_s", "exec_s", "wall_s", "motion_s_median_per_action", "motion_median_per_action_s"} & set(kept)
 
 
 def test_exit_code_0_when_every_action_succeeds(policy_path):

@@ -15,15 +15,16 @@ import pytest
 from dmptamp.cli import main
 from dmptamp.errors import InputError
 from dmptamp.experiments import rearrangement
-from dmptamp.experiments.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
 from dmptamp.grounding import Grounder
+from dmptamp.sim.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import OFF_CELL, Anomaly, LoopLimits, run_task, unreachable
 from dmptamp.world.grid import Layout
 from dmptamp.world.observation import CubePose, SuccessCriteria
 
-TIMING_KEYS = {"seconds", "task_s", "exec_s", "motion_s", "wall_s", "motion_s_median_per_action"}
+TIMING_KEYS = {"seconds", "task_s", "exec_s", "motion_s", "wall_s", "motion_s_median_per_action",
+               "motion_median_per_action_s"}
 
 
 def three_cubes_to_the_last_row():

@@ -166,7 +166,7 @@ def test_only_sim_imports_mujoco():
     ("world/grid.py", "    from dmptamp.sim.hand import GRASP_HEIGHT", layer_violations),
     ("task/sas.py", "    from dmptamp.grounding import Grounder", layer_violations),
     ("world/grid.py", "    import mujoco", mujoco_outside_sim),
-    ("experiments/faults.py", "    import mink", mujoco_outside_sim),
+    ("experiments/sweep.py", "    import mink", mujoco_outside_sim),
     ("world/grid.py", "    from dmptamp.world.task import Task", cycles),
     ("task/strips.py", "    if TYPE_CHECKING:\n        from dmptamp.task.planner import PlanResult", cycles),
 ])
@@ -209,8 +209,9 @@ def test_gymnasium_finds_the_environments_whichever_is_imported_first(code):
 
 
 def test_the_readme_lists_the_layers_in_their_order():
-    """The README's layer table names each package's folder or module in the first column of its rows."""
+    """The README's layer table names each layer's folders and modules in the first column of its rows."""
     section = README.read_text(encoding="utf-8").split("### Layers", 1)[1].split("\n#", 1)[0]
-    listed = re.findall(r"^\| `([a-z_]+)", section, flags=re.M)
-    order = [m for _, members in LAYERS for m in members if m != "__init__"]
+    rows = re.findall(r"^\| ([^|]*`[^|]*)\|", section, flags=re.M)
+    listed = [re.findall(r"`([a-z_]+)/?`", row) for row in rows]
+    order = [[m for m in members if m != "__init__"] for _, members in LAYERS]
     assert listed == order

@@ -19,8 +19,17 @@ from dmptamp.cli import main
 from dmptamp.errors import InputError
 from dmptamp.experiments.execution import Journal, execute, journal_path
 from dmptamp.experiments.parallel import Processes, reachable
-from dmptamp.experiments.rearrangement import ExperimentSpec, RunSummary, spec_json
+from dmptamp.experiments.rearrangement import ExperimentSpec, spec_json
 from dmptamp.experiments.sweep import bootstrap_mean, cell_seed, sweep_from, wilson
+from dmptamp.experiments.totals import (
+    ActionCounts,
+    EventCounts,
+    FaultCounts,
+    RunSummary,
+    Shapes,
+    Timings,
+    TrackingErrors,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ExperimentSpec(runs=3, seed=11, faults=0.2)
@@ -127,18 +136,21 @@ def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
     header = {"experiment": spec_json(SPEC), "runs": SPEC.runs}
     path = tmp_path / "j.jsonl"
     book = Journal.open(path, header, resume=False)
-    summary = RunSummary(actions=1, succeeded=1, first_attempt=1, collisions=0, completed=True, unsolvable=False,
-                         plan_length=1, refused=0, yaws=(1, 0), events=1, contacts=0, robot_caused=0,
-                         min_separation=0.0123, detours=1, faults_injected=0, faults_detected=0,
-                         faults_recovered=0, shapes=((0.1, 1.0),), task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,),
-                         tracking_max=(1e-4,), tracking_median=(5e-5,), seconds=0.6)
+    summary = RunSummary(
+        ActionCounts(actions=1, succeeded=1, first_attempt=1, collisions=0, completed=True, unsolvable=False,
+                     plan_length=1, refused=0, yaws=(1, 0)),
+        EventCounts(events=1, contacts=0, robot_caused=0, min_separation=0.0123, detours=1),
+        FaultCounts(faults_injected=0, faults_detected=0, faults_recovered=0), Shapes(((0.1, 1.0),)),
+        Timings(task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,), seconds=0.6),
+        TrackingErrors(tracking_max=(1e-4,), tracking_median=(5e-5,)))
     book.append(0, {"seed": 1}, summary)
     book.close()
     again = Journal.open(path, header, resume=True)
     again.close()
     assert again.done[0] == ({"seed": 1}, summary)             # full precision back
     older = {k: v for k, v in summary.to_json().items() if k != "detours"}   # a journal from before detours
-    assert RunSummary.from_json(older) == dataclasses.replace(summary, detours=0)
+    assert RunSummary.from_json(older) == dataclasses.replace(summary, dynamic=dataclasses.replace(summary.dynamic,
+                                                                                                  detours=0))
     with pytest.raises(InputError, match="journal of another experiment"):
         Journal.open(path, {**header, "runs": 9}, resume=True)
     lines = path.read_text().splitlines()

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from dmptamp.config import Config
-from dmptamp.experiments.faults import FaultInjector
-from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, to_json
+from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.run import Run
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
+from dmptamp.sim.faults import FaultInjector
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import LoopLimits, run_task
 from dmptamp.world.grid import CubeSize, Layout
@@ -165,7 +166,8 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
     assert t["yaws"]["0"] + t["yaws"]["90"] == 3          # every executed pick, by its grasp yaw
     assert t["wall_s"] == 6.5 and t["task_s"] == sum(a.task_s for a in actions)
     assert t["exec_s"] == sum(a.exec_s for a in actions)
-    assert t["motion_s_median_per_action"] == float(np.median([a.motion_s for a in actions]))
+    assert t["motion_median_per_action_s"] == float(np.median([a.motion_s for a in actions]))
+    assert t["motion_s_median_per_action"] == t["motion_median_per_action_s"]   # the older name, kept as an alias
     assert t["tracking_max_mm"] == max(a.tracking.max for a in actions) * 1000
     assert t["tracking_median_mm"] == float(np.median([a.tracking.median for a in actions])) * 1000
     shapes = {(round(m.r_c, 2), round(m.r_L, 2)) for a in actions for m in (a.pick, a.place) if m.kind != "turn"}

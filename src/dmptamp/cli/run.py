@@ -34,7 +34,9 @@ DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.parallel import Engine, Job
-    from dmptamp.experiments.rearrangement import ExperimentSpec, Run, Totals
+    from dmptamp.experiments.rearrangement import ExperimentSpec
+    from dmptamp.experiments.run import Run
+    from dmptamp.experiments.totals import Totals
     from dmptamp.sim.viewer import LiveViewer
 
 
@@ -150,8 +152,8 @@ def watched_engine(args: argparse.Namespace) -> Engine | None:
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
-    from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
     from dmptamp.experiments.rearrangement import ExperimentSpec
+    from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
@@ -236,7 +238,7 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
               else f"FAILED: {rec.reason}")
     faults = ""
     if run.faults:
-        from dmptamp.experiments.faults import assess
+        from dmptamp.sim.faults import assess
 
         seen = assess(run.faults, rec.anomalies)
         faults = f"  faults {len(seen)} ({sum(f.detected for f in seen)} detected)"
@@ -246,10 +248,11 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
                     f"replans {rec.replans}{faults}{tracking}  {run.seconds:5.1f} s{size}  {status}")
 
 
-def summary(spec: ExperimentSpec, t: Totals) -> str:
+def summary(spec: ExperimentSpec, totals: Totals) -> str:
     as_thesis = (spec.task is None and spec.pitch == PITCH
                  and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes))
     reported = thesis_numbers.RUN[spec.vary_sizes]
+    t, shapes = totals.actions, totals.shapes.distinct_shapes
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
               else {"actions": "—", "shapes": "—"})
     section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
@@ -266,27 +269,9 @@ def summary(spec: ExperimentSpec, t: Totals) -> str:
         f"  {'succeeded at the first attempt':<32}{t.first_attempt:>10}{thesis['actions']:>10}",
         f"  {'collisions':<32}{t.collisions:>10}{0 if as_thesis else '—':>10}",
         f"  {'tasks completed':<32}{t.tasks_completed:>10}{20 if as_thesis else '—':>10}",
-        f"  {'distinct (r_c, r_L) shapes':<32}{t.distinct_shapes:>10}{thesis['shapes']:>10}",
-        f"  grasps ({spec.grasp}): {t.yaws['0']} with the jaws along Y, {t.yaws['90']} along X; "
-        f"{t.refused} action(s) refused, {t.failed} failed",
+        f"  {'distinct (r_c, r_L) shapes':<32}{shapes:>10}{thesis['shapes']:>10}",
     ]
-    if t.unsolvable:
-        lines.append(f"  {t.unsolvable} task(s) unsolvable with the grasps' requirements: reported, never attempted")
-    if spec.dynamic:
-        least = "—" if t.min_separation_m is None else f"{t.min_separation_m * 1000:.0f} mm"
-        lines.append(f"  dynamic ({', '.join(spec.dynamic)}, {spec.dynamic_rate:g} per action, reactive "
-                     f"{'on' if spec.reactive else 'off'}): {t.events} events, {t.contacts} contacts "
-                     f"({t.robot_caused_contacts} robot-caused), least separation {least}, {t.detours} detour(s)")
-    if spec.faults:
-        lines.append(f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): "
-                     f"{t.faults_injected} injected, {t.faults_detected} detected, {t.faults_recovered} recovered")
-    if t.tracking_max_mm is not None:
-        lines.append(f"  {spec.robot} tracking the DMP paths: {t.tracking_max_mm:.2f} mm at worst, "
-                     f"{t.tracking_median_mm:.2f} mm median")
-    if t.motion_s_median_per_action is not None:
-        lines.append(f"  motion planning per action (median): {t.motion_s_median_per_action * 1000:.2f} ms;"
-                     f" task planning in total: {t.task_s:.2f} s; execution: {t.exec_s:.1f} s; wall {t.wall_s:.1f} s")
-    return "\n".join(lines)
+    return "\n".join([*lines, *totals.notes(spec)])
 
 
 def execute(args: argparse.Namespace, policy: Policy) -> Totals:
@@ -342,9 +327,10 @@ def check_options(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     check_options(args)
     policy = Policy.load(args.policy or default_policy_path())
-    t = execute(args, policy)
+    totals = execute(args, policy)
     # with faults, failed actions are expected; every fault must be seen and every task completed
     # random tasks that no plan solves (dense pitches) are reported and never attempted: they fail nothing
+    t, faults = totals.actions, totals.faults
     actions_ok = t.succeeded == t.actions or args.faults > 0
     completed = t.tasks_completed == t.runs - t.unsolvable
-    return 0 if actions_ok and completed and t.faults_detected == t.faults_injected else 1
+    return 0 if actions_ok and completed and faults.faults_detected == faults.faults_injected else 1

@@ -26,15 +26,12 @@ from dmptamp.errors import InputError
 from dmptamp.experiments.parallel import Engine, Job, Serial
 from dmptamp.experiments.rearrangement import (
     ExperimentSpec,
-    Run,
-    RunSummary,
-    Totals,
-    add_up,
     experiment_json,
     run_seeds,
     spec_json,
-    summarize,
 )
+from dmptamp.experiments.run import Run
+from dmptamp.experiments.totals import RunSummary, Totals
 from dmptamp.motion.policy import Policy
 
 FORMAT = "dmptamp-journal/1"
@@ -162,7 +159,7 @@ def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path
         for key, run in engine.runs(policy, jobs, video if jobs and jobs[0][2] == 0 else None):
             assert isinstance(key, tuple)   # the (experiment, index) pairs made above
             e, k = int(key[0]), int(key[1])
-            entry = (run.to_json(), summarize(run))
+            entry = (run.to_json(), RunSummary.of(run))
             done[e][k], fresh[e][k] = entry, run
             book = books[e]
             if book:
@@ -183,4 +180,4 @@ def _outcome(spec: ExperimentSpec, done: dict[int, tuple[dict[str, Any], RunSumm
     summaries = [done[k][1] for k in order]
     data = experiment_json(spec, [done[k][0] for k in order], summaries)
     data["elapsed_s"] = elapsed
-    return Outcome(data, add_up(summaries), [fresh[k] for k in sorted(fresh)], resumed, elapsed)
+    return Outcome(data, Totals.of(summaries), [fresh[k] for k in sorted(fresh)], resumed, elapsed)

@@ -9,11 +9,10 @@ acts on the world during the run, drawing from its own stream of the run's seed.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,16 +20,18 @@ import numpy as np
 
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
-from dmptamp.experiments.faults import RECOVERABLE, Assessment, Fault, FaultInjector, assess, parse_kinds
+from dmptamp.experiments.run import Run
+from dmptamp.experiments.totals import RunSummary, Totals
 from dmptamp.grounding import Grounder
 from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
-from dmptamp.sim.dynamic import DynamicSettings, Event, Scenario
+from dmptamp.sim.dynamic import DynamicSettings, Scenario
+from dmptamp.sim.faults import RECOVERABLE, FaultInjector, parse_kinds
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.sim.viewer import tee
-from dmptamp.tamp import ActionRecord, RunRecord, distinct_shapes, run_task
+from dmptamp.tamp import ActionRecord, run_task
 from dmptamp.world.grasps import GRASP_MODES, grasp_rules
 from dmptamp.world.grid import PITCH, CubeSize, GridSpec, Layout, cell_noise, perturbed_layout, random_task
 from dmptamp.world.observation import SuccessCriteria
@@ -54,7 +55,7 @@ class ExperimentSpec:
     cubes: int = 8
     planner: str = "fd"
     robot: str = "gripper"
-    faults: float = 0.0                         # probability of a fault per action (`experiments.faults`)
+    faults: float = 0.0                         # probability of a fault per action (`sim.faults`)
     fault_kinds: tuple[str, ...] = RECOVERABLE
     task: Task | None = None                    # a given task instead of random ones (its grid and cubes)
     task_file: str | None = None                # where `task` was read from, for the JSON
@@ -99,34 +100,6 @@ class ExperimentSpec:
     def of_task(cls, task: Task, **options: Any) -> ExperimentSpec:
         """An experiment that runs `task` (grid and cubes taken from it)."""
         return cls(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, **options)
-
-
-@dataclass
-class Run:
-    """One run of an experiment: its seed and world, what the loop did, and the faults injected."""
-
-    seed: int
-    layout: Layout
-    record: RunRecord
-    seconds: float
-    faults: list[Fault] = field(default_factory=list)
-    events: list[Event] = field(default_factory=list)
-
-    @property
-    def assessed(self) -> list[Assessment]:
-        """The injected faults next to what the loop saw of them."""
-        return assess(self.faults, self.record.anomalies)
-
-    def to_json(self) -> dict[str, Any]:
-        loop = self.record.to_json()
-        assessed = self.assessed
-        return {"seed": self.seed, "initial": loop["initial"], "goal": loop["goal"],
-                "cube_size": {"L": self.layout.cube.L, "H": self.layout.cube.H}, "unsolvable": loop["unsolvable"],
-                "plan_length": loop["plan_length"], "replans": loop["replans"], "completed": loop["completed"],
-                "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
-                "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
-                "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"],
-                **({"events": [e.to_json() for e in self.events]} if self.events else {})}
 
 
 def draw_layout(spec: ExperimentSpec, rng: np.random.Generator) -> Layout:
@@ -209,150 +182,9 @@ def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
         yield recorder
 
 
-@dataclass(frozen=True)
-class Totals:
-    """The totals of an experiment (`totals`), as `dmptamp run --json` writes them under "totals"."""
-
-    runs: int
-    actions: int
-    succeeded: int
-    first_attempt: int
-    collisions: int                 # actions with a forbidden contact
-    tasks_completed: int
-    unsolvable: int                 # tasks no plan solves (with the grasps' requirements): never attempted
-    refused: int                    # actions refused before execution (out of range, or no grasp)
-    failed: int                     # executed actions that failed
-    yaws: dict[str, int]            # executed picks by grasp yaw: "0" (jaws along Y), "90" (along X)
-    plan_length_mean: float | None  # of the first plans of the tasks attempted (None: none attempted)
-    events: int                     # dynamic events (`sim.dynamic`)
-    contacts: int                   # events in which something touched the robot or its block
-    robot_caused_contacts: int      # ... while the robot was moving
-    min_separation_m: float | None  # the least intruder–robot separation of all events (None: no intruder)
-    detours: int                    # moves re-grounded around an intruder at rest in the way
-    faults_injected: int
-    faults_detected: int
-    faults_recovered: int
-    distinct_shapes: int            # distinct (r_c, r_L) of the executed motions (Fig. 3.8 / 3.9)
-    task_s: float
-    motion_s_median_per_action: float | None
-    exec_s: float
-    wall_s: float
-    tracking_max_mm: float | None     # the worst action's largest tracking error
-    tracking_median_mm: float | None  # the median action's median tracking error
-
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-
-@dataclass(frozen=True)
-class RunSummary:
-    """What the totals need of one run, at full precision (a run's JSON rounds some of it): kept in
-    the journal of a resumable experiment (`execution.Journal`) beside the run's JSON."""
-
-    actions: int
-    succeeded: int
-    first_attempt: int
-    collisions: int
-    completed: bool
-    unsolvable: bool
-    plan_length: int
-    refused: int
-    yaws: tuple[int, int]                       # executed picks with the jaws along Y, along X
-    events: int
-    contacts: int
-    robot_caused: int
-    min_separation: float | None
-    detours: int
-    faults_injected: int
-    faults_detected: int
-    faults_recovered: int
-    shapes: tuple[tuple[float, float], ...]     # the distinct (r_c, r_L) of its motions
-    task_s: tuple[float, ...]                   # per action
-    motion_s: tuple[float, ...]                 # per executed action, pick and place together
-    exec_s: tuple[float, ...]                   # per action
-    tracking_max: tuple[float, ...]             # m, per executed action
-    tracking_median: tuple[float, ...]          # m, per executed action
-    seconds: float
-
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: object) -> RunSummary:
-        """Read back `to_json()`; ValueError for anything else."""
-        if isinstance(data, dict) and "detours" not in data:   # a journal written before detours
-            data = {**data, "detours": 0}
-        if not isinstance(data, dict) or set(data) != {f.name for f in dataclasses.fields(cls)}:
-            raise ValueError("not a run summary")
-        try:
-            return cls(**{**data, "shapes": tuple((float(a), float(b)) for a, b in data["shapes"]),
-                          "yaws": (int(data["yaws"][0]), int(data["yaws"][1])),
-                          "min_separation": None if data["min_separation"] is None else float(data["min_separation"]),
-                          **{k: tuple(float(v) for v in data[k])
-                             for k in ("task_s", "motion_s", "exec_s", "tracking_max", "tracking_median")}})
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"not a run summary ({exc})") from None
-
-
-def summarize(run: Run) -> RunSummary:
-    actions = run.record.actions
-    separations = [e.min_separation_m for e in run.events if e.min_separation_m is not None]
-    assessed = run.assessed
-    tracked = [a.tracking for a in actions if a.tracking is not None]
-    return RunSummary(
-        actions=len(actions), succeeded=sum(a.success for a in actions),
-        first_attempt=sum(a.first_attempt for a in actions), collisions=sum(a.collision for a in actions),
-        completed=run.record.completed, unsolvable=run.record.unsolvable, plan_length=run.record.plan_length,
-        refused=sum(a.grounded is None for a in actions), yaws=yaw_counts(actions), events=len(run.events),
-        contacts=sum(e.contact for e in run.events), robot_caused=sum(e.robot_caused for e in run.events),
-        min_separation=min(separations) if separations else None, detours=sum(e.detours for e in run.events),
-        faults_injected=len(assessed),
-        faults_detected=sum(f.detected for f in assessed), faults_recovered=sum(f.recovered for f in assessed),
-        shapes=tuple(distinct_shapes([run.record])), task_s=tuple(a.task_s for a in actions),
-        motion_s=tuple(a.motion_s for a in actions if a.motion_s is not None),
-        exec_s=tuple(a.exec_s for a in actions), tracking_max=tuple(t.max for t in tracked),
-        tracking_median=tuple(t.median for t in tracked), seconds=run.seconds)
-
-
-def yaw_counts(actions: list[ActionRecord]) -> tuple[int, int]:
-    """How many executed picks grasped with the jaws along Y (yaw near 0° or 180°) and along X (near ±90°)."""
-    along_x = [abs(round(a.pick.yaw_end / 90.0)) % 2 == 1 for a in actions if a.pick is not None]
-    return (along_x.count(False), along_x.count(True))
-
-
 def totals(runs: list[Run]) -> Totals:
     """Add up the runs of an experiment."""
-    return add_up([summarize(r) for r in runs])
-
-
-def add_up(summaries: list[RunSummary]) -> Totals:
-    """The totals of the runs these summarise (in seed order: the sums are taken in that order)."""
-    def every(field: str) -> list[float]:
-        return [v for s in summaries for v in getattr(s, field)]
-
-    motion, maxima, medians = every("motion_s"), every("tracking_max"), every("tracking_median")
-    return Totals(
-        runs=len(summaries), actions=sum(s.actions for s in summaries), succeeded=sum(s.succeeded for s in summaries),
-        first_attempt=sum(s.first_attempt for s in summaries), collisions=sum(s.collisions for s in summaries),
-        tasks_completed=sum(s.completed for s in summaries), unsolvable=sum(s.unsolvable for s in summaries),
-        refused=sum(s.refused for s in summaries),
-        failed=sum(s.actions - s.succeeded - s.refused for s in summaries),
-        yaws={"0": sum(s.yaws[0] for s in summaries), "90": sum(s.yaws[1] for s in summaries)},
-        plan_length_mean=(float(np.mean([s.plan_length for s in summaries if not s.unsolvable]))
-                          if any(not s.unsolvable for s in summaries) else None),
-        events=sum(s.events for s in summaries), contacts=sum(s.contacts for s in summaries),
-        robot_caused_contacts=sum(s.robot_caused for s in summaries),
-        min_separation_m=min((s.min_separation for s in summaries if s.min_separation is not None), default=None),
-        detours=sum(s.detours for s in summaries),
-        faults_injected=sum(s.faults_injected for s in summaries),
-        faults_detected=sum(s.faults_detected for s in summaries),
-        faults_recovered=sum(s.faults_recovered for s in summaries),
-        distinct_shapes=len({shape for s in summaries for shape in s.shapes}), task_s=sum(every("task_s")),
-        motion_s_median_per_action=float(np.median(motion)) if motion else None,
-        exec_s=sum(every("exec_s")), wall_s=sum(s.seconds for s in summaries),
-        tracking_max_mm=max(maxima) * 1000 if maxima else None,
-        tracking_median_mm=float(np.median(medians)) * 1000 if medians else None,
-    )
+    return Totals.of([RunSummary.of(r) for r in runs])
 
 
 def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
@@ -369,9 +201,9 @@ def spec_json(spec: ExperimentSpec) -> dict[str, Any]:
 
 def experiment_json(spec: ExperimentSpec, runs: list[dict[str, Any]], summaries: list[RunSummary]) -> dict[str, Any]:
     """The JSON of `dmptamp run --json` (a public interface) from the runs' JSON and summaries, in seed order."""
-    return {**spec_json(spec), "runs": runs, "totals": add_up(summaries).to_json()}
+    return {**spec_json(spec), "runs": runs, "totals": Totals.of(summaries).to_json()}
 
 
 def to_json(spec: ExperimentSpec, runs: list[Run]) -> dict[str, Any]:
     """The JSON of `dmptamp run --json` (a public interface)."""
-    return experiment_json(spec, [r.to_json() for r in runs], [summarize(r) for r in runs])
+    return experiment_json(spec, [r.to_json() for r in runs], [RunSummary.of(r) for r in runs])

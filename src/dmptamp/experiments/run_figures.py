@@ -18,7 +18,7 @@ from matplotlib.patches import Rectangle
 
 from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.experiments.figures import save
-from dmptamp.experiments.rearrangement import Run
+from dmptamp.experiments.run import Run
 from dmptamp.grounding import Motion
 from dmptamp.sim.dynamic import Event
 from dmptamp.tamp import ActionRecord

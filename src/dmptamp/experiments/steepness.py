@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.experiments.rearrangement import ExperimentSpec, Run, run_experiment, totals
+from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, totals
+from dmptamp.experiments.run import Run
 from dmptamp.motion.policy import Policy
 
 
@@ -36,7 +37,7 @@ def path_stats(runs: list[Run]) -> PathStats:
     lengths = [np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in paths]
     done = totals(runs)
     return PathStats(len(paths), 1000 * float(np.mean(peaks)), 1000 * float(np.mean(lengths)),
-                     done.succeeded, done.actions)
+                     done.actions.succeeded, done.actions.actions)
 
 
 def compare(discrete: Policy, continuous: Policy, runs: int = 20, seed: int = 0) -> tuple[PathStats, PathStats]:

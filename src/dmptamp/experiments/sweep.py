@@ -34,8 +34,9 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.experiments.faults import RECOVERABLE, parse_kinds
-from dmptamp.experiments.rearrangement import ExperimentSpec, Totals
+from dmptamp.experiments.rearrangement import ExperimentSpec
+from dmptamp.experiments.totals import Totals
+from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 
 Z95 = 1.959963984540054
 BOOTSTRAP = 2000
@@ -160,8 +161,9 @@ def bootstrap_mean(values: list[float], seed: int, resamples: int = BOOTSTRAP) -
     return (float(low), float(high))
 
 
-def cell_summary(cell: Cell, totals: Totals, seconds: list[float]) -> dict[str, Any]:
+def cell_summary(cell: Cell, all_totals: Totals, seconds: list[float]) -> dict[str, Any]:
     """One row of the sweep's summary: the varied settings, the rates and times with their intervals."""
+    totals, faults = all_totals.actions, all_totals.faults
     succeeded = wilson(totals.succeeded, totals.actions)
     completed = wilson(totals.tasks_completed, totals.runs)
     times = bootstrap_mean(seconds, cell_seed(cell.spec.seed, 1))
@@ -170,7 +172,7 @@ def cell_summary(cell: Cell, totals: Totals, seconds: list[float]) -> dict[str, 
         "actions": totals.actions, "collisions": totals.collisions,
         "success_rate": totals.succeeded / totals.actions if totals.actions else None, "success_ci95": succeeded,
         "completion_rate": totals.tasks_completed / totals.runs, "completion_ci95": completed,
-        "faults_injected": totals.faults_injected, "faults_detected": totals.faults_detected,
+        "faults_injected": faults.faults_injected, "faults_detected": faults.faults_detected,
         "unsolvable": totals.unsolvable, "refused": totals.refused, "failed": totals.failed, "yaws": totals.yaws,
         "plan_length_mean": totals.plan_length_mean,
         "seconds_per_run": float(np.mean(seconds)) if seconds else None, "seconds_ci95": times,

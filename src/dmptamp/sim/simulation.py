@@ -141,7 +141,7 @@ class Simulation:
         """The symbolic state the simulator shows now (see `monitor.observe`)."""
         return observe(self.cube_poses(), self.layout, self.settings.criteria)
 
-    # -- someone else acting on the world (fault injection, `experiments.faults`) ----------------
+    # -- someone else acting on the world (fault injection, `sim.faults`) ----------------
 
     def set_cube_down(self, cube: str, xy: np.ndarray, *, clearance: float, settle: float,
                       yaw: float | None = None) -> bool:

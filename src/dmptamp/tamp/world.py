@@ -44,7 +44,7 @@ W = TypeVar("W", bound=World, contravariant=True)
 
 
 class Disturbance(Protocol, Generic[W]):
-    """Someone else acting on the world while the robot works (`experiments.faults.FaultInjector`)."""
+    """Someone else acting on the world while the robot works (`sim.faults.FaultInjector`)."""
 
     def grasp_friction(self, cube: str) -> float | None:
         """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
