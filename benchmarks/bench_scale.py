@@ -17,7 +17,7 @@ from pathlib import Path
 from dmptamp.config import Config
 from dmptamp.experiments.execution import execute
 from dmptamp.experiments.parallel import Processes, Ray, Serial
-from dmptamp.experiments.rearrangement import ExperimentSpec
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.training import train
 
 RUNS = 100
@@ -46,7 +46,7 @@ def _cluster(home: Path) -> tuple[str, dict[str, str]]:
 
 def main() -> None:
     policy = train(Config(), seed=0).policy
-    spec = ExperimentSpec(runs=RUNS, seed=0)
+    spec = ExperimentSpec.of(runs=RUNS, seed=0)
     cores = os.cpu_count() or 1
     print(f"{RUNS} runs of §3.4 (3×3 grid, 8 cubes), seed 0, on {cores} cores; elapsed time includes start-up")
     results = {}

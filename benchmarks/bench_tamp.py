@@ -7,7 +7,8 @@ import time
 import numpy as np
 
 from dmptamp.config import Config
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.rearrangement import run_experiment, to_json
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.task.rearrangement import plan_task
@@ -41,7 +42,7 @@ def main() -> None:
     print(f"motion planning per action ({len(t)} actions, pick + place): median {np.median(t) * 1e3:.3f} ms, "
           f"95th percentile {np.percentile(t, 95) * 1e3:.3f} ms (target ≤ 1 ms median: {verdict})")
     for vary in (False, True):
-        spec = ExperimentSpec(runs=20, seed=0, vary_sizes=vary)
+        spec = ExperimentSpec.of(runs=20, seed=0, vary_sizes=vary)
         start = time.perf_counter()
         data = to_json(spec, run_experiment(policy, spec))
         wall = time.perf_counter() - start

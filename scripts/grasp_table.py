@@ -15,7 +15,7 @@ from pathlib import Path
 from dmptamp.api import cached_policy
 from dmptamp.experiments.execution import execute
 from dmptamp.experiments.parallel import engine_for
-from dmptamp.experiments.rearrangement import ExperimentSpec
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.io import write_json
 
 PITCHES = (((0.10, 0.15), 8), ((0.10, 0.065), 8), ((0.065, 0.065), 6))   # (v_X, v_Y), cubes
@@ -36,15 +36,16 @@ def main(argv: list[str]) -> int:
     for robot in args.robots:
         for pitch, cubes in PITCHES:
             for grasp in ("fixed", "auto"):
-                spec = ExperimentSpec(runs=args.runs, seed=args.seed, robot=robot, pitch=pitch, cubes=cubes,
-                                      grasp=grasp)
+                spec = ExperimentSpec.of(runs=args.runs, seed=args.seed, robot=robot, pitch=pitch, cubes=cubes,
+                                         grasp=grasp)
                 outcome = execute(policy, spec, engine=engine)
                 write_json(out / f"{robot}-{pitch[0]:g}-{pitch[1]:g}-{grasp}.json", outcome.data)
-                t = outcome.totals
+                t = outcome.totals.actions
                 executed = t.actions - t.refused
                 length = "—" if t.plan_length_mean is None else f"{t.plan_length_mean:.2f}"
                 rows.append(f"| {robot} | {pitch[0]:g} × {pitch[1]:g} | {cubes} | {grasp} | "
-                            f"{t.tasks_completed}/{t.runs - t.unsolvable} | {t.unsolvable} | {executed} | {t.refused} | "
+                            f"{t.tasks_completed}/{t.runs - t.unsolvable} | {t.unsolvable} | {executed} | "
+                            f"{t.refused} | "
                             f"{t.failed} | {t.collisions} | {length} | {t.yaws['0']} / {t.yaws['90']} |")
                 print(rows[-1], file=sys.stderr, flush=True)
     print("\n".join(rows))

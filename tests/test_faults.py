@@ -15,7 +15,8 @@ import pytest
 from dmptamp.cli import main
 from dmptamp.errors import InputError
 from dmptamp.experiments import rearrangement
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.rearrangement import run_experiment, to_json
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.grounding import Grounder
 from dmptamp.sim.faults import CLEARANCE, FAULT_KINDS, Fault, FaultInjector, assess, parse_kinds
 from dmptamp.sim.simulation import Simulation
@@ -146,7 +147,7 @@ def without_timings(data):
 
 
 def test_the_same_seed_gives_the_same_plans_trajectories_and_json(reduced_policy):
-    spec = ExperimentSpec(runs=2, seed=5, faults=0.3, fault_kinds=FAULT_KINDS)
+    spec = ExperimentSpec.of(runs=2, seed=5, faults=0.3, fault_kinds=FAULT_KINDS)
     first, again = run_experiment(reduced_policy, spec), run_experiment(reduced_policy, spec)
     assert without_timings(to_json(spec, first)) == without_timings(to_json(spec, again))
     assert sum(len(r.faults) for r in first) > 0
@@ -170,10 +171,10 @@ def test_faults_draw_from_their_own_stream(reduced_policy, monkeypatch):
             made.append(copy.deepcopy(rng.bit_generator.state))
 
     monkeypatch.setattr(rearrangement, "FaultInjector", Recording)
-    plain_spec = ExperimentSpec(runs=2, seed=7)
+    plain_spec = ExperimentSpec.of(runs=2, seed=7)
     plain = to_json(plain_spec, run_experiment(reduced_policy, plain_spec))
     assert made == []                                     # no faults: no injector at all
-    never = ExperimentSpec(runs=2, seed=7, faults=1e-12)
+    never = ExperimentSpec.of(runs=2, seed=7, faults=1e-12)
     quiet = to_json(never, run_experiment(reduced_policy, never))
     assert quiet["totals"]["faults_injected"] == 0 and len(made) == 2
     assert [state == np.random.default_rng((run["seed"], 1)).bit_generator.state
@@ -181,7 +182,7 @@ def test_faults_draw_from_their_own_stream(reduced_policy, monkeypatch):
     assert without_timings(quiet["runs"]) == without_timings(plain["runs"])
     free_places = {a["place"]["r_L"] for r in plain["runs"] for a in r["actions"]}
     assert len(free_places) > 2      # the grounding did draw r_L from the run's generator: a shared stream shows
-    faulty = ExperimentSpec(runs=2, seed=7, faults=0.5)
+    faulty = ExperimentSpec.of(runs=2, seed=7, faults=0.5)
     data = to_json(faulty, run_experiment(reduced_policy, faulty))
     task = [(r["seed"], r["initial"], r["goal"], r["cube_size"], r["plan_length"]) for r in data["runs"]]
     assert task == [(r["seed"], r["initial"], r["goal"], r["cube_size"], r["plan_length"]) for r in plain["runs"]]

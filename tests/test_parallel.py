@@ -19,7 +19,7 @@ from dmptamp.cli import main
 from dmptamp.errors import InputError
 from dmptamp.experiments.execution import Journal, execute, journal_path
 from dmptamp.experiments.parallel import Processes, reachable
-from dmptamp.experiments.rearrangement import ExperimentSpec, spec_json
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.sweep import bootstrap_mean, cell_seed, sweep_from, wilson
 from dmptamp.experiments.totals import (
     ActionCounts,
@@ -30,9 +30,10 @@ from dmptamp.experiments.totals import (
     Timings,
     TrackingErrors,
 )
+from dmptamp.sim.faults import RECOVERABLE
 
 ROOT = Path(__file__).resolve().parents[1]
-SPEC = ExperimentSpec(runs=3, seed=11, faults=0.2)
+SPEC = ExperimentSpec.of(runs=3, seed=11, faults=0.2)
 
 
 def without_clocks(data: object) -> object:
@@ -106,7 +107,7 @@ def test_an_unreachable_cluster_is_one_line_and_exit_2(capsys):
 
 
 def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_policy):
-    spec = ExperimentSpec(runs=4, seed=13)
+    spec = ExperimentSpec.of(runs=4, seed=13)
     policy = tmp_path / "policy.npz"
     reduced_policy.save(policy)
     out = tmp_path / "run.json"
@@ -133,7 +134,7 @@ def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_polic
 
 
 def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
-    header = {"experiment": spec_json(SPEC), "runs": SPEC.runs}
+    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs}
     path = tmp_path / "j.jsonl"
     book = Journal.open(path, header, resume=False)
     summary = RunSummary(
@@ -190,6 +191,16 @@ def test_a_sweep_file_makes_cells_with_their_own_seeds():
                           ({"sweep": {"runs": 0}}, "runs must be ≥ 1")):
         with pytest.raises(InputError, match=fragment.replace("[", "\\[").replace("]", "\\]")):
             sweep_from(bad)
+
+
+def test_a_sweeps_dynamic_scenarios_are_not_taken_for_fault_kinds():
+    """`[base] dynamic = ["intruder"]` once overwrote the fault kinds ("fault kinds must be among …, got intruder")."""
+    sweep = sweep_from({"base": {"dynamic": ["intruder"], "faults": 0.1}, "vary": {"dynamic_rate": [0.5, 1.0]}})
+    assert [c.spec.scenario.kinds for c in sweep.cells] == [("intruder",), ("intruder",)]
+    assert [c.spec.scenario.rate for c in sweep.cells] == [0.5, 1.0]
+    assert all(c.spec.faults.kinds == RECOVERABLE for c in sweep.cells)
+    one = sweep_from({"base": {"dynamic": "moved-target"}, "vary": {"robot": ["gripper"]}})
+    assert one.cells[0].spec.scenario.kinds == ("moved-target",)
 
 
 def test_a_small_sweep_end_to_end_with_resume(tmp_path, reduced_policy, capsys):

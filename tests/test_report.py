@@ -15,9 +15,10 @@ from PIL import Image
 
 import dmptamp.sim  # noqa: F401  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
 from dmptamp.errors import InputError
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.rearrangement import run_experiment, to_json
 from dmptamp.experiments.report import FIGURES, summary_section, write_report
 from dmptamp.experiments.run_figures import run_figures
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.io import write_json
 from dmptamp.sim import Simulation
 from dmptamp.sim.render import VideoRecorder
@@ -30,10 +31,10 @@ from needs import missing
 def results(tmp_path_factory, reduced_policy):
     """run.json and the run's figures of one §3.4 task."""
     d = tmp_path_factory.mktemp("run")
-    spec = ExperimentSpec(runs=1, seed=3)
+    spec = ExperimentSpec.of(runs=1, seed=3)
     runs = run_experiment(reduced_policy, spec)
     write_json(d / "run.json", to_json(spec, runs))
-    run_figures(runs, d / "figures", vary_sizes=spec.vary_sizes)
+    run_figures(runs, d / "figures", vary_sizes=spec.source.vary_sizes)
     return d
 
 

@@ -8,7 +8,8 @@ import pytest
 from dmptamp.errors import InputError
 from dmptamp.grounding import Grounder
 from dmptamp.sim import Simulation
-from dmptamp.sim.panda import PandaSpec, measure_hand
+from dmptamp.sim.panda import PandaSpec
+from dmptamp.sim.panda_geometry import measure_hand
 from dmptamp.sim.robots import sim_settings
 from dmptamp.tamp import run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from dmptamp.config import Config
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+from dmptamp.experiments.rearrangement import run_experiment, to_json
 from dmptamp.experiments.run import Run
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.training import train
 from dmptamp.grounding import Grounder
 from dmptamp.sim.faults import FaultInjector
@@ -29,7 +30,7 @@ def policy(reduced_policy):
 
 @pytest.mark.parametrize("vary", [False, True])
 def test_reduced_experiment_succeeds_end_to_end(policy, vary):
-    spec = ExperimentSpec(runs=2, seed=3, vary_sizes=vary)
+    spec = ExperimentSpec.of(runs=2, seed=3, vary_sizes=vary)
     runs = run_experiment(policy, spec)
     data = to_json(spec, runs)
     t = data["totals"]
@@ -98,7 +99,7 @@ def test_a_situation_beyond_the_trained_range_is_refused_not_executed():
 
 
 def test_a_large_grid_run_succeeds_end_to_end(policy):
-    spec = ExperimentSpec(runs=1, seed=2, rows=4, cols=4, cubes=15, planner="fd-lama")
+    spec = ExperimentSpec.of(runs=1, seed=2, rows=4, cols=4, cubes=15, planner="fd-lama")
     data = to_json(spec, run_experiment(policy, spec))
     t = data["totals"]
     assert data["runs"][0]["plan_length"] >= 10
@@ -133,7 +134,7 @@ def test_a_collision_is_recorded_on_the_action_that_made_it_with_what_it_touched
     assert data["collision"] is True and data["contacts"] == action.contacts
     assert data["failure"] == action.failure and "cube2" in data["failure"]
 
-    spec = ExperimentSpec(runs=1)
+    spec = ExperimentSpec.of(runs=1)
     run = Run(seed=0, layout=layout, record=record, seconds=1.0)
     totals = to_json(spec, [run])["totals"]
     assert totals["collisions"] == 1 == sum(a["collision"] for a in to_json(spec, [run])["runs"][0]["actions"])
@@ -156,7 +157,7 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
     runs = [Run(seed=1, layout=layout, record=collided, seconds=2.5),
             Run(seed=2, layout=layout, record=retried, seconds=4.0, faults=injector.faults)]
     actions = collided.actions + retried.actions
-    t = to_json(ExperimentSpec(runs=2), runs)["totals"]
+    t = to_json(ExperimentSpec.of(runs=2), runs)["totals"]
     assert {k: t[k] for k in ("runs", "actions", "succeeded", "first_attempt", "collisions", "tasks_completed",
                               "faults_injected", "faults_detected", "faults_recovered")} == \
         {"runs": 2, "actions": 3, "succeeded": 1, "first_attempt": 0, "collisions": 1, "tasks_completed": 1,

@@ -42,11 +42,12 @@ DENSE_PITCH = (0.10, 0.065)   # too tight along Y for the jaws: grasps turn to X
 
 def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     """One run at a dense pitch, for the report: its JSON, video and grasp-yaw figure beside the main run."""
-    from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+    from dmptamp.experiments.rearrangement import run_experiment, to_json
     from dmptamp.experiments.run_figures import grasp_yaws
+    from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.world.robots import robot as robot_of
 
-    spec = ExperimentSpec(runs=1, seed=seed, robot=robot, pitch=DENSE_PITCH)
+    spec = ExperimentSpec.of(runs=1, seed=seed, robot=robot, pitch=DENSE_PITCH)
     info(f"a dense layout for the report: 1 run at a pitch of {DENSE_PITCH[0]} × {DENSE_PITCH[1]} m")
     runs = run_experiment(policy, spec, video=out / "dense.mp4")
     write_json(out / "dense.json", to_json(spec, runs))
@@ -60,12 +61,13 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     videos, the separation and phase rate over time of the closest intrusion, and a detour around the
     forearm at rest if the run took one."""
     from dmptamp.control.separation import SeparationMonitoring
-    from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, to_json
+    from dmptamp.experiments.rearrangement import run_experiment, to_json
     from dmptamp.experiments.run_figures import detour, intrusion, nearest_detour
+    from dmptamp.experiments.spec import ExperimentSpec
 
     runs = {}
     for reactive, name in ((True, "intrusion"), (False, "intrusion_open_loop")):
-        spec = ExperimentSpec(runs=1, seed=seed, robot=robot, dynamic=("intruder",), reactive=reactive)
+        spec = ExperimentSpec.of(runs=1, seed=seed, robot=robot, dynamic=("intruder",), reactive=reactive)
         info(f"an intruding forearm for the report: 1 run, reactive {'on' if reactive else 'off'}")
         runs[reactive] = run_experiment(policy, spec, video=out / f"{name}.mp4")[0]
         write_json(out / f"{name}.json", to_json(spec, [runs[reactive]]))

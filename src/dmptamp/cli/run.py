@@ -34,8 +34,8 @@ DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
     from dmptamp.experiments.parallel import Engine, Job
-    from dmptamp.experiments.rearrangement import ExperimentSpec
     from dmptamp.experiments.run import Run
+    from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.experiments.totals import Totals
     from dmptamp.sim.viewer import LiveViewer
 
@@ -152,7 +152,7 @@ def watched_engine(args: argparse.Namespace) -> Engine | None:
 
 
 def spec_from(args: argparse.Namespace) -> ExperimentSpec:
-    from dmptamp.experiments.rearrangement import ExperimentSpec
+    from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
@@ -184,7 +184,7 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     if cubes >= cells:
         raise InputError(f"a {rows}×{cols} grid holds at most {cells - 1} cubes (one cell must stay free), got {cubes}")
     pitch = tuple(args.pitch) if args.pitch is not None else PITCH
-    return ExperimentSpec(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, pitch=pitch,
+    return ExperimentSpec.of(runs=args.runs or args.default_runs, rows=rows, cols=cols, cubes=cubes, pitch=pitch,
                           **options)
 
 
@@ -195,12 +195,12 @@ def solvable(spec: ExperimentSpec) -> None:
     from dmptamp.world.grasps import grasp_rules
     from dmptamp.world.robots import robot
 
-    if spec.task is None or spec.grasp == "fixed":
+    if spec.source.task is None or spec.grasp == "fixed":
         return
-    hand, layout = robot(spec.robot).geometry(), spec.task.layout
+    hand, layout = robot(spec.robot).geometry(), spec.source.task.layout
     rules = grasp_rules(hand, layout.grid, layout.cube, hand.grasp_height(layout.cube),
                         margin=GroundingConfig().footprint_margin)
-    plan_task(layout.grid, spec.task.initial, spec.task.goal, planner=spec.planner, rules=rules)
+    plan_task(layout.grid, spec.source.task.initial, spec.source.task.goal, planner=spec.planner, rules=rules)
 
 
 def distance(text: str) -> float:
@@ -249,20 +249,23 @@ def print_run(k: int, total: int, run: Run, *, write: Callable[[str], None] | No
 
 
 def summary(spec: ExperimentSpec, totals: Totals) -> str:
-    as_thesis = (spec.task is None and spec.pitch == PITCH
-                 and thesis_numbers.same_setup(spec.runs, spec.rows, spec.cols, spec.cubes))
-    reported = thesis_numbers.RUN[spec.vary_sizes]
+    source = spec.source
+    as_thesis = (source.task is None and source.pitch == PITCH
+                 and thesis_numbers.same_setup(spec.runs, source.rows, source.cols, source.cubes))
+    reported = thesis_numbers.RUN[source.vary_sizes]
     t, shapes = totals.actions, totals.shapes.distinct_shapes
     thesis = ({"actions": reported["actions"], "shapes": reported["distinct_shapes"]} if as_thesis
               else {"actions": "—", "shapes": "—"})
-    section = (", varying sizes (§3.5)" if spec.vary_sizes else " (§3.4)") if (spec.rows, spec.cols) == (3, 3) else ""
-    if spec.pitch != PITCH:
-        section = f", pitch {spec.pitch[0]:g} × {spec.pitch[1]:g} m"
-    if spec.task_file:
-        section = f": the task of {spec.task_file}"
+    section = ""
+    if (source.rows, source.cols) == (3, 3):
+        section = ", varying sizes (§3.5)" if source.vary_sizes else " (§3.4)"
+    if source.pitch != PITCH:
+        section = f", pitch {source.pitch[0]:g} × {source.pitch[1]:g} m"
+    if source.task_file:
+        section = f": the task of {source.task_file}"
     lines = [
-        f"seed {spec.seed}, {t.runs} run{'s' if t.runs != 1 else ''} on a {spec.rows}×{spec.cols} grid "
-        f"with {spec.cubes} cubes{section}",
+        f"seed {spec.seed}, {t.runs} run{'s' if t.runs != 1 else ''} on a {source.rows}×{source.cols} grid "
+        f"with {source.cubes} cubes{section}",
         f"{'':<34}{'this run':>10}{'thesis':>10}",
         f"  {'pickplace actions':<32}{t.actions:>10}{thesis['actions']:>10}",
         f"  {'succeeded':<32}{t.succeeded:>10}{thesis['actions']:>10}",
@@ -285,7 +288,7 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
     if args.video:
         check_writable(args.video)
     engine = watched_engine(args) or engine_from(args)
-    what = f"the task of {spec.task_file}" if spec.task_file else "random tasks"
+    what = f"the task of {spec.source.task_file}" if spec.source.task_file else "random tasks"
     info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({engine_label(engine)})")
     with progress(spec.runs) as bar:
         def finished(k: int, run: Run) -> None:
@@ -303,7 +306,7 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
         from dmptamp.experiments.run_figures import run_figures
         from dmptamp.world.robots import robot
 
-        for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.vary_sizes,
+        for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.source.vary_sizes,
                                hand=robot(spec.robot).geometry()):
             output.say(f"figure written to {fig}")
     if args.video:

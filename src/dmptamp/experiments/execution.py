@@ -1,6 +1,6 @@
 """Executing an experiment so that nothing is lost: runs on any engine, each journaled as it finishes.
 
-    seeds ← run_seeds(spec)
+    seeds ← spec.run_seeds()
     journal ← PATH.jsonl (with --resume: the runs already in it, a torn last line dropped)
     for each run k not in the journal, on the engine (serial, N processes, Ray), as it finishes:
         append {index k, the run's JSON, its summary} to the journal, flushed and fsynced
@@ -24,13 +24,9 @@ from typing import IO, Any
 
 from dmptamp.errors import InputError
 from dmptamp.experiments.parallel import Engine, Job, Serial
-from dmptamp.experiments.rearrangement import (
-    ExperimentSpec,
-    experiment_json,
-    run_seeds,
-    spec_json,
-)
+from dmptamp.experiments.rearrangement import experiment_json
 from dmptamp.experiments.run import Run
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.totals import RunSummary, Totals
 from dmptamp.motion.policy import Policy
 
@@ -148,12 +144,12 @@ def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path
     that the workers stay busy across experiments.  `on_run(experiment, k, run)` as each run finishes."""
     started = time.perf_counter()
     engine = engine or Serial()
-    books = [Journal.open(path, {"experiment": spec_json(spec), "runs": spec.runs}, resume=resume) if path else None
+    books = [Journal.open(path, {"experiment": spec.to_json(), "runs": spec.runs}, resume=resume) if path else None
              for spec, path in experiments]
     done: list[dict[int, tuple[dict[str, Any], RunSummary]]] = [dict(b.done) if b else {} for b in books]
     resumed = [len(d) for d in done]
     jobs: list[Job] = [((e, k), spec, k, seed) for e, (spec, _) in enumerate(experiments)
-                       for k, seed in enumerate(run_seeds(spec)) if k not in done[e]]
+                       for k, seed in enumerate(spec.run_seeds()) if k not in done[e]]
     fresh: list[dict[int, Run]] = [{} for _ in experiments]
     try:
         for key, run in engine.runs(policy, jobs, video if jobs and jobs[0][2] == 0 else None):

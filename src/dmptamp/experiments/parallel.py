@@ -28,8 +28,8 @@ from dmptamp.motion.policy import Policy
 from dmptamp.threads import single_blas_thread
 
 if TYPE_CHECKING:
-    from dmptamp.experiments.rearrangement import ExperimentSpec
     from dmptamp.experiments.run import Run
+    from dmptamp.experiments.spec import ExperimentSpec
 
 # One run to execute: a key to hand back with it (its experiment and index), its experiment, index k and seed.
 Job = tuple[Hashable, "ExperimentSpec", int, int]

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dmptamp.experiments.rearrangement import ExperimentSpec, run_experiment, totals
+from dmptamp.experiments.rearrangement import run_experiment, totals
 from dmptamp.experiments.run import Run
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.motion.policy import Policy
 
 
@@ -42,5 +43,5 @@ def path_stats(runs: list[Run]) -> PathStats:
 
 def compare(discrete: Policy, continuous: Policy, runs: int = 20, seed: int = 0) -> tuple[PathStats, PathStats]:
     """The same §3.5 tasks (same seed) executed with each policy."""
-    spec = ExperimentSpec(runs=runs, seed=seed, vary_sizes=True)
+    spec = ExperimentSpec.of(runs=runs, seed=seed, vary_sizes=True)
     return path_stats(run_experiment(discrete, spec)), path_stats(run_experiment(continuous, spec))

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.experiments.rearrangement import ExperimentSpec
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.totals import Totals
 from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 
@@ -122,9 +122,9 @@ def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, s
             if not (isinstance(pitch, list) and len(pitch) == 2 and all(isinstance(v, (int, float)) for v in pitch)):
                 raise InputError(f"pitch must be a list of two distances [v_X, v_Y] in m, got {pitch!r}")
             options["pitch"] = (float(pitch[0]), float(pitch[1]))
-        if "dynamic" in options:
-            kinds = options.pop("dynamic")
-            options["dynamic"] = tuple(kinds) if isinstance(kinds, list) else (kinds,)
+        if "dynamic" in options:   # a list of scenario kinds, or one (not the fault kinds above)
+            scenarios = options.pop("dynamic")
+            options["dynamic"] = tuple(scenarios) if isinstance(scenarios, list) else (scenarios,)
         if task_file is not None:
             from dmptamp.task.files import read_task
 
@@ -133,8 +133,8 @@ def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, s
         else:
             rows, cols = options.pop("rows", 3), options.pop("cols", 3)
             cubes = options.pop("cubes", rows * cols - 1)
-            spec = ExperimentSpec(runs=runs, seed=spec_seed, rows=rows, cols=cols, cubes=cubes, fault_kinds=kinds,
-                                  **options)
+            spec = ExperimentSpec.of(runs=runs, seed=spec_seed, rows=rows, cols=cols, cubes=cubes, fault_kinds=kinds,
+                                     **options)
     except TypeError as exc:
         raise InputError(f"cell {index + 1} ({varied}): {exc}") from None
     return Cell(index, varied, spec)

@@ -13,33 +13,17 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
 from dmptamp.experiments.run import Run
+from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.tamp import ActionRecord, distinct_shapes
 
 P = TypeVar("P")
 
 
-class ExperimentSpec(Protocol):
-    """What the sections' notes say of the experiment (`rearrangement.ExperimentSpec` has it)."""
-
-    @property
-    def robot(self) -> str: ...
-    @property
-    def grasp(self) -> str: ...
-    @property
-    def faults(self) -> float: ...
-    @property
-    def fault_kinds(self) -> tuple[str, ...]: ...
-    @property
-    def dynamic(self) -> tuple[str, ...]: ...
-    @property
-    def dynamic_rate(self) -> float: ...
-    @property
-    def reactive(self) -> bool: ...
 
 
 def _read(cls: type[P], data: dict[str, Any], convert: dict[str, Any] | None = None) -> P:
@@ -161,11 +145,12 @@ class EventTotals:
                    detours=sum(p.detours for p in parts))
 
     def notes(self, spec: ExperimentSpec) -> list[str]:
-        if not spec.dynamic:
+        scenario = spec.scenario
+        if not scenario.kinds:
             return []
         least = "—" if self.min_separation_m is None else f"{self.min_separation_m * 1000:.0f} mm"
-        return [f"  dynamic ({', '.join(spec.dynamic)}, {spec.dynamic_rate:g} per action, reactive "
-                f"{'on' if spec.reactive else 'off'}): {self.events} events, {self.contacts} contacts "
+        return [f"  dynamic ({', '.join(scenario.kinds)}, {scenario.rate:g} per action, reactive "
+                f"{'on' if scenario.reactive else 'off'}): {self.events} events, {self.contacts} contacts "
                 f"({self.robot_caused_contacts} robot-caused), least separation {least}, {self.detours} detour(s)"]
 
 
@@ -201,9 +186,9 @@ class FaultTotals:
                    faults_recovered=sum(p.faults_recovered for p in parts))
 
     def notes(self, spec: ExperimentSpec) -> list[str]:
-        if not spec.faults:
+        if not spec.faults.rate:
             return []
-        return [f"  faults ({spec.faults:g} per action: {', '.join(spec.fault_kinds)}): {self.faults_injected} "
+        return [f"  faults ({spec.faults.rate:g} per action: {', '.join(spec.faults.kinds)}): {self.faults_injected} "
                 f"injected, {self.faults_detected} detected, {self.faults_recovered} recovered"]
 
 

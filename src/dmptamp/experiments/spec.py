@@ -1,0 +1,203 @@
+"""What an experiment runs (`ExperimentSpec`), built from parts that each check themselves, write their own
+keys of `dmptamp run --json` and make what a run needs of them:
+
+    TaskSource     random tasks on a rows × cols grid (§3.4; with `vary_sizes` the blocks of §3.5,
+                   Table 3.4), or a given task; draws each run's layout, initial and goal
+    FaultSpec      injected faults (`sim.faults`): their rate and kinds; makes each run's injector
+    ScenarioSpec   what moves during actions (`sim.dynamic`) and how the robot reacts; makes each run's
+                   scenario and reactive settings
+
+A new capability adds its part here.  `ExperimentSpec.of` takes the flat run options of the command line
+and of sweep files (`--faults`, `fault_kinds`, `--dynamic`, …), a public interface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dmptamp.control.settings import ReactiveSettings
+from dmptamp.errors import InputError
+from dmptamp.motion.policy import Policy
+from dmptamp.sim.dynamic import DynamicSettings, Scenario
+from dmptamp.sim.faults import RECOVERABLE, FaultInjector, parse_kinds
+from dmptamp.world.grasps import GRASP_MODES
+from dmptamp.world.grid import PITCH, CubeSize, GridSpec, Layout, State, perturbed_layout, random_task
+from dmptamp.world.observation import SuccessCriteria
+from dmptamp.world.robots import robot
+from dmptamp.world.task import Task
+
+H_CUBE = 0.04  # h_cube (Table 3.2)
+FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
+DYNAMIC_STREAM = 2  # the dynamic scenario's generator: seeded (run seed, DYNAMIC_STREAM)
+
+
+@dataclass(frozen=True)
+class TaskSource:
+    """Random tasks on a rows × cols grid spaced by `pitch`, or `task` (a user's, with its grid and cubes)."""
+
+    rows: int = 3
+    cols: int = 3
+    cubes: int = 8
+    vary_sizes: bool = False                    # §3.5: blocks and cell centres drawn per run (Table 3.4)
+    pitch: tuple[float, float] = PITCH          # cell spacing v_X, v_Y (m, Table 3.2) of random tasks
+    task: Task | None = None                    # a given task instead of random ones (its grid and cubes)
+    task_file: str | None = None                # where `task` was read from, for the JSON
+
+    def __post_init__(self) -> None:
+        if not (len(self.pitch) == 2 and all(np.isfinite(self.pitch)) and min(self.pitch) > 0):
+            raise InputError(f"the pitch is two positive distances v_X v_Y in m, got {self.pitch}")
+        width = SuccessCriteria().cell_width
+        if min(self.pitch) < width:
+            raise InputError(f"a pitch of {self.pitch[0]:g} × {self.pitch[1]:g} m is below the success check's "
+                             f"cell width w_g = {width:g} m: the cells' squares would overlap")
+        if self.task is not None:
+            if self.vary_sizes:
+                raise InputError("--vary-sizes draws random blocks; a given task has its own")
+            grid = self.task.grid
+            if (self.rows, self.cols, self.cubes) != (grid.rows, grid.cols, len(self.task.cubes)):
+                raise InputError("rows, cols and cubes of an experiment on a given task are the task's")
+        elif not 1 <= self.cubes < self.rows * self.cols:
+            raise InputError(f"a {self.rows}×{self.cols} grid holds 1 to {self.rows * self.cols - 1} cubes "
+                             f"(one cell must stay free), got {self.cubes}")
+
+    @classmethod
+    def of_task(cls, task: Task, task_file: str | None = None) -> TaskSource:
+        return cls(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, task_file=task_file)
+
+    def draw(self, rng: np.random.Generator) -> tuple[Layout, State, State]:
+        """A run's layout, initial and goal arrangement (the given task's, or drawn from `rng`)."""
+        if self.task is not None:
+            return self.task.layout, self.task.initial, self.task.goal
+        layout = self._layout(rng)
+        initial, goal = random_task(layout.grid, self.cubes, rng)
+        return layout, initial, goal
+
+    def _layout(self, rng: np.random.Generator) -> Layout:
+        grid = GridSpec(rows=self.rows, cols=self.cols, v_x=self.pitch[0], v_y=self.pitch[1])
+        if not self.vary_sizes:
+            return Layout(grid=grid, cube=CubeSize(H_CUBE, H_CUBE))
+        cube = CubeSize(L=float(rng.uniform(0.6, 1.2)) * H_CUBE, H=float(rng.uniform(0.8, 2.8)) * H_CUBE)
+        return perturbed_layout(grid, cube, rng)
+
+    def to_json(self) -> dict[str, Any]:
+        """Its keys of the experiment's JSON (`vary_sizes`, `grid`, `task`, `pitch`)."""
+        pitch = list(self.pitch) if self.task is None else [self.task.grid.v_x, self.task.grid.v_y]
+        return {"vary_sizes": self.vary_sizes, "grid": {"rows": self.rows, "cols": self.cols, "cubes": self.cubes},
+                "task": self.task_file, "pitch": pitch}
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """Faults injected into actions (`sim.faults`): each action gets one with probability `rate`."""
+
+    rate: float = 0.0
+    kinds: tuple[str, ...] = RECOVERABLE
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.rate <= 1.0:
+            raise InputError(f"the fault rate is a probability in [0, 1], got {self.rate}")
+        parse_kinds(self.kinds)
+
+    def injector(self, run_seed: int) -> FaultInjector | None:
+        """The run's injector, on its own stream of the run's seed (None: no faults)."""
+        if self.rate <= 0:
+            return None
+        return FaultInjector(self.rate, self.kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"faults": {"rate": self.rate, "kinds": list(self.kinds)}}
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """What moves during actions (`sim.dynamic`; `kinds` empty: nothing), how often, and how the robot reacts:
+    `reactive` False runs the same episodes open loop, `detour` False waits for an obstacle at rest."""
+
+    kinds: tuple[str, ...] = ()
+    rate: float = 0.5
+    reactive: bool = True
+    detour: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kinds:
+            DynamicSettings(self.kinds, self.rate)   # checks the kinds and the rate
+
+    def scenario(self, run_seed: int) -> Scenario | None:
+        """The run's scenario, on its own stream of the run's seed (None: nothing moves)."""
+        if not self.kinds:
+            return None
+        return Scenario(DynamicSettings(self.kinds, self.rate), np.random.default_rng((run_seed, DYNAMIC_STREAM)))
+
+    def reaction(self, policy: Policy) -> ReactiveSettings:
+        """The robot's reactive controller, for paths that are rollouts of `policy`'s DMP."""
+        return ReactiveSettings(reactive=self.reactive, detour=self.detour, dmp=policy.trained.dmp)
+
+    def to_json(self) -> dict[str, Any]:
+        if not self.kinds:
+            return {}
+        return {"dynamic": {"kinds": list(self.kinds), "rate": self.rate, "reactive": self.reactive,
+                            "detour": self.detour}}
+
+
+# the flat run options (the command line's and sweep files') each part takes, by its own field name
+_PARTS = {
+    "source": (TaskSource, {"rows": "rows", "cols": "cols", "cubes": "cubes", "vary_sizes": "vary_sizes",
+                            "pitch": "pitch", "task": "task", "task_file": "task_file"}),
+    "faults": (FaultSpec, {"faults": "rate", "fault_kinds": "kinds"}),
+    "scenario": (ScenarioSpec, {"dynamic": "kinds", "dynamic_rate": "rate", "reactive": "reactive",
+                                "detour": "detour"}),
+}
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """What `dmptamp run` runs: `runs` runs from `seed`, planned by `planner`, executed by `robot` grasping in
+    `grasp` mode ("auto": 0° or 90°; "fixed": the thesis' 0°), on the tasks of `source`, with `faults` and
+    `scenario`."""
+
+    runs: int = 20
+    seed: int = 0
+    planner: str = "fd"
+    robot: str = "gripper"
+    grasp: str = "auto"
+    source: TaskSource = field(default_factory=TaskSource)
+    faults: FaultSpec = field(default_factory=FaultSpec)
+    scenario: ScenarioSpec = field(default_factory=ScenarioSpec)
+
+    def __post_init__(self) -> None:
+        if self.runs < 1 or self.seed < 0:
+            raise InputError("an experiment needs at least one run and a seed ≥ 0, "
+                             f"got {self.runs} runs, seed {self.seed}")
+        robot(self.robot)   # InputError for an unknown name
+        if self.grasp not in GRASP_MODES:
+            raise InputError(f"unknown grasp mode '{self.grasp}'; choose one of {', '.join(GRASP_MODES)}")
+        task = self.source.task
+        if task is not None:
+            hand, cube = robot(self.robot).geometry(), task.layout.cube
+            hand.check_blocks(cube, hand.grasp_height(cube))   # before any simulation starts
+
+    @classmethod
+    def of(cls, **options: Any) -> ExperimentSpec:
+        """An experiment from the flat run options (runs, seed, planner, robot, grasp; rows, cols, cubes,
+        vary_sizes, pitch, task, task_file; faults, fault_kinds; dynamic, dynamic_rate, reactive, detour)."""
+        parts = {}
+        for name, (part, keys) in _PARTS.items():
+            parts[name] = part(**{keys[k]: options.pop(k) for k in list(options) if k in keys})
+        return cls(**options, **parts)
+
+    @classmethod
+    def of_task(cls, task: Task, **options: Any) -> ExperimentSpec:
+        """An experiment that runs `task` (grid and cubes taken from it), with the other flat run options."""
+        return cls.of(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, **options)
+
+    def run_seeds(self) -> list[int]:
+        """The seed of each run, drawn from `seed`."""
+        return [int(s) for s in np.random.default_rng(self.seed).integers(0, 2**31 - 1, size=self.runs)]
+
+    def to_json(self) -> dict[str, Any]:
+        """The experiment's settings, as the top of `dmptamp run --json` has them."""
+        return {"seed": self.seed, "robot": self.robot, **self.source.to_json(), "grasp": self.grasp,
+                "planner": self.planner, **self.faults.to_json(), **self.scenario.to_json()}
