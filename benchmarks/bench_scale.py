@@ -15,8 +15,8 @@ import tempfile
 from pathlib import Path
 
 from dmptamp.config import Config
-from dmptamp.experiments.execution import execute
-from dmptamp.experiments.parallel import Processes, Ray, Serial
+from dmptamp.experiments.engines.execution import execute
+from dmptamp.experiments.engines.parallel import Processes, Ray, Serial
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.training import train
 

@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from dmptamp.api import cached_policy
-from dmptamp.experiments.execution import execute
-from dmptamp.experiments.parallel import engine_for
+from dmptamp.experiments.engines.execution import execute
+from dmptamp.experiments.engines.parallel import engine_for
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.io import write_json
 

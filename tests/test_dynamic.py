@@ -12,7 +12,7 @@ import pytest
 from dmptamp.control.separation import REST_SPEED, SeparationMonitoring
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
-from dmptamp.experiments.run_figures import detour, nearest_detour
+from dmptamp.experiments.reporting.run_figures import detour, nearest_detour
 from dmptamp.grounding import Grounder
 from dmptamp.sim.dynamic import DynamicSettings, Scenario
 from dmptamp.sim.settings import SimSettings

@@ -17,8 +17,9 @@ import pytest
 
 from dmptamp.cli import main
 from dmptamp.errors import InputError
-from dmptamp.experiments.execution import Journal, execute, journal_path
-from dmptamp.experiments.parallel import Processes, reachable
+from dmptamp.experiments.engines.execution import execute
+from dmptamp.experiments.engines.journal import Journal, journal_path
+from dmptamp.experiments.engines.parallel import Processes, reachable
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.sweep import bootstrap_mean, cell_seed, sweep_from, wilson
 from dmptamp.experiments.totals import (

@@ -16,8 +16,8 @@ from PIL import Image
 import dmptamp.sim  # noqa: F401  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
 from dmptamp.errors import InputError
 from dmptamp.experiments.rearrangement import run_experiment, to_json
-from dmptamp.experiments.report import FIGURES, summary_section, write_report
-from dmptamp.experiments.run_figures import run_figures
+from dmptamp.experiments.reporting.report import FIGURES, summary_section, write_report
+from dmptamp.experiments.reporting.run_figures import run_figures
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.io import write_json
 from dmptamp.sim import Simulation

@@ -73,7 +73,7 @@ def run_planning(args: argparse.Namespace) -> int:
         policy = run_training(config_mod.Config(), DEFAULT_SEED).policy
     info(f"dmptamp bench planning: lengths 1 … {spec.max_length}, {spec.tasks_per_length} task(s) each, "
          f"seed {spec.seed}")
-    from dmptamp.experiments.parallel import engine_for
+    from dmptamp.experiments.engines.parallel import engine_for
 
     address = None if args.ray in (None, "local") else args.ray
     engine = engine_for(args.workers, address, use_ray=args.ray is not None)

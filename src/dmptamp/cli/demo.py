@@ -43,7 +43,7 @@ DENSE_PITCH = (0.10, 0.065)   # too tight along Y for the jaws: grasps turn to X
 def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     """One run at a dense pitch, for the report: its JSON, video and grasp-yaw figure beside the main run."""
     from dmptamp.experiments.rearrangement import run_experiment, to_json
-    from dmptamp.experiments.run_figures import grasp_yaws
+    from dmptamp.experiments.reporting.run_figures import grasp_yaws
     from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.world.robots import robot as robot_of
 
@@ -62,7 +62,7 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     forearm at rest if the run took one."""
     from dmptamp.control.separation import SeparationMonitoring
     from dmptamp.experiments.rearrangement import run_experiment, to_json
-    from dmptamp.experiments.run_figures import detour, intrusion, nearest_detour
+    from dmptamp.experiments.reporting.run_figures import detour, intrusion, nearest_detour
     from dmptamp.experiments.spec import ExperimentSpec
 
     runs = {}
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         info(f"policy written to {target}")
         print(summary_table(result))
         write_json(out / "train.json", result.summary())
-        from dmptamp.experiments.figures import training_figures
+        from dmptamp.experiments.reporting.figures import training_figures
 
         training_figures(result, out / "figures")
         policy = result.policy
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     dense_run(policy, out, seed=args.seed, robot=args.robot)
     intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
     if Path(args.json) == out / "run.json":   # the report reads the run directory's own files
-        from dmptamp.experiments.report import write_report
+        from dmptamp.experiments.reporting.report import write_report
 
         print(f"report written to {write_report(out)}")
     print(f"\nresults in {out}/")

@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dmptamp.experiments.report import find_figures, write_report
+    from dmptamp.experiments.reporting.report import find_figures, write_report
 
     path = write_report(args.run_dir, args.out)
     figures = find_figures(Path(args.run_dir))

@@ -33,7 +33,7 @@ from dmptamp.world.robots import ROBOT_NAMES
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic.DYNAMIC_KINDS`, without MuJoCo
 
 if TYPE_CHECKING:  # the simulator and plotting load only when a command runs (fast --help, fast `plan`)
-    from dmptamp.experiments.parallel import Engine, Job
+    from dmptamp.experiments.engines.parallel import Engine, Job
     from dmptamp.experiments.run import Run
     from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.experiments.totals import Totals
@@ -107,7 +107,7 @@ def add_parallel_options(p: argparse.ArgumentParser) -> None:
 
 
 def engine_from(args: argparse.Namespace) -> Engine:
-    from dmptamp.experiments.parallel import engine_for
+    from dmptamp.experiments.engines.parallel import engine_for
 
     address = None if args.ray in (None, "local") else args.ray
     return engine_for(args.workers, address, use_ray=args.ray is not None)
@@ -124,7 +124,7 @@ def viewer_speed(text: str) -> float:
 
 class _Watched:
     """--viewer: the runs one after the other in this process, each shown in MuJoCo's viewer as it
-    executes (an `experiments.parallel.Engine`); the window closes after the last run."""
+    executes (an `experiments.engines.parallel.Engine`); the window closes after the last run."""
 
     name = "serial"
 
@@ -213,7 +213,7 @@ def distance(text: str) -> float:
 
 
 def engine_label(engine: Engine) -> str:
-    from dmptamp.experiments.parallel import Processes, Ray
+    from dmptamp.experiments.engines.parallel import Processes, Ray
 
     if isinstance(engine, Processes):
         return f"{engine.workers} local worker processes"
@@ -278,8 +278,8 @@ def summary(spec: ExperimentSpec, totals: Totals) -> str:
 
 
 def execute(args: argparse.Namespace, policy: Policy) -> Totals:
-    from dmptamp.experiments.execution import execute as execute_runs
-    from dmptamp.experiments.execution import journal_path
+    from dmptamp.experiments.engines.execution import execute as execute_runs
+    from dmptamp.experiments.engines.journal import journal_path
 
     spec = spec_from(args)
     output = JsonOutput(args.json)
@@ -303,7 +303,7 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
     output.say(summary(spec, done) + f"\n  elapsed: {outcome.elapsed_s:.1f} s ({engine_label(engine)})")
     output.write(outcome.data)
     if args.figures:
-        from dmptamp.experiments.run_figures import run_figures
+        from dmptamp.experiments.reporting.run_figures import run_figures
         from dmptamp.world.robots import robot
 
         for fig in run_figures(outcome.fresh, args.figures, vary_sizes=spec.source.vary_sizes,
@@ -322,7 +322,7 @@ def check_options(args: argparse.Namespace) -> None:
         raise InputError("--figures needs every run's paths, which the journal does not keep; "
                          "draw them in a run without --resume")
     if args.ray not in (None, "local"):
-        from dmptamp.experiments.parallel import reachable
+        from dmptamp.experiments.engines.parallel import reachable
 
         reachable(args.ray)
 

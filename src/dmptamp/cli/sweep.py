@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dmptamp.experiments.execution import execute_all, journal_path
+    from dmptamp.experiments.engines.execution import execute_all
+    from dmptamp.experiments.engines.journal import journal_path
     from dmptamp.experiments.sweep import cell_summary, rates_figure, read_sweep, table
 
     sweep = read_sweep(args.spec)

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     output.say(f"\npolicy written to {path}")
     output.write(result.summary(), "summary")
     if args.figures:
-        from dmptamp.experiments.figures import training_figures
+        from dmptamp.experiments.reporting.figures import training_figures
 
         for fig in training_figures(result, args.figures):
             output.say(f"figure written to {fig}")

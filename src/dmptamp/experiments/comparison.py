@@ -35,7 +35,7 @@ from dmptamp.baselines.collision import pick_scene, place_scene
 from dmptamp.baselines.rrt import RRTConnectPlanner
 from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError, InvalidPlanError, OutOfRangeError
-from dmptamp.experiments.parallel import Engine, Serial, map_items
+from dmptamp.experiments.engines.parallel import Engine, Serial, map_items
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
@@ -352,7 +352,7 @@ def times_figure(data: dict[str, Any], path: str | Path) -> Path:
     """Like Fig. 3.7: task- and motion-planning seconds of both planners over plan length, log scale."""
     import matplotlib.pyplot as plt
 
-    from dmptamp.experiments.figures import save
+    from dmptamp.experiments.reporting.figures import save
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     series = (("ours", "task_s", "task planning, ours (Fast Downward)", "tab:blue", "-"),

@@ -204,7 +204,7 @@ def rates_figure(rows: list[dict[str, Any]], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dmptamp.experiments.figures import save
+    from dmptamp.experiments.reporting.figures import save
 
     fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(rows) + 2), 4))
     x = np.arange(len(rows))

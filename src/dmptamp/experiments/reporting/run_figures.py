@@ -17,7 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Rectangle
 
 from dmptamp.control.separation import SeparationMonitoring
-from dmptamp.experiments.figures import save
+from dmptamp.experiments.reporting.figures import save
 from dmptamp.experiments.run import Run
 from dmptamp.grounding import Motion
 from dmptamp.sim.dynamic import Event
