@@ -62,7 +62,7 @@ class Grounder(GroundingCore):
     with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
     """
 
-    def ground(self, action: Action, blocks: dict[str, FloatArray], hand: FloatArray, *, hand_yaw: float = 0.0,
+    def ground(self, action: Action, blocks: dict[str, FloatArray], tcp: FloatArray, *, hand_yaw: float = 0.0,
                block_yaws: dict[str, float] | None = None) -> GroundedAction:
         """Paths for `action`, given every block's observed XY position (cube → (x, y)), the TCP, the hand's
         yaw and the blocks' observed yaws (degrees; absent: square to the grid)."""
@@ -72,7 +72,7 @@ class Grounder(GroundingCore):
         target = np.array([*self.layout.xy(action.target), self.grasp_height])
         others = {name: b for name, b in boxes.items() if name != action.cube}
         offset = square_offset(yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
-        context = Context(offset, np.asarray(hand, float), hand_yaw, grasp, target, boxes, others)
+        context = Context(offset, np.asarray(tcp, float), hand_yaw, grasp, target, boxes, others)
         refusals: list[tuple[float, str, bool]] = []   # (yaw, why, whether a neighbour was in the way)
         first: OutOfRangeError | None = None
         for yaw, pick, place in in_order(self, context, refusals):

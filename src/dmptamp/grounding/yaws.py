@@ -36,7 +36,7 @@ class Context:
     """What every yaw of one action is grounded from."""
 
     offset: float                 # the block's yaw from square (degrees; 0 with `grasp="fixed"`)
-    hand: FloatArray              # the TCP now
+    tcp: FloatArray               # the TCP now, m
     hand_yaw: float               # degrees
     grasp: FloatArray             # the grasp pose
     target: FloatArray            # the release pose
@@ -86,7 +86,7 @@ def candidate(core: GroundingCore, yaw: float, c: Context,
               beat: float) -> tuple[Motion | Situation, Situation] | str | None:
     """The pick and place situations of a grasp in `yaw` (+ the block's offset); why not (a refusal);
     or None when its pick's r_c alone reaches `beat`, so that it cannot be the lower one."""
-    offset, hand, hand_yaw, grasp, target, boxes, others = (c.offset, c.hand, c.hand_yaw, c.grasp, c.target,
+    offset, tcp, hand_yaw, grasp, target, boxes, others = (c.offset, c.tcp, c.hand_yaw, c.grasp, c.target,
                                                             c.boxes, c.others)
     grasp_yaw = nearest_turn(yaw + offset, hand_yaw)
     place_yaw = grasp_yaw - offset
@@ -95,13 +95,13 @@ def candidate(core: GroundingCore, yaw: float, c: Context,
     if blocked:
         return f"the open hand would touch {', '.join(blocked)}"
     pick: Motion | Situation
-    if np.hypot(*(grasp - hand)[:2]) < IN_PLACE:   # a regrasp over the block it just released
-        turn = turn_in_place(core, np.asarray(hand, float), grasp, others, (start_yaw, grasp_yaw))
+    if np.hypot(*(grasp - tcp)[:2]) < IN_PLACE:   # a regrasp over the block it just released
+        turn = turn_in_place(core, np.asarray(tcp, float), grasp, others, (start_yaw, grasp_yaw))
         if turn is None:
             return "the open hand cannot turn in place between the blocks"
         pick = turn
     else:
-        pick = core.situation(np.asarray(hand, float), grasp, core.open_hand, list(boxes.values()),
+        pick = core.situation(np.asarray(tcp, float), grasp, core.open_hand, list(boxes.values()),
                                (start_yaw, grasp_yaw))
     if rise(pick) >= beat:
         return None
@@ -111,17 +111,17 @@ def candidate(core: GroundingCore, yaw: float, c: Context,
     return pick, core.situation(grasp, target, core.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
 
 
-def turn_in_place(core: GroundingCore, hand: FloatArray, grasp: FloatArray, others: dict[str, Box],
+def turn_in_place(core: GroundingCore, tcp: FloatArray, grasp: FloatArray, others: dict[str, Box],
           yaws: tuple[float, float]) -> Motion | None:
     """A pick that only turns the open hand in place over the block, or stays (None: it would touch a
     neighbour)."""
     start = time.perf_counter()
     low = [p for p in core.open_hand if core.grasp_height + p.bottom < core.layout.cube.H]
     # the block between the jaws reaches its corners' radius (whatever its yaw) from the axis, if centred
-    inner = float(np.hypot(*(grasp - hand)[:2])) + core.layout.cube.L / np.sqrt(2) + core.cfg.footprint_margin
-    if yaws[0] != yaws[1] and not turn_in_place_clear(low, inner, list(others.values()), hand):
+    inner = float(np.hypot(*(grasp - tcp)[:2])) + core.layout.cube.L / np.sqrt(2) + core.cfg.footprint_margin
+    if yaws[0] != yaws[1] and not turn_in_place_clear(low, inner, list(others.values()), tcp):
         return None
-    path = np.linspace(hand, grasp, core.dmp.cfg.n_steps + 1)
+    path = np.linspace(tcp, grasp, core.dmp.cfg.n_steps + 1)
     still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())
     return Motion("turn", path, 0.0, 1.0, still, 0, time.perf_counter() - start, *yaws)
 
