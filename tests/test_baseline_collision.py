@@ -6,9 +6,8 @@ import pytest
 
 from dmptamp.baselines.collision import block_bounds, pick_scene, place_scene, table_bounds
 from dmptamp.sim.gripper import FINGER_BODIES, HAND_BODY, GripperSpec
-from dmptamp.sim.scene import TABLE
 from dmptamp.sim.simulation import Simulation
-from dmptamp.world.grid import Layout
+from dmptamp.world.grid import TABLE, Layout
 from dmptamp.world.hands import GRASP_HEIGHT, grasp_pose
 
 LAYOUT = Layout()

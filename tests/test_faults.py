@@ -14,7 +14,7 @@ import pytest
 
 from dmptamp.cli import main
 from dmptamp.errors import InputError
-from dmptamp.experiments import rearrangement
+from dmptamp.experiments import spec as spec_module
 from dmptamp.experiments.rearrangement import run_experiment, to_json
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.grounding import Grounder
@@ -170,7 +170,7 @@ def test_faults_draw_from_their_own_stream(reduced_policy, monkeypatch):
             super().__init__(rate, kinds, rng)
             made.append(copy.deepcopy(rng.bit_generator.state))
 
-    monkeypatch.setattr(rearrangement, "FaultInjector", Recording)
+    monkeypatch.setattr(spec_module, "FaultInjector", Recording)
     plain_spec = ExperimentSpec.of(runs=2, seed=7)
     plain = to_json(plain_spec, run_experiment(reduced_policy, plain_spec))
     assert made == []                                     # no faults: no injector at all

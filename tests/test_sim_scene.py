@@ -8,7 +8,8 @@ import pytest
 
 from dmptamp.errors import InputError
 from dmptamp.sim.gripper import GripperSpec
-from dmptamp.sim.scene import TABLE, build_scene, cube_rgba
+from dmptamp.sim.scene import build_scene, cube_rgba
+from dmptamp.world.grid import TABLE
 from dmptamp.world.grid import CubeSize, GridSpec, cube_cells, perturbed_layout, random_task
 
 

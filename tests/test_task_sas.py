@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import dmptamp.task.planner as planner_module
+import dmptamp.task.fast_downward as fast_downward
 from dmptamp.errors import InputError, InvalidPlanError
 from dmptamp.task import (
     check_plan,
@@ -109,7 +109,7 @@ def grid_files(name: str = "grid-rearrangement", rename: dict[str, str] | None =
 def no_translator(monkeypatch):
     def refuse(*_):
         raise AssertionError("the translator was asked")
-    monkeypatch.setattr(planner_module, "_translate", refuse)
+    monkeypatch.setattr(fast_downward, "_translate", refuse)
 
 
 @pytest.mark.parametrize("name, rename", [("grid-rearrangement", None), ("my-grid", {"?from": "?a", "?to": "?b"})])

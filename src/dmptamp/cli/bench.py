@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from dmptamp import config as config_mod
-from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float, info, positive_int, seed
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import JsonOutput, add_json_option, finite_float, info, positive_int, seed
 from dmptamp.cli.demo import matching_policy
 from dmptamp.cli.train import DEFAULT_SEED, run_training
 from dmptamp.experiments.comparison import ComparisonSpec, TaskComparison, compare, to_json

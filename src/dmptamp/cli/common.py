@@ -8,7 +8,6 @@ import math
 import sys
 from typing import Any
 
-from dmptamp.api import default_policy_path
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json
 
@@ -55,8 +54,8 @@ def seed(text: str) -> int:
     return _whole(text, 0, "a seed")
 
 
-__all__ = ["JsonOutput", "MAX_CELLS", "add_json_option", "check_grid_size", "default_policy_path", "finite_float",
-           "info", "positive_int", "probability", "seed"]
+__all__ = ["JsonOutput", "MAX_CELLS", "add_json_option", "check_grid_size", "finite_float", "info", "positive_int",
+           "probability", "seed"]
 
 
 def info(message: str) -> None:

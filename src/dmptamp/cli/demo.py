@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from dmptamp import config as config_mod
-from dmptamp.cli.common import default_policy_path, info
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import info
 from dmptamp.cli.run import add_experiment_options, execute
 from dmptamp.cli.train import DEFAULT_SEED, run_training, summary_table
 from dmptamp.errors import PolicyError

@@ -13,16 +13,8 @@ from typing import TYPE_CHECKING, Any
 from tqdm import tqdm
 
 from dmptamp import thesis as thesis_numbers
-from dmptamp.cli.common import (
-    JsonOutput,
-    add_json_option,
-    check_grid_size,
-    default_policy_path,
-    info,
-    positive_int,
-    probability,
-    seed,
-)
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import JsonOutput, add_json_option, check_grid_size, info, positive_int, probability, seed
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy

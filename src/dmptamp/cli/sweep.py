@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from dmptamp.cli.common import default_policy_path, info
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import info
 from dmptamp.cli.run import add_parallel_options, engine_from, engine_label, progress
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json, write_text

@@ -10,7 +10,8 @@ from tqdm import tqdm
 
 from dmptamp import config as config_mod
 from dmptamp import thesis as thesis_numbers
-from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, info, positive_int, seed
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
 from dmptamp.io import check_writable
 from dmptamp.motion.shaping import library_jobs

@@ -6,7 +6,8 @@ import argparse
 
 import numpy as np
 
-from dmptamp.cli.common import JsonOutput, add_json_option, default_policy_path, finite_float
+from dmptamp.api import default_policy_path
+from dmptamp.cli.common import JsonOutput, add_json_option, finite_float
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
 

@@ -22,9 +22,9 @@ import mujoco
 import numpy as np
 
 from dmptamp.world.grid import Layout
-from dmptamp.world.hands import GRASP_HEIGHT, HandGeometry
+from dmptamp.world.hands import HandGeometry
 
-__all__ = ["GRASP_HEIGHT", "HandController", "HandMJCF", "HandSpec"]
+__all__ = ["HandController", "HandMJCF", "HandSpec"]
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,6 @@ import colorsys
 from dmptamp.sim.hand import HandSpec
 from dmptamp.world.grid import (
     TABLE,
-    TABLE_MARGIN,
     TABLE_THICKNESS,
     Layout,
     State,
@@ -29,8 +28,7 @@ from dmptamp.world.grid import (
     table_extent,
 )
 
-__all__ = ["CUBE_DENSITY", "TABLE", "TABLE_MARGIN", "TABLE_THICKNESS", "build_scene", "cube_names", "cube_rgba",
-           "table_extent"]
+__all__ = ["CUBE_DENSITY", "build_scene", "cube_names", "cube_rgba"]
 
 CUBE_DENSITY = 781.0    # kg/m³: a 0.04 m cube weighs 50 g
 
