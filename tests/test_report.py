@@ -149,3 +149,48 @@ def test_the_actions_table_has_one_row_per_action_of_each_run(results, tmp_path)
         firsts = [re.match(r"<td>(.*?)</td>", row).group(1) for row in rows[1:]]
         assert firsts == [f"{i}. {a['action']}" for i, a in enumerate(run["actions"], start=1)]
         assert f"/{len(run['actions'])} succeeded" in table
+
+
+HOSTILE = '<script>window.pwned = 1</script><img src=x onerror="window.pwned = 2">'
+
+
+def hostile_run_dir(tmp_path):
+    """A run.json whose every field the report shows carries markup (as a crafted file would)."""
+    run = {"seed": HOSTILE, "robot": HOSTILE, "planner": HOSTILE, "vary_sizes": False,
+           "grid": {"rows": HOSTILE, "cols": HOSTILE, "cubes": HOSTILE},
+           "totals": {"runs": HOSTILE, "actions": HOSTILE, "faults_injected": HOSTILE, "faults_detected": HOSTILE,
+                      "faults_recovered": HOSTILE, "tracking_max_mm": HOSTILE},
+           "runs": [{"plan_length": HOSTILE, "replans": HOSTILE, "completed": False, "reason": HOSTILE,
+                     "cube_size": {"L": HOSTILE, "H": HOSTILE},
+                     "actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE, "exec_s": HOSTILE,
+                                  "pick": {"r_c": HOSTILE}, "place": {"r_L": HOSTILE},
+                                  "tracking": {"max_mm": HOSTILE}}]}]}
+    d = tmp_path / "hostile"
+    d.mkdir()
+    (d / "run.json").write_text(json.dumps(run), encoding="utf-8")
+    return d
+
+
+def test_a_hostile_run_json_is_shown_as_text_and_runs_no_script(tmp_path):
+    page = write_report(hostile_run_dir(tmp_path))
+    html = page.read_text(encoding="utf-8")
+    assert "<script" not in html and "<img" not in html and "&lt;script&gt;" in html
+    if not available():
+        missing("chromium and chromium-driver", "not on PATH")
+    with Chromium() as browser:
+        browser.open(page)
+        assert browser.run("return [window.pwned === undefined, document.scripts.length, document.images.length]") \
+            == [True, 0, 0]
+
+
+def test_the_report_embeds_no_linked_file(tmp_path, results):
+    """A link in figures/ (or a video link) to a file outside the run directory is left out, not embedded."""
+    d = tmp_path / "linked"
+    (d / "figures").mkdir(parents=True)
+    (d / "run.json").write_bytes((results / "run.json").read_bytes())
+    secret = tmp_path / "secret.png"
+    secret.write_bytes((next((results / "figures").glob("*.png"))).read_bytes())
+    (d / "figures" / "tracking.png").symlink_to(secret)
+    (d / "run1.mp4").symlink_to(secret)
+    html = write_report(d).read_text(encoding="utf-8")
+    assert "data:image/png" not in html and "<video" not in html

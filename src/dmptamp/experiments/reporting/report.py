@@ -72,16 +72,27 @@ class RunDirectory:
             raise InputError(f"{path} holds no run.json: write one with `dmptamp run --json {path}/run.json`")
         if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
             raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
-        videos = sorted((p for p in path.glob("*.mp4") if not p.name.startswith(".")),
+        videos = sorted((p for p in path.glob("*.mp4") if _regular(p)),
                         key=lambda p: (p.stem != "run1", p.name))   # run 1's first
         return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None,
                    tuple(videos[1:]))
 
 
 def find_figures(path: Path) -> list[Path]:
-    """The PNG figures of a run directory: in ``figures/``, or in the directory itself (`run --figures DIR`)."""
-    found = [p for folder in (path / "figures", path) for p in sorted(folder.glob("*.png"))]
-    return [p for p in found if not p.name.startswith(".")]
+    """The PNG figures of a run directory: in ``figures/``, or in the directory itself (`run --figures DIR`).
+    Links are left out (a link could embed any file of the machine in a page meant to be shared), and so
+    are hidden files and anything that is not a regular file."""
+    found = [p for folder in (path / "figures", path) if _own_folder(folder) for p in sorted(folder.glob("*.png"))]
+    return [p for p in found if _regular(p)]
+
+
+def _own_folder(folder: Path) -> bool:
+    return folder.is_dir() and not folder.is_symlink()
+
+
+def _regular(path: Path) -> bool:
+    """A regular file that is no link and no hidden file."""
+    return not path.name.startswith(".") and not path.is_symlink() and path.is_file()
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:
@@ -103,13 +114,18 @@ def _data_uri(path: Path, mime: str) -> str:
         raise InputError(f"cannot read {path}: {exc.strerror}") from None
 
 
+def _text(value: Any) -> str:
+    """Any value of a run.json, as text safe in HTML (a run.json may come from anyone)."""
+    return escape(str(value))
+
+
 def _num(value: Any, digits: int = 2, unit: str = "") -> str:
     if value is None:
         return '<span class="muted">—</span>'
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return escape(str(value))
     text = f"{value:,}" if isinstance(value, int) else f"{value:,.{digits}f}"
-    return text + unit
+    return escape(text + unit)
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -140,7 +156,8 @@ def summary_section(run: dict[str, Any]) -> str:
     ]
     if t.get("faults_injected"):
         rows.append(["faults injected / detected / recovered",
-                     f"{t['faults_injected']} / {t.get('faults_detected')} / {t.get('faults_recovered')}", _num(None)])
+                     " / ".join(_text(t.get(k)) for k in ("faults_injected", "faults_detected", "faults_recovered")),
+                     _num(None)])
     section = "§3.5 (varying block sizes, Table 3.4)" if vary else "§3.4 (equal cubes)"
     note = "" if same else '<p class="muted">The thesis\' numbers are for 20 runs on the 3×3 grid with 8 cubes.</p>'
     return (f"<h2>Results next to the thesis, {escape(section)}</h2>"
@@ -211,8 +228,8 @@ def actions_section(run: dict[str, Any]) -> str:
                          _num(tracking.get("max_mm"), 3), _num(tracking.get("median_mm"), 3)])
         table = _table(["action", "outcome", "pick r_c, r_L", "place r_c, r_L", "motion planning (ms)",
                         "execution (s)", "tracking max (mm)", "tracking median (mm)"], rows)
-        parts.append(f"<details{' open' if k == 1 else ''}><summary>run {k}: plan of {r.get('plan_length')} "
-                     f"actions, {ok}/{len(actions)} succeeded, {r.get('replans', 0)} replans, blocks "
+        parts.append(f"<details{' open' if k == 1 else ''}><summary>run {k}: plan of {_text(r.get('plan_length'))} "
+                     f"actions, {ok}/{len(actions)} succeeded, {_text(r.get('replans', 0))} replans, blocks "
                      f"{_num(size.get('L'), 3)} × {_num(size.get('H'), 3)} m, {status}</summary>{table}</details>")
     return "".join(parts)
 
@@ -220,9 +237,9 @@ def actions_section(run: dict[str, Any]) -> str:
 def render_report(directory: RunDirectory) -> str:
     run = directory.run
     grid = run.get("grid", {})
-    title = (f"dmptamp — {escape(str(run.get('robot', 'gripper')))}, seed {escape(str(run.get('seed')))}, "
-             f"{len(run['runs'])} runs on a {grid.get('rows')}×{grid.get('cols')} grid with {grid.get('cubes')} cubes"
-             f"{', varying sizes' if run.get('vary_sizes') else ''}")
+    title = (f"dmptamp — {_text(run.get('robot', 'gripper'))}, seed {_text(run.get('seed'))}, "
+             f"{len(run['runs'])} runs on a {_text(grid.get('rows'))}×{_text(grid.get('cols'))} grid with "
+             f"{_text(grid.get('cubes'))} cubes{', varying sizes' if run.get('vary_sizes') else ''}")
     source = (f'<p class="muted">From {escape(str(directory.path))}; planner {escape(str(run.get("planner")))}. '
               "Thesis: <i>Blending Task and Motion Planning using Learning from Demonstration and Reinforcement "
               "Learning</i>.</p>")
