@@ -23,7 +23,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 # bottom up: (layer, its top-level modules and packages of dmptamp)
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("base", ("errors", "arrays", "io", "config", "thesis", "threads")),
+    ("base", ("errors", "arrays", "io", "config", "thesis", "threads", "children")),
     ("motion", ("motion",)),
     ("world", ("world",)),
     ("task", ("task",)),

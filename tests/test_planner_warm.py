@@ -303,7 +303,40 @@ def test_spares_end_with_their_interpreter_and_a_killed_ones_folder_is_swept_lat
     assert wait_gone(plan_in_interpreter("exit", tmp_path)) and leftovers(tmp_path) == []
     assert wait_gone(plan_in_interpreter("kill", tmp_path))
     stale = leftovers(tmp_path)
-    assert len(stale) == 1 and stale[0].startswith(f"dmptamp-fd-spare-{warm_pool._pid_namespace()}-")
+    assert len(stale) == 1 and stale[0].startswith(f"dmptamp-fd-spare-{warm_pool.pid_namespace()}-")
     foreign = tmp_path / "dmptamp-fd-spare-1-1-x"   # another PID namespace: not ours to judge
     foreign.mkdir()
     assert wait_gone(plan_in_interpreter("exit", tmp_path)) and leftovers(tmp_path) == [foreign.name]
+
+
+SEARCH_AND_WAIT = """
+import sys
+sys.path.insert(0, sys.argv[2])
+from test_task_planner import parsed, sliding_tiles
+from dmptamp.task import solve
+print("searching", flush=True)
+solve(*parsed(*sliding_tiles(4, solvable=False)), "fd", warm=sys.argv[1] == "warm")   # runs for hours
+"""
+
+
+@pytest.mark.parametrize("how", ["cold", "warm"])
+def test_a_search_dies_with_its_interpreter_when_that_is_killed(tmp_path, how):
+    """SIGKILL of the process that planned (a time-out's SIGTERM alike) runs no exit hook: the search it started
+    dies with it all the same (PR_SET_PDEATHSIG), and its folder is swept by the next process that plans."""
+    env = {**os.environ, "TMPDIR": str(tmp_path), "PYTHONPATH": os.pathsep.join(sys.path)}
+    parent = subprocess.Popen([sys.executable, "-c", SEARCH_AND_WAIT, how, str(Path(__file__).parent)],
+                              stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert parent.stdout is not None and parent.stdout.readline() == "searching\n"
+        deadline = time.monotonic() + 20
+        while not (searches := children(parent.pid)) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert searches, "no search was started"
+        time.sleep(0.5)   # searching, stdin read and closed
+    finally:
+        parent.kill()
+        parent.wait()
+    assert all(wait_gone(pid) for pid in searches)
+    assert leftovers(tmp_path) != []            # SIGKILL: no exit hook deleted the folder ...
+    plan_in_interpreter("exit", tmp_path)       # ... the next process's first search does
+    assert leftovers(tmp_path) == []

@@ -21,12 +21,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from dmptamp import children
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
 from dmptamp.task.limits import Deadline, no_plan
 from dmptamp.task.pddl import Domain, Problem
 from dmptamp.task.sexpr import plain
 from dmptamp.task.strips import Action
-from dmptamp.task.warm import cannot_run, pool
+from dmptamp.task.warm import cannot_run, pid_namespace, pool, sweep_stale_folders
 
 # Search options of the Fast Downward binary.  "fd-lama" is the driver's alias "lama-first"
 # (driver/aliases.py of the same release): greedy search with FF and landmarks, not optimal.
@@ -114,12 +115,12 @@ def run_search(sas: str, search_options: list[str], deadline: Deadline, name: st
     """
     if warm:
         return _search_warm(sas, search_options, deadline, name)
-    with tempfile.TemporaryDirectory(prefix="dmptamp-fd-") as tmp:
+    sweep_stale_folders()
+    with tempfile.TemporaryDirectory(prefix=f"dmptamp-fd-{pid_namespace()}-{os.getpid()}-") as tmp:
         plan_file = Path(tmp) / "plan"
         command = [str(search_binary()), *search_options, "--internal-plan-file", str(plan_file)]
         try:
-            run = subprocess.run(command, input=sas, capture_output=True, text=True, cwd=tmp,
-                                 timeout=deadline.remaining())
+            run = children.run(command, sas, cwd=tmp, timeout=deadline.remaining())
         except subprocess.TimeoutExpired:
             raise deadline.expired() from None
         except OSError as exc:

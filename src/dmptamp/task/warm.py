@@ -20,6 +20,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -28,6 +29,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from dmptamp import children
 from dmptamp.errors import DmptampError
 
 
@@ -49,7 +51,7 @@ class _Spare:
     folder: Path
 
 
-def _pid_namespace() -> str | None:
+def pid_namespace() -> str | None:
     """This process's PID namespace ("4026531836"; None off Linux): pids only mean something within it."""
     try:
         return os.readlink("/proc/self/ns/pid").removeprefix("pid:[").removesuffix("]")
@@ -60,36 +62,41 @@ def _pid_namespace() -> str | None:
 def _start_spare(key: tuple[str, ...]) -> _Spare:
     """Start the search binary key[0] with options key[1:], exactly as the cold path does.
 
-    The folder's name carries the PID namespace and pid of its owner, for `_sweep_stale_folders`.
+    The folder's name carries the PID namespace and pid of its owner, for `sweep_stale_folders`.
     """
-    folder = Path(tempfile.mkdtemp(prefix=f"dmptamp-fd-spare-{_pid_namespace()}-{os.getpid()}-"))
+    folder = Path(tempfile.mkdtemp(prefix=f"dmptamp-fd-spare-{pid_namespace()}-{os.getpid()}-"))
     command = [*key, "--internal-plan-file", str(folder / "plan")]
     try:
-        process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   text=True, cwd=folder)
+        process = children.start(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True, cwd=folder)
     except OSError as exc:
         shutil.rmtree(folder, ignore_errors=True)
         raise cannot_run(key[0], exc) from None
     return _Spare(process, folder)
 
 
-def _sweep_stale_folders() -> None:
-    """Delete the folders of spares whose owner died without its exit hooks.
+_STALE = re.compile(r"dmptamp-fd-(?:spare-)?(\d+)-(\d+)-")   # (PID namespace, owner's pid)
+_SWEPT: list[int] = []   # the pid of the process that swept: once a process
+
+
+def sweep_stale_folders() -> None:
+    """Delete the folders of searches (spare or cold) whose owner died without its exit hooks, once a process.
 
     A process killed by a signal (SIGKILL; SIGTERM, which multiprocessing.Pool's terminate sends)
-    runs no exit hook: its spare ends by itself, at end of file on its stdin, but its folder stays.
-    A folder goes only if its owner's pid is in this PID namespace and no process has it; a pid since
-    reused only keeps a stale folder a while longer.
+    runs no exit hook: its searches die with it (`children`), but their folders stay.  A folder goes
+    only if its owner's pid is in this PID namespace and no process has it; a pid since reused only
+    keeps a stale folder a while longer.
     """
-    namespace = _pid_namespace()
-    if namespace is None:
+    namespace = pid_namespace()
+    if namespace is None or _SWEPT[-1:] == [os.getpid()]:
         return
-    for folder in Path(tempfile.gettempdir()).glob(f"dmptamp-fd-spare-{namespace}-*-*"):
-        pid = folder.name.split("-")[4]
-        if not pid.isdigit() or int(pid) == os.getpid():
+    _SWEPT.append(os.getpid())
+    for folder in Path(tempfile.gettempdir()).glob("dmptamp-fd-*"):
+        found = _STALE.match(folder.name)
+        if found is None or found.group(1) != namespace or int(found.group(2)) == os.getpid():
             continue
         try:
-            os.kill(int(pid), 0)
+            os.kill(int(found.group(2)), 0)
         except ProcessLookupError:
             shutil.rmtree(folder, ignore_errors=True)
         except OSError:  # someone else's process: alive
@@ -125,7 +132,7 @@ class _SparePool:
         self.lock = threading.Lock()
         self.owner = os.getpid()
         self.finalized = 0  # pid whose multiprocessing exit hook is registered
-        self.swept = False  # whether `_sweep_stale_folders` ran (in a refill)
+        self.swept = False  # whether `sweep_stale_folders` ran (in a refill)
 
     def take(self, key: tuple[str, ...]) -> _Spare:
         """The spare for this command, or one started now if there is none (or it died waiting)."""
@@ -164,7 +171,7 @@ class _SparePool:
         """
         def retire() -> None:
             if sweep:
-                _sweep_stale_folders()
+                sweep_stale_folders()
             with contextlib.suppress(DmptampError):
                 self.refill(key)
             with spare.process as process:  # on leaving: pipes closed, process waited for (no zombie)
@@ -173,7 +180,7 @@ class _SparePool:
             shutil.rmtree(spare.folder, ignore_errors=True)
             self.release(spare)
 
-        sweep, self.swept = not self.swept, True  # the sweep: once a process, off the request's path
+        sweep, self.swept = not self.swept, True  # the sweep: off the request's path
         thread = threading.Thread(target=retire, name="dmptamp-fd-spare")
         with self.lock:  # started under the lock, so that `shutdown` never sees it unstarted
             self.threads = [t for t in self.threads if t.is_alive()]
