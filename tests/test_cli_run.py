@@ -106,3 +106,28 @@ def test_exit_code_3_when_no_plan_exists(policy_path, tmp_path):
                     '[goal]\ncell11 = "cube2"\ncell12 = "cube1"\n')
     code, _, err = cli("run", "--task", str(full), "--policy", str(policy_path))
     assert code == 3 and "no cube can move" in one_error_line(err)
+
+
+def test_a_reader_that_goes_away_keeps_the_exit_code(policy_path):
+    """`dmptamp run … | head -c 1`: the summary meets a closed pipe, and the failed run is still exit 1."""
+    argv = [sys.executable, "-m", "dmptamp.cli", "run", "--runs", "1", "--faults", "1", "--fault-kinds", "remove",
+            "--policy", str(policy_path)]
+    read, write = os.pipe()
+    os.close(read)   # the reader has gone before the first line
+    done = subprocess.run(argv, stdout=write, stderr=subprocess.PIPE, text=True, timeout=300)
+    os.close(write)
+    assert done.returncode == 1 and "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+
+
+@pytest.mark.parametrize("make_argv", [
+    lambda d: ["run", "--task", str(d / "t.toml"), "--json", str(d / "t.toml")],
+    lambda d: ["plan", "--task", str(d / "t.toml"), "--json", str(d / "t.toml")],
+    lambda d: ["train", "--out", str(d / "p.npz"), "--json", str(d / "p.npz")],
+    lambda d: ["run", "--task", str(d / "t.toml"), "--json", str(d / "r.json"), "--video", str(d / "r.json")],
+])
+def test_no_output_overwrites_an_input_or_another_output(tmp_path, make_argv):
+    (tmp_path / "t.toml").write_bytes(SWAP.read_bytes())
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    code, _, err = cli(*make_argv(tmp_path))
+    assert code == 2 and err.count("\n") == 1 and "would be overwritten" in err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

@@ -12,10 +12,10 @@ import importlib
 import os
 import pkgutil
 import sys
-from typing import NoReturn
+from typing import NoReturn, TextIO
 
 from dmptamp import __version__
-from dmptamp.errors import DmptampError
+from dmptamp.errors import DmptampError, InputError
 from dmptamp.threads import single_blas_thread
 
 
@@ -56,6 +56,52 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The options that name files a command reads, and those it writes (`--json -` is stdout, no file).
+INPUTS = ("task", "policy", "config", "domain", "problem", "spec")
+OUTPUTS = ("json", "out", "video")
+
+
+def check_distinct_paths(args: argparse.Namespace) -> None:
+    """InputError when an output would overwrite an input or another output (`--json t.toml --task t.toml`)."""
+    named = [(kind, name, value) for kind, names in (("input", INPUTS), ("output", OUTPUTS)) for name in names
+             if isinstance(value := getattr(args, name, None), str) and value != "-"]
+    seen: dict[str, str] = {}
+    for kind, name, value in named:
+        where = os.path.realpath(value)
+        if where in seen and (kind == "output" or seen[where].startswith("output")):
+            first = seen[where].split(" ", 1)[1]
+            raise InputError(f"--{name.replace('_', '-')} {value} is also the file of --{first}: it would be "
+                             "overwritten; give another path")
+        seen.setdefault(where, f"{kind} {name.replace('_', '-')}")
+
+
+class _PipeSafe:
+    """stdout that, once its reader has gone (`| head`), swallows the rest, so the command ends with its own
+    exit code instead of a BrokenPipeError's."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self.stream.write(text)
+        except BrokenPipeError:
+            self._gone()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self.stream.flush()
+        except BrokenPipeError:
+            self._gone()
+
+    def _gone(self) -> None:
+        self.stream = open(os.devnull, "w")   # stdout for the rest of the process
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     single_blas_thread()
     parser = build_parser()
@@ -63,7 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if not isinstance(sys.stdout, _PipeSafe):
+        sys.stdout = _PipeSafe(sys.stdout)
     try:
+        check_distinct_paths(args)
         return int(args.func(args) or 0)
     except DmptampError as exc:
         print(f"dmptamp: error: {exc}", file=sys.stderr)
