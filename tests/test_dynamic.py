@@ -52,6 +52,17 @@ def test_the_hand_stops_for_the_forearm_and_open_loop_runs_into_it(reduced_polic
     assert any(e.robot_caused for e in blind_events)                          # the scenario tests something
 
 
+def test_a_contact_the_robot_causes_fails_its_action_and_counts_as_a_collision(reduced_policy):
+    """Open loop the hand runs into the forearm: that action fails with the contact named, like a touched cube
+    (it once passed as "ok" with collisions 0 and exit 0)."""
+    _, blind, events = episode(reduced_policy, "intruder", reactive=False)
+    caused = [e.action for e in events if e.robot_caused]
+    hit = [k for k, a in enumerate(blind.actions, start=1) if "intruder" in a.contacts]
+    assert caused and hit == caused
+    assert all(not blind.actions[k - 1].success and blind.actions[k - 1].collision for k in hit)
+    assert all("hand touched intruder" in (blind.actions[k - 1].failure or "") for k in hit)
+
+
 def stopped_inside(event, monitoring):
     """Whether the phase rate is zero at every step from the braking time (1/a = 50 ms) after the
     separation entered S_p until it leaves it."""

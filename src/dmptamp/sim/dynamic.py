@@ -42,8 +42,9 @@ import numpy as np
 from dmptamp.control.geometry import FOREARM_LENGTH, FOREARM_RADIUS, Capsule
 from dmptamp.errors import InputError
 from dmptamp.io import JSONObject
+from dmptamp.sim.monitor import HAND
 from dmptamp.sim.surroundings import Detoured, SimView
-from dmptamp.world.observation import CubePose
+from dmptamp.world.observation import CubePose, Touch
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")
 INTRUDER = "intruder"
@@ -165,6 +166,7 @@ class Scenario:
         self._cap = math.inf      # m along its line where the forearm stopped short of a robot standing still
         self._last = (math.inf, 0.0)   # the last step's separation (m) and TCP speed (m/s)
         self._wrist: tuple[np.ndarray | None, float] = (None, 0.0)   # the forearm's wrist now (m), its speed (m/s)
+        self._caused: float | None = None   # s, when the robot first moved into the forearm in this action
 
     # -- the action's course -----------------------------------------------------------------------
 
@@ -181,6 +183,7 @@ class Scenario:
         self._t0, self._entered = float(sim.data.time), None
         self.displaced = {}
         self._cap, self._last, self._wrist = math.inf, (math.inf, 0.0), (None, 0.0)
+        self._caused = None
         if self.rng.random() >= self.settings.rate:
             return
         kind = self.settings.kinds[int(self.rng.integers(len(self.settings.kinds)))]
@@ -321,6 +324,8 @@ class Scenario:
         event.min_separation_m = least if event.min_separation_m is None else min(event.min_separation_m, least)
         if separation <= 0.0:
             event.contact = True
+            if speed > MOVING and self._caused is None:
+                self._caused = float(sim.data.time)   # the first contact the robot caused (by moving into it)
             event.robot_caused = event.robot_caused or speed > MOVING
         if self._entered is None and separation <= sim.settings.reaction.monitoring.slowdown_m:
             self._entered = t   # measured before this step's command, which is the first that can react
@@ -338,18 +343,22 @@ class Scenario:
         reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
         return float(min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms))
 
-    def end(self, sim: SimView, touched: bool) -> None:
-        """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube)."""
+    def end(self, sim: SimView, touched: bool) -> tuple[Touch, ...]:
+        """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube).
+        Returns the contact the robot caused with the forearm, if it did: forbidden like any other (the
+        action fails and counts among the collisions)."""
         event, self._current = self._current, None
         if self._crossing is not None:
             sim.data.mocap_pos[sim.model.body_mocapid[sim.model.body(INTRUDER).id]] = PARKED
         self._crossing, self._move = None, None
+        caused, self._caused = self._caused, None
         if event is None:
-            return
+            return ()
         event.extra_s = max(0.0, float(sim.data.time) - self._t0 - self._nominal)
         if event.kind == "moved-target":
             event.contact = event.robot_caused = touched
         self.events.append(event)
+        return () if caused is None else (Touch(caused, "moving", HAND, INTRUDER),)
 
 
 def _z_to(direction: np.ndarray) -> np.ndarray:

@@ -287,8 +287,8 @@ class Simulation:
             self._hand.set_pad_friction(self.model, s.hand.pad_friction)
             touches, self._watch = self._watch.touches, None
             following, self._following = self._following, None
-            if self.dynamic is not None:
-                self.dynamic.end(self, touched=bool(touches))
+            if self.dynamic is not None:   # the robot moving into what moves is a forbidden contact too
+                touches = [*touches, *self.dynamic.end(self, touched=bool(touches))]
         # where the cube went: the target, or the one a replan during the motion gave
         target = move.target if following is None else following.target
         if self.dynamic is not None:   # a cube someone else set down moved by their hand, not by this action

@@ -17,7 +17,7 @@ import numpy as np
 from dmptamp.control.geometry import Capsule
 from dmptamp.sim.settings import SimSettings
 from dmptamp.world.grid import Layout
-from dmptamp.world.observation import CubePose, Observation
+from dmptamp.world.observation import CubePose, Observation, Touch
 
 
 class SimView(Protocol):
@@ -82,5 +82,6 @@ class Surroundings(Protocol):
     def detoured(self, way: Detoured) -> None:
         """A move was re-grounded around the obstacle at rest."""
 
-    def end(self, sim: SimView, touched: bool) -> None:
-        """The action is over (`touched`: the contact watch saw the hand touch a cube)."""
+    def end(self, sim: SimView, touched: bool) -> tuple[Touch, ...]:
+        """The action is over (`touched`: the contact watch saw the hand touch a cube); returns the contacts
+        the robot caused with what moves, forbidden like any other."""
