@@ -1,6 +1,7 @@
 """End to end: the online loop of Fig. 2.1 in MuJoCo with a (reduced) trained policy."""
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -173,3 +174,33 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
     assert t["tracking_median_mm"] == float(np.median([a.tracking.median for a in actions])) * 1000
     shapes = {(round(m.r_c, 2), round(m.r_L, 2)) for a in actions for m in (a.pick, a.place) if m.kind != "turn"}
     assert t["distinct_shapes"] == len(shapes)
+
+
+class SlowRecorder:
+    """A recorder that takes 0.4 ms a frame, like a slow renderer."""
+
+    def __init__(self) -> None:
+        self.frames = 0
+
+    def capture(self, model, data, caption):
+        self.frames += 1
+        deadline = time.perf_counter() + 0.0004
+        while time.perf_counter() < deadline:
+            pass
+
+
+def test_the_runs_and_actions_times_leave_rendering_out(policy):
+    """A Panda run with a video once recorded 103 s for 7 s of execution: the times now leave the recorder's
+    time out, and the run says how long it rendered (`render_s`)."""
+    spec = ExperimentSpec.of(runs=1, seed=3)
+    slow = SlowRecorder()
+    started = time.perf_counter()
+    [run] = run_experiment(policy, spec, viewer=slow)
+    total = time.perf_counter() - started
+    rendered = slow.frames * 0.0004
+    assert slow.frames > 1000 and run.render_s >= rendered
+    assert run.seconds <= total - rendered + 0.05
+    assert sum(a.exec_s for a in run.record.actions) <= run.seconds
+    assert run.to_json()["render_s"] == run.render_s
+    [plain] = run_experiment(policy, spec)
+    assert "render_s" not in plain.to_json()

@@ -73,8 +73,10 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             noise=cell_noise(layout.grid, layout.cube) if spec.source.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
                           disturbance=injector, rules=rules)
-    return Run(run_seed, layout, record, time.perf_counter() - start, injector.faults if injector else [],
-               scenario.events if scenario else [])
+        seconds = time.perf_counter() - start - sim.render_s   # the run's own time: its rendering apart
+    render_s = time.perf_counter() - start - seconds              # frames, and the video's encoding at its end
+    return Run(run_seed, layout, record, seconds, injector.faults if injector else [],
+               scenario.events if scenario else [], render_s=render_s if recorder or viewer else 0.0)
 
 
 def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> Callable[[ActionRecord], None] | None:

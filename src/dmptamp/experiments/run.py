@@ -22,6 +22,7 @@ class Run:
     seconds: float
     faults: list[Fault] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
+    render_s: float = 0.0     # s of wall clock spent rendering it (video, viewer): not in `seconds`
 
     @property
     def assessed(self) -> list[Assessment]:
@@ -37,4 +38,5 @@ class Run:
                 "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
                 "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
                 "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"],
-                **({"events": [e.to_json() for e in self.events]} if self.events else {})}
+                **({"events": [e.to_json() for e in self.events]} if self.events else {}),
+                **({"render_s": self.render_s} if self.render_s else {})}

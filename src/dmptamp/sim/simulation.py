@@ -73,6 +73,7 @@ class Simulation:
                  dynamic: Surroundings | None = None) -> None:
         self.settings = settings or SimSettings()
         self.recorder = recorder
+        self.render_s = 0.0        # s of wall clock in the recorder (video, viewer): no action's, no run's time
         self.dynamic = dynamic     # what moves during actions (e.g. `sim.dynamic.Scenario`); None: nothing moves
         self.reset(layout, state, tcp)
 
@@ -264,7 +265,7 @@ class Simulation:
         pick_yaws = None if move.pick_yaw is None else self._yaws(move.pick_yaw, len(pick))
         place_yaws = None if move.place_yaw is None else self._yaws(move.place_yaw, len(place))
         cube, source = move.cube, move.source
-        wall0, sim0 = time.perf_counter(), self.data.time
+        wall0, sim0, render0 = time.perf_counter(), self.data.time, self.render_s
         label = move.label
         self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {move.target} {cube}"
         before = self.cube_poses()
@@ -296,7 +297,8 @@ class Simulation:
         verdict = check_action(self.layout, cube, target, before, self.cube_poses(), Handling(touches, grip_gap, slip),
                                s.criteria)
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
-        return ActionReport(cube, source, target, verdict, self.data.time - sim0, time.perf_counter() - wall0, tracking)
+        wall = time.perf_counter() - wall0 - (self.render_s - render0)   # rendering is not the action's
+        return ActionReport(cube, source, target, verdict, self.data.time - sim0, wall, tracking)
 
     def _checked(self, move: PickPlace) -> tuple[np.ndarray, np.ndarray]:
         """The two paths as arrays, once the cube, the cells and where the paths start are checked."""
@@ -355,7 +357,9 @@ class Simulation:
         if self._watch is not None:
             self._watch.update(self.data, phase)
         if self.recorder is not None:
+            started = time.perf_counter()
             self.recorder.capture(self.model, self.data, f"{self.caption}  ({phase})" if self.caption else phase)
+            self.render_s += time.perf_counter() - started
 
     def _grip_offset(self, cube: str) -> np.ndarray:
         """Where `cube` sits relative to the TCP.  A carried cube runs slightly ahead of the fingers
