@@ -3,6 +3,7 @@ code (README, Exit codes) for what it means, and the 100-cell limit on grids."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -131,3 +132,24 @@ def test_no_output_overwrites_an_input_or_another_output(tmp_path, make_argv):
     code, _, err = cli(*make_argv(tmp_path))
     assert code == 2 and err.count("\n") == 1 and "would be overwritten" in err
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_resume_refuses_an_edited_task_file_or_another_policy(policy_path, tmp_path, reduced_policy):
+    """The journal's first line holds the task's content and the policy's hash: `--resume` after editing the task
+    file, or with another policy, once mixed both into one JSON; now it is one line and exit 2."""
+    task, out = tmp_path / "t.toml", tmp_path / "run.json"
+    task.write_bytes(SWAP.read_bytes())
+    code, _, err = cli("run", "--task", str(task), "--policy", str(policy_path), "--json", str(out))
+    assert code == 0, err
+    first = json.loads(out.read_text())
+    assert len(first["policy_sha256"]) == 64 and first["policy_sha256"] == reduced_policy.fingerprint
+    task.write_text(SWAP.read_text().replace('cell16 = "cube3"', 'cell15 = "cube3"'))
+    code, _, err = cli("run", "--task", str(task), "--policy", str(policy_path), "--json", str(out), "--resume")
+    assert code == 2 and "another task" in err.splitlines()[-1] and "Traceback" not in err
+    task.write_bytes(SWAP.read_bytes())
+    other = tmp_path / "other.npz"
+    net = dataclasses.replace(reduced_policy.net, b2=reduced_policy.net.b2 + 1e-9)   # the same policy, nearly
+    dataclasses.replace(reduced_policy, net=net).save(other)
+    code, _, err = cli("run", "--task", str(task), "--policy", str(other), "--json", str(out), "--resume")
+    assert code == 2 and "another policy" in err
+    assert json.loads(out.read_text()) == first                 # refused: nothing changed

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from dmptamp.cli import main
-from dmptamp.errors import InputError
+from dmptamp.errors import DmptampError, InputError
 from dmptamp.experiments.engines.execution import execute
 from dmptamp.experiments.engines.journal import Journal, journal_path
 from dmptamp.experiments.engines.parallel import Processes, reachable
@@ -134,17 +134,21 @@ def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_polic
     assert sorted(e["index"] for e in entries) == [0, 1, 2, 3]
 
 
-def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
-    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs}
-    path = tmp_path / "j.jsonl"
-    book = Journal.open(path, header, resume=False)
-    summary = RunSummary(
+def a_summary() -> RunSummary:
+    return RunSummary(
         ActionCounts(actions=1, succeeded=1, first_attempt=1, collisions=0, completed=True, unsolvable=False,
                      plan_length=1, refused=0, yaws=(1, 0)),
         EventCounts(events=1, contacts=0, robot_caused=0, min_separation=0.0123, detours=1),
         FaultCounts(faults_injected=0, faults_detected=0, faults_recovered=0), Shapes(((0.1, 1.0),)),
         Timings(task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,), seconds=0.6),
         TrackingErrors(tracking_max=(1e-4,), tracking_median=(5e-5,)))
+
+
+def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
+    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs}
+    path = tmp_path / "j.jsonl"
+    book = Journal.open(path, header, resume=False)
+    summary = a_summary()
     book.append(0, {"seed": 1}, summary)
     book.close()
     again = Journal.open(path, header, resume=True)
@@ -159,6 +163,67 @@ def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
     path.write_text("\n".join([lines[0], "{broken", lines[1]]) + "\n")
     with pytest.raises(InputError, match=":2: a corrupt line in the middle"):
         Journal.open(path, header, resume=True)
+
+
+def test_a_journal_is_only_resumed_by_its_own_experiment_and_keeps_its_runs_meanwhile(tmp_path):
+    """Another task, policy or number of runs is refused; an index outside the experiment is refused; a
+    rerun without --resume that stops before its first run leaves the earlier journal whole."""
+    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs, "task_sha256": None, "policy_sha256": "a"}
+    path = tmp_path / "j.jsonl"
+    book = Journal.open(path, header, resume=False)
+    assert not path.exists()                                   # a new journal appears with its first run
+    book.append(0, {"seed": 1}, a_summary())
+    book.close()
+    kept = path.read_bytes()
+    for other, words in (({"policy_sha256": "b"}, "another policy"), ({"task_sha256": "t"}, "another task"),
+                         ({"runs": 9}, "another number of runs")):
+        with pytest.raises(InputError, match=words):
+            Journal.open(path, {**header, **other}, resume=True)
+    Journal.open(path, header, resume=False).close()           # a fresh start that never got to a run ...
+    assert path.read_bytes() == kept                           # ... destroyed nothing
+    lines = kept.decode().splitlines()
+    path.write_text("\n".join([lines[0], lines[1].replace('"index": 0', '"index": 7')]) + "\n")
+    with pytest.raises(InputError, match=":2: run index 7 is outside the experiment's 3 runs"):
+        Journal.open(path, header, resume=True)
+
+
+@pytest.mark.parametrize("content", [b"", b'{"format": "dmptamp-jour'])
+def test_an_empty_or_headless_journal_is_started_afresh_with_its_header(tmp_path, content):
+    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs}
+    path = tmp_path / "j.jsonl"
+    path.write_bytes(content)
+    book = Journal.open(path, header, resume=True)
+    book.append(1, {"seed": 2}, a_summary())
+    book.close()
+    again = Journal.open(path, header, resume=True)            # the next resume trusts it
+    again.close()
+    assert list(again.done) == [1]
+
+
+def test_a_journal_that_is_no_regular_file_or_holds_garbage_is_one_line(tmp_path, monkeypatch):
+    header = {"experiment": SPEC.to_json(), "runs": SPEC.runs}
+    folder = tmp_path / "dir.jsonl"
+    folder.mkdir()
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me")
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(target)
+    garbage = tmp_path / "garbage.jsonl"
+    garbage.write_bytes(bytes(range(256)) * 4)
+    for path, resume, words in ((folder, True, "it is a folder"), (link, False, "it is a link"),
+                                (link, True, "it is a link"), (garbage, True, "not a dmptamp journal")):
+        with pytest.raises(InputError, match=words):
+            Journal.open(path, header, resume=resume)
+    assert target.read_text() == "keep me"
+    book = Journal.open(tmp_path / "full.jsonl", header, resume=False)
+
+    def full(_fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(DmptampError, match="No space left on device.*keeps 0 run"):
+        book.append(0, {"seed": 1}, a_summary())
+    book.close()
 
 
 def test_resume_needs_a_json_file_and_figures_need_every_run(capsys):

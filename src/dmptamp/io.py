@@ -30,10 +30,12 @@ def cache_dir() -> Path:
 def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary file beside `path` to write; it replaces `path` only if the block ends normally.
 
-    Either the old file stays untouched or the new one is complete; never a half-written file.
+    Either the old file stays untouched or the new one is complete; never a half-written file.  Only a
+    regular file is replaced: a link, a device or a folder at `path` is refused (InputError).
     `suffix` keeps the extension for writers that choose the format by it (an MP4 encoder).
     """
     path = Path(path)
+    check_replaceable(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
@@ -65,9 +67,18 @@ def _umask() -> int:
     return mask
 
 
+def check_replaceable(path: Path) -> None:
+    """InputError unless `path` is absent or a regular file (not a link, a device, a FIFO or a folder)."""
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        what = "a link" if path.is_symlink() else "a folder" if path.is_dir() else "not a regular file"
+        raise InputError(f"cannot write {path}: it is {what}, which dmptamp does not replace; give another path")
+
+
 def check_writable(path: str | Path) -> Path:
     """Fail early, before long work, when `path` cannot be written."""
     path = Path(path)
+    if not path.is_dir():
+        check_replaceable(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

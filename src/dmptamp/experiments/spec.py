@@ -13,6 +13,8 @@ and of sweep files (`--faults`, `fault_kinds`, `--dynamic`, …), a public inter
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,6 +64,17 @@ class TaskSource:
         elif not 1 <= self.cubes < self.rows * self.cols:
             raise InputError(f"a {self.rows}×{self.cols} grid holds 1 to {self.rows * self.cols - 1} cubes "
                              f"(one cell must stay free), got {self.cubes}")
+
+    @property
+    def fingerprint(self) -> str | None:
+        """A SHA-256 of the given task's content (grid, pitch, blocks, arrangements), None for random tasks: a
+        task file edited since is another task, whatever its name."""
+        if self.task is None:
+            return None
+        grid, cube = self.task.grid, self.task.layout.cube
+        content = {"grid": [grid.rows, grid.cols, grid.v_x, grid.v_y, *grid.origin], "cube": [cube.L, cube.H],
+                   "initial": self.task.initial, "goal": self.task.goal}
+        return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
     @classmethod
     def of_task(cls, task: Task, task_file: str | None = None) -> TaskSource:

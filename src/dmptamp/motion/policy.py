@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import zipfile
 from collections.abc import Callable
@@ -121,6 +122,18 @@ class Policy:
     continuous: bool = False         # trained over a continuum of r_L: any value in their range is valid
     settings: dict[str, dict[str, int | float]] = field(default_factory=dict)  # Config.to_dict() of the training run
     info: dict[str, int | float] = field(default_factory=dict)  # seed, sample count, timings: informational
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """A SHA-256 of what the policy computes (weights, scalings, ranges, settings), e.g. for a journal."""
+        digest = hashlib.sha256()
+        for array in (self.net.w1, self.net.b1, self.net.w2, self.net.b2, self.x_scale.lo, self.x_scale.hi,
+                      self.y_scale.lo, self.y_scale.hi):
+            digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+        meta = {"dims": list(self.dims), "n_basis": self.n_basis, "rc_range": list(self.rc_range),
+                "r_L_values": list(self.r_L_values), "continuous": self.continuous, "settings": self.settings}
+        digest.update(json.dumps(meta, sort_keys=True).encode())
+        return digest.hexdigest()
 
     @functools.cached_property
     def trained(self) -> Config:

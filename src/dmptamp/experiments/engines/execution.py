@@ -50,6 +50,13 @@ def execute(policy: Policy, spec: ExperimentSpec, *, engine: Engine | None = Non
     return outcome
 
 
+def journal_header(spec: ExperimentSpec, policy: Policy) -> dict[str, Any]:
+    """What identifies an experiment in its journal: every option, the number of runs, the task's content
+    and the policy."""
+    return {"experiment": spec.to_json(), "runs": spec.runs, "task_sha256": spec.source.fingerprint,
+            "policy_sha256": policy.fingerprint}
+
+
 def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path | None]], *,
                 engine: Engine | None = None, resume: bool = False, video: str | Path | None = None,
                 on_run: Callable[[int, int, Run], None] | None = None) -> list[Outcome]:
@@ -57,7 +64,7 @@ def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path
     that the workers stay busy across experiments.  `on_run(experiment, k, run)` as each run finishes."""
     started = time.perf_counter()
     engine = engine or Serial()
-    books = [Journal.open(path, {"experiment": spec.to_json(), "runs": spec.runs}, resume=resume) if path else None
+    books = [Journal.open(path, journal_header(spec, policy), resume=resume) if path else None
              for spec, path in experiments]
     done: list[dict[int, tuple[dict[str, Any], RunSummary]]] = [dict(b.done) if b else {} for b in books]
     resumed = [len(d) for d in done]
@@ -80,13 +87,13 @@ def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path
             if book:
                 book.close()
     elapsed = time.perf_counter() - started
-    return [_outcome(spec, done[e], fresh[e], resumed[e], elapsed) for e, (spec, _) in enumerate(experiments)]
+    return [_outcome(spec, policy, done[e], fresh[e], resumed[e], elapsed) for e, (spec, _) in enumerate(experiments)]
 
 
-def _outcome(spec: ExperimentSpec, done: dict[int, tuple[dict[str, Any], RunSummary]], fresh: dict[int, Run],
-             resumed: int, elapsed: float) -> Outcome:
+def _outcome(spec: ExperimentSpec, policy: Policy, done: dict[int, tuple[dict[str, Any], RunSummary]],
+             fresh: dict[int, Run], resumed: int, elapsed: float) -> Outcome:
     order = sorted(done)
     summaries = [done[k][1] for k in order]
     data = experiment_json(spec, [done[k][0] for k in order], summaries)
-    data["elapsed_s"] = elapsed
+    data["policy_sha256"], data["elapsed_s"] = policy.fingerprint, elapsed
     return Outcome(data, Totals.of(summaries), [fresh[k] for k in sorted(fresh)], resumed, elapsed)

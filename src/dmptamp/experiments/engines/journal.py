@@ -1,19 +1,32 @@
-"""The journal of a resumable experiment: a JSON-lines file whose first line names the experiment (its
-settings and number of runs) and each further line one finished run (its index, JSON and summary),
-flushed and fsynced as it is written; read back with a torn last line dropped."""
+"""The journal of a resumable experiment: a JSON-lines file whose first line names the experiment and
+each further line one finished run (its index, JSON and summary), flushed and fsynced as it is written.
+
+The first line identifies the experiment completely: every option (`ExperimentSpec.to_json`), the number
+of runs, a hash of the task's content (a given task) and of the policy's.  `--resume` takes the runs of a
+journal with exactly that first line and refuses any other in one line; a torn last line (a write cut by a
+kill) is dropped and its run done again.  A journal without a complete first line (empty, or killed while
+writing it) holds no run and is started afresh.
+
+Nothing is lost: a new journal is written beside the old one (a hidden temporary file) and replaces it
+only once its first run is journaled, so a rerun that fails before that leaves the earlier journal whole.
+A journal is only ever a regular file: a link or anything else at its path is refused, never followed.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from dmptamp.errors import InputError
+from dmptamp.errors import DmptampError, InputError
 from dmptamp.experiments.totals import RunSummary
+from dmptamp.io import check_replaceable
 
-FORMAT = "dmptamp-journal/1"
+FORMAT = "dmptamp-journal/2"
+Done = dict[int, tuple[dict[str, Any], RunSummary]]
 
 
 def journal_path(json_path: str | Path) -> Path:
@@ -28,68 +41,77 @@ class Journal:
 
     path: Path
     header: dict[str, Any]
-    done: dict[int, tuple[dict[str, Any], RunSummary]] = field(default_factory=dict)
+    done: Done = field(default_factory=dict)
     _file: IO[str] | None = None
+    _pending: Path | None = None     # the new journal, until its first run replaces the old one with it
 
     @classmethod
     def open(cls, path: Path, header: dict[str, Any], *, resume: bool) -> Journal:
-        journal = cls(path, header)
+        """The journal at `path` of the experiment `header` names: its runs taken back with `resume`."""
+        journal = cls(path, {"format": FORMAT, **header})
+        check_replaceable(path)
         if resume and path.exists():
-            journal.done = _read(path, header)
-            mode = "a"
-        else:
-            mode = "w"
+            journal.done = _read(path, journal.header)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            journal._file = open(path, mode, encoding="utf-8")   # closed by close()
+            if journal.done:
+                journal._file = open(path, "a", encoding="utf-8")   # a regular file, checked above; closed by close()
+            else:
+                journal._start()
         except OSError as exc:
             raise InputError(f"cannot write the journal {path}: {exc.strerror}") from None
-        if mode == "w":
-            journal._write({"format": FORMAT, **header})
         return journal
+
+    def _start(self) -> None:
+        """A new journal beside the path, its first line written and fsynced."""
+        fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".new", dir=self.path.parent)
+        self._file, self._pending = os.fdopen(fd, "w", encoding="utf-8"), Path(name)
+        self._write(self.header)
 
     def append(self, index: int, run: dict[str, Any], summary: RunSummary) -> None:
         self.done[index] = (run, summary)
         self._write({"index": index, "run": run, "summary": summary.to_json()})
+        if self._pending is not None:   # the first run: the new journal replaces the old one
+            os.replace(self._pending, self.path)
+            self._pending = None
 
     def _write(self, line: dict[str, Any]) -> None:
         assert self._file is not None
-        self._file.write(json.dumps(line) + "\n")
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        try:
+            self._file.write(json.dumps(line) + "\n")
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as exc:
+            kept = len(self.done) - 1 if "index" in line else len(self.done)
+            raise DmptampError(f"cannot write the journal {self.path} ({exc.strerror}); it keeps {kept} run(s): "
+                               "free the space and finish with --resume") from None
 
     def close(self) -> None:
         if self._file is not None:
             self._file.close()
             self._file = None
+        if self._pending is not None:   # no run was journaled: the earlier journal stays as it was
+            self._pending.unlink(missing_ok=True)
+            self._pending = None
 
 
-def _read(path: Path, header: dict[str, Any]) -> dict[int, tuple[dict[str, Any], RunSummary]]:
+def _read(path: Path, header: dict[str, Any]) -> Done:
     """The runs in a journal of this experiment.  A torn last line (a write interrupted by a kill) is
     cut off, and its run done again; a bad line anywhere else is refused."""
-    raw = path.read_bytes()
-    lines = raw.split(b"\n")
     try:
-        first = json.loads(lines[0])
-    except json.JSONDecodeError:
-        if len(lines) <= 2:   # killed while writing the header: nothing was done yet
-            return {}
-        raise InputError(f"{path} is not a dmptamp journal; remove it or run without --resume") from None
-    if first != {"format": FORMAT, **header}:
-        raise InputError(f"{path} is the journal of another experiment (other settings or number of runs); "
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read the journal {path}: {exc.strerror}") from None
+    lines = raw.split(b"\n")
+    first = _line(lines[0])
+    if first is None:
+        if any(line.strip() for line in lines[1:]):
+            raise InputError(f"{path} is not a dmptamp journal; remove it or run without --resume")
+        return {}   # empty, or killed while writing its first line: nothing was done yet
+    if first != header:
+        raise InputError(f"{path} is the journal of another experiment ({_difference(first, header)}); "
                          "run without --resume to start this one afresh")
-    done: dict[int, tuple[dict[str, Any], RunSummary]] = {}
-    good = len(lines[0]) + 1
-    for number, line in enumerate(lines[1:], start=2):
-        try:
-            entry = json.loads(line)
-            done[int(entry["index"])] = (entry["run"], RunSummary.from_json(entry["summary"]))
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-            if any(rest.strip() for rest in lines[number:]):
-                raise InputError(f"{path}:{number}: a corrupt line in the middle of the journal; "
-                                 "run without --resume to start afresh") from None
-            break
-        good += len(line) + 1
+    done, good = _runs(path, lines, int(header["runs"]))
     if good != len(raw):   # cut a torn line off, or end a complete last line that lost its newline
         with open(path, "r+b") as handle:
             handle.truncate(min(good, len(raw)))
@@ -97,3 +119,42 @@ def _read(path: Path, header: dict[str, Any]) -> dict[int, tuple[dict[str, Any],
                 handle.seek(0, os.SEEK_END)
                 handle.write(b"\n")
     return done
+
+
+def _line(raw: bytes) -> Any:
+    """One line's JSON, or None for anything that is not (binary garbage included)."""
+    try:
+        return json.loads(raw)
+    except ValueError:   # JSONDecodeError, UnicodeDecodeError
+        return None
+
+
+def _runs(path: Path, lines: list[bytes], runs: int) -> tuple[Done, int]:
+    """The journaled runs after the first line, and the length of the good prefix (bytes)."""
+    done: Done = {}
+    good = len(lines[0]) + 1
+    for number, line in enumerate(lines[1:], start=2):
+        entry = _line(line)
+        try:
+            index = int(entry["index"])
+            if not 0 <= index < runs:
+                raise InputError(f"{path}:{number}: run index {index} is outside the experiment's {runs} runs; "
+                                 "run without --resume to start afresh")
+            done[index] = (entry["run"], RunSummary.from_json(entry["summary"]))
+        except (KeyError, TypeError, ValueError):
+            if any(rest.strip() for rest in lines[number:]):
+                raise InputError(f"{path}:{number}: a corrupt line in the middle of the journal; "
+                                 "run without --resume to start afresh") from None
+            break
+        good += len(line) + 1
+    return done, good
+
+
+def _difference(found: Any, wanted: dict[str, Any]) -> str:
+    """What differs between a journal's first line and this experiment's, in a few words."""
+    if not isinstance(found, dict) or found.get("format") != wanted["format"]:
+        return "written by another version of dmptamp" if isinstance(found, dict) else "not a journal header"
+    keys = [k for k in wanted if found.get(k) != wanted[k]]
+    names = {"experiment": "other settings", "runs": "another number of runs", "task_sha256": "another task",
+             "policy_sha256": "another policy"}
+    return ", ".join(names.get(k, k) for k in keys) or "other settings"
