@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from dmptamp.cli.common import MAX_CELLS, check_grid_size
 from dmptamp.errors import InputError
+from dmptamp.world.grid import MAX_CELLS, check_grid_size
 from test_hostile_input import cli
 
 SWAP = Path(__file__).resolve().parents[1] / "examples" / "swap.toml"

@@ -109,6 +109,33 @@ def test_the_keywords_of_the_command_line_options(reduced_policy):
 # -- Rearrange-v0 ---------------------------------------------------------------------------------
 
 
+def test_a_large_grid_is_refused_and_a_large_one_plans_fast_and_in_time(reduced_policy):
+    """20×20 was accepted and Fast Downward ran for minutes, 6×6 did not return from reset in 40 s (issue 25):
+    grids hold at most 100 cells, beyond 3×3 the default planner is satisficing, and every plan has a limit."""
+    with pytest.raises(InputError, match="the planners handle at most 100"):
+        RearrangeEnv(policy=reduced_policy, rows=20, cols=20)
+    with pytest.raises(InputError, match="plan_time_limit"):
+        RearrangeEnv(policy=reduced_policy, plan_time_limit=0.0)
+    assert RearrangeEnv(policy=reduced_policy).planner == "fd"
+    env = RearrangeEnv(policy=reduced_policy, rows=6, cols=6, pitch=(0.10, 0.15))
+    assert env.planner == "fd-lama"
+    started = time.perf_counter()
+    _, info = env.reset(seed=1)
+    assert time.perf_counter() - started < 20 and len(info["plan"]) >= 30
+    env.close()
+
+
+def test_a_step_after_termination_earns_nothing(reduced_policy):
+    env = gymnasium.make("dmptamp/Rearrange-v0", policy=reduced_policy)
+    episode = run_episode(env, PlannerAgent(env.action_space), seed=3)
+    assert episode.success
+    observation, reward, terminated, truncated, info = env.step(np.array([0, 1]))
+    assert (reward, terminated, truncated) == (0.0, True, False) and "call reset()" in info["failure"]
+    assert info["is_success"] and info["steps"] == episode.steps   # nothing happened
+    env.close()
+
+
+
 def test_reset_with_a_seed_is_deterministic(reduced_policy):
     env = gymnasium.make("dmptamp/Rearrange-v0", policy=reduced_policy)
     (a, info_a), (b, _), (c, _) = env.reset(seed=7), env.reset(seed=7), env.reset(seed=8)

@@ -8,10 +8,7 @@ import math
 import sys
 from typing import Any
 
-from dmptamp.errors import InputError
 from dmptamp.io import check_writable, write_json
-
-MAX_CELLS = 100  # 10 × 10: Fast Downward's grounding of a larger grid task outgrows these machines' memory
 
 
 def finite_float(text: str) -> float:
@@ -22,11 +19,6 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
     return value
-
-
-def check_grid_size(rows: int, cols: int) -> None:
-    if rows * cols > MAX_CELLS:
-        raise InputError(f"a {rows}×{cols} grid has {rows * cols} cells; the planners handle at most {MAX_CELLS}")
 
 
 def probability(text: str) -> float:
@@ -54,8 +46,7 @@ def seed(text: str) -> int:
     return _whole(text, 0, "a seed")
 
 
-__all__ = ["JsonOutput", "MAX_CELLS", "add_json_option", "check_grid_size", "finite_float", "info", "positive_int",
-           "probability", "seed"]
+__all__ = ["JsonOutput", "add_json_option", "finite_float", "info", "positive_int", "probability", "seed"]
 
 
 def info(message: str) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dmptamp.cli.common import JsonOutput, add_json_option, check_grid_size
+from dmptamp.cli.common import JsonOutput, add_json_option
 from dmptamp.errors import InputError
 from dmptamp.io import write_text
 from dmptamp.task import (
@@ -23,7 +23,7 @@ from dmptamp.task import (
     solve_problem,
 )
 from dmptamp.task.files import read_task
-from dmptamp.world.grid import GridSpec, random_task
+from dmptamp.world.grid import GridSpec, check_grid_size, random_task
 
 RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
 

@@ -14,12 +14,12 @@ from tqdm import tqdm
 
 from dmptamp import thesis as thesis_numbers
 from dmptamp.api import default_policy_path
-from dmptamp.cli.common import JsonOutput, add_json_option, check_grid_size, info, positive_int, probability, seed
+from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, seed
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
-from dmptamp.world.grid import PITCH
+from dmptamp.world.grid import PITCH, check_grid_size
 from dmptamp.world.robots import ROBOT_NAMES
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic.DYNAMIC_KINDS`, without MuJoCo

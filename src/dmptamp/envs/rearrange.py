@@ -34,12 +34,17 @@ it back there, as the online loop of `tamp` does.
 Keywords of `gymnasium.make`: ``rows``, ``cols``, ``cubes`` (default: all cells but one), ``robot``
 ("gripper" or "panda", as ``--robot``), ``pitch`` (v_X, v_Y) in m (``--pitch``; Table 3.2's 0.10, 0.15),
 ``policy`` (a `Policy`, a path, or None for `api.cached_policy`), ``planner`` ("fd", "fd-lama",
-"pyperplan"), ``max_steps``, ``goal_bonus``, ``render_mode`` and the frame's ``width`` and ``height``.
-`reset` takes no options.
+"pyperplan"; default "fd", optimal, up to 9 cells, and "fd-lama", satisficing, beyond: A* with LM-cut
+takes seconds to minutes where cubes must swap on larger grids), ``plan_time_limit`` (s for the plan of
+``info["plan"]``, default 10; none in time: an empty plan), ``max_steps``, ``goal_bonus``,
+``render_mode`` and the frame's ``width`` and ``height``.  Grids hold at most 100 cells, as on the
+command line.  `reset` takes no options.  A step after the episode terminated changes nothing and
+earns nothing (reward 0, ``info["failure"]`` says to reset).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, SupportsFloat
@@ -58,10 +63,12 @@ from dmptamp.tamp import OFF_CELL, goal_reached, unreachable
 from dmptamp.task.planner import PLANNERS
 from dmptamp.task.rearrangement import plan_task
 from dmptamp.task.strips import Action
-from dmptamp.world.grid import PITCH, CubeSize, Layout, State, cube_name, random_task
+from dmptamp.world.grid import PITCH, CubeSize, Layout, State, check_grid_size, cube_name, random_task
 from dmptamp.world.observation import Observation
 
 POSITION_BOUND = 5.0   # m: positions are clipped to ±5 m (the table spans well under 2 m)
+OPTIMAL_UP_TO = 9      # cells: the default planner is "fd" (optimal) up to the thesis' 3×3 grid, "fd-lama" beyond
+PLAN_TIME_LIMIT = 10.0   # s a plan for `info["plan"]` may take; none in time: an empty plan
 ObsDict = dict[str, Any]
 
 
@@ -104,16 +111,22 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
     # Gymnasium passes each keyword of `gymnasium.make` to the constructor: these are the environment's options
     def __init__(self, render_mode: str | None = None, *, rows: int = 3, cols: int = 3, cubes: int | None = None,  # noqa: PLR0913
                  robot: str = "gripper", pitch: tuple[float, float] = PITCH,
-                 policy: Policy | str | Path | None = None, planner: str = "fd", max_steps: int = 50,
-                 goal_bonus: float = 10.0, width: int = 640, height: int = 480) -> None:
+                 policy: Policy | str | Path | None = None, planner: str | None = None, max_steps: int = 50,
+                 goal_bonus: float = 10.0, plan_time_limit: float = PLAN_TIME_LIMIT, width: int = 640,
+                 height: int = 480) -> None:
+        check_grid_size(rows, cols)   # the command line's limit
         self.layout = Layout(grid=grid_spec(rows, cols, pitch), cube=CubeSize())
         cells = self.layout.grid.n_cells
         self.n_cubes = cells - 1 if cubes is None else cubes
         if not 1 <= self.n_cubes < cells:
             raise InputError(f"a {rows}×{cols} grid holds 1 to {cells - 1} cubes (one cell must stay free), "
                              f"got {self.n_cubes}")
+        planner = planner or ("fd" if cells <= OPTIMAL_UP_TO else "fd-lama")
         if planner not in PLANNERS:
             raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
+        if not (math.isfinite(plan_time_limit) and plan_time_limit > 0):
+            raise InputError(f"plan_time_limit is a positive number of seconds, got {plan_time_limit}")
+        self.plan_time_limit = plan_time_limit
         if max_steps < 1 or not np.isfinite(goal_bonus):
             raise InputError(f"max_steps must be at least 1 and goal_bonus finite, got {max_steps}, {goal_bonus}")
         self.robot, self.planner, self.max_steps, self.goal_bonus = check_robot(robot), planner, max_steps, goal_bonus
@@ -136,6 +149,7 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         self._grounder: Grounder | None = None
         self._goal: State = {}
         self._steps, self._caption, self._broken = 0, "", False
+        self._ended: tuple[ObsDict, dict[str, Any]] | None = None   # the last step's, once terminated
         self._plans: dict[tuple[object, ...], list[tuple[int, int]]] = {}
 
     # -- Gymnasium's API ----------------------------------------------------------------------------
@@ -149,7 +163,7 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         self._grounder = Grounder(self.policy, self.layout, hand=self.hand, grasp_height=self.settings.grasp_height,
                                   rng=rng)
         self._sim = Simulation(self.layout, initial, settings=self.settings, recorder=self._screen.recorder)
-        self._steps, self._caption, self._broken = 0, "reset", False
+        self._steps, self._caption, self._broken, self._ended = 0, "reset", False, None
         observation = self._sim.observe()
         if self.render_mode == "human":
             self.render()
@@ -159,6 +173,9 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         """One pickplace (source cell, target cell); see the module docstring for what comes back."""
         if self._sim is None:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
+        if self._ended is not None:   # after termination: no step, no reward (Gymnasium leaves it undefined)
+            last, last_info = self._ended
+            return last, 0.0, True, False, {**last_info, "failure": "the episode has ended; call reset()"}
         self._steps += 1
         outcome = self._act(action)
         self._broken = self._broken or outcome.broken
@@ -167,10 +184,12 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         terminated = info["is_success"] or self._broken or self._lost(observation) is not None
         reward = -1.0 + (self.goal_bonus if info["is_success"] else 0.0)
         truncated = not terminated and self._steps >= self.max_steps
+        obs = self._observation(observation)
+        self._ended = (obs, info) if terminated else None
         self._caption = f"{outcome.action or 'no action'}: {outcome.failure or 'succeeded'}"
         if self.render_mode == "human":
             self.render()
-        return self._observation(observation), reward, bool(terminated), truncated, info
+        return obs, reward, bool(terminated), truncated, info
 
     def render(self) -> np.ndarray | None:
         """A frame (rgb_array), or the viewer updated (human); None without a render mode or before `reset`."""
@@ -310,9 +329,10 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
                     steps.append((self.cells.index(cell), self.cells.index(cell)))
                     state[cell] = cube
             try:
-                actions = plan_task(self.layout.grid, state, self._goal, planner=self.planner).actions
+                actions = plan_task(self.layout.grid, state, self._goal, planner=self.planner,
+                                    time_limit=self.plan_time_limit).actions
                 steps += [(self.cells.index(a.source), self.cells.index(a.target)) for a in actions]
-            except DmptampError:   # no plan: e.g. a stray cube that could not be put back
+            except DmptampError:   # no plan (e.g. a stray cube that could not be put back), or none in time
                 steps = []
             self._plans = {key: steps}   # the last state only: a step that changes nothing asks again
         return self._plans[key]

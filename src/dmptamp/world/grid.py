@@ -20,6 +20,7 @@ from dmptamp.errors import InputError
 
 AIR = "air"  # the PDDL constant for an empty cell (thesis §3)
 PITCH = (0.10, 0.15)   # m, the cell spacing v_X × v_Y of Table 3.2: the default everywhere
+MAX_CELLS = 100  # 10 × 10: Fast Downward's grounding of a larger grid task outgrows these machines' memory
 
 # A symbolic state: every cell maps to the cube on it, or None when it holds air.
 State = dict[str, str | None]
@@ -38,6 +39,12 @@ def cube_name(i: int) -> str:
 def cube_order(cube: str) -> tuple[int, str]:
     """Sort key of cube names in their natural order: cube2 before cube10."""
     return (len(cube), cube)
+
+
+def check_grid_size(rows: int, cols: int) -> None:
+    """InputError for a grid of more than `MAX_CELLS` cells (the command line's, the environments' limit)."""
+    if rows * cols > MAX_CELLS:
+        raise InputError(f"a {rows}×{cols} grid has {rows * cols} cells; the planners handle at most {MAX_CELLS}")
 
 
 @dataclass(frozen=True)
