@@ -21,7 +21,7 @@ from dmptamp.experiments.engines.execution import execute
 from dmptamp.experiments.engines.journal import Journal, journal_path
 from dmptamp.experiments.engines.parallel import Processes, reachable
 from dmptamp.experiments.spec import ExperimentSpec
-from dmptamp.experiments.sweep import bootstrap_mean, cell_seed, sweep_from, wilson
+from dmptamp.experiments.sweep import bootstrap_mean, bootstrap_ratio, cell_seed, sweep_from, wilson
 from dmptamp.experiments.totals import (
     ActionCounts,
     EventCounts,
@@ -243,6 +243,40 @@ def test_wilson_and_bootstrap_intervals():
     assert 1.0 <= low < 2.5 < high <= 4.0
 
 
+def test_the_success_interval_draws_whole_runs():
+    """Actions of one run share its task: the interval of Σ succeeded / Σ actions resamples runs, not actions.
+    Ten runs of 10 actions, half of them perfect and half failing 5: the run-level interval is far wider than
+    Wilson's over 100 independent actions would be."""
+    runs = [(10, 10)] * 5 + [(5, 10)] * 5
+    low, high = bootstrap_ratio(runs, seed=1)
+    w_low, w_high = wilson(75, 100)
+    assert low < 0.75 < high and (high - low) > 1.2 * (w_high - w_low) - 0.1
+    assert bootstrap_ratio(runs, seed=1) == (low, high)                       # seeded
+    assert bootstrap_ratio(runs[:4], seed=1) is None                          # too few runs
+    assert bootstrap_ratio([(0, 0)] * 6, seed=1) is None                      # no actions at all
+
+
+@pytest.mark.parametrize("option, value, words", [
+    ("vary_sizes", "false", "vary_sizes must be true or false"), ("rows", 2.5, "rows must be a whole number"),
+    ("rows", 20, None), ("faults", "0.1", "faults must be a probability"), ("reactive", 1, "true or false"),
+    ("robot", "ur5", "robot must be one of gripper, panda"), ("pitch", [0.1, "x"], "two positive distances"),
+    ("dynamic_rate", float("nan"), "probability"), ("cubes", True, "whole number of cubes"),
+])
+def test_a_sweeps_options_are_checked_like_the_command_lines(option, value, words):
+    data = {"base": {option: value}}
+    if option == "rows" and value == 20:
+        data = {"base": {"rows": 20, "cols": 20}}
+        words = "the planners handle at most 100"
+    with pytest.raises(InputError, match=words):
+        sweep_from(data)
+
+
+def test_a_sweep_too_large_is_refused_before_its_cells_are_made():
+    vary = {"faults": [0.1] * 100, "dynamic_rate": [0.5] * 100, "robot": ["gripper"] * 10}
+    with pytest.raises(InputError, match="100,000 cells"):
+        sweep_from({"vary": vary})
+
+
 def test_a_sweep_file_makes_cells_with_their_own_seeds():
     sweep = sweep_from({"sweep": {"runs": 2, "seed": 3}, "base": {"robot": "gripper"},
                         "vary": {"faults": [0.0, 0.2], "vary_sizes": [False, True]}})
@@ -279,7 +313,8 @@ def test_a_small_sweep_end_to_end_with_resume(tmp_path, reduced_policy, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert [c["settings"] for c in summary["cells"]] == [{"faults": 0.0}, {"faults": 0.5}]
     first = summary["cells"][0]
-    assert first["runs"] == 2 and first["success_rate"] == 1.0 and first["success_ci95"][1] == 1.0
+    assert first["runs"] == 2 and first["success_rate"] == 1.0
+    assert first["success_ci95"] is None and first["seconds_ci95"] is None    # 2 runs: too few to bootstrap
     assert (out / "rates.png").stat().st_size > 10_000
     assert "| cell-02 | faults = 0.5 |" in (out / "summary.md").read_text()
     cell = json.loads((out / "cell-02.json").read_text())

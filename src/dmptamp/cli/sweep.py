@@ -47,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for cell, outcome in zip(sweep.cells, outcomes, strict=True):
         write_json(out / f"{cell.name}.json", outcome.data)
-        seconds = [float(r["seconds"]) for r in outcome.data["runs"]]
-        rows.append(cell_summary(cell, outcome.totals, seconds))
+        rows.append(cell_summary(cell, outcome.totals, outcome.data["runs"]))
     summary: dict[str, Any] = {"spec": str(args.spec), "runs_per_cell": sweep.runs, "seed": sweep.seed,
                                "vary": sweep.vary, "base": sweep.base, "elapsed_s": outcomes[0].elapsed_s,
                                "cells": rows}
