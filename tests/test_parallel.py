@@ -250,7 +250,7 @@ def test_the_success_interval_draws_whole_runs():
     runs = [(10, 10)] * 5 + [(5, 10)] * 5
     low, high = bootstrap_ratio(runs, seed=1)
     w_low, w_high = wilson(75, 100)
-    assert low < 0.75 < high and (high - low) > 1.2 * (w_high - w_low) - 0.1
+    assert low < 0.75 < high and (high - low) > 1.5 * (w_high - w_low)
     assert bootstrap_ratio(runs, seed=1) == (low, high)                       # seeded
     assert bootstrap_ratio(runs[:4], seed=1) is None                          # too few runs
     assert bootstrap_ratio([(0, 0)] * 6, seed=1) is None                      # no actions at all
