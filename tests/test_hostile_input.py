@@ -482,3 +482,78 @@ def test_a_policy_truncated_inside_the_zip_directory_is_refused(work, policy_fil
     broken.write_bytes(policy_file.read_bytes()[:-1])
     with pytest.raises(PolicyError, match="corrupt"):
         Policy.load(broken)
+
+
+# -- inputs that hung, ran out of memory or gave tracebacks (issue 25) ---------------------------------
+
+SWAP_TOML = (Path(__file__).resolve().parents[1] / "examples" / "swap.toml").read_text()
+
+
+def one_line(result: tuple[int, str, str], words: str) -> None:
+    code, _, err = result
+    last = err.strip().splitlines()[-1] if err.strip() else ""
+    assert code == 2 and words in last and "Traceback" not in err, err
+
+
+def test_a_fifo_or_a_device_as_a_task_is_refused_at_once(tmp_path):
+    import os
+
+    fifo = tmp_path / "task.toml"
+    os.mkfifo(fifo)                                 # once: plan hung reading it
+    one_line(cli("plan", "--task", str(fifo)), "not a regular file")
+    one_line(cli("plan", "--task", "/dev/zero"), "not a regular file")   # once: read until memory ran out
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (17 << 20))
+    one_line(cli("plan", "--task", str(big)), "more than the")
+
+
+def test_an_enormous_grid_in_a_task_file_is_refused_before_its_cells_are_made(tmp_path):
+    task = tmp_path / "huge.toml"
+    task.write_text(SWAP_TOML.replace("rows = 2", "rows = 100000").replace("cols = 3", "cols = 100000"))
+    one_line(cli("plan", "--task", str(task)), "the planners handle at most 100")   # once: 72 s, then out of memory
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "--runs", "1", "--pitch", "1e308", "1e308"], "cell spacing"),
+    (["trajectory", "--rc", "0.5", "--rl", "1", "--goal", "1e308", "0", "0"], "within ±10 m"),
+])
+def test_absurd_lengths_on_the_command_line_name_their_cause(argv, words):
+    code, _, err = cli(*argv)
+    assert code == 2 and words in err and "RuntimeWarning" not in err
+
+
+def test_physical_ranges_hold_in_the_library_and_in_task_files(tmp_path):
+    with pytest.raises(InputError, match="cell spacing"):
+        GridSpec(3, 3, v_x=math.inf, v_y=math.inf)                       # once: NaN cell positions
+    with pytest.raises(InputError, match="cube sizes must lie in"):
+        CubeSize(1e-9, 0.04)                                             # once: a MuJoCo traceback
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text(SWAP_TOML.replace("L = 0.04", "L = 1e-9"))
+    code, _, err = cli("plan", "--task", str(tiny))
+    assert code == 2 and "Traceback" not in err
+
+
+def test_a_config_that_would_train_forever_is_refused(tmp_path):
+    config = tmp_path / "c.toml"
+    config.write_text("[shaping]\nrc_star = 1e9\n")
+    with pytest.raises(ConfigError, match=r"\[shaping\] rc_star must be at most 5"):
+        load(config)
+
+
+def test_a_policy_whose_array_header_claims_terabytes_is_corrupt_not_out_of_memory(tmp_path, reduced_policy):
+    import zipfile
+
+    good = reduced_policy.save(tmp_path / "good.npz")
+    bad = tmp_path / "bad.npz"
+    with zipfile.ZipFile(good) as source, zipfile.ZipFile(bad, "w") as target:
+        for member in source.infolist():
+            data = source.read(member)
+            if member.filename == "w1.npy":
+                header = np.lib.format.header_data_from_array_1_0(np.zeros((1, 1)))
+                header["shape"] = (1 << 20, 1 << 20)              # 8 TiB of float64
+                buffer = io.BytesIO()
+                np.lib.format.write_array_header_1_0(buffer, header)
+                data = buffer.getvalue() + data[len(buffer.getvalue()):]
+            target.writestr(member, data)
+    with pytest.raises(PolicyError, match="corrupt or not a dmptamp policy.*declares"):
+        Policy.load(bad)

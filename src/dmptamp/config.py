@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, TypeAlias, TypeVar
 
-from dmptamp.errors import ConfigError
+from dmptamp.errors import ConfigError, InputError
+from dmptamp.io import read_bytes
 
 # Config.to_dict(): section → field → value (every field is an int or a float)
 Settings: TypeAlias = "dict[str, dict[str, float]]"
@@ -32,6 +33,7 @@ class _Checked:
 
     section: ClassVar[str]
     minimum: ClassVar[dict[str, int]] = {}   # integer fields with a lower bound above 1
+    maximum: ClassVar[dict[str, float]] = {}   # upper bounds: beyond them training would not end, or not fit memory
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # type: ignore[arg-type]  # every subclass is a dataclass
@@ -40,6 +42,9 @@ class _Checked:
         for name, least in self.minimum.items():
             if getattr(self, name) < least:
                 raise ConfigError(f"[{self.section}] {name} must be at least {least}")
+        for name, most in self.maximum.items():
+            if getattr(self, name) > most:
+                raise ConfigError(f"[{self.section}] {name} must be at most {most:g}, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -48,6 +53,8 @@ class DMPConfig(_Checked):
 
     section: ClassVar[str] = "dmp"
     minimum: ClassVar[dict[str, int]] = {"n_basis": 2}
+    maximum: ClassVar[dict[str, float]] = {"n_steps": 10_000, "n_basis": 500, "duration": 3600.0, "alpha": 1000.0,
+                                           "demo_length": 10.0}
 
     n_steps: int = 200          # T (Table 3.2)
     duration: float = 15.0      # τ̂ in seconds (Table 3.2); the discretised system needs only dt/τ̂ = 1/T,
@@ -78,6 +85,7 @@ class PI2Config(_Checked):
 
     section: ClassVar[str] = "pi2"
     minimum: ClassVar[dict[str, int]] = {"n_samples": 2}
+    maximum: ClassVar[dict[str, float]] = {"n_samples": 1000, "max_iterations": 1_000_000}
 
     n_samples: int = 10                 # K (Table 3.2)
     gamma: float = 10.0                 # γ of eq. 2.5
@@ -91,6 +99,7 @@ class ShapingConfig(_Checked):
     """The shaping cost (eq. 2.7–2.11, 3.1, 3.2) and the shape library (§3.2)."""
 
     section: ClassVar[str] = "shaping"
+    maximum: ClassVar[dict[str, float]] = {"n_borders": 1000, "rc_star": 5.0, "repeats": 1000, "continuous": 100_000}
     minimum: ClassVar[dict[str, int]] = {"n_borders": 2}
 
     n_borders: int = 20         # B (§3.1)
@@ -110,6 +119,7 @@ class PolicyConfig(_Checked):
     """The action policy network (§2.2.3, §3.3) and its Levenberg-Marquardt training."""
 
     section: ClassVar[str] = "policy"
+    maximum: ClassVar[dict[str, float]] = {"hidden": 2000, "samples": 1_000_000, "max_epochs": 100_000}
 
     hidden: int = 50                    # hidden tanh neurons (§3.3)
     samples: int = 10000                # training set size; per optimization: min(min J, samples / count) (§3.3)
@@ -217,9 +227,9 @@ def load(path: str | Path | None) -> Config:
         return Config()
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {path}: {exc.strerror}") from None
+        text = read_bytes(path, "config file").decode("utf-8")
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
     except UnicodeDecodeError:
         raise ConfigError(f"config file {path} is not UTF-8 text") from None
     try:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -16,6 +17,40 @@ from dmptamp.errors import InputError
 # dict[str, float] is one too).
 JSONValue: TypeAlias = "str | int | float | bool | None | Sequence[JSONValue] | Mapping[str, JSONValue]"
 JSONObject: TypeAlias = "dict[str, JSONValue]"
+
+
+MAX_INPUT_BYTES = 16 << 20   # a task, PDDL, TOML or JSON file dmptamp reads: 16 MiB (the largest shipped is 2 KiB)
+
+
+def read_bytes(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The content of the regular file `path` (`what` names it in errors), at most `limit` bytes: a FIFO, a
+    device (/dev/zero), a folder or a larger file is one InputError, before anything is read or parsed."""
+    path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise InputError(f"cannot read {what} {path}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{what} {path} is not a regular file (a folder, a pipe or a device); give a file")
+    if info.st_size > limit:
+        raise InputError(f"{what} {path} is {info.st_size:,} bytes, more than the {limit:,} dmptamp reads; "
+                         "is it the right file?")
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(limit + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read {what} {path}: {exc.strerror}") from None
+    if len(data) > limit:   # it grew since
+        raise InputError(f"{what} {path} is more than the {limit:,} bytes dmptamp reads")
+    return data
+
+
+def read_text(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> str:
+    """`read_bytes` as UTF-8 text; InputError for a file that is not."""
+    try:
+        return read_bytes(path, what, limit).decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{what} {path} is not a text file (expected UTF-8)") from None
 
 
 def cache_dir() -> Path:

@@ -19,7 +19,7 @@ from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
-from dmptamp.world.grid import PITCH, check_grid_size
+from dmptamp.world.grid import MAX_PITCH, PITCH, check_grid_size
 from dmptamp.world.robots import ROBOT_NAMES
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")   # `sim.dynamic.DYNAMIC_KINDS`, without MuJoCo
@@ -199,8 +199,8 @@ def distance(text: str) -> float:
     from dmptamp.cli.common import finite_float
 
     value = finite_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"a distance in m must be positive, got {value:g}")
+    if not 0 < value <= MAX_PITCH:
+        raise argparse.ArgumentTypeError(f"a cell spacing in m must lie in (0, {MAX_PITCH:g}], got {value:g}")
     return value
 
 

@@ -12,13 +12,21 @@ from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
 
 
+def coordinate(text: str) -> float:
+    """A position's coordinate in m: finite and within ±10 m (a robot's workspace, generously)."""
+    value = finite_float(text)
+    if abs(value) > 10.0:
+        raise argparse.ArgumentTypeError(f"a coordinate in m must lie within ±10 m, got {value:g}")
+    return value
+
+
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("trajectory", help="roll out the policy's DMP for (r_c, r_L) between a start and a goal",
                        description=__doc__)
     p.add_argument("--rc", type=finite_float, required=True, metavar="X", help="height ratio r_c (eq. 2.12)")
     p.add_argument("--rl", type=finite_float, required=True, metavar="Y", help="steepness r_L (eq. 3.3)")
-    p.add_argument("--start", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), help="start y0 (default 0 0 0)")
-    p.add_argument("--goal", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), help="goal g (default l_D 0 0)")
+    p.add_argument("--start", type=coordinate, nargs=3, metavar=("X", "Y", "Z"), help="start y0 in m (default 0 0 0)")
+    p.add_argument("--goal", type=coordinate, nargs=3, metavar=("X", "Y", "Z"), help="goal g in m (default l_D 0 0)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     add_json_option(p, "{r_c, r_L, start, goal, positions}")
     p.set_defaults(func=run)

@@ -42,6 +42,7 @@ import numpy as np
 from dmptamp.errors import InputError
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.totals import Totals
+from dmptamp.io import read_text
 from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.grid import MAX_CELLS, check_grid_size
@@ -80,10 +81,8 @@ class Sweep:
 def read_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(read_text(path, "sweep file"))
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path} is not valid TOML: {exc}") from None
     try:
         return sweep_from(data)

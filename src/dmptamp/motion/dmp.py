@@ -48,6 +48,8 @@ from dmptamp.errors import InputError
 # The canonical frame of every primitive: the demonstration goes from the origin along +X.
 X, Y, Z = 0, 1, 2
 
+MAX_COORDINATE = 1000.0   # m: a start or goal farther from the origin is no robot's (and overflows the rollout)
+
 
 def basis_matrix(cfg: DMPConfig) -> FloatArray:
     """Normalised basis activations Φ[k, i] = Ψ_i(s_k) / Σ_j Ψ_j(s_k) at s_k = k / T (eq. 2.2)."""
@@ -140,6 +142,9 @@ class Placement:
         y0, g = np.asarray(y0, float), np.asarray(g, float)
         if y0.shape != (3,) or g.shape != (3,) or not (np.isfinite(y0).all() and np.isfinite(g).all()):
             raise InputError("start and goal must be finite 3-vectors (x, y, z)")
+        if max(np.abs(y0).max(), np.abs(g).max()) > MAX_COORDINATE:
+            raise InputError(f"start and goal must lie within ±{MAX_COORDINATE:g} m of the origin, got "
+                             f"{y0.tolist()} and {g.tolist()}")
         rot = frame(g - y0)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
         return cls(y0=y0, scale=float(np.linalg.norm(g - y0)) / demo_length, rotation=rot)
 

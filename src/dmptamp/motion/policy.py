@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import math
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from dmptamp.motion.network import MLP, Scaling, train_lm
 from dmptamp.motion.shaping import library_pairs, steepness
 
 FORMAT = "dmptamp-policy/1"
+MAX_POLICY_BYTES = 64 << 20   # a policy is about 16 KB; its file is refused beyond this, before it is read
 
 
 def _numbers(values: object, what: str) -> dict[str, int | float]:
@@ -207,7 +209,11 @@ class Policy:
         path = Path(path)
         if not path.is_file():
             raise PolicyError(f"no policy file at {path}; run 'dmptamp train' first (or pass --policy PATH)")
+        if path.stat().st_size > MAX_POLICY_BYTES:
+            raise PolicyError(f"policy file {path} is {path.stat().st_size:,} bytes, more than any policy "
+                              f"({MAX_POLICY_BYTES:,}); is it the right file?")
         try:
+            _check_array_sizes(path)
             policy = cls._read(path)
         except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
                 EOFError) as exc:
@@ -302,3 +308,19 @@ def _ranges(meta: dict[str, object]) -> tuple[tuple[float, float], tuple[float, 
     if not isinstance(continuous, bool):
         raise ValueError(f"continuous {continuous!r} is not true or false")
     return (rc_range[0], rc_range[1]), r_L_values, continuous
+
+
+def _check_array_sizes(path: Path) -> None:
+    """ValueError when an array of the archive declares more data than it holds (a corrupt or crafted header
+    would make `np.load` try to allocate it: 16 TB, say)."""
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.infolist():
+            with archive.open(member) as stream:
+                version = np.lib.format.read_magic(stream)
+                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                               else np.lib.format.read_array_header_2_0)
+                shape, _, dtype = read_header(stream)
+                declared = math.prod(shape) * dtype.itemsize
+                if declared > member.file_size:
+                    raise ValueError(f"array {member.filename} declares {declared:,} bytes but holds "
+                                     f"{member.file_size:,}")

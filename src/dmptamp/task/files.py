@@ -36,7 +36,7 @@ from pathlib import Path
 from dmptamp.errors import InputError
 from dmptamp.task.pddl import Problem, parse_problem, read_text
 from dmptamp.task.rearrangement import check_problem, domain
-from dmptamp.world.grid import AIR, PITCH, cell_name
+from dmptamp.world.grid import AIR, PITCH, cell_name, check_grid_size
 from dmptamp.world.task import Task
 
 _SECTIONS = {"grid": {"rows", "cols", "pitch"}, "cube": {"L", "H"}, "initial": None, "goal": None}
@@ -75,6 +75,7 @@ def task_from_toml(text: str, path: str = "<task>") -> Task:
         if section not in data:
             raise InputError(f"the task has no [{section}] section")
     grid, cube = data["grid"], data.get("cube", {})
+    check_grid_size(_count(grid, "rows"), _count(grid, "cols"))   # before a cell table is made
     return Task.on_grid(_count(grid, "rows"), _count(grid, "cols"), initial=_cells(data["initial"], "initial"),
                         goal=_cells(data["goal"], "goal"), pitch=_pair(grid.get("pitch", list(PITCH)), "[grid] pitch"),
                         cube=(_length(cube, "L", 0.04), _length(cube, "H", 0.04)), name=Path(path).stem)
@@ -116,6 +117,7 @@ def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = Non
     check_problem(domain(), problem)
     cells = sorted((o for o, t in problem.objects.items() if t == "cell"), key=lambda c: (len(c), c))
     rows, cols = _grid_size(problem, len(cells), rows, cols)
+    check_grid_size(rows, cols)   # before a cell table is made
     expected = [cell_name(k) for k in range(1, rows * cols + 1)]
     if cells != expected:
         raise InputError(f"{path}: a {rows}×{cols} grid has the cells {expected[0]} … {expected[-1]}, "

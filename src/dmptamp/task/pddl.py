@@ -21,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dmptamp.errors import InputError, PDDLError
+from dmptamp.errors import PDDLError
+from dmptamp.io import read_bytes
 from dmptamp.task.pddl_syntax import (
     EQUALITY,
     ROOT_TYPE,
@@ -97,10 +98,9 @@ class Problem:
 
 
 def read_text(path: str | Path) -> str:
+    """A PDDL (or task) file's text: a regular file of at most `io.MAX_INPUT_BYTES`, UTF-8."""
     try:
-        return Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+        return read_bytes(path, "file").decode("utf-8")
     except UnicodeDecodeError:
         raise PDDLError(f"{path}: not a text file (expected UTF-8 PDDL)") from None
 

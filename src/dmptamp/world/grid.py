@@ -21,6 +21,8 @@ from dmptamp.errors import InputError
 AIR = "air"  # the PDDL constant for an empty cell (thesis §3)
 PITCH = (0.10, 0.15)   # m, the cell spacing v_X × v_Y of Table 3.2: the default everywhere
 MAX_CELLS = 100  # 10 × 10: Fast Downward's grounding of a larger grid task outgrows these machines' memory
+MAX_PITCH = 1.0  # m: cells farther apart than a hand can reach across a table are no task of a gripper or arm
+MIN_BLOCK, MAX_BLOCK = 0.005, 0.5   # m: blocks a parallel gripper can hold (5 mm to 0.5 m; MuJoCo fails below)
 
 # A symbolic state: every cell maps to the cube on it, or None when it holds air.
 State = dict[str, str | None]
@@ -60,8 +62,11 @@ class GridSpec:
     def __post_init__(self) -> None:
         if self.rows < 1 or self.cols < 1:
             raise InputError(f"a grid needs at least one row and one column, got {self.rows}×{self.cols}")
-        if not (self.v_x > 0 and self.v_y > 0):
-            raise InputError(f"cell spacing must be positive, got v_x={self.v_x}, v_y={self.v_y}")
+        if not (0 < self.v_x <= MAX_PITCH and 0 < self.v_y <= MAX_PITCH):   # NaN and inf fail too
+            raise InputError(f"cell spacing must be positive and at most {MAX_PITCH:g} m, got v_x={self.v_x}, "
+                             f"v_y={self.v_y}")
+        if not np.isfinite(self.origin).all():
+            raise InputError(f"the grid's origin must be finite, got {self.origin}")
 
     @property
     def n_cells(self) -> int:
@@ -95,8 +100,8 @@ class CubeSize:
     H: float = 0.04
 
     def __post_init__(self) -> None:
-        if not (self.L > 0 and self.H > 0) or not np.isfinite([self.L, self.H]).all():
-            raise InputError(f"cube sizes must be positive and finite, got L={self.L}, H={self.H}")
+        if not (MIN_BLOCK <= self.L <= MAX_BLOCK and MIN_BLOCK <= self.H <= MAX_BLOCK):   # NaN and inf fail too
+            raise InputError(f"cube sizes must lie in [{MIN_BLOCK:g}, {MAX_BLOCK:g}] m, got L={self.L}, H={self.H}")
 
 
 @dataclass(frozen=True)

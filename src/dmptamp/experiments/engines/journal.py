@@ -23,9 +23,10 @@ from typing import IO, Any
 
 from dmptamp.errors import DmptampError, InputError
 from dmptamp.experiments.totals import RunSummary
-from dmptamp.io import check_replaceable
+from dmptamp.io import check_replaceable, read_bytes
 
 FORMAT = "dmptamp-journal/2"
+JOURNAL_BYTES = 1 << 30   # a journal dmptamp reads: at most 1 GiB (about 50,000 runs of §3.4)
 Done = dict[int, tuple[dict[str, Any], RunSummary]]
 
 
@@ -98,10 +99,7 @@ class Journal:
 def _read(path: Path, header: dict[str, Any]) -> Done:
     """The runs in a journal of this experiment.  A torn last line (a write interrupted by a kill) is
     cut off, and its run done again; a bad line anywhere else is refused."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read the journal {path}: {exc.strerror}") from None
+    raw = read_bytes(path, "journal", JOURNAL_BYTES)
     lines = raw.split(b"\n")
     first = _line(lines[0])
     if first is None:

@@ -18,7 +18,7 @@ from typing import Any
 
 from dmptamp import thesis as thesis_numbers
 from dmptamp.errors import InputError
-from dmptamp.io import write_text
+from dmptamp.io import read_text, write_text
 
 FIGURES = {   # file stem → caption
     "fig2_3_optimization": "Fig. 2.3 — one PI^BB optimization: the mean trajectory every 100 iterations, and its cost",
@@ -99,8 +99,8 @@ def _read_json(path: Path) -> dict[str, Any] | None:
     if not path.exists():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        data = json.loads(read_text(path, "run file"))
+    except json.JSONDecodeError as exc:
         raise InputError(f"cannot read {path}: {exc}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path} does not hold a JSON object")
