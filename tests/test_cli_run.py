@@ -153,3 +153,28 @@ def test_resume_refuses_an_edited_task_file_or_another_policy(policy_path, tmp_p
     code, _, err = cli("run", "--task", str(task), "--policy", str(other), "--json", str(out), "--resume")
     assert code == 2 and "another policy" in err
     assert json.loads(out.read_text()) == first                 # refused: nothing changed
+
+
+def test_options_that_change_nothing_are_warned_about():
+    from dmptamp.cli import build_parser
+    from dmptamp.cli.run import idle_options
+
+    def idle(*argv: str) -> list[str]:
+        return idle_options(build_parser().parse_args(["run", *argv]))
+
+    assert idle() == [] and idle("--dynamic", "intruder", "--reactive", "off") == []
+    assert idle("--reactive", "off") == ["--reactive does nothing without --dynamic"]
+    assert idle("--fault-kinds", "slip") == ["--fault-kinds does nothing without --faults RATE"]
+    assert idle("--faults", "0.1", "--fault-kinds", "slip") == []
+    assert "--detour does nothing with --reactive off" in idle("--dynamic", "intruder", "--reactive", "off",
+                                                                "--detour", "on")[0]
+
+
+def test_the_help_names_every_fault_kind_and_scenario():
+    from dmptamp.cli import build_parser
+    from dmptamp.sim.dynamic import DYNAMIC_KINDS
+    from dmptamp.sim.faults import FAULT_KINDS
+
+    text = " ".join(build_parser()._subparsers._group_actions[0].choices["run"].format_help().split())
+    assert all(kind in text for kind in (*FAULT_KINDS, *DYNAMIC_KINDS))
+    assert "among slip, nudge, move, remove, turn" in text

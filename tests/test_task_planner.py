@@ -249,3 +249,13 @@ def test_cli_plans_the_ipc_satellite_task(capsys):
     assert main(["plan", str(domain_file), str(problem_file), "--planner", "pyperplan"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("dmptamp: error: pyperplan does not read") and "--planner fd" in err
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_an_empty_goal_is_the_empty_plan_for_every_planner(planner):
+    """`fd` once said exit 3 ("unsupported feature") where fd-lama and pyperplan gave the empty plan."""
+    domain_pddl, problem_pddl = sliding_tiles(2, solvable=True)
+    start = problem_pddl.index("(:goal")
+    empty = problem_pddl[:start] + "(:goal (and)))"
+    result = solve(*parsed(domain_pddl, empty), planner)
+    assert result.actions == [] and result.planner == planner

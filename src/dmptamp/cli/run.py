@@ -57,11 +57,11 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
                    help="people and things moving during actions: intruder (a forearm crossing the hand's path), "
                         "moved-target (the cube to pick is moved while the hand approaches), occupied-target (a "
                         "cube is set down on the target while the hand carries its own there)")
-    p.add_argument("--dynamic-rate", type=probability, default=0.5, metavar="P",
+    p.add_argument("--dynamic-rate", type=probability, default=None, metavar="P",
                    help="the probability that an action gets a dynamic event (default 0.5)")
-    p.add_argument("--reactive", choices=("on", "off"), default="on",
+    p.add_argument("--reactive", choices=("on", "off"), default=None,
                    help="react while moving (default on); off runs the same episodes open loop, as the thesis")
-    p.add_argument("--detour", choices=("on", "off"), default="on",
+    p.add_argument("--detour", choices=("on", "off"), default=None,
                    help="with --reactive on: go around an intruder that came to rest in the way (default on); "
                         "off waits for it to leave")
     p.add_argument("--grasp", choices=GRASP_MODES, default="auto",
@@ -82,7 +82,7 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
                    help="inject a fault into each action with probability RATE (default 0; README: fault model)")
     p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
-                   help="among slip, nudge, move, remove "
+                   help="among slip, nudge, move, remove, turn "
                         "(default: slip nudge move; a removal makes the goal unreachable)")
 
 
@@ -150,8 +150,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     options: dict[str, Any] = dict(seed=args.seed, vary_sizes=args.vary_sizes, planner=args.planner, robot=args.robot,
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
                                    grasp=args.grasp, dynamic=tuple(args.dynamic or ()),
-                                   dynamic_rate=args.dynamic_rate, reactive=args.reactive == "on",
-                                   detour=args.detour == "on")
+                                   dynamic_rate=0.5 if args.dynamic_rate is None else args.dynamic_rate,
+                                   reactive=args.reactive != "off", detour=args.detour != "off")
     if args.task:
         if args.pitch is not None:
             raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
@@ -317,6 +317,20 @@ def check_options(args: argparse.Namespace) -> None:
         from dmptamp.experiments.engines.parallel import reachable
 
         reachable(args.ray)
+    for line in idle_options(args):
+        info(f"dmptamp: warning: {line}")
+
+
+def idle_options(args: argparse.Namespace) -> list[str]:
+    """The options given that change nothing, each as a warning."""
+    idle = [f"--{name} does nothing without --dynamic" for name, value in
+            (("reactive", args.reactive), ("detour", args.detour), ("dynamic-rate", args.dynamic_rate))
+            if value is not None and not args.dynamic]
+    if args.fault_kinds and not args.faults:
+        idle.append("--fault-kinds does nothing without --faults RATE")
+    if args.detour is not None and args.reactive == "off":
+        idle.append("--detour does nothing with --reactive off (the hand never stops for the forearm)")
+    return idle
 
 
 def run(args: argparse.Namespace) -> int:

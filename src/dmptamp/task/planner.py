@@ -74,6 +74,10 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: 
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
     deadline = Deadline(started, time_limit)
+    if not (problem.goal or problem.goal_negative or problem.goal_equal or problem.goal_distinct):
+        validate_plan(domain, problem, [])   # an empty goal holds in every state: the empty plan, from every
+        done = time.perf_counter() - started   # planner alike (Fast Downward's A* refuses it as unsupported)
+        return PlanResult([], planner, Seconds(done, 0.0, done))
     if planner == "pyperplan":
         actions, translated, search = pyperplan(domain, problem, deadline)
     else:
