@@ -26,22 +26,23 @@ def read_bytes(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> byt
     """The content of the regular file `path` (`what` names it in errors), at most `limit` bytes: a FIFO, a
     device (/dev/zero), a folder or a larger file is one InputError, before anything is read or parsed."""
     path = Path(path)
+    named = f"{what} {path}" if what else str(path)
     try:
         info = path.stat()
     except OSError as exc:
-        raise InputError(f"cannot read {what} {path}: {exc.strerror}") from None
+        raise InputError(f"cannot read {named}: {exc.strerror}") from None
     if not stat.S_ISREG(info.st_mode):
-        raise InputError(f"{what} {path} is not a regular file (a folder, a pipe or a device); give a file")
+        raise InputError(f"{named} is not a regular file (a folder, a pipe or a device); give a file")
     if info.st_size > limit:
-        raise InputError(f"{what} {path} is {info.st_size:,} bytes, more than the {limit:,} dmptamp reads; "
+        raise InputError(f"{named} is {info.st_size:,} bytes, more than the {limit:,} dmptamp reads; "
                          "is it the right file?")
     try:
         with open(path, "rb") as handle:
             data = handle.read(limit + 1)
     except OSError as exc:
-        raise InputError(f"cannot read {what} {path}: {exc.strerror}") from None
+        raise InputError(f"cannot read {named}: {exc.strerror}") from None
     if len(data) > limit:   # it grew since
-        raise InputError(f"{what} {path} is more than the {limit:,} bytes dmptamp reads")
+        raise InputError(f"{named} is more than the {limit:,} bytes dmptamp reads")
     return data
 
 
@@ -50,7 +51,7 @@ def read_text(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> str:
     try:
         return read_bytes(path, what, limit).decode("utf-8")
     except UnicodeDecodeError:
-        raise InputError(f"{what} {path} is not a text file (expected UTF-8)") from None
+        raise InputError(f"{what + ' ' if what else ''}{path} is not a text file (expected UTF-8)") from None
 
 
 def cache_dir() -> Path:

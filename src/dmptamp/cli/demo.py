@@ -19,8 +19,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("demo",
                        help="train if needed, run the 20-task experiment, write results, figures, a video, a report",
                        description=__doc__)
-    add_experiment_options(p)
-    p.add_argument("--out", metavar="DIR", default="results/demo", help="results folder (default results/demo)")
+    add_experiment_options(p, outputs=False)
+    p.add_argument("--out", metavar="DIR", default="results/demo",
+                   help="results folder (default results/demo): run.json, figures/, the videos, report.html")
     p.set_defaults(func=run)
 
 
@@ -102,15 +103,12 @@ def run(args: argparse.Namespace) -> int:
 
         training_figures(result, out / "figures")
         policy = result.policy
-    args.json = args.json or str(out / "run.json")
-    args.figures = args.figures or str(out / "figures")
-    args.video = args.video or str(out / "run1.mp4")
+    args.json, args.figures, args.video = str(out / "run.json"), str(out / "figures"), str(out / "run1.mp4")
     execute(args, policy)
     dense_run(policy, out, seed=args.seed, robot=args.robot)
     intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
-    if Path(args.json) == out / "run.json":   # the report reads the run directory's own files
-        from dmptamp.experiments.reporting.report import write_report
+    from dmptamp.experiments.reporting.report import write_report
 
-        print(f"report written to {write_report(out)}")
+    print(f"report written to {write_report(out)}")
     print(f"\nresults in {out}/")
     return 0

@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(func=run)
 
 
-def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
+def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, outputs: bool = True) -> None:
+    """The options of an experiment; `outputs` False leaves out --json, --figures and --video (`demo` writes
+    them into its --out folder)."""
     p.add_argument("--task", metavar="FILE", help="run this task (TOML, see examples/, or a PDDL problem of the grid "
                                                   "domain) instead of random ones; --runs then defaults to 1")
     p.add_argument("--runs", type=positive_int, default=None, metavar="N",
@@ -72,13 +74,19 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
     p.add_argument("--robot", choices=ROBOT_NAMES, default="gripper",
                    help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
-    add_json_option(p, "the results")
-    p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
-    p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
+    if outputs:
+        add_json_option(p, "the results")
+        p.add_argument("--figures", metavar="DIR", help="write Fig. 3.7, 3.8/3.9 equivalents and trajectory plots")
+        p.add_argument("--video", metavar="PATH", help="write an MP4 of the first run")
+    else:
+        p.set_defaults(json=None, figures=None, video=None)
     p.add_argument("--viewer", nargs="?", type=viewer_speed, const=1.0, metavar="SPEED",
                    help="show the runs in MuJoCo's viewer while they execute, at SPEED × real time (default 1; "
                         "0: as fast as they compute); needs a display (headless: under Xvfb)")
-    add_parallel_options(p)
+    if outputs:
+        add_parallel_options(p)
+    else:
+        add_parallel_options(p, resume="the runs already journaled in DIR/run.json.jsonl of --out DIR")
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
                    help="inject a fault into each action with probability RATE (default 0; README: fault model)")
     p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
@@ -86,7 +94,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20) -> None:
                         "(default: slip nudge move; a removal makes the goal unreachable)")
 
 
-def add_parallel_options(p: argparse.ArgumentParser) -> None:
+def add_parallel_options(p: argparse.ArgumentParser, *,
+                         resume: str = "the runs already journaled in PATH.jsonl (needs --json PATH)") -> None:
     """--workers, --ray and --resume: where the runs execute, and picking up an interrupted experiment."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, metavar="N",
@@ -94,8 +103,7 @@ def add_parallel_options(p: argparse.ArgumentParser) -> None:
     where.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                        help="run the tasks as Ray tasks on the cluster at ADDRESS (HOST:PORT), or on a local "
                             "instance started for the command when no ADDRESS is given")
-    p.add_argument("--resume", action="store_true",
-                   help="with --json PATH: skip the runs already journaled in PATH.jsonl and finish the rest")
+    p.add_argument("--resume", action="store_true", help=f"skip {resume} and finish the rest")
 
 
 def engine_from(args: argparse.Namespace) -> Engine:

@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("spec", metavar="SPEC.toml", help="the sweep: [sweep] runs, seed; [base] options; [vary] lists")
     p.add_argument("--out", metavar="DIR", default="results/sweep", help="results folder (default results/sweep)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
-    add_parallel_options(p)
+    add_parallel_options(p, resume="the runs already journaled in each cell's DIR/cell-NN.json.jsonl")
     p.set_defaults(func=run, json=None, figures=None, video=None)
 
 
