@@ -340,3 +340,20 @@ def test_the_rates_figure_takes_intervals_rounded_below_a_rate_of_one(tmp_path):
     row = {"settings": {"faults": 0.0}, "cell": "cell-01", "success_rate": 1.0, "success_ci95": (0.97, 1 - 1e-16),
            "completion_rate": 1.0, "completion_ci95": (0.84, 1.0)}
     assert rates_figure([row], tmp_path / "rates.png").stat().st_size > 5_000
+
+
+def test_a_ray_host_whose_name_does_not_resolve_in_time_is_one_line(monkeypatch):
+    """The name lookup has no time limit of its own: a DNS server that never answers held --ray for minutes."""
+    import socket as socket_module
+
+    from dmptamp.experiments.engines import parallel
+
+    def hang(*_args, **_kwargs):
+        time.sleep(30)
+
+    monkeypatch.setattr(socket_module, "getaddrinfo", hang)
+    started = time.monotonic()
+    with pytest.raises(InputError, match="cannot resolve the Ray host 'cluster.example' within 0.5 s"):
+        parallel.reachable("cluster.example:6379", timeout=0.5)
+    assert time.monotonic() - started < 5
+    assert parallel.resolve("127.0.0.1", 0.5) == "127.0.0.1"

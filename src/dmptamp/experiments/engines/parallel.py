@@ -13,8 +13,11 @@ services under 127.0.0.1 (DESIGN.md), and its start-up counts in the experiment'
 
 from __future__ import annotations
 
+import contextlib
+import ipaddress
 import os
 import socket
+import threading
 from collections.abc import Callable, Hashable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -189,11 +192,34 @@ def reachable(address: str, timeout: float = 3.0) -> None:
     host, _, port = address.rpartition(":")
     if not host or not port.isdigit():
         raise InputError(f"--ray takes a cluster address HOST:PORT (e.g. 127.0.0.1:6379), got '{address}'")
+    ip = resolve(host, timeout)
     try:
-        socket.create_connection((host, int(port)), timeout=timeout).close()
+        socket.create_connection((ip, int(port)), timeout=timeout).close()
     except OSError as exc:
         raise InputError(f"no Ray cluster answers at {address} ({exc.strerror or exc}); start one with "
                          "'ray start --head' or check the address") from None
+
+
+def resolve(host: str, timeout: float) -> str:
+    """`host`'s address within `timeout` s: the system's name lookup has no time limit of its own (a name
+    whose DNS server does not answer once held `--ray HOST:PORT` for minutes), so it runs in a thread."""
+    try:
+        return str(ipaddress.ip_address(host.strip("[]")))
+    except ValueError:
+        pass
+    found: list[str] = []
+
+    def lookup() -> None:
+        with contextlib.suppress(OSError):
+            found.append(str(socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)[0][4][0]))
+
+    worker = threading.Thread(target=lookup, name="dmptamp-resolve", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if not found:
+        raise InputError(f"cannot resolve the Ray host '{host}' within {timeout:g} s; give its IP address "
+                         "(e.g. 127.0.0.1:6379) or check the name")
+    return found[0]
 
 
 def engine_for(workers: int | None, ray_address: str | None, *, use_ray: bool) -> Engine:
