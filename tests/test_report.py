@@ -16,7 +16,7 @@ from PIL import Image
 import dmptamp.sim  # noqa: F401  (first: it sets MUJOCO_GL=egl before MuJoCo loads)
 from dmptamp.errors import InputError
 from dmptamp.experiments.rearrangement import run_experiment, to_json
-from dmptamp.experiments.reporting.report import FIGURES, summary_section, write_report
+from dmptamp.experiments.reporting.report import FIGURES, settings_section, summary_section, write_report
 from dmptamp.experiments.reporting.run_figures import run_figures
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.io import write_json
@@ -62,7 +62,8 @@ def test_the_report_embeds_everything_and_every_image_loads_in_chromium(run_dir)
     assert re.findall(r'(?:src|href)="(?!data:)', html) == []          # self-contained: nothing to fetch
     pngs = sorted((run_dir / "figures").glob("*.png"))
     assert len(pngs) == 5 and all(p.stem in FIGURES for p in pngs)
-    assert "pickplace actions" in html and "The thesis' numbers are for 20 runs" in html   # 1 run: none beside it
+    assert "pickplace actions" in html and "The thesis' numbers are for its own set-up" in html   # 1 run
+    assert "<h2>Settings</h2>" in html and "random tasks" in html and "gripper" in html
     with Chromium() as browser:
         browser.open(page)
         images = browser.run("return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
@@ -194,3 +195,34 @@ def test_the_report_embeds_no_linked_file(tmp_path, results):
     (d / "run1.mp4").symlink_to(secret)
     html = write_report(d).read_text(encoding="utf-8")
     assert "data:image/png" not in html and "<video" not in html
+
+
+def test_the_report_says_what_ran_and_names_the_thesis_only_for_its_own_set_up(results):
+    """Every run was once "Results next to the thesis, §3.4 (equal cubes)", and the task, pitch, grasp, robot and
+    dynamic settings and totals went unsaid."""
+    run = json.loads((results / "run.json").read_text())
+    run.update(task="my-task.toml", pitch=[0.1, 0.065], grasp="fixed", robot="panda",
+               dynamic={"kinds": ["intruder"], "rate": 0.5, "reactive": False, "detour": True})
+    run["totals"].update(events=3, contacts=2, robot_caused_contacts=2, min_separation_m=0.0, detours=0)
+    settings, summary = settings_section(run), summary_section(run)
+    for words in ("my-task.toml", "0.1 × 0.065", "fixed", "panda", "intruder at 0.5 per action, reactive off"):
+        assert words in settings
+    assert "<h2>Results</h2>" in summary and "§3.4" not in summary
+    assert "dynamic events" in summary and "2 (2)" in summary
+    twenty = dict(run, task=None, pitch=[0.1, 0.15], grid={"rows": 3, "cols": 3, "cubes": 8})
+    twenty["totals"] = dict(run["totals"], runs=20)
+    assert "Results next to the thesis, §3.4 (equal cubes)" in summary_section(twenty)
+
+
+
+def test_a_sweep_directory_gets_a_page_of_its_cells(tmp_path):
+    """`dmptamp report` could not read a sweep's directory (issue 25): its cells now make one page, escaped."""
+    cells = [{"cell": "cell-01", "settings": {"faults": 0.0}, "runs": 20, "actions": 167, "success_rate": 1.0,
+              "success_ci95": [1.0, 1.0], "completion_rate": 1.0, "completion_ci95": [0.84, 1.0], "collisions": 0,
+              "faults_detected": 0, "faults_injected": 0, "seconds_per_run": 1.97, "seconds_ci95": None},
+             {"cell": HOSTILE, "settings": {HOSTILE: HOSTILE}, "runs": HOSTILE}]
+    (tmp_path / "summary.json").write_text(json.dumps({"spec": "s.toml", "runs_per_cell": 20, "seed": 0,
+                                                       "vary": {"faults": [0.0]}, "base": {}, "cells": cells}))
+    html = write_report(tmp_path).read_text(encoding="utf-8")
+    assert "cell-01" in html and "faults = 0.0" in html and "100.0 % (100.0%–100.0%)" in html
+    assert "<script" not in html and "&lt;script&gt;" in html

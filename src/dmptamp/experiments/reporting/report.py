@@ -158,10 +158,49 @@ def summary_section(run: dict[str, Any]) -> str:
         rows.append(["faults injected / detected / recovered",
                      " / ".join(_text(t.get(k)) for k in ("faults_injected", "faults_detected", "faults_recovered")),
                      _num(None)])
+    rows += _dynamic_rows(run)
     section = "§3.5 (varying block sizes, Table 3.4)" if vary else "§3.4 (equal cubes)"
-    note = "" if same else '<p class="muted">The thesis\' numbers are for 20 runs on the 3×3 grid with 8 cubes.</p>'
-    return (f"<h2>Results next to the thesis, {escape(section)}</h2>"
-            + _table(["", "this run", "thesis"], rows) + note)
+    thesis_like = same and run.get("task") is None and run.get("pitch") in (None, [0.1, 0.15])
+    heading = f"Results next to the thesis, {section}" if thesis_like else "Results"
+    note = "" if thesis_like else ('<p class="muted">The thesis\' numbers are for its own set-up: 20 random tasks '
+                                   "on the 3×3 grid with 8 cubes at Table 3.2's pitch.</p>")
+    return f"<h2>{escape(heading)}</h2>" + _table(["", "this run", "thesis"], rows) + note
+
+
+def _dynamic_rows(run: dict[str, Any]) -> list[list[str]]:
+    """The dynamic scenario's totals, where the run had one."""
+    t = run["totals"]
+    if not run.get("dynamic"):
+        return []
+    least = t.get("min_separation_m")
+    return [["dynamic events", _num(t.get("events")), _num(None)],
+            ["contacts (robot-caused)", f"{_text(t.get('contacts'))} ({_text(t.get('robot_caused_contacts'))})",
+             _num(None)],
+            ["least separation (mm)", _num(_scaled(least, 1000), 0), _num(None)],
+            ["detours", _num(t.get("detours")), _num(None)]]
+
+
+def _listed(values: Any) -> str:
+    return ", ".join(_text(v) for v in values) if isinstance(values, list) else _text(values)
+
+
+def settings_section(run: dict[str, Any]) -> str:
+    """What the experiment ran: its task, robot, grid, pitch, grasp, planner, faults and dynamic scenario."""
+    grid, faults, dynamic = run.get("grid") or {}, run.get("faults") or {}, run.get("dynamic")
+    pitch = run.get("pitch") or []
+    rows = [["task", _text(run.get("task") or "random tasks")], ["robot", _text(run.get("robot"))],
+            ["grid", f"{_text(grid.get('rows'))} × {_text(grid.get('cols'))}, {_text(grid.get('cubes'))} cubes"
+                     f"{', varying block sizes (§3.5)' if run.get('vary_sizes') else ''}"],
+            ["pitch v_X × v_Y (m)", " × ".join(_text(v) for v in pitch) or _num(None)],
+            ["grasp", _text(run.get("grasp", "auto"))], ["planner", _text(run.get("planner"))],
+            ["faults", f"{_text(faults.get('rate', 0))} per action ({_listed(faults.get('kinds', []))})"],
+            ["dynamic", "—" if not dynamic else
+             f"{_listed(dynamic.get('kinds', []))} at {_text(dynamic.get('rate'))} per action, reactive "
+             f"{'on' if dynamic.get('reactive') else 'off'}, detour {'on' if dynamic.get('detour') else 'off'}"],
+            ["seed", _text(run.get("seed"))]]
+    if run.get("policy_sha256"):
+        rows.append(["policy (SHA-256)", _text(str(run["policy_sha256"])[:16]) + "…"])
+    return "<h2>Settings</h2>" + _table(["", ""], rows)
 
 
 def _scaled(value: Any, factor: float) -> float | None:
@@ -243,7 +282,7 @@ def render_report(directory: RunDirectory) -> str:
     source = (f'<p class="muted">From {escape(str(directory.path))}; planner {escape(str(run.get("planner")))}. '
               "Thesis: <i>Blending Task and Motion Planning using Learning from Demonstration and Reinforcement "
               "Learning</i>.</p>")
-    body = [f"<h1>{title}</h1>", source, summary_section(run)]
+    body = [f"<h1>{title}</h1>", source, settings_section(run), summary_section(run)]
     if directory.train is not None:
         body.append(training_section(directory.train))
     for video in (directory.video, *directory.more_videos):
@@ -254,8 +293,44 @@ def render_report(directory: RunDirectory) -> str:
             f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n")
 
 
+def render_sweep(path: Path, summary: dict[str, Any]) -> str:
+    """The page of a sweep directory (`dmptamp sweep --out DIR`): its settings, every cell's rates and times
+    with their intervals, and the rates figure."""
+    def span(interval: Any, fmt: str) -> str:
+        ok = isinstance(interval, list) and len(interval) == 2 and all(isinstance(v, (int, float)) for v in interval)
+        return f"{interval[0]:{fmt}}–{interval[1]:{fmt}}" if ok else "—"
+
+    rows = [[_text(c.get("cell")), ", ".join(f"{_text(k)} = {_text(v)}" for k, v in (c.get("settings") or {}).items()),
+             _num(c.get("runs")), _num(c.get("actions")),
+             f"{_num(_scaled(c.get('success_rate'), 100), 1)} % ({span(c.get('success_ci95'), '.1%')})",
+             f"{_num(_scaled(c.get('completion_rate'), 100), 0)} % ({span(c.get('completion_ci95'), '.0%')})",
+             _num(c.get("collisions")), f"{_text(c.get('faults_detected'))}/{_text(c.get('faults_injected'))}",
+             f"{_num(c.get('seconds_per_run'))} ({span(c.get('seconds_ci95'), '.2f')})"]
+            for c in summary["cells"] if isinstance(c, dict)]
+    table = _table(["cell", "settings", "runs", "actions", "actions succeeded (95 % CI)", "tasks completed (95 % CI)",
+                    "collisions", "faults detected", "s per run (95 % CI)"], rows)
+    setting = _table(["", ""], [["sweep file", _text(summary.get("spec"))],
+                                ["runs per cell", _num(summary.get("runs_per_cell"))],
+                                ["seed", _text(summary.get("seed"))], ["varied", _text(summary.get("vary"))],
+                                ["shared", _text(summary.get("base"))]])
+    figure = path / "rates.png"
+    image = (f'<figure><img src="{_data_uri(figure, "image/png")}" alt="rates"><figcaption>The rates of every cell '
+             "with their 95 % intervals</figcaption></figure>") if _regular(figure) else ""
+    title = f"dmptamp sweep — {len(rows)} cells"
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
+            f"<style>{STYLE}</style></head><body><h1>{escape(title)}</h1>"
+            f'<p class="muted">From {escape(str(path))}.</p><h2>Settings</h2>{setting}<h2>Cells</h2>{table}'
+            f"{image}</body></html>\n")
+
+
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write `report.html` (or `out`) for the run directory `run_dir`, atomically."""
+    """Write `report.html` (or `out`) for the run directory `run_dir` (or a sweep's directory), atomically."""
+    folder = Path(run_dir)
+    if folder.is_dir() and not (folder / "run.json").exists() and (folder / "summary.json").exists():
+        summary = _read_json(folder / "summary.json")
+        if summary is None or not isinstance(summary.get("cells"), list):
+            raise InputError(f"{folder / 'summary.json'} is not the summary of `dmptamp sweep` (no cells)")
+        return write_text(Path(out) if out is not None else folder / "report.html", render_sweep(folder, summary))
     directory = RunDirectory.read(run_dir)
     try:
         html = render_report(directory)
