@@ -94,6 +94,24 @@ def shape(policy: dmptamp.Policy) -> None:
         env.close()
 
 
+def shape_situations(policy: dmptamp.Policy) -> None:
+    """Shape-v0 with `action="situation"`: the thesis' choice (the observed situation) against a random one.
+    The action goes through the policy, so every situation in the box is a shaped, collision-checked move; a
+    random agent fails only where its r_c is too low for the blocks (issue 25: documented, not changed)."""
+    print(f"\nShape-v0 with action=\"situation\", the floating gripper, {EPISODES} episodes")
+    print("\n| agent | mean cost | collision rate | success rate |")
+    print("|---|---|---|---|")
+    env = gymnasium.make("dmptamp/Shape-v0", policy=policy, action="situation")
+    agents: dict[str, Callable[[int], Agent]] = {
+        "the observed situation (the thesis' grounding)": lambda seed: ThesisPolicyAgent(policy, action="situation"),
+        "random (r_c, r_L), uniform over the box": lambda seed: RandomAgent(env.action_space, seed=seed)}
+    for name, agent in agents.items():
+        done, _ = episodes(env, agent)
+        print(f"| {name} | {np.mean([-e.reward for e in done]):.3f} | "
+              f"{np.mean([e.info['collision'] for e in done]):.0%} | {np.mean([e.success for e in done]):.0%} |")
+    env.close()
+
+
 def _asked(env: gymnasium.Env[Any, Any], seed: int) -> float:
     observation, _ = env.reset(seed=seed)
     return float(observation["situation"][0])
@@ -105,6 +123,7 @@ def main() -> None:
     print(f"policy: `dmptamp train`, seed 0 ({time.perf_counter() - start:.1f} s)")
     rearrange(policy)
     shape(policy)
+    shape_situations(policy)
 
 
 if __name__ == "__main__":

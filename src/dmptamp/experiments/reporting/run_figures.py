@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 from collections import Counter
 from pathlib import Path
-from typing import Literal
 
 import matplotlib
 
@@ -15,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import MaxNLocator
 
 from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.experiments.reporting.figures import save
@@ -56,6 +56,7 @@ def computation_times(runs: list[Run], path: str | Path) -> Path:
         ax.plot(lengths, [np.mean([v[i] for v in by_len[n]]) for n in lengths], color=color)
     ax.set(yscale="log", xlabel="plan length (actions)", ylabel="seconds per run",
            title="Computation times per plan length (cf. Fig. 3.7)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))   # a plan has a whole number of actions
     ax.legend()
     ax.grid(alpha=0.3, which="both")
     return save(fig, path)
@@ -96,8 +97,8 @@ def example_trajectories(runs: list[Run], path: str | Path) -> Path:
                 continue
             for m in (a.grounded.pick, a.grounded.place):
                 examples.setdefault(_kind(m), (a.action, m, r.layout))
-    fig, axes = plt.subplots(1, len(KINDS), figsize=(5 * len(KINDS), 3.8), squeeze=False)
-    for ax, kind in zip(axes[0], KINDS, strict=False):
+    fig, axes = plt.subplots(1, len(KINDS), figsize=(5 * len(KINDS), 3.8), squeeze=False, sharey=True)
+    for ax, kind in zip(axes[0], KINDS, strict=False):   # one height scale: the panels compare
         if kind not in examples:
             ax.axis("off")
             continue
@@ -178,7 +179,17 @@ def grasp_yaws(run: Run, hand: HandGeometry, path: str | Path, *, max_panels: in
             state = apply(state, action.action)
     for ax in axes.flat[len(executed):]:
         ax.axis("off")
-    fig.suptitle(f"grasp yaw per pick, pitch {layout.grid.v_x:g} × {layout.grid.v_y:g} m ({hand.name})", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("X (m)", fontsize=7)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("Y (m)", fontsize=7)
+    keys = [Rectangle((0, 0), 1, 1, color=YAW_COLOURS[0], alpha=0.8), Rectangle((0, 0), 1, 1, color=YAW_COLOURS[1],
+                                                                                 alpha=0.8),
+            Rectangle((0, 0), 1, 1, color="0.6")]
+    fig.legend(keys, ["open hand's fingers, jaws along Y (0°)", "jaws along X (90°)", "a block (its number)"],
+               loc="lower center", ncol=3, fontsize=8, bbox_to_anchor=(0.5, -0.02))
+    fig.suptitle(f"grasp yaw per pick (the arrow: to the target), pitch {layout.grid.v_x:g} × {layout.grid.v_y:g} m "
+                 f"({hand.name})", fontsize=10)
     return save(fig, path)
 
 
@@ -213,17 +224,19 @@ def intrusion(reactive: Event, open_loop: Event | None, monitoring: SeparationMo
            title=f"An intrusion during action {reactive.action}: least separation "
                  f"{(reactive.min_separation_m or 0) * 1000:.0f} mm reactive"
                  + (f", {(open_loop.min_separation_m or 0) * 1000:.0f} mm open loop" if open_loop else ""))
-    _with_rate(ax, trace, "phase rate ṡ (reactive)", "lower left")
+    _with_rate(ax, trace, "phase rate ṡ (reactive)", 2)
     return save(fig, path)
 
 
-def _with_rate(ax: Axes, trace: np.ndarray, label: str, legend: Literal["lower left", "center right"]) -> None:
-    """The phase rate of an event's trace on a second axis of `ax`, and one legend for both."""
+def _with_rate(ax: Axes, trace: np.ndarray, label: str, columns: int) -> None:
+    """The phase rate of an event's trace on a second axis of `ax`, and one legend for both, below the axes
+    in `columns` columns (never over the data)."""
     rate = ax.twinx()
     rate.plot(trace[:, 0], trace[:, 2], color="tab:green", lw=1.2, label=label)
     rate.set(ylabel="phase rate ṡ", ylim=(-0.05, 1.05))
     lines = ax.get_legend_handles_labels()[0] + rate.get_legend_handles_labels()[0]
-    ax.legend(lines, [str(h.get_label()) for h in lines], fontsize=7, loc=legend)
+    ax.legend(lines, [str(h.get_label()) for h in lines], fontsize=7, loc="upper center",
+              bbox_to_anchor=(0.5, -0.16), ncol=columns)
 
 
 def _stadium(a: np.ndarray, b: np.ndarray, radius: float, n: int = 24) -> np.ndarray:
@@ -259,7 +272,7 @@ def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> 
     side.plot(0, start[2] * 1000, "ko", ms=4)
     top.set(xlabel="X (mm)", ylabel="Y (mm)", title="from above", aspect="equal")
     side.set(xlabel="along the move (mm)", ylabel="Z (mm)", title="from the side", aspect="equal", ylim=(0, None))
-    top.legend(fontsize=7, loc="lower left")
+    top.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16))   # below the axes, not over the data
     trace = np.array(event.trace)
     over_time.plot(trace[:, 0], trace[:, 1] * 1000, color="tab:blue", lw=2, label="separation")
     for value, style, label in ((monitoring.protective_m, ":", "S_p (a person moving)"),
@@ -268,7 +281,7 @@ def detour(event: Event, monitoring: SeparationMonitoring, path: str | Path) -> 
         over_time.axhline(value * 1000, color="k", lw=1, ls=style, label=f"{label}: {value * 1000:.0f} mm")
     over_time.set(xlabel="time since the action began (s)", ylabel="separation (mm)", ylim=(0, None),
                   title=f"action {event.action}: {event.detours} detour(s), {event.extra_s:.2f} s extra")
-    _with_rate(over_time, trace, "phase rate ṡ", "center right")
+    _with_rate(over_time, trace, "phase rate ṡ", 1)
     return save(fig, path)
 
 
