@@ -169,3 +169,13 @@ def test_dynamic_settings_are_checked():
     with pytest.raises(InputError, match="probability"):
         DynamicSettings(("intruder",), rate=1.5)
     assert math.isfinite(SeparationMonitoring().protective_m)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_the_hand_reacts_within_one_control_step_on_every_seed(reduced_policy, seed):
+    """On 20 runs, 12 of 76 events once had reaction_s of 52–352 ms: the forearm had entered S_w while the hand
+    stood (settling, closing, opening), and the clock ran until the next path began. The measure now starts
+    when the hand follows a path inside S_w, and the reaction is one control step, on every seed."""
+    _, _, events = episode(reduced_policy, "intruder", seed=seed)
+    timed = [e.reaction_s for e in events if e.reaction_s is not None]
+    assert timed and all(r <= 0.002 + 1e-9 for r in timed), timed

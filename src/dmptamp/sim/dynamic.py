@@ -24,7 +24,8 @@ of an obstacle at rest, until it moves again.
 Per event (`Event`): the least separation between the intruder and the robot (every geom the
 contact watch watches, and the carried cube), whether it touched and whether the robot was moving
 faster than `MOVING` then (`robot_caused`), the reaction latency (from the separation entering the
-monitored band, `SeparationMonitoring.slowdown_m`, to the first slowed command), the time the event
+monitored band, `SeparationMonitoring.slowdown_m`, while the hand follows a path, to the first slowed
+command: a hand standing still when the forearm enters is timed from when it moves again), the time the event
 cost against the open-loop schedule, and the replans.
 
 The intruder's height follows the hand's path at the crossing point (its axis 0.05 m above the TCP
@@ -327,8 +328,10 @@ class Scenario:
             if speed > MOVING and self._caused is None:
                 self._caused = float(sim.data.time)   # the first contact the robot caused (by moving into it)
             event.robot_caused = event.robot_caused or speed > MOVING
-        if self._entered is None and separation <= sim.settings.reaction.monitoring.slowdown_m:
-            self._entered = t   # measured before this step's command, which is the first that can react
+        if self._entered is None and separation <= sim.settings.reaction.monitoring.slowdown_m and rate is not None:
+            # measured before this step's command, which is the first that can react; a hand that stands
+            # (settling, closing, opening: no path, `rate` None) has nothing to react with until it moves
+            self._entered = t
         if self._entered is not None and event.reaction_s is None and rate is not None and rate < 1.0:
             event.reaction_s = t - self._entered + float(sim.model.opt.timestep)
 
