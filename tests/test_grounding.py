@@ -223,3 +223,42 @@ def test_a_detour_from_inside_the_floor_of_the_hands_boxes_first_moves_away(redu
     assert d[0] < 0.011 and d[-1] >= KEEP
     first = int(np.argmax(np.diff(d) < 0)) if (np.diff(d) < 0).any() else len(d) - 1   # where it first approaches
     assert d[first] > 0.011 and never_stopped(d[first:], motion.positions[first:])
+
+
+# -- a grasp yaw that keeps the plan groundable (issue 25: §3.5 once refused a pick the yaws before had made) --
+
+def test_looking_ahead_keeps_the_main_random_stream_and_the_choice_where_the_plan_stays_groundable(reduced_policy):
+    """The look-ahead grounds the next actions on a copy of the random stream: where the first yaw keeps
+    them groundable, the action, its paths and the draws after it are exactly those without looking ahead."""
+    nxt = Action("pickplace", ("cell15", "cell16", "cube3"))
+    plain = Grounder(reduced_policy, LAYOUT, rng=np.random.default_rng(5))
+    looking = Grounder(reduced_policy, LAYOUT, rng=np.random.default_rng(5))
+    a = plain.ground(ACTION, BLOCKS, HAND)
+    b = looking.ground(ACTION, BLOCKS, HAND, ahead=[nxt, Action("pickplace", ("cell12", "cell11", "cube2"))])
+    assert np.array_equal(a.place.positions, b.place.positions) and a.place.yaw_end == b.place.yaw_end
+    assert plain.rng.bit_generator.state == looking.rng.bit_generator.state
+
+
+def test_a_yaw_that_leaves_the_next_action_ungroundable_gives_way_to_one_that_does_not(reduced_policy, monkeypatch):
+    """Two yaws ground the first action; after the first of them the next one is refused, after the second it
+    grounds: the second is taken, and without look-ahead (or where no yaw helps) the first."""
+    grounder = Grounder(reduced_policy, LAYOUT)
+    real = grounder.ground(ACTION, BLOCKS, HAND)
+    turned = dataclasses.replace(real, place=dataclasses.replace(real.place, yaw_end=90.0))
+    nxt = Action("pickplace", ("cell15", "cell16", "cube3"))
+
+    def alternatives(self, action, pose):
+        if action == ACTION:
+            yield real
+            yield turned
+        elif pose.hand_yaw == 90.0:
+            yield real
+        else:
+            raise OutOfRangeError("the pick needs r_c = 1.14, beyond the policy's trained r_c* = 1")
+
+    monkeypatch.setattr(Grounder, "_grounded", alternatives)
+    assert grounder.ground(ACTION, BLOCKS, HAND, ahead=[nxt]) is turned
+    assert grounder.ground(ACTION, BLOCKS, HAND) is real
+    monkeypatch.setattr(Grounder, "_grounded", lambda self, action, pose: iter([real]) if action == ACTION
+                        else (_ for _ in ()).throw(OutOfRangeError("never")))
+    assert grounder.ground(ACTION, BLOCKS, HAND, ahead=[nxt]) is real     # no yaw keeps it: the first, as before

@@ -36,20 +36,24 @@ it, checked waypoint by waypoint against the blocks, the table and the obstacle'
 
 from __future__ import annotations
 
+import copy
 import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.control.detour import DetourRequest
 from dmptamp.control.regrounding import reroll
-from dmptamp.errors import GraspError, OutOfRangeError
+from dmptamp.errors import GraspError, InputError, OutOfRangeError
 from dmptamp.grounding.core import GroundingCore
 from dmptamp.grounding.detour import plan_detour
 from dmptamp.grounding.records import TABLE_TOLERANCE, GroundedAction, Motion, block_boxes
 from dmptamp.grounding.yaws import Context, in_order
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import square_offset
+from dmptamp.world.grid import Layout
 from dmptamp.world.obstacles import penetration
 
 
@@ -63,25 +67,50 @@ class Grounder(GroundingCore):
     """
 
     def ground(self, action: Action, blocks: dict[str, FloatArray], tcp: FloatArray, *, hand_yaw: float = 0.0,
-               block_yaws: dict[str, float] | None = None) -> GroundedAction:
+               block_yaws: dict[str, float] | None = None, ahead: Sequence[Action] = ()) -> GroundedAction:
         """Paths for `action`, given every block's observed XY position (cube → (x, y)), the TCP, the hand's
-        yaw and the blocks' observed yaws (degrees; absent: square to the grid)."""
-        yaws = block_yaws or {}
-        boxes = block_boxes(blocks, self.layout.cube, self.cfg.footprint_margin, yaws)
-        grasp = np.array([*blocks[action.cube][:2], self.grasp_height])
+        yaw and the blocks' observed yaws (degrees; absent: square to the grid).
+
+        `ahead`: the plan's next actions.  A grasp yaw that grounds is taken only if the next `LOOKAHEAD` of
+        them can be grounded after it, from where it leaves the hand and the blocks (a depth-first search over
+        their yaws, at most `LOOKAHEAD_BUDGET` groundings, on a copy of the random stream so that the draws
+        of this action stay those without looking ahead); else the next yaw, and the first that grounds when
+        none keeps the plan groundable.  A yaw that lowers this action's r_c can otherwise leave the hand
+        where the next pick cannot be made."""
+        pose = _Pose(blocks, np.asarray(tcp, float), hand_yaw, block_yaws or {})
+        fallback: GroundedAction | None = None
+        for grounded in self._grounded(action, pose):
+            ahead_of = list(ahead)[:LOOKAHEAD]
+            if not ahead_of or _Lookahead(self).keeps_groundable(ahead_of, pose.after(grounded, self.layout)):
+                return grounded
+            fallback = fallback or grounded
+        assert fallback is not None   # `_grounded` raises when no yaw grounds
+        return fallback
+
+    def _grounded(self, action: Action, pose: _Pose) -> Iterator[GroundedAction]:
+        """Each yaw's grounding of `action` that succeeds, in the order of `yaws.in_order`; the refusal (the
+        policy's range, or no grasp) when none does."""
+        boxes = block_boxes(pose.blocks, self.layout.cube, self.cfg.footprint_margin, pose.block_yaws)
+        grasp = np.array([*pose.blocks[action.cube][:2], self.grasp_height])
         target = np.array([*self.layout.xy(action.target), self.grasp_height])
         others = {name: b for name, b in boxes.items() if name != action.cube}
-        offset = square_offset(yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
-        context = Context(offset, np.asarray(tcp, float), hand_yaw, grasp, target, boxes, others)
+        offset = square_offset(pose.block_yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
+        context = Context(offset, pose.tcp, pose.hand_yaw, grasp, target, boxes, others)
         refusals: list[tuple[float, str, bool]] = []   # (yaw, why, whether a neighbour was in the way)
         first: OutOfRangeError | None = None
+        found = False
         for yaw, pick, place in in_order(self, context, refusals):
             try:
                 first_move = pick if isinstance(pick, Motion) else self.motion("pick", pick)
-                return GroundedAction(action, first_move, self.motion("place", place))
+                grounded = GroundedAction(action, first_move, self.motion("place", place))
             except OutOfRangeError as exc:
                 first = first or exc
                 refusals.append((yaw, str(exc), False))
+                continue
+            found = True
+            yield grounded
+        if found:
+            return
         if first is not None and not any(blocked for _, _, blocked in refusals):   # the policy's range alone
             raise first
         reasons = "; ".join(f"yaw {yaw:g}°: {why}" for yaw, why, _ in refusals)
@@ -119,3 +148,48 @@ class Grounder(GroundingCore):
         """The rest of the pick or place that `request` stopped, from where the hand stands still, around its
         obstacle at rest and the blocks as observed (`grounding.detour.plan_detour`)."""
         return plan_detour(self, request, blocks, block_yaws)
+
+
+LOOKAHEAD = 2            # the plan's next actions a grasp yaw must leave groundable
+LOOKAHEAD_BUDGET = 16    # groundings the look-ahead may spend on one action (then it takes what it has)
+
+
+@dataclass(frozen=True)
+class _Pose:
+    """What grounding an action starts from: the blocks (XY, m; yaws, degrees), the TCP and the hand's yaw."""
+
+    blocks: dict[str, FloatArray]
+    tcp: FloatArray
+    hand_yaw: float
+    block_yaws: dict[str, float]
+
+    def after(self, grounded: GroundedAction, layout: Layout) -> _Pose:
+        """Where `grounded` leaves things: its cube square on its target cell, the hand at the release."""
+        cube = grounded.action.cube
+        blocks = {**self.blocks, cube: np.asarray(layout.xy(grounded.action.target), float)}
+        return _Pose(blocks, grounded.place.positions[-1], grounded.place.yaw_end, {**self.block_yaws, cube: 0.0})
+
+
+class _Lookahead:
+    """The depth-first search of `Grounder.ground` over the next actions' yaws, with its own random stream."""
+
+    def __init__(self, grounder: Grounder) -> None:
+        self.grounder = copy.copy(grounder)
+        self.grounder.rng = copy.deepcopy(grounder.rng)   # this action's draws stay those without look-ahead
+        self.left = LOOKAHEAD_BUDGET
+
+    def keeps_groundable(self, actions: list[Action], pose: _Pose) -> bool:
+        """Whether `actions` can be grounded one after the other from `pose` (True too when the budget ends
+        first: the look-ahead cannot tell, and the yaw is taken)."""
+        if not actions or self.left <= 0:
+            return True
+        try:
+            for grounded in self.grounder._grounded(actions[0], pose):
+                self.left -= 1
+                if self.keeps_groundable(actions[1:], pose.after(grounded, self.grounder.layout)):
+                    return True
+                if self.left <= 0:
+                    return True
+        except InputError:   # refused (out of range, no grasp) or not possible from there
+            self.left -= 1
+        return False

@@ -134,6 +134,8 @@ def place_floor(core: GroundingCore, place: Situation) -> float:
         return core.cfg.clearance
     carried = turned_parts(core.loaded_hand, place.yaws[0])[-1]
     length = float(np.hypot(*(place.goal - place.start)[:2]))
+    if length < 1e-9:   # no way across: the place is refused as a zero-length move when its path is made
+        return core.cfg.clearance
     needs = [sw.block.top + core.cfg.margin - sw.part.bottom - float(place.start[2]) for sw in place.swept
              if sw.part is carried and sw.s_b > 0.0 and sw.s_a < length]
     return max([0.0, *needs]) / length + core.cfg.clearance

@@ -203,7 +203,7 @@ class _OnlineLoop(Generic[WorldT]):
         yaws = {name: pose.yaw_deg() for name, pose in poses.items()}
         try:
             grounded = self.grounder.ground(action, blocks, self.world.tcp, hand_yaw=self.world.hand_yaw,
-                                            block_yaws=yaws)
+                                            block_yaws=yaws, ahead=self.queue)   # a yaw that keeps them groundable
         except OutOfRangeError as exc:
             entry = ActionRecord(action, False, False, f"refused: {exc}", self.task_s, 0.0)
             self._log(entry)
