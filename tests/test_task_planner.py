@@ -3,6 +3,7 @@ unsolvable tasks; time-outs; pyperplan's refusal of what it cannot read."""
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 
 import numpy as np
@@ -259,3 +260,24 @@ def test_an_empty_goal_is_the_empty_plan_for_every_planner(planner):
     empty = problem_pddl[:start] + "(:goal (and)))"
     result = solve(*parsed(domain_pddl, empty), planner)
     assert result.actions == [] and result.planner == planner
+
+
+WIDE_DOMAIN = """(define (domain wide) (:requirements :strips :typing) (:types thing)
+ (:predicates (p ?a - thing) (q ?a ?b ?c ?d ?e ?f - thing))
+ (:action link :parameters (?a ?b ?c ?d ?e ?f - thing)
+  :precondition (and (p ?a) (p ?b) (p ?c) (p ?d) (p ?e) (p ?f)) :effect (q ?a ?b ?c ?d ?e ?f)))"""
+
+
+def test_the_time_limit_holds_for_the_translator_too():
+    """`plan --time-limit 5` once ran a large grounding for 100 s: the in-process translator cannot be
+    interrupted, so with a limit it runs in a child that is killed when the limit is spent (this one grounds
+    14⁶ actions: more than a minute untimed)."""
+    objects = " ".join(f"o{i}" for i in range(14))
+    problem = (f"(define (problem w) (:domain wide) (:objects {objects} - thing) "
+               f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")
+    task_domain = parse_domain(WIDE_DOMAIN, "wide.pddl")
+    started = time.perf_counter()
+    with pytest.raises(PlannerTimeout, match="within the time limit of 1 s"):
+        solve(task_domain, parse_problem(problem, task_domain, "wide-problem.pddl"), "fd", time_limit=1.0)
+    assert time.perf_counter() - started < 5
+    assert [c for c in multiprocessing.active_children()] == []

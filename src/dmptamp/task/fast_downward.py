@@ -13,12 +13,14 @@ import contextlib
 import functools
 import importlib.util
 import io
+import multiprocessing
 import os
 import re
 import selectors
 import subprocess
 import tempfile
 import time
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 from dmptamp import children
@@ -53,10 +55,47 @@ WARM_SEARCH = os.environ.get("DMPTAMP_WARM_SEARCH", "0") == "1"
 
 def fast_downward(domain: Domain, problem: Problem, search_options: list[str],
                    deadline: Deadline, warm: bool) -> tuple[list[Action], float, float]:
-    sas = _translate(domain, problem)
+    sas = _translate(domain, problem) if deadline.limit is None else _translate_within(domain, problem, deadline)
     translated = time.perf_counter()
     actions, search = run_search(sas, search_options, deadline, str(problem.path), warm)
     return actions, translated, search
+
+
+def _translate_within(domain: Domain, problem: Problem, deadline: Deadline) -> str:
+    """`_translate` in a forked child that is killed when the time limit runs out (a large grounding once ran
+    for 100 s past `--time-limit 5`): the translator cannot be interrupted in this process."""
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_translate_into, args=(domain, problem, send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        if not receive.poll(deadline.remaining()):
+            raise deadline.expired()
+        _, value = receive.recv()
+    except EOFError:   # the child died without an answer (out of memory, killed)
+        raise NoPlanError(f"Fast Downward's translator ended without an answer on {problem.path}") from None
+    finally:
+        if child.is_alive():
+            child.kill()
+        child.join()
+        receive.close()
+    if isinstance(value, BaseException):
+        raise value
+    return str(value)
+
+
+def _translate_into(domain: Domain, problem: Problem, send: Connection[tuple[str, object], object]) -> None:
+    """In the forked child: translate, send the SAS text or the error, and leave at once (no exit hooks)."""
+    try:
+        send.send(("sas", _translate(domain, problem)))
+    except DmptampError as exc:
+        send.send(("error", exc))
+    except BaseException as exc:   # anything else, as a one-line error of the planner
+        send.send(("error", NoPlanError(f"Fast Downward's translator failed: {exc}")))
+    finally:
+        send.close()
+        os._exit(0)
 
 
 def _translate(domain: Domain, problem: Problem) -> str:
