@@ -13,15 +13,14 @@ import contextlib
 import functools
 import importlib.util
 import io
-import multiprocessing
 import os
 import re
 import selectors
 import subprocess
 import tempfile
 import time
-from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dmptamp import children
 from dmptamp.errors import DmptampError, InputError, NoPlanError, PDDLError, PlannerTimeout
@@ -52,6 +51,9 @@ _PIPE_CHUNK = 1 << 16   # bytes written to, or read from, a search process's pip
 # False (the default): each search starts its own process (the cold path).  A call's ``warm=`` overrides it.
 WARM_SEARCH = os.environ.get("DMPTAMP_WARM_SEARCH", "0") == "1"
 
+if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+
 
 def fast_downward(domain: Domain, problem: Problem, search_options: list[str],
                    deadline: Deadline, warm: bool) -> tuple[list[Action], float, float]:
@@ -64,6 +66,8 @@ def fast_downward(domain: Domain, problem: Problem, search_options: list[str],
 def _translate_within(domain: Domain, problem: Problem, deadline: Deadline) -> str:
     """`_translate` in a forked child that is killed when the time limit runs out (a large grounding once ran
     for 100 s past `--time-limit 5`): the translator cannot be interrupted in this process."""
+    import multiprocessing  # here, not at the top: importing it registers an exit hook in every process
+
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
     child = context.Process(target=_translate_into, args=(domain, problem, send), daemon=True)
