@@ -3,7 +3,8 @@ unsolvable tasks; time-outs; pyperplan's refusal of what it cannot read."""
 
 from __future__ import annotations
 
-import multiprocessing
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -270,14 +271,24 @@ WIDE_DOMAIN = """(define (domain wide) (:requirements :strips :typing) (:types t
 
 def test_the_time_limit_holds_for_the_translator_too():
     """`plan --time-limit 5` once ran a large grounding for 100 s: the in-process translator cannot be
-    interrupted, so with a limit it runs in a child that is killed when the limit is spent (this one grounds
-    14⁶ actions: more than a minute untimed)."""
+    interrupted, so with a limit it runs in a child that is killed when the limit is spent (this task grounds
+    14⁶ actions: more than a minute untimed).  In a subprocess, so that a translator that ignores the limit
+    fails the test in 20 s instead of holding it."""
     objects = " ".join(f"o{i}" for i in range(14))
     problem = (f"(define (problem w) (:domain wide) (:objects {objects} - thing) "
                f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")
-    task_domain = parse_domain(WIDE_DOMAIN, "wide.pddl")
-    started = time.perf_counter()
-    with pytest.raises(PlannerTimeout, match="within the time limit of 1 s"):
-        solve(task_domain, parse_problem(problem, task_domain, "wide-problem.pddl"), "fd", time_limit=1.0)
-    assert time.perf_counter() - started < 5
-    assert [c for c in multiprocessing.active_children()] == []
+    code = ("import sys, time, multiprocessing\n"
+            "from dmptamp.errors import PlannerTimeout\n"
+            "from dmptamp.task.pddl import parse_domain, parse_problem\n"
+            "from dmptamp.task.planner import solve\n"
+            "d = parse_domain(sys.argv[1], 'wide.pddl')\n"
+            "started = time.perf_counter()\n"
+            "try:\n"
+            "    solve(d, parse_problem(sys.argv[2], d, 'wide-problem.pddl'), 'fd', time_limit=1.0)\n"
+            "except PlannerTimeout as exc:\n"
+            "    print(exc)\n"
+            "print(round(time.perf_counter() - started, 2), multiprocessing.active_children())\n")
+    done = subprocess.run([sys.executable, "-c", code, WIDE_DOMAIN, problem], capture_output=True, text=True,
+                          timeout=20)
+    said, timing = done.stdout.splitlines()
+    assert "within the time limit of 1 s" in said and float(timing.split()[0]) < 5 and timing.endswith("[]")
