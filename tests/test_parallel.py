@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -96,6 +97,36 @@ def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(tmp_path
     ray_sockets = [line.split()[3] for line in listening if "gcs_server" in line or "raylet" in line]
     loopback = ("127.", "[::ffff:127.", "[::1]")
     assert ray_sockets and all(address.startswith(loopback) for address in ray_sockets), ray_sockets
+
+
+def test_a_cluster_lost_mid_run_is_one_line_exit_1_and_the_journal_resumes(tmp_path, reduced_policy, ray_cluster):
+    """`ray stop` while the runs execute: one line naming the cluster and the runs kept, exit 1, within
+    seconds (Ray alone waits 60 s and aborts with a C++ trace); `--resume` finishes from the journal."""
+    address, env = ray_cluster
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    out = tmp_path / "run.json"
+    argv = [sys.executable, "-m", "dmptamp.cli", "run", "--runs", "8", "--seed", "11", "--policy", str(policy),
+            "--json", str(out)]
+    child = subprocess.Popen([*argv, "--ray", address], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                             text=True)
+    journal = journal_path(out)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and (not journal.exists() or journal.read_text().count("\n") < 2):
+        time.sleep(0.2)
+    subprocess.run([str(Path(sys.executable).parent / "ray"), "stop", "--force"], env=env, capture_output=True,
+                   timeout=120)
+    stopped = time.monotonic()
+    _, err = child.communicate(timeout=120)
+    assert child.returncode == 1 and time.monotonic() - stopped < 30, err[-2000:]
+    errors = [line for line in err.splitlines() if line.startswith("dmptamp: error:")]
+    assert len(errors) == 1 and f"lost the Ray cluster at {address} after " in errors[0], err[-2000:]
+    assert "Traceback" not in err and "Failed to" not in err and not out.exists()
+    kept = journal.read_text().count("\n") - 1
+    assert 1 <= kept < 8 and f"after {kept} of 8 runs" in errors[0]
+    resumed = subprocess.run([*argv, "--resume"], env=env, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert len(json.loads(out.read_text())["runs"]) == 8
 
 
 def test_an_unreachable_cluster_is_one_line_and_exit_2(capsys):
@@ -348,12 +379,18 @@ def test_a_ray_host_whose_name_does_not_resolve_in_time_is_one_line(monkeypatch)
 
     from dmptamp.experiments.engines import parallel
 
+    answered = threading.Event()
+
     def hang(*_args, **_kwargs):
-        time.sleep(30)
+        answered.wait(30)
+        raise socket_module.gaierror("the lookup ended with the test")
 
     monkeypatch.setattr(socket_module, "getaddrinfo", hang)
     started = time.monotonic()
-    with pytest.raises(InputError, match="cannot resolve the Ray host 'cluster.example' within 0.5 s"):
-        parallel.reachable("cluster.example:6379", timeout=0.5)
+    try:
+        with pytest.raises(InputError, match="cannot resolve the Ray host 'cluster.example' within 0.5 s"):
+            parallel.reachable("cluster.example:6379", timeout=0.5)
+    finally:
+        answered.set()   # the lookup thread ends here, not in a later test
     assert time.monotonic() - started < 5
     assert parallel.resolve("127.0.0.1", 0.5) == "127.0.0.1"

@@ -60,3 +60,7 @@ class ExecutionError(DmptampError):
     """An action failed in the world and could not be recovered."""
 
     exit_code = 1
+
+
+class ClusterLost(ExecutionError):
+    """The Ray cluster the runs execute on stopped answering while they ran; the journal keeps the finished."""

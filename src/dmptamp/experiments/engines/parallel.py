@@ -26,7 +26,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Protocol, TypeVar
 
-from dmptamp.errors import InputError
+from dmptamp.errors import ClusterLost, InputError
 from dmptamp.motion.policy import Policy
 from dmptamp.threads import single_blas_thread
 
@@ -110,16 +110,35 @@ def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], 
             items: list[Item]) -> Iterator[tuple[int, Result]]:
     """(i, fn(policy, items[i])) as Ray tasks, as each finishes; the policy is shipped once."""
     ray = connect(address, cpus)
+    gcs = ray.get_runtime_context().gcs_address
     try:
         task = ray.remote(num_cpus=1)(_ray_apply)
         shared = ray.put(policy)
         refs = [task.remote(fn, shared, item) for item in items]
         index = {ref: i for i, ref in enumerate(refs)}
         while refs:
-            done, refs = ray.wait(refs, num_returns=1)
+            done, refs = ray.wait(refs, num_returns=1, timeout=WATCH_S)
+            if not done:
+                _still_there(gcs, address, finished=len(items) - len(refs), total=len(items))
+                continue
             yield index[done[0]], ray.get(done[0])
     finally:
         ray.shutdown()
+
+
+WATCH_S = 2.0   # s: how often a Ray run that waits checks that its cluster still answers
+
+
+def _still_there(gcs: str, address: str | None, *, finished: int, total: int) -> None:
+    """Raise ClusterLost when the cluster's control store no longer accepts connections (its head died,
+    `ray stop`): without it Ray's driver waits 60 s and then aborts the process with a C++ trace."""
+    host, _, port = gcs.rpartition(":")
+    try:
+        socket.create_connection((host, int(port)), timeout=WATCH_S).close()
+    except OSError:
+        where = address or f"local instance {gcs}"
+        raise ClusterLost(f"lost the Ray cluster at {where} after {finished} of {total} runs; the journal "
+                          "(--json PATH.jsonl) keeps the finished ones: rerun with --resume") from None
 
 
 def _run_job(policy: Policy, item: tuple[Job, str | Path | None]) -> tuple[Hashable, Run]:
@@ -168,6 +187,7 @@ def connect(address: str | None, cpus: int | None = None) -> ModuleType:
     """`ray`, initialised: on the cluster at `address` (checked for reachability first, so that a wrong
     address is a one-line error, not minutes of retries), or on a local loopback instance."""
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "fatal")   # the driver's C++ errors: ours are one line
     if address is not None:
         reachable(address)
         if (Path.home() / ".ray" / "auth_token").exists():   # `ray start` turned token authentication on
