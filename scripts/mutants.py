@@ -97,8 +97,15 @@ def imported_from(copy: Path) -> str:
 
 
 def pytest(copy: Path, tests: tuple[str, ...], timeout: float) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "pytest", *PYTEST, *tests], cwd=copy, env=environment(copy),
-                          capture_output=True, text=True, timeout=timeout, check=False)
+    """The tests named in an argument file (pytest's `@FILE`), not on the command line: `ray stop`, which a
+    Ray test runs, kills every process whose command line holds 'monitor.py' (test_sim_monitor.py does)."""
+    with tempfile.NamedTemporaryFile("w", suffix=".args", dir=copy, delete=False) as named:
+        named.write("\n".join(tests) + "\n")
+    try:
+        return subprocess.run([sys.executable, "-m", "pytest", *PYTEST, f"@{named.name}"], cwd=copy,
+                              env=environment(copy), capture_output=True, text=True, timeout=timeout, check=False)
+    finally:
+        Path(named.name).unlink()
 
 
 def last_line(done: subprocess.CompletedProcess[str]) -> str:
