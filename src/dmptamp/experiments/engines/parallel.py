@@ -134,7 +134,7 @@ def _still_there(gcs: str, address: str | None, *, finished: int, total: int) ->
     `ray stop`): without it Ray's driver waits 60 s and then aborts the process with a C++ trace."""
     host, _, port = gcs.rpartition(":")
     try:
-        socket.create_connection((host, int(port)), timeout=WATCH_S).close()
+        _answers(host, int(port), WATCH_S)
     except OSError:
         where = address or f"local instance {gcs}"
         raise ClusterLost(f"lost the Ray cluster at {where} after {finished} of {total} runs; the journal "
@@ -214,10 +214,15 @@ def reachable(address: str, timeout: float = 3.0) -> None:
         raise InputError(f"--ray takes a cluster address HOST:PORT (e.g. 127.0.0.1:6379), got '{address}'")
     ip = resolve(host, timeout)
     try:
-        socket.create_connection((ip, int(port)), timeout=timeout).close()
+        _answers(ip, int(port), timeout)
     except OSError as exc:
         raise InputError(f"no Ray cluster answers at {address} ({exc.strerror or exc}); start one with "
                          "'ray start --head' or check the address") from None
+
+
+def _answers(host: str, port: int, timeout: float) -> None:
+    """Return when something accepts a TCP connection at host:port within `timeout` s; raise OSError if not."""
+    socket.create_connection((host, port), timeout=timeout).close()
 
 
 def resolve(host: str, timeout: float) -> str:
