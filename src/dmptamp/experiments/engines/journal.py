@@ -5,7 +5,7 @@ The first line identifies the experiment completely: every option (`ExperimentSp
 of runs, a hash of the task's content (a given task) and of the policy's.  `--resume` takes the runs of a
 journal with exactly that first line and refuses any other in one line; a torn last line (a write cut by a
 kill) is dropped and its run done again.  A journal without a complete first line (empty, or killed while
-writing it) holds no run and is started afresh.
+writing it: no newline yet) holds no run and is started afresh; a whole first line that is no header is refused.
 
 Nothing is lost: a new journal is written beside the old one (a hidden temporary file) and replaces it
 only once its first run is journaled, so a rerun that fails before that leaves the earlier journal whole.
@@ -103,7 +103,7 @@ def _read(path: Path, header: dict[str, Any]) -> Done:
     lines = raw.split(b"\n")
     first = _line(lines[0])
     if first is None:
-        if any(line.strip() for line in lines[1:]):
+        if raw.strip() and b"\n" in raw:   # a whole first line (its newline written) that is no header
             raise InputError(f"{path} is not a dmptamp journal; remove it or run without --resume")
         return {}   # empty, or killed while writing its first line: nothing was done yet
     if first != header:
