@@ -18,36 +18,23 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import io
 import json
 import os
 import shutil
 from collections.abc import Callable
-from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from dmptamp.cli import main
 from dmptamp.errors import DmptampError
+from test_hostile_input import cli
 
 ERROR = "error: "
 ROOT = Path(__file__).resolve().parents[1]
 SWAP = (ROOT / "examples" / "swap.toml").read_text()
 SWEEP = "[sweep]\nruns = 1\nseed = 0\n[base]\nrows = 2\ncols = 2\ncubes = 2\n[vary]\nfaults = [0.0]\n"
 SMALL = ["--rows", "2", "--cols", "2", "--cubes", "2"]
-
-
-def cli(*argv: str) -> tuple[int, str]:
-    """`dmptamp ARGV` in this process: the exit code and stderr."""
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            code = main(list(argv))
-        except SystemExit as exc:            # argparse's own errors
-            code = exc.code if isinstance(exc.code, int) else 2
-    return code, err.getvalue()
 
 
 def snapshot(folder: Path) -> dict[str, str]:
@@ -74,7 +61,7 @@ def original(tmp_path_factory, reduced_policy) -> Path:
     for argv in (["run", "--runs", "1", *SMALL, "--policy", "policy.npz", "--json", "results.json"],
                  ["sweep", "sweep.toml", "--policy", "policy.npz", "--out", "sweep"],
                  ["report", "sweep"]):
-        code, err = _in(ws, lambda argv=argv: cli(*argv))
+        code, _, err = _in(ws, lambda argv=argv: cli(*argv))
         assert code == 0, (argv, err)
     assert (ws / "results.json.jsonl").is_file() and (ws / "sweep" / "report.html").is_file()
     return ws
@@ -340,7 +327,7 @@ def test_a_bad_input_is_refused_as_documented_and_changes_nothing(original, tmp_
         code, message = caught.value.exit_code, str(caught.value)
         assert "\n" not in message.strip(), message
     else:
-        code, err = _in(ws, lambda: cli(*row.argv))
+        code, _, err = _in(ws, lambda: cli(*row.argv))
         lines = err.strip().splitlines()
         assert "Traceback" not in err, err
         assert lines and ERROR in lines[-1] and not any(ERROR in line for line in lines[:-1]), err
