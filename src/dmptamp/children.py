@@ -3,8 +3,10 @@
 On Linux a child asks the kernel for SIGKILL when its parent dies: ``prctl(PR_SET_PDEATHSIG)``, which
 survives exec.  The kernel sends it when the *thread* that started the child ends, so:
 
-- `run` (a search the caller waits for) sets it between fork and exec, in the calling thread, which
-  outlives the child by waiting for it;
+- `run` (a search the caller waits for) starts it from the calling thread, which outlives the child by
+  waiting for it, through ``setpriv --pdeathsig KILL`` (util-linux) where there is one, else by a
+  function run between fork and exec (a function there makes Python fork the whole process instead of
+  `vfork`: 10 ms more per search in a process holding MuJoCo, measured in `dmptamp bench planning`);
 - `start` (a process that outlives the call: a spare search) starts the child from one thread that lives
   as long as the process, through ``setpriv --pdeathsig KILL`` (util-linux): a function run between fork
   and exec would also run the fork hooks of the spare pool, whose lock the caller holds.
@@ -43,7 +45,9 @@ def _die_with_parent(parent: int) -> Callable[[], None]:
 def run(command: list[str], stdin: str, *, cwd: str, timeout: float | None) -> subprocess.CompletedProcess[str]:
     """`subprocess.run(command, input=stdin, capture_output=True, text=True, cwd=cwd, timeout=timeout)`, the
     child killed when this process dies; on a time-out or an interrupt it is killed and waited for."""
-    guard = None if _PRCTL is None else _die_with_parent(os.getpid())
+    guard = None if _PRCTL is None or _SETPRIV is not None else _die_with_parent(os.getpid())
+    if _SETPRIV is not None:
+        command = [_SETPRIV, "--pdeathsig", "KILL", "--", *command]
     with subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           cwd=cwd, preexec_fn=guard) as process:
         try:

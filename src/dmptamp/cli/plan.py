@@ -22,8 +22,10 @@ from dmptamp.task import (
     read_problem,
     solve_problem,
 )
-from dmptamp.task.files import read_task
+from dmptamp.task.files import read_any_task
+from dmptamp.task.stacking import plan_stacks
 from dmptamp.world.grid import GridSpec, check_grid_size, random_task
+from dmptamp.world.stacks import StackTask
 
 RANDOM_DEFAULTS = {"rows": 3, "cols": 3, "cubes": 8, "seed": 0}
 
@@ -36,7 +38,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("domain", nargs="?", metavar="DOMAIN", help="PDDL domain file")
     parser.add_argument("problem", nargs="?", metavar="PROBLEM", help="PDDL problem file")
     parser.add_argument("--task", metavar="FILE",
-                        help="a grid task: TOML (see examples/) or a PDDL problem of the grid domain")
+                        help="a task file: TOML (a grid task, or stacks with [[places]] or [[blocks]]; see "
+                             "examples/), a PDDL problem of the grid domain, or one of the competitions' blocks world")
     parser.add_argument("--planner", choices=PLANNERS, default="fd",
                         help="fd: A* + LM-cut, optimal (default); fd-lama: LAMA's first iteration, for large "
                              "tasks; pyperplan: pure-Python A* + LM-cut")
@@ -67,9 +70,12 @@ def run(args: argparse.Namespace) -> int:
         if random_options and not (args.task and set(random_options) <= {"--rows", "--cols"}):
             raise InputError(f"{', '.join(random_options)}: only valid with --random")
         if args.task:
-            task = read_task(args.task, rows=args.rows, cols=args.cols)
-            check_grid_size(task.grid.rows, task.grid.cols)
-            result = plan_task(task.grid, task.initial, task.goal, args.planner, time_limit=args.time_limit)
+            task = read_any_task(args.task, rows=args.rows, cols=args.cols)
+            if isinstance(task, StackTask):
+                result = plan_stacks(task, args.planner, time_limit=args.time_limit)
+            else:
+                check_grid_size(task.grid.rows, task.grid.cols)
+                result = plan_task(task.grid, task.initial, task.goal, args.planner, time_limit=args.time_limit)
         elif len(files) == 2:
             task_domain = read_domain(args.domain)
             problem = read_problem(args.problem, task_domain)

@@ -163,12 +163,16 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
     if args.task:
         if args.pitch is not None:
             raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
-        from dmptamp.task.files import read_task
+        from dmptamp.task.files import read_any_task
         from dmptamp.task.rearrangement import min_moves
+        from dmptamp.world.stacks import StackTask
 
         if args.cubes is not None:
             raise InputError("--cubes: the task file says which cubes there are")
-        task = read_task(args.task, rows=args.rows, cols=args.cols)
+        task = read_any_task(args.task, rows=args.rows, cols=args.cols)
+        if isinstance(task, StackTask):
+            raise InputError(f"{args.task} is a stacking task: 'dmptamp plan --task' plans it; running towers in "
+                             "the simulator is not built yet")
         check_grid_size(task.grid.rows, task.grid.cols)
         # a full grid whose goal differs: no plan (exit code 3), before the simulator
         min_moves(task.initial, task.goal)

@@ -1,5 +1,8 @@
 """Reading a user's task (`--task FILE`): a TOML description, or a PDDL problem of the grid domain.
 
+`read_any_task` reads stacking tasks too: a TOML file with ``[[places]]`` or ``[[blocks]]``
+(`task.stack_files`) and a problem of the competitions' blocks world (`task.blocksworld`).
+
 TOML (``examples/swap.toml`` is a complete example)::
 
     [grid]
@@ -34,9 +37,12 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from dmptamp.errors import InputError
+from dmptamp.task.blocksworld import is_blocksworld, task_from_blocksworld
 from dmptamp.task.pddl import Problem, parse_problem, read_text
 from dmptamp.task.rearrangement import check_problem, domain
+from dmptamp.task.stack_files import is_stack_file, stack_task_from_toml
 from dmptamp.world.grid import AIR, PITCH, cell_name, check_grid_size
+from dmptamp.world.stacks import StackTask
 from dmptamp.world.task import Task
 
 _SECTIONS = {"grid": {"rows", "cols", "pitch"}, "cube": {"L", "H"}, "initial": None, "goal": None}
@@ -57,11 +63,42 @@ def read_task(path: str | Path, *, rows: int | None = None, cols: int | None = N
     return task_from_pddl(text, str(path), rows=rows, cols=cols)
 
 
-def task_from_toml(text: str, path: str = "<task>") -> Task:
+def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None = None) -> Task | StackTask:
+    """The task in `path`: a grid `Task` as `read_task` reads it, or a `StackTask` (module docstring)."""
+    path = Path(path)
+    text = read_text(path)
     try:
-        data = tomllib.loads(text)
+        if path.suffix.lower() == ".toml":
+            data = _toml(text, str(path))
+            if is_stack_file(data):
+                return stack_task_from_toml(data, _task_name(path))
+            return _grid_task(data, str(path))
+        if is_blocksworld(text, str(path)):
+            return task_from_blocksworld(text, str(path))
+    except InputError as exc:
+        message = str(exc)
+        raise InputError(message if message.startswith(str(path)) else f"{path}: {message}") from None
+    return task_from_pddl(text, str(path), rows=rows, cols=cols)
+
+
+def _task_name(path: Path) -> str:
+    stem = path.stem.lower()
+    return "".join(c if c.isalnum() or c in "-_" else "-" for c in stem) or "stacks"
+
+
+def _toml(text: str, path: str) -> dict[str, object]:
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path} is not valid TOML: {exc}") from None
+
+
+def task_from_toml(text: str, path: str = "<task>") -> Task:
+    return _grid_task(_toml(text, path), path)
+
+
+def _grid_task(data: Mapping[str, object], path: str) -> Task:
+    tables: dict[str, dict[str, object]] = {}
     for section, values in data.items():
         if section not in _SECTIONS:
             raise InputError(f"unknown section [{section}]; a task has {', '.join(f'[{s}]' for s in _SECTIONS)}")
@@ -71,13 +108,15 @@ def task_from_toml(text: str, path: str = "<task>") -> Task:
         if allowed is not None and set(values) - allowed:
             key = sorted(set(values) - allowed)[0]
             raise InputError(f"unknown key '{key}' in [{section}]; known: {', '.join(sorted(allowed))}")
+        tables[section] = values
     for section in ("grid", "initial", "goal"):
-        if section not in data:
+        if section not in tables:
             raise InputError(f"the task has no [{section}] section")
-    grid, cube = data["grid"], data.get("cube", {})
+    grid, cube = tables["grid"], tables.get("cube", {})
     check_grid_size(_count(grid, "rows"), _count(grid, "cols"))   # before a cell table is made
-    return Task.on_grid(_count(grid, "rows"), _count(grid, "cols"), initial=_cells(data["initial"], "initial"),
-                        goal=_cells(data["goal"], "goal"), pitch=_pair(grid.get("pitch", list(PITCH)), "[grid] pitch"),
+    return Task.on_grid(_count(grid, "rows"), _count(grid, "cols"), initial=_cells(tables["initial"], "initial"),
+                        goal=_cells(tables["goal"], "goal"),
+                        pitch=_pair(grid.get("pitch", list(PITCH)), "[grid] pitch"),
                         cube=(_length(cube, "L", 0.04), _length(cube, "H", 0.04)), name=Path(path).stem)
 
 

@@ -1,0 +1,290 @@
+"""Places holding stacks of blocks: the world of towers, beyond the thesis' one cube per cell (ch. 4).
+
+A scene is a set of named places on the table, each holding a stack of blocks, bottom to top.  A grid
+is one way to make places (`grid_places`: the thesis' cells, their names and centres unchanged); a
+list of free places (x, y in m, and a yaw in degrees) is another.  Every block has its own size
+L × W × H (m: along its X, along its Y, up), as ``--vary-sizes`` gives the cubes of §3.5.
+
+A support is a place or a block.  A goal is a set of `On` facts — "x on y", "x on place p", "x on
+the table" (``On(x, TABLE)``: on any place, as the competitions' ``ontable``) — and says nothing of
+the blocks it leaves out (a partial goal); a whole arrangement is the goal that names every block's
+support.  A block stands centred on its support: its bottom at the support's top (the
+table, Z = 0, for a place), so a stack's blocks are at the heights their sizes add up to.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dmptamp.arrays import FloatArray
+from dmptamp.errors import InputError
+from dmptamp.world.grid import MAX_BLOCK, MAX_PITCH, MIN_BLOCK, TABLE, GridSpec
+
+NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # names of places and blocks are PDDL names
+MAX_PLACES = 100     # as many as the grid's cells (`grid.MAX_CELLS`)
+MAX_BLOCKS = 30      # blocks a task may hold: a 30-block tower is 1.2 m of 0.04 m cubes
+MAX_REACH = 10 * MAX_PITCH   # m: places farther from the origin are no task of a hand on this table
+
+Stacks = dict[str, tuple[str, ...]]   # place → its blocks, bottom to top (every place, empty or not)
+
+
+def _named(name: object, what: str) -> str:
+    if not isinstance(name, str) or not NAME.match(name):
+        raise InputError(f"{what} name {name!r}: use lower-case letters, digits, '-' and '_', starting with "
+                         "a letter (e.g. p1, red)")
+    if name == TABLE:
+        raise InputError(f"'{TABLE}' is not {what} name: a goal (on BLOCK {TABLE}) means on any place")
+    return name
+
+
+@dataclass(frozen=True)
+class Place:
+    """A named spot on the table (its centre x, y in m; `yaw` in degrees, the blocks' turn there)."""
+
+    name: str
+    x: float
+    y: float
+    yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        _named(self.name, "a place's")
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (self.x, self.y, self.yaw)):
+            raise InputError(f"place {self.name}: x, y and yaw must be finite numbers")
+        if max(abs(self.x), abs(self.y)) > MAX_REACH:
+            raise InputError(f"place {self.name} at ({self.x:g}, {self.y:g}) m lies more than {MAX_REACH:g} m "
+                             "from the origin")
+
+
+@dataclass(frozen=True)
+class BlockSize:
+    """A block's extents in m: L along its X, W along its Y, H up (the thesis' cubes: 0.04 each)."""
+
+    L: float = 0.04
+    W: float = 0.04
+    H: float = 0.04
+
+    def __post_init__(self) -> None:
+        if not all(MIN_BLOCK <= v <= MAX_BLOCK for v in (self.L, self.W, self.H)):   # NaN and inf fail too
+            raise InputError(f"block sizes must lie in [{MIN_BLOCK:g}, {MAX_BLOCK:g}] m, got L={self.L}, "
+                             f"W={self.W}, H={self.H}")
+
+
+@dataclass(frozen=True, order=True)
+class On:
+    """The fact "`block` stands on `support`" (a place or another block)."""
+
+    block: str
+    support: str
+
+    def __str__(self) -> str:
+        return f"(on {self.block} {self.support})"
+
+
+def grid_places(grid: GridSpec) -> tuple[Place, ...]:
+    """The grid's cells as places: the same names (cell11 …) and centres (`GridSpec.nominal_xy`)."""
+    return tuple(Place(cell, *grid.nominal_xy(cell)) for cell in grid.cells)
+
+
+def row_places(n: int, pitch: tuple[float, float] = (0.10, 0.15)) -> tuple[Place, ...]:
+    """`n` free places p1 … pn laid out row by row on the thesis' pitch (Table 3.2), as near a square
+    as `n` allows (columns = ⌈√n⌉): where a task of blocks on the table without places puts them."""
+    cols = max(1, math.ceil(math.sqrt(n)))
+    return tuple(Place(f"p{k + 1}", (k % cols) * pitch[0], (k // cols) * pitch[1]) for k in range(n))
+
+
+@dataclass(frozen=True)
+class Scene:
+    """The places and the blocks (name → size) of a task."""
+
+    places: tuple[Place, ...]
+    blocks: Mapping[str, BlockSize]
+    _xy: dict[str, FloatArray] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not 1 <= len(self.places) <= MAX_PLACES:
+            raise InputError(f"a scene has 1 to {MAX_PLACES} places, got {len(self.places)}")
+        if not 1 <= len(self.blocks) <= MAX_BLOCKS:
+            raise InputError(f"a scene has 1 to {MAX_BLOCKS} blocks, got {len(self.blocks)}")
+        for name in self.blocks:
+            _named(name, "a block's")
+        names = [p.name for p in self.places] + list(self.blocks)
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise InputError(f"'{twice[0]}' names two things; every place and block needs its own name")
+        object.__setattr__(self, "_xy", {p.name: np.array([p.x, p.y]) for p in self.places})
+        self._check_room()
+
+    def _check_room(self) -> None:
+        """Two places closer than their largest blocks' footprints would have their stacks touch."""
+        widest = max(max(b.L, b.W) for b in self.blocks.values())
+        xy = np.array([[p.x, p.y] for p in self.places])
+        if len(xy) > 1:
+            gaps = np.abs(xy[:, None, :] - xy[None, :, :]).max(axis=2) + np.eye(len(xy)) * 1e9
+            i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+            if gaps[i, j] <= widest:
+                raise InputError(f"places {self.places[i].name} and {self.places[j].name} are "
+                                 f"{gaps[i, j] * 1000:.0f} mm apart; blocks of {widest * 1000:.0f} mm need more")
+
+    @property
+    def place_names(self) -> list[str]:
+        return [p.name for p in self.places]
+
+    def is_place(self, name: str) -> bool:
+        return name in self._xy
+
+    def xy(self, place: str) -> FloatArray:
+        """The centre (x, y) of a place."""
+        try:
+            return self._xy[place]
+        except KeyError:
+            raise InputError(f"unknown place '{place}'; places are {', '.join(self.place_names)}") from None
+
+    def check_stacks(self, stacks: Mapping[str, Iterable[str]], what: str) -> Stacks:
+        """`stacks` as a whole `Stacks` (every place, empty ones too), checked: known places and blocks,
+        every block exactly once."""
+        whole: Stacks = {p: () for p in self.place_names}
+        seen: dict[str, str] = {}
+        for place, blocks in stacks.items():
+            self.xy(place)
+            tower = tuple(blocks)
+            for block in tower:
+                if block not in self.blocks:
+                    raise InputError(f"the {what} puts '{block}' on {place}, and no block has that name")
+                if block in seen:
+                    raise InputError(f"the {what} puts {block} on both {seen[block]} and {place}")
+                seen[block] = place
+            whole[place] = tower
+        missing = sorted(set(self.blocks) - set(seen))
+        if missing:
+            raise InputError(f"the {what} leaves out {', '.join(missing)}; give every block a place")
+        return whole
+
+
+def supports(stacks: Mapping[str, tuple[str, ...]]) -> dict[str, str]:
+    """What each block stands on: block → the place or the block below it."""
+    below = {}
+    for place, tower in stacks.items():
+        for i, block in enumerate(tower):
+            below[block] = tower[i - 1] if i else place
+    return below
+
+
+def facts(stacks: Mapping[str, tuple[str, ...]]) -> frozenset[On]:
+    """The `On` facts that hold in `stacks` (with the support named, not `TABLE`)."""
+    return frozenset(On(b, s) for b, s in supports(stacks).items())
+
+
+def holds(fact: On, stacks: Mapping[str, tuple[str, ...]]) -> bool:
+    """Whether `fact` holds: its block on its support, or on a place for `TABLE`."""
+    below = supports(stacks).get(fact.block)
+    return below in stacks if fact.support == TABLE else below == fact.support
+
+
+def satisfies(stacks: Mapping[str, tuple[str, ...]], goal: Iterable[On]) -> bool:
+    return all(holds(fact, stacks) for fact in goal)
+
+
+def check_goal(scene: Scene, goal: Iterable[On]) -> tuple[On, ...]:
+    """The goal's facts, sorted, checked: known names, a block on one support, a support under one block,
+    no block on itself and no cycle ("a on b", "b on a")."""
+    goal = tuple(sorted(set(goal)))
+    below: dict[str, str] = {}
+    above: dict[str, str] = {}
+    for fact in goal:
+        if fact.block not in scene.blocks:
+            raise InputError(f"the goal {fact}: '{fact.block}' is not a block of the task")
+        if fact.support not in scene.blocks and not scene.is_place(fact.support) and fact.support != TABLE:
+            raise InputError(f"the goal {fact}: '{fact.support}' is neither a place nor a block of the task")
+        if fact.block == fact.support:
+            raise InputError(f"the goal {fact} puts a block on itself")
+        if below.setdefault(fact.block, fact.support) != fact.support:
+            raise InputError(f"the goal puts {fact.block} on both {below[fact.block]} and {fact.support}")
+        if fact.support != TABLE and above.setdefault(fact.support, fact.block) != fact.block:
+            raise InputError(f"the goal puts both {above[fact.support]} and {fact.block} on {fact.support}")
+    for start in below:
+        seen, b = {start}, below[start]
+        while b in below and b != TABLE:
+            if b in seen:
+                raise InputError(f"the goal stacks {start} in a circle ({' on '.join([*sorted(seen), b])})")
+            seen.add(b)
+            b = below[b]
+    return goal
+
+
+@dataclass(frozen=True)
+class StackTask:
+    """Blocks to restack: the scene, the initial stacks (every block once) and a goal of `On` facts."""
+
+    scene: Scene
+    initial: Stacks
+    goal: tuple[On, ...]
+    name: str = "stacks"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial", self.scene.check_stacks(self.initial, "initial arrangement"))
+        object.__setattr__(self, "goal", check_goal(self.scene, self.goal))
+        if not self.goal:
+            raise InputError("the goal names no fact; give at least one (on BLOCK SUPPORT)")
+
+    @classmethod
+    def whole(cls, scene: Scene, initial: Mapping[str, Iterable[str]], goal: Mapping[str, Iterable[str]],
+              name: str = "stacks") -> StackTask:
+        """A task whose goal is a whole arrangement (place → stack, every block placed)."""
+        final = scene.check_stacks(goal, "goal arrangement")
+        return cls(scene, dict(initial), tuple(sorted(facts(final))), name)   # type: ignore[arg-type]
+
+    @property
+    def blocks(self) -> list[str]:
+        return list(self.scene.blocks)
+
+    def satisfied(self, stacks: Mapping[str, tuple[str, ...]]) -> bool:
+        return satisfies(stacks, self.goal)
+
+
+def block_poses(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str, FloatArray]:
+    """Each block's centre (x, y, z) where it stands centred on its support, its bottom on the one below."""
+    poses = {}
+    for place, tower in stacks.items():
+        x, y = scene.xy(place)
+        z = 0.0
+        for block in tower:
+            height = scene.blocks[block].H
+            poses[block] = np.array([x, y, z + height / 2])
+            z += height
+    return poses
+
+
+def top_height(scene: Scene, stacks: Mapping[str, tuple[str, ...]], support: str) -> float:
+    """The height (m) of the top of `support`: 0 for a place (the table), a block's top otherwise."""
+    if scene.is_place(support):
+        return 0.0
+    pose = block_poses(scene, stacks)[support]
+    return float(pose[2] + scene.blocks[support].H / 2)
+
+
+def random_stacks(scene: Scene, rng: np.random.Generator) -> Stacks:
+    """The scene's blocks in a random order, cut into random stacks on the places (each of the
+    C(n + p − 1, p − 1) ways to cut n blocks into p ordered stacks equally likely)."""
+    blocks = [str(b) for b in rng.permutation(list(scene.blocks))]
+    n, p = len(blocks), len(scene.places)
+    bars = sorted(int(k) for k in rng.choice(n + p - 1, size=p - 1, replace=False))   # stars and bars
+    sizes = np.diff([-1, *bars, n + p - 1]) - 1
+    stacks, start = {}, 0
+    for place, size in zip(scene.place_names, sizes, strict=True):
+        stacks[place] = tuple(blocks[start:start + int(size)])
+        start += int(size)
+    return stacks
+
+
+def random_stack_task(scene: Scene, rng: np.random.Generator, name: str = "random-stacks") -> StackTask:
+    """Random initial and goal arrangements of the scene's blocks (whole ones, different from each other)."""
+    initial = random_stacks(scene, rng)
+    goal = random_stacks(scene, rng)
+    while goal == initial:
+        goal = random_stacks(scene, rng)
+    return StackTask.whole(scene, initial, goal, name)
