@@ -40,6 +40,7 @@ from dmptamp.errors import InputError, InvalidPlanError, PDDLError
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
+from dmptamp.task.sas import pickplace_steps
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE
 from dmptamp.world.stacks import Stacks, StackTask, holds, supports
@@ -95,7 +96,7 @@ def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | Non
         split = encoding == "split" or (encoding == "auto" and n * (s - 1) * (s - 2) > SMALL_TASK)
         result = solve_sas(stacking_sas(task, state, split=split), f"the stacking task {task.name}", planner,
                            time_limit=time_limit, started=started)
-        actions = moves_of(result.actions) if split else result.actions
+        actions = pickplace_steps(result.actions) if split else result.actions   # the grid's pairs alike
     check_stack_plan(task, state, actions)
     seconds = Seconds(result.seconds.translate, result.seconds.search, time.perf_counter() - started)
     return PlanResult(actions, planner, seconds)
@@ -160,19 +161,6 @@ def _operators(task: StackTask, supports_of: dict[str, list[str]], clear_var: di
                         f"0 {v} {k} {j}", f"0 {clear_var[s]} -1 1", f"0 {clear_var[t]} 1 0", *table, "1",
                         "end_operator"]
     return out
-
-
-def moves_of(steps: list[Action]) -> list[Action]:
-    """A split plan's pick/place pairs as `pickplace` actions (a block put back where it was: dropped)."""
-    if len(steps) % 2:
-        raise InvalidPlanError(f"a plan of picks and places has an odd number of steps ({len(steps)})")
-    plan = []
-    for pick, place in zip(steps[::2], steps[1::2], strict=True):
-        if (pick.name, place.name) != ("pick", "place") or pick.args[1] != place.args[1]:
-            raise InvalidPlanError(f"'{pick}' and '{place}' are not a pick and a place of one block")
-        if pick.args[0] != place.args[0]:
-            plan.append(Action("pickplace", (pick.args[0], place.args[0], pick.args[1])))
-    return plan
 
 
 def apply_move(state: Stacks, action: Action, is_place: set[str] | None = None) -> Stacks:
