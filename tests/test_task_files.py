@@ -10,7 +10,7 @@ import pytest
 from dmptamp.cli import main
 from dmptamp.errors import InputError
 from dmptamp.task.files import read_task, task_from_pddl, task_from_toml
-from dmptamp.task.rearrangement import problem_text
+from dmptamp.task.rearrangement import plan_task, problem_text
 from dmptamp.world.grid import GridSpec
 from dmptamp.world.task import Task
 
@@ -53,7 +53,7 @@ def test_pitch_and_cube_size_are_read_and_defaulted():
     (GOOD.replace("rows = 1", "rows = 1.5"), "[grid] rows must be a whole number"),
     (GOOD.replace("[goal]", "[goal]\ncell12 = 3"), "must name a cube in quotes"),
     (GOOD.replace('cell13 = "cube1"', 'cell19 = "cube1"'), "unknown cell 'cell19'"),
-    (GOOD.replace('cell13 = "cube1"', 'cell13 = "cube2"'), "in the initial arrangement only"),
+    (GOOD.replace('cell13 = "cube1"', 'cell13 = "cube2"'), "cube2 is in the goal arrangement only"),
     (GOOD.replace('[goal]\ncell13 = "cube1"', '[goal]\ncell12 = "cube1"\ncell13 = "cube1"'), "puts cube1 on two cells"),
     (GOOD.replace('cell11 = "cube1"', 'cell11 = "Cube 1"').replace('cell13 = "cube1"', 'cell13 = "Cube 1"'),
      "cube name 'Cube 1'"),
@@ -87,11 +87,33 @@ def test_a_pddl_problem_needs_its_grid_from_its_name_or_the_caller():
         task_from_pddl(text, "p.pddl", rows=2, cols=2)
 
 
-def test_a_pddl_goal_must_place_every_cube():
+def test_a_goal_that_leaves_cubes_out_is_partial(tmp_path):
     task = read_task(SWAP)
-    text = problem_text(task.grid, task.initial, {"cube1": "cell13"}, "grid2x3")   # a partial goal
-    with pytest.raises(InputError, match="the goal leaves cube2's cell open"):
-        task_from_pddl(text, "p.pddl")
+    text = problem_text(task.grid, task.initial, {"cube1": "cell13"}, "grid2x3")   # once refused
+    partial = task_from_pddl(text, "p.pddl")
+    assert partial.partial and partial.goal == {"cell13": "cube1"}
+    assert not task.partial
+    toml = task_from_toml(SWAP.read_text().replace('cell12 = "cube1"\ncell16 = "cube3"', ""), "t.toml")
+    assert toml.partial and toml.goal == {"cell11": "cube2"}
+    plan = plan_task(partial.grid, partial.initial, partial.goal).actions
+    assert [str(a) for a in plan] == ["pickplace cell11 cell13 cube1"]
+
+
+PARTIAL = """(define (problem partial-3x3) (:domain grid-rearrangement)
+  (:objects cell11 cell12 cell13 cell14 cell15 cell16 cell17 cell18 cell19 - cell red blue green - cube)
+  (:init (on cell11 red) (on cell12 green) (on cell13 blue) (on cell14 air) (on cell15 air) (on cell16 air)
+         (on cell17 air) (on cell18 air) (on cell19 air))
+  (:goal (and (on cell11 blue) (on cell13 red))))"""
+
+
+def test_a_partial_goal_on_the_grid_runs_in_the_simulator(tmp_path, reduced_policy):
+    problem, policy, out = tmp_path / "partial.pddl", tmp_path / "policy.npz", tmp_path / "run.json"
+    problem.write_text(PARTIAL)
+    reduced_policy.save(policy)
+    assert main(["run", "--task", str(problem), "--policy", str(policy), "--json", str(out)]) == 0
+    run = json.loads(out.read_text())["runs"][0]
+    assert run["goal"] == {"cell11": "blue", "cell13": "red"} and run["completed"]
+    assert len(run["actions"]) == 3 and all(a["success"] for a in run["actions"])
 
 
 def test_tasks_are_checked_in_their_constructor():

@@ -175,7 +175,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
                              "the simulator is not built yet")
         check_grid_size(task.grid.rows, task.grid.cols)
         # a full grid whose goal differs: no plan (exit code 3), before the simulator
-        min_moves(task.initial, task.goal)
+        if not task.partial:
+            min_moves(task.initial, task.goal)
         if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):
             raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
         spec = ExperimentSpec.of_task(task, runs=args.runs or 1, task_file=str(args.task), **options)

@@ -17,13 +17,13 @@ TOML (``examples/swap.toml`` is a complete example)::
     [initial]                # occupied cells: cell = "cube"; every other cell holds air
     cell11 = "cube1"
 
-    [goal]                   # the whole goal arrangement, every cube placed
+    [goal]                   # the goal: every cube placed, or some (a partial goal: the rest free)
     cell16 = "cube1"
 
 PDDL: a problem of the domain of Table 3.1 (``dmptamp plan --random --write-pddl`` writes one).
 PDDL has no geometry: the grid's rows and columns come from the problem's name (``grid3x3``,
 ``random-3x3-8cubes-seed0``, as dmptamp names its problems) or from the caller, and the pitch and
-block size are Table 3.2's.  Its goal must place every cube.
+block size are Table 3.2's.  A goal that leaves cubes out is partial: the other cubes and cells are free.
 
 Every problem is an `InputError` (exit code 2) naming the file: unknown sections or keys, wrong
 types, cells off the grid, a cube on two cells, blocks that do not fit their cells.
@@ -163,10 +163,6 @@ def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = Non
                          f"the problem declares {', '.join(cells[:3])}{' …' if len(cells) > 3 else ''}")
     initial = {cell: content for _, cell, content in (a for a in problem.init if a[0] == "on") if content != AIR}
     goal = {cell: content for _, cell, content in (a for a in problem.goal if a[0] == "on") if content != AIR}
-    loose = sorted(set(initial.values()) - set(goal.values()))
-    if loose:
-        raise InputError(f"{path}: the goal leaves {loose[0]}'s cell open; a task's goal places every cube "
-                         f"(add (on CELL {loose[0]}))")
     try:
         return Task.on_grid(rows, cols, initial=initial, goal=goal, name=problem.name)
     except InputError as exc:

@@ -5,7 +5,8 @@ writes PDDL problems from such states, plans them, and gives the same STRIPS sem
 on grid states (`apply`, `check_plan`) for the online loop, which replans from observed states.
 
 A goal is either a whole configuration (a `State`: every cell and what must be on it) or a partial
-one: a mapping cube → cell, leaving the other cubes free.
+one: some cells and what must be on them (cell → cube, or None for air), or a mapping cube → cell,
+leaving the other cubes and cells free.
 """
 
 from __future__ import annotations
@@ -45,7 +46,14 @@ def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str
     the grid, or a whole configuration that leaves out a cube of the initial state.
     """
     present = cube_cells(initial)
-    if any(key in grid.cells for key in goal):  # a whole configuration
+    if any(key in grid.cells for key in goal) and set(goal) != set(grid.cells):   # some cells: a partial goal
+        for named_cell in goal:
+            grid.index(named_cell)
+        conditions = {c: AIR if content is None else str(content) for c, content in goal.items()}
+        named = [c for c in conditions.values() if c != AIR]
+        if len(named) != len(set(named)):
+            raise InputError(f"the goal puts {sorted(c for c in named if named.count(c) > 1)[0]} on two cells")
+    elif any(key in grid.cells for key in goal):  # a whole configuration
         state: State = {cell: cube for cell, cube in goal.items()}
         check_state(grid, state)
         missing = sorted(set(present) - set(cube_cells(state)), key=cube_order)

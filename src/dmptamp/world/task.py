@@ -2,8 +2,9 @@
 
 A `Task` is what a user describes (a TOML file, a PDDL problem of the grid domain, or code) and
 what the planner, the grounding and the simulator take: its `layout` fixes the geometry (grid,
-pitch v_X × v_Y, block size L̂ × Ĥ; thesis §3, Table 3.2), `initial` and `goal` are whole
-configurations (every cell → the cube on it, or None), so the goal places every cube.
+pitch v_X × v_Y, block size L̂ × Ĥ; thesis §3, Table 3.2), `initial` is a whole configuration (every
+cell → the cube on it, or None).  `goal` is one too where it places every cube (the thesis' tasks), or a
+partial goal: the cells it names and what they must hold, every other cell and cube free (`partial`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class Task:
         grid = self.layout.grid
         for part, state in (("initial", self.initial), ("goal", self.goal)):
             try:
-                check_state(grid, state)
+                check_state(grid, state) if part == "initial" or not self.partial else _check_partial(grid, state)
             except InputError as exc:
                 raise InputError(f"the {part} arrangement: {exc}") from None
             bad = sorted(c for c in cube_cells(state) if not _NAME.match(c))
@@ -40,8 +41,8 @@ class Task:
                 raise InputError(f"cube name '{bad[0]}' in the {part} arrangement: use lower-case letters, "
                                  f"digits, '-' and '_', starting with a letter (e.g. cube1)")
         here, there = set(cube_cells(self.initial)), set(cube_cells(self.goal))
-        if here != there:
-            extra = sorted(here ^ there, key=cube_order)[0]
+        if here != there and not (self.partial and there <= here):
+            extra = sorted((there - here) if self.partial else (here ^ there), key=cube_order)[0]
             where = "initial" if extra in here else "goal"
             raise InputError(f"{extra} is in the {where} arrangement only; both must hold the same cubes")
         if AIR in here:
@@ -51,13 +52,23 @@ class Task:
     def on_grid(cls, rows: int, cols: int, *, initial: Mapping[str, str], goal: Mapping[str, str],
                 pitch: tuple[float, float] = PITCH, cube: tuple[float, float] = (0.04, 0.04),
                 name: str = "task") -> Task:
-        """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements.
+        """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements; a goal
+        that leaves cubes out is partial (those cubes and the cells it does not name are free).
 
         `pitch` is the cell spacing (v_X, v_Y) and `cube` the block size (L̂, Ĥ), in metres
         (defaults: Table 3.2)."""
         grid = GridSpec(rows=rows, cols=cols, v_x=float(pitch[0]), v_y=float(pitch[1]))
         layout = Layout(grid=grid, cube=CubeSize(L=float(cube[0]), H=float(cube[1])))
-        return cls(layout, arrangement(grid, initial, "initial"), arrangement(grid, goal, "goal"), name)
+        start = arrangement(grid, initial, "initial")
+        whole = arrangement(grid, goal, "goal")
+        if set(cube_cells(start)) - set(cube_cells(whole)):   # partial: only what it names
+            whole = {cell: cube for cell, cube in whole.items() if cell in goal}
+        return cls(layout, start, whole, name)
+
+    @property
+    def partial(self) -> bool:
+        """Whether the goal names only some cells (the others, and the cubes it leaves out, are free)."""
+        return set(self.goal) != set(self.layout.grid.cells)
 
     @property
     def grid(self) -> GridSpec:
@@ -85,3 +96,15 @@ def arrangement(grid: GridSpec, occupied: Mapping[str, str], what: str) -> State
         twice = sorted({c for c in cubes if cubes.count(c) > 1}, key=cube_order)[0]
         raise InputError(f"the {what} arrangement puts {twice} on two cells")
     return state
+
+
+def _check_partial(grid: GridSpec, goal: State) -> None:
+    """A partial goal names cells of the grid and puts each cube on one of them at most."""
+    for cell in goal:
+        grid.index(cell)
+    cubes = [c for c in goal.values() if c is not None]
+    if len(cubes) != len(set(cubes)):
+        twice = sorted({c for c in cubes if cubes.count(c) > 1}, key=cube_order)[0]
+        raise InputError(f"cubes placed in two cells at once: {twice}")
+    if not cubes:
+        raise InputError("the goal places no cube; name at least one cell and its cube")
