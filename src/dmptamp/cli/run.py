@@ -15,6 +15,7 @@ from tqdm import tqdm
 from dmptamp import thesis as thesis_numbers
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, seed
+from dmptamp.cli.stacks import add_scene_options, run_towers, stacking
 from dmptamp.errors import InputError
 from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
@@ -42,8 +43,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, outputs: bool = True) -> None:
     """The options of an experiment; `outputs` False leaves out --json, --figures and --video (`demo` writes
     them into its --out folder)."""
-    p.add_argument("--task", metavar="FILE", help="run this task (TOML, see examples/, or a PDDL problem of the grid "
-                                                  "domain) instead of random ones; --runs then defaults to 1")
+    p.add_argument("--task", metavar="FILE", help="run this task (TOML, see examples/: a grid task or stacks; a PDDL "
+                                                  "problem of the grid domain or of the competitions' blocks world) "
+                                                  "instead of random ones; --runs then defaults to 1")
+    if outputs:
+        add_scene_options(p)
+    else:
+        p.set_defaults(scene=None, places=None, blocks=None)
     p.add_argument("--runs", type=positive_int, default=None, metavar="N",
                    help=f"number of tasks (default {runs}; 1 with --task)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed of the experiment (default 0)")
@@ -171,8 +177,7 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
             raise InputError("--cubes: the task file says which cubes there are")
         task = read_any_task(args.task, rows=args.rows, cols=args.cols)
         if isinstance(task, StackTask):
-            raise InputError(f"{args.task} is a stacking task: 'dmptamp plan --task' plans it; running towers in "
-                             "the simulator is not built yet")
+            raise InputError(f"{args.task} is a stacking task: 'dmptamp run --task' runs it, not this command")
         check_grid_size(task.grid.rows, task.grid.cols)
         # a full grid whose goal differs: no plan (exit code 3), before the simulator
         if not task.partial:
@@ -347,6 +352,9 @@ def idle_options(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    towers = stacking(args)
+    if towers is not False:
+        return run_towers(args, towers)
     check_options(args)
     policy = Policy.load(args.policy or default_policy_path())
     totals = execute(args, policy)

@@ -21,32 +21,25 @@ from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Sweep, clipped, describe, penetration, sweeps
 
 
-class GroundingCore:
-    """The policy, the layout, the hand's parts and the settings every move of a `Grounder` is grounded with.
+class MotionCore:
+    """What every move is grounded with, whatever the world: the policy, its DMP, the settings, and the random
+    stream that draws r_L for moves with nothing in the way (§3.4.2).  `situation` and `motion` take the
+    hand's parts and the blocks in the way as boxes, so a grid (`GroundingCore`) and stacks
+    (`grounding.stacks`) share them."""
 
-    `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
-    defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
-    with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
-    """
-
-    def __init__(self, policy: Policy, layout: Layout, *, hand: HandGeometry | None = None,
-                 grasp_height: float | None = None, cfg: GroundingConfig | None = None,
-                 rng: np.random.Generator | None = None, grasp: str = "auto") -> None:
-        if grasp not in GRASP_MODES:
-            raise InputError(f"unknown grasp mode '{grasp}'; choose one of {', '.join(GRASP_MODES)}")
-        self.policy, self.layout, self.grasp = policy, layout, grasp
+    def __init__(self, policy: Policy, *, cfg: GroundingConfig | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.policy = policy
         self.cfg = cfg or GroundingConfig()
         self.dmp = DMP(policy.trained.dmp)   # the DMP θ was trained for
         self.n_borders = policy.trained.shaping.n_borders
-        self.hand = hand if hand is not None else GripperGeometry()
-        self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
-        self.hand.check_blocks(layout.cube, self.grasp_height)
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self.open_hand = self.hand.parts(None, self.grasp_height)
-        self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
-        # how far the open hand reaches from its TCP, whatever its yaw (a turn about the TCP keeps it)
-        self.reach = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1])
-                          for p in self.open_hand)
+        self.sloped = False   # H above the start plane (the grid's level moves), or above the line (stacks)
+
+
+    def placement(self, y0: FloatArray, g: FloatArray) -> Placement:
+        """How a canonical shape is put onto a move: roto-dilatation (§2.2.1)."""
+        return Placement.between(y0, g, self.dmp.cfg.demo_length)
 
     def sweeps(self, y0: FloatArray, g: FloatArray, parts: list[Box], blocks: list[Box],
                 yaws: tuple[float, float]) -> list[Sweep]:
@@ -65,7 +58,7 @@ class GroundingCore:
         start = time.perf_counter()
         swept = self.sweeps(y0, g, parts, blocks, yaws)
         obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
-                        continuous=self.policy.continuous)
+                        continuous=self.policy.continuous, sloped=self.sloped)
         return Situation(y0, g, parts, swept, obst, yaws, time.perf_counter() - start)
 
     def motion(self, kind: str, situation: Situation) -> Motion:
@@ -82,7 +75,7 @@ class GroundingCore:
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_L = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c
-        placement = Placement.between(y0, g, self.dmp.cfg.demo_length)
+        placement = self.placement(y0, g)
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1]:
                 why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0
@@ -98,3 +91,27 @@ class GroundingCore:
             r_c += deficit / length + self.cfg.correction_step
         raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")
 
+
+class GroundingCore(MotionCore):
+    """The policy, the layout, the hand's parts and the settings every move of a `Grounder` is grounded with.
+
+    `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
+    defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
+    with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
+    """
+
+    def __init__(self, policy: Policy, layout: Layout, *, hand: HandGeometry | None = None,
+                 grasp_height: float | None = None, cfg: GroundingConfig | None = None,
+                 rng: np.random.Generator | None = None, grasp: str = "auto") -> None:
+        if grasp not in GRASP_MODES:
+            raise InputError(f"unknown grasp mode '{grasp}'; choose one of {', '.join(GRASP_MODES)}")
+        super().__init__(policy, cfg=cfg, rng=rng)
+        self.layout, self.grasp = layout, grasp
+        self.hand = hand if hand is not None else GripperGeometry()
+        self.grasp_height = self.hand.grasp_height(layout.cube) if grasp_height is None else float(grasp_height)
+        self.hand.check_blocks(layout.cube, self.grasp_height)
+        self.open_hand = self.hand.parts(None, self.grasp_height)
+        self.loaded_hand = self.hand.parts(layout.cube, self.grasp_height)
+        # how far the open hand reaches from its TCP, whatever its yaw (a turn about the TCP keeps it)
+        self.reach = max(math.hypot(abs(p.centre[0]) + p.half[0], abs(p.centre[1]) + p.half[1])
+                          for p in self.open_hand)

@@ -31,6 +31,13 @@ rotation R and a uniform scale s maps every trajectory exactly::
 R rotates in the XY plane (the demonstration direction onto the new one); when the new move also
 has a Z component, R additionally pitches about the horizontal axis, keeping "up" perpendicular to
 the move in the vertical plane.  s dilates X, Y and Z alike (§2.2.1).
+
+The same linearity holds for any linear map M in place of s R (y = y_0 + M (y_D − y_{0,D}) ⇔ θ = θ_D Mᵀ):
+`Placement.upright` takes the one that maps the demonstration's vector onto g − y_0, rise included,
+and keeps "up" vertical, scaled like the horizontal distance l_h: M = [(g − y_0)/l_D, s ŝ, s ẑ] with
+s = l_h / l_D.  A level move gets exactly the rotation and dilatation above; between stacks of other
+heights the shape is sheared, not pitched, so a steep start or end stays vertical, as a pick from a
+tower's top or a place onto one needs.
 """
 
 from __future__ import annotations
@@ -147,6 +154,17 @@ class Placement:
                              f"{y0.tolist()} and {g.tolist()}")
         rot = frame(g - y0)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
         return cls(y0=y0, scale=float(np.linalg.norm(g - y0)) / demo_length, rotation=rot)
+
+    @classmethod
+    def upright(cls, y0: FloatArray, g: FloatArray, demo_length: float) -> Placement:
+        """The map of the module docstring that keeps "up" vertical (`between` where y_0 and g are level)."""
+        y0, g = np.asarray(y0, float), np.asarray(g, float)
+        if y0.shape != (3,) or g.shape != (3,) or y0[Z] == g[Z]:
+            return cls.between(y0, g, demo_length)
+        level = cls.between(y0, np.array([g[X], g[Y], y0[Z]]), demo_length)   # the checks, and s R of the level move
+        along = level.rotation[:, X] * level.scale + (g[Z] - y0[Z]) / demo_length * np.array([0.0, 0.0, 1.0])
+        linear = np.column_stack([along, level.rotation[:, Y] * level.scale, level.rotation[:, Z] * level.scale])
+        return cls(y0=y0, scale=1.0, rotation=linear)
 
     def apply(self, canonical: FloatArray) -> FloatArray:
         """Map canonical positions (..., 3), starting at the origin, into the world."""

@@ -31,6 +31,7 @@ from dmptamp.errors import InputError
 from dmptamp.sim.hand import HandMJCF
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import GripperGeometry
+from dmptamp.world.stacks import Scene
 
 HAND_BODY = "hand"
 FINGER_BODIES = ("finger_left", "finger_right")
@@ -56,7 +57,7 @@ class GripperSpec(GripperGeometry):
     yaw_kp: float = 10.0             # yaw servo stiffness, N m/rad: ≈ 100 rad/s on the hand's ≈ 1e-3 kg m²
     yaw_kv: float = 0.2              # yaw joint damping, N m s/rad (critical)
 
-    def mjcf(self, layout: Layout) -> HandMJCF:
+    def mjcf(self, layout: Layout | Scene) -> HandMJCF:
         body, equality, actuator = gripper_mjcf(self)
         return HandMJCF(worldbody=body, actuator=actuator, equality=equality)
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import HandGeometry
+from dmptamp.world.stacks import Scene
 
 __all__ = ["HandController", "HandMJCF", "HandSpec"]
 
@@ -75,8 +76,9 @@ class HandSpec(HandGeometry, Protocol):
     @property
     def pad_friction(self) -> float: ...
 
-    def mjcf(self, layout: Layout) -> HandMJCF:
-        """The hand's MJCF for a scene of `layout` (a fixed arm stands beside the grid)."""
+    def mjcf(self, layout: Layout | Scene) -> HandMJCF:
+        """The hand's MJCF for a scene of `layout`, a grid's or a stacking scene's places (a fixed arm stands
+        beside them)."""
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> HandController: ...
 

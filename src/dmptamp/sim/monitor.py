@@ -21,10 +21,12 @@ class ContactWatch:
     """Records, during one action, the first contact of every forbidden pair of geoms.
 
     Forbidden: hand–other cube, hand–table, carried cube–other cube.  Contacts of the hand
-    with the carried cube, and of any cube with the table, are allowed.
+    with the carried cube, and of any cube with the table, are allowed; so are the carried cube's with
+    the blocks it rests on before it is lifted and after it is released (`supports`, between stacks).
     """
 
-    def __init__(self, model: mujoco.MjModel, hand_geoms: np.ndarray, cubes: list[str], carried: str) -> None:
+    def __init__(self, model: mujoco.MjModel, hand_geoms: np.ndarray, cubes: list[str], carried: str,
+                 supports: tuple[str, ...] = ()) -> None:
         labels = [""] * model.ngeom
         for g in hand_geoms:
             labels[g] = HAND
@@ -35,6 +37,8 @@ class ContactWatch:
         forbidden = np.zeros((model.ngeom, model.ngeom), dtype=bool)
         for actor in [*hand_geoms, model.geom(carried).id]:
             forbidden[actor, others] = True
+        for support in supports:
+            forbidden[model.geom(carried).id, model.geom(support).id] = False
         forbidden[hand_geoms, model.geom(TABLE).id] = True
         self._forbidden = forbidden | forbidden.T
         self._actors = set(int(g) for g in hand_geoms) | {model.geom(carried).id}

@@ -44,6 +44,7 @@ from dmptamp.sim.hand import HandMJCF
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
 from dmptamp.world.hands import PandaGeometry
+from dmptamp.world.stacks import Scene
 
 ASSETS = Path("envs/assets/kitchen_franka/franka_assets")   # inside the gymnasium_robotics package
 PREFIX = "panda0_"
@@ -87,7 +88,7 @@ class PandaSpec(PandaGeometry):
         if not all(np.isfinite(values)) or min(values) <= 0:
             raise InputError(f"Panda gains, forces and dimensions must be positive and finite: {self}")
 
-    def mjcf(self, layout: Layout) -> HandMJCF:
+    def mjcf(self, layout: Layout | Scene) -> HandMJCF:
         return panda_mjcf(self, base_position(self, layout))
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> PandaController:
@@ -122,10 +123,14 @@ def assets_dir() -> Path:
     return path
 
 
-def base_position(spec: PandaSpec, layout: Layout) -> tuple[float, float, float]:
-    """The arm's base: `base_distance` behind the nominal first column, on the grid's centre line, on the table plane.
+def base_position(spec: PandaSpec, layout: Layout | Scene) -> tuple[float, float, float]:
+    """The arm's base: `base_distance` behind the nominal first column, on the grid's centre line, on the table plane
+    (for a stacking scene: behind its places' smallest X, on the centre line of their Y).
 
     Taken from the grid, not the (perturbed) cell centres, so that every task on one grid shares it."""
+    if isinstance(layout, Scene):
+        xs, ys = [p.x for p in layout.places], [p.y for p in layout.places]
+        return (min(xs) - spec.base_distance, (min(ys) + max(ys)) / 2, 0.0)
     grid = layout.grid
     return (-spec.base_distance, (grid.rows - 1) * grid.v_y / 2, 0.0)
 

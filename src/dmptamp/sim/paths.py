@@ -63,3 +63,29 @@ def lifted(place_path: np.ndarray, lift: float) -> np.ndarray:
     u = np.linspace(0.0, 1.0, len(place_path))
     raised: np.ndarray = place_path + np.outer(lift * (1.0 - u * u * (3.0 - 2.0 * u)), [0.0, 0.0, 1.0])
     return raised
+
+
+def checked_yaws(yaws: np.ndarray, n: int) -> np.ndarray:
+    """`yaws` as n finite degrees, one per waypoint of a path (InputError otherwise)."""
+    yaws = np.asarray(yaws, dtype=float)
+    if yaws.shape != (n,) or not np.isfinite(yaws).all():
+        raise InputError(f"a path of {n} waypoints needs {n} finite yaws (degrees), got shape {yaws.shape}")
+    return yaws
+
+
+def checked_point(p: np.ndarray, what: str) -> np.ndarray:
+    """`p` as a finite 3-vector (InputError otherwise)."""
+    p = np.asarray(p, dtype=float)
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise InputError(f"{what} must be a finite 3-vector, got shape {p.shape}")
+    return p
+
+
+def checked_path(path: np.ndarray, what: str) -> np.ndarray:
+    """`path` as an (n, 3) array of finite positions, n ≥ 2 (InputError otherwise)."""
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+        raise InputError(f"a {what} must be an (n, 3) array with n >= 2, got shape {path.shape}")
+    if not np.isfinite(path).all():
+        raise InputError(f"the {what} contains NaN or infinite positions")
+    return path

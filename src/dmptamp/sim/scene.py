@@ -15,8 +15,10 @@ Physics options are those measured to make friction grasps reliable (DESIGN.md):
 from __future__ import annotations
 
 import colorsys
+from collections.abc import Mapping
 
-from dmptamp.sim.hand import HandSpec
+from dmptamp.arrays import FloatArray
+from dmptamp.sim.hand import HandMJCF, HandSpec
 from dmptamp.world.grid import (
     TABLE,
     TABLE_THICKNESS,
@@ -28,7 +30,7 @@ from dmptamp.world.grid import (
     table_extent,
 )
 
-__all__ = ["CUBE_DENSITY", "build_scene", "cube_names", "cube_rgba"]
+__all__ = ["CUBE_DENSITY", "block_body", "build_scene", "cube_names", "cube_rgba", "place_marks", "scene_xml"]
 
 CUBE_DENSITY = 781.0    # kg/m³: a 0.04 m cube weighs 50 g
 
@@ -59,21 +61,36 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     cubes = []
     for i, name in enumerate(cube_names(state)):
         x, y = layout.xy(on[name])
-        rgba = " ".join(f"{c:.3f}" for c in cube_rgba(i))
-        cubes.append(f"""
-    <body name="{name}" pos="{x} {y} {H / 2}">
+        cubes.append(block_body(name, (x, y, H / 2), (L / 2, L / 2, H / 2), cube_rgba(i)))
+    marks = place_marks(layout.cell_xy, cell_width)
+    return scene_xml(hand.mjcf(layout), (centre, half), marks + "".join(cubes), timestep, extra)
+
+
+def block_body(name: str, pos: tuple[float, float, float], half: tuple[float, float, float],
+               rgba: tuple[float, float, float, float]) -> str:
+    """A free-floating box, its body and geom named `name`, of half extents `half`, centred at `pos`."""
+    colour = " ".join(f"{c:.3f}" for c in rgba)
+    return f"""
+    <body name="{name}" pos="{pos[0]} {pos[1]} {pos[2]}">
       <freejoint name="{name}"/>
-      <geom name="{name}" type="box" size="{L / 2} {L / 2} {H / 2}" density="{CUBE_DENSITY}"
-            rgba="{rgba}"/>
-    </body>""")
-    marks = "".join(f"""
-    <geom name="mark_{cell}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
-          pos="{x} {y} 0.0001" size="{cell_width / 2} {cell_width / 2} 0.0001"/>"""
-                    for cell, (x, y) in layout.cell_xy.items())
-    bodies = "".join(cubes)
+      <geom name="{name}" type="box" size="{half[0]} {half[1]} {half[2]}" density="{CUBE_DENSITY}"
+            rgba="{colour}"/>
+    </body>"""
+
+
+def place_marks(spots: Mapping[str, tuple[float, float]], width: float) -> str:
+    """Each spot's w_g × w_g square drawn on the table, for the eye only."""
+    return "".join(f"""
+    <geom name="mark_{name}" type="box" contype="0" conaffinity="0" rgba="0.75 0.7 0.6 1"
+          pos="{x} {y} 0.0001" size="{width / 2} {width / 2} 0.0001"/>""" for name, (x, y) in spots.items())
+
+
+def scene_xml(parts: HandMJCF, table: tuple[FloatArray, FloatArray], bodies: str, timestep: float,
+              extra: str = "") -> str:
+    """The MJCF of a scene: the physics options, the table (centre, half size), `bodies`, the hand's parts."""
+    centre, half = table
     sky = ('<texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" '
            'width="64" height="64"/>')
-    parts = hand.mjcf(layout)
     return f"""<mujoco model="dmptamp grid">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
@@ -92,7 +109,7 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
     <light name="sun" pos="{centre[0]:.3f} {centre[1]:.3f} 2" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5"/>
     <geom name="{TABLE}" type="box" pos="{centre[0]} {centre[1]} {-TABLE_THICKNESS / 2}"
-          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{marks}{bodies}
+          size="{half[0]} {half[1]} {TABLE_THICKNESS / 2}" rgba="0.62 0.55 0.45 1"/>{bodies}
     {parts.worldbody}{extra}
   </worldbody>
   <equality>{parts.equality}

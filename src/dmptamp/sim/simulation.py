@@ -35,7 +35,7 @@ from dmptamp.control.execution import PickPlace, Reactions
 from dmptamp.errors import ExecutionError, InputError
 from dmptamp.sim.following import ReactiveFollowing
 from dmptamp.sim.monitor import ContactWatch
-from dmptamp.sim.paths import lifted, shifted, trapezoid_pickplace
+from dmptamp.sim.paths import checked_path, checked_point, checked_yaws, lifted, shifted, trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
 from dmptamp.sim.settings import SimSettings
 from dmptamp.sim.surroundings import Surroundings
@@ -44,6 +44,7 @@ from dmptamp.world.grid import TABLE, Layout, State, check_state, table_extent
 from dmptamp.world.hands import grasp_pose
 from dmptamp.world.observation import (
     ActionReport,
+    ActionVerdict,
     CubePose,
     Handling,
     Observation,
@@ -87,14 +88,19 @@ class Simulation:
         self.settings.hand.check_layout(layout, self.settings.grasp_height)
         if tcp is None:
             tcp, yaw = start_grasp(self.settings.hand, layout, state, self.settings.grasp_height)
-        tcp = self._point(tcp, "tcp")
+        tcp = checked_point(tcp, "tcp")
         s = self.settings
         extra = self.dynamic.mjcf() if self.dynamic is not None else ""
-        xml = build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width, extra)
+        self.layout = layout
+        self._load(build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width, extra), cube_names(state),
+                   tcp, yaw)
+
+    def _load(self, xml: str, cubes: list[str], tcp: np.ndarray, yaw: float) -> None:
+        """Compile the scene `xml` holding `cubes`, put the open hand at `tcp` turned by `yaw`, let it settle."""
+        s = self.settings
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
-        self.layout = layout
-        self.cubes = cube_names(state)
+        self.cubes = cubes
         self._cube_body = {c: self.model.body(c).id for c in self.cubes}
         self._hand = s.hand.controller(self.model, s.timestep)
         self._hand.place(self.data, tcp, yaw)
@@ -194,14 +200,14 @@ class Simulation:
         servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).  Returns the
         measured TCP at the waypoint times, shaped like `path`, and the distance between the measured
         and the commanded TCP at the end of every step (m)."""
-        path = self._path(path, "path")
+        path = checked_path(path, "path")
         steps = max(1, round(duration / self.model.opt.timestep))
         u = np.minimum(np.arange(steps + 1) / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # along the waypoints
         i = u.astype(int)
         period = duration / (len(path) - 1)
         targets = path[i] + (u - i)[:, None] * (path[i + 1] - path[i])
         velocities = (path[i + 1] - path[i]) / period
-        turn = None if yaws is None else self._yaws(yaws, len(path))
+        turn = None if yaws is None else checked_yaws(yaws, len(path))
         reached = np.empty((steps + 1, 3))
         reached[0] = self.tcp
         for k in range(steps):
@@ -222,11 +228,11 @@ class Simulation:
         how far the path's goal moved after a target that moved (zero for `follow`)."""
         if self._following is None:
             return (*self.follow(path, duration, phase, yaws), np.zeros(3))
-        path = self._path(path, "path")
+        path = checked_path(path, "path")
         self._reacting = True
         try:
-            return self._following.follow(path, duration, phase, None if yaws is None else self._yaws(yaws, len(path)),
-                                          target=target, carried=carried)
+            turn = None if yaws is None else checked_yaws(yaws, len(path))
+            return self._following.follow(path, duration, phase, turn, target=target, carried=carried)
         finally:
             self._reacting = False
 
@@ -262,14 +268,14 @@ class Simulation:
         """
         s = self.settings
         pick, place = self._checked(move)
-        pick_yaws = None if move.pick_yaw is None else self._yaws(move.pick_yaw, len(pick))
-        place_yaws = None if move.place_yaw is None else self._yaws(move.place_yaw, len(place))
+        pick_yaws = None if move.pick_yaw is None else checked_yaws(move.pick_yaw, len(pick))
+        place_yaws = None if move.place_yaw is None else checked_yaws(move.place_yaw, len(place))
         cube, source = move.cube, move.source
         wall0, sim0, render0 = time.perf_counter(), self.data.time, self.render_s
         label = move.label
         self.caption = f"{label + '  ' if label else ''}pickplace {source or 'off-cell'} {move.target} {cube}"
         before = self.cube_poses()
-        self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube)
+        self._watch = ContactWatch(self.model, self._hand.geoms, self.cubes, cube, self._supports(move))
         if pad_friction is not None:
             self._hand.set_pad_friction(self.model, pad_friction)
         if self.dynamic is not None:
@@ -294,19 +300,35 @@ class Simulation:
         target = move.target if following is None else following.target
         if self.dynamic is not None:   # a cube someone else set down moved by their hand, not by this action
             before.update(self.dynamic.displaced)
-        verdict = check_action(self.layout, cube, target, before, self.cube_poses(), Handling(touches, grip_gap, slip),
-                               s.criteria)
+        verdict = self._judge(cube, target, (before, self.cube_poses()), Handling(touches, grip_gap, slip))
         tracking = Tracking(tracked_pick, tracked_place, np.concatenate([pick_errors, place_errors]))
         wall = time.perf_counter() - wall0 - (self.render_s - render0)   # rendering is not the action's
         return ActionReport(cube, source, target, verdict, self.data.time - sim0, wall, tracking)
+
+    def _judge(self, cube: str, target: str, poses: tuple[dict[str, CubePose], dict[str, CubePose]],
+               handling: Handling) -> ActionVerdict:
+        """The verdict on a finished pick-and-place of `cube` onto `target` (`observation.check_action`)."""
+        return check_action(self.layout, cube, target, *poses, handling, self.settings.criteria)
+
+    def _supports(self, move: PickPlace) -> tuple[str, ...]:
+        """The cubes the carried one may touch: none on a grid (it rests on the table)."""
+        return ()
+
+    def _width(self, cube: str) -> float:
+        """The width of `cube` across the closed jaws (m)."""
+        return self.layout.cube.L
+
+    def _check_ends(self, move: PickPlace) -> None:
+        """InputError for a source or target that is no cell of the grid."""
+        for cell in (move.target,) if move.source is None else (move.source, move.target):
+            self.layout.grid.index(cell)
 
     def _checked(self, move: PickPlace) -> tuple[np.ndarray, np.ndarray]:
         """The two paths as arrays, once the cube, the cells and where the paths start are checked."""
         if move.cube not in self._cube_body:
             raise InputError(f"unknown cube '{move.cube}'; the scene holds {', '.join(self.cubes)}")
-        for cell in (move.target,) if move.source is None else (move.source, move.target):
-            self.layout.grid.index(cell)  # raises InputError for an unknown cell
-        pick, place = self._path(move.pick, "pick path"), self._path(move.place, "place path")
+        self._check_ends(move)
+        pick, place = checked_path(move.pick, "pick path"), checked_path(move.place, "place path")
         for name, start, expected in (("pick", pick[0], self.tcp), ("place", place[0], pick[-1])):
             if np.linalg.norm(start - expected) > self.settings.path_tolerance:
                 raise InputError(f"the {name} path starts at {np.round(start, 3).tolist()}, "
@@ -321,7 +343,7 @@ class Simulation:
         followed, the tracking errors, and the slip (m)."""
         s = self.settings
         held = self._grip_offset(cube)
-        if abs(grip_gap - self.layout.cube.L) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
+        if abs(grip_gap - self._width(cube)) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
             return self.tcp[None], np.zeros(0), 0.0
         up = np.vstack([place[0], place[0] + [0.0, 0.0, s.lift]])
         lifted_at, errors, _ = self._move(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]], carried=cube)
@@ -368,26 +390,3 @@ class Simulation:
         below its tolerance of a cube left behind."""
         offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp
         return offset
-
-    @staticmethod
-    def _yaws(yaws: np.ndarray, n: int) -> np.ndarray:
-        yaws = np.asarray(yaws, dtype=float)
-        if yaws.shape != (n,) or not np.isfinite(yaws).all():
-            raise InputError(f"a path of {n} waypoints needs {n} finite yaws (degrees), got shape {yaws.shape}")
-        return yaws
-
-    @staticmethod
-    def _point(p: np.ndarray, what: str) -> np.ndarray:
-        p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.isfinite(p).all():
-            raise InputError(f"{what} must be a finite 3-vector, got shape {p.shape}")
-        return p
-
-    @staticmethod
-    def _path(path: np.ndarray, what: str) -> np.ndarray:
-        path = np.asarray(path, dtype=float)
-        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-            raise InputError(f"a {what} must be an (n, 3) array with n >= 2, got shape {path.shape}")
-        if not np.isfinite(path).all():
-            raise InputError(f"the {what} contains NaN or infinite positions")
-        return path

@@ -11,7 +11,9 @@ with the column (spacing v_X), Y with the row (spacing v_Y), Z is up, the table 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -186,7 +188,14 @@ TABLE_MARGIN = 0.15     # m of table beyond the outermost cell centres
 TABLE_THICKNESS = 0.05
 
 
-def table_extent(layout: Layout) -> tuple[FloatArray, FloatArray]:
+class Spots(Protocol):
+    """Anything with named spots on the table: a `Layout`'s cells, a stacking scene's places."""
+
+    @property
+    def cell_xy(self) -> Mapping[str, tuple[float, float]]: ...
+
+
+def table_extent(layout: Spots) -> tuple[FloatArray, FloatArray]:
     """Centre (x, y) and half size (x, y) of the table top, whose plane is Z = 0."""
     xy = np.array(list(layout.cell_xy.values()))
     lo, hi = xy.min(axis=0) - TABLE_MARGIN, xy.max(axis=0) + TABLE_MARGIN

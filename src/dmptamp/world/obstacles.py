@@ -17,7 +17,8 @@ closest to y_0 or g gives b_1; L̃ = (b_1, B + 1 − b_1) is centred between y_0
 
 Height (eq. 2.12).  A part whose bottom hangs d below the TCP clears a block of height Ĥ when the TCP
 is at Ĥ + d + margin; above the start plane (TCP at z_0) the trajectory must reach
-H = max over overlapping (part, block) of (Ĥ + d + margin − z_0).  With the clearance of Table 3.2,
+H = max over overlapping (part, block) of (Ĥ + d + margin − z_0) (between stacks of other heights,
+above the line from start to goal: `describe`).  With the clearance of Table 3.2,
 10 %·l, on top:  r_c = H / l + 0.1.  When nothing is in the way, r_c is the clearance alone.
 """
 
@@ -140,17 +141,25 @@ def describe(
     clearance: float,
     margin: float,
     continuous: bool = False,
+    sloped: bool = False,
 ) -> Obstacles:
-    """The obstacle description of one move of the TCP from `start` to `goal` (same height)."""
+    """The obstacle description of one move of the TCP from `start` to `goal`.
+
+    On the thesis' grid both are at the grasp height and H is measured above the start plane.  Between
+    stacks (`sloped`) the goal may lie higher or lower: H is then measured above the line from start to
+    goal, at its lowest point over each block (z_0 + s·Δz/l at the block's near end when rising, its far
+    end when falling), which is the start plane when Δz = 0."""
     length = float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
-    z0 = float(start[2])
+    z0, rise = float(start[2]), float(goal[2] - start[2]) if sloped else 0.0
     intervals, height = [], 0.0
     for sw in swept:
+        a, b = max(sw.s_a, 0.0), min(sw.s_b, length)
+        line = z0 + rise * (a if rise > 0 else b) / length if rise else z0   # the line's lowest point over it
         # the part's bottom is at TCP + part.bottom (part.bottom < 0 below the TCP)
-        need = sw.block.top + margin - sw.part.bottom - z0
+        need = sw.block.top + margin - sw.part.bottom - line
         if sw.s_b <= 0.0 or sw.s_a >= length or need <= 0.0:   # beside the move, or passing above it anyway
             continue
-        intervals.append((max(sw.s_a, 0.0), min(sw.s_b, length)))
+        intervals.append((a, b))
         height = max(height, need)
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())

@@ -23,7 +23,8 @@ import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
-from dmptamp.world.grid import MAX_BLOCK, MAX_PITCH, MIN_BLOCK, TABLE, GridSpec
+from dmptamp.world.grid import MAX_BLOCK, MAX_PITCH, MIN_BLOCK, TABLE, CubeSize, GridSpec
+from dmptamp.world.obstacles import Box
 
 NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # names of places and blocks are PDDL names
 MAX_PLACES = 100     # as many as the grid's cells (`grid.MAX_CELLS`)
@@ -121,7 +122,7 @@ class Scene:
 
     def _check_room(self) -> None:
         """Two places closer than their largest blocks' footprints would have their stacks touch."""
-        widest = max(max(b.L, b.W) for b in self.blocks.values())
+        widest = self.widest
         xy = np.array([[p.x, p.y] for p in self.places])
         if len(xy) > 1:
             gaps = np.abs(xy[:, None, :] - xy[None, :, :]).max(axis=2) + np.eye(len(xy)) * 1e9
@@ -133,6 +134,16 @@ class Scene:
     @property
     def place_names(self) -> list[str]:
         return [p.name for p in self.places]
+
+    @property
+    def cell_xy(self) -> dict[str, tuple[float, float]]:
+        """Each place's centre, as a grid `Layout` gives its cells' (the table and an arm's base use it)."""
+        return {p.name: (p.x, p.y) for p in self.places}
+
+    @property
+    def widest(self) -> float:
+        """The largest footprint side of the scene's blocks (m)."""
+        return max(max(b.L, b.W) for b in self.blocks.values())
 
     def is_place(self, name: str) -> bool:
         return name in self._xy
@@ -257,6 +268,26 @@ def block_poses(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str
             poses[block] = np.array([x, y, z + height / 2])
             z += height
     return poses
+
+
+def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: float, *,
+                without: str | None = None) -> dict[str, Box]:
+    """Every block (but `without`) as the box it fills where it stands, its footprint grown by `margin`:
+    what a move between stacks must clear, towers at their true heights."""
+    boxes = {}
+    for block, centre in block_poses(scene, stacks).items():
+        if block == without:
+            continue
+        size = scene.blocks[block]
+        boxes[block] = Box((float(centre[0]), float(centre[1])), (size.L / 2 + margin, size.W / 2 + margin),
+                           float(centre[2] - size.H / 2), float(centre[2] + size.H / 2))
+    return boxes
+
+
+def as_cube(size: BlockSize) -> CubeSize:
+    """A block as the hands' geometry takes it: its width across the jaws (W, the jaws closing along Y)
+    and its height."""
+    return CubeSize(L=size.W, H=size.H)
 
 
 def top_height(scene: Scene, stacks: Mapping[str, tuple[str, ...]], support: str) -> float:

@@ -1,0 +1,174 @@
+"""Stacking experiments: a given stacking task, or random towers on free places, executed in MuJoCo.
+
+Each run k draws from its own seed, (experiment seed, k): the random task (`world.stacks.random_stack_task`:
+`blocks` 0.04 m cubes on `places` places laid out by `row_places`, whole initial and goal arrangements)
+and the steepness of moves with nothing in the way (§3.4.2).  A run is the loop between stacks
+(`tamp.stacking.run_stacks`) with the floating gripper or the Panda; its JSON is `StackRunRecord`'s.
+
+Totals: runs, tasks completed, actions, succeeded (at the first attempt), collisions, refusals, runs in
+which a block fell, the worst release offset from a support's centre, and the time per run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dmptamp.errors import InputError
+from dmptamp.grounding.stacks import StackGrounder
+from dmptamp.io import atomic_path
+from dmptamp.motion.policy import Policy
+from dmptamp.sim.render import VideoRecorder
+from dmptamp.sim.robots import hand_spec, sim_settings
+from dmptamp.sim.stack_simulation import StackSimulation
+from dmptamp.tamp.stacking import StackRunRecord, run_stacks
+from dmptamp.task.planner import PLANNERS
+from dmptamp.world.robots import robot
+from dmptamp.world.stacks import (
+    MAX_BLOCKS,
+    MAX_PLACES,
+    BlockSize,
+    Scene,
+    StackTask,
+    as_cube,
+    random_stack_task,
+    row_places,
+)
+
+STACK_PLANNERS = ("fd", "fd-lama")
+
+
+@dataclass(frozen=True)
+class StackSpec:
+    """What a stacking experiment runs: a given task (`task`, read from `task_file`) or random ones of `blocks`
+    cubes on `places` places; `runs` runs from `seed`."""
+
+    runs: int = 1
+    seed: int = 0
+    planner: str = "fd"
+    robot: str = "gripper"
+    task: StackTask | None = None
+    task_file: str | None = None
+    places: int = 4
+    blocks: int = 6
+
+    def __post_init__(self) -> None:
+        if self.planner not in STACK_PLANNERS:
+            why = " (pyperplan reads no :equality)" if self.planner in PLANNERS else ""
+            raise InputError(f"towers are planned by Fast Downward: --planner {' or '.join(STACK_PLANNERS)}, got "
+                             f"{self.planner!r}{why}")
+        if self.task is None and not (1 <= self.places <= MAX_PLACES and 1 <= self.blocks <= MAX_BLOCKS):
+            raise InputError(f"random stacking tasks take 1 to {MAX_PLACES} places and 1 to {MAX_BLOCKS} blocks, got "
+                             f"{self.places} and {self.blocks}")
+        if self.task is None and self.places < 2:
+            raise InputError("random stacking tasks need at least 2 places (a single tower cannot be reordered)")
+
+    def task_of(self, rng: np.random.Generator) -> StackTask:
+        if self.task is not None:
+            return self.task
+        scene = Scene(row_places(self.places), {f"b{i}": BlockSize() for i in range(1, self.blocks + 1)})
+        return random_stack_task(scene, rng)
+
+    def to_json(self) -> dict[str, Any]:
+        source: dict[str, Any] = ({"task_file": self.task_file, "task": _task_json(self.task)} if self.task is not None
+                                  else {"places": self.places, "blocks": self.blocks})
+        return {"experiment": {"scene": "stacks", "runs": self.runs, "seed": self.seed, "planner": self.planner,
+                               "robot": self.robot, **source}}
+
+
+def _task_json(task: StackTask) -> dict[str, Any]:
+    return {"places": [{"name": p.name, "x": p.x, "y": p.y, "yaw": p.yaw} for p in task.scene.places],
+            "blocks": {b: [s.L, s.W, s.H] for b, s in task.scene.blocks.items()},
+            "initial": {p: list(t) for p, t in task.initial.items()}, "goal": [str(f) for f in task.goal]}
+
+
+@dataclass(frozen=True)
+class StackRun:
+    """One run: its seed, task, record and wall time (its rendering apart)."""
+
+    seed: int
+    task: StackTask
+    record: StackRunRecord
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"seed": self.seed, "seconds": self.seconds, **self.record.to_json(), "task": _task_json(self.task)}
+
+
+def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | None = None) -> StackRun:
+    """Run k of the experiment (module docstring)."""
+    run_seed = int(np.random.default_rng([spec.seed, k]).integers(2**31))
+    rng = np.random.default_rng(run_seed)
+    task = spec.task_of(rng)
+    hand = hand_spec(spec.robot)
+    widest = max(task.scene.blocks.values(), key=lambda s: s.W)
+    recording = _video(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
+    start = time.perf_counter()
+    with recording as recorder:
+        sim = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)), recorder=recorder)
+        grounder = StackGrounder(policy, task.scene, hand=hand, rng=rng)
+        record = run_stacks(sim, grounder, task, planner=spec.planner)
+        seconds = time.perf_counter() - start - sim.render_s
+    return StackRun(run_seed, task, record, seconds)
+
+
+@contextmanager
+def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
+    with atomic_path(path, suffix=".mp4") as tmp, VideoRecorder(tmp, azimuth=azimuth) as recorder:
+        yield recorder
+
+
+@dataclass(frozen=True)
+class StackTotals:
+    """An experiment's runs added up (the module docstring's totals)."""
+
+    runs: int
+    tasks_completed: int
+    unsolvable: int
+    actions: int
+    succeeded: int
+    first_attempt: int
+    collisions: int
+    refused: int
+    fell: int
+    worst_offset_mm: float | None
+    seconds_per_run: float
+
+    @classmethod
+    def of(cls, runs: list[StackRun]) -> StackTotals:
+        actions = [a for r in runs for a in r.record.actions]
+        executed = [a for a in actions if a.grounded is not None]
+        offsets = [o * 1000 for r in runs for o in r.record.offsets]
+        return cls(len(runs), sum(r.record.completed for r in runs), sum(r.record.unsolvable for r in runs),
+                   len(actions), sum(a.success for a in actions), sum(a.success and a.first_attempt for a in actions),
+                   sum(a.collision for a in actions), len(actions) - len(executed),
+                   sum(bool(r.record.fallen) for r in runs),
+                   round(max(offsets), 3) if offsets else None,
+                   float(np.mean([r.seconds for r in runs])) if runs else 0.0)
+
+    def to_json(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def experiment(policy: Policy, spec: StackSpec, *, video: str | Path | None = None,
+               on_run: Callable[[int, StackRun], None] | None = None) -> tuple[list[StackRun], StackTotals]:
+    """Every run of `spec`, serially, the first one filmed to `video`."""
+    runs = []
+    for k in range(spec.runs):
+        run = run_stack(policy, spec, k, video=video if k == 0 else None)
+        runs.append(run)
+        if on_run is not None:
+            on_run(k, run)
+    return runs, StackTotals.of(runs)
+
+
+def experiment_json(spec: StackSpec, runs: list[StackRun], totals: StackTotals, policy: Policy) -> dict[str, Any]:
+    """The JSON of `dmptamp run --json` for towers (a public interface)."""
+    return {**spec.to_json(), "policy_sha256": policy.fingerprint, "runs": [r.to_json() for r in runs],
+            "totals": totals.to_json()}

@@ -1,0 +1,113 @@
+"""Grounding a move between stacks without search: the grid's obstacles → policy → DMP → check, at any height.
+
+For ``pickplace FROM TO BLOCK`` and the stacks as they stand:
+
+  pick   the open hand, from where it stands to BLOCK's grasp pose on top of its stack (its bottom plus
+         the hand's grasp height for its size): L̃ = (1, 20) (r_L = 1, §3.4), r_c from every block the
+         fingers would sweep, BLOCK included (the open jaws come down around it), towers at their true
+         heights (`world.stacks.stack_boxes`);
+  place  the hand with BLOCK, from the grasp pose to TO's top (a place: the table; a block: its top)
+         plus the grasp height: L̃ and r_c from the blocks in the way, the supports' own tops included
+         (lowered by `TOUCH`: the carried block rests on the one at the start and comes to rest on the
+         other), so that the last stretch comes down onto it; nothing in the way: r_c the clearance,
+         r_L drawn (§3.4.2).
+
+The obstacle description is measured above the line from start to goal (`world.obstacles.describe`),
+so picks down from a tower and places up onto one are described as the grid's level moves are; the
+rolled-out path is checked box by box in 3D and r_c raised where it grazes (`MotionCore.motion`).  A
+situation that needs an r_c beyond the policy's trained range is refused (`OutOfRangeError`) with its
+rise and length: a tower taller than the default policy's r_c* = 1 allows between two places.  The hand
+keeps the thesis' yaw (0°, jaws along Y): blocks are grasped across their W.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dmptamp.arrays import FloatArray
+from dmptamp.config import GroundingConfig
+from dmptamp.errors import InputError
+from dmptamp.grounding.core import MotionCore
+from dmptamp.grounding.records import GroundedAction, Motion
+from dmptamp.motion.dmp import Placement
+from dmptamp.motion.policy import Policy
+from dmptamp.task.strips import Action
+from dmptamp.world.hands import GripperGeometry, HandGeometry
+from dmptamp.world.obstacles import Box, Obstacles
+from dmptamp.world.stacks import Scene, Stacks, as_cube, stack_boxes, supports, top_height
+
+TOUCH = 0.001     # m: the support's top as an obstacle of the place that ends on it lies this much lower
+MIN_MOVE = 0.001  # m: a pick shorter than this in the plane goes straight to the grasp (a DMP needs a heading)
+
+
+class StackGrounder(MotionCore):
+    """Pick and place paths between stacks with the learned policy (module docstring)."""
+
+    def __init__(self, policy: Policy, scene: Scene, *, hand: HandGeometry | None = None,
+                 cfg: GroundingConfig | None = None, rng: np.random.Generator | None = None) -> None:
+        super().__init__(policy, cfg=cfg, rng=rng)
+        self.sloped = True
+        self.scene = scene
+        self.hand = hand if hand is not None else GripperGeometry()
+        self.grasp_height: dict[str, float] = {}
+        for name, size in scene.blocks.items():
+            cube = as_cube(size)
+            self.grasp_height[name] = self.hand.grasp_height(cube)
+            try:
+                self.hand.check_blocks(cube, self.grasp_height[name])
+            except InputError as exc:
+                raise InputError(f"block {name}: {exc}") from None
+
+    def placement(self, y0: FloatArray, g: FloatArray) -> Placement:
+        """Up kept vertical (`motion.dmp.Placement.upright`): picks and places between heights stay upright."""
+        return Placement.upright(y0, g, self.dmp.cfg.demo_length)
+
+    def grasp_pose(self, stacks: Stacks, block: str, xy: FloatArray | None = None) -> FloatArray:
+        """Where the TCP grasps `block` where it stands (over `xy`, its observed centre, if given)."""
+        centre = xy if xy is not None else self.scene.xy(_place_of(stacks, block))
+        bottom = top_height(self.scene, stacks, supports(stacks)[block])
+        return np.array([centre[0], centre[1], bottom + self.grasp_height[block]])
+
+    def ground(self, action: Action, stacks: Stacks, tcp: FloatArray, *,
+               observed: dict[str, FloatArray] | None = None) -> GroundedAction:
+        """The pick and place paths of `action` from the stacks as they stand and the TCP; `observed` gives
+        blocks' centres (x, y) where they were seen, else each stands centred on its place."""
+        block, target = action.cube, action.target
+        observed = observed or {}
+        margin = self.cfg.footprint_margin
+        grasp = self.grasp_pose(stacks, block, observed.get(block))
+        around = self._boxes(stacks, observed, margin, None)   # the block itself too: the open jaws come down around it
+        tcp = np.asarray(tcp, float)
+        if np.hypot(*(grasp - tcp)[:2]) < MIN_MOVE:   # already over it: straight down (or nowhere), no shape
+            still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())
+            pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0)
+        else:
+            pick = self.motion("pick", self.situation(tcp, grasp, self.hand.parts(None, self.grasp_height[block]),
+                                                      around, (0.0, 0.0)))
+        after = {p: tuple(b for b in tower if b != block) for p, tower in stacks.items()}
+        centre = observed.get(target) if target in self.scene.blocks else None
+        if centre is None:
+            centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
+        goal = np.array([centre[0], centre[1], top_height(self.scene, after, target) + self.grasp_height[block]])
+        rests = {target, supports(stacks)[block]}   # where the carried block rests at the start and at the end
+        blocks = [Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b
+                  for name, b in zip(*self._named_boxes(after, observed, margin, block), strict=True)]
+        carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
+        place = self.motion("place", self.situation(grasp, goal, carried, blocks, (0.0, 0.0)))
+        return GroundedAction(action, pick, place)
+
+    def _boxes(self, stacks: Stacks, observed: dict[str, FloatArray], margin: float, without: str | None) -> list[Box]:
+        return self._named_boxes(stacks, observed, margin, without)[1]
+
+    def _named_boxes(self, stacks: Stacks, observed: dict[str, FloatArray], margin: float,
+                     without: str | None) -> tuple[list[str], list[Box]]:
+        boxes = stack_boxes(self.scene, stacks, margin, without=without)
+        for name, xy in observed.items():
+            if name in boxes:
+                b = boxes[name]
+                boxes[name] = Box((float(xy[0]), float(xy[1])), b.half, b.bottom, b.top)
+        return list(boxes), list(boxes.values())
+
+
+def _place_of(stacks: Stacks, block: str) -> str:
+    return next(p for p, tower in stacks.items() if block in tower)

@@ -1,0 +1,180 @@
+"""Towers in MuJoCo: the stacking world executed with friction grasps, observed, and judged.
+
+Every run here is real physics (`sim.StackSimulation`): blocks are grasped by the pads' friction,
+never welded or teleported; a released block must stand within 3 mm of its support's centre.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dmptamp.errors import InputError, OutOfRangeError
+from dmptamp.grounding.stacks import StackGrounder
+from dmptamp.motion.dmp import DMP, Placement
+from dmptamp.sim.robots import hand_spec, sim_settings
+from dmptamp.sim.stack_simulation import StackSimulation
+from dmptamp.task.files import read_any_task
+from dmptamp.task.strips import Action
+from dmptamp.world.observation import CubePose, SuccessCriteria
+from dmptamp.world.obstacles import Box, describe, sweeps
+from dmptamp.world.stack_observation import observe_stacks
+from dmptamp.world.stacks import BlockSize, Place, Scene, StackTask, as_cube, row_places
+from test_hostile_input import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def policy_file(tmp_path_factory, reduced_policy) -> Path:
+    return reduced_policy.save(tmp_path_factory.mktemp("stacks") / "policy.npz")
+
+
+def towers(path: Path, policy: Path, tmp_path: Path, *options: str) -> dict:
+    out = tmp_path / "run.json"
+    code, _, err = cli("run", "--task", str(path), "--policy", str(policy), "--json", str(out), *options)
+    assert code == 0, err
+    return json.loads(out.read_text())
+
+
+def assert_clean(data: dict) -> None:
+    t = data["totals"]
+    assert t["tasks_completed"] == t["runs"] and t["first_attempt"] == t["actions"] == t["succeeded"]
+    assert t["collisions"] == 0 and t["fell"] == 0 and t["refused"] == 0
+    assert t["worst_offset_mm"] <= 3.0
+
+
+@pytest.mark.parametrize("robot", ["gripper", "panda"])
+def test_a_six_block_tower_is_reversed_with_friction_grasps(policy_file, tmp_path, robot):
+    data = towers(ROOT / "examples" / "tower.toml", policy_file, tmp_path, "--robot", robot)
+    assert_clean(data)
+    run = data["runs"][0]
+    assert run["completed"] and len(run["actions"]) == 6
+    assert run["final"]["p2"] == ["f", "e", "d", "c", "b", "a"]   # the new tower: f at the bottom, a on top
+
+
+def test_ten_blocks_spread_on_the_table_become_one_tower(policy_file, tmp_path):
+    data = towers(ROOT / "examples" / "blocksworld" / "bw-10.pddl", policy_file, tmp_path)
+    assert_clean(data)
+    final = data["runs"][0]["final"]
+    assert ["j", "i", "h", "g", "f", "e", "d", "c", "b", "a"] in final.values()
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "examples" / "blocksworld").glob("bw-0*.pddl")), ids=lambda p: p.stem)
+def test_the_competition_problems_run_and_reach_their_goals(policy_file, tmp_path, path):
+    data = towers(path, policy_file, tmp_path)
+    assert_clean(data)
+
+
+def test_blocks_of_three_sizes_shuffle_between_grid_cells(policy_file, tmp_path):
+    data = towers(ROOT / "examples" / "shuffle.toml", policy_file, tmp_path)
+    assert_clean(data)
+    assert data["runs"][0]["final"]["cell13"] == ["big", "cube", "small"]
+
+
+def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
+    out = tmp_path / "r.json"
+    args = ("run", "--scene", "stacks", "--places", "3", "--blocks", "4", "--runs", "2", "--seed", "3",
+            "--policy", str(policy_file), "--json", str(out))
+    code, _, err = cli(*args)
+    assert code == 0, err
+    first = json.loads(out.read_text())
+    assert first["experiment"] == {"scene": "stacks", "runs": 2, "seed": 3, "planner": "fd", "robot": "gripper",
+                                   "places": 3, "blocks": 4}
+    assert_clean(first)
+    cli(*args)
+    again = json.loads(out.read_text())
+    for run in (*first["runs"], *again["runs"]):   # wall-clock times aside, the same seed gives the same JSON
+        run.pop("seconds")
+        for action in run["actions"]:
+            for key in ("task_s", "exec_s"):
+                action.pop(key)
+            for move in ("pick", "place"):
+                action[move].pop("motion_s")
+    assert again["runs"] == first["runs"]
+
+
+@pytest.mark.parametrize("option, words", [
+    (("--faults", "0.2"), "--faults: not for towers"),
+    (("--dynamic", "intruder"), "--dynamic: not for towers"),
+    (("--workers", "2"), "--workers: not for towers"),
+    (("--places", "3"), "only with --scene stacks"),
+])
+def test_options_towers_do_not_take_are_one_line(policy_file, option, words):
+    code, _, err = cli("run", "--task", str(ROOT / "examples" / "tower.toml"), "--policy", str(policy_file), *option)
+    assert code == 2 and words in err and len(err.strip().splitlines()) == 1, err
+
+
+# -- falls, refusals and the observation -------------------------------------------------------------
+
+def test_a_tower_that_falls_is_seen_as_fallen_never_as_stacked():
+    scene = Scene(row_places(2), {b: BlockSize() for b in "abc"})
+    hand = hand_spec("gripper")
+    sim = StackSimulation(scene, {"p1": ("a", "b", "c"), "p2": ()}, settings=sim_settings(hand, as_cube(BlockSize())))
+    assert sim.observe_stacks().stacks["p1"] == ("a", "b", "c") and not sim.observe_stacks().fallen
+    sim._put("c", np.array([0.03, 0.0, 0.10]))   # c half off b: it tips over (a fault someone else made)
+    sim.hold(1.0)
+    seen = sim.observe_stacks()
+    assert "c" in seen.fallen and seen.stacks["p1"] == ("a", "b")
+
+
+def test_a_move_beyond_the_policys_range_is_refused_with_its_reason(reduced_policy):
+    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.1, 0.0), Place("p3", 0.2, 0.0)),
+                  {b: BlockSize() for b in "abcdef"})
+    stacks = {"p1": ("a",), "p2": ("b", "c", "d", "e", "f"), "p3": ()}   # a 0.2 m tower between a and p3
+    grounder = StackGrounder(reduced_policy, scene)
+    with pytest.raises(OutOfRangeError, match=r"needs r_c = \d\.\d\d .* beyond the policy's trained r_c\*"):
+        grounder.ground(Action("pickplace", ("p1", "p3", "a")), stacks, np.array([0.0, -0.1, 0.02]))
+    here = grounder.ground(Action("pickplace", ("p1", "p2", "a")), {"p1": ("a",), "p2": (), "p3": ()},
+                           np.array([0.0, 0.0, 0.05]))   # the hand already over a: straight down, no shape
+    assert here.pick.kind == "turn" and np.allclose(here.pick.positions[-1], [0.0, 0.0, 0.02])
+
+
+def test_the_observation_builds_stacks_from_the_table_up():
+    scene = Scene(row_places(2), {b: BlockSize() for b in "abcd"})
+    upright = np.eye(3)
+    poses = {"a": CubePose(np.array([0.0, 0.0, 0.02]), upright), "b": CubePose(np.array([0.001, 0.0, 0.06]), upright),
+             "c": CubePose(np.array([0.1, 0.0, 0.02]), upright),
+             "d": CubePose(np.array([0.13, 0.0, 0.06]), upright)}   # d hangs 30 mm off c's centre: beside its top
+    seen = observe_stacks(poses, scene, SuccessCriteria())
+    assert seen.stacks == {"p1": ("a", "b"), "p2": ("c",)} and seen.fallen == ("d",)
+
+
+# -- the motion between heights ------------------------------------------------------------------------
+
+def test_upright_placement_is_roto_dilatation_on_level_moves_and_keeps_vertical_ends():
+    dmp = DMP()
+    canonical = dmp.rollout(dmp.theta_demo)
+    y0, level, up = np.array([0.0, 0.0, 0.02]), np.array([0.2, 0.1, 0.02]), np.array([0.2, 0.1, 0.3])
+    length = dmp.cfg.demo_length
+    assert np.array_equal(Placement.upright(y0, level, length).apply(canonical),
+                          Placement.between(y0, level, length).apply(canonical))
+    path = Placement.upright(y0, up, length).apply(canonical)
+    assert np.allclose(path[-1], up, atol=1e-3)
+    m = Placement.upright(y0, up, length).rotation
+    assert np.allclose(m[:, 2] / np.linalg.norm(m[:, 2]), [0.0, 0.0, 1.0])   # the shape's "up" stays vertical
+
+
+def test_the_sloped_description_is_the_level_one_where_start_and_goal_are_level():
+    parts = [Box((0.0, 0.0), (0.02, 0.02), -0.02, 0.02)]
+    blocks = [Box((0.1, 0.0), (0.02, 0.02), 0.0, 0.12)]
+    start, goal = np.array([0.0, 0.0, 0.02]), np.array([0.2, 0.0, 0.02])
+    swept = sweeps(start, goal, parts, blocks)
+    level = describe(start, goal, swept, 19, clearance=0.1, margin=0.01)
+    assert describe(start, goal, swept, 19, clearance=0.1, margin=0.01, sloped=True) == level
+    higher = describe(start, goal + [0, 0, 0.1], swept, 19, clearance=0.1, margin=0.01, sloped=True)
+    assert higher.height < level.height   # a line rising towards the tower's top needs less above it
+
+
+def test_places_with_a_yaw_are_planned_not_simulated():
+    scene = Scene((Place("p1", 0.0, 0.0, yaw=30.0), Place("p2", 0.15, 0.0)), {"a": BlockSize()})
+    with pytest.raises(InputError, match="yaw"):
+        StackSimulation(scene, {"p1": ("a",), "p2": ()})
+
+
+def test_every_example_file_reads(tmp_path):
+    for name in ("tower.toml", "shuffle.toml"):
+        assert isinstance(read_any_task(ROOT / "examples" / name), StackTask)
