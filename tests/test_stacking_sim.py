@@ -178,3 +178,16 @@ def test_places_with_a_yaw_are_planned_not_simulated():
 def test_every_example_file_reads(tmp_path):
     for name in ("tower.toml", "shuffle.toml"):
         assert isinstance(read_any_task(ROOT / "examples" / name), StackTask)
+
+
+def test_the_python_api_builds_plans_and_simulates_towers(reduced_policy):
+    import dmptamp
+
+    scene = dmptamp.Scene((dmptamp.Place("p1", 0.0, 0.0), dmptamp.Place("p2", 0.15, 0.0)),
+                          {"red": dmptamp.BlockSize(), "blue": dmptamp.BlockSize(0.04, 0.04, 0.03)})
+    task = dmptamp.StackTask(scene, {"p1": ("red", "blue")}, (dmptamp.On("red", "blue"),))   # red on blue
+    assert [str(a) for a in dmptamp.plan(task).actions] == ["pickplace red p2 blue", "pickplace p1 blue red"]
+    record = dmptamp.simulate(task, reduced_policy)
+    assert record.completed and record.final["p2"] == ("blue", "red") and max(record.offsets) < 0.003
+    assert isinstance(dmptamp.read_task(ROOT / "examples" / "tower.toml"), dmptamp.StackTask)
+    assert isinstance(dmptamp.read_task(ROOT / "examples" / "swap.toml"), dmptamp.Task)

@@ -4,8 +4,9 @@ The public API (README, "Python API"), by what a user does:
 
 - a policy: `cached_policy` (the cached one, trained in seconds when missing), `load_policy`,
   `train_policy`; `Policy.theta(r_c, r_L)` gives the DMP weights of a situation;
-- a task: `Task.on_grid(rows, cols, initial=…, goal=…, pitch=…, cube=…)` or `read_task(FILE)`
-  (TOML, or a PDDL problem of the grid domain);
+- a task: `Task.on_grid(rows, cols, initial=…, goal=…, pitch=…, cube=…)`, towers as
+  `StackTask(Scene(places, blocks), initial_stacks, goal_facts)` (`Place`, `BlockSize`, `On`), or
+  `read_task(FILE)` (TOML, a PDDL problem of the grid domain or of the competitions' blocks world);
 - a plan: `plan(task)` → `PlanResult` of `Action`s (Fast Downward);
 - hand paths: `Grounder(policy, layout, hand=…).ground(action, blocks, tcp)` → `GroundedAction`
   with a `pick` and a `place` `Motion`, or `ground_plan(task, actions, policy)` for a whole plan;
@@ -45,12 +46,14 @@ if TYPE_CHECKING:
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
     from dmptamp.tamp import ActionRecord, Anomaly, RunRecord, World, run_task
-    from dmptamp.task.files import read_task
+    from dmptamp.tamp.stacking import StackRunRecord
+    from dmptamp.task.files import read_any_task as read_task
     from dmptamp.task.planner import PlanResult
     from dmptamp.task.strips import Action
     from dmptamp.world.grid import CubeSize, GridSpec, Layout
     from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry, grasp_pose, start_pose
     from dmptamp.world.observation import ActionReport, CubePose, Observation
+    from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask
     from dmptamp.world.task import Task
 
 __version__ = "0.1.0"
@@ -74,14 +77,18 @@ _LAZY = {
                     "dmptamp.world.hands"),
     **dict.fromkeys(["ActionReport", "CubePose", "Observation"], "dmptamp.world.observation"),
     "Task": "dmptamp.world.task",
+    **dict.fromkeys(["BlockSize", "On", "Place", "Scene", "StackTask"], "dmptamp.world.stacks"),
+    "StackRunRecord": "dmptamp.tamp.stacking",
 }
+_RENAMED = {"read_task": "read_any_task"}   # the public name → its name in its module
 
 __all__ = [
-    "Action", "ActionRecord", "ActionReport", "Anomaly", "Config", "CubePose", "CubeSize", "DmptampError",
-    "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry", "InputError", "Layout", "Motion",
-    "NoPlanError", "Observation", "OutOfRangeError", "PandaGeometry", "PlanResult", "Policy", "PolicyError",
-    "RunRecord", "SimSettings", "Simulation", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
-    "ground_plan", "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose", "train_policy",
+    "Action", "ActionRecord", "ActionReport", "Anomaly", "BlockSize", "Config", "CubePose", "CubeSize",
+    "DmptampError", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry", "InputError",
+    "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
+    "PlanResult", "Policy", "PolicyError", "RunRecord", "Scene", "SimSettings", "Simulation", "StackRunRecord",
+    "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose", "ground_plan",
+    "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose", "train_policy",
 ]
 
 _register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnasium is loaded
@@ -90,7 +97,7 @@ _register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnas
 def __getattr__(name: str) -> object:
     """A public name, imported from its module on first use."""
     if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(_LAZY[name]), _RENAMED.get(name, name))
         globals()[name] = value
         return value
     raise AttributeError(f"module 'dmptamp' has no attribute '{name}'")

@@ -1,4 +1,5 @@
-"""The few calls a user of the library needs: a policy, a plan, the hand paths of a plan, a simulated run.
+"""The few calls a user of the library needs: a policy, a plan, the hand paths of a plan, a simulated run
+(of a grid task, or of a stacking task).
 
 Each is a thin composition of the library's layers (see the package docstring); none imports
 MuJoCo unless it simulates (`simulate`).
@@ -7,21 +8,29 @@ MuJoCo unless it simulates (`simulate`).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dmptamp.config import Config
 from dmptamp.errors import PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
+from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.io import cache_dir
 from dmptamp.motion.policy import Policy
 from dmptamp.tamp import LoopLimits, RunRecord, run_task
+from dmptamp.tamp.stacking import StackRunRecord, run_stacks
 from dmptamp.task.planner import PlanResult
 from dmptamp.task.rearrangement import apply, plan_task
+from dmptamp.task.stacking import plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.hands import HandGeometry
+from dmptamp.world.stacks import StackTask, as_cube
 from dmptamp.world.task import Task
+
+if TYPE_CHECKING:
+    from dmptamp.sim.hand import HandSpec
 
 
 def default_policy_path() -> Path:
@@ -56,8 +65,11 @@ def cached_policy(path: str | Path | None = None, *, seed: int = 0) -> Policy:
     return policy
 
 
-def plan(task: Task, *, planner: str = "fd", time_limit: float | None = None) -> PlanResult:
-    """A validated plan of `pickplace` actions from the task's initial to its goal arrangement."""
+def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | None = None) -> PlanResult:
+    """A validated plan of `pickplace` actions from the task's initial to its goal arrangement (a grid task),
+    or to a state where its goal's `On` facts hold (a stacking task)."""
+    if isinstance(task, StackTask):
+        return plan_stacks(task, planner, time_limit=time_limit)
     return plan_task(task.grid, task.initial, task.goal, planner=planner, time_limit=time_limit)
 
 
@@ -82,16 +94,30 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     return grounded
 
 
-def simulate(task: Task, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
-             max_actions: int = 100) -> RunRecord:
+def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
+             max_actions: int = 100) -> RunRecord | StackRunRecord:
     """Run the task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute,
-    observe, replan), with the floating gripper or the Franka Panda (`robot`)."""
+    observe, replan), with the floating gripper or the Franka Panda (`robot`): a grid task gives a
+    `RunRecord`, a stacking task a `StackRunRecord`."""
     from dmptamp.sim.robots import hand_spec, sim_settings
     from dmptamp.sim.simulation import Simulation
 
     hand = hand_spec(robot)
+    if isinstance(task, StackTask):
+        return _simulate_stacks(task, policy, hand, planner=planner, seed=seed, max_actions=max_actions)
     settings = sim_settings(hand, task.layout.cube)
     world = Simulation(task.layout, task.initial, settings=settings)
     grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,
                         rng=np.random.default_rng(seed))
     return run_task(world, grounder, task.goal, planner=planner, limits=LoopLimits(max_actions=max_actions))
+
+
+def _simulate_stacks(task: StackTask, policy: Policy, hand: HandSpec, *, planner: str, seed: int,
+                     max_actions: int) -> StackRunRecord:
+    from dmptamp.sim.robots import sim_settings
+    from dmptamp.sim.stack_simulation import StackSimulation
+
+    widest = max(task.scene.blocks.values(), key=lambda size: size.W)
+    world = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)))
+    grounder = StackGrounder(policy, task.scene, hand=hand, rng=np.random.default_rng(seed))
+    return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions))
