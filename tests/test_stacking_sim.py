@@ -22,7 +22,7 @@ from dmptamp.task.strips import Action
 from dmptamp.world.observation import CubePose, SuccessCriteria
 from dmptamp.world.obstacles import Box, describe, sweeps
 from dmptamp.world.stack_observation import observe_stacks
-from dmptamp.world.stacks import BlockSize, Place, Scene, StackTask, as_cube, row_places
+from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask, as_cube, row_places
 from test_hostile_input import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,7 +98,8 @@ def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
 
 
 @pytest.mark.parametrize("option, words", [
-    (("--faults", "0.2"), "--faults: not for towers"),
+    (("--grasp", "fixed"), "--grasp: not for towers"),
+    (("--vary-sizes",), "--vary-sizes: not for towers"),
     (("--dynamic", "intruder"), "--dynamic: not for towers"),
     (("--workers", "2"), "--workers: not for towers"),
     (("--places", "3"), "only with --scene stacks"),
@@ -191,3 +192,30 @@ def test_the_python_api_builds_plans_and_simulates_towers(reduced_policy):
     assert record.completed and record.final["p2"] == ("blue", "red") and max(record.offsets) < 0.003
     assert isinstance(dmptamp.read_task(ROOT / "examples" / "tower.toml"), dmptamp.StackTask)
     assert isinstance(dmptamp.read_task(ROOT / "examples" / "swap.toml"), dmptamp.Task)
+
+
+def test_faults_between_stacks_are_each_detected_and_recovered(policy_file, tmp_path):
+    out = tmp_path / "f.json"
+    code, _, err = cli("run", "--scene", "stacks", "--places", "4", "--blocks", "5", "--runs", "3", "--seed", "1",
+                       "--faults", "0.5", "--policy", str(policy_file), "--json", str(out))
+    data = json.loads(out.read_text())
+    t = data["totals"]
+    kinds = {f["kind"] for run in data["runs"] for f in run["faults"]}
+    assert code == 0, err
+    assert t["faults_injected"] >= 3 and t["faults_detected"] == t["faults_injected"] and kinds >= {"slip", "nudge"}
+    assert t["tasks_completed"] == 3 and t["collisions"] == 0 and t["fell"] == 0
+    assert data["faults"] == {"rate": 0.5, "kinds": ["slip", "nudge", "move"]}
+
+
+def test_a_block_pushed_off_its_tower_is_put_back_from_where_it_lies(reduced_policy):
+    from dmptamp.grounding.stacks import OFF_PLACE
+    from dmptamp.tamp.stacking import run_stacks
+
+    scene = Scene(row_places(3), {b: BlockSize() for b in "abc"})
+    task = StackTask(scene, {"p1": ("a", "b"), "p2": ("c",)}, (On("c", "b"),))
+    sim = StackSimulation(scene, task.initial, settings=sim_settings(hand_spec("gripper"), as_cube(BlockSize())))
+    assert sim.put_block("b", np.array([0.0, -0.08, 0.02]), clearance=0.005, settle=0.2)   # b off a, on the table
+    assert not sim.put_block("c", np.array([0.0, -0.08, 0.02]), clearance=0.005, settle=0.2)   # b is there: refused
+    record = run_stacks(sim, StackGrounder(reduced_policy, scene), task)
+    assert record.completed and record.anomalies[0].what == "off every support"
+    assert str(record.actions[0].action).startswith(f"pickplace {OFF_PLACE}")

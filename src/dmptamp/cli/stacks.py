@@ -47,23 +47,28 @@ def stacking(args: argparse.Namespace) -> StackTask | bool:
 _GRID_ONLY = (("vary_sizes", "--vary-sizes"), ("rows", "--rows"), ("cols", "--cols"), ("cubes", "--cubes"),
               ("pitch", "--pitch"), ("dynamic", "--dynamic"), ("dynamic_rate", "--dynamic-rate"),
               ("reactive", "--reactive"), ("detour", "--detour"), ("figures", "--figures"), ("viewer", "--viewer"),
-              ("workers", "--workers"), ("ray", "--ray"), ("fault_kinds", "--fault-kinds"))
+              ("workers", "--workers"), ("ray", "--ray"))
 
 
 def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
     """The stacking experiment of the options; InputError for an option towers do not take (yet)."""
     from dmptamp.experiments.stacking import StackSpec
+    from dmptamp.sim.stack_faults import STACK_FAULT_KINDS
 
     given = [flag for name, flag in _GRID_ONLY if getattr(args, name, None) not in (None, False, ())]
-    given += ["--grasp"] * (args.grasp != "auto") + ["--faults"] * (args.faults > 0) + ["--resume"] * args.resume
+    given += ["--grasp"] * (args.grasp != "auto") + ["--resume"] * args.resume
     if given:
         raise InputError(f"{given[0]}: not for towers (yet); towers take --runs, --seed, --planner, --robot, --policy, "
-                         "--json and --video")
+                         "--json, --video, --faults and --fault-kinds")
+    if args.fault_kinds and not args.faults:
+        info("dmptamp: warning: --fault-kinds does nothing without --faults RATE")
+    faults = dict(faults=args.faults, fault_kinds=tuple(args.fault_kinds or STACK_FAULT_KINDS))
     if isinstance(task, StackTask):
         return StackSpec(runs=args.runs or 1, seed=args.seed, planner=args.planner, robot=args.robot, task=task,
-                         task_file=str(args.task))
+                         task_file=str(args.task), **faults)
     return StackSpec(runs=args.runs or args.default_runs, seed=args.seed, planner=args.planner, robot=args.robot,
-                     places=4 if args.places is None else args.places, blocks=6 if args.blocks is None else args.blocks)
+                     places=4 if args.places is None else args.places, blocks=6 if args.blocks is None else args.blocks,
+                     **faults)
 
 
 def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
@@ -86,6 +91,8 @@ def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     output.write(experiment_json(spec, runs, totals, policy))
     if args.video:
         output.say(f"video of run 1 written to {args.video}")
+    if spec.faults > 0:   # failed actions are expected; every fault must be seen and every task completed
+        return 0 if totals.tasks_completed == totals.runs and totals.faults_detected == totals.faults_injected else 1
     return 0 if totals.tasks_completed == totals.runs and totals.succeeded == totals.actions else 1
 
 
@@ -108,8 +115,10 @@ def summary(spec: StackSpec, t: StackTotals) -> str:
              f"  {'succeeded at the first attempt':<34}{t.first_attempt:>8}",
              f"  {'refused (beyond the policy)':<34}{t.refused:>8}",
              f"  {'collisions':<34}{t.collisions:>8}",
-             f"  {'runs in which a block fell':<34}{t.fell:>8}",
+             f"  {'runs ended with a block fallen':<34}{t.fell:>8}",
              f"  {'tasks completed':<34}{t.tasks_completed:>8}",
              f"  {'worst release off centre':<34}{worst:>8}",
              f"  {'time per run':<34}{t.seconds_per_run:>7.1f} s"]
+    if spec.faults > 0:
+        lines.append(f"  {'faults injected, detected':<34}{t.faults_injected:>4}, {t.faults_detected}")
     return "\n".join(lines)

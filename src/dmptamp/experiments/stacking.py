@@ -5,8 +5,11 @@ Each run k draws from its own seed, (experiment seed, k): the random task (`worl
 and the steepness of moves with nothing in the way (§3.4.2).  A run is the loop between stacks
 (`tamp.stacking.run_stacks`) with the floating gripper or the Panda; its JSON is `StackRunRecord`'s.
 
-Totals: runs, tasks completed, actions, succeeded (at the first attempt), collisions, refusals, runs in
-which a block fell, the worst release offset from a support's centre, and the time per run.
+Totals: runs, tasks completed, actions, succeeded (at the first attempt), collisions, refusals, runs
+that ended with a block fallen (`fell`), the worst offset of a placed block from its support's
+centre, the time per run, and with
+`faults` (`sim.stack_faults`, on their own stream of the run's seed) the faults injected, detected
+(the loop noted an anomaly of the fault's block at its action) and recovered.
 """
 
 from __future__ import annotations
@@ -21,11 +24,14 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
+from dmptamp.experiments.spec import FAULT_STREAM
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
+from dmptamp.sim.faults import Assessment, assess
 from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
+from dmptamp.sim.stack_faults import STACK_FAULT_KINDS, StackFaultInjector
 from dmptamp.sim.stack_simulation import StackSimulation
 from dmptamp.tamp.stacking import StackRunRecord, run_stacks
 from dmptamp.task.planner import PLANNERS
@@ -57,6 +63,8 @@ class StackSpec:
     task_file: str | None = None
     places: int = 4
     blocks: int = 6
+    faults: float = 0.0                       # the probability of a fault per action (`sim.stack_faults`)
+    fault_kinds: tuple[str, ...] = STACK_FAULT_KINDS
 
     def __post_init__(self) -> None:
         if self.planner not in STACK_PLANNERS:
@@ -66,6 +74,8 @@ class StackSpec:
         if self.task is None and not (1 <= self.places <= MAX_PLACES and 1 <= self.blocks <= MAX_BLOCKS):
             raise InputError(f"random stacking tasks take 1 to {MAX_PLACES} places and 1 to {MAX_BLOCKS} blocks, got "
                              f"{self.places} and {self.blocks}")
+        if not 0.0 <= self.faults <= 1.0:
+            raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
         if self.task is None and self.places < 2:
             raise InputError("random stacking tasks need at least 2 places (a single tower cannot be reordered)")
 
@@ -79,7 +89,8 @@ class StackSpec:
         source: dict[str, Any] = ({"task_file": self.task_file, "task": _task_json(self.task)} if self.task is not None
                                   else {"places": self.places, "blocks": self.blocks})
         return {"experiment": {"scene": "stacks", "runs": self.runs, "seed": self.seed, "planner": self.planner,
-                               "robot": self.robot, **source}}
+                               "robot": self.robot, **source},
+                "faults": {"rate": self.faults, "kinds": list(self.fault_kinds)}}
 
 
 def _task_json(task: StackTask) -> dict[str, Any]:
@@ -96,9 +107,11 @@ class StackRun:
     task: StackTask
     record: StackRunRecord
     seconds: float
+    faults: tuple[Assessment, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"seed": self.seed, "seconds": self.seconds, **self.record.to_json(), "task": _task_json(self.task)}
+        return {"seed": self.seed, "seconds": self.seconds, **self.record.to_json(), "task": _task_json(self.task),
+                "faults": [f.to_json() for f in self.faults]}
 
 
 def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | None = None) -> StackRun:
@@ -113,9 +126,12 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
     with recording as recorder:
         sim = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)), recorder=recorder)
         grounder = StackGrounder(policy, task.scene, hand=hand, rng=rng)
-        record = run_stacks(sim, grounder, task, planner=spec.planner)
+        injector = (StackFaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
+                    if spec.faults > 0 else None)
+        record = run_stacks(sim, grounder, task, planner=spec.planner, disturbance=injector)
         seconds = time.perf_counter() - start - sim.render_s
-    return StackRun(run_seed, task, record, seconds)
+    faults = tuple(assess(injector.faults, record.anomalies)) if injector is not None else ()
+    return StackRun(run_seed, task, record, seconds, faults)
 
 
 @contextmanager
@@ -139,6 +155,9 @@ class StackTotals:
     fell: int
     worst_offset_mm: float | None
     seconds_per_run: float
+    faults_injected: int = 0
+    faults_detected: int = 0
+    faults_recovered: int = 0
 
     @classmethod
     def of(cls, runs: list[StackRun]) -> StackTotals:
@@ -150,7 +169,9 @@ class StackTotals:
                    sum(a.collision for a in actions), len(actions) - len(executed),
                    sum(bool(r.record.fallen) for r in runs),
                    round(max(offsets), 3) if offsets else None,
-                   float(np.mean([r.seconds for r in runs])) if runs else 0.0)
+                   float(np.mean([r.seconds for r in runs])) if runs else 0.0,
+                   sum(len(r.faults) for r in runs), sum(f.detected for r in runs for f in r.faults),
+                   sum(f.recovered for r in runs for f in r.faults))
 
     def to_json(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}

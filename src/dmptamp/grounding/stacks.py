@@ -17,16 +17,21 @@ so picks down from a tower and places up onto one are described as the grid's le
 rolled-out path is checked box by box in 3D and r_c raised where it grazes (`MotionCore.motion`).  A
 situation that needs an r_c beyond the policy's trained range is refused (`OutOfRangeError`) with its
 rise and length: a tower taller than the default policy's r_c* = 1 allows between two places.  The hand
-keeps the thesis' yaw (0°, jaws along Y): blocks are grasped across their W.
+grasps with the thesis' yaw (0°, jaws along Y, across the block's W) where that grounds, else, for a
+block square in the plane, with the jaws along X (90°, `GRASP_YAWS`), turning during the pick and
+keeping the yaw for the place (a square block stands square either way).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.config import GroundingConfig
-from dmptamp.errors import InputError
+from dmptamp.errors import InputError, OutOfRangeError
 from dmptamp.grounding.core import MotionCore
 from dmptamp.grounding.records import GroundedAction, Motion
 from dmptamp.motion.dmp import Placement
@@ -37,6 +42,8 @@ from dmptamp.world.obstacles import Box, Obstacles
 from dmptamp.world.stacks import Scene, Stacks, as_cube, stack_boxes, supports, top_height
 
 TOUCH = 0.001     # m: the support's top as an obstacle of the place that ends on it lies this much lower
+GRASP_YAWS = (0.0, 90.0)  # degrees: the jaws along Y (the thesis'), then along X (ch. 4)
+OFF_PLACE = "off-place"   # the source of an action that puts back a block lying on the table off every place
 MIN_MOVE = 0.001  # m: a pick shorter than this in the plane goes straight to the grasp (a DMP needs a heading)
 
 
@@ -69,44 +76,87 @@ class StackGrounder(MotionCore):
         return np.array([centre[0], centre[1], bottom + self.grasp_height[block]])
 
     def ground(self, action: Action, stacks: Stacks, tcp: FloatArray, *,
-               observed: dict[str, FloatArray] | None = None) -> GroundedAction:
-        """The pick and place paths of `action` from the stacks as they stand and the TCP; `observed` gives
-        blocks' centres (x, y) where they were seen, else each stands centred on its place."""
-        block, target = action.cube, action.target
-        observed = observed or {}
-        margin = self.cfg.footprint_margin
+               observed: dict[str, FloatArray] | None = None, hand_yaw: float = 0.0) -> GroundedAction:
+        """The pick and place paths of `action` from the stacks as they stand, the TCP and the hand's yaw
+        (degrees); `observed` gives blocks' centres (x, y) where they were seen, else each stands centred
+        on its place."""
+        block, observed = action.cube, observed or {}
         grasp = self.grasp_pose(stacks, block, observed.get(block))
-        around = self._boxes(stacks, observed, margin, None)   # the block itself too: the open jaws come down around it
-        tcp = np.asarray(tcp, float)
+        around = self._boxes(stacks, observed)   # the block itself too: the open jaws come down around it
+        after = {p: tuple(b for b in tower if b != block) for p, tower in stacks.items()}
+        rests = {action.target, supports(stacks)[block]}   # where the carried block rests at the start and the end
+        start = _Start(np.asarray(tcp, float), float(hand_yaw))
+        return self._first_yaw(block, lambda yaw: self._grounded(action, start, (grasp, around, yaw), after,
+                                                                 observed, rests))
+
+    def ground_loose(self, block: str, xy: FloatArray, target: str, stacks: Stacks, tcp: FloatArray, *,
+                     observed: dict[str, FloatArray] | None = None, hand_yaw: float = 0.0) -> GroundedAction:
+        """Paths that put `block`, lying upright on the table at `xy` off every place (`stacks` without it),
+        onto `target` (``pickplace off-place TARGET BLOCK``)."""
+        size, margin = self.scene.blocks[block], self.cfg.footprint_margin
+        grasp = np.array([xy[0], xy[1], self.grasp_height[block]])
+        lying = Box((float(xy[0]), float(xy[1])), (size.L / 2 + margin, size.W / 2 + margin), 0.0, size.H)
+        around = [*self._boxes(stacks, observed or {}), lying]
+        action = Action("pickplace", (OFF_PLACE, target, block))
+        start = _Start(np.asarray(tcp, float), float(hand_yaw))
+        return self._first_yaw(block, lambda yaw: self._grounded(action, start, (grasp, around, yaw), stacks,
+                                                                 observed or {}, {target}))
+
+    def _first_yaw(self, block: str, ground_at: Callable[[float], GroundedAction]) -> GroundedAction:
+        """The grounding at the first grasp yaw that grounds: the jaws along Y (0°), then, for a block square in
+        the plane, along X (90°: the same block between the jaws); the first yaw's refusal when none does."""
+        size = self.scene.blocks[block]
+        refusal: OutOfRangeError | None = None
+        for yaw in GRASP_YAWS if size.L == size.W else GRASP_YAWS[:1]:
+            try:
+                return ground_at(yaw)
+            except OutOfRangeError as exc:
+                refusal = refusal or exc
+        assert refusal is not None
+        raise refusal
+
+    def _grounded(self, action: Action, start: _Start, pick_at: tuple[FloatArray, list[Box], float], after: Stacks,
+                  observed: dict[str, FloatArray], rests: set[str]) -> GroundedAction:
+        """The pick to the grasp pose among the boxes of `pick_at`, at its yaw, then the place onto the target of
+        `action` among the stacks `after` the block left, the tops of `rests` lowered by `TOUCH`."""
+        (block, target), (grasp, around, yaw) = (action.cube, action.target), pick_at
+        tcp = start.tcp
         if np.hypot(*(grasp - tcp)[:2]) < MIN_MOVE:   # already over it: straight down (or nowhere), no shape
             still = Obstacles(pair=None, r_L=None, height=0.0, r_c=0.0, blocked=())
-            pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0)
+            pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0,
+                          start.yaw, yaw)
         else:
             pick = self.motion("pick", self.situation(tcp, grasp, self.hand.parts(None, self.grasp_height[block]),
-                                                      around, (0.0, 0.0)))
-        after = {p: tuple(b for b in tower if b != block) for p, tower in stacks.items()}
+                                                      around, (start.yaw, yaw)))
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
         goal = np.array([centre[0], centre[1], top_height(self.scene, after, target) + self.grasp_height[block]])
-        rests = {target, supports(stacks)[block]}   # where the carried block rests at the start and at the end
         blocks = [Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b
-                  for name, b in zip(*self._named_boxes(after, observed, margin, block), strict=True)]
+                  for name, b in zip(*self._named_boxes(after, observed), strict=True)]
         carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
-        place = self.motion("place", self.situation(grasp, goal, carried, blocks, (0.0, 0.0)))
+        place = self.motion("place", self.situation(grasp, goal, carried, blocks, (yaw, yaw)))
         return GroundedAction(action, pick, place)
 
-    def _boxes(self, stacks: Stacks, observed: dict[str, FloatArray], margin: float, without: str | None) -> list[Box]:
-        return self._named_boxes(stacks, observed, margin, without)[1]
+    def _boxes(self, stacks: Stacks, observed: dict[str, FloatArray]) -> list[Box]:
+        return self._named_boxes(stacks, observed)[1]
 
-    def _named_boxes(self, stacks: Stacks, observed: dict[str, FloatArray], margin: float,
-                     without: str | None) -> tuple[list[str], list[Box]]:
-        boxes = stack_boxes(self.scene, stacks, margin, without=without)
+    def _named_boxes(self, stacks: Stacks, observed: dict[str, FloatArray]) -> tuple[list[str], list[Box]]:
+        """Every block of `stacks` as its box, at its observed centre where one is given."""
+        boxes = stack_boxes(self.scene, stacks, self.cfg.footprint_margin)
         for name, xy in observed.items():
             if name in boxes:
                 b = boxes[name]
                 boxes[name] = Box((float(xy[0]), float(xy[1])), b.half, b.bottom, b.top)
         return list(boxes), list(boxes.values())
+
+
+@dataclass(frozen=True)
+class _Start:
+    """Where a pick starts: the TCP and the hand's yaw (degrees)."""
+
+    tcp: FloatArray
+    yaw: float
 
 
 def _place_of(stacks: Stacks, block: str) -> str:

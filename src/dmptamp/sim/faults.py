@@ -88,8 +88,9 @@ def parse_kinds(kinds: Sequence[str]) -> tuple[str, ...]:
     return tuple(k for k in FAULT_KINDS if k in kinds)
 
 
-class FaultInjector:
-    """A `tamp.Disturbance` that injects the faults of the module docstring and logs them in `faults`."""
+class FaultDraw:
+    """Each action's draw: a fault with probability `rate`, of a kind drawn uniformly from `kinds`; a slip
+    lowers the pads' friction for the grasp, any other kind waits for the action's end (`_pending`)."""
 
     def __init__(self, rate: float, kinds: Sequence[str], rng: np.random.Generator) -> None:
         if not 0.0 <= rate <= 1.0:
@@ -111,6 +112,10 @@ class FaultInjector:
             return None
         self.faults.append(Fault(self._actions, "slip", cube, f"pad friction {SLIP_FRICTION:g} for the grasp"))
         return SLIP_FRICTION
+
+
+class FaultInjector(FaultDraw):
+    """A `tamp.Disturbance` that injects the faults of the module docstring and logs them in `faults`."""
 
     def after_action(self, sim: Simulation, cube: str) -> None:
         kind, self._pending = self._pending, None

@@ -10,6 +10,7 @@ and `observe` shows stacks (`observe_stacks`).  Friction grasps only: no weld, n
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from dmptamp.control.execution import PickPlace
@@ -17,7 +18,7 @@ from dmptamp.errors import InputError
 from dmptamp.sim.scene import block_body, cube_rgba, place_marks, scene_xml
 from dmptamp.sim.settings import SimSettings
 from dmptamp.sim.simulation import Recorder, Simulation
-from dmptamp.world.grid import table_extent
+from dmptamp.world.grid import TABLE, table_extent
 from dmptamp.world.observation import ActionVerdict, CubePose, Handling
 from dmptamp.world.stack_observation import StackCriteria, StackObservation, check_stack_action, observe_stacks
 from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, top_height
@@ -67,6 +68,28 @@ class StackSimulation(Simulation):
     def grasp_height_of(self, block: str) -> float:
         """The TCP's height above `block`'s bottom when grasping it (the hand's, for its size)."""
         return self.settings.hand.grasp_height(as_cube(self.scene.blocks[block]))
+
+    def put_block(self, block: str, centre: np.ndarray, *, clearance: float, settle: float) -> bool:
+        """Someone else sets `block` down upright, square, its centre at `centre` (x, y, z), then the world
+        settles for `settle` s.  Refused (False, nothing changed) when it would come closer than `clearance`
+        to anything but the table and what it stands on."""
+        model, data = self.model, self.data
+        saved = data.qpos.copy(), data.qvel.copy()
+        self._put(block, np.asarray(centre, float), np.array([1.0, 0.0, 0.0, 0.0]))
+        mujoco.mj_forward(model, data)
+        own = model.geom(block).id
+        for g in range(model.ngeom):
+            if g == own or not (model.geom_contype[g] or model.geom_conaffinity[g]):
+                continue
+            gap = mujoco.mj_geomDistance(model, data, own, g, clearance, None)
+            below = model.geom(g).name == TABLE or (model.geom(g).name in self.scene.blocks
+                                                    and data.geom_xpos[g][2] < centre[2] - 1e-6)
+            if gap < (-1e-4 if below else clearance):   # resting on what is below it is no collision
+                data.qpos[:], data.qvel[:] = saved
+                mujoco.mj_forward(model, data)
+                return False
+        self.hold(settle, "someone else")
+        return True
 
     def observe_stacks(self) -> StackObservation:
         return observe_stacks(self.cube_poses(), self.scene, self.settings.criteria)

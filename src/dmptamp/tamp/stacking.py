@@ -4,10 +4,11 @@
            (no plan: the task is unsolvable and never attempted)
     loop:
         observe, and compare with what the loop believes:
-          a block on no support   (fallen, tipped, off every place): a fault, detected; the run ends
-                                  without success, whatever the goal's facts say
+          a block on no support   (fallen, pushed off): a fault, detected; one lying upright on the table
+                                  off every place is put back on the nearest empty place (a pick from
+                                  where it lies), one tipped or hanging ends the run; then replan
           any other difference    note it, believe the observation, replan
-        the goal's facts hold: the run is complete
+        the plan is done: the run is complete when no block is off its supports and the goal's facts hold
         a ← the plan's next action
         paths ← ground(a) between the stacks as observed (`grounding.stacks.StackGrounder`: obstacles →
           policy → DMP, no search); refused (beyond the policy's range): the run ends with the reason
@@ -26,10 +27,13 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numpy as np
+
 from dmptamp.arrays import FloatArray
 from dmptamp.control.execution import PickPlace
 from dmptamp.errors import NoPlanError, OutOfRangeError
-from dmptamp.grounding.stacks import StackGrounder
+from dmptamp.grounding.records import GroundedAction
+from dmptamp.grounding.stacks import OFF_PLACE, StackGrounder
 from dmptamp.io import JSONObject
 from dmptamp.tamp.loop import LoopLimits
 from dmptamp.tamp.records import ActionRecord, Anomaly
@@ -37,7 +41,7 @@ from dmptamp.task.stacking import apply_move, plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.observation import ActionReport, CubePose
 from dmptamp.world.stack_observation import StackObservation, release_offset
-from dmptamp.world.stacks import Stacks, StackTask
+from dmptamp.world.stacks import Stacks, StackTask, supports
 
 
 class StackWorld(Protocol):
@@ -46,11 +50,24 @@ class StackWorld(Protocol):
     @property
     def tcp(self) -> FloatArray: ...
 
+    @property
+    def hand_yaw(self) -> float: ...
+
     def cube_poses(self) -> dict[str, CubePose]: ...
 
     def observe_stacks(self) -> StackObservation: ...
 
-    def execute_pickplace(self, move: PickPlace) -> ActionReport: ...
+    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None) -> ActionReport: ...
+
+
+class StackDisturbance(Protocol):
+    """Someone else acting on the towers while the robot works (`sim.stack_faults.StackFaultInjector`)."""
+
+    def grasp_friction(self, cube: str) -> float | None:
+        """An action on `cube` is about to be executed: the pads' friction for its grasp (None: unchanged)."""
+
+    def after_action(self, sim: StackWorld, cube: str) -> None:
+        """The action on `cube` is over and observed; the hand stands open until the next one."""
 
 
 def stacks_json(stacks: Stacks) -> dict[str, list[str]]:
@@ -71,7 +88,7 @@ class StackRunRecord:
     reason: str | None = None
     final: Stacks = field(default_factory=dict)
     fallen: tuple[str, ...] = ()
-    offsets: list[float] = field(default_factory=list)   # m: each executed block from its support's centre
+    offsets: list[float] = field(default_factory=list)   # m: each block placed from its support's centre
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
 
@@ -84,15 +101,17 @@ class StackRunRecord:
 
 
 def run_stacks(world: StackWorld, grounder: StackGrounder, task: StackTask, *, planner: str = "fd",
-               limits: LoopLimits | None = None) -> StackRunRecord:
-    """Drive `world` from its stacks to `task`'s goal (module docstring)."""
-    return _StackLoop(world, grounder, task, planner, limits or LoopLimits()).run()
+               limits: LoopLimits | None = None, disturbance: StackDisturbance | None = None) -> StackRunRecord:
+    """Drive `world` from its stacks to `task`'s goal (module docstring); `disturbance` acts on the world
+    meanwhile (`sim.stack_faults.StackFaultInjector`)."""
+    return _StackLoop(world, grounder, task, planner, (limits or LoopLimits(), disturbance)).run()
 
 
 class _StackLoop:
     def __init__(self, world: StackWorld, grounder: StackGrounder, task: StackTask, planner: str,
-                 limits: LoopLimits) -> None:
-        self.world, self.grounder, self.task, self.planner, self.limits = world, grounder, task, planner, limits
+                 setup: tuple[LoopLimits, StackDisturbance | None]) -> None:
+        self.world, self.grounder, self.task, self.planner = world, grounder, task, planner
+        self.limits, self.disturbance = setup
         seen = world.observe_stacks()
         self.state: Stacks = seen.stacks
         self.record = StackRunRecord(initial=dict(seen.stacks), goal=tuple(map(str, task.goal)))
@@ -101,17 +120,24 @@ class _StackLoop:
         self.task_s = 0.0
 
     def run(self) -> StackRunRecord:
-        try:
-            self._plan()
-        except NoPlanError as exc:
-            self.record.unsolvable, self.record.reason = True, str(exc)
-            return self._end()
+        if self.world.observe_stacks().fallen:   # blocks off every support from the start: put back, then plan
+            if not self._compare():
+                return self._end()
+            self.record.replans = 0
+        else:
+            try:
+                self._plan()
+            except NoPlanError as exc:
+                self.record.unsolvable, self.record.reason = True, str(exc)
+                return self._end()
         self.record.plan_length = len(self.queue)
-        while self.queue and len(self.record.actions) < self.limits.max_actions:
+        while len(self.record.actions) < self.limits.max_actions:
+            if not self._compare() or not self.queue:
+                break
             action = self.queue.pop(0)
             self.attempts[str(action)] += 1
             if not self._act(action):
-                return self._end()
+                break
         return self._end()
 
     def _plan(self) -> None:
@@ -119,30 +145,73 @@ class _StackLoop:
         self.queue = list(plan_stacks(self.task, self.planner, initial=self.state).actions)
         self.task_s += time.perf_counter() - started
 
+    def _compare(self) -> bool:
+        """Observe between actions (someone else may have acted): put back blocks that lie on the table off
+        every place, believe the observation and replan on any difference; False when the run must end."""
+        seen = self.world.observe_stacks()
+        if not seen.fallen and seen.stacks == self.state:
+            return True
+        for _ in range(self.limits.max_attempts):
+            if not seen.fallen:
+                break
+            self.record.anomalies.append(Anomaly(len(self.record.actions), seen.fallen, "off every support"))
+            stuck = sorted(set(seen.fallen) - set(seen.loose))
+            if stuck:   # tipped, or hanging askew: nothing the hand can grasp
+                self.record.reason = f"{', '.join(stuck)} fell and cannot be grasped"
+                return False
+            self.state = seen.stacks
+            if not self._put_back(seen.loose[0]):
+                return False
+            seen = self.world.observe_stacks()
+        if seen.fallen:
+            self.record.reason = f"{', '.join(seen.fallen)} could not be put back on a place"
+            return False
+        if seen.stacks != self.state:
+            changed = tuple(sorted(b for b, s in supports(seen.stacks).items() if supports(self.state).get(b) != s))
+            self.record.anomalies.append(Anomaly(len(self.record.actions), changed, "unexpected stacks"))
+        self.state = seen.stacks
+        return self._replan()
+
+    def _put_back(self, block: str) -> bool:
+        """`block` from where it lies onto the nearest clear support (an empty place, else a stack's top) that
+        grounds, executed; False when none grounds."""
+        poses = self.world.cube_poses()
+        xy = poses[block].pos[:2]
+        scene = self.grounder.scene
+        clear = [p for p, tower in self.state.items() if not tower] + [t[-1] for t in self.state.values() if t]
+        where = {b: p for p, tower in self.state.items() for b in tower}
+        clear.sort(key=lambda s: (not scene.is_place(s), float(np.hypot(*(scene.xy(where.get(s) or s) - xy)))))
+        observed = {b: p.pos[:2] for b, p in poses.items() if b != block}
+        refusal = None
+        for target in clear:
+            try:
+                grounded = self.grounder.ground_loose(block, xy, target, self.state, self.world.tcp,
+                                                      observed=observed, hand_yaw=self.world.hand_yaw)
+            except OutOfRangeError as exc:
+                refusal = refusal or exc
+                continue
+            self._execute(grounded, first=True)   # a slip or a fall: the caller observes it and tries again
+            return True
+        self._note(ActionRecord(Action("pickplace", (OFF_PLACE, clear[0] if clear else "-", block)), False, True,
+                                str(refusal), self.task_s, 0.0))
+        self.record.reason = f"putting {block} back refused: {refusal}"
+        return False
+
     def _act(self, action: Action) -> bool:
         """Ground, execute and observe one action; False when the run must end."""
         first = self.attempts[str(action)] == 1
         observed = {b: p.pos[:2] for b, p in self.world.cube_poses().items()}
         try:
-            grounded = self.grounder.ground(action, self.state, self.world.tcp, observed=observed)
+            grounded = self.grounder.ground(action, self.state, self.world.tcp, observed=observed,
+                                            hand_yaw=self.world.hand_yaw)
         except OutOfRangeError as exc:
             self._note(ActionRecord(action, False, first, str(exc), self.task_s, 0.0))
             self.record.reason = f"'{action}' refused: {exc}"
             return False
-        step = f"{len(self.record.actions) + 1}"
-        report = self.world.execute_pickplace(grounded.pickplace(action.source, label=step))
-        self._note(ActionRecord(action, report.success, first, report.failure, self.task_s, report.wall_time,
-                                grounded, report.verdict.touches, report.tracking))
         expected = apply_move(self.state, action)
-        seen = self.world.observe_stacks()
-        self.record.offsets.append(release_offset(self.grounder.scene, self.world.cube_poses(), action.cube,
-                                                  action.target))
-        if seen.fallen:
-            self.record.fallen = seen.fallen
-            self.record.anomalies.append(Anomaly(len(self.record.actions), seen.fallen, "fell"))
-            self.record.reason = f"{', '.join(seen.fallen)} fell (after '{action}')"
-            self.state = seen.stacks
-            return False
+        seen = self._execute(grounded, first=first)
+        if seen is None:
+            return True   # a fall: seen, and handled, when the loop next compares
         self.state = seen.stacks
         if seen.stacks != expected:
             self.record.anomalies.append(Anomaly(len(self.record.actions), (action.cube,), "unexpected stacks"))
@@ -151,6 +220,24 @@ class _StackLoop:
                 return False
             return self._replan()
         return True
+
+    def _execute(self, grounded: GroundedAction, *, first: bool) -> StackObservation | None:
+        """Execute one grounded action (someone else may act during and after it) and observe; None when a
+        block fell (the next comparison handles it)."""
+        action, source = grounded.action, grounded.action.source
+        pad = None if self.disturbance is None else self.disturbance.grasp_friction(action.cube)
+        step = f"{len(self.record.actions) + 1}"
+        report = self.world.execute_pickplace(grounded.pickplace(None if source == OFF_PLACE else source, label=step),
+                                              pad_friction=pad)
+        self._note(ActionRecord(action, report.success, first, report.failure, self.task_s, report.wall_time,
+                                grounded, report.verdict.touches, report.tracking))
+        if report.success:
+            self.record.offsets.append(release_offset(self.grounder.scene, self.world.cube_poses(), action.cube,
+                                                      action.target))
+        seen = self.world.observe_stacks()
+        if self.disturbance is not None:
+            self.disturbance.after_action(self.world, action.cube)
+        return None if seen.fallen else seen
 
     def _replan(self) -> bool:
         self.record.replans += 1
@@ -171,5 +258,5 @@ class _StackLoop:
     def _end(self) -> StackRunRecord:
         seen = self.world.observe_stacks()
         self.record.final, self.record.fallen = seen.stacks, seen.fallen or self.record.fallen
-        self.record.completed = not self.record.fallen and self.task.satisfied(seen.stacks)
+        self.record.completed = not seen.fallen and self.task.satisfied(seen.stacks)
         return self.record

@@ -50,6 +50,7 @@ class StackObservation:
     stacks: Stacks
     fallen: tuple[str, ...]
     yaws: dict[str, float]
+    loose: tuple[str, ...] = ()   # the fallen blocks that lie upright on the table, off every place
 
 
 def _turn(a: float, b: float) -> float:
@@ -84,8 +85,10 @@ def observe_stacks(poses: Mapping[str, CubePose], scene: Scene, criteria: Succes
                 placed.add(above)
                 grew = True
     fallen = tuple(sorted(set(poses) - placed))
+    loose = tuple(b for b in fallen if b in upright and abs(upright[b].pos[2] - scene.blocks[b].H / 2)
+                  < criteria.rest_tolerance)
     return StackObservation({p: tuple(t) for p, t in stacks.items()}, fallen,
-                            {b: p.yaw_deg() for b, p in poses.items()})
+                            {b: p.yaw_deg() for b, p in poses.items()}, loose)
 
 
 def _resting_on(below: str, upright: Mapping[str, CubePose], scene: Scene, criteria: SuccessCriteria,
