@@ -166,9 +166,12 @@ def hostile_run_dir(tmp_path):
                      "actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE, "exec_s": HOSTILE,
                                   "pick": {"r_c": HOSTILE}, "place": {"r_L": HOSTILE},
                                   "tracking": {"max_mm": HOSTILE}}]}]}
+    tower = {"totals": {"actions": HOSTILE, "worst_offset_mm": HOSTILE},
+             "runs": [{"actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE}]}]}
     d = tmp_path / "hostile"
     d.mkdir()
     (d / "run.json").write_text(json.dumps(run), encoding="utf-8")
+    (d / "tower.json").write_text(json.dumps(tower), encoding="utf-8")   # the demo's stacking run, crafted too
     return d
 
 
@@ -176,6 +179,7 @@ def test_a_hostile_run_json_is_shown_as_text_and_runs_no_script(tmp_path):
     page = write_report(hostile_run_dir(tmp_path))
     html = page.read_text(encoding="utf-8")
     assert "<script" not in html and "<img" not in html and "&lt;script&gt;" in html
+    assert "A tower" in html
     if not available():
         missing("chromium and chromium-driver", "not on PATH")
     with Chromium() as browser:

@@ -219,3 +219,17 @@ def test_a_block_pushed_off_its_tower_is_put_back_from_where_it_lies(reduced_pol
     record = run_stacks(sim, StackGrounder(reduced_policy, scene), task)
     assert record.completed and record.anomalies[0].what == "off every support"
     assert str(record.actions[0].action).startswith(f"pickplace {OFF_PLACE}")
+
+
+def test_the_demo_builds_a_tower_on_video_and_the_report_shows_it(reduced_policy, tmp_path):
+    from dmptamp.cli.demo import tower_run
+    from dmptamp.experiments.reporting.report import write_report
+
+    tower_run(reduced_policy, tmp_path, seed=0, robot="gripper")
+    tower = json.loads((tmp_path / "tower.json").read_text())
+    assert_clean(tower)
+    assert ["b6", "b5", "b4", "b3", "b2", "b1"] in tower["runs"][0]["final"].values()
+    assert (tmp_path / "tower.mp4").stat().st_size > 10_000
+    (tmp_path / "run.json").write_text(json.dumps({"totals": {}, "runs": []}))
+    html = write_report(tmp_path).read_text()
+    assert "A tower" in html and "a tower built" in html and "data:video/mp4" in html

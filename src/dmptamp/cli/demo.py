@@ -83,6 +83,22 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
         detour(nearest, SeparationMonitoring(), out / "figures" / "detour.png")
 
 
+def tower_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
+    """Six blocks spread on the table built into one tower, for the report: its JSON (`tower.json`) and video."""
+    from dmptamp.experiments.stacking import StackSpec, experiment, experiment_json
+    from dmptamp.world.stacks import BlockSize, On, Scene, StackTask, row_places
+
+    blocks = [f"b{i}" for i in range(1, 7)]
+    scene = Scene(row_places(len(blocks)), dict.fromkeys(blocks, BlockSize()))
+    goal = tuple(On(upper, lower) for upper, lower in zip(blocks, blocks[1:], strict=False))   # b1 on b2 … on b6
+    task = StackTask(scene, {p: (b,) for p, b in zip(scene.place_names, blocks, strict=True)}, goal, "tower")
+    spec = StackSpec(runs=1, seed=seed, robot=robot, task=task, task_file="built in: six blocks into one tower")
+    info("a tower for the report: six blocks spread on the table built into one")
+    runs, totals = experiment(policy, spec, video=out / "tower.mp4")
+    write_json(out / "tower.json", experiment_json(spec, runs, totals, policy))
+    info(f"tower: {'completed' if runs[0].record.completed else runs[0].record.reason}; video {out / 'tower.mp4'}")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.viewer is not None:   # no display: exit code 2 now, not after the training
         from dmptamp.sim.viewer import check_display
@@ -107,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     execute(args, policy)
     dense_run(policy, out, seed=args.seed, robot=args.robot)
     intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
+    tower_run(policy, out, seed=args.seed, robot=args.robot)
     from dmptamp.experiments.reporting.report import write_report
 
     print(f"report written to {write_report(out)}")

@@ -61,6 +61,7 @@ class RunDirectory:
     figures: list[Path]
     video: Path | None
     more_videos: tuple[Path, ...] = ()    # e.g. `dmptamp demo`'s dense.mp4 beside run1.mp4
+    tower: dict[str, Any] | None = None    # `dmptamp demo`'s tower.json: a stacking run
 
     @classmethod
     def read(cls, path: str | Path) -> RunDirectory:
@@ -75,7 +76,7 @@ class RunDirectory:
         videos = sorted((p for p in path.glob("*.mp4") if _regular(p)),
                         key=lambda p: (p.stem != "run1", p.name))   # run 1's first
         return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None,
-                   tuple(videos[1:]))
+                   tuple(videos[1:]), _read_json(path / "tower.json"))
 
 
 def find_figures(path: Path) -> list[Path]:
@@ -236,7 +237,23 @@ def figures_section(figures: list[Path]) -> str:
 
 VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws along X where Y is too tight",
           "intrusion": "an intruding forearm, the robot reacting (it slows and stops, then resumes)",
-          "intrusion_open_loop": "the same episode open loop (the thesis' execution): the hand runs into the forearm"}
+          "intrusion_open_loop": "the same episode open loop (the thesis' execution): the hand runs into the forearm",
+          "tower": "a tower built: six blocks spread on the table stacked into one, by friction grasps"}
+
+
+def tower_section(tower: dict[str, Any]) -> str:
+    """The stacking run of `tower.json`: its totals and each action's outcome (every value escaped)."""
+    found = tower.get("totals")
+    totals: dict[str, Any] = found if isinstance(found, dict) else {}
+    rows = [[escape(k.replace("_", " ")), _text(totals.get(k))] for k in
+            ("actions", "succeeded", "first_attempt", "collisions", "tasks_completed", "worst_offset_mm")]
+    runs = tower.get("runs")
+    first = runs[0] if isinstance(runs, list) and runs and isinstance(runs[0], dict) else {}
+    actions = [a for a in first.get("actions", []) if isinstance(a, dict)]
+    steps = "".join(f"<li>{escape(str(a.get('action')))}: "
+                    f"{'ok' if a.get('success') else escape(str(a.get('failure')))}</li>" for a in actions)
+    return ("<h2>A tower (beyond the thesis' grid: stacks on free places)</h2>" + _table(["", "this run"], rows)
+            + f"<ol>{steps}</ol>")
 
 
 def video_section(video: Path) -> str:
@@ -288,6 +305,8 @@ def render_report(directory: RunDirectory) -> str:
     for video in (directory.video, *directory.more_videos):
         if video is not None:
             body.append(video_section(video))
+    if directory.tower is not None:
+        body.append(tower_section(directory.tower))
     body += [figures_section(directory.figures), actions_section(run)]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{title}</title>'
             f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n")
