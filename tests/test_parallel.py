@@ -394,3 +394,43 @@ def test_a_ray_host_whose_name_does_not_resolve_in_time_is_one_line(monkeypatch)
         answered.set()   # the lookup thread ends here, not in a later test
     assert time.monotonic() - started < 5
     assert parallel.resolve("127.0.0.1", 0.5) == "127.0.0.1"
+
+
+def _busy_ray_workers() -> list[int]:
+    """The pids of Ray worker processes executing a task of ours (their title names the function)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                title = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            except OSError:
+                continue
+            if title.startswith("ray::_ray_apply"):
+                found.append(int(entry.name))
+    return found
+
+
+def test_a_ray_worker_killed_mid_run_costs_no_run(tmp_path, reduced_policy, ray_cluster):
+    """SIGKILL a worker while it executes a run: Ray runs the task again elsewhere, and the JSON is the serial one."""
+    address, env = ray_cluster
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    argv = ["run", "--runs", "4", "--seed", "5", "--dynamic", "intruder", "--policy", str(policy)]
+    serial = tmp_path / "serial.json"
+    assert main([*argv, "--json", str(serial)]) == 0
+    out = tmp_path / "ray.json"
+    child = subprocess.Popen([sys.executable, "-m", "dmptamp.cli", *argv, "--ray", address, "--json", str(out)],
+                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    killed = []
+    deadline = time.monotonic() + 120
+    while not killed and child.poll() is None and time.monotonic() < deadline:
+        busy = _busy_ray_workers()
+        if busy:
+            time.sleep(0.5)   # well inside its run
+            os.kill(busy[0], signal.SIGKILL)
+            killed.append(busy[0])
+        time.sleep(0.05)
+    _, err = child.communicate(timeout=300)
+    assert killed, "no worker was seen executing a run"
+    assert child.returncode == 0, err[-2000:]
+    assert without_clocks(json.loads(out.read_text())) == without_clocks(json.loads(serial.read_text()))

@@ -233,3 +233,31 @@ def test_the_demo_builds_a_tower_on_video_and_the_report_shows_it(reduced_policy
     (tmp_path / "run.json").write_text(json.dumps({"totals": {}, "runs": []}))
     html = write_report(tmp_path).read_text()
     assert "A tower" in html and "a tower built" in html and "data:video/mp4" in html
+
+
+def test_a_block_released_more_than_3_mm_off_its_supports_centre_fails_its_action():
+    from dmptamp.world.observation import Handling
+    from dmptamp.world.stack_observation import StackCriteria, check_stack_action
+
+    scene = Scene(row_places(2), {b: BlockSize() for b in "ab"})
+    upright = np.eye(3)
+    before = {"a": CubePose(np.array([0.0, 0.0, 0.02]), upright), "b": CubePose(np.array([0.1, 0.0, 0.02]), upright)}
+    held = Handling([], 0.04, 0.0)
+    rules = (SuccessCriteria(), StackCriteria())
+    for off, ok in ((0.002, True), (0.004, False)):
+        after = {**before, "b": CubePose(np.array([off, 0.0, 0.06]), upright)}
+        verdict = check_stack_action(scene, ("b", "a"), (before, after), held, rules)
+        assert verdict.success is ok, verdict.failures
+    assert "off a's centre" in verdict.failures[0]
+
+
+def test_a_run_whose_goal_holds_with_a_block_tipped_over_is_not_completed(reduced_policy):
+    from dmptamp.tamp.stacking import run_stacks
+
+    scene = Scene(row_places(3), {b: BlockSize() for b in "abc"})
+    task = StackTask(scene, {"p1": ("a",), "p2": ("b",), "p3": ("c",)}, (On("a", "p1"),))   # holds from the start
+    sim = StackSimulation(scene, task.initial, settings=sim_settings(hand_spec("gripper"), as_cube(BlockSize())))
+    sim._put("c", np.array([0.05, 0.2, 0.02]), np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]))
+    sim.hold(0.5)   # c on its side, off every place
+    record = run_stacks(sim, StackGrounder(reduced_policy, scene), task)
+    assert "c" in record.fallen and not record.completed and "cannot be grasped" in record.reason
