@@ -31,7 +31,7 @@ from needs import missing
 
 ROOT = Path(__file__).resolve().parents[1]
 SWAP = ROOT / "examples" / "swap.toml"
-ENVS = ("dmptamp/Rearrange-v0", "dmptamp/Shape-v0")
+ENVS = ("dmptamp/Rearrange-v0", "dmptamp/Shape-v0", "dmptamp/Stack-v0")
 
 
 @pytest.fixture(scope="module")
@@ -50,16 +50,18 @@ def python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
 # -- registration and Gymnasium's checker -----------------------------------------------------------
 
 
-def test_import_dmptamp_registers_both_environments_and_loads_no_simulator():
+def test_import_dmptamp_registers_the_environments_and_loads_no_simulator():
     done = python("import sys, gymnasium, dmptamp\n"
-                  "specs = [gymnasium.spec(i) for i in ('dmptamp/Rearrange-v0', 'dmptamp/Shape-v0')]\n"
+                  "ids = ('dmptamp/Rearrange-v0', 'dmptamp/Shape-v0', 'dmptamp/Stack-v0')\n"
+                  "specs = [gymnasium.spec(i) for i in ids]\n"
                   "assert all(isinstance(s.entry_point, str) for s in specs)\n"
                   "loaded = [m for m in sys.modules if m.split('.')[0] in ('mujoco', 'mink')\n"
                   "          or m.startswith(('dmptamp.sim', 'dmptamp.envs.'))]\n"
                   "import importlib; importlib.reload(dmptamp)   # a second registration changes nothing\n"
                   "print([s.entry_point for s in specs], loaded)")
     assert done.returncode == 0 and "Overriding" not in done.stderr, done.stderr
-    assert done.stdout.strip() == ("['dmptamp.envs.rearrange:RearrangeEnv', 'dmptamp.envs.shape:ShapeEnv'] []")
+    assert done.stdout.strip() == ("['dmptamp.envs.rearrange:RearrangeEnv', 'dmptamp.envs.shape:ShapeEnv', "
+                                   "'dmptamp.envs.stack:StackEnv'] []")
 
 
 @pytest.mark.parametrize("robot", ["gripper", "panda"])
@@ -388,3 +390,48 @@ def test_tee_hands_each_step_to_every_recorder():
     assert tee(None, None) is None and tee(None, a) is a
     tee(a, None, b).capture(None, None, "step 1")
     assert a.seen == b.seen == ["step 1"]
+
+
+# -- Stack-v0: towers ------------------------------------------------------------------------------------
+
+TOWER = Path(__file__).resolve().parents[1] / "examples" / "tower.toml"
+
+
+def test_following_fast_downward_builds_the_tower_in_the_simulator(reduced_policy):
+    env = gymnasium.make("dmptamp/Stack-v0", task=str(TOWER), policy=reduced_policy)
+    observation, info = env.reset(seed=0)
+    assert len(info["plan"]) == 6 and list(observation["desired_goal"]).count(0) == 1   # f is free
+    total, steps = 0.0, 0
+    while True:
+        observation, reward, terminated, truncated, info = env.step(info["plan"][0])
+        total, steps = total + float(reward), steps + 1
+        assert info["executed"] and info["failure"] is None and not info["collision"]
+        if terminated or truncated:
+            break
+    assert info["is_success"] and steps == 6 and total == -6 + 10
+    assert env.unwrapped.compute_reward(observation["achieved_goal"], observation["desired_goal"]) == 9.0
+    _, reward, terminated, _, info = env.step(np.array([0, 0]))
+    assert reward == 0.0 and terminated and "reset" in info["failure"]   # after the goal: nothing more
+
+
+@pytest.mark.parametrize("action, failure", [
+    (np.array([0, 1]), "a is not clear"), (np.array([5, 5 + 3]), "cannot go onto itself"),
+    (np.array([5, 3 + 4]), "e is not clear"), (np.array([9, 0]), "indices lie in"), ("up", "an action is"),
+])
+def test_a_tower_move_that_cannot_be_made_is_refused_without_simulating(action, failure, reduced_policy):
+    env = gymnasium.make("dmptamp/Stack-v0", task=str(TOWER), policy=reduced_policy)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(action)
+    assert reward == -1.0 and not terminated and not info["executed"] and failure in info["failure"], info
+
+
+def test_random_towers_come_from_the_seed_and_bad_keywords_are_one_line(reduced_policy):
+    env = gymnasium.make("dmptamp/Stack-v0", places=3, blocks=4, policy=reduced_policy)
+    first, _ = env.reset(seed=4)
+    again, _ = env.reset(seed=4)
+    assert np.array_equal(first["desired_goal"], again["desired_goal"])
+    assert np.array_equal(first["achieved_goal"], again["achieved_goal"])
+    for keywords, words in (({"planner": "pyperplan"}, "fd or fd-lama"), ({"places": 1}, "2 to 16 places"),
+                            ({"task": str(TOWER.parent / "swap.toml")}, "grid task")):
+        with pytest.raises(InputError, match=words):
+            gymnasium.make("dmptamp/Stack-v0", policy=reduced_policy, **keywords)
