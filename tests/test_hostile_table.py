@@ -35,6 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SWAP = (ROOT / "examples" / "swap.toml").read_text()
 SWEEP = "[sweep]\nruns = 1\nseed = 0\n[base]\nrows = 2\ncols = 2\ncubes = 2\n[vary]\nfaults = [0.0]\n"
 SMALL = ["--rows", "2", "--cols", "2", "--cubes", "2"]
+TOWER = (ROOT / "examples" / "tower.toml").read_text()
+BLOCKS = ("(define (problem x) (:domain blocks) (:objects a b) (:init (ontable a) (on b c) (handempty)) "
+          "(:goal (on a b)))")
 
 
 def snapshot(folder: Path) -> dict[str, str]:
@@ -186,6 +189,13 @@ def _api(name: str, **kwargs: object) -> Callable[[], object]:
     return call
 
 
+def _stack_task() -> Callable[[], object]:
+    def call() -> object:
+        from dmptamp.world.stacks import BlockSize, On, Scene, StackTask, row_places
+        return StackTask(Scene(row_places(2), {"a": BlockSize()}), {"p1": ("a",)}, (On("a", "a"),))
+    return call
+
+
 def _task(**kwargs: object) -> Callable[[], object]:
     def call() -> object:
         from dmptamp.world.task import Task
@@ -222,6 +232,11 @@ ROWS = [
         _file("cfg.toml", "[shaping]\nrc_star = -1\n")),
     Row("file", "a config key that does not exist", ("train", "--config", "cfg.toml", "--out", "policy.npz"), 2,
         "nonsense", _file("cfg.toml", "[shaping]\nnonsense = 1\n")),
+    Row("file", "a stacking goal in a circle", ("run", "--task", "circle.toml", "--policy", "policy.npz",
+                                                "--json", "results.json"), 2, "circle",
+        _file("circle.toml", TOWER.replace('on = [["e", "f"]', 'on = [["f", "e"], ["e", "f"]'))),
+    Row("file", "a blocks-world block on an unknown block", ("plan", "--task", "bw.pddl", "--json", "results.json"),
+        2, "bw.pddl", _file("bw.pddl", BLOCKS)),
     # policies
     Row("policy", "a truncated policy", ("run", "--runs", "1", "--policy", "cut.npz",
                                          "--json", "results.json"), 2, "cut.npz",
@@ -257,6 +272,12 @@ ROWS = [
     Row("option", "resume with figures", (*RESUME, "--figures", "figs"), 2, "--figures"),
     Row("option", "workers and ray together", (*RUN, "--workers", "2", "--ray"), 2, "--ray"),
     Row("option", "no workers", (*RUN, "--workers", "0"), 2, "workers"),
+    Row("option", "--places on the grid", (*RUN, "--places", "3"), 2, "only with --scene stacks"),
+    Row("option", "99 blocks of random towers", ("run", "--scene", "stacks", "--blocks", "99", "--policy", "policy.npz",
+                                                 "--json", "results.json"), 2, "30 blocks"),
+    Row("option", "a grid-only option for towers", ("run", "--scene", "stacks", "--pitch", "0.1", "0.1",
+                                                    "--policy", "policy.npz", "--json", "results.json"), 2,
+        "not for towers"),
     # journals
     Row("journal", "resumed with another seed", (*RESUME, "--seed", "5"), 2, "journal", _nothing),
     Row("journal", "resumed with another policy", ("run", "--runs", "1", *SMALL, "--policy", "other.npz",
@@ -302,6 +323,8 @@ ROWS = [
                                                                       policy="policy.npz"), 2, "render_mode"),
     Row("gymnasium", "Shape-v0 with an unknown action", _gym("dmptamp/Shape-v0", action="dance",
                                                              policy="policy.npz"), 2, "dance"),
+    Row("gymnasium", "Stack-v0 with pyperplan", _gym("dmptamp/Stack-v0", planner="pyperplan", policy="policy.npz"), 2,
+        "fd or fd-lama"),
     # the Python API
     Row("api", "a missing policy", _api("load_policy", path="none.npz"), 2, "none.npz"),
     Row("api", "a grid with an infinite pitch", _task(rows=2, cols=2, initial={"cell11": "cube1"},
@@ -310,6 +333,7 @@ ROWS = [
     Row("api", "a goal cell that does not exist", _task(rows=2, cols=2, initial={"cell11": "cube1"},
                                                         goal={"cell99": "cube1"}), 2, "cell99"),
     Row("api", "an unknown planner", _api("plan", planner="oracle"), 2, "oracle"),
+    Row("api", "a stacking goal that puts a block on itself", _stack_task(), 2, "on itself"),
     Row("api", "an unknown robot", _api("simulate", robot="r2d2"), 2, "r2d2"),
 ]
 
