@@ -168,7 +168,7 @@ class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
         poses = self._sim.cube_poses()
         try:
             grounded = self._grounder.ground(Action("pickplace", (str(below), target, block)), stacks, self._sim.tcp,
-                                             observed={b: p.pos[:2] for b, p in poses.items()},
+                                             observed={b: p.pos for b, p in poses.items()},
                                              hand_yaw=self._sim.hand_yaw)
             report = self._sim.execute_pickplace(grounded.pickplace(below, label=f"step {self._steps}"))
         except OutOfRangeError as exc:

@@ -69,17 +69,27 @@ class StackGrounder(MotionCore):
         """Up kept vertical (`motion.dmp.Placement.upright`): picks and places between heights stay upright."""
         return Placement.upright(y0, g, self.dmp.cfg.demo_length)
 
-    def grasp_pose(self, stacks: Stacks, block: str, xy: FloatArray | None = None) -> FloatArray:
-        """Where the TCP grasps `block` where it stands (over `xy`, its observed centre, if given)."""
-        centre = xy if xy is not None else self.scene.xy(_place_of(stacks, block))
-        bottom = top_height(self.scene, stacks, supports(stacks)[block])
+    def grasp_pose(self, stacks: Stacks, block: str, seen: FloatArray | None = None) -> FloatArray:
+        """Where the TCP grasps `block` where it stands: over its observed centre `seen` (x, y, and z if
+        given), else centred on its place at the height the stack's sizes add up to."""
+        centre = seen if seen is not None else self.scene.xy(_place_of(stacks, block))
+        bottom = (float(seen[2]) - self.scene.blocks[block].H / 2 if seen is not None and len(seen) > 2
+                  else top_height(self.scene, stacks, supports(stacks)[block]))
         return np.array([centre[0], centre[1], bottom + self.grasp_height[block]])
+
+    def _top(self, stacks: Stacks, support: str, observed: dict[str, FloatArray]) -> float:
+        """The height of `support`'s top: as observed (a block seen, its centre z + H/2), else as the sizes add up."""
+        seen = observed.get(support)
+        if seen is not None and len(seen) > 2:
+            return float(seen[2]) + self.scene.blocks[support].H / 2
+        return top_height(self.scene, stacks, support)
 
     def ground(self, action: Action, stacks: Stacks, tcp: FloatArray, *,
                observed: dict[str, FloatArray] | None = None, hand_yaw: float = 0.0) -> GroundedAction:
         """The pick and place paths of `action` from the stacks as they stand, the TCP and the hand's yaw
-        (degrees); `observed` gives blocks' centres (x, y) where they were seen, else each stands centred
-        on its place."""
+        (degrees); `observed` gives blocks' centres (x, y, and z if given) where they were seen, else each
+        stands centred on its place at the height the sizes add up to (a tall stack's contacts give a
+        little: ten 0.04 m cubes stand about 5 mm lower than 0.4 m)."""
         block, observed = action.cube, observed or {}
         grasp = self.grasp_pose(stacks, block, observed.get(block))
         around = self._boxes(stacks, observed)   # the block itself too: the open jaws come down around it
@@ -131,7 +141,7 @@ class StackGrounder(MotionCore):
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
-        goal = np.array([centre[0], centre[1], top_height(self.scene, after, target) + self.grasp_height[block]])
+        goal = np.array([centre[0], centre[1], self._top(after, target, observed) + self.grasp_height[block]])
         blocks = [Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b
                   for name, b in zip(*self._named_boxes(after, observed), strict=True)]
         carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
@@ -142,12 +152,13 @@ class StackGrounder(MotionCore):
         return self._named_boxes(stacks, observed)[1]
 
     def _named_boxes(self, stacks: Stacks, observed: dict[str, FloatArray]) -> tuple[list[str], list[Box]]:
-        """Every block of `stacks` as its box, at its observed centre where one is given."""
+        """Every block of `stacks` as its box, at its observed centre where one is given (x, y, and z if given)."""
         boxes = stack_boxes(self.scene, stacks, self.cfg.footprint_margin)
-        for name, xy in observed.items():
+        for name, seen in observed.items():
             if name in boxes:
                 b = boxes[name]
-                boxes[name] = Box((float(xy[0]), float(xy[1])), b.half, b.bottom, b.top)
+                dz = float(seen[2]) - (b.bottom + b.top) / 2 if len(seen) > 2 else 0.0
+                boxes[name] = Box((float(seen[0]), float(seen[1])), b.half, b.bottom + dz, b.top + dz)
         return list(boxes), list(boxes.values())
 
 

@@ -181,7 +181,7 @@ class _StackLoop:
         clear = [p for p, tower in self.state.items() if not tower] + [t[-1] for t in self.state.values() if t]
         where = {b: p for p, tower in self.state.items() for b in tower}
         clear.sort(key=lambda s: (not scene.is_place(s), float(np.hypot(*(scene.xy(where.get(s) or s) - xy)))))
-        observed = {b: p.pos[:2] for b, p in poses.items() if b != block}
+        observed = {b: p.pos for b, p in poses.items() if b != block}
         refusal = None
         for target in clear:
             try:
@@ -200,7 +200,7 @@ class _StackLoop:
     def _act(self, action: Action) -> bool:
         """Ground, execute and observe one action; False when the run must end."""
         first = self.attempts[str(action)] == 1
-        observed = {b: p.pos[:2] for b, p in self.world.cube_poses().items()}
+        observed = {b: p.pos for b, p in self.world.cube_poses().items()}
         try:
             grounded = self.grounder.ground(action, self.state, self.world.tcp, observed=observed,
                                             hand_yaw=self.world.hand_yaw)
