@@ -60,7 +60,7 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
     rng = np.random.default_rng(run_seed)
     layout, initial, goal = spec.source.draw(rng)
     hand = hand_spec(spec.robot)
-    recording = _video(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
+    recording = video_recording(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
     start = time.perf_counter()
     injector, scenario = spec.faults.injector(run_seed), spec.scenario.scenario(run_seed)
     with recording as recorder:
@@ -87,7 +87,7 @@ def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> 
 
 
 @contextmanager
-def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
+def video_recording(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
     """A VideoRecorder whose MP4 replaces `path` only once complete (`io.atomic_path`)."""
     with atomic_path(path, suffix=".mp4") as tmp, VideoRecorder(tmp, azimuth=azimuth) as recorder:
         yield recorder

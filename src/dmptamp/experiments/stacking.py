@@ -15,8 +15,8 @@ centre, the time per run, and with
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager, nullcontext
+from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,12 +24,11 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
+from dmptamp.experiments.rearrangement import video_recording
 from dmptamp.experiments.spec import FAULT_STREAM
 from dmptamp.grounding.stacks import StackGrounder
-from dmptamp.io import atomic_path
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.faults import Assessment, assess
-from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.stack_faults import STACK_FAULT_KINDS, StackFaultInjector
 from dmptamp.sim.stack_simulation import StackSimulation
@@ -121,7 +120,7 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
     task = spec.task_of(rng)
     hand = hand_spec(spec.robot)
     widest = max(task.scene.blocks.values(), key=lambda s: s.W)
-    recording = _video(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
+    recording = video_recording(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
     start = time.perf_counter()
     with recording as recorder:
         sim = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)), recorder=recorder)
@@ -132,12 +131,6 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
         seconds = time.perf_counter() - start - sim.render_s
     faults = tuple(assess(injector.faults, record.anomalies)) if injector is not None else ()
     return StackRun(run_seed, task, record, seconds, faults)
-
-
-@contextmanager
-def _video(path: str | Path, azimuth: float) -> Iterator[VideoRecorder]:
-    with atomic_path(path, suffix=".mp4") as tmp, VideoRecorder(tmp, azimuth=azimuth) as recorder:
-        yield recorder
 
 
 @dataclass(frozen=True)
