@@ -39,8 +39,8 @@ class StackSimulation(Simulation):
         self.reset_stacks(scene, stacks)
 
     def reset_stacks(self, scene: Scene, stacks: Stacks) -> None:
-        """Build the scene with the blocks of `stacks` at rest, the open hand above the first empty place (or
-        `START_CLEARANCE` over the tallest stack)."""
+        """Build the scene with the blocks of `stacks` at rest, the open hand `START_CLEARANCE` above the
+        tallest stack, over the first empty place (or the first place): an arm at rest clears the towers."""
         stacks = scene.check_stacks(stacks, "state")
         if any(p.yaw for p in scene.places):
             raise InputError("places with a yaw are planned, not yet simulated: give every place yaw = 0")
@@ -60,10 +60,9 @@ class StackSimulation(Simulation):
 
     def _start(self, stacks: Stacks) -> np.ndarray:
         empty = [p for p in self.scene.place_names if not stacks[p]]
-        if empty:
-            return np.array([*self.scene.xy(empty[0]), self.settings.grasp_height])
-        tallest = max(top_height(self.scene, stacks, t[-1]) for t in stacks.values())
-        return np.array([*self.scene.xy(self.scene.place_names[0]), tallest + START_CLEARANCE])
+        tallest = max((top_height(self.scene, stacks, t[-1]) for t in stacks.values() if t), default=0.0)
+        over = empty[0] if empty else self.scene.place_names[0]
+        return np.array([*self.scene.xy(over), max(self.settings.grasp_height, tallest + START_CLEARANCE)])
 
     def grasp_height_of(self, block: str) -> float:
         """The TCP's height above `block`'s bottom when grasping it (the hand's, for its size)."""
