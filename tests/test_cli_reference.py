@@ -80,3 +80,16 @@ def test_the_check_sees_an_option_the_reference_leaves_out() -> None:
     parser = _commands()["report"]
     parser.add_argument("--not-in-the-reference")
     assert "--not-in-the-reference" in _options(parser) - set(OPTION.findall(_sections()["report"][1]))
+
+
+def test_help_loads_neither_the_simulator_nor_the_baselines_solvers():
+    """`dmptamp --help` (and every command's) stays fast: MuJoCo, Z3, OMPL, Ray and Gymnasium load when a
+    command runs, not when the parser is built."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "dmptamp.cli", "--help"], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    loaded = {line.split("|")[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
+    assert not loaded & {"mujoco", "z3", "ompl", "ray", "gymnasium"}, sorted(loaded & {"mujoco", "z3", "ompl", "ray"})

@@ -8,15 +8,17 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from dmptamp import config as config_mod
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, finite_float, info, positive_int, seed
 from dmptamp.cli.demo import matching_policy
 from dmptamp.cli.train import DEFAULT_SEED, run_training
-from dmptamp.experiments.comparison import ComparisonSpec, TaskComparison, compare, to_json
 from dmptamp.motion.policy import Policy
+
+if TYPE_CHECKING:   # the comparison loads MuJoCo, Z3 and OMPL: only when the benchmark runs (fast --help)
+    from dmptamp.experiments.comparison import TaskComparison
 
 TARGET_RATIO = 100.0  # the bar at the longest plan; the thesis: "more than one order of magnitude"
 
@@ -66,6 +68,8 @@ BENCHMARKS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentPars
 
 
 def run_planning(args: argparse.Namespace) -> int:
+    from dmptamp.experiments.comparison import ComparisonSpec, compare, to_json
+
     spec = ComparisonSpec(max_length=args.max_length, tasks_per_length=args.tasks, seed=args.seed, cubes=args.cubes,
                           time_limit=args.time_limit, execute=not args.no_sim)
     output = JsonOutput(args.json)
