@@ -336,7 +336,10 @@ def test_a_search_dies_with_its_interpreter_when_that_is_killed(tmp_path, how):
     finally:
         parent.kill()
         parent.wait()
-    assert all(wait_gone(pid) for pid in searches)
+    gone = [wait_gone(pid) for pid in searches]
+    for pid in (p for p, dead in zip(searches, gone, strict=True) if not dead):
+        os.kill(pid, signal.SIGKILL)   # a search that outlived its parent must not outlive the test too
+    assert all(gone)
     assert leftovers(tmp_path) != []            # SIGKILL: no exit hook deleted the folder ...
     plan_in_interpreter("exit", tmp_path)       # ... the next process's first search does
     assert leftovers(tmp_path) == []

@@ -26,7 +26,7 @@ from dmptamp.task.stacking import plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.hands import HandGeometry
-from dmptamp.world.stacks import StackTask, as_cube
+from dmptamp.world.stacks import StackTask
 from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
@@ -114,10 +114,8 @@ def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", 
 
 def _simulate_stacks(task: StackTask, policy: Policy, hand: HandSpec, *, planner: str, seed: int,
                      max_actions: int) -> StackRunRecord:
-    from dmptamp.sim.robots import sim_settings
-    from dmptamp.sim.stack_simulation import StackSimulation
+    from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
 
-    widest = max(task.scene.blocks.values(), key=lambda size: size.W)
-    world = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)))
+    world = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene))
     grounder = StackGrounder(policy, task.scene, hand=hand, rng=np.random.default_rng(seed))
     return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions))

@@ -49,6 +49,43 @@ def resolve_policy(policy: Policy | str | Path | None) -> Policy:
     return load_policy(policy)
 
 
+def index_pair(action: object, limits: tuple[int, int], shape: str, ranges: str) -> tuple[int, int] | str:
+    """An action of two integer indices below `limits`, or why `action` is none ("an action is `shape`", or
+    "`ranges`" for indices out of their range)."""
+    try:
+        values = np.asarray(action)
+        ok = values.shape == (2,) and np.issubdtype(values.dtype, np.integer)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        return f"an action is {shape}, got {str(action)[:60]}"
+    first, second = (int(v) for v in values)
+    if not (0 <= first < limits[0] and 0 <= second < limits[1]):
+        return f"{ranges}, got ({first}, {second})"
+    return first, second
+
+
+class Screened:
+    """`render` and `close` of an environment that shows its simulation on a `Screen`, captioned with its step."""
+
+    render_mode: str | None
+    max_steps: int
+    _screen: Screen
+    _sim: Simulation | None
+    _steps: int
+    _caption: str
+
+    def render(self) -> np.ndarray | None:
+        """A frame (rgb_array), or the viewer updated (human); None without a render mode or before `reset`."""
+        if self._sim is None or self.render_mode is None:
+            return None
+        return self._screen.render(self._sim, f"step {self._steps}/{self.max_steps}  {self._caption}")
+
+    def close(self) -> None:
+        self._screen.close()
+        self._sim = None
+
+
 class Screen:
     """Where an environment's `render` goes: nowhere (None), offscreen frames, or the live viewer."""
 

@@ -53,7 +53,16 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from dmptamp.envs.common import RENDER_FPS, RENDER_MODES, Screen, check_robot, grid_spec, resolve_policy
+from dmptamp.envs.common import (
+    RENDER_FPS,
+    RENDER_MODES,
+    Screen,
+    Screened,
+    check_robot,
+    grid_spec,
+    index_pair,
+    resolve_policy,
+)
 from dmptamp.errors import DmptampError, InputError, OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
@@ -103,7 +112,7 @@ class _Outcome:
     broken: bool = False            # the simulation became unstable
 
 
-class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
+class RearrangeEnv(Screened, gymnasium.Env[ObsDict, np.ndarray]):
     """Rearranging cubes on a grid, one pickplace a step (see the module docstring)."""
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
@@ -191,16 +200,6 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
             self.render()
         return obs, reward, bool(terminated), truncated, info
 
-    def render(self) -> np.ndarray | None:
-        """A frame (rgb_array), or the viewer updated (human); None without a render mode or before `reset`."""
-        if self._sim is None or self.render_mode is None:
-            return None
-        return self._screen.render(self._sim, f"step {self._steps}/{self.max_steps}  {self._caption}")
-
-    def close(self) -> None:
-        self._screen.close()
-        self._sim = None
-
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: object = None) -> np.ndarray:
         """The step reward from the goals (gymnasium-robotics' convention; batched over leading axes)."""
         reached = np.all(np.asarray(achieved_goal) == np.asarray(desired_goal), axis=-1)
@@ -249,18 +248,9 @@ class RearrangeEnv(gymnasium.Env[ObsDict, np.ndarray]):
 
     def _decode(self, action: object) -> tuple[int, int] | str:
         """(source, target) cell indices, or why `action` is none."""
-        try:
-            values = np.asarray(action)
-            ok = values.shape == (2,) and np.issubdtype(values.dtype, np.integer)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            return (f"an action is two cell indices (source, target) in 0 … {len(self.cells) - 1}, "
-                    f"got {str(action)[:60]}")
-        source, target = (int(v) for v in values)
-        if not (0 <= source < len(self.cells) and 0 <= target < len(self.cells)):
-            return f"cell indices lie in 0 … {len(self.cells) - 1}, got ({source}, {target})"
-        return source, target
+        last = len(self.cells) - 1
+        return index_pair(action, (last + 1, last + 1), f"two cell indices (source, target) in 0 … {last}",
+                          f"cell indices lie in 0 … {last}")
 
     def _addressed(self, observation: Observation, index: int) -> tuple[str, str | None] | str:
         """The cube an action with source cell `index` picks, and its source (None: from where it lies)."""

@@ -38,32 +38,30 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from dmptamp.envs.common import RENDER_FPS, RENDER_MODES, Screen, check_robot, resolve_policy
+from dmptamp.envs.common import RENDER_FPS, RENDER_MODES, Screen, Screened, check_robot, index_pair, resolve_policy
 from dmptamp.envs.rearrange import POSITION_BOUND, quaternion
 from dmptamp.errors import DmptampError, InputError, OutOfRangeError
+from dmptamp.experiments.stacking import STACK_PLANNERS
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
-from dmptamp.sim.robots import hand_spec, sim_settings
-from dmptamp.sim.stack_simulation import StackSimulation
+from dmptamp.sim.robots import hand_spec
+from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
 from dmptamp.task.stacking import plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE
 from dmptamp.world.stack_observation import StackObservation
 from dmptamp.world.stacks import (
     MAX_BLOCKS,
-    BlockSize,
-    Scene,
     StackTask,
-    as_cube,
+    cube_scene,
     random_stack_task,
-    row_places,
     supports,
 )
 
 ObsDict = dict[str, Any]
 
 
-class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
+class StackEnv(Screened, gymnasium.Env[ObsDict, np.ndarray]):
     """Stacking blocks, one pickplace a step (see the module docstring)."""
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
@@ -75,10 +73,9 @@ class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
         self.task = _task_of(task)
         if self.task is None and not (2 <= places <= 16 and 1 <= blocks <= MAX_BLOCKS):
             raise InputError(f"random towers take 2 to 16 places and 1 to {MAX_BLOCKS} blocks, got {places}, {blocks}")
-        scene = self.task.scene if self.task is not None else \
-            Scene(row_places(places), {f"b{i}": BlockSize() for i in range(1, blocks + 1)})
-        if planner not in ("fd", "fd-lama"):
-            raise InputError(f"towers are planned by fd or fd-lama, got {planner!r}")
+        scene = self.task.scene if self.task is not None else cube_scene(places, blocks)
+        if planner not in STACK_PLANNERS:
+            raise InputError(f"towers are planned by {' or '.join(STACK_PLANNERS)}, got {planner!r}")
         if not (math.isfinite(plan_time_limit) and plan_time_limit > 0) or max_steps < 1 or not np.isfinite(goal_bonus):
             raise InputError("plan_time_limit must be positive seconds, max_steps at least 1, goal_bonus finite; got "
                              f"{plan_time_limit}, {max_steps}, {goal_bonus}")
@@ -108,13 +105,13 @@ class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
         super().reset(seed=seed)
         self._current = self.task or random_stack_task(self.scene, self.np_random)
         rng = np.random.default_rng(int(self.np_random.integers(2**63 - 1)))   # r_L of free moves (§3.4.2)
-        widest = max(self.scene.blocks.values(), key=lambda size: size.W)
-        settings = sim_settings(self.hand, as_cube(widest))
-        self._sim = StackSimulation(self.scene, self._current.initial, settings=settings,
+        self._sim = StackSimulation(self.scene, self._current.initial, settings=stack_settings(self.hand, self.scene),
                                     recorder=self._screen.recorder)
         self._grounder = StackGrounder(self.policy, self.scene, hand=self.hand, rng=rng)
         self._steps, self._caption, self._ended = 0, "reset", None
         seen = self._sim.observe_stacks()
+        if self.render_mode == "human":
+            self.render()
         return self._observation(seen), self._info(seen, None, executed=False, collision=False)
 
     def step(self, action: np.ndarray) -> tuple[ObsDict, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -131,17 +128,10 @@ class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
         obs = self._observation(seen)
         self._ended = (obs, info) if terminated else None
         self._caption = f"{move or 'no action'}: {failure or 'succeeded'}"
+        if self.render_mode == "human":
+            self.render()
         reward = -1.0 + (self.goal_bonus if info["is_success"] else 0.0)
         return obs, reward, bool(terminated), not terminated and self._steps >= self.max_steps, info
-
-    def render(self) -> np.ndarray | None:
-        if self._sim is None or self.render_mode is None:
-            return None
-        return self._screen.render(self._sim, f"step {self._steps}/{self.max_steps}  {self._caption}")
-
-    def close(self) -> None:
-        self._screen.close()
-        self._sim = None
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: object = None) -> np.ndarray:
         """The step reward from the goals (gymnasium-robotics' convention): a desired 0 matches anything."""
@@ -155,7 +145,9 @@ class StackEnv(gymnasium.Env[ObsDict, np.ndarray]):
     def _act(self, action: object) -> tuple[str | None, str | None, bool, bool]:
         """(the pickplace, why it failed or None, whether it was simulated, whether it collided)."""
         assert self._sim is not None and self._grounder is not None
-        decoded = _decode(action, len(self.blocks), len(self.supports))
+        n, s = len(self.blocks), len(self.supports)
+        decoded = index_pair(action, (n, s), "(block, support) indices",
+                             f"block indices lie in 0 … {n - 1}, supports in 0 … {s - 1}")
         if isinstance(decoded, str):
             return None, f"refused: {decoded}", False, False
         block, target = self.blocks[decoded[0]], self.supports[decoded[1]]
@@ -220,20 +212,6 @@ def _task_of(task: StackTask | str | Path | None) -> StackTask | None:
     if not isinstance(found, StackTask):
         raise InputError(f"{task} is a grid task: dmptamp/Rearrange-v0 runs those")
     return found
-
-
-def _decode(action: object, n_blocks: int, n_supports: int) -> tuple[int, int] | str:
-    try:
-        values = np.asarray(action)
-        ok = values.shape == (2,) and np.issubdtype(values.dtype, np.integer)
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        return f"an action is (block, support) indices, got {str(action)[:60]}"
-    block, support = (int(v) for v in values)
-    if not (0 <= block < n_blocks and 0 <= support < n_supports):
-        return f"block indices lie in 0 … {n_blocks - 1}, supports in 0 … {n_supports - 1}; got ({block}, {support})"
-    return block, support
 
 
 def _why_not(stacks: dict[str, tuple[str, ...]], block: str, target: str) -> str | None:

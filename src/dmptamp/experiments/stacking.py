@@ -29,24 +29,22 @@ from dmptamp.experiments.spec import FAULT_STREAM
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.faults import Assessment, assess
-from dmptamp.sim.robots import hand_spec, sim_settings
+from dmptamp.sim.robots import hand_spec
 from dmptamp.sim.stack_faults import STACK_FAULT_KINDS, StackFaultInjector
-from dmptamp.sim.stack_simulation import StackSimulation
+from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
 from dmptamp.tamp.stacking import StackRunRecord, run_stacks
+from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.robots import robot
 from dmptamp.world.stacks import (
     MAX_BLOCKS,
     MAX_PLACES,
-    BlockSize,
-    Scene,
     StackTask,
-    as_cube,
+    cube_scene,
     random_stack_task,
-    row_places,
 )
 
-STACK_PLANNERS = ("fd", "fd-lama")
+STACK_PLANNERS = tuple(SEARCH_OPTIONS)   # Fast Downward's: the stacking domain needs :equality
 
 
 @dataclass(frozen=True)
@@ -81,8 +79,7 @@ class StackSpec:
     def task_of(self, rng: np.random.Generator) -> StackTask:
         if self.task is not None:
             return self.task
-        scene = Scene(row_places(self.places), {f"b{i}": BlockSize() for i in range(1, self.blocks + 1)})
-        return random_stack_task(scene, rng)
+        return random_stack_task(cube_scene(self.places, self.blocks), rng)
 
     def to_json(self) -> dict[str, Any]:
         source: dict[str, Any] = ({"task_file": self.task_file, "task": _task_json(self.task)} if self.task is not None
@@ -119,11 +116,10 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
     rng = np.random.default_rng(run_seed)
     task = spec.task_of(rng)
     hand = hand_spec(spec.robot)
-    widest = max(task.scene.blocks.values(), key=lambda s: s.W)
     recording = video_recording(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
     start = time.perf_counter()
     with recording as recorder:
-        sim = StackSimulation(task.scene, task.initial, settings=sim_settings(hand, as_cube(widest)), recorder=recorder)
+        sim = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene), recorder=recorder)
         grounder = StackGrounder(policy, task.scene, hand=hand, rng=rng)
         injector = (StackFaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                     if spec.faults > 0 else None)

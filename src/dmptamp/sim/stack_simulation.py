@@ -15,6 +15,8 @@ import numpy as np
 
 from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError
+from dmptamp.sim.hand import HandSpec
+from dmptamp.sim.robots import sim_settings
 from dmptamp.sim.scene import block_body, cube_rgba, place_marks, scene_xml
 from dmptamp.sim.settings import SimSettings
 from dmptamp.sim.simulation import Recorder, Simulation
@@ -24,6 +26,11 @@ from dmptamp.world.stack_observation import StackCriteria, StackObservation, che
 from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, top_height
 
 START_CLEARANCE = 0.05   # m: a hand that starts over the tallest stack keeps this above its top
+
+
+def stack_settings(hand: HandSpec, scene: Scene) -> SimSettings:
+    """The simulator's settings for `hand` among the scene's blocks (`sim.robots.sim_settings` for the widest)."""
+    return sim_settings(hand, as_cube(max(scene.blocks.values(), key=lambda size: size.W)))
 
 
 class StackSimulation(Simulation):

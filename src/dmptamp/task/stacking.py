@@ -140,13 +140,13 @@ def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False) -> str:
 
 def _operators(task: StackTask, supports_of: dict[str, list[str]], clear_var: dict[str, int],
                table_var: dict[str, int], split: bool) -> list[str]:
-    blocks, state = task.blocks, task.scene
+    blocks, scene = task.blocks, task.scene
     hand, empty = len(blocks) + len(clear_var) + len(table_var), len(blocks)
     out = [str(sum(len(v) * (2 if split else len(v) - 1) for v in supports_of.values()))]
     for v, b in enumerate(blocks):
         held = len(supports_of[b])
         for k, s in enumerate(supports_of[b]):
-            table = [f"0 {table_var[b]} -1 {int(state.is_place(s))}"] if b in table_var else []
+            table = [f"0 {table_var[b]} -1 {int(scene.is_place(s))}"] if b in table_var else []
             if split:
                 out += ["begin_operator", f"pick {s} {b}", "1", f"{clear_var[b]} 1", "3", f"0 {v} {k} {held}",
                         f"0 {clear_var[s]} -1 1", f"0 {hand} {empty} {v}", "1", "end_operator"]
@@ -156,7 +156,7 @@ def _operators(task: StackTask, supports_of: dict[str, list[str]], clear_var: di
             for j, t in enumerate(supports_of[b]):
                 if t == s:
                     continue
-                table = [f"0 {table_var[b]} -1 {int(state.is_place(t))}"] if b in table_var else []
+                table = [f"0 {table_var[b]} -1 {int(scene.is_place(t))}"] if b in table_var else []
                 out += ["begin_operator", f"pickplace {s} {t} {b}", "1", f"{clear_var[b]} 1", str(3 + len(table)),
                         f"0 {v} {k} {j}", f"0 {clear_var[s]} -1 1", f"0 {clear_var[t]} 1 0", *table, "1",
                         "end_operator"]

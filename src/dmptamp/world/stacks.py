@@ -298,6 +298,11 @@ def top_height(scene: Scene, stacks: Mapping[str, tuple[str, ...]], support: str
     return float(pose[2] + scene.blocks[support].H / 2)
 
 
+def cube_scene(places: int, blocks: int) -> Scene:
+    """The scene of random towers: `blocks` 0.04 m cubes b1 … bN on `places` places laid out by `row_places`."""
+    return Scene(row_places(places), {f"b{i}": BlockSize() for i in range(1, blocks + 1)})
+
+
 def random_stacks(scene: Scene, rng: np.random.Generator) -> Stacks:
     """The scene's blocks in a random order, cut into random stacks on the places (each of the
     C(n + p − 1, p − 1) ways to cut n blocks into p ordered stacks equally likely)."""
