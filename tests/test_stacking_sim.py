@@ -83,12 +83,13 @@ def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
     assert code == 0, err
     first = json.loads(out.read_text())
     assert first["experiment"] == {"scene": "stacks", "runs": 2, "seed": 3, "planner": "fd", "robot": "gripper",
-                                   "places": 3, "blocks": 4}
+                                   "feedback": "on", "places": 3, "blocks": 4}
     assert_clean(first)
     cli(*args)
     again = json.loads(out.read_text())
     for run in (*first["runs"], *again["runs"]):   # wall-clock times aside, the same seed gives the same JSON
         run.pop("seconds")
+        run.pop("planning_s")
         for action in run["actions"]:
             for key in ("task_s", "exec_s"):
                 action.pop(key)

@@ -95,16 +95,18 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
 
 
 def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
-             max_actions: int = 100) -> RunRecord | StackRunRecord:
+             max_actions: int = 100, feedback: bool = True) -> RunRecord | StackRunRecord:
     """Run the task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute,
     observe, replan), with the floating gripper or the Franka Panda (`robot`): a grid task gives a
-    `RunRecord`, a stacking task a `StackRunRecord`."""
+    `RunRecord`, a stacking task a `StackRunRecord`.  `feedback` (towers; `run --feedback`): moves that
+    grounding refuses become constraints of the task planner, which plans around them."""
     from dmptamp.sim.robots import hand_spec, sim_settings
     from dmptamp.sim.simulation import Simulation
 
     hand = hand_spec(robot)
     if isinstance(task, StackTask):
-        return _simulate_stacks(task, policy, hand, planner=planner, seed=seed, max_actions=max_actions)
+        return _simulate_stacks(task, policy, hand, planner=planner, seed=seed, max_actions=max_actions,
+                                feedback=feedback)
     settings = sim_settings(hand, task.layout.cube)
     world = Simulation(task.layout, task.initial, settings=settings)
     grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,
@@ -113,9 +115,10 @@ def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", 
 
 
 def _simulate_stacks(task: StackTask, policy: Policy, hand: HandSpec, *, planner: str, seed: int,
-                     max_actions: int) -> StackRunRecord:
+                     max_actions: int, feedback: bool) -> StackRunRecord:
     from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
 
     world = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene))
     grounder = StackGrounder(policy, task.scene, hand=hand, rng=np.random.default_rng(seed))
-    return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions))
+    return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions),
+                      feedback=feedback)

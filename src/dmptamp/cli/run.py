@@ -49,7 +49,7 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, output
     if outputs:
         add_scene_options(p)
     else:
-        p.set_defaults(scene=None, places=None, blocks=None)
+        p.set_defaults(scene=None, places=None, blocks=None, feedback=None)
     p.add_argument("--runs", type=positive_int, default=None, metavar="N",
                    help=f"number of tasks (default {runs}; 1 with --task)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="random seed of the experiment (default 0)")

@@ -24,12 +24,22 @@ def add_scene_options(p: argparse.ArgumentParser) -> None:
                         "--places free places")
     p.add_argument("--places", type=int, default=None, metavar="P", help="with --scene stacks: places (default 4)")
     p.add_argument("--blocks", type=int, default=None, metavar="N", help="with --scene stacks: blocks (default 6)")
+    p.add_argument("--feedback", choices=("on", "off"), default=None,
+                   help="towers: moves that grounding refuses become constraints of the task planner, which plans "
+                        "around them (default on); off ends the run at the first refusal, as the thesis")
 
 
 def stacking(args: argparse.Namespace) -> StackTask | bool:
     """The stacking task of `--task` (a `StackTask`), True for `--scene stacks`, False for the grid."""
     if args.scene != "stacks" and (args.places is not None or args.blocks is not None):
         raise InputError("--places and --blocks: only with --scene stacks")
+    towers = _stacking(args)
+    if towers is False and args.feedback is not None:
+        raise InputError("--feedback: towers only (the grid's loop does not feed motion back to the planner yet)")
+    return towers
+
+
+def _stacking(args: argparse.Namespace) -> StackTask | bool:
     if args.task:
         from dmptamp.task.files import read_any_task
 
@@ -59,10 +69,11 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
     given += ["--grasp"] * (args.grasp != "auto") + ["--resume"] * args.resume
     if given:
         raise InputError(f"{given[0]}: not for towers (yet); towers take --runs, --seed, --planner, --robot, --policy, "
-                         "--json, --video, --faults and --fault-kinds")
+                         "--json, --video, --faults, --fault-kinds and --feedback")
     if args.fault_kinds and not args.faults:
         info("dmptamp: warning: --fault-kinds does nothing without --faults RATE")
-    faults = dict(faults=args.faults, fault_kinds=tuple(args.fault_kinds or STACK_FAULT_KINDS))
+    faults = dict(faults=args.faults, fault_kinds=tuple(args.fault_kinds or STACK_FAULT_KINDS),
+                  feedback=args.feedback != "off")
     if isinstance(task, StackTask):
         return StackSpec(runs=args.runs or 1, seed=args.seed, planner=args.planner, robot=args.robot, task=task,
                          task_file=str(args.task), **faults)
@@ -72,7 +83,8 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
 
 
 def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
-    """Run the stacking experiment; exit 0 when every task completed with every action, else 1."""
+    """Run the stacking experiment; exit 0 when every task completed with every action, 3 when the others ended
+    because no plan grounds under the constraints fed back from motion, else 1."""
     from dmptamp.experiments.stacking import experiment, experiment_json
     from dmptamp.task.stacking import plan_stacks
 
@@ -91,6 +103,8 @@ def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     output.write(experiment_json(spec, runs, totals, policy))
     if args.video:
         output.say(f"video of run 1 written to {args.video}")
+    if totals.no_grounded_plan and totals.tasks_completed + totals.no_grounded_plan == totals.runs:
+        return 3   # the planner proved that no plan avoids what motion refused (the constraints are in the JSON)
     if spec.faults > 0:   # failed actions are expected; every fault must be seen and every task completed
         return 0 if totals.tasks_completed == totals.runs and totals.faults_detected == totals.faults_injected else 1
     return 0 if totals.tasks_completed == totals.runs and totals.succeeded == totals.actions else 1
@@ -116,6 +130,8 @@ def summary(spec: StackSpec, t: StackTotals) -> str:
              f"  {'refused (beyond the policy)':<34}{t.refused:>8}",
              f"  {'collisions':<34}{t.collisions:>8}",
              f"  {'runs ended with a block fallen':<34}{t.fell:>8}",
+             f"  {'constraints fed back from motion':<34}{t.constraints:>8}",
+             *([f"  {'no plan grounds under them':<34}{t.no_grounded_plan:>8}"] if t.no_grounded_plan else []),
              f"  {'tasks completed':<34}{t.tasks_completed:>8}",
              f"  {'worst release off centre':<34}{worst:>8}",
              f"  {'time per run':<34}{t.seconds_per_run:>7.1f} s"]

@@ -7,7 +7,8 @@ and the steepness of moves with nothing in the way (§3.4.2).  A run is the loop
 
 Totals: runs, tasks completed, actions, succeeded (at the first attempt), collisions, refusals, runs
 that ended with a block fallen (`fell`), the worst offset of a placed block from its support's
-centre, the time per run, and with
+centre, the time per run, the constraints fed back from motion (`tamp.stacking`), the runs that
+ended with no plan that grounds under them, the planning time per run (grounding ahead included), and with
 `faults` (`sim.stack_faults`, on their own stream of the run's seed) the faults injected, detected
 (the loop noted an anomaly of the fault's block at its action) and recovered.
 """
@@ -62,6 +63,7 @@ class StackSpec:
     blocks: int = 6
     faults: float = 0.0                       # the probability of a fault per action (`sim.stack_faults`)
     fault_kinds: tuple[str, ...] = STACK_FAULT_KINDS
+    feedback: bool = True                     # refused moves become constraints of the planner (`tamp.stacking`)
 
     def __post_init__(self) -> None:
         if self.planner not in STACK_PLANNERS:
@@ -85,7 +87,7 @@ class StackSpec:
         source: dict[str, Any] = ({"task_file": self.task_file, "task": _task_json(self.task)} if self.task is not None
                                   else {"places": self.places, "blocks": self.blocks})
         return {"experiment": {"scene": "stacks", "runs": self.runs, "seed": self.seed, "planner": self.planner,
-                               "robot": self.robot, **source},
+                               "robot": self.robot, "feedback": "on" if self.feedback else "off", **source},
                 "faults": {"rate": self.faults, "kinds": list(self.fault_kinds)}}
 
 
@@ -123,7 +125,7 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
         grounder = StackGrounder(policy, task.scene, hand=hand, rng=rng)
         injector = (StackFaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
                     if spec.faults > 0 else None)
-        record = run_stacks(sim, grounder, task, planner=spec.planner, disturbance=injector)
+        record = run_stacks(sim, grounder, task, planner=spec.planner, disturbance=injector, feedback=spec.feedback)
         seconds = time.perf_counter() - start - sim.render_s
     faults = tuple(assess(injector.faults, record.anomalies)) if injector is not None else ()
     return StackRun(run_seed, task, record, seconds, faults)
@@ -147,6 +149,9 @@ class StackTotals:
     faults_injected: int = 0
     faults_detected: int = 0
     faults_recovered: int = 0
+    constraints: int = 0              # fed back from motion to the planner, all runs
+    no_grounded_plan: int = 0         # runs that ended because no plan grounds under the constraints
+    planning_s_per_run: float = 0.0   # s: planning and grounding ahead
 
     @classmethod
     def of(cls, runs: list[StackRun]) -> StackTotals:
@@ -160,7 +165,9 @@ class StackTotals:
                    round(max(offsets), 3) if offsets else None,
                    float(np.mean([r.seconds for r in runs])) if runs else 0.0,
                    sum(len(r.faults) for r in runs), sum(f.detected for r in runs for f in r.faults),
-                   sum(f.recovered for r in runs for f in r.faults))
+                   sum(f.recovered for r in runs for f in r.faults), sum(len(r.record.constraints) for r in runs),
+                   sum(r.record.no_grounded_plan for r in runs),
+                   float(np.mean([r.record.planning_s for r in runs])) if runs else 0.0)
 
     def to_json(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}

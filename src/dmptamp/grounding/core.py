@@ -21,6 +21,16 @@ from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Sweep, clipped, describe, penetration, sweeps
 
 
+class Refusal(OutOfRangeError):
+    """A move whose situation needs an r_c beyond the policy's trained range: its kind ("pick", "place"), that
+    r_c, and the blocks whose boxes it sweeps where the grounder names them (what the task planner is told,
+    `task.constraints`)."""
+
+    def __init__(self, message: str, kind: str, r_c: float, in_way: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.kind, self.r_c, self.in_way = kind, r_c, in_way
+
+
 class MotionCore:
     """What every move is grounded with, whatever the world: the policy, its DMP, the settings, and the random
     stream that draws r_L for moves with nothing in the way (§3.4.2).  `situation` and `motion` take the
@@ -80,16 +90,17 @@ class MotionCore:
             if r_c > self.policy.rc_range[1]:
                 why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0
                        else f"after {corrections} correction(s) of a path that grazed a block")
-                raise OutOfRangeError(
+                raise Refusal(
                     f"the {kind} needs r_c = {r_c:.2f} ({why}), beyond the policy's trained "
-                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star")
+                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star", kind, float(r_c))
             path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
                 seconds = situation.seconds + time.perf_counter() - start
                 return Motion(kind, path, float(r_c), float(r_L), obst, corrections, seconds, *situation.yaws)
             r_c += deficit / length + self.cfg.correction_step
-        raise OutOfRangeError(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c")
+        raise Refusal(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c", kind,
+                      math.inf)
 
 
 class GroundingCore(MotionCore):

@@ -32,8 +32,8 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.config import GroundingConfig
 from dmptamp.errors import InputError, OutOfRangeError
-from dmptamp.grounding.core import MotionCore
-from dmptamp.grounding.records import GroundedAction, Motion
+from dmptamp.grounding.core import MotionCore, Refusal
+from dmptamp.grounding.records import GroundedAction, Motion, Situation
 from dmptamp.motion.dmp import Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
@@ -92,7 +92,7 @@ class StackGrounder(MotionCore):
         little: ten 0.04 m cubes stand about 5 mm lower than 0.4 m)."""
         block, observed = action.cube, observed or {}
         grasp = self.grasp_pose(stacks, block, observed.get(block))
-        around = self._boxes(stacks, observed)   # the block itself too: the open jaws come down around it
+        around = self._names(stacks, observed)   # the block itself too: the open jaws come down around it
         after = {p: tuple(b for b in tower if b != block) for p, tower in stacks.items()}
         rests = {action.target, supports(stacks)[block]}   # where the carried block rests at the start and the end
         start = _Start(np.asarray(tcp, float), float(hand_yaw))
@@ -106,7 +106,7 @@ class StackGrounder(MotionCore):
         size, margin = self.scene.blocks[block], self.cfg.footprint_margin
         grasp = np.array([xy[0], xy[1], self.grasp_height[block]])
         lying = Box((float(xy[0]), float(xy[1])), (size.L / 2 + margin, size.W / 2 + margin), 0.0, size.H)
-        around = [*self._boxes(stacks, observed or {}), lying]
+        around = {**self._names(stacks, observed or {}), lying: block}
         action = Action("pickplace", (OFF_PLACE, target, block))
         start = _Start(np.asarray(tcp, float), float(hand_yaw))
         return self._first_yaw(block, lambda yaw: self._grounded(action, start, (grasp, around, yaw), stacks,
@@ -125,7 +125,7 @@ class StackGrounder(MotionCore):
         assert refusal is not None
         raise refusal
 
-    def _grounded(self, action: Action, start: _Start, pick_at: tuple[FloatArray, list[Box], float], after: Stacks,
+    def _grounded(self, action: Action, start: _Start, pick_at: tuple[FloatArray, dict[Box, str], float], after: Stacks,
                   observed: dict[str, FloatArray], rests: set[str]) -> GroundedAction:
         """The pick to the grasp pose among the boxes of `pick_at`, at its yaw, then the place onto the target of
         `action` among the stacks `after` the block left, the tops of `rests` lowered by `TOUCH`."""
@@ -136,20 +136,28 @@ class StackGrounder(MotionCore):
             pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0,
                           start.yaw, yaw)
         else:
-            pick = self.motion("pick", self.situation(tcp, grasp, self.hand.parts(None, self.grasp_height[block]),
-                                                      around, (start.yaw, yaw)))
+            pick = self._motion("pick", self.situation(tcp, grasp, self.hand.parts(None, self.grasp_height[block]),
+                                                       list(around), (start.yaw, yaw)), around)
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
         goal = np.array([centre[0], centre[1], self._top(after, target, observed) + self.grasp_height[block]])
-        blocks = [Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b
-                  for name, b in zip(*self._named_boxes(after, observed), strict=True)]
+        names = {(Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b): name
+                 for name, b in zip(*self._named_boxes(after, observed), strict=True)}
         carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
-        place = self.motion("place", self.situation(grasp, goal, carried, blocks, (yaw, yaw)))
+        place = self._motion("place", self.situation(grasp, goal, carried, list(names), (yaw, yaw)), names)
         return GroundedAction(action, pick, place)
 
-    def _boxes(self, stacks: Stacks, observed: dict[str, FloatArray]) -> list[Box]:
-        return self._named_boxes(stacks, observed)[1]
+    def _motion(self, kind: str, situation: Situation, names: dict[Box, str]) -> Motion:
+        """`motion`, its refusal naming the blocks in the way (`Refusal`)."""
+        try:
+            return self.motion(kind, situation)
+        except Refusal as exc:
+            in_way = tuple(sorted({names[sw.block] for sw in situation.swept if sw.block in names}))
+            raise Refusal(str(exc), kind, exc.r_c, in_way) from None
+
+    def _names(self, stacks: Stacks, observed: dict[str, FloatArray]) -> dict[Box, str]:
+        return {b: name for name, b in zip(*self._named_boxes(stacks, observed), strict=True)}
 
     def _named_boxes(self, stacks: Stacks, observed: dict[str, FloatArray]) -> tuple[list[str], list[Box]]:
         """Every block of `stacks` as its box, at its observed centre where one is given (x, y, and z if given)."""

@@ -1,7 +1,13 @@
 """The online loop of thesis Fig. 2.1 between stacks: plan, ground and execute each action, observe, replan.
 
-    plan ← Fast Downward(observed stacks, the goal's on facts)   (`task.stacking.plan_stacks`)
+    plan ← Fast Downward(observed stacks, the goal's on facts, the constraints C)   (`task.stacking.plan_stacks`)
            (no plan: the task is unsolvable and never attempted)
+    with feedback (thesis ch. 4's first limitation, closed): ground every action of the plan ahead, from
+           the believed stacks, the hand where the action before leaves it (on a stream of its own, so a
+           plan that grounds is executed exactly as without feedback); a refusal becomes a constraint
+           (`task.constraints.forbid`: that move, while the supports that made it fail stand as they do),
+           C ← C ∪ {it}, plan again; until a plan grounds, none exists under C (the task is unsolvable
+           under C, its constraints listed), or `max_feedback` constraints were fed back
     loop:
         observe, and compare with what the loop believes:
           a block on no support   (fallen, pushed off): a fault, detected; one lying upright on the table
@@ -11,9 +17,11 @@
         the plan is done: the run is complete when no block is off its supports and the goal's facts hold
         a ← the plan's next action
         paths ← ground(a) between the stacks as observed (`grounding.stacks.StackGrounder`: obstacles →
-          policy → DMP, no search); refused (beyond the policy's range): the run ends with the reason
+          policy → DMP, no search); refused (beyond the policy's range): with feedback a constraint, and
+          plan again; without, the run ends with the reason
         execute them; observe; compare with a's effect.  Match: go on.  Mismatch: note it, replan
-        (an action is tried at most `max_attempts` times; then the run ends)
+        (with feedback an action that failed `FEEDBACK_AFTER` times becomes a constraint; an action is
+        tried at most `max_attempts` times; then the run ends)
 
 The loop sees the world through a `StackWorld` (`sim.StackSimulation` is one): its stacks, its blocks'
 poses, the hand's TCP, and each action's report.  The record is the grid's (`tamp.records`), with
@@ -22,6 +30,7 @@ stacks and facts for the grid's cells.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -32,16 +41,24 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.control.execution import PickPlace
 from dmptamp.errors import NoPlanError, OutOfRangeError
+from dmptamp.grounding.core import Refusal
 from dmptamp.grounding.records import GroundedAction
 from dmptamp.grounding.stacks import OFF_PLACE, StackGrounder
 from dmptamp.io import JSONObject
 from dmptamp.tamp.loop import LoopLimits
 from dmptamp.tamp.records import ActionRecord, Anomaly
+from dmptamp.task.constraints import Forbidden, forbid
 from dmptamp.task.stacking import apply_move, plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.observation import ActionReport, CubePose
 from dmptamp.world.stack_observation import StackObservation, release_offset
 from dmptamp.world.stacks import Stacks, StackTask, supports
+
+FEEDBACK_AFTER = 2   # failures of one action in execution after which, with feedback, it becomes a constraint
+AHEAD_SEED = 0       # the stream of r_L draws of the grounding ahead (the execution's own is not touched)
+AHEAD_MARGIN = 0.02  # a refusal ahead that needs r_c within this of r_c* is left to the grounding at execution:
+                     # towers planned stand higher than they will (≈ 0.5 mm per block, on 20 random 8-block tasks
+                     # one move ahead needed r_c 1.0004 that grounded at 0.99 on the towers as they stood)
 
 
 class StackWorld(Protocol):
@@ -91,27 +108,36 @@ class StackRunRecord:
     offsets: list[float] = field(default_factory=list)   # m: each block placed from its support's centre
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
+    constraints: list[Forbidden] = field(default_factory=list)   # fed back from motion, in order
+    feedback_iterations: int = 0   # plans found again because of a constraint
+    no_grounded_plan: bool = False   # the planner proved that no plan avoids the constraints (or gave up)
+    planning_s: float = 0.0        # s: planning and grounding ahead, the run's whole
 
     def to_json(self) -> JSONObject:
         return {"initial": stacks_json(self.initial), "goal": list(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length, "replans": self.replans, "completed": self.completed,
                 "reason": self.reason, "final": stacks_json(self.final), "fallen": list(self.fallen),
                 "offsets_mm": [round(o * 1000, 3) for o in self.offsets],
-                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
+                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies],
+                "constraints": [c.to_json() for c in self.constraints],
+                "feedback_iterations": self.feedback_iterations, "no_grounded_plan": self.no_grounded_plan,
+                "planning_s": round(self.planning_s, 6)}
 
 
 def run_stacks(world: StackWorld, grounder: StackGrounder, task: StackTask, *, planner: str = "fd",
-               limits: LoopLimits | None = None, disturbance: StackDisturbance | None = None) -> StackRunRecord:
+               limits: LoopLimits | None = None, disturbance: StackDisturbance | None = None,
+               feedback: bool = True) -> StackRunRecord:
     """Drive `world` from its stacks to `task`'s goal (module docstring); `disturbance` acts on the world
-    meanwhile (`sim.stack_faults.StackFaultInjector`)."""
-    return _StackLoop(world, grounder, task, planner, (limits or LoopLimits(), disturbance)).run()
+    meanwhile (`sim.stack_faults.StackFaultInjector`); `feedback` False: refusals end the run, as the
+    thesis' one-way connection does."""
+    return _StackLoop(world, grounder, task, planner, (limits or LoopLimits(), disturbance, feedback)).run()
 
 
 class _StackLoop:
     def __init__(self, world: StackWorld, grounder: StackGrounder, task: StackTask, planner: str,
-                 setup: tuple[LoopLimits, StackDisturbance | None]) -> None:
+                 setup: tuple[LoopLimits, StackDisturbance | None, bool]) -> None:
         self.world, self.grounder, self.task, self.planner = world, grounder, task, planner
-        self.limits, self.disturbance = setup
+        self.limits, self.disturbance, self.feedback = setup
         seen = world.observe_stacks()
         self.state: Stacks = seen.stacks
         self.record = StackRunRecord(initial=dict(seen.stacks), goal=tuple(map(str, task.goal)))
@@ -141,9 +167,52 @@ class _StackLoop:
         return self._end()
 
     def _plan(self) -> None:
+        """A plan from the believed stacks under the constraints; with feedback, one whose every action grounds
+        ahead (module docstring).  NoPlanError when none is found."""
         started = time.perf_counter()
-        self.queue = list(plan_stacks(self.task, self.planner, initial=self.state).actions)
-        self.task_s += time.perf_counter() - started
+        try:
+            for _ in range(self.limits.max_feedback + 1):
+                self.queue = list(plan_stacks(self.task, self.planner, initial=self.state,
+                                              constraints=self.record.constraints).actions)
+                refused = self._ahead() if self.feedback else None
+                if refused is None:
+                    return
+                self._constrain(refused)
+            raise NoPlanError(f"no plan grounds after {self.limits.max_feedback} constraints fed back from motion")
+        except NoPlanError as exc:
+            if self.record.constraints:
+                self.record.no_grounded_plan = True
+                raise NoPlanError(f"{exc}; under {len(self.record.constraints)} constraint(s) fed back from motion: "
+                                  f"{'; '.join(map(str, self.record.constraints))}") from None
+            raise
+        finally:
+            spent = time.perf_counter() - started
+            self.task_s += spent
+            self.record.planning_s += spent
+
+    def _ahead(self) -> Forbidden | None:
+        """Ground every action of the queue from the believed stacks, the hand where the action before leaves it,
+        on a stream of r_L draws of its own; the first refusal as a constraint, or None."""
+        state, tcp, yaw = self.state, self.world.tcp, self.world.hand_yaw
+        seen = {b: p.pos for b, p in self.world.cube_poses().items()}
+        ahead = copy.copy(self.grounder)
+        ahead.rng = np.random.default_rng(AHEAD_SEED)
+        for action in self.queue:
+            try:
+                grounded = ahead.ground(action, state, tcp, observed=seen, hand_yaw=yaw)
+            except Refusal as exc:
+                if exc.r_c <= ahead.policy.rc_range[1] + AHEAD_MARGIN:
+                    return None   # too close to tell from towers not yet built: execution decides
+                return forbid(action, state, exc.in_way, str(exc))
+            state = apply_move(state, action)
+            tcp, yaw = grounded.place.positions[-1], grounded.place.yaw_end
+            size = self.grounder.scene.blocks[action.cube]   # where it will be seen: under the hand, on its support
+            seen[action.cube] = tcp - [0.0, 0.0, self.grounder.grasp_height[action.cube] - size.H / 2]
+        return None
+
+    def _constrain(self, constraint: Forbidden) -> None:
+        self.record.constraints.append(constraint)
+        self.record.feedback_iterations += 1
 
     def _compare(self) -> bool:
         """Observe between actions (someone else may have acted): put back blocks that lie on the table off
@@ -206,16 +275,24 @@ class _StackLoop:
                                             hand_yaw=self.world.hand_yaw)
         except OutOfRangeError as exc:
             self._note(ActionRecord(action, False, first, str(exc), self.task_s, 0.0))
+            if self.feedback and isinstance(exc, Refusal):   # the stacks as observed differ from those planned
+                self._constrain(forbid(action, self.state, exc.in_way, str(exc)))
+                return self._replan()
             self.record.reason = f"'{action}' refused: {exc}"
             return False
-        expected = apply_move(self.state, action)
+        before = self.state
+        expected = apply_move(before, action)
         seen = self._execute(grounded, first=first)
         if seen is None:
             return True   # a fall: seen, and handled, when the loop next compares
         self.state = seen.stacks
         if seen.stacks != expected:
             self.record.anomalies.append(Anomaly(len(self.record.actions), (action.cube,), "unexpected stacks"))
-            if self.attempts[str(action)] >= self.limits.max_attempts:
+            failed = self.attempts[str(action)]
+            if self.feedback and failed == FEEDBACK_AFTER:
+                why = f"failed {failed} times in execution: {self.record.actions[-1].failure}"
+                self._constrain(forbid(action, before, (), why))
+            elif failed >= self.limits.max_attempts:
                 self.record.reason = f"'{action}' failed {self.attempts[str(action)]} times"
                 return False
             return self._replan()

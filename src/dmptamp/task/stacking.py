@@ -26,17 +26,22 @@ B · (S − 1) · (S − 2) pickplace operators for B blocks and S supports (10 
 split plan alternates pick and place (one hand, an empty hand at the goal), so ``pick s b; place t
 b`` is ``pickplace s t b``, and A* + LM-cut, optimal in split steps, is optimal in pickplace actions.
 `plan_stacks(..., encoding="pddl")` plans the PDDL instead (Fast Downward's translator): the same
-optimal lengths, the benchmark's baseline.  Every plan is checked step by step (`apply_move`)
-before it is returned.
+optimal lengths, the benchmark's baseline.  Constraints fed back from the motion layer
+(`task.constraints`) restrict pickplace operators (copies with extra prevail conditions), so a task
+with constraints keeps that encoding whatever its size.  Every plan is checked step by step
+(`apply_move`, and against the constraints) before it is returned.
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
 import time
+from collections.abc import Sequence
 from importlib import resources
 
 from dmptamp.errors import InputError, InvalidPlanError, PDDLError
+from dmptamp.task.constraints import Forbidden, holds_in, prevail_choices
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
@@ -75,9 +80,11 @@ def stacking_problem(task: StackTask) -> Problem:
 
 
 def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | None = None,
-                encoding: str = "auto", initial: Stacks | None = None) -> PlanResult:
+                encoding: str = "auto", initial: Stacks | None = None,
+                constraints: Sequence[Forbidden] = ()) -> PlanResult:
     """A checked, optimal (``fd``) plan of `pickplace` actions from `initial` (default: the task's) to a
-    state where every fact of the goal holds."""
+    state where every fact of the goal holds, none of them forbidden by `constraints` where it is taken
+    (`task.constraints`: they need the pickplace encoding, which "auto" then takes)."""
     started = time.perf_counter()
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding '{encoding}'; choose one of {', '.join(ENCODINGS)}")
@@ -85,6 +92,8 @@ def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | Non
         raise InputError(f"towers are planned by Fast Downward; choose one of {', '.join(SEARCH_OPTIONS)} "
                          f"(pyperplan reads no :equality), got '{planner}'")
     state = task.initial if initial is None else task.scene.check_stacks(initial, "state")
+    if constraints and encoding not in ("auto", "pickplace"):
+        raise InputError(f"constraints fed back from motion need the pickplace encoding, not '{encoding}'")
     if encoding == "pddl":
         if any(f.support == TABLE for f in task.goal):
             raise InputError(f"the PDDL encoding names places: a goal (on BLOCK {TABLE}) needs another encoding")
@@ -93,18 +102,22 @@ def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | Non
         actions = result.actions
     else:
         n, s = len(task.blocks), len(task.blocks) + len(task.scene.places)
-        split = encoding == "split" or (encoding == "auto" and n * (s - 1) * (s - 2) > SMALL_TASK)
-        result = solve_sas(stacking_sas(task, state, split=split), f"the stacking task {task.name}", planner,
-                           time_limit=time_limit, started=started)
+        split = encoding == "split" or (encoding == "auto" and n * (s - 1) * (s - 2) > SMALL_TASK
+                                         and not constraints)
+        result = solve_sas(stacking_sas(task, state, split=split, constraints=constraints),
+                           f"the stacking task {task.name}", planner, time_limit=time_limit, started=started)
         actions = pickplace_steps(result.actions) if split else result.actions   # the grid's pairs alike
-    check_stack_plan(task, state, actions)
+    check_stack_plan(task, state, actions, constraints)
     seconds = Seconds(result.seconds.translate, result.seconds.search, time.perf_counter() - started)
     return PlanResult(actions, planner, seconds)
 
 
-def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False) -> str:
+def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False,
+                 constraints: Sequence[Forbidden] = ()) -> str:
     """SAS text of the task from `state`: `split` in picks and places (module docstring), else one
-    operator per `pickplace`."""
+    operator per `pickplace`, copied where `constraints` restrict it (`task.constraints`)."""
+    if split and constraints:
+        raise InputError("constraints fed back from motion need the pickplace encoding")
     places, blocks = task.scene.place_names, task.blocks
     supports_of = {b: [*places, *(o for o in blocks if o != b)] for b in blocks}   # pos(b)'s values, then the hand
     clear_var = {s: len(blocks) + k for k, s in enumerate([*places, *blocks])}
@@ -133,34 +146,41 @@ def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False) -> str:
               f"{blocks.index(f.block)} {supports_of[f.block].index(f.support)}" for f in task.goal]
     wanted = sorted(wanted, key=lambda w: int(w.split()[0])) + ([f"{hand} {len(blocks)}"] if split else [])
     out += ["begin_goal", str(len(wanted)), *wanted, "end_goal"]
-    out += _operators(task, supports_of, clear_var, table_var, split)
+    out += _operators(task, supports_of, clear_var, table_var, split, constraints)
     out.append("0")
     return "\n".join(out) + "\n"
 
 
 def _operators(task: StackTask, supports_of: dict[str, list[str]], clear_var: dict[str, int],
-               table_var: dict[str, int], split: bool) -> list[str]:
+               table_var: dict[str, int], split: bool, constraints: Sequence[Forbidden] = ()) -> list[str]:
     blocks, scene = task.blocks, task.scene
     hand, empty = len(blocks) + len(clear_var) + len(table_var), len(blocks)
-    out = [str(sum(len(v) * (2 if split else len(v) - 1) for v in supports_of.values()))]
+    position = {b: v for v, b in enumerate(blocks)}
+    on_move: dict[tuple[str, str, str], list[Forbidden]] = {}
+    for c in constraints:
+        on_move.setdefault(c.move, []).append(c)
+    ops: list[list[str]] = []
     for v, b in enumerate(blocks):
         held = len(supports_of[b])
         for k, s in enumerate(supports_of[b]):
             table = [f"0 {table_var[b]} -1 {int(scene.is_place(s))}"] if b in table_var else []
             if split:
-                out += ["begin_operator", f"pick {s} {b}", "1", f"{clear_var[b]} 1", "3", f"0 {v} {k} {held}",
-                        f"0 {clear_var[s]} -1 1", f"0 {hand} {empty} {v}", "1", "end_operator"]
-                out += ["begin_operator", f"place {s} {b}", "0", str(3 + len(table)), f"0 {v} {held} {k}",
-                        f"0 {clear_var[s]} 1 0", *table, f"0 {hand} {v} {empty}", "1", "end_operator"]
+                ops.append(["begin_operator", f"pick {s} {b}", "1", f"{clear_var[b]} 1", "3", f"0 {v} {k} {held}",
+                            f"0 {clear_var[s]} -1 1", f"0 {hand} {empty} {v}", "1", "end_operator"])
+                ops.append(["begin_operator", f"place {s} {b}", "0", str(3 + len(table)), f"0 {v} {held} {k}",
+                            f"0 {clear_var[s]} 1 0", *table, f"0 {hand} {v} {empty}", "1", "end_operator"])
                 continue
             for j, t in enumerate(supports_of[b]):
                 if t == s:
                     continue
                 table = [f"0 {table_var[b]} -1 {int(scene.is_place(t))}"] if b in table_var else []
-                out += ["begin_operator", f"pickplace {s} {t} {b}", "1", f"{clear_var[b]} 1", str(3 + len(table)),
-                        f"0 {v} {k} {j}", f"0 {clear_var[s]} -1 1", f"0 {clear_var[t]} 1 0", *table, "1",
-                        "end_operator"]
-    return out
+                effects = [str(3 + len(table)), f"0 {v} {k} {j}", f"0 {clear_var[s]} -1 1", f"0 {clear_var[t]} 1 0",
+                           *table, "1", "end_operator"]
+                for extra in prevail_choices(on_move.get((s, t, b), []), position, supports_of):
+                    prevail = sorted({(clear_var[b], 1), *extra})
+                    ops.append(["begin_operator", f"pickplace {s} {t} {b}", str(len(prevail)),
+                                *(f"{var} {value}" for var, value in prevail), *effects])
+    return [str(len(ops)), *itertools.chain.from_iterable(ops)]
 
 
 def apply_move(state: Stacks, action: Action, is_place: set[str] | None = None) -> Stacks:
@@ -185,9 +205,14 @@ def apply_move(state: Stacks, action: Action, is_place: set[str] | None = None) 
     return successor
 
 
-def check_stack_plan(task: StackTask, state: Stacks, plan: list[Action]) -> Stacks:
-    """Run `plan` from `state` with `apply_move`; the final stacks if they meet the goal, else raise."""
+def check_stack_plan(task: StackTask, state: Stacks, plan: list[Action],
+                     constraints: Sequence[Forbidden] = ()) -> Stacks:
+    """Run `plan` from `state` with `apply_move`; the final stacks if they meet the goal and no step is one
+    that `constraints` forbid where it is taken, else raise."""
     for step, action in enumerate(plan, start=1):
+        broken = next((c for c in constraints if c.move == action.args and holds_in(c, state)), None)
+        if broken is not None:
+            raise InvalidPlanError(f"step {step}: '{action}' breaks the constraint {broken}")
         try:
             state = apply_move(state, action)
         except InvalidPlanError as exc:
