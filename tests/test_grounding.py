@@ -262,3 +262,35 @@ def test_a_yaw_that_leaves_the_next_action_ungroundable_gives_way_to_one_that_do
     monkeypatch.setattr(Grounder, "_grounded", lambda self, action, pose: iter([real]) if action == ACTION
                         else (_ for _ in ()).throw(OutOfRangeError("never")))
     assert grounder.ground(ACTION, BLOCKS, HAND, ahead=[nxt]) is real     # no yaw keeps it: the first, as before
+
+
+def _overlaps(part: Box, tcp: np.ndarray, block: Box) -> bool:
+    """Whether the hand's part at this TCP and the block intersect in 3D (an independent check, box by box)."""
+    return all(abs(tcp[k] + part.centre[k] - block.centre[k]) < part.half[k] + block.half[k] for k in (0, 1)) and \
+        tcp[2] + part.bottom < block.top and tcp[2] + part.top > block.bottom
+
+
+def test_a_pick_refused_where_the_hand_stands_low_rises_first_and_clears_every_block(reduced_policy):
+    """The open hand stands at the table 70 mm from a 3-block tower, the block to pick behind it: from there
+    the pick needs more than r_c*; the hand rises straight up, then picks from above, touching nothing."""
+    from dmptamp.grounding.stacks import StackGrounder
+    from dmptamp.world.stacks import BlockSize, Place, Scene, stack_boxes
+
+    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.0, 0.10), Place("p3", 0.14, 0.0)),
+                  {b: BlockSize() for b in "abcx"})
+    stacks = {"p1": ("a", "b", "c"), "p2": ("x",), "p3": ()}
+    grounder = StackGrounder(reduced_policy, scene)
+    tcp = np.array([0.0, -0.07, grounder.grasp_height["x"]])
+    situation = grounder.situation(tcp, grounder.grasp_pose(stacks, "x"), grounder.hand.parts(None, tcp[2]),
+                                   list(stack_boxes(scene, stacks, grounder.cfg.footprint_margin).values()),
+                                   (0.0, 0.0))
+    with pytest.raises(OutOfRangeError):
+        grounder._shaped("pick", situation)   # from where the hand stands: beyond the trained range
+    pick = grounder.ground(Action("pickplace", ("p2", "p3", "x")), stacks, tcp).pick
+    up = int(np.argmax(pick.positions[:, 2] >= tcp[2] + pick.rise - 1e-9))
+    assert pick.rise > 0.1 and np.allclose(pick.positions[:up + 1, :2], tcp[:2])   # straight up first
+    assert np.all(np.diff(pick.positions[:up + 1, 2]) > 0)
+    others = [b for name, b in stack_boxes(scene, stacks, 0.0).items() if name != "x"]
+    parts = grounder.hand.parts(None, tcp[2])
+    assert not any(_overlaps(p, q, b) for q in pick.positions for p in parts for b in others)
+    assert np.allclose(pick.positions[-1], grounder.grasp_pose(stacks, "x"), atol=1e-3)

@@ -20,6 +20,8 @@ from dmptamp.world.grid import Layout
 from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Sweep, clipped, describe, penetration, sweeps
 
+RISE_STEPS = 5    # waypoints at least of the straight rise before a pick that could not start where the hand stood
+
 
 class Refusal(OutOfRangeError):
     """A move whose situation needs an r_c beyond the policy's trained range: its kind ("pick", "place"), that
@@ -69,9 +71,42 @@ class MotionCore:
         swept = self.sweeps(y0, g, parts, blocks, yaws)
         obst = describe(y0, g, swept, self.n_borders, clearance=self.cfg.clearance, margin=self.cfg.margin,
                         continuous=self.policy.continuous, sloped=self.sloped)
-        return Situation(y0, g, parts, swept, obst, yaws, time.perf_counter() - start)
+        return Situation(y0, g, parts, swept, obst, yaws, time.perf_counter() - start, tuple(blocks))
 
     def motion(self, kind: str, situation: Situation) -> Motion:
+        """The path of a move (policy → DMP → the check, r_c raised where it grazes a block); `Refusal` beyond
+        the policy's range.  A pick refused where the hand stands low beside taller blocks (after a place, its
+        open jaws around the block it released) is tried once more from straight above where it stands: the
+        hand first rises until its lowest part clears every block the pick sweeps by the margin (a straight line
+        up at the pick's own spacing of waypoints: nothing stands above the hand), then picks from there, its
+        shape put on the move with "up" kept vertical (`Placement.upright`: it comes down onto the block), else
+        as any move (roto-dilatation)."""
+        try:
+            return self._shaped(kind, situation)
+        except Refusal:
+            risen = self._risen_start(situation) if kind == "pick" else None
+            if risen is None:
+                raise
+        higher = self.situation(risen, situation.goal, situation.parts, list(situation.blocks), situation.yaws)
+        try:
+            pick = self._shaped(kind, higher, Placement.upright(risen, situation.goal, self.dmp.cfg.demo_length))
+        except Refusal:
+            pick = self._shaped(kind, higher)
+        step = float(np.mean(np.linalg.norm(np.diff(pick.positions, axis=0), axis=1)))   # the pick's own pace
+        n = max(RISE_STEPS, int(np.ceil((risen[2] - situation.start[2]) / max(step, 1e-6))))
+        rise = np.linspace(situation.start, risen, n, endpoint=False)
+        return Motion(kind, np.vstack([rise, pick.positions]), pick.r_c, pick.r_L, pick.obstacles, pick.corrections,
+                      situation.seconds + pick.seconds, *situation.yaws, float(risen[2] - situation.start[2]))
+
+    def _risen_start(self, situation: Situation) -> FloatArray | None:
+        """Straight above the move's start, where its parts clear the tops of the blocks it sweeps by the margin;
+        None when the hand stands that high already (rising would not change the move)."""
+        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
+        if clear <= situation.start[2] + 1e-6:
+            return None
+        return np.array([situation.start[0], situation.start[1], clear])
+
+    def _shaped(self, kind: str, situation: Situation, placement: Placement | None = None) -> Motion:
         start = time.perf_counter()
         y0, g, parts, swept, obst = situation.start, situation.goal, situation.parts, situation.swept, situation.obst
         length = float(np.linalg.norm(g - y0))
@@ -85,7 +120,7 @@ class MotionCore:
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_L = float(self.rng.choice(self.policy.r_L_values))
         r_c = obst.r_c
-        placement = self.placement(y0, g)
+        placement = placement or self.placement(y0, g)
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1]:
                 why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0

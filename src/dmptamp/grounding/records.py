@@ -29,6 +29,7 @@ class Motion:
     seconds: float                # obstacle description + policy + DMP + check
     yaw_start: float = 0.0        # the hand's yaw (degrees, `world.grasps`) at the start and at the end
     yaw_end: float = 0.0
+    rise: float = 0.0             # m: a pick that first rose straight up where the hand stood (`MotionCore.motion`)
 
     @property
     def yaws(self) -> FloatArray:
@@ -70,6 +71,7 @@ class Situation:
     obst: Obstacles
     yaws: tuple[float, float]     # the hand's yaw at the start and at the end (degrees)
     seconds: float                # the sweep and the description
+    blocks: tuple[Box, ...] = ()  # every block the move was described among
 
 
 def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,

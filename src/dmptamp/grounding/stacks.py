@@ -12,14 +12,16 @@ For ``pickplace FROM TO BLOCK`` and the stacks as they stand:
          other), so that the last stretch comes down onto it; nothing in the way: r_c the clearance,
          r_L drawn (§3.4.2).
 
-The obstacle description is measured above the line from start to goal (`world.obstacles.describe`),
-so picks down from a tower and places up onto one are described as the grid's level moves are; the
-rolled-out path is checked box by box in 3D and r_c raised where it grazes (`MotionCore.motion`).  A
-situation that needs an r_c beyond the policy's trained range is refused (`OutOfRangeError`) with its
-rise and length: a tower taller than the default policy's r_c* = 1 allows between two places.  The hand
-grasps with the thesis' yaw (0°, jaws along Y, across the block's W) where that grounds, else, for a
-block square in the plane, with the jaws along X (90°, `GRASP_YAWS`), turning during the pick and
-keeping the yaw for the place (a square block stands square either way).
+The hand's parts include its arm's links above the wrist (`HandGeometry.arm`: the Panda's forearm
+reaches back over the neighbouring towers, 0.16 m and more above the TCP); the grid's blocks stand too
+low to meet them. The obstacle description is measured above the line from start to goal
+(`world.obstacles.describe`), so picks down from a tower and places up onto one are described as the
+grid's level moves are; the rolled-out path is checked box by box in 3D and r_c raised where it grazes
+(`MotionCore.motion`). A situation that needs an r_c beyond the policy's trained range is refused
+(`OutOfRangeError`) with its rise and length: a tower taller than the default policy's r_c* = 1 allows
+between two places. The hand grasps with the thesis' yaw (0°, jaws along Y, across the block's W) where
+that grounds, else, for a block square in the plane, with the jaws along X (90°, `GRASP_YAWS`), turning
+during the pick and keeping the yaw for the place (a square block stands square either way).
 """
 
 from __future__ import annotations
@@ -136,15 +138,15 @@ class StackGrounder(MotionCore):
             pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0,
                           start.yaw, yaw)
         else:
-            pick = self._motion("pick", self.situation(tcp, grasp, self.hand.parts(None, self.grasp_height[block]),
-                                                       list(around), (start.yaw, yaw)), around)
+            open_hand = [*self.hand.parts(None, self.grasp_height[block]), *self.hand.arm]
+            pick = self._motion("pick", self.situation(tcp, grasp, open_hand, list(around), (start.yaw, yaw)), around)
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
         goal = np.array([centre[0], centre[1], self._top(after, target, observed) + self.grasp_height[block]])
         names = {(Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b): name
                  for name, b in zip(*self._named_boxes(after, observed), strict=True)}
-        carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
+        carried = [*self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block]), *self.hand.arm]
         place = self._motion("place", self.situation(grasp, goal, carried, list(names), (yaw, yaw)), names)
         return GroundedAction(action, pick, place)
 

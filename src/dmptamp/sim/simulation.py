@@ -15,7 +15,8 @@ teleporting — the cube is carried by friction alone:
     release  the jaws open; the hand stays there, open, around the released cube.
 
 A path's waypoints are equally spaced in time over `SimSettings.motion_time` (a DMP rollout
-is sampled that way), each with the hand's yaw (degrees, `world.grasps`; none: unchanged); between
+is sampled that way; a pick that first rose straight up, with more waypoints, takes longer
+alike), each with the hand's yaw (degrees, `world.grasps`; none: unchanged); between
 waypoints the TCP target is interpolated linearly and the
 segment's velocity is fed forward to the hand's controller.  The TCP the hand actually reaches
 is recorded at every step (`Tracking`).  The next action's pick path starts where the hand
@@ -282,7 +283,8 @@ class Simulation:
             self.dynamic.begin(self, cube, move.target, pick, place)
             self._following = ReactiveFollowing(self, self.dynamic, move.target, reactions)
         try:
-            tracked_pick, pick_errors, moved = self._move(pick, s.motion_time, "pick", pick_yaws, target=cube)
+            pace = max(1.0, len(pick) / len(place))   # a pick that first rose has more waypoints: more time
+            tracked_pick, pick_errors, moved = self._move(pick, s.motion_time * pace, "pick", pick_yaws, target=cube)
             if moved.any():   # the target moved: the place path starts where the grasp ended up
                 place = shifted(place, moved)
             self.hold(s.settle_time, "pick")

@@ -19,8 +19,9 @@ def motion_json(motion: Motion | None) -> JSONObject:
     """`pick` / `place` of an action's JSON: the situation asked for and the motion-planning time."""
     if motion is None:
         return {"r_c": None, "r_L": None, "motion_s": None, "corrections": None, "yaw": None}
+    rise = {"rise_mm": round(motion.rise * 1000, 3)} if motion.rise > 0 else {}
     return {"r_c": round(motion.r_c, 6), "r_L": round(motion.r_L, 6), "motion_s": motion.seconds,
-            "corrections": motion.corrections, "yaw": round(motion.yaw_end, 3)}
+            "corrections": motion.corrections, "yaw": round(motion.yaw_end, 3), **rise}
 
 
 def tracking_json(tracking: Tracking | None) -> JSONObject | None:

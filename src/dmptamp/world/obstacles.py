@@ -45,6 +45,12 @@ class Box:
 
 
 @dataclass(frozen=True)
+class ArmBox(Box):
+    """A part of an arm above its wrist, relative to the TCP: it does not turn with the hand's yaw (the last
+    joint turns the hand alone), so `world.grasps.turned` leaves it as it is."""
+
+
+@dataclass(frozen=True)
 class Obstacles:
     """What a move must clear: the borders L̃, r_L, the height H above the start plane, and r_c."""
 
