@@ -165,3 +165,15 @@ def timeless(actions: list[dict]) -> list[dict]:
 def test_feedback_is_for_towers_only_yet():
     code, _, err = cli("run", "--feedback", "off")
     assert code == 2 and "towers only" in err and "Traceback" not in err
+
+
+def test_constraints_on_one_operator_past_the_cap_leave_out_the_oldest():
+    from dmptamp.task.constraints import MAX_COPIES, encodable
+
+    values = {b: [f"s{k}" for k in range(12)] for b in "abcdefgh"}
+    many = [Forbidden("a", "p1", "p2", tuple(On(b, f"s{k}") for b in "bcdefgh"), "r", "o") for k in range(4)]
+    kept = encodable(many, values)
+    assert kept and kept[-1] is many[-1] and len(kept) < len(many)     # the newest stay
+    assert (7 * 11) ** len(kept) <= MAX_COPIES or len(kept) == 1
+    other = Forbidden("b", "p1", "p2", (On("a", "s0"),), "r", "o")    # another operator's keep their own
+    assert other in encodable([*many, other], values)

@@ -262,13 +262,3 @@ def test_path_overlaps_is_the_overlap_matrix_at_every_waypoint():
     expected = [bool(overlap_matrix(parts, blocks, tcp).any()) for tcp in path]
     assert path_overlaps(parts, blocks, path).tolist() == expected and 100 < sum(expected) < 1900
     assert not path_overlaps(parts, [], path).any() and path_overlaps([], blocks, path).shape == (2000,)
-
-
-def test_an_arm_link_stays_where_it_is_when_the_hand_turns():
-    from dmptamp.world.grasps import turned, turning_parts
-    from dmptamp.world.hands import PANDA_LINK5, PandaGeometry
-
-    assert turned(PANDA_LINK5, 90.0) == PANDA_LINK5 and turned(PANDA_LINK5, 37.0) == PANDA_LINK5
-    assert all(link in turning_parts(list(PandaGeometry().arm), 0.0, 90.0) for link in PandaGeometry().arm)
-    hand = PandaGeometry().palm
-    assert turned(hand, 90.0) != hand   # the hand itself turns

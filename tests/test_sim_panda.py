@@ -97,20 +97,3 @@ def test_two_panda_actions_end_to_end(reduced_policy):
         assert a.tracking is not None and a.tracking.max < 0.001 and a.tracking.median < 0.0001
         assert a.to_json()["tracking"] == {"max_mm": round(a.tracking.max * 1000, 3),
                                            "median_mm": round(a.tracking.median * 1000, 3)}
-
-
-def test_the_arms_links_above_the_wrist_are_bounded_by_the_stored_boxes():
-    """`PandaGeometry.arm` (what towers' grounding sweeps besides the hand) bounds links 5 and 6 over the IK's
-    postures of the workspace, rounded out by no more than 3 mm of the measurement's own grid."""
-    from dmptamp.sim.panda_geometry import arm_workspace, measure_arm
-    from dmptamp.world.hands import PANDA_LINK5, PANDA_LINK6
-
-    measured = measure_arm(PANDA, arm_workspace((3, 5, 4)))
-    for stored, got in ((PANDA_LINK5, measured["panda0_link5"]), (PANDA_LINK6, measured["panda0_link6"])):
-        lo = np.array([stored.centre[0] - stored.half[0], stored.centre[1] - stored.half[1], stored.bottom])
-        hi = np.array([stored.centre[0] + stored.half[0], stored.centre[1] + stored.half[1], stored.top])
-        got_lo = np.array([got.centre[0] - got.half[0], got.centre[1] - got.half[1], got.bottom])
-        got_hi = np.array([got.centre[0] + got.half[0], got.centre[1] + got.half[1], got.top])
-        assert np.all(lo <= got_lo) and np.all(hi >= got_hi)              # the stored box holds every posture
-        assert np.all(got_lo - lo < 0.02) and np.all(hi - got_hi < 0.02)   # and little more (a coarser grid here)
-    assert all(part.bottom > 0.15 for part in PandaGeometry().arm)        # far above any block of the grid

@@ -262,19 +262,3 @@ def test_a_run_whose_goal_holds_with_a_block_tipped_over_is_not_completed(reduce
     sim.hold(0.5)   # c on its side, off every place
     record = run_stacks(sim, StackGrounder(reduced_policy, scene), task)
     assert "c" in record.fallen and not record.completed and "cannot be grasped" in record.reason
-
-
-def test_the_pandas_forearm_is_swept_past_the_towers_behind_the_hand(reduced_policy):
-    """Placing on p2 while a 6-block tower stands on p3, nearer the base: the forearm (link 5, 0.16 m and more
-    above the TCP, leaning back towards the base) would meet the tower, as it did in MuJoCo before links 5 and
-    6 were swept; the floating gripper, with no arm, places there."""
-    from dmptamp.world.hands import PandaGeometry
-
-    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.1, 0.0), Place("p3", 0.0, 0.15), Place("p4", 0.1, 0.15)),
-                  {b: BlockSize() for b in "abcdefg"})
-    stacks = {"p1": (), "p2": (), "p3": ("a", "b", "c", "d", "e", "f"), "p4": ("g",)}
-    move = Action("pickplace", ("p4", "p2", "g"))
-    tcp = np.array([0.1, 0.15, 0.02])
-    StackGrounder(reduced_policy, scene).ground(move, stacks, tcp)
-    with pytest.raises(OutOfRangeError):
-        StackGrounder(reduced_policy, scene, hand=PandaGeometry()).ground(move, stacks, tcp)

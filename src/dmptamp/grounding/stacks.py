@@ -12,9 +12,7 @@ For ``pickplace FROM TO BLOCK`` and the stacks as they stand:
          other), so that the last stretch comes down onto it; nothing in the way: r_c the clearance,
          r_L drawn (§3.4.2).
 
-The hand's parts include its arm's links above the wrist (`HandGeometry.arm`: the Panda's forearm
-reaches back over the neighbouring towers, 0.16 m and more above the TCP); the grid's blocks stand too
-low to meet them. The obstacle description is measured above the line from start to goal
+The obstacle description is measured above the line from start to goal
 (`world.obstacles.describe`), so picks down from a tower and places up onto one are described as the
 grid's level moves are; the rolled-out path is checked box by box in 3D and r_c raised where it grazes
 (`MotionCore.motion`). A situation that needs an r_c beyond the policy's trained range is refused
@@ -40,7 +38,7 @@ from dmptamp.motion.dmp import Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
 from dmptamp.world.hands import GripperGeometry, HandGeometry
-from dmptamp.world.obstacles import Box, Obstacles
+from dmptamp.world.obstacles import Box, Obstacles, needs
 from dmptamp.world.stacks import Scene, Stacks, as_cube, stack_boxes, supports, top_height
 
 TOUCH = 0.001     # m: the support's top as an obstacle of the place that ends on it lies this much lower
@@ -138,7 +136,7 @@ class StackGrounder(MotionCore):
             pick = Motion("turn", np.linspace(tcp, grasp, self.dmp.cfg.n_steps + 1), 0.0, 1.0, still, 0, 0.0,
                           start.yaw, yaw)
         else:
-            open_hand = [*self.hand.parts(None, self.grasp_height[block]), *self.hand.arm]
+            open_hand = self.hand.parts(None, self.grasp_height[block])
             pick = self._motion("pick", self.situation(tcp, grasp, open_hand, list(around), (start.yaw, yaw)), around)
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
@@ -146,7 +144,7 @@ class StackGrounder(MotionCore):
         goal = np.array([centre[0], centre[1], self._top(after, target, observed) + self.grasp_height[block]])
         names = {(Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b): name
                  for name, b in zip(*self._named_boxes(after, observed), strict=True)}
-        carried = [*self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block]), *self.hand.arm]
+        carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
         place = self._motion("place", self.situation(grasp, goal, carried, list(names), (yaw, yaw)), names)
         return GroundedAction(action, pick, place)
 
@@ -155,8 +153,18 @@ class StackGrounder(MotionCore):
         try:
             return self.motion(kind, situation)
         except Refusal as exc:
-            in_way = tuple(sorted({names[sw.block] for sw in situation.swept if sw.block in names}))
-            raise Refusal(str(exc), kind, exc.r_c, in_way) from None
+            raise Refusal(str(exc), kind, exc.r_c, self._in_way(situation, names)) from None
+
+    def _in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
+        """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more
+        blocks about can only need more); where none does alone (a path that grazed), every block it sweeps."""
+        start, goal = situation.start, situation.goal
+        length = float(np.hypot(*(goal - start)[:2]))   # r_c = H / l + clearance, l in the plane (`describe`)
+        allowed = (self.policy.rc_range[1] - self.cfg.clearance) * length
+        need = needs(start, goal, situation.swept, margin=self.cfg.margin, sloped=self.sloped)
+        named = [(n, names[sw.block]) for sw, n in zip(situation.swept, need, strict=True) if sw.block in names]
+        over = [(n, name) for n, name in named if n > allowed]
+        return (max(over)[1],) if over else tuple(sorted({name for _, name in named}))
 
     def _names(self, stacks: Stacks, observed: dict[str, FloatArray]) -> dict[Box, str]:
         return {b: name for name, b in zip(*self._named_boxes(stacks, observed), strict=True)}

@@ -1,18 +1,15 @@
 """The Panda hand's collision boxes, measured on its compiled model: what `world.hands.PandaGeometry` holds
-as numbers (so that planning needs no MuJoCo), and what `tests/test_sim_panda.py` checks it against; and
-the bounds of its links above the wrist over the postures of the IK (`measure_arm`: `PandaGeometry.arm`)."""
+as numbers (so that planning needs no MuJoCo), and what `tests/test_sim_panda.py` checks it against."""
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.sim.panda import FINGER_BODIES, HAND_DOWN, HOME, TCP_SITE, WRIST_BODY, ArmIK, PandaSpec, arm_model
+from dmptamp.sim.panda import FINGER_BODIES, HAND_DOWN, HOME, TCP_SITE, WRIST_BODY, PandaSpec, arm_model
 from dmptamp.world.obstacles import Box
 
 
@@ -65,41 +62,6 @@ def measure_hand(spec: PandaSpec) -> MeasuredHand:
     inset = max(reach_past_centre(f, s) for f, s in zip(FINGER_BODIES, axis, strict=True))
     return MeasuredHand(wrist=box([g for g in wrist_geoms if g != palm_geom]), palm=box([palm_geom]),
                         finger_closed=(fingers[0], fingers[1]), finger_axis=(axis[0], axis[1]), pad_inset=inset)
-
-
-ARM_LINKS = ("panda0_link5", "panda0_link6")   # the links above the wrist that tall towers can meet
-
-
-def measure_arm(spec: PandaSpec, tcps: Sequence[tuple[float, float, float]]) -> dict[str, Box]:
-    """Each of `ARM_LINKS` as the bound, relative to the TCP, of its collision meshes' vertices over the IK's
-    postures with the hand down and the TCP at each of `tcps` (relative to the base, m); unreachable ones skipped."""
-    ik = ArmIK(spec, np.zeros(3))
-    model, data = ik.model, mujoco.MjData(ik.model)
-    geoms = {link: [g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(link).id
-                    and (model.geom_contype[g] or model.geom_conaffinity[g])] for link in ARM_LINKS}
-    low = {link: np.full(3, np.inf) for link in ARM_LINKS}
-    high = {link: np.full(3, -np.inf) for link in ARM_LINKS}
-    for tcp in tcps:
-        q = ik.solve(np.asarray(tcp, float))
-        if q is None:
-            continue
-        data.qpos[:] = q
-        mujoco.mj_kinematics(model, data)
-        origin = data.site(TCP_SITE).xpos
-        for link, found in geoms.items():
-            points = np.concatenate([_geom_points(model, data, g) for g in found]) - origin
-            low[link] = np.minimum(low[link], points.min(axis=0))
-            high[link] = np.maximum(high[link], points.max(axis=0))
-    return {link: Box((float(low[link][0] + high[link][0]) / 2, float(low[link][1] + high[link][1]) / 2),
-                      (float(high[link][0] - low[link][0]) / 2, float(high[link][1] - low[link][1]) / 2),
-                      float(low[link][2]), float(high[link][2])) for link in ARM_LINKS}
-
-
-def arm_workspace(n: tuple[int, int, int] = (7, 9, 8)) -> list[tuple[float, float, float]]:
-    """TCP positions relative to the base where `world.hands.PANDA_LINK5` and `PANDA_LINK6` were measured: 0.35–0.65 m
-    in front of it, ±0.2 m beside it, 0.02–0.45 m above the table, on a grid of `n` points per axis."""
-    axes = (np.linspace(0.35, 0.65, n[0]), np.linspace(-0.2, 0.2, n[1]), np.linspace(0.02, 0.45, n[2]))
-    return [(float(x), float(y), float(z)) for x, y, z in itertools.product(*axes)]
 
 
 def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:

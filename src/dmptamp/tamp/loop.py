@@ -67,7 +67,7 @@ class LoopLimits:
 
     max_attempts: int = 3     # tries of one action before the run ends
     max_actions: int = 100    # actions of a run at most
-    max_feedback: int = 20    # constraints fed back from motion to one plan at most (towers' feedback)
+    max_feedback: int = 20    # rounds of feedback from motion to one plan at most (towers')
 
 
 @dataclass(frozen=True)

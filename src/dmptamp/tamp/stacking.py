@@ -6,8 +6,9 @@
            the believed stacks, the hand where the action before leaves it (on a stream of its own, so a
            plan that grounds is executed exactly as without feedback); a refusal becomes a constraint
            (`task.constraints.forbid`: that move, while the supports that made it fail stand as they do),
-           C ← C ∪ {it}, plan again; until a plan grounds, none exists under C (the task is unsolvable
-           under C, its constraints listed), or `max_feedback` constraints were fed back
+           C ← C ∪ {it}, and plan again what follows the steps before it that ground (a repair; the whole
+           task where the rest has no plan); until a plan grounds, none exists under C (the task is
+           unsolvable under C, its constraints listed), or after `max_feedback` rounds
     loop:
         observe, and compare with what the loop believes:
           a block on no support   (fallen, pushed off): a fault, detected; one lying upright on the table
@@ -171,14 +172,9 @@ class _StackLoop:
         ahead (module docstring).  NoPlanError when none is found."""
         started = time.perf_counter()
         try:
-            for _ in range(self.limits.max_feedback + 1):
-                self.queue = list(plan_stacks(self.task, self.planner, initial=self.state,
-                                              constraints=self.record.constraints).actions)
-                refused = self._ahead() if self.feedback else None
-                if refused is None:
-                    return
-                self._constrain(refused)
-            raise NoPlanError(f"no plan grounds after {self.limits.max_feedback} constraints fed back from motion")
+            self.queue = self._planned(self.state)
+            if self.feedback:
+                self._ground_ahead()
         except NoPlanError as exc:
             if self.record.constraints:
                 self.record.no_grounded_plan = True
@@ -190,25 +186,70 @@ class _StackLoop:
             self.task_s += spent
             self.record.planning_s += spent
 
-    def _ahead(self) -> Forbidden | None:
+    def _planned(self, state: Stacks) -> list[Action]:
+        return list(plan_stacks(self.task, self.planner, initial=state, constraints=self.record.constraints).actions)
+
+    def _ground_ahead(self) -> None:
+        """Rounds of feedback on the queue: a refusal at its step k becomes constraints, the k steps before it (which
+        ground) are kept and the rest is planned again from the stacks they leave (a repair: a search as deep as
+        what is left), or from the believed stacks where the rest has no plan; until every step grounds."""
+        for _ in range(self.limits.max_feedback):
+            k, refused = self._ahead()
+            if not refused:
+                return
+            self.record.feedback_iterations += 1
+            self.record.constraints.extend(refused)
+            prefix = self.queue[:k]
+            state = self.state
+            for action in prefix:
+                state = apply_move(state, action)
+            try:
+                self.queue = prefix + self._planned(state)
+            except NoPlanError:
+                if not prefix:
+                    raise
+                self.queue = self._planned(self.state)
+        if self._ahead()[1]:
+            raise NoPlanError(f"no plan grounds after {self.limits.max_feedback} rounds of feedback from motion")
+
+    def _ahead(self) -> tuple[int, list[Forbidden]]:
         """Ground every action of the queue from the believed stacks, the hand where the action before leaves it,
-        on a stream of r_L draws of its own; the first refusal as a constraint, or None."""
+        on a stream of r_L draws of its own; at the first refusal, its step and constraint and those of the same
+        block's moves from there to every other clear support that are refused too (`_siblings`); none: all
+        ground (or the first that does not is left to execution, `AHEAD_MARGIN`)."""
         state, tcp, yaw = self.state, self.world.tcp, self.world.hand_yaw
         seen = {b: p.pos for b, p in self.world.cube_poses().items()}
         ahead = copy.copy(self.grounder)
         ahead.rng = np.random.default_rng(AHEAD_SEED)
-        for action in self.queue:
+        for k, action in enumerate(self.queue):
             try:
                 grounded = ahead.ground(action, state, tcp, observed=seen, hand_yaw=yaw)
             except Refusal as exc:
                 if exc.r_c <= ahead.policy.rc_range[1] + AHEAD_MARGIN:
-                    return None   # too close to tell from towers not yet built: execution decides
-                return forbid(action, state, exc.in_way, str(exc))
+                    return k, []   # too close to tell from towers not yet built: execution decides
+                return k, [forbid(action, state, exc.in_way, str(exc)),
+                           *self._siblings(ahead, action, state, (tcp, yaw, seen))]
             state = apply_move(state, action)
             tcp, yaw = grounded.place.positions[-1], grounded.place.yaw_end
             size = self.grounder.scene.blocks[action.cube]   # where it will be seen: under the hand, on its support
             seen[action.cube] = tcp - [0.0, 0.0, self.grounder.grasp_height[action.cube] - size.H / 2]
-        return None
+        return len(self.queue), []
+
+    def _siblings(self, ahead: StackGrounder, refused: Action, state: Stacks,
+                  hand: tuple[FloatArray, float, dict[str, FloatArray]]) -> list[Forbidden]:
+        """The constraints of the refused action's block moved from the same support to each other clear one, where
+        that is refused too: the planner would try them next, one plan each."""
+        source, target, block = refused.args
+        tops = {t[-1] for t in state.values() if t} | {p for p, t in state.items() if not t}
+        out = []
+        for other in sorted(tops - {block, source, target}):
+            sibling = Action("pickplace", (source, other, block))
+            try:
+                ahead.ground(sibling, state, hand[0], observed=hand[2], hand_yaw=hand[1])
+            except Refusal as exc:
+                if exc.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN:
+                    out.append(forbid(sibling, state, exc.in_way, str(exc)))
+        return out
 
     def _constrain(self, constraint: Forbidden) -> None:
         self.record.constraints.append(constraint)

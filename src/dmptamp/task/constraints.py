@@ -18,7 +18,8 @@ Encoding (the ``pickplace`` SAS operators of `task.stacking`).  The operator's p
 ¬(k₁ ∧ … ∧ k_n) = ∨ᵢ pos(xᵢ) ≠ yᵢ for kᵢ = (on xᵢ yᵢ).  SAS has neither disjunction nor ≠, so the
 operator is written once per choice of i and of a value v ≠ yᵢ of pos(xᵢ), with the prevail
 condition pos(xᵢ) = v; several constraints on one operator take one choice each (a product, whose
-contradictory combinations are dropped).  A `never` constraint drops the operator.  The copies keep
+contradictory combinations are dropped; beyond `MAX_COPIES`, the operator's oldest constraints
+are left out, which forbids less and so stays sound).  A `never` constraint drops the operator.  The copies keep
 the operator's name, so a plan reads back as before; the split encoding forgets where a held block
 came from, so a task with constraints is planned in the pickplace one.
 """
@@ -26,12 +27,15 @@ came from, so a task with constraints is planned in the pickplace one.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from dmptamp.io import JSONObject
 from dmptamp.task.strips import Action
 from dmptamp.world.stacks import On, Stacks, supports
+
+MAX_COPIES = 4096   # copies of one operator at most: beyond, its oldest constraints are left out of the encoding
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,19 @@ def holds_in(constraint: Forbidden, stacks: Stacks) -> bool:
     below = supports(stacks)
     return below.get(constraint.block) == constraint.source and all(below.get(f.block) == f.support
                                                                     for f in constraint.kept)
+
+
+def encodable(constraints: Sequence[Forbidden], values: Mapping[str, Sequence[str]]) -> list[Forbidden]:
+    """The constraints the SAS task carries: per operator, the newest ones whose copies stay within `MAX_COPIES`
+    (the older give way: forbidding less stays sound; grounding ahead refuses such a move again)."""
+    newest_first: dict[tuple[str, str, str], list[Forbidden]] = {}
+    for c in reversed(constraints):
+        on_move = newest_first.setdefault(c.move, [])
+        copies = math.prod(sum(len(values[f.block]) - 1 for f in k.kept) for k in [*on_move, c])
+        if not on_move or copies <= MAX_COPIES:
+            on_move.append(c)
+    kept = {id(c) for group in newest_first.values() for c in group}
+    return [c for c in constraints if id(c) in kept]
 
 
 def prevail_choices(constraints: Sequence[Forbidden], variable: Mapping[str, int],

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 from importlib import resources
 
 from dmptamp.errors import InputError, InvalidPlanError, PDDLError
-from dmptamp.task.constraints import Forbidden, holds_in, prevail_choices
+from dmptamp.task.constraints import Forbidden, encodable, holds_in, prevail_choices
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
@@ -104,6 +104,7 @@ def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | Non
         n, s = len(task.blocks), len(task.blocks) + len(task.scene.places)
         split = encoding == "split" or (encoding == "auto" and n * (s - 1) * (s - 2) > SMALL_TASK
                                          and not constraints)
+        constraints = encodable(constraints, _supports_of(task))
         result = solve_sas(stacking_sas(task, state, split=split, constraints=constraints),
                            f"the stacking task {task.name}", planner, time_limit=time_limit, started=started)
         actions = pickplace_steps(result.actions) if split else result.actions   # the grid's pairs alike
@@ -119,7 +120,7 @@ def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False,
     if split and constraints:
         raise InputError("constraints fed back from motion need the pickplace encoding")
     places, blocks = task.scene.place_names, task.blocks
-    supports_of = {b: [*places, *(o for o in blocks if o != b)] for b in blocks}   # pos(b)'s values, then the hand
+    supports_of = _supports_of(task)   # pos(b)'s values, then the hand
     clear_var = {s: len(blocks) + k for k, s in enumerate([*places, *blocks])}
     tabled = [f.block for f in task.goal if f.support == TABLE]
     table_var = {b: len(blocks) + len(clear_var) + k for k, b in enumerate(tabled)}
@@ -149,6 +150,11 @@ def stacking_sas(task: StackTask, state: Stacks, *, split: bool = False,
     out += _operators(task, supports_of, clear_var, table_var, split, constraints)
     out.append("0")
     return "\n".join(out) + "\n"
+
+
+def _supports_of(task: StackTask) -> dict[str, list[str]]:
+    """Each block's supports: the values of its pos variable (places, then the other blocks)."""
+    return {b: [*task.scene.place_names, *(o for o in task.blocks if o != b)] for b in task.blocks}
 
 
 def _operators(task: StackTask, supports_of: dict[str, list[str]], clear_var: dict[str, int],

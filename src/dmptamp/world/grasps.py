@@ -33,7 +33,7 @@ from dmptamp.arrays import BoolArray, FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, State
 from dmptamp.world.hands import HandGeometry, grasp_pose
-from dmptamp.world.obstacles import ArmBox, Box
+from dmptamp.world.obstacles import Box
 
 YAWS = (0.0, 90.0)          # degrees: the jaws along Y (the thesis' grasp), along X
 YAW_TOLERANCE = 1.0         # degrees: a measured hand yaw this close to a grasp's is that yaw (no turn)
@@ -42,10 +42,7 @@ NEIGHBOURS = tuple((dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc
 
 
 def turned(box: Box, yaw: float) -> Box:
-    """`box` (relative to the TCP) with the hand turned by `yaw` degrees about the vertical: its bound (an
-    `ArmBox` stays as it is)."""
-    if isinstance(box, ArmBox):
-        return box
+    """`box` (relative to the TCP) with the hand turned by `yaw` degrees about the vertical: its bound."""
     quarter = yaw / 90.0
     if quarter == round(quarter):               # exact for 0°, ±90°, 180°: no rounding of cos and sin
         k = int(round(quarter)) % 4
@@ -81,11 +78,8 @@ def turning_parts(parts: list[Box], start: float, end: float, step: float = 5.0)
 def _turning_parts(parts: tuple[Box, ...], start: float, end: float, step: float) -> tuple[Box, ...]:
     n = max(1, math.ceil(abs(end - start) / step))
     angles = [start + (end - start) * i / n for i in range(n + 1)]
-    out: list[Box] = []
+    out = []
     for part in parts:
-        if isinstance(part, ArmBox):   # it does not turn
-            out.append(part)
-            continue
         bounds = [turned(part, a) for a in angles]
         reach = math.hypot(abs(part.centre[0]) + part.half[0], abs(part.centre[1]) + part.half[1])
         grow = reach * (1 - math.cos(math.radians(abs(end - start) / n / 2)))

@@ -36,7 +36,7 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import CubeSize, Layout, State
-from dmptamp.world.obstacles import ArmBox, Box
+from dmptamp.world.obstacles import Box
 
 GRASP_HEIGHT = 0.02  # h_grasp: TCP height above the table when grasping and releasing (Table 3.2)
 
@@ -53,11 +53,6 @@ class HandGeometry(Protocol):
 
     def grasp_height(self, cube: CubeSize) -> float:
         """The TCP height above the table at which this hand grasps and releases blocks of `cube`."""
-
-    @property
-    def arm(self) -> tuple[ArmBox, ...]:
-        """The arm's links above the wrist that can meet a tall tower, relative to the TCP (none: a floating
-        hand); they do not turn with the hand's yaw."""
 
     def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
         """Raise `InputError` when blocks of `cube` do not fit between the open jaws or under the palm."""
@@ -109,10 +104,6 @@ class GripperGeometry:
                              f"{self}")
         if self.finger_reach >= self.finger_length:
             raise InputError("the fingertips must hang below the TCP by less than the finger length")
-
-    @property
-    def arm(self) -> tuple[ArmBox, ...]:
-        return ()   # a floating hand: nothing above it but its own parts
 
     @property
     def name(self) -> str:
@@ -177,14 +168,6 @@ PANDA_FINGER_TRAVEL = 0.04                    # each finger's joint range is [0,
 PALM_MARGIN = 0.01                            # m between a block's top and the palm at the grasp height
 
 
-# The Panda's links 5 (the forearm with the wrist's housing) and 6, as the bounds of their collision meshes
-# relative to the TCP over the postures of the hand down with its TCP 0.35–0.65 m in front of the base,
-# ±0.2 m beside it and 0.02–0.45 m above the table (measured with the IK's posture, rounded out to
-# 2 mm; `tests/test_sim_panda.py` measures them again from the model).
-PANDA_LINK5 = ArmBox((-0.165, 0.0025), (0.191, 0.1875), 0.164, 0.516)
-PANDA_LINK6 = ArmBox((-0.047, -0.0085), (0.093, 0.0965), 0.192, 0.329)
-
-
 def _lowered(box: Box, dz: float) -> Box:
     return box if dz == 0.0 else Box(box.centre, box.half, box.bottom + dz, box.top + dz)
 
@@ -227,11 +210,6 @@ class PandaGeometry:
     @property
     def finger_axis(self) -> tuple[float, float]:
         return PANDA_FINGER_AXIS
-
-    @property
-    def arm(self) -> tuple[ArmBox, ...]:
-        links = (PANDA_LINK5, PANDA_LINK6)
-        return tuple(ArmBox(b.centre, b.half, b.bottom + self._dz, b.top + self._dz) for b in links)
 
     @property
     def pad_inset(self) -> float:

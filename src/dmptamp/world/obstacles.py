@@ -45,12 +45,6 @@ class Box:
 
 
 @dataclass(frozen=True)
-class ArmBox(Box):
-    """A part of an arm above its wrist, relative to the TCP: it does not turn with the hand's yaw (the last
-    joint turns the hand alone), so `world.grasps.turned` leaves it as it is."""
-
-
-@dataclass(frozen=True)
 class Obstacles:
     """What a move must clear: the borders L̃, r_L, the height H above the start plane, and r_c."""
 
@@ -156,22 +150,35 @@ def describe(
     goal, at its lowest point over each block (z_0 + s·Δz/l at the block's near end when rising, its far
     end when falling), which is the start plane when Δz = 0."""
     length = float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
-    z0, rise = float(start[2]), float(goal[2] - start[2]) if sloped else 0.0
     intervals, height = [], 0.0
-    for sw in swept:
-        a, b = max(sw.s_a, 0.0), min(sw.s_b, length)
-        line = z0 + rise * (a if rise > 0 else b) / length if rise else z0   # the line's lowest point over it
-        # the part's bottom is at TCP + part.bottom (part.bottom < 0 below the TCP)
-        need = sw.block.top + margin - sw.part.bottom - line
-        if sw.s_b <= 0.0 or sw.s_a >= length or need <= 0.0:   # beside the move, or passing above it anyway
+    for sw, need in zip(swept, needs(start, goal, swept, margin=margin, sloped=sloped), strict=True):
+        if need <= 0.0:   # beside the move, or passing above it anyway
             continue
-        intervals.append((a, b))
+        intervals.append((max(sw.s_a, 0.0), min(sw.s_b, length)))
         height = max(height, need)
     if not intervals:
         return Obstacles(pair=None, r_L=None, height=0.0, r_c=clearance, blocked=())
     pair = borders_for(intervals, length, n_borders, continuous=continuous)
     return Obstacles(pair=pair, r_L=steepness(pair, n_borders), height=height, r_c=height / length + clearance,
                      blocked=tuple(intervals))
+
+
+def needs(start: FloatArray, goal: FloatArray, swept: list[Sweep], *, margin: float,
+          sloped: bool = False) -> list[float]:
+    """For each sweep, how far above the start plane (`sloped`: the line from start to goal, at its lowest point
+    over the block) the TCP must pass for the part to clear the block by `margin` (eq. 2.12; `describe`'s H is
+    their largest); -inf for a sweep beside the move."""
+    length = float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
+    z0, rise = float(start[2]), float(goal[2] - start[2]) if sloped else 0.0
+    out = []
+    for sw in swept:
+        if sw.s_b <= 0.0 or sw.s_a >= length:
+            out.append(-math.inf)
+            continue
+        a, b = max(sw.s_a, 0.0), min(sw.s_b, length)
+        line = z0 + rise * (a if rise > 0 else b) / length if rise else z0   # the line's lowest point over it
+        out.append(sw.block.top + margin - sw.part.bottom - line)   # the part's bottom: TCP + part.bottom
+    return out
 
 
 def penetration(path: FloatArray, start: FloatArray, goal: FloatArray, swept: list[Sweep]) -> float:
