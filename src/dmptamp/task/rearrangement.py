@@ -18,6 +18,7 @@ from importlib import resources
 import numpy as np
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
+from dmptamp.task.bounds import moves_lower_bound
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.pddl_syntax import Atom
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
@@ -106,7 +107,9 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     gets the PDDL problem.  `rules` (`world.grasps.grasp_rules`) are the grasps' neighbour
     requirements: where they bind (`sas.binding`), every action of the plan can be grasped and
     released in some yaw, which is checked (`check_grasps`); a task no such plan solves is a
-    `NoPlanError` that names the requirements.
+    `NoPlanError` that names the requirements.  ``fd`` on a grid larger than the thesis' 3 × 3 without
+    them first asks LAMA, and takes its plan where it meets the closed-form lower bound
+    (`task.bounds`): optimal all the same.
     """
     started = time.perf_counter()
     rules = binding(rules)
@@ -120,8 +123,11 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     name = f"the {grid.rows}×{grid.cols} grid task"
     if rules is not None:
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
-    result = _plan_sas((grid.cells, initial, conditions), name, planner, time_limit=time_limit, started=started,
-                       encoding=encoding, rules=rules)
+    result = _proven_by_bound(grid, (initial, conditions), name, planner, (time_limit, started, encoding)) \
+        if rules is None else None
+    if result is None:
+        result = _plan_sas((grid.cells, initial, conditions), name, planner, time_limit=time_limit, started=started,
+                           encoding=encoding, rules=rules)
     check_plan(grid, initial, goal, result.actions)
     if rules is not None:
         check_grasps(rules, initial, result.actions)
@@ -165,6 +171,24 @@ def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
             raise InvalidPlanError(f"step {step}: '{action}' cannot be grasped and released in any yaw "
                                    f"({rules.describe()})")
         state = apply(state, action)
+
+
+THESIS_CELLS = 9   # the thesis' 3 × 3 grid: its tasks keep A* + LM-cut's own plans (the experiments' results)
+
+
+def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: str, planner: str,
+                     how: tuple[float | None, float, str]) -> PlanResult | None:
+    """For ``fd`` on a grid larger than the thesis': LAMA's plan where its length meets the closed-form lower
+    bound (`task.bounds`), which proves it optimal without A*; None where it does not (A* then plans)."""
+    if planner != "fd" or len(grid.cells) <= THESIS_CELLS:
+        return None
+    initial, conditions = task
+    time_limit, started, encoding = how
+    found = _plan_sas((grid.cells, initial, conditions), name, "fd-lama", time_limit=time_limit, started=started,
+                      encoding=encoding)
+    if len(found.actions) != moves_lower_bound(initial, conditions):
+        return None
+    return PlanResult(found.actions, planner, found.seconds)
 
 
 def _plan_sas(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str, *,
@@ -282,24 +306,15 @@ def min_moves(initial: State, goal: State) -> int:
     its goal cell: every cell has at most one edge out and one in, so the edges form disjoint
     paths and cycles.  A path is undone with one move per cube, starting at its free end; a cycle
     of k cubes needs k + 1 (one cube first parks on a free cell), and no plan does better, since
-    the first cube of a cycle to move cannot go to its goal cell.  Hence M + (number of cycles).
+    the first cube of a cycle to move cannot go to its goal cell.  Hence M + (number of cycles):
+    `task.bounds.moves_lower_bound`, which partial goals share.
     """
     here, there = cube_cells(initial), cube_cells(goal)
     if set(here) != set(there):
         raise InputError("min_moves compares two configurations of the same cubes")
     if None not in initial.values() and here != there:
         raise NoPlanError("every cell is full: no cube can move")
-    edges = {here[cube]: there[cube] for cube in here if here[cube] != there[cube]}
-    cycles, seen = 0, set()
-    for start in edges:
-        if start in seen:
-            continue
-        cell = start
-        while cell in edges and cell not in seen:
-            seen.add(cell)
-            cell = edges[cell]
-        cycles += cell == start
-    return len(edges) + cycles
+    return moves_lower_bound(initial, {cell: AIR if cube is None else cube for cell, cube in goal.items()})
 
 
 def check_problem(domain: Domain, problem: Problem) -> None:

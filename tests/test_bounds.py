@@ -1,0 +1,71 @@
+"""The closed-form lower bound of grid tasks (`task.bounds`): exact against A* + LM-cut on partial goals, and
+the proof that lets ``fd`` take LAMA's plan on grids larger than the thesis'."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dmptamp.task.rearrangement as rearrangement
+from dmptamp.task.bounds import moves_lower_bound
+from dmptamp.task.rearrangement import goal_conditions, plan_task
+from dmptamp.world.grid import AIR, GridSpec, random_task
+
+
+def test_swaps_cycles_chains_and_blockers_count_as_the_docstring_says():
+    state = {"a": "x", "b": "y", "c": None, "d": "z", "e": "w", "f": None}
+    assert moves_lower_bound(state, {"a": "y", "b": "x"}) == 3               # a swap: two cubes, one cycle
+    assert moves_lower_bound(state, {"a": "y", "b": "z", "d": "x"}) == 4      # a 3-cycle
+    assert moves_lower_bound(state, {"c": "x", "a": "y", "b": "z"}) == 3      # a chain into the free cell c
+    assert moves_lower_bound(state, {"d": "x"}) == 2                          # z, with no goal, is in the way
+    assert moves_lower_bound(state, {"e": AIR}) == 1 and moves_lower_bound(state, {"a": "x"}) == 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_bound_is_the_optimum_of_partial_goals(seed):
+    """Random 3×3 tasks whose goal names only some cells (some of them air): A* + LM-cut's optimal plans are as
+    long as the closed form."""
+    grid = GridSpec(rows=3, cols=3)
+    rng = np.random.default_rng(seed)
+    initial, goal = random_task(grid, 6, rng)
+    kept = [c for c in grid.cells if rng.random() < 0.6]
+    partial = {c: goal[c] for c in kept} or {grid.cells[0]: goal[grid.cells[0]]}
+    conditions = goal_conditions(grid, initial, partial)
+    assert len(plan_task(grid, initial, partial, "fd").actions) == moves_lower_bound(initial, conditions)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_fd_on_a_larger_grid_takes_lamas_plan_where_it_meets_the_bound(seed, monkeypatch):
+    grid = GridSpec(rows=4, cols=4)
+    initial, goal = random_task(grid, 14, np.random.default_rng(seed))
+    calls: list[str] = []
+    solve = rearrangement.solve_sas
+    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    proven = plan_task(grid, initial, goal, "fd")
+    assert calls == ["fd-lama"] and proven.planner == "fd"   # no A* search was needed
+    assert len(proven.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
+    monkeypatch.setattr(rearrangement, "THESIS_CELLS", 16)     # the same task by A* + LM-cut alone
+    assert len(plan_task(grid, initial, goal, "fd").actions) == len(proven.actions) and calls[-1] == "fd"
+
+
+def test_the_thesis_grid_keeps_a_star_and_lm_cut(monkeypatch):
+    grid = GridSpec(rows=3, cols=3)
+    initial, goal = random_task(grid, 8, np.random.default_rng(0))
+    calls: list[str] = []
+    solve = rearrangement.solve_sas
+    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    plan_task(grid, initial, goal, "fd")
+    assert calls == ["fd"]
+
+
+def test_a_plan_of_lamas_longer_than_the_bound_goes_to_a_star(monkeypatch):
+    """Where LAMA's plan does not meet the bound, nothing proves it optimal: A* + LM-cut plans (the bound made
+    one lower here, as for the tasks whose first LAMA plan is longer, e.g. 28 against 26 on 5×5)."""
+    grid = GridSpec(rows=4, cols=4)
+    initial, goal = random_task(grid, 14, np.random.default_rng(0))
+    calls: list[str] = []
+    solve = rearrangement.solve_sas
+    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    monkeypatch.setattr(rearrangement, "moves_lower_bound", lambda *a: moves_lower_bound(*a) - 1)
+    plan_task(grid, initial, goal, "fd")
+    assert calls == ["fd-lama", "fd"]
