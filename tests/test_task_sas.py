@@ -130,3 +130,20 @@ def test_other_domains_go_through_the_translator(no_translator):
         solve_problem(other, problem, "fd")
     with pytest.raises(AssertionError, match="the translator was asked"):
         solve_problem(*ipc_task("satellite", "problem.pddl"), "fd")
+
+
+def test_the_thesis_untyped_table_3_1_takes_the_fast_path(no_translator):
+    """Table 3.1 as the thesis prints it (no types; cells are what the init puts things on), and a problem
+    without types: the SAS path, the same optimal plan, validated against that domain."""
+    from dmptamp.task.rearrangement import TABLE_3_1_UNTYPED
+
+    grid = GridSpec(3, 3)
+    initial, goal = task_of_length(grid, 8, 10, np.random.default_rng(3))
+    domain = parse_domain(TABLE_3_1_UNTYPED.replace("table-3-1", "thesis"), "d.pddl")
+    objects = " ".join([*grid.cells, *sorted(c for c in initial.values() if c)])
+    init = " ".join(f"(on {cell} {cube or 'air'})" for cell, cube in initial.items())
+    wanted = " ".join(f"(on {cell} {cube})" for cell, cube in goal.items() if cube)
+    problem = parse_problem(f"(define (problem p) (:domain thesis) (:objects {objects}) (:init {init}) "
+                            f"(:goal (and {wanted})))", domain, "p.pddl")
+    assert is_grid_domain(domain)
+    assert len(solve_problem(domain, problem, "fd").actions) == 10

@@ -223,10 +223,22 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
     return _timed(result, started)
 
 
+# Table 3.1 as the thesis prints it, without types: its cells are the first arguments of `on` in a problem's init
+TABLE_3_1_UNTYPED = """(define (domain table-3-1) (:requirements :strips) (:constants air) (:predicates (on ?x ?y))
+  (:action pickplace :parameters (?from ?to ?cube) :precondition (and (on ?to air) (on ?from ?cube))
+   :effect (and (on ?from air) (on ?to ?cube) (not (on ?to air)) (not (on ?from ?cube)))))"""
+
+
+@functools.cache
+def untyped_domain() -> Domain:
+    return parse_domain(TABLE_3_1_UNTYPED, "Table 3.1")
+
+
 def is_grid_domain(task_domain: Domain) -> bool:
-    """Whether `task_domain` is Table 3.1's domain: the same types, constant, predicate and action, up
-    to the domain's name and the names of the action's parameters."""
-    return _structure(task_domain) == _structure(domain())
+    """Whether `task_domain` is Table 3.1's domain, typed as `domain.pddl` or untyped as the thesis prints it:
+    the same types, constant, predicate and action, up to the domain's name and the names of the action's
+    parameters."""
+    return _structure(task_domain) in (_structure(domain()), _structure(untyped_domain()))
 
 
 def _structure(task_domain: Domain) -> tuple[object, ...]:
@@ -250,6 +262,9 @@ def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str]
     if not is_grid_domain(task_domain) or problem.goal_negative or problem.goal_equal or problem.goal_distinct:
         return None
     cells = [o for o, t in problem.objects.items() if t == "cell"]
+    if not task_domain.types:   # untyped (Table 3.1 as printed): a cell is what something is on in the init
+        firsts = {atom[1] for atom in problem.init if atom[0] == "on"}
+        cells = [o for o in problem.objects if o in firsts]
     initial: dict[str, str | None] = {}
     for atom in problem.init:
         if atom[0] != "on" or atom[1] in initial:
@@ -260,7 +275,7 @@ def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str]
     present = set(placed)
     consistent = (len(placed) == len(present) and len(conditions) == len(problem.goal)
                   and set(conditions.values()) <= present | {AIR})
-    if set(initial) != set(cells) or not consistent:
+    if set(initial) != set(cells) or not consistent or not set(conditions) <= set(cells) or present & set(cells):
         return None
     return cells, initial, conditions
 
