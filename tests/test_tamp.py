@@ -89,8 +89,8 @@ def test_a_situation_beyond_the_trained_range_is_refused_not_executed():
     low = train(reduced(rc_star=0.3), seed=0, precision_samples=20).policy
     layout = Layout(cube=CubeSize(0.04, 0.112))
     initial = {c: None for c in layout.grid.cells}
-    initial.update(cell11="cube1", cell12="cube2", cell13="cube3")
-    goal = dict(initial, cell11=None, cell17="cube1")
+    initial.update(cell11="cube1", cell12="cube2")   # cube1 must pass over the 0.112 m cube2 to cell13
+    goal = dict(initial, cell11=None, cell13="cube1")
     sim = Simulation(layout, initial)
     before = {k: p.pos.copy() for k, p in sim.cube_poses().items()}
     record = run_task(sim, Grounder(low, layout), goal)
