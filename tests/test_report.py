@@ -167,7 +167,8 @@ def hostile_run_dir(tmp_path):
                                   "pick": {"r_c": HOSTILE}, "place": {"r_L": HOSTILE},
                                   "tracking": {"max_mm": HOSTILE}}]}]}
     tower = {"totals": {"actions": HOSTILE, "worst_offset_mm": HOSTILE},
-             "runs": [{"actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE}]}]}
+             "runs": [{"actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE}],
+                       "constraints": [{"action": HOSTILE, "while": [HOSTILE], "reason": HOSTILE}, HOSTILE]}]}
     d = tmp_path / "hostile"
     d.mkdir()
     (d / "run.json").write_text(json.dumps(run), encoding="utf-8")
@@ -179,7 +180,7 @@ def test_a_hostile_run_json_is_shown_as_text_and_runs_no_script(tmp_path):
     page = write_report(hostile_run_dir(tmp_path))
     html = page.read_text(encoding="utf-8")
     assert "<script" not in html and "<img" not in html and "&lt;script&gt;" in html
-    assert "A tower" in html
+    assert "A tower" in html and "Constraints fed back from motion" in html
     if not available():
         missing("chromium and chromium-driver", "not on PATH")
     with Chromium() as browser:

@@ -246,14 +246,19 @@ def tower_section(tower: dict[str, Any]) -> str:
     found = tower.get("totals")
     totals: dict[str, Any] = found if isinstance(found, dict) else {}
     rows = [[escape(k.replace("_", " ")), _text(totals.get(k))] for k in
-            ("actions", "succeeded", "first_attempt", "collisions", "tasks_completed", "worst_offset_mm")]
+            ("actions", "succeeded", "first_attempt", "collisions", "tasks_completed", "worst_offset_mm",
+             "constraints")]
     runs = tower.get("runs")
     first = runs[0] if isinstance(runs, list) and runs and isinstance(runs[0], dict) else {}
     actions = [a for a in first.get("actions", []) if isinstance(a, dict)]
     steps = "".join(f"<li>{escape(str(a.get('action')))}: "
                     f"{'ok' if a.get('success') else escape(str(a.get('failure')))}</li>" for a in actions)
+    fed = [c for c in first.get("constraints", []) if isinstance(c, dict)]   # fed back from motion to the planner
+    told = "".join(f"<li>no {escape(str(c.get('action')))} while {escape(' '.join(map(str, c.get('while') or [])))}"
+                   f": {escape(str(c.get('reason')))}</li>" for c in fed)
     return ("<h2>A tower (beyond the thesis' grid: stacks on free places)</h2>" + _table(["", "this run"], rows)
-            + f"<ol>{steps}</ol>")
+            + f"<ol>{steps}</ol>" + (f"<p>Constraints fed back from motion to the planner:</p><ul>{told}</ul>"
+                                     if told else ""))
 
 
 def video_section(video: Path) -> str:
