@@ -121,6 +121,7 @@ def test_a_move_over_a_tower_is_refused_without_feedback_and_planned_around_with
     data = json.loads(on.read_text())
     run, totals = data["runs"][0], data["totals"]
     assert run["completed"] and run["feedback_iterations"] == 1 and totals["constraints"] == 1
+    assert run["plan_length"] == 2   # grounded ahead: the first plan the loop takes is the one that grounds
     (c,) = run["constraints"]
     assert c["action"] == "pickplace p1 p3 x" and "(on e d)" in c["while"] and "r_c" in c["reason"]
     # grounded ahead: the refused move was never tried in execution; every move made was the first attempt
@@ -177,3 +178,24 @@ def test_constraints_on_one_operator_past_the_cap_leave_out_the_oldest():
     assert (7 * 11) ** len(kept) <= MAX_COPIES or len(kept) == 1
     other = Forbidden("b", "p1", "p2", (On("a", "s0"),), "r", "o")    # another operator's keep their own
     assert other in encodable([*many, other], values)
+
+
+def test_a_run_stopped_by_its_action_limit_says_so(reduced_policy):
+    import dmptamp
+    from dmptamp.task.files import read_any_task
+
+    record = dmptamp.simulate(read_any_task(ROOT / "examples" / "tower.toml"), reduced_policy, max_actions=1)
+    assert not record.completed and len(record.actions) == 1
+    assert record.reason == "stopped after 1 actions without reaching the goal"
+
+
+def test_the_python_api_takes_feedback_as_a_switch_for_towers_only(reduced_policy):
+    import dmptamp
+    from dmptamp.errors import InputError
+    from dmptamp.task.files import read_any_task
+
+    towers = read_any_task(OVER_THE_TOWER)
+    assert not dmptamp.simulate(towers, reduced_policy, feedback=False).completed
+    assert dmptamp.simulate(towers, reduced_policy).completed
+    with pytest.raises(InputError, match="towers only"):
+        dmptamp.simulate(read_any_task(ROOT / "examples" / "swap.toml"), reduced_policy, feedback=True)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dmptamp.config import Config
-from dmptamp.errors import PolicyError
+from dmptamp.errors import InputError, PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.io import cache_dir
@@ -95,18 +95,25 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
 
 
 def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
-             max_actions: int = 100, feedback: bool = True) -> RunRecord | StackRunRecord:
+             max_actions: int = 100, feedback: bool | None = None) -> RunRecord | StackRunRecord:
     """Run the task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute,
     observe, replan), with the floating gripper or the Franka Panda (`robot`): a grid task gives a
-    `RunRecord`, a stacking task a `StackRunRecord`.  `feedback` (towers; `run --feedback`): moves that
-    grounding refuses become constraints of the task planner, which plans around them."""
+    `RunRecord`, a stacking task a `StackRunRecord`.  `feedback` (`run --feedback`; None: on for towers):
+    moves that grounding refuses become constraints of the task planner, which plans around them; the
+    grid's loop does not feed back, so True is refused for a grid task.  `seed`: a non-negative integer."""
     from dmptamp.sim.robots import hand_spec, sim_settings
     from dmptamp.sim.simulation import Simulation
 
+    if feedback is not None and not isinstance(feedback, bool):
+        raise InputError(f"feedback is True, False or None, got {feedback!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"the seed is a non-negative integer, got {seed!r}")
     hand = hand_spec(robot)
     if isinstance(task, StackTask):
         return _simulate_stacks(task, policy, hand, planner=planner, seed=seed, max_actions=max_actions,
-                                feedback=feedback)
+                                feedback=feedback is not False)
+    if feedback:
+        raise InputError("feedback: towers only (the grid's loop does not feed motion back to the planner yet)")
     settings = sim_settings(hand, task.layout.cube)
     world = Simulation(task.layout, task.initial, settings=settings)
     grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,

@@ -45,6 +45,7 @@ from dmptamp.world.stacks import (
     random_stack_task,
 )
 
+MIN_RANDOM_PLACES = 3   # random whole arrangements on two places have almost never a plan
 STACK_PLANNERS = tuple(SEARCH_OPTIONS)   # Fast Downward's: the stacking domain needs :equality
 
 
@@ -70,13 +71,13 @@ class StackSpec:
             why = " (pyperplan reads no :equality)" if self.planner in PLANNERS else ""
             raise InputError(f"towers are planned by Fast Downward: --planner {' or '.join(STACK_PLANNERS)}, got "
                              f"{self.planner!r}{why}")
-        if self.task is None and not (1 <= self.places <= MAX_PLACES and 1 <= self.blocks <= MAX_BLOCKS):
-            raise InputError(f"random stacking tasks take 1 to {MAX_PLACES} places and 1 to {MAX_BLOCKS} blocks, got "
-                             f"{self.places} and {self.blocks}")
+        sized = MIN_RANDOM_PLACES <= self.places <= MAX_PLACES and 1 <= self.blocks <= MAX_BLOCKS
+        if self.task is None and not sized:
+            raise InputError(f"random stacking tasks take {MIN_RANDOM_PLACES} to {MAX_PLACES} places and 1 to "
+                             f"{MAX_BLOCKS} blocks, got {self.places} and {self.blocks} (with two places, moving "
+                             "top blocks keeps their order: a random arrangement is rarely reachable)")
         if not 0.0 <= self.faults <= 1.0:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
-        if self.task is None and self.places < 2:
-            raise InputError("random stacking tasks need at least 2 places (a single tower cannot be reordered)")
 
     def task_of(self, rng: np.random.Generator) -> StackTask:
         if self.task is not None:

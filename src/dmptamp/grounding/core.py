@@ -125,8 +125,9 @@ class MotionCore:
             if r_c > self.policy.rc_range[1]:
                 why = (f"a {obst.height * 1000:.0f} mm rise over {length * 1000:.0f} mm" if corrections == 0
                        else f"after {corrections} correction(s) of a path that grazed a block")
+                shown = f"{r_c:.2f}" if round(r_c, 2) > self.policy.rc_range[1] else f"{r_c:.4f}"   # not "1.00 > 1"
                 raise Refusal(
-                    f"the {kind} needs r_c = {r_c:.2f} ({why}), beyond the policy's trained "
+                    f"the {kind} needs r_c = {shown} ({why}), beyond the policy's trained "
                     f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star", kind, float(r_c))
             path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))

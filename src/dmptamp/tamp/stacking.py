@@ -19,7 +19,7 @@
         a ← the plan's next action
         paths ← ground(a) between the stacks as observed (`grounding.stacks.StackGrounder`: obstacles →
           policy → DMP, no search); refused (beyond the policy's range): with feedback a constraint, and
-          plan again; without, the run ends with the reason
+          plan again (nothing was executed: no action is recorded); without, the run ends with the reason
         execute them; observe; compare with a's effect.  Match: go on.  Mismatch: note it, replan
         (with feedback an action that failed `FEEDBACK_AFTER` times becomes a constraint; an action is
         tried at most `max_attempts` times; then the run ends)
@@ -165,6 +165,8 @@ class _StackLoop:
             self.attempts[str(action)] += 1
             if not self._act(action):
                 break
+        else:
+            self.record.reason = f"stopped after {self.limits.max_actions} actions without reaching the goal"
         return self._end()
 
     def _plan(self) -> None:
@@ -197,8 +199,7 @@ class _StackLoop:
             k, refused = self._ahead()
             if not refused:
                 return
-            self.record.feedback_iterations += 1
-            self.record.constraints.extend(refused)
+            self._constrain(*refused)
             prefix = self.queue[:k]
             state = self.state
             for action in prefix:
@@ -216,7 +217,7 @@ class _StackLoop:
         """Ground every action of the queue from the believed stacks, the hand where the action before leaves it,
         on a stream of r_L draws of its own; at the first refusal, its step and constraint and those of the same
         block's moves from there to every other clear support that are refused too (`_siblings`); none: all
-        ground (or the first that does not is left to execution, `AHEAD_MARGIN`)."""
+        ground (those refused within `AHEAD_MARGIN` of r_c* are left to execution, the rest checked after them)."""
         state, tcp, yaw = self.state, self.world.tcp, self.world.hand_yaw
         seen = {b: p.pos for b, p in self.world.cube_poses().items()}
         ahead = copy.copy(self.grounder)
@@ -225,10 +226,13 @@ class _StackLoop:
             try:
                 grounded = ahead.ground(action, state, tcp, observed=seen, hand_yaw=yaw)
             except Refusal as exc:
-                if exc.r_c <= ahead.policy.rc_range[1] + AHEAD_MARGIN:
-                    return k, []   # too close to tell from towers not yet built: execution decides
-                return k, [forbid(action, state, exc.in_way, str(exc)),
-                           *self._siblings(ahead, action, state, (tcp, yaw, seen))]
+                if exc.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN:
+                    return k, [forbid(action, state, exc.in_way, str(exc)),
+                               *self._siblings(ahead, action, state, (tcp, yaw, seen))]
+                state = apply_move(state, action)   # too close to tell from towers not yet built: execution
+                tcp = ahead.grasp_pose(state, action.cube)   # decides; the rest is checked from where it leaves
+                seen.pop(action.cube, None)
+                continue
             state = apply_move(state, action)
             tcp, yaw = grounded.place.positions[-1], grounded.place.yaw_end
             size = self.grounder.scene.blocks[action.cube]   # where it will be seen: under the hand, on its support
@@ -251,8 +255,10 @@ class _StackLoop:
                     out.append(forbid(sibling, state, exc.in_way, str(exc)))
         return out
 
-    def _constrain(self, constraint: Forbidden) -> None:
-        self.record.constraints.append(constraint)
+    def _constrain(self, *constraints: Forbidden) -> None:
+        """One round of feedback: the constraints not already known (the same move while the same facts)."""
+        known = {(c.move, c.kept) for c in self.record.constraints}
+        self.record.constraints.extend(c for c in constraints if (c.move, c.kept) not in known)
         self.record.feedback_iterations += 1
 
     def _compare(self) -> bool:
@@ -315,10 +321,10 @@ class _StackLoop:
             grounded = self.grounder.ground(action, self.state, self.world.tcp, observed=observed,
                                             hand_yaw=self.world.hand_yaw)
         except OutOfRangeError as exc:
+            if self.feedback and isinstance(exc, Refusal):   # the stacks as observed differ from those planned:
+                self._constrain(forbid(action, self.state, exc.in_way, str(exc)))   # feedback, before the hand
+                return self._replan()                                                # moved (no action made)
             self._note(ActionRecord(action, False, first, str(exc), self.task_s, 0.0))
-            if self.feedback and isinstance(exc, Refusal):   # the stacks as observed differ from those planned
-                self._constrain(forbid(action, self.state, exc.in_way, str(exc)))
-                return self._replan()
             self.record.reason = f"'{action}' refused: {exc}"
             return False
         before = self.state
