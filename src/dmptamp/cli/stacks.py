@@ -114,9 +114,9 @@ def _print_run(k: int, total: int, run: StackRun) -> None:
     rec = run.record
     ok = sum(a.success for a in rec.actions)
     status = "done" if rec.completed else f"FAILED: {rec.reason}"
-    worst = max(rec.offsets, default=0.0) * 1000
+    worst = f"{max(rec.offsets) * 1000:.1f} mm" if rec.offsets else "—"   # nothing placed: no offset
     info(f"run {k + 1:>3}/{total}  plan {rec.plan_length:>2}  actions {ok}/{len(rec.actions)} ok  replans "
-         f"{rec.replans}  offset ≤ {worst:.1f} mm  {run.seconds:5.1f} s  {status}")
+         f"{rec.replans}  offset ≤ {worst}  {run.seconds:5.1f} s  {status}")
 
 
 def summary(spec: StackSpec, t: StackTotals) -> str:
