@@ -24,13 +24,13 @@ RISE_STEPS = 5    # waypoints at least of the straight rise before a pick that c
 
 
 class Refusal(OutOfRangeError):
-    """A move whose situation needs an r_c beyond the policy's trained range: its kind ("pick", "place"), that
-    r_c, and the blocks whose boxes it sweeps where the grounder names them (what the task planner is told,
+    """A move whose situation needs an r_c beyond the policy's trained range (inf: no collision-free path), and
+    the blocks that made it fail where the grounder names them (what the task planner is told,
     `task.constraints`)."""
 
-    def __init__(self, message: str, kind: str, r_c: float, in_way: tuple[str, ...] = ()) -> None:
+    def __init__(self, message: str, r_c: float, in_way: tuple[str, ...] = ()) -> None:
         super().__init__(message)
-        self.kind, self.r_c, self.in_way = kind, r_c, in_way
+        self.r_c, self.in_way = r_c, in_way
 
 
 class MotionCore:
@@ -128,15 +128,14 @@ class MotionCore:
                 shown = f"{r_c:.2f}" if round(r_c, 2) > self.policy.rc_range[1] else f"{r_c:.4f}"   # not "1.00 > 1"
                 raise Refusal(
                     f"the {kind} needs r_c = {shown} ({why}), beyond the policy's trained "
-                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star", kind, float(r_c))
+                    f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star", float(r_c))
             path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
                 seconds = situation.seconds + time.perf_counter() - start
                 return Motion(kind, path, float(r_c), float(r_L), obst, corrections, seconds, *situation.yaws)
             r_c += deficit / length + self.cfg.correction_step
-        raise Refusal(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c", kind,
-                      math.inf)
+        raise Refusal(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c", math.inf)
 
 
 class GroundingCore(MotionCore):

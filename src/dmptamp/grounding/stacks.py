@@ -153,7 +153,7 @@ class StackGrounder(MotionCore):
         try:
             return self.motion(kind, situation)
         except Refusal as exc:
-            raise Refusal(str(exc), kind, exc.r_c, self._in_way(situation, names)) from None
+            raise Refusal(str(exc), exc.r_c, self._in_way(situation, names)) from None
 
     def _in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
         """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more

@@ -110,7 +110,7 @@ class StackRunRecord:
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
     constraints: list[Forbidden] = field(default_factory=list)   # fed back from motion, in order
-    feedback_iterations: int = 0   # plans found again because of a constraint
+    feedback_iterations: int = 0   # rounds of feedback, all plans of the run
     no_grounded_plan: bool = False   # the planner proved that no plan avoids the constraints (or gave up)
     planning_s: float = 0.0        # s: planning and grounding ahead, the run's whole
 
@@ -123,6 +123,12 @@ class StackRunRecord:
                 "constraints": [c.to_json() for c in self.constraints],
                 "feedback_iterations": self.feedback_iterations, "no_grounded_plan": self.no_grounded_plan,
                 "planning_s": round(self.planning_s, 6)}
+
+
+def _certain(refusal: Refusal, ahead: StackGrounder) -> bool:
+    """Whether a refusal found ahead stands: it needs more than `AHEAD_MARGIN` beyond r_c* (else execution,
+    on the towers as built, decides)."""
+    return refusal.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN
 
 
 def run_stacks(world: StackWorld, grounder: StackGrounder, task: StackTask, *, planner: str = "fd",
@@ -226,7 +232,7 @@ class _StackLoop:
             try:
                 grounded = ahead.ground(action, state, tcp, observed=seen, hand_yaw=yaw)
             except Refusal as exc:
-                if exc.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN:
+                if _certain(exc, ahead):
                     return k, [forbid(action, state, exc.in_way, str(exc)),
                                *self._siblings(ahead, action, state, (tcp, yaw, seen))]
                 state = apply_move(state, action)   # too close to tell from towers not yet built: execution
@@ -251,7 +257,7 @@ class _StackLoop:
             try:
                 ahead.ground(sibling, state, hand[0], observed=hand[2], hand_yaw=hand[1])
             except Refusal as exc:
-                if exc.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN:
+                if _certain(exc, ahead):
                     out.append(forbid(sibling, state, exc.in_way, str(exc)))
         return out
 
