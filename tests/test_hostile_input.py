@@ -326,8 +326,9 @@ def _trainable(key: str, value: object) -> bool:
         return isinstance(value, list) and all(integer(v) for v in value) and value == [0, 2]
     if key == "n_basis":
         return integer(value) and value == 10
-    if key == "rc_range":   # [0, r_c*]
-        return isinstance(value, list) and all(number(v) for v in value) and value == [0, 1]
+    if key == "rc_range":   # [r_c,min, r_c*], 0 ≤ r_c,min < r_c* (r_c,min > 0: a recorded demonstration's own)
+        return (isinstance(value, list) and len(value) == 2 and all(number(v) for v in value)
+                and 0 <= value[0] < 1 and value[1] == 1)
     if key == "r_L_values":  # steepness values of the library's pairs (b, B + 1 − b), eq. 3.3, increasing
         library = [(20 + 2 - 2 * b) / 20 for b in range(1, 11)]
         return (isinstance(value, list) and len(value) > 0 and all(number(v) for v in value)

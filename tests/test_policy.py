@@ -218,8 +218,8 @@ _DELETE = object()
 
 
 @pytest.mark.parametrize("path, value, reason", [
-    ("rc_range", [0, 3], "r_c range [0.0, 3.0] is not [0, 1], the [0, r_c*] of its [shaping] rc_star"),
-    ("rc_range", [0.2, 1.0], "r_c range [0.2, 1.0] is not [0, 1]"),
+    ("rc_range", [0, 3], "r_c range [0.0, 3.0] is not [r_c,min, 1], 0 ≤ r_c,min < r_c* of its [shaping] rc_star"),
+    ("rc_range", [-0.2, 1.0], "r_c range [-0.2, 1.0] is not [r_c,min, 1]"),
     ("settings.dmp", {}, "its settings [dmp] lack alpha, basis_width, demo_length, duration, n_basis, n_steps"),
     ("settings.shaping", _DELETE, "its settings [shaping] lack c_prec"),
     ("settings.shaping.rc_margin", _DELETE, "its settings [shaping] lack rc_margin"),

@@ -3,7 +3,8 @@
 The public API (README, "Python API"), by what a user does:
 
 - a policy: `cached_policy` (the cached one, trained in seconds when missing), `load_policy`,
-  `train_policy`; `Policy.theta(r_c, r_L)` gives the DMP weights of a situation;
+  `train_policy` (from the thesis' generated demonstration, or from recorded ones: `demo=` files or
+  `Recording`s); `Policy.theta(r_c, r_L)` gives the DMP weights of a situation;
 - a task: `Task.on_grid(rows, cols, initial=…, goal=…, pitch=…, cube=…)`, towers as
   `StackTask(Scene(places, blocks), initial_stacks, goal_facts)` (`Place`, `BlockSize`, `On`), or
   `read_task(FILE)` (TOML, a PDDL problem of the grid domain or of the competitions' blocks world);
@@ -43,6 +44,7 @@ if TYPE_CHECKING:
     from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
     from dmptamp.grounding import GroundedAction, Grounder, Motion
     from dmptamp.motion.policy import Policy
+    from dmptamp.motion.recording import Recording
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
     from dmptamp.tamp import ActionRecord, Anomaly, RunRecord, World, run_task
@@ -66,6 +68,7 @@ _LAZY = {
     **dict.fromkeys(["DmptampError", "InputError", "NoPlanError", "OutOfRangeError", "PolicyError"], "dmptamp.errors"),
     **dict.fromkeys(["GroundedAction", "Grounder", "Motion"], "dmptamp.grounding"),
     "Policy": "dmptamp.motion.policy",
+    "Recording": "dmptamp.motion.recording",
     "SimSettings": "dmptamp.sim.settings",
     "Simulation": "dmptamp.sim.simulation",
     **dict.fromkeys(["ActionRecord", "Anomaly", "RunRecord", "World", "run_task"], "dmptamp.tamp"),
@@ -86,8 +89,8 @@ __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "BlockSize", "Config", "CubePose", "CubeSize",
     "DmptampError", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry", "InputError",
     "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
-    "PlanResult", "Policy", "PolicyError", "RunRecord", "Scene", "SimSettings", "Simulation", "StackRunRecord",
-    "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose", "ground_plan",
+    "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
+    "StackRunRecord", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose", "ground_plan",
     "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose", "train_policy",
 ]
 

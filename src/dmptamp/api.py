@@ -7,6 +7,7 @@ MuJoCo unless it simulates (`simulate`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +31,7 @@ from dmptamp.world.stacks import StackTask
 from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
+    from dmptamp.motion.recording import Recording
     from dmptamp.sim.hand import HandSpec
 
 
@@ -43,11 +45,22 @@ def load_policy(path: str | Path | None = None) -> Policy:
     return Policy.load(default_policy_path() if path is None else path)
 
 
-def train_policy(config: Config | None = None, *, seed: int = 0) -> Policy:
-    """Build the shape library and train a policy (thesis §3.2–3.3; a few seconds with the thesis' settings)."""
-    from dmptamp.experiments.training import train
+def train_policy(config: Config | None = None, *, seed: int = 0,
+                 demo: str | Path | Recording | Sequence[str | Path | Recording] | None = None) -> Policy:
+    """Build the shape library and train a policy (thesis §3.2–3.3; a few seconds with the thesis' settings).
 
-    return train(config or Config(), seed).policy
+    `demo`: learn the DMP from recorded movements instead of the thesis' generated one (`dmptamp train
+    --demo`): recording files (CSV, NPZ, robomimic HDF5, LeRobot; `motion.recording_files`) or `Recording`s,
+    several of one action combined (`motion.demonstration`)."""
+    from dmptamp.experiments.training import train
+    from dmptamp.motion.demonstration import recorded
+    from dmptamp.motion.recording import Recording
+
+    config = config or Config()
+    if demo is None:
+        return train(config, seed).policy
+    sources = [demo] if isinstance(demo, (str, Path, Recording)) else list(demo)
+    return train(config, seed, demonstration=recorded(sources, config.dmp)).policy
 
 
 def cached_policy(path: str | Path | None = None, *, seed: int = 0) -> Policy:

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 import tempfile
+import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TypeAlias
+
+import numpy as np
 
 from dmptamp.errors import InputError
 
@@ -133,3 +137,19 @@ def write_text(path: str | Path, text: str) -> Path:
         tmp.write_text(text, encoding="utf-8")
 
     return atomic_write(path, write)
+
+
+def check_npz_sizes(path: str | Path) -> None:
+    """ValueError (or `zipfile.BadZipFile`) when an array of the NPZ archive declares more data than it holds: a
+    corrupt or crafted header would make `np.load` try to allocate it (16 TB, say)."""
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.infolist():
+            with archive.open(member) as stream:
+                version = np.lib.format.read_magic(stream)
+                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                               else np.lib.format.read_array_header_2_0)
+                shape, _, dtype = read_header(stream)
+                declared = math.prod(shape) * dtype.itemsize
+                if declared > member.file_size:
+                    raise ValueError(f"array {member.filename} declares {declared:,} bytes but holds "
+                                     f"{member.file_size:,}")

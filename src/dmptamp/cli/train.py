@@ -14,6 +14,7 @@ from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
 from dmptamp.io import check_writable
+from dmptamp.motion.demonstration import Demonstration, recorded
 from dmptamp.motion.shaping import library_jobs
 
 DEFAULT_SEED = 0
@@ -33,10 +34,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_json_option(p, "the training summary")
     p.add_argument("--figures", metavar="DIR", help="write Fig. 2.3, 3.4, 3.5, 3.6 equivalents as PNG")
     p.add_argument("--config", metavar="FILE", help="TOML file overriding the thesis parameters")
+    p.add_argument("--demo", metavar="FILE", action="append",
+                   help="learn the DMP from a recorded movement instead of the generated one: a .csv, .npz, "
+                        ".hdf5 (robomimic) or .parquet file or a LeRobot dataset folder; repeat for several "
+                        "recordings of the action (they are combined)")
     p.set_defaults(func=run)
 
 
-def run_training(cfg: config_mod.Config, seed_value: int) -> TrainingResult:
+def run_training(cfg: config_mod.Config, seed_value: int, demonstration: Demonstration | None = None) -> TrainingResult:
     """Train with progress bars on stderr."""
     n_opt = len(library_jobs(cfg.shaping))
     with tqdm(total=n_opt, desc="PI^BB optimizations", unit="opt", file=sys.stderr, leave=False, disable=None) as bar:
@@ -53,7 +58,7 @@ def run_training(cfg: config_mod.Config, seed_value: int) -> TrainingResult:
                 epochs.update(1)
                 epochs.set_postfix(mse=f"{mse:.3g}", refresh=False)
 
-            return train(cfg, seed_value, on_pi2=on_pi2, on_epoch=on_epoch)
+            return train(cfg, seed_value, on_pi2=on_pi2, on_epoch=on_epoch, demonstration=demonstration)
 
 
 def summary_table(result: TrainingResult) -> str:
@@ -69,6 +74,8 @@ def summary_table(result: TrainingResult) -> str:
         f"iterations median {its[len(its) // 2]}, range {its[0]}–{its[-1]}; sigma {s['sigma']:.3f}",
         f"policy       {s['samples']} samples, {s['epochs']} Levenberg-Marquardt epochs, "
         f"MSE {s['mse']:.3g} (scaled units)",
+        *([f"             r_c from {s['rc_range'][0]:g}: the demonstration clears that much by itself, and "
+           "grounding asks no less"] if s["rc_range"][0] > 0 else []),
         "",
         f"{'precision (Fig. 3.5)':<22}{'this run':>10}{'thesis':>10}",
     ]
@@ -92,18 +99,33 @@ def summary_table(result: TrainingResult) -> str:
     return "\n".join(lines)
 
 
+def demonstration_table(demo: Demonstration) -> str:
+    """How each recording became the demonstration, and the DMP's fit to it."""
+    lines = [f"demonstration  {len(demo.fits)} recording(s) combined by their mean (N = {len(demo.theta)} basis "
+             "functions); the DMP's reproduction error against each planar transfer:"]
+    for f in demo.fits:
+        lines.append(f"  {f.source}: transfer cut by {'the gripper' if f.cut == 'gripper' else 'rest'}, "
+                     f"{f.duration_s:.2f} s, {f.samples} samples, {f.length_m * 1000:.0f} mm at heading "
+                     f"{f.heading_deg:.0f}°, pitch {f.pitch_deg:.1f}°; lateral {f.lateral_max_mm:.2f} mm dropped; "
+                     f"fit RMS {f.rms_mm:.2f} mm, max {f.max_mm:.2f} mm")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     cfg = config_mod.load(args.config)
     if args.repeats:
         cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=args.repeats))
     if args.continuous:
         cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, continuous=args.continuous))
+    demonstration = None if not args.demo else recorded(args.demo, cfg.dmp)   # exit 2 before anything is written
     out = check_writable(args.out or default_policy_path())
     output = JsonOutput(args.json)
     shapes = (f"{cfg.shaping.continuous} steepness values in [0.1, 1]" if cfg.shaping.continuous
               else f"{cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")
-    info(f"dmptamp train: seed {args.seed}, {shapes}")
-    result = run_training(cfg, args.seed)
+    info(f"dmptamp train: seed {args.seed}, {shapes}" + ("" if demonstration is None else ", recorded demonstration"))
+    if demonstration is not None:
+        output.say(demonstration_table(demonstration) + "\n")
+    result = run_training(cfg, args.seed, demonstration)
     path = result.policy.save(out)
     output.say(summary_table(result))
     output.say(f"\npolicy written to {path}")

@@ -243,7 +243,7 @@ class ShapeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         if not self.policy.continuous:
             r_L = min(self.policy.r_L_values, key=lambda v: abs(v - r_L))
         r_L = float(np.clip(r_L, *self.policy.r_L_range))
-        theta: np.ndarray = self.policy.theta(float(r_c), r_L)
+        theta: np.ndarray = self.policy.theta(float(np.clip(r_c, *self.policy.rc_range)), r_L)
         return theta
 
     def evaluate(self, theta: np.ndarray) -> dict[str, Any]:

@@ -1,11 +1,15 @@
 """Offline training (red part of thesis Fig. 2.1): shape library → policy → precision of Fig. 3.5.
 
 Steps (§3.2–3.3):
-  1. one demonstration (a straight minimum-jerk move of l_D along X) encoded as a DMP;
+  1. one demonstration (a straight minimum-jerk move of l_D along X, or a recorded one brought into that
+     frame by `motion.demonstration`) encoded as a DMP;
   2. PI^BB shapes it for the ten symmetric border pairs L̃ × n_P repeats (`motion.shaping`);
   3. the same number of iterations is drawn uniformly from every optimization — the smallest J
      (§3.3), capped so that the set has `policy.samples` samples — as (r_c, r_L) → θ samples;
-  4. the MLP is trained on them by Levenberg–Marquardt (`motion.policy`);
+  4. the MLP is trained on them by Levenberg–Marquardt (`motion.policy`), over r_c ∈ [r_c,min, r_c*]:
+     r_c,min = 0 for the straight demonstration; a recorded one that already lifts the block clears some
+     height by itself, and r_c,min is the largest of the optimizations' smallest r_c (below it some r_L has
+     no sample; grounding asks at least r_c,min, a path that clears more than it needs);
   5. precision (§3.3, Fig. 3.5): for each r_L, uniformly spaced r_c ∈ [0, r_c*] → θ → trajectory,
      d_g = S_prec / l_D (eq. 3.4) and d_H = r_c − H / l_D (eq. 3.5).
 """
@@ -21,6 +25,7 @@ import numpy as np
 
 from dmptamp.config import Config
 from dmptamp.errors import ExecutionError
+from dmptamp.motion.demonstration import Demonstration
 from dmptamp.motion.dmp import DMP, X, Z
 from dmptamp.motion.policy import Policy, fit_policy
 from dmptamp.motion.shaping import (
@@ -59,6 +64,12 @@ class TrainingResult:
     pi2_seconds: float
     policy_seconds: float
     total_seconds: float
+    demonstration: Demonstration | None = None   # a recorded demonstration (`train --demo`); None: the thesis'
+
+    @property
+    def dmp(self) -> DMP:
+        """The DMP of the training, with its demonstration."""
+        return DMP(self.config.dmp, None if self.demonstration is None else self.demonstration.canonical)
 
     def summary(self) -> dict[str, Any]:
         """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %).
@@ -87,12 +98,15 @@ class TrainingResult:
             "d_g": {"mean": float(d_g.mean()), "max": float(d_g.max())},
             "d_H": {"mean": float(d_h.mean()), "max": float(d_h.max()), "min": float(d_h.min())},
             "continuous": self.policy.continuous,
+            "rc_range": list(self.policy.rc_range),
             "per_r_L": [
                 {"r_L": p.r_L, "held_out": p.held_out, "d_g_mean": float(p.d_g.mean()), "d_g_max": float(p.d_g.max()),
                  "d_H_mean": float(p.d_H.mean()), "d_H_max": float(p.d_H.max()), "d_H_min": float(p.d_H.min())}
                 for p in self.precision
             ],
         }
+        if self.demonstration is not None:
+            out["demonstration"] = self.demonstration.summary()
         if held:
             hg = np.concatenate([p.d_g for p in held])
             hh = np.concatenate([p.d_H for p in held])
@@ -144,11 +158,12 @@ def train(
     on_pi2: Callable[[int, int], None] | None = None,
     on_epoch: Callable[[int, float], None] | None = None,
     precision_samples: int = 5000,
+    demonstration: Demonstration | None = None,
 ) -> TrainingResult:
-    """Steps 1–5 above.  All randomness flows from `seed`."""
+    """Steps 1–5 above, from `demonstration` (None: the thesis' straight one).  All randomness flows from `seed`."""
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    dmp = DMP(cfg.dmp)
+    dmp = DMP(cfg.dmp, None if demonstration is None else demonstration.canonical)
     library = build_library(dmp, cfg, rng, on_iteration=on_pi2)
     pi2_seconds = time.perf_counter() - start
     if not any(r.converged for r in library.runs):
@@ -157,7 +172,8 @@ def train(
 
     t_policy = time.perf_counter()
     r_c, r_L, theta = sample_dataset(library, cfg, rng)
-    policy, mse = fit_policy((r_c, r_L, theta), (X, Z), cfg, rng, (0.0, cfg.shaping.rc_star), on_epoch=on_epoch,
+    rc_min = 0.0 if demonstration is None else lowest_clearance(library)
+    policy, mse = fit_policy((r_c, r_L, theta), (X, Z), cfg, rng, (rc_min, cfg.shaping.rc_star), on_epoch=on_epoch,
                              continuous=cfg.shaping.continuous > 0)
     policy_seconds = time.perf_counter() - t_policy
 
@@ -165,6 +181,17 @@ def train(
     total = time.perf_counter() - start
     policy.info = {"seed": seed, "samples": len(r_c), "pi2_seconds": pi2_seconds,
                    "policy_seconds": policy_seconds, "total_seconds": total}
+    if demonstration is not None:
+        fits = demonstration.fits
+        policy.info |= {"demo_recordings": len(fits), "demo_rms_mm": max(f.rms_mm for f in fits),
+                        "demo_max_mm": max(f.max_mm for f in fits)}
     return TrainingResult(seed=seed, config=cfg, library=library, policy=policy, mse=mse, precision=precision,
                           n_samples=len(r_c), pi2_seconds=pi2_seconds, policy_seconds=policy_seconds,
-                          total_seconds=total)
+                          total_seconds=total, demonstration=demonstration)
+
+
+def lowest_clearance(library: ShapeLibrary) -> float:
+    """r_c,min of step 4: the largest, over the converged optimizations, of their smallest r_c (at least 0),
+    rounded up to 10⁻³."""
+    lowest = max(float(r.r_c.min()) for r in library.runs if r.converged)
+    return max(0.0, float(np.ceil(lowest * 1000.0) / 1000.0))

@@ -119,7 +119,7 @@ class MotionCore:
             r_L = obst.r_L
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
             r_L = float(self.rng.choice(self.policy.r_L_values))
-        r_c = obst.r_c
+        r_c = max(obst.r_c, self.policy.rc_range[0])   # a recorded demonstration clears r_c,min by itself
         placement = placement or self.placement(y0, g)
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1]:

@@ -137,10 +137,11 @@ def plan_detour(core: GroundingCore, request: DetourRequest, blocks: dict[str, F
     check = DetourCheck.of(core.open_hand if cube is None else core.loaded_hand, yaws, boxes, request.obstacle,
                            request.monitoring, start)
     refuse_detour(core, check, goal, kind, request.separation)
-    for r_c in np.arange(core.cfg.clearance, core.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
+    lowest = max(core.cfg.clearance, core.policy.rc_range[0])
+    for r_c in np.arange(lowest, core.policy.rc_range[1] + 1e-9, 2 * DETOUR_STEP):   # coarse first
         path = detour_at(core, r_c, start, goal, check)
         if path is not None:
-            if r_c > core.cfg.clearance:   # the half step below
+            if r_c > lowest:   # the half step below
                 finer = detour_at(core, r_c - DETOUR_STEP, start, goal, check)
                 r_c, path = (r_c, path) if finer is None else (r_c - DETOUR_STEP, finer)
             obst = Obstacles(pair=None, r_L=1.0, height=r_c * length, r_c=r_c, blocked=())

@@ -130,7 +130,7 @@ class Grounder(GroundingCore):
         situation = self.situation(start, goal, self.loaded_hand, list(boxes.values()), (yaw, yaw))
         obst, length = situation.obst, float(np.linalg.norm(goal - start))
         r_L = obst.r_L if obst.r_L is not None else 1.0
-        r_c, lowest = obst.r_c, min(p.bottom for p in situation.parts)
+        r_c, lowest = max(obst.r_c, self.policy.rc_range[0]), min(p.bottom for p in situation.parts)
         for corrections in range(self.cfg.max_corrections + 1):
             if r_c > self.policy.rc_range[1] or length < 1e-6:
                 break

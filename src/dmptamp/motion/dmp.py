@@ -180,7 +180,9 @@ class Placement:
 class DMP:
     """A discretised DMP in affine form; rollouts of whole batches are one matrix product."""
 
-    def __init__(self, cfg: DMPConfig | None = None) -> None:
+    def __init__(self, cfg: DMPConfig | None = None, demo: FloatArray | None = None) -> None:
+        """The DMP of `cfg` and its demonstration `demo` (T+1, 3), from the origin to (l_D, 0, 0) (a recorded
+        one, `motion.demonstration`); None: the thesis' straight minimum-jerk move (Table 3.3)."""
         self.cfg = cfg or DMPConfig()
         self.A, _, self.bg = _operator(self.cfg)  # b_0 is not needed: canonical rollouts start at 0
         # [Aᵀ; b_gᵀ]: with the goal appended to each dimension's weights, one product gives A θ + b_g g
@@ -190,7 +192,7 @@ class DMP:
         self.demo_goal = demo_goal
         #  the canonical offset b = b_0 y_0 + b_g g of the demonstration's start and goal
         self.b_demo = np.outer(self.bg, demo_goal)
-        self.theta_demo = self.fit(minimum_jerk(self.cfg, self.demo_start, demo_goal))
+        self.theta_demo = self.fit(minimum_jerk(self.cfg, self.demo_start, demo_goal) if demo is None else demo)
 
     def fit(self, demo: FloatArray) -> FloatArray:
         """θ (N, 3) from one demonstration (T+1, 3) that starts at the origin and ends at (l_D, 0, 0).

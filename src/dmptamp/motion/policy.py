@@ -10,7 +10,6 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.config import Config, DMPConfig, ShapingConfig, from_dict
 from dmptamp.errors import ConfigError, OutOfRangeError, PolicyError
-from dmptamp.io import atomic_write
+from dmptamp.io import atomic_write, check_npz_sizes
 from dmptamp.motion.dmp import X, Z
 from dmptamp.motion.network import MLP, Scaling, train_lm
 from dmptamp.motion.shaping import library_pairs, steepness
@@ -81,8 +80,9 @@ def _check_trained_with(trained: Config, settings: dict[str, dict[str, int | flo
 
     The DMP and shaping settings define what θ means, so they must be complete (no field left to a
     default); the arrays and ranges must be what `train` builds from them: N basis weights per
-    dimension, r_c ∈ [0, r_c*], r_L among the steepness values of the B borders (eq. 3.3: the library's
-    pairs, or [2/B, 1] for a continuous library), strictly increasing as `fit_policy` writes them.
+    dimension, r_c ∈ [r_c,min, r_c*] (r_c,min 0, or a recorded demonstration's own clearance), r_L among
+    the steepness values of the B borders (eq. 3.3: the library's pairs, or [2/B, 1] for a continuous
+    library), strictly increasing as `fit_policy` writes them.
     """
     for section, fields in (("dmp", DMPConfig), ("shaping", ShapingConfig)):
         missing = sorted({f.name for f in dataclasses.fields(fields)} - set(settings.get(section, {})))
@@ -91,8 +91,9 @@ def _check_trained_with(trained: Config, settings: dict[str, dict[str, int | flo
     if trained.dmp.n_basis != n_basis:
         raise ValueError(f"n_basis {n_basis} differs from its [dmp] n_basis {trained.dmp.n_basis}")
     rc_star = trained.shaping.rc_star
-    if rc_range != (0.0, rc_star):
-        raise ValueError(f"r_c range {list(rc_range)} is not [0, {rc_star:g}], the [0, r_c*] of its [shaping] rc_star")
+    if rc_range[1] != rc_star or not 0.0 <= rc_range[0] < rc_star:
+        raise ValueError(f"r_c range {list(rc_range)} is not [r_c,min, {rc_star:g}], 0 ≤ r_c,min < r_c* of its "
+                         "[shaping] rc_star")
     b = trained.shaping.n_borders
     if continuous != (trained.shaping.continuous > 0):
         raise ValueError(f"continuous is {str(continuous).lower()} but its [shaping] continuous is "
@@ -213,7 +214,7 @@ class Policy:
             raise PolicyError(f"policy file {path} is {path.stat().st_size:,} bytes, more than any policy "
                               f"({MAX_POLICY_BYTES:,}); is it the right file?")
         try:
-            _check_array_sizes(path)
+            check_npz_sizes(path)
             policy = cls._read(path)
         except (OSError, ValueError, KeyError, TypeError, AttributeError, ConfigError, zipfile.BadZipFile,
                 EOFError) as exc:
@@ -308,19 +309,3 @@ def _ranges(meta: dict[str, object]) -> tuple[tuple[float, float], tuple[float, 
     if not isinstance(continuous, bool):
         raise ValueError(f"continuous {continuous!r} is not true or false")
     return (rc_range[0], rc_range[1]), r_L_values, continuous
-
-
-def _check_array_sizes(path: Path) -> None:
-    """ValueError when an array of the archive declares more data than it holds (a corrupt or crafted header
-    would make `np.load` try to allocate it: 16 TB, say)."""
-    with zipfile.ZipFile(path) as archive:
-        for member in archive.infolist():
-            with archive.open(member) as stream:
-                version = np.lib.format.read_magic(stream)
-                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                               else np.lib.format.read_array_header_2_0)
-                shape, _, dtype = read_header(stream)
-                declared = math.prod(shape) * dtype.itemsize
-                if declared > member.file_size:
-                    raise ValueError(f"array {member.filename} declares {declared:,} bytes but holds "
-                                     f"{member.file_size:,}")

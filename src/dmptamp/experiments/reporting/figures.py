@@ -1,4 +1,4 @@
-"""Figures of the offline training: equivalents of thesis Fig. 2.3, 3.4, 3.5 and 3.6.
+"""Figures of the offline training: equivalents of thesis Fig. 2.3, 3.4, 3.5 and 3.6, and Fig. 2.5 from a recording.
 
 Plotting only: every function takes computed results and a path, and writes one PNG atomically.
 """
@@ -42,7 +42,7 @@ def optimization_evolution(result: TrainingResult, path: str | Path, pair: tuple
     """Fig. 2.3: one optimization's mean trajectory every 100 iterations (a) and its cost (b)."""
     runs = [r for r in result.library.runs if tuple(r.pair) == pair] or result.library.runs
     run = runs[0]
-    dmp, cfg = DMP(result.config.dmp), result.config
+    dmp, cfg = result.dmp, result.config
     traj = dmp.rollout(run.thetas)
     points = ObservationPoints.for_pair(run.pair, cfg.shaping.n_borders, dmp.cfg.demo_length)
     shaping = Shaping(dmp, cfg.shaping, points.x[None], points.axis, points.weight[None])
@@ -135,10 +135,49 @@ def shape_families(policy: Policy, dmp: DMP, n_borders: int, path: str | Path, *
     return save(fig, path)
 
 
+def demonstration_figure(result: TrainingResult, path: str | Path, *, n: int = 8) -> Path:
+    """Fig. 2.5 from a recording: (a) each recorded transfer in its vertical plane and the DMP's reproduction,
+    (b) the DMP parameters θ in X and Z of the demonstration and of the policy at r_c,min … r_c*, (c) the
+    family the policy shapes from it (r_L = 0.1 and 1), in the canonical frame."""
+    demo, policy, dmp = result.demonstration, result.policy, result.dmp
+    assert demo is not None
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 4.2))
+    reproduction = dmp.rollout(demo.theta)
+    for k, (tr, fit) in enumerate(zip(demo.transfers, demo.fits, strict=True)):
+        scale = fit.length_m / dmp.cfg.demo_length
+        along = tr.positions - tr.positions[0]
+        flat = np.hypot(along[:, 0], along[:, 1]) * 1000
+        ax.plot(flat, along[:, Z] * 1000, ".", ms=2, color=plt.cm.tab10(k % 10),
+                label=f"recording {k + 1}: RMS {fit.rms_mm:.2f} mm" if k < 5 else None)
+        ax.plot(reproduction[:, X] * scale * 1000, reproduction[:, Z] * scale * 1000, color="k", lw=0.8)
+    ax.set(xlabel="along the move (mm)", ylabel="height (mm)", title="(a) recorded transfer, DMP (black)")
+    ax.legend(fontsize=7)
+    r_c = np.linspace(*policy.rc_range, 3)
+    basis = np.arange(1, dmp.cfg.n_basis + 1)
+    bx.plot(basis, demo.theta[:, X], "k-", lw=1.2, label="demonstration, X")
+    bx.plot(basis, demo.theta[:, Z], "k--", lw=1.2, label="demonstration, Z")
+    for value, theta in zip(r_c, policy.theta(r_c, np.full(3, min(policy.r_L_values))), strict=True):
+        line = bx.plot(basis, theta[:, X], lw=0.8, label=f"r_c = {value:.2f}, X")[0]
+        bx.plot(basis, theta[:, Z], "--", lw=0.8, color=line.get_color(), label=f"r_c = {value:.2f}, Z")
+    bx.set(xlabel="basis function i", ylabel="θ_i", title=f"(b) Fig. 2.5: θ, r_L = {min(policy.r_L_values):g}")
+    bx.legend(fontsize=6, ncol=2)
+    family = np.linspace(*policy.rc_range, n)
+    for r_L, style in ((min(policy.r_L_values), "-"), (max(policy.r_L_values), ":")):
+        for c, traj in zip(plt.cm.viridis(np.linspace(0, 1, n)), dmp.rollout(policy.theta(family, np.full(n, r_L))),
+                           strict=True):
+            cx.plot(traj[:, X], traj[:, Z], style, color=c, lw=0.7)
+    cx.plot(demo.canonical[:, X], demo.canonical[:, Z], "k", lw=1.5, label="demonstration")
+    cx.set(xlabel="X (m)", ylabel="Z (m)", title="(c) shaped from it: r_L = 0.1 (solid), 1 (dotted)")
+    cx.legend(fontsize=7)
+    return save(fig, path)
+
+
 def training_figures(result: TrainingResult, directory: str | Path) -> list[Path]:
     directory = Path(directory)
-    dmp = DMP(result.config.dmp)
-    return [
+    dmp = result.dmp
+    recorded = result.demonstration is not None
+    extra = [demonstration_figure(result, directory / "fig2_5_demonstration.png")] if recorded else []
+    return extra + [
         optimization_evolution(result, directory / "fig2_3_optimization.png"),
         optimization_effort(result, directory / "fig3_4_pi2_effort.png"),
         policy_precision(result.precision, directory / "fig3_5_precision.png"),

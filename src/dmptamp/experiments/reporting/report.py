@@ -21,6 +21,7 @@ from dmptamp.errors import InputError
 from dmptamp.io import read_text, write_text
 
 FIGURES = {   # file stem → caption
+    "fig2_5_demonstration": "Fig. 2.5 from a recording — the demonstration, its DMP, θ and the shapes learned from it",
     "fig2_3_optimization": "Fig. 2.3 — one PI^BB optimization: the mean trajectory every 100 iterations, and its cost",
     "fig3_4_pi2_effort": "Fig. 3.4 — PI^BB iterations to reach r_c* for each steepness",
     "fig3_5_precision": "Fig. 3.5 — precision of the learned policy: goal and height deviations",
