@@ -16,7 +16,7 @@ from dmptamp.cli import main
 from dmptamp.config import Config, DMPConfig, ShapingConfig
 from dmptamp.errors import InputError
 from dmptamp.motion.demonstration import canonical, demonstrate, recorded
-from dmptamp.motion.dmp import DMP, Placement
+from dmptamp.motion.dmp import DMP, Placement, minimum_jerk_profile
 from dmptamp.motion.recording import Recording, transfer
 from dmptamp.motion.recording_files import read_recordings, write_csv, write_lerobot, write_npz, write_robomimic
 
@@ -33,11 +33,15 @@ CFG = DMPConfig()
 
 
 def synthetic(heading: float = 0.0, rise: float = 0.0, sideways: float = 0.0, lift: float = 0.02,
-              length: float = 0.3, rate: float = 100.0) -> Recording:
-    """A minimum-jerk transfer with rests around it, turned by `heading` degrees, rising by `rise` m."""
-    t = np.arange(0.0, 4.0, 1.0 / rate)
+              length: float = 0.3, rate: float = 100.0, pause: float = 0.0) -> Recording:
+    """A 3 s minimum-jerk transfer with rests of 0.5 s around it, turned by `heading` degrees, rising by `rise`
+    m, stopping for `pause` s half way."""
+    t = np.arange(0.0, 4.0 + pause, 1.0 / rate)
     m = np.interp(t, [0.5, 3.5], [0.0, 1.0])
     m = m**3 * (10 - 15 * m + 6 * m**2)
+    if pause:   # the clock of the move stands still for `pause` s in its middle, where m = 0.5
+        moving = np.where(t < 2.0, t, np.maximum(2.0, t - pause))
+        m = minimum_jerk_profile(3001)[np.round(np.interp(moving, [0.5, 3.5], [0.0, 3000.0])).astype(int)]
     a = math.radians(heading)
     along, side = np.array([math.cos(a), math.sin(a), 0.0]), np.array([-math.sin(a), math.cos(a), 0.0])
     bump = np.sin(np.pi * m)[:, None]
@@ -74,6 +78,18 @@ def test_the_transfer_is_cut_at_rest_with_a_pause_kept_and_by_the_gripper_alike(
     speed = np.linalg.norm(np.diff(by_gripper.positions, axis=0), axis=1) / np.diff(by_gripper.times)[0]
     middle = speed[len(speed) // 4: 3 * len(speed) // 4]
     assert middle.min() < 0.02 * speed.max()
+
+
+@pytest.mark.parametrize("pause, kept", [(0.4, True), (0.8, False)])
+def test_without_a_gripper_signal_a_pause_shorter_than_half_a_second_stays_in_the_transfer(pause, kept):
+    """Rests of 0.5 s or longer split a recording into movements; the transfer is the one that goes farthest."""
+    tr = transfer(synthetic(pause=pause), CFG.n_steps, CFG.n_basis)
+    if kept:
+        assert tr.duration > 3.0 + pause - 0.3
+        assert np.linalg.norm(tr.positions[-1] - tr.positions[0]) == pytest.approx(0.3, abs=2e-3)
+    else:   # two movements of 0.15 m each: one of them
+        assert tr.duration < 1.8
+        assert np.linalg.norm(tr.positions[-1] - tr.positions[0]) == pytest.approx(0.15, abs=0.01)
 
 
 def test_the_canonical_frame_undoes_heading_pitch_and_scale_and_reports_what_it_drops():
@@ -133,6 +149,22 @@ def test_tremor_is_filtered_the_demonstration_matches_the_noise_free_one():
         assert np.abs(gap).max() * scale * 1000 < 0.5, name
         assert abs(shaky.fits[0].duration_s - clean.fits[0].duration_s) < 0.1
         assert 0.1 < shaky.fits[0].lateral_max_mm < 1.0   # the tremor's sideways part, reported and dropped
+
+
+def test_sensor_noise_is_filtered_before_the_speed_finds_the_rests():
+    """A motion-capture rate (200 Hz) with 0.3 mm of white noise, no gripper signal: the speed that finds the
+    rests is differentiated after smoothing, so the transfer is cut where the noise-free one is (within
+    0.2 s) and its shape is kept (within 0.5 mm)."""
+    rec = synthetic(rate=200.0)
+    noisy = Recording(rec.t, rec.pos + np.random.default_rng(0).normal(0.0, 0.0003, rec.pos.shape), None, "noisy")
+    clean, shaky = demonstrate([rec], CFG), demonstrate([noisy], CFG)
+    assert abs(clean.fits[0].duration_s - shaky.fits[0].duration_s) < 0.2
+    assert 2.8 < clean.fits[0].duration_s < 3.0   # the 3 s move, its ends below 1 % of the peak speed trimmed
+    x = np.linspace(0.005, 0.145, 100)
+    scale = clean.fits[0].length_m / CFG.demo_length
+    gap = np.interp(x, shaky.canonical[:, 0], shaky.canonical[:, 2]) - np.interp(x, clean.canonical[:, 0],
+                                                                                 clean.canonical[:, 2])
+    assert np.abs(gap).max() * scale * 1000 < 0.5
 
 
 def test_the_writers_and_readers_round_trip(tmp_path):

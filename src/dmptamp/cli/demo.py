@@ -9,9 +9,10 @@ from dmptamp import config as config_mod
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import info
 from dmptamp.cli.run import add_experiment_options, execute
-from dmptamp.cli.train import DEFAULT_SEED, run_training, summary_table
+from dmptamp.cli.train import DEFAULT_SEED, demonstration_table, run_training, summary_table
 from dmptamp.errors import PolicyError
 from dmptamp.io import write_json
+from dmptamp.motion.demonstration import recorded
 from dmptamp.motion.policy import Policy
 
 
@@ -22,6 +23,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_experiment_options(p, outputs=False)
     p.add_argument("--out", metavar="DIR", default="results/demo",
                    help="results folder (default results/demo): run.json, figures/, the videos, report.html")
+    p.add_argument("--demo", metavar="FILE", action="append",
+                   help="train from this recorded demonstration (as `train --demo`; the policy goes to DIR/policy.npz, "
+                        "the cached one stays untouched)")
     p.set_defaults(func=run)
 
 
@@ -106,11 +110,15 @@ def run(args: argparse.Namespace) -> int:
         check_display()
     out = Path(args.out)
     policy_path = Path(args.policy) if args.policy else default_policy_path()
-    policy = matching_policy(policy_path)
+    cfg = config_mod.Config()
+    demonstration = None if not args.demo else recorded(args.demo, cfg.dmp)   # exit 2 before any work
+    policy = matching_policy(policy_path) if demonstration is None else None
     if policy is None:
-        result = run_training(config_mod.Config(), DEFAULT_SEED)
+        if demonstration is not None:
+            print(demonstration_table(demonstration) + "\n")
+        result = run_training(cfg, DEFAULT_SEED, demonstration)
         # a policy that is there but does not fit stays untouched; the new one goes beside the results
-        target = out / "policy.npz" if policy_path.exists() else policy_path
+        target = out / "policy.npz" if policy_path.exists() or demonstration is not None else policy_path
         result.policy.save(target)
         info(f"policy written to {target}")
         print(summary_table(result))

@@ -6,15 +6,16 @@ closed).  The thesis demonstrates one move, the transfer of a block from its gra
 module cuts that move out of a recording and brings it onto the DMP's time base:
 
 1. resampled at uniform times t_a + j Δ, Δ the median spacing of the recording (`np.interp`), and smoothed
-   by a cubic Savitzky–Golay filter over `SMOOTHING_S` — the speed below is the filter's derivative, so
-   tremor and sensor noise are filtered before differentiating;
+   by a cubic Savitzky–Golay filter over `SMOOTHING_S`; the speed below is the derivative of one over
+   `SPEED_WINDOW_S`, so that tremor and sensor noise are filtered before differentiating;
 2. the transfer: while the gripper is closed (c ≥ ½, from the sample where it closes to the last one
    before it opens), from the first sample that moves to the last one (speed ≥ `REST_FRACTION` of the
    peak, a threshold above what noise gives a hand at rest), so that the rests at both ends are cut and a
    pause in the middle stays.  Without a gripper signal, rests of `SPLIT_REST_S` or longer separate the
    recording into movements (reach, transfer, withdrawal) and the transfer is the one whose start and end
-   lie farthest apart.  Each end is widened to the speed's nearest minimum (but not below `FLOOR_FRACTION`
-   of the peak): where the move really starts and stops;
+   lie farthest apart.  Each end is then widened while the speed stays above what the hand shows at rest
+   (twice the median speed of the samples that do not move, and at least `FLOOR_FRACTION` of the peak):
+   where the move really starts and stops;
 3. in normalised time s = (t − t_a) / (t_b − t_a), resampled at s_k = k / T: the DMP's time base (eq. 2.1
    runs over its own duration τ̂; the recording's duration is kept and reported).
 """
@@ -30,7 +31,8 @@ from dmptamp.arrays import FloatArray, IntArray
 from dmptamp.errors import InputError
 from dmptamp.motion.dmp import MAX_COORDINATE
 
-SMOOTHING_S = 0.1          # s: the Savitzky–Golay window (cubic); physiological tremor (8–12 Hz) is one period
+SMOOTHING_S = 0.1          # s: the Savitzky–Golay window (cubic) of the positions; tremor (8–12 Hz) is one period
+SPEED_WINDOW_S = 0.2       # s: and of the speed that finds the rests (sensor noise differentiated is loud)
 REST_FRACTION = 0.1        # a sample moves when its speed is at least this share of the recording's peak speed
 FLOOR_FRACTION = 0.01      # a move's ends are widened down to this share of the peak speed at most
 SPLIT_REST_S = 0.5         # s: without a gripper signal, rests this long separate movements; shorter ones are pauses
@@ -105,12 +107,21 @@ def _smoothed(rec: Recording) -> tuple[FloatArray, FloatArray, FloatArray]:
                          f"{dt:g} s, more than {MAX_SAMPLES:,} samples; are the time stamps in seconds?")
     u = rec.t[0] + dt * np.arange(n)
     pos = np.column_stack([np.interp(u, rec.t, rec.pos[:, d]) for d in range(3)])
-    window = min(2 * (int(round(SMOOTHING_S / dt)) // 2) + 1, n - 1 + n % 2)   # odd, at most the samples
-    if window < 5:   # too few samples to fit a cubic: differences only
-        return u, pos, np.linalg.norm(np.gradient(pos, dt, axis=0), axis=1)
-    smooth = savgol_filter(pos, window, 3, axis=0, mode="interp")
-    speed = np.linalg.norm(savgol_filter(pos, window, 3, deriv=1, delta=dt, axis=0, mode="interp"), axis=1)
-    return u, smooth, speed
+    velocity = _savgol(pos, SPEED_WINDOW_S / dt, 1, dt)
+    speed = np.linalg.norm(np.gradient(pos, dt, axis=0) if velocity is None else velocity, axis=1)
+    smooth = _savgol(pos, SMOOTHING_S / dt, 0, dt)
+    return u, pos if smooth is None else smooth, speed
+
+
+def _savgol(pos: FloatArray, span: float, deriv: int, dt: float) -> FloatArray | None:
+    """The cubic Savitzky–Golay filter (or its derivative) over an odd window of about `span` samples, at most
+    all of them; None where they are too few for a cubic."""
+    n = len(pos)
+    window = min(2 * (int(round(span)) // 2) + 1, n - 1 + n % 2)
+    if window < 5:
+        return None
+    out: FloatArray = savgol_filter(pos, window, 3, deriv=deriv, delta=dt, axis=0, mode="interp")
+    return out
 
 
 def _closed_span(rec: Recording, u: FloatArray) -> tuple[int, int]:
@@ -129,9 +140,9 @@ def _closed_span(rec: Recording, u: FloatArray) -> tuple[int, int]:
     return int(np.searchsorted(u, rec.t[start])), int(np.searchsorted(u, rec.t[end], side="right")) - 1
 
 
-def _slowest(speed: FloatArray, i: int, step: int, bound: int, floor: float) -> int:
-    """From sample i, walk by `step` while the speed keeps falling and stays above `floor`, not past `bound`."""
-    while i != bound and floor <= speed[i + step] < speed[i]:
+def _quiet(speed: FloatArray, i: int, step: int, bound: int, quiet: float) -> int:
+    """From sample i, walk by `step` while the speed stays above `quiet`, not past `bound`."""
+    while i != bound and speed[i + step] > quiet:
         i += step
     return i
 
@@ -158,8 +169,9 @@ def transfer(rec: Recording, n_steps: int, n_basis: int) -> Transfer:
         raise InputError(f"{rec.source}: the hand does not move during the transfer")
     split = len(u) if rec.gripper is not None else int(SPLIT_REST_S / (u[1] - u[0]))
     first, last = _movement(pos, moving, split)
-    floor = FLOOR_FRACTION * peak
-    t_a, t_b = float(u[_slowest(speed, first, -1, lo, floor)]), float(u[_slowest(speed, last, 1, hi, floor)])
+    resting = speed[lo:hi + 1][speed[lo:hi + 1] < REST_FRACTION * peak]
+    quiet = max(FLOOR_FRACTION * peak, 2.0 * float(np.median(resting)) if resting.size else 0.0)
+    t_a, t_b = float(u[_quiet(speed, first, -1, lo, quiet)]), float(u[_quiet(speed, last, 1, hi, quiet)])
     samples = int(np.count_nonzero((rec.t >= t_a) & (rec.t <= t_b)))
     need = SAMPLES_PER_BASIS * n_basis
     if samples < need:

@@ -225,7 +225,24 @@ def training_section(train: dict[str, Any]) -> str:
     if opts:
         converged = sum(bool(o.get("converged")) for o in opts)
         rows.insert(0, ["PI^BB optimizations converged", f"{converged} / {len(opts)}", "100 / 100"])
-    return "<h2>Offline training (Table 3.3, Fig. 3.4, 3.5)</h2>" + _table(["", "this run", "thesis"], rows)
+    return ("<h2>Offline training (Table 3.3, Fig. 3.4, 3.5)</h2>" + _table(["", "this run", "thesis"], rows)
+            + _demonstration(train))
+
+
+def _demonstration(train: dict[str, Any]) -> str:
+    """Where the policy was trained from a recorded demonstration (`train --demo`): each recording's fit."""
+    demo = train.get("demonstration")
+    if not isinstance(demo, dict) or not isinstance(demo.get("recordings"), list):
+        return ""
+    rows = [[_text(r.get("source")), _text(r.get("cut")), _num(r.get("duration_s")), _num(_scaled(r.get("length_m"),
+             1000), 0), _num(r.get("lateral_max_mm")), _num(r.get("rms_mm")), _num(r.get("max_mm"))]
+            for r in demo["recordings"] if isinstance(r, dict)]
+    rc = train.get("rc_range") or [None]
+    return ("<h3>Recorded demonstration</h3>"
+            + _table(["recording", "cut by", "transfer (s)", "length (mm)", "lateral dropped (mm)", "fit RMS (mm)",
+                      "fit max (mm)"], rows)
+            + f'<p class="muted">The DMP learned from their mean; the policy\'s r_c starts at {_num(rc[0])}, '
+              "the clearance the demonstration keeps by itself.</p>")
 
 
 def figures_section(figures: list[Path]) -> str:
