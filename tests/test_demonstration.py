@@ -231,7 +231,7 @@ def test_every_hostile_recording_is_exit_2_in_one_line_and_the_policy_is_untouch
 @pytest.fixture(scope="module")
 def from_demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    code = main(["train", "--demo", str(DEMOS / "clean.hdf5"), "--repeats", "1", "--seed", "4",
+    code = main(["train", "--demo", str(DEMOS / "clean.hdf5"), "--seed", "4",   # the thesis' 10 × 10 optimizations
                  "--out", str(out / "policy.npz"), "--json", str(out / "train.json"), "--figures", str(out / "figs")])
     assert code == 0
     return out
@@ -246,6 +246,7 @@ def test_train_from_a_demonstration_reports_the_fit_and_its_figure(from_demo, ca
     # the operator lifts 25–28 mm over 200 mm: the demonstration clears r_c ≈ 0.13 by itself
     assert 0.1 < summary["rc_range"][0] < 0.16 and summary["rc_range"][1] == 1.0
     assert (from_demo / "figs" / "fig2_5_demonstration.png").stat().st_size > 20_000
+    # within the thesis' bounds of Fig. 3.5: d_g ≤ 1.6 %, −3.4 % ≤ d_H ≤ 6.8 %
     assert summary["d_g"]["max"] < 0.016 and -0.034 < summary["d_H"]["min"] and summary["d_H"]["max"] < 0.068
 
 
