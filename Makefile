@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint docs bench clean
 
 install: $(STAMP)
 
@@ -18,8 +18,13 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/dmptamp demo
 
-test: lint
+test: lint docs
 	$(BIN)/python -m pytest
+
+# the documentation site (mkdocs.yml), strict: a broken link, a missing reference or a docstring warning fails
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	@echo "documentation site written to build/site/index.html"
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

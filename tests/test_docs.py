@@ -1,0 +1,52 @@
+"""The documentation site: every Python example of docs/ runs as it stands, and the command reference that
+the site generates from the parsers names every command and option (`scripts/docs_hooks.py`).  The strict
+build itself (a broken link or reference fails it) is `make docs`, which `make test` runs first."""
+
+from __future__ import annotations
+
+import re
+import runpy
+from pathlib import Path
+
+import pytest
+
+from dmptamp.cli import build_parser
+from test_api import python
+from test_cli_reference import _commands, _options
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def examples() -> list[tuple[str, str]]:
+    """(page, block) of every ```python block in docs/*.md but the Gymnasium one (`test_api` runs that)."""
+    found = []
+    for page in sorted((ROOT / "docs").glob("*.md")):
+        text = page.read_text(encoding="utf-8")
+        text = re.sub(r"\n## Gymnasium environments\n.*?(?=\n## |\Z)", "\n", text, flags=re.S)
+        found += [(page.name, block) for block in re.findall(r"```python\n(.*?)```", text, flags=re.S)]
+    return found
+
+
+def test_the_docs_have_their_examples():
+    assert [page for page, _ in examples()] == ["usage.md"]
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory, reduced_policy) -> Path:
+    folder = tmp_path_factory.mktemp("policy-cache")
+    reduced_policy.save(folder / "policy.npz")
+    return folder
+
+
+@pytest.mark.parametrize("page, block", examples())
+def test_every_python_example_of_the_docs_runs(page, block, cache):
+    done = python(block, cache)
+    assert done.returncode == 0, f"{page}:\n{done.stderr}"
+
+
+def test_the_generated_command_reference_names_every_command_and_option():
+    text = runpy.run_path(str(ROOT / "scripts" / "docs_hooks.py"))["cli_reference"]()
+    for name, parser in _commands().items():
+        section = text.split(f"## `dmptamp {name}`\n", 1)[1].split("\n## ", 1)[0]
+        assert set(re.findall(r"--[a-z][a-z0-9-]*", section)) >= _options(parser), name
+    assert build_parser().prog == "dmptamp"
