@@ -60,7 +60,7 @@ def test_a_recording_is_checked_before_it_is_used():
         Recording(np.r_[t[:5], t[4], t[6:]], pos)
     with pytest.raises(InputError, match="metres, not millimetres"):
         Recording(t, pos + 5000.0)
-    with pytest.raises(InputError, match="one finite number per sample"):
+    with pytest.raises(InputError, match="one number per sample"):
         Recording(t, pos, np.ones(9))
 
 
@@ -168,8 +168,9 @@ def test_sensor_noise_is_filtered_before_the_speed_finds_the_rests():
 
 
 def test_the_writers_and_readers_round_trip(tmp_path):
-    t = np.sort(np.random.default_rng(0).uniform(0, 4, 300))
-    rec = Recording(t, synthetic().pos[:300], (t > 1).astype(float), "x")
+    base = synthetic()
+    t = base.t + np.random.default_rng(0).uniform(0.0, 0.004, len(base.t))   # uneven stamps
+    rec = Recording(t, base.pos, (t > 1).astype(float), "x")
     write_csv(tmp_path / "a.csv", rec)
     write_npz(tmp_path / "a.npz", rec)
     write_robomimic(tmp_path / "a.hdf5", [rec, rec], 50.0)
@@ -179,7 +180,7 @@ def test_the_writers_and_readers_round_trip(tmp_path):
         assert np.allclose(back.t, rec.t) and np.allclose(back.pos, rec.pos, atol=1e-8)
         assert np.array_equal(back.gripper, rec.gripper)
     robomimic = read_recordings(tmp_path / "a.hdf5")
-    assert len(robomimic) == 2 and np.allclose(robomimic[1].t, np.arange(300) / 50.0)
+    assert len(robomimic) == 2 and np.allclose(robomimic[1].t, np.arange(len(t)) / 50.0)
     assert np.array_equal(robomimic[0].gripper, rec.gripper)
 
 
@@ -190,6 +191,61 @@ def test_the_shipped_recordings_are_the_operators(tmp_path):
     runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "record_demos.py"), run_name="record")["main"](tmp_path)
     for name in ("clean.csv", "tremor.csv", "rest.csv", "brief.csv", "nan.csv", "backwards.csv", "short.csv"):
         assert (tmp_path / name).read_bytes() == (DEMOS / name).read_bytes(), name
+
+
+def _edited(tmp: Path, name: str, edit) -> str:
+    """clean.csv with its rows (t, x, y, z, gripper as floats) changed by `edit`, written as `name`."""
+    rows = np.loadtxt(DEMOS / "clean.csv", delimiter=",", skiprows=1)
+    rows = edit(rows.copy())
+    np.savetxt(tmp / name, rows, delimiter=",", header="t,x,y,z,gripper", comments="", fmt="%.9g")
+    return name
+
+
+def _hostile_recordings(tmp: Path) -> dict[str, str]:
+    """Recordings a tracker or a user gets wrong (found by a hostile test): what each refusal says."""
+    def two_picks(r):
+        later = r.copy()
+        later[:, 0] += r[-1, 0] + 0.1
+        return np.vstack([r, later])
+
+    def spike(r):
+        r[len(r) // 2, 1] = 1.5
+        return r
+
+    def scaled(column, factor):
+        def edit(r):
+            r[:, column] *= factor
+            return r
+        return edit
+
+    made = {_edited(tmp, "mm.csv", scaled([1, 2, 3], 1000.0)): "not in metres",
+            _edited(tmp, "ms.csv", scaled([0], 1000.0)): "are the time stamps in seconds?",
+            _edited(tmp, "inverted.csv", lambda r: np.column_stack([r[:, :4], 1 - r[:, 4]])):
+                "closed at the recording's first",
+            _edited(tmp, "two_picks.csv", two_picks): "the gripper closes 2 times",
+            _edited(tmp, "spike.csv", spike): "a tracker's glitch"}
+    (tmp / "dupx.csv").write_text("t,x,y,z,x\n0,0,0,0,0\n")
+    (tmp / "longrow.csv").write_text("t,x,y,z\n0,0,0,0,7\n")
+    (tmp / "underscore.csv").write_text("t,x,y,z\n1_0,0,0,0\n")
+    (tmp / "longfield.csv").write_text("t,x,y,z\n" + "1" * 200_000 + ",0,0,0\n")
+    xyz = [("x", float), ("y", float), ("z", float)]
+    np.savez(tmp / "structured.npz", t=np.arange(5.0), pos=np.zeros(5, dtype=xyz))
+    np.savez(tmp / "datetime.npz", t=np.arange(5).astype("datetime64[s]"), pos=np.zeros((5, 3)))
+    import h5py
+
+    with h5py.File(tmp / "loop.hdf5", "w") as f:
+        f["data/demo_0/obs/robot0_eef_pos"] = h5py.SoftLink("/data/demo_0/obs/robot0_eef_pos")
+    with h5py.File(tmp / "nan_action.hdf5", "w") as f:
+        f["data/demo_0/obs/robot0_eef_pos"] = np.zeros((50, 3))
+        f["data/demo_0/actions"] = np.where(np.arange(50)[:, None] == 25, np.nan, np.ones((50, 7)))
+    write_lerobot(tmp / "joints", [read_recordings(DEMOS / "clean.csv")[0]], 60.0)
+    info = json.loads((tmp / "joints" / "meta" / "info.json").read_text())
+    info["features"]["observation.state"]["names"] = ["shoulder", "elbow", "wrist", "gripper"]
+    (tmp / "joints" / "meta" / "info.json").write_text(json.dumps(info))
+    return made | {"dupx.csv": "names the column(s) x twice", "longrow.csv": "line 2", "underscore.csv": "line 2",
+                   "longfield.csv": "not a CSV file", "structured.npz": "not plain numbers",
+                   "datetime.npz": "not plain numbers", "loop.hdf5": "not a readable HDF5",
+                   "nan_action.hdf5": "holds NaN", "joints": "do not name x, y, z"}
 
 
 def _hostile_inline(tmp: Path) -> dict[str, str]:
@@ -218,6 +274,7 @@ def test_every_hostile_recording_is_exit_2_in_one_line_and_the_policy_is_untouch
     policy.write_bytes(b"the user's policy")
     cases = {str(DEMOS / name): reason for name, reason in HOSTILE.items()}
     cases |= {str(tmp_path / name): reason for name, reason in _hostile_inline(tmp_path).items()}
+    cases |= {str(tmp_path / name): reason for name, reason in _hostile_recordings(tmp_path).items()}
     for path, reason in cases.items():
         capsys.readouterr()
         assert main(["train", "--demo", path, "--out", str(policy), "--repeats", "1"]) == 2, path
@@ -235,6 +292,67 @@ def from_demo(tmp_path_factory):
                  "--out", str(out / "policy.npz"), "--json", str(out / "train.json"), "--figures", str(out / "figs")])
     assert code == 0
     return out
+
+
+def test_no_output_overwrites_a_recording_and_a_bad_figures_folder_fails_before_training(tmp_path, capsys):
+    demo = tmp_path / "rec.csv"
+    demo.write_bytes((DEMOS / "clean.csv").read_bytes())
+    policy = tmp_path / "policy.npz"
+    policy.write_bytes(b"the user's policy")
+    (tmp_path / "afile").write_text("")
+    for argv in (["--out", str(demo)], ["--out", str(policy), "--json", str(demo)],
+                 ["--out", str(policy), "--figures", str(tmp_path / "afile")]):
+        capsys.readouterr()
+        assert main(["train", "--demo", str(demo), "--repeats", "1", *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ("also the file of --demo" in err or "is a file, not a folder" in err), err
+    assert demo.read_bytes() == (DEMOS / "clean.csv").read_bytes() and policy.read_bytes() == b"the user's policy"
+
+
+def test_the_signal_is_read_as_a_person_records_it():
+    """A glitch of the gripper signal shorter than 0.1 s is no grasp; a rest of 0.5 s or longer while the
+    block is held is cut out of the transfer (the DMP's time base cannot hold it); time stamps closer than a
+    millisecond (two merged log topics) are resampled at 1 kHz, not finer."""
+    rec = read_recordings(DEMOS / "clean.csv")[0]
+    clean = transfer(rec, CFG.n_steps, CFG.n_basis)
+    grip = np.array(rec.gripper)
+    closed = np.flatnonzero(grip > 0.5)
+    grip[closed[len(closed) // 2]] = 0.0
+    glitch = transfer(Recording(rec.t, rec.pos, grip, "glitch"), CFG.n_steps, CFG.n_basis)
+    assert glitch.duration == pytest.approx(clean.duration, abs=0.02)
+    middle = closed[len(closed) // 2]
+    t = np.concatenate([rec.t[:middle], rec.t[middle:] + 5.0])   # the hand stands still for 5 s holding the block
+    pos = np.vstack([rec.pos[:middle], rec.pos[middle:]])
+    held = np.concatenate([grip[:middle] * 0 + rec.gripper[:middle], rec.gripper[middle:]])
+    paused = transfer(Recording(np.insert(t, middle, t[middle] - 4.99), np.insert(pos, middle, pos[middle - 1], 0),
+                                np.insert(held, middle, 1.0), "paused"), CFG.n_steps, CFG.n_basis)
+    assert paused.rests_cut_s > 4.5 and paused.duration == pytest.approx(clean.duration, abs=0.3)
+    assert np.abs(paused.positions - clean.positions).max() < 0.005
+    twice = Recording(np.sort(np.concatenate([rec.t, rec.t + 1e-6])), np.repeat(rec.pos, 2, axis=0),
+                      np.repeat(rec.gripper, 2), "merged")
+    assert transfer(twice, CFG.n_steps, CFG.n_basis).duration == pytest.approx(clean.duration, abs=0.05)
+
+
+def test_a_policy_that_misses_fig_3_5_twice_over_is_refused_and_not_written(monkeypatch, tmp_path, capsys):
+    """Learned from a recording, a policy whose heights miss by more than twice the thesis' extreme (6.8 %) is
+    refused (exit 2); the generated demonstration's training is not held to it."""
+    from dmptamp.experiments import training
+
+    real = training.evaluate_precision
+
+    def worse(*args, **kwargs):
+        out = real(*args, **kwargs)
+        out[0].d_H[0] = 0.2   # one requested height missed by 20 % of the move
+        return out
+
+    monkeypatch.setattr(training, "evaluate_precision", worse)
+    policy = tmp_path / "policy.npz"
+    policy.write_bytes(b"the user's policy")
+    assert main(["train", "--demo", str(DEMOS / "clean.csv"), "--repeats", "1", "--out", str(policy)]) == 2
+    [error] = [line for line in capsys.readouterr().err.splitlines() if line.startswith("dmptamp: error: ")]
+    assert "misses by d_H max = 20.0 % of the move (the thesis' policy: 6.8 %)" in error
+    assert policy.read_bytes() == b"the user's policy"
+    assert main(["train", "--repeats", "1", "--out", str(tmp_path / "generated.npz")]) == 0
 
 
 def test_train_from_a_demonstration_reports_the_fit_and_its_figure(from_demo, capsys):

@@ -59,7 +59,10 @@ def train_policy(config: Config | None = None, *, seed: int = 0,
     config = config or Config()
     if demo is None:
         return train(config, seed).policy
-    sources = [demo] if isinstance(demo, (str, Path, Recording)) else list(demo)
+    sources = [demo] if isinstance(demo, (str, Path, Recording)) else list(demo) if isinstance(demo, (list, tuple)) \
+        else None
+    if not sources or not all(isinstance(s, (str, Path, Recording)) for s in sources):
+        raise InputError(f"demo is a recording file, a Recording, or a list of them, got {demo!r:.60}")
     return train(config, seed, demonstration=recorded(sources, config.dmp)).policy
 
 

@@ -114,11 +114,30 @@ def check_replaceable(path: Path) -> None:
         raise InputError(f"cannot write {path}: it is {what}, which dmptamp does not replace; give another path")
 
 
+def check_folder(path: str | Path, what: str = "") -> Path:
+    """Fail early, before long work, when `path` cannot be a folder to write into (made if missing)."""
+    path = Path(path)
+    named = f"{what} {path}" if what else str(path)
+    file = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+    if file is not None:
+        raise InputError(f"cannot write into {named}: {file} is a file, not a folder; give a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot write into {named}: {exc.strerror}") from None
+    if not os.access(path, os.W_OK):
+        raise InputError(f"cannot write into {named}: permission denied")
+    return path
+
+
 def check_writable(path: str | Path) -> Path:
     """Fail early, before long work, when `path` cannot be written."""
     path = Path(path)
     if not path.is_dir():
         check_replaceable(path)
+    file = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    if file is not None:
+        raise InputError(f"cannot write {path}: {file} is a file, not a folder")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -57,14 +57,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # The options that name files a command reads, and those it writes (`--json -` is stdout, no file).
-INPUTS = ("task", "policy", "config", "domain", "problem", "spec")
+INPUTS = ("task", "policy", "config", "domain", "problem", "spec", "demo")
 OUTPUTS = ("json", "out", "video")
 
 
 def check_distinct_paths(args: argparse.Namespace) -> None:
     """InputError when an output would overwrite an input or another output (`--json t.toml --task t.toml`)."""
     named = [(kind, name, value) for kind, names in (("input", INPUTS), ("output", OUTPUTS)) for name in names
-             if isinstance(value := getattr(args, name, None), str) and value != "-"]
+             for value in _paths(getattr(args, name, None)) if value != "-"]
     seen: dict[str, str] = {}
     for kind, name, value in named:
         where = os.path.realpath(value)
@@ -73,6 +73,13 @@ def check_distinct_paths(args: argparse.Namespace) -> None:
             raise InputError(f"--{name.replace('_', '-')} {value} is also the file of --{first}: it would be "
                              "overwritten; give another path")
         seen.setdefault(where, f"{kind} {name.replace('_', '-')}")
+
+
+def _paths(value: object) -> list[str]:
+    """The paths an option names: one, several (an option given more than once), or none."""
+    if isinstance(value, str):
+        return [value]
+    return [v for v in value if isinstance(v, str)] if isinstance(value, list) else []
 
 
 class _PipeSafe:

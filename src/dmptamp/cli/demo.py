@@ -11,7 +11,7 @@ from dmptamp.cli.common import info
 from dmptamp.cli.run import add_experiment_options, execute
 from dmptamp.cli.train import DEFAULT_SEED, demonstration_table, run_training, summary_table
 from dmptamp.errors import PolicyError
-from dmptamp.io import write_json
+from dmptamp.io import check_folder, write_json
 from dmptamp.motion.demonstration import recorded
 from dmptamp.motion.policy import Policy
 
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         from dmptamp.sim.viewer import check_display
 
         check_display()
-    out = Path(args.out)
+    out = check_folder(args.out, "--out")
     policy_path = Path(args.policy) if args.policy else default_policy_path()
     cfg = config_mod.Config()
     demonstration = None if not args.demo else recorded(args.demo, cfg.dmp)   # exit 2 before any work

@@ -17,7 +17,7 @@ from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, seed
 from dmptamp.cli.stacks import add_scene_options, run_towers, stacking
 from dmptamp.errors import InputError
-from dmptamp.io import check_writable
+from dmptamp.io import check_folder, check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES
 from dmptamp.world.grid import MAX_PITCH, PITCH, check_grid_size
@@ -331,6 +331,8 @@ def check_options(args: argparse.Namespace) -> None:
     if args.resume and args.figures:
         raise InputError("--figures needs every run's paths, which the journal does not keep; "
                          "draw them in a run without --resume")
+    if args.figures:
+        check_folder(args.figures, "--figures")
     if args.ray not in (None, "local"):
         from dmptamp.experiments.engines.parallel import reachable
 

@@ -13,7 +13,7 @@ from dmptamp import thesis as thesis_numbers
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, seed
 from dmptamp.experiments.training import TrainingResult, train
-from dmptamp.io import check_writable
+from dmptamp.io import check_folder, check_writable
 from dmptamp.motion.demonstration import Demonstration, recorded
 from dmptamp.motion.shaping import library_jobs
 
@@ -104,6 +104,11 @@ def demonstration_table(demo: Demonstration) -> str:
     lines = [f"demonstration  {len(demo.fits)} recording(s) combined by their mean (N = {len(demo.theta)} basis "
              "functions); the DMP's reproduction error against each planar transfer:"]
     for f in demo.fits:
+        if f.movements > 1 and f.cut == "rest":
+            lines.append(f"  note: {f.source} holds {f.movements} movements between rests; the one that goes "
+                         "farthest is taken as the transfer (give a gripper signal to say which)")
+        if f.rests_cut_s > 0.0:
+            lines.append(f"  note: {f.rests_cut_s:.2f} s of rests of 0.5 s or longer cut out of {f.source}'s transfer")
         lines.append(f"  {f.source}: transfer cut by {'the gripper' if f.cut == 'gripper' else 'rest'}, "
                      f"{f.duration_s:.2f} s, {f.samples} samples, {f.length_m * 1000:.0f} mm at heading "
                      f"{f.heading_deg:.0f}°, pitch {f.pitch_deg:.1f}°; lateral {f.lateral_max_mm:.2f} mm dropped; "
@@ -119,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, continuous=args.continuous))
     demonstration = None if not args.demo else recorded(args.demo, cfg.dmp)   # exit 2 before anything is written
     out = check_writable(args.out or default_policy_path())
+    if args.figures:
+        check_folder(args.figures, "--figures")
     output = JsonOutput(args.json)
     shapes = (f"{cfg.shaping.continuous} steepness values in [0.1, 1]" if cfg.shaping.continuous
               else f"{cfg.shaping.repeats} repeats × {cfg.shaping.n_borders // 2} shapes")

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from dmptamp.config import Config
-from dmptamp.errors import ExecutionError
+from dmptamp.errors import ExecutionError, InputError
 from dmptamp.motion.demonstration import Demonstration
 from dmptamp.motion.dmp import DMP, X, Z
 from dmptamp.motion.policy import Policy, fit_policy
@@ -38,6 +38,7 @@ from dmptamp.motion.shaping import (
     steepness,
     trajectory_height,
 )
+from dmptamp.thesis import TRAINING
 
 
 @dataclass
@@ -178,6 +179,8 @@ def train(
     policy_seconds = time.perf_counter() - t_policy
 
     precision = evaluate_precision(policy, dmp, cfg, precision_samples)
+    if demonstration is not None:
+        check_learned(precision)
     total = time.perf_counter() - start
     policy.info = {"seed": seed, "samples": len(r_c), "pi2_seconds": pi2_seconds,
                    "policy_seconds": policy_seconds, "total_seconds": total}
@@ -188,6 +191,23 @@ def train(
     return TrainingResult(seed=seed, config=cfg, library=library, policy=policy, mse=mse, precision=precision,
                           n_samples=len(r_c), pi2_seconds=pi2_seconds, policy_seconds=policy_seconds,
                           total_seconds=total, demonstration=demonstration)
+
+
+LEARNED_BOUNDS = 2.0   # × the thesis' extremes of Fig. 3.5 that a policy from a recorded demonstration must keep
+
+
+def check_learned(precision: list[Precision]) -> None:
+    """InputError when a policy from a recorded demonstration misses its heights or goals by more than twice the
+    thesis' extremes (Fig. 3.5: d_H ∈ [−3.4, 6.8] %, d_g ≤ 1.6 %): a demonstration the ten basis functions
+    cannot follow, whose policy would be written only to bend paths wrongly."""
+    d_h = np.concatenate([p.d_H for p in precision])
+    d_g = np.concatenate([p.d_g for p in precision])
+    worst = {"d_H max": 100 * d_h.max(), "d_H min": 100 * d_h.min(), "d_g max": 100 * d_g.max()}
+    off = [k for k, v in worst.items() if abs(v) > LEARNED_BOUNDS * abs(TRAINING[k])]
+    if off:
+        raise InputError(f"the policy learned from this demonstration misses by {off[0]} = {worst[off[0]]:.1f} % "
+                         f"of the move (the thesis' policy: {TRAINING[off[0]]:g} %); its transfer holds a movement "
+                         "the DMP's basis functions cannot follow: record a smoother one, or raise [dmp] n_basis")
 
 
 def lowest_clearance(library: ShapeLibrary) -> float:

@@ -52,6 +52,8 @@ class Fit:
     lateral_max_mm: float    # the largest distance from the vertical plane through y_0 and g: dropped
     rms_mm: float            # the DMP's reproduction error against the planar transfer, RMS
     max_mm: float            # and its maximum
+    movements: int = 1       # movements that long rests separate (`motion.recording.transfer`)
+    rests_cut_s: float = 0.0   # s of long rests cut out of the transfer
 
     def to_json(self) -> JSONObject:
         return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
@@ -110,7 +112,8 @@ def demonstrate(recordings: Sequence[Recording], cfg: DMPConfig) -> Demonstratio
         along = rot[:, X]
         fits.append(Fit(tr.source, tr.cut, tr.samples, tr.duration, scale * cfg.demo_length,
                         math.degrees(math.atan2(along[Y], along[X])), math.degrees(math.asin(float(along[Z]))),
-                        float(np.abs(y[:, Y]).max() * scale * MM), float(np.sqrt(np.mean(err**2))), float(err.max())))
+                        float(np.abs(y[:, Y]).max() * scale * MM), float(np.sqrt(np.mean(err**2))), float(err.max()),
+                        tr.movements, tr.rests_cut_s))
     return Demonstration(mean, theta, tuple(fits), tuple(transfers))
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import io as text_io
 import json
+import re
 import zipfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -66,24 +67,35 @@ def _columns(names: Sequence[str], path: Path) -> dict[str, int]:
     lower = [n.strip().lower() for n in names]
     missing = [c for c in ("t", "x", "y", "z") if c not in lower]
     if missing:
-        raise InputError(f"demonstration {path}: its header {list(names)} lacks the column(s) {', '.join(missing)}; "
-                         "a CSV recording needs t, x, y, z (and optionally gripper)")
+        raise InputError(f"demonstration {path}: its header {list(names)[:8]} lacks the column(s) "
+                         f"{', '.join(missing)}; a CSV recording is comma-separated with the columns t, x, y, z (and "
+                         "optionally gripper)")
+    twice = sorted({c for c in lower if c in ("t", "x", "y", "z", "gripper") and lower.count(c) > 1})
+    if twice:
+        raise InputError(f"demonstration {path}: its header names the column(s) {', '.join(twice)} twice")
     return {c: lower.index(c) for c in ("t", "x", "y", "z", "gripper") if c in lower}
 
 
+NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*|\s*[-+]?(nan|inf)\s*", re.I)
+
+
 def _csv(path: Path) -> list[Recording]:
-    rows = list(csv.reader(text_io.StringIO(read_text(path, "demonstration", MAX_RECORDING_BYTES))))
+    text = read_text(path, "demonstration", MAX_RECORDING_BYTES).removeprefix("\ufeff")
+    try:
+        rows = list(csv.reader(text_io.StringIO(text)))
+    except csv.Error as exc:
+        raise InputError(f"demonstration {path} is not a CSV file dmptamp reads ({exc})") from None
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
         raise InputError(f"demonstration {path} is empty; a CSV recording has a header t, x, y, z[, gripper]")
     cols = _columns(rows[0], path)
     values = np.empty((len(rows) - 1, len(cols)))
     for k, row in enumerate(rows[1:]):
-        try:
-            values[k] = [float(row[i]) for i in cols.values()]
-        except (ValueError, IndexError):
+        fields = [row[i] for i in cols.values()] if len(row) == len(rows[0]) else []
+        if not fields or not all(NUMBER.fullmatch(f) for f in fields):
             raise InputError(f"demonstration {path}, line {k + 2}: {','.join(row)[:60]!r} is not a row of "
                              f"{len(rows[0])} numbers") from None
+        values[k] = [float(f) for f in fields]
     at = {c: j for j, c in enumerate(cols)}
     grip = values[:, at["gripper"]] if "gripper" in at else None
     return [Recording(values[:, at["t"]], values[:, [at["x"], at["y"], at["z"]]], grip, str(path))]
@@ -93,9 +105,13 @@ def _npz(path: Path) -> list[Recording]:
     try:
         check_npz_sizes(path)
         with np.load(path, allow_pickle=False) as data:
-            arrays = {k: np.asarray(data[k], float) for k in data.files if k in ("t", "pos", "gripper")}
+            arrays = {k: data[k] for k in data.files if k in ("t", "pos", "gripper")}
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise InputError(f"demonstration {path} is not a readable NPZ archive ({exc})") from None
+    odd = [k for k, a in arrays.items() if a.dtype.kind not in "fiub"]
+    if odd:
+        raise InputError(f"demonstration {path}: array {odd[0]} holds {arrays[odd[0]].dtype}, not plain numbers "
+                         "(seconds and metres as floats)")
     missing = [k for k in ("t", "pos") if k not in arrays]
     if missing:
         raise InputError(f"demonstration {path} lacks the array(s) {', '.join(missing)}; an NPZ recording holds "
@@ -109,8 +125,8 @@ def _robomimic(path: Path) -> list[Recording]:
     try:
         with h5py.File(path, "r") as f:
             return _robomimic_demos(f, path)
-    except OSError as exc:
-        raise InputError(f"demonstration {path} is not a readable HDF5 file ({exc})") from None
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:   # h5py's errors: links, layout
+        raise InputError(f"demonstration {path} is not a readable HDF5 file ({str(exc)[:120]})") from None
 
 
 def _robomimic_demos(f: h5py.File, path: Path) -> list[Recording]:
@@ -132,8 +148,14 @@ def _robomimic_demos(f: h5py.File, path: Path) -> list[Recording]:
         positions = _dataset(pos, f"data/{name}/obs/robot0_eef_pos", path)
         actions = data.get(f"{name}/actions")
         grip = None
-        if isinstance(actions, h5py.Dataset) and actions.ndim == 2 and len(actions) == len(positions):
-            grip = (_dataset(actions, f"data/{name}/actions", path)[:, -1] > 0.0).astype(float)
+        if isinstance(actions, h5py.Dataset):
+            signal = _dataset(actions, f"data/{name}/actions", path)
+            if signal.ndim != 2 or positions.ndim < 1 or len(signal) != len(positions):
+                raise InputError(f"demonstration {path}: data/{name}/actions has shape {signal.shape}, not one row "
+                                 f"per position ({len(positions) if positions.ndim else 0}, D)")
+            if not np.isfinite(signal[:, -1]).all():
+                raise InputError(f"demonstration {path}: data/{name}/actions' gripper column holds NaN or inf")
+            grip = (signal[:, -1] > 0.0).astype(float)
         out.append(Recording(np.arange(len(positions)) / rate, positions, grip, f"{path} data/{name}"))
     return out
 
@@ -149,25 +171,36 @@ def _control_freq(env_args: object, path: Path) -> float:
         return ROBOMIMIC_RATE
     try:
         rate = json.loads(env_args if isinstance(env_args, (str, bytes)) else str(env_args))["env_kwargs"]
-        rate = float(rate.get("control_freq", ROBOMIMIC_RATE))
+        rate = rate.get("control_freq", ROBOMIMIC_RATE)
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+            raise TypeError(rate)
+        rate = float(rate)
     except (ValueError, TypeError, KeyError, AttributeError):
-        raise InputError(f"demonstration {path}: data's env_args attribute is not robomimic's JSON") from None
+        raise InputError(f"demonstration {path}: data's env_args attribute is not robomimic's JSON with a numeric "
+                         "env_kwargs.control_freq") from None
     if not 0.1 <= rate <= 100_000.0:
         raise InputError(f"demonstration {path}: control_freq {rate:g} Hz is no robot's")
     return rate
 
 
 def _state_columns(names: object, width: int, path: Path) -> list[int]:
-    """Indices of x, y, z (and the gripper) in observation.state: by name, else its first three (and fourth)."""
+    """Indices of x, y, z (and the gripper) in observation.state: by name, else (no names) its first three (and
+    fourth)."""
     if isinstance(names, dict):   # LeRobot also writes {"motors": [...]}
         names = next(iter(names.values()), None)
-    if isinstance(names, list) and all(isinstance(n, str) for n in names) and len(names) == width:
-        lower = [n.lower() for n in names]
-        if all(c in lower for c in ("x", "y", "z")):
-            return [lower.index(c) for c in ("x", "y", "z", "gripper") if c in lower]
-    if width < 3:
-        raise InputError(f"demonstration {path}: observation.state has {width} entries; it needs x, y, z")
-    return list(range(min(width, 4)))
+    if names is None:
+        if width < 3:
+            raise InputError(f"demonstration {path}: observation.state has {width} entries; it needs x, y, z")
+        return list(range(min(width, 4)))
+    if not (isinstance(names, list) and all(isinstance(n, str) for n in names) and len(names) == width):
+        raise InputError(f"demonstration {path}: info.json's names of observation.state are not {width} strings")
+    lower = [n.lower() for n in names]
+    wanted = [c for c in ("x", "y", "z", "gripper") if c in lower]
+    if wanted[:3] != ["x", "y", "z"] or any(lower.count(c) > 1 for c in wanted):
+        raise InputError(f"demonstration {path}: observation.state's entries {names[:8]} do not name x, y, z once "
+                         "each; dmptamp learns from end-effector positions in metres (a joint-space dataset needs "
+                         "its forward kinematics first)")
+    return [lower.index(c) for c in wanted]
 
 
 def _lerobot(root: Path) -> list[Recording]:
@@ -203,11 +236,15 @@ def _parquet(path: Path, names: object) -> list[Recording]:
         raise InputError(f"demonstration {path} lacks the column(s) {', '.join(missing)}; a LeRobot episode has "
                          "timestamp and observation.state")
     try:
-        t = np.asarray(table.column("timestamp").to_numpy(zero_copy_only=False), float)
+        stamps = table.column("timestamp").to_numpy(zero_copy_only=False)
+        if stamps.dtype.kind not in "fiu":
+            raise TypeError(stamps.dtype)
+        t = np.asarray(stamps, float)
         state = np.asarray(table.column("observation.state").to_pylist(), float)
     except (ValueError, TypeError, pa.ArrowException):
-        raise InputError(f"demonstration {path}: timestamp and observation.state must hold numbers") from None
-    if state.ndim != 2:
+        raise InputError(f"demonstration {path}: timestamp (seconds) and observation.state must hold plain "
+                         "numbers") from None
+    if state.ndim != 2 or len(state) == 0:
         raise InputError(f"demonstration {path}: observation.state is not one list of numbers per row")
     cols = _state_columns(names, state.shape[1], path)
     episodes = (np.asarray(table.column("episode_index").to_numpy(zero_copy_only=False))
