@@ -50,3 +50,21 @@ def test_the_generated_command_reference_names_every_command_and_option():
         section = text.split(f"## `dmptamp {name}`\n", 1)[1].split("\n## ", 1)[0]
         assert set(re.findall(r"--[a-z][a-z0-9-]*", section)) >= _options(parser), name
     assert build_parser().prog == "dmptamp"
+
+
+def test_every_public_name_and_its_public_members_have_a_docstring():
+    """The API reference is generated from the docstrings: none of `dmptamp.__all__` (and of their public
+    methods and properties) may be without one."""
+    import inspect
+
+    import dmptamp
+
+    missing = []
+    for name in dmptamp.__all__:
+        obj = getattr(dmptamp, name)
+        missing += [] if inspect.getdoc(obj) else [name]
+        for member, value in (vars(obj).items() if inspect.isclass(obj) else ()):
+            function = value.fget if isinstance(value, property) else getattr(value, "__func__", value)
+            if not member.startswith("_") and callable(function) and not (function.__doc__ or "").strip():
+                missing.append(f"{name}.{member}")
+    assert missing == []

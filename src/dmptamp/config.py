@@ -153,6 +153,7 @@ class Config:
     grounding: GroundingConfig = field(default_factory=GroundingConfig)
 
     def to_dict(self) -> Settings:
+        """Every section and field as plain values, as a TOML file or a policy's settings hold them."""
         return dataclasses.asdict(self)
 
 

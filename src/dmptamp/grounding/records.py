@@ -37,6 +37,7 @@ class Motion:
         return yaw_profile(self.positions, self.positions[0], self.positions[-1], self.yaw_start, self.yaw_end)
 
     def to_json(self) -> JSONObject:
+        """The motion's situation and shape as the run JSON writes them (positions left out)."""
         return {"kind": self.kind, "r_c": self.r_c, "r_L": self.r_L, "corrections": self.corrections,
                 "seconds": self.seconds, "yaw": self.yaw_end, "positions": self.positions.tolist()}
 
@@ -49,9 +50,11 @@ class GroundedAction:
 
     @property
     def seconds(self) -> float:
+        """Motion planning of the pick and the place together (s)."""
         return self.pick.seconds + self.place.seconds
 
     def to_json(self) -> JSONObject:
+        """The pick and place motions as the run JSON writes them."""
         return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
 
     def pickplace(self, source: str | None, *, label: str = "") -> PickPlace:

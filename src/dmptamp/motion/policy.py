@@ -144,6 +144,7 @@ class Policy:
         return from_dict(self.settings)
 
     def check(self, r_c: FloatArray, r_L: FloatArray) -> None:
+        """OutOfRangeError unless every (r_c, r_L) lies in the trained range."""
         lo, hi = self.rc_range
         tol = 1e-9
         if not (np.isfinite(r_c).all() and np.isfinite(r_L).all()):
@@ -169,6 +170,7 @@ class Policy:
 
     @property
     def r_L_range(self) -> tuple[float, float]:
+        """The smallest and largest steepness r_L trained (eq. 3.3)."""
         return (min(self.r_L_values), max(self.r_L_values))
 
     @functools.cached_property
@@ -190,6 +192,7 @@ class Policy:
     # ---- portable file ------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
+        """Write the policy to `path` (NPZ, atomically); the path written."""
         meta = {"format": FORMAT, "dims": list(self.dims), "n_basis": self.n_basis,
                 "rc_range": list(self.rc_range), "r_L_values": list(self.r_L_values), "continuous": self.continuous,
                 "settings": self.settings, "info": self.info}

@@ -129,6 +129,7 @@ class Simulation:
 
     @property
     def jaw_gap(self) -> float:
+        """The gap between the jaws now (m)."""
         return self._hand.gap(self.data)
 
     @property
@@ -137,6 +138,7 @@ class Simulation:
         return self.settings.criteria
 
     def grasp_pose(self, cell: str) -> np.ndarray:
+        """Where the TCP grasps a cube on `cell` (m)."""
         return grasp_pose(self.layout, cell, self.settings.grasp_height)
 
     def cube_poses(self) -> dict[str, CubePose]:
@@ -252,10 +254,12 @@ class Simulation:
             self.step(phase)
 
     def close_jaws(self, phase: str = "close") -> None:
+        """Close the jaws and hold for the settings' close time."""
         self._hand.close(self.data)
         self.hold(self.settings.close_time, phase)
 
     def open_jaws(self, phase: str = "release") -> None:
+        """Open the jaws and hold for the settings' open time."""
         self._hand.open(self.data)
         self.hold(self.settings.open_time, phase)
 

@@ -45,10 +45,12 @@ class ActionRecord:
 
     @property
     def pick(self) -> Motion | None:
+        """The grounded pick motion (to the grasp), or None where the action was refused."""
         return None if self.grounded is None else self.grounded.pick
 
     @property
     def place(self) -> Motion | None:
+        """The grounded place motion (carrying the cube), or None where the action was refused."""
         return None if self.grounded is None else self.grounded.place
 
     @property
@@ -58,6 +60,7 @@ class ActionRecord:
 
     @property
     def collision(self) -> bool:
+        """Whether the hand or the carried cube touched anything it must not touch."""
         return bool(self.touches)
 
     @property
@@ -66,6 +69,7 @@ class ActionRecord:
         return list(dict.fromkeys(t.other for t in self.touches))
 
     def to_json(self) -> JSONObject:
+        """The action as `dmptamp run --json` writes it (a public interface)."""
         return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
                 "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
                 "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
@@ -82,6 +86,7 @@ class Anomaly:
     recovered: bool = False     # an action succeeded after it, or the goal was reached
 
     def to_json(self) -> JSONObject:
+        """The anomaly as the run JSON writes it."""
         return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
 
 
@@ -105,6 +110,7 @@ class RunRecord:
     anomalies: list[Anomaly] = field(default_factory=list)
 
     def to_json(self) -> JSONObject:
+        """The run as `dmptamp run --json` writes it (a public interface)."""
         return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length,
                 "replans": self.replans, "completed": self.completed, "reason": self.reason,

@@ -115,6 +115,7 @@ class StackRunRecord:
     planning_s: float = 0.0        # s: planning and grounding ahead, the run's whole
 
     def to_json(self) -> JSONObject:
+        """The run as `dmptamp run --json` writes it for towers (a public interface)."""
         return {"initial": stacks_json(self.initial), "goal": list(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length, "replans": self.replans, "completed": self.completed,
                 "reason": self.reason, "final": stacks_json(self.final), "fallen": list(self.fallen),

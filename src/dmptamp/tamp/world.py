@@ -15,10 +15,12 @@ class World(Protocol):
     """What the online loop needs of the world it acts in (`sim.Simulation` is one)."""
 
     @property
-    def layout(self) -> Layout: ...
+    def layout(self) -> Layout:
+        """The grid and where its cells are."""
 
     @property
-    def criteria(self) -> SuccessCriteria: ...
+    def criteria(self) -> SuccessCriteria:
+        """The thresholds of the success check and the observation."""
 
     @property
     def tcp(self) -> FloatArray:
@@ -28,9 +30,11 @@ class World(Protocol):
     def hand_yaw(self) -> float:
         """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
 
-    def cube_poses(self) -> dict[str, CubePose]: ...
+    def cube_poses(self) -> dict[str, CubePose]:
+        """Every cube's current pose."""
 
-    def observe(self) -> Observation: ...
+    def observe(self) -> Observation:
+        """The symbolic state the world shows now (which cube is on which cell)."""
 
     def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
                           reactions: Reactions | None = None) -> ActionReport:

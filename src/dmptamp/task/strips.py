@@ -48,14 +48,17 @@ class Action:
     # pickplace ?from ?to ?cube (Table 3.1)
     @property
     def source(self) -> str:
+        """The cell (or support) the cube leaves: `pickplace`'s first argument (Table 3.1)."""
         return self._pickplace_arg(0)
 
     @property
     def target(self) -> str:
+        """The cell (or support) the cube goes to: `pickplace`'s second argument."""
         return self._pickplace_arg(1)
 
     @property
     def cube(self) -> str:
+        """The cube (block) moved: `pickplace`'s third argument."""
         return self._pickplace_arg(2)
 
     def _pickplace_arg(self, i: int) -> str:

@@ -72,10 +72,12 @@ class GridSpec:
 
     @property
     def n_cells(self) -> int:
+        """rows × cols."""
         return self.rows * self.cols
 
     @property
     def cells(self) -> list[str]:
+        """The cell names, row-major: cell1 … (3 × 3) or cell11 … (larger grids)."""
         return [cell_name(k) for k in range(1, self.n_cells + 1)]
 
     def nominal_xy(self, cell: str) -> tuple[float, float]:
@@ -85,6 +87,7 @@ class GridSpec:
         return (self.origin[0] + col * self.v_x, self.origin[1] + row * self.v_y)
 
     def index(self, cell: str) -> int:
+        """(row, column), from 0, of a cell; InputError for a name not on the grid."""
         prefix = "cell1"
         if cell.startswith(prefix) and cell[len(prefix):].isdigit():
             k = int(cell[len(prefix):])
@@ -122,6 +125,7 @@ class Layout:
                 f"blocks of {self.cube.L:.3f} m do not fit cells spaced {self.grid.v_x:.3f} × {self.grid.v_y:.3f} m")
 
     def xy(self, cell: str) -> FloatArray:
+        """The actual centre (x, y) of a cell in metres."""
         self.grid.index(cell)
         return np.asarray(self.cell_xy[cell], dtype=float)
 

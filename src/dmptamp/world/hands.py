@@ -45,7 +45,8 @@ class HandGeometry(Protocol):
     """What the grounding needs of a hand: its boxes and the height at which it grasps."""
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The hand's name, as `--robot` gives it."""
 
     def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
         """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block,
@@ -107,6 +108,7 @@ class GripperGeometry:
 
     @property
     def name(self) -> str:
+        """The hand's name, as `--robot` gives it."""
         return "gripper"
 
     @property
@@ -189,6 +191,7 @@ class PandaGeometry:
 
     @property
     def name(self) -> str:
+        """The hand's name, as `--robot` gives it."""
         return "panda"
 
     @property
@@ -197,29 +200,36 @@ class PandaGeometry:
 
     @property
     def wrist(self) -> Box:
+        """The wrist's collision box relative to the TCP (m), as measured on the model."""
         return _lowered(PANDA_WRIST, self._dz)
 
     @property
     def palm(self) -> Box:
+        """The palm's collision box relative to the TCP (m)."""
         return _lowered(PANDA_PALM, self._dz)
 
     @property
     def finger_closed(self) -> tuple[Box, Box]:
+        """The two fingers' collision boxes with the jaws closed, relative to the TCP (m)."""
         return (_lowered(PANDA_FINGERS_CLOSED[0], self._dz), _lowered(PANDA_FINGERS_CLOSED[1], self._dz))
 
     @property
     def finger_axis(self) -> tuple[float, float]:
+        """Each finger's direction of opening along the hand's Y axis (−1 or +1)."""
         return PANDA_FINGER_AXIS
 
     @property
     def pad_inset(self) -> float:
+        """How far the finger pads stand inside the fingers' collision boxes (m)."""
         return PANDA_PAD_INSET
 
     @property
     def open_gap(self) -> float:
+        """The jaws' gap when fully open (m)."""
         return 2 * (PANDA_FINGER_TRAVEL - self.pad_inset)
 
     def fingers_at(self, opening: float) -> list[Box]:
+        """The two fingers' boxes with each finger joint at `opening` (m) from closed."""
         return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
                 for b, sign in zip(self.finger_closed, self.finger_axis, strict=True)]
 
@@ -247,6 +257,8 @@ class PandaGeometry:
         return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - self.palm.bottom)
 
     def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
+        """InputError when blocks of this size do not fit the Panda's open jaws, or are so tall at `grasp_height`
+        that its palm would hit their top."""
         if cube.L > self.open_gap - 0.01:
             raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening {self.open_gap:.3f} m")
         if cube.H + PALM_MARGIN > grasp_height + self.palm.bottom + 1e-9:

@@ -222,8 +222,10 @@ class ActionReport:
 
     @property
     def success(self) -> bool:
+        """Whether every success criterion held (`ActionVerdict`)."""
         return self.verdict.success
 
     @property
     def failure(self) -> str | None:
+        """Why the action failed, in words, or None where it succeeded."""
         return self.verdict.failure

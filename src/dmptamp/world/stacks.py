@@ -133,6 +133,7 @@ class Scene:
 
     @property
     def place_names(self) -> list[str]:
+        """The places' names, in order."""
         return [p.name for p in self.places]
 
     @property
@@ -146,6 +147,7 @@ class Scene:
         return max(max(b.L, b.W) for b in self.blocks.values())
 
     def is_place(self, name: str) -> bool:
+        """Whether `name` is a place (not a block)."""
         return name in self._xy
 
     def xy(self, place: str) -> FloatArray:
@@ -251,9 +253,11 @@ class StackTask:
 
     @property
     def blocks(self) -> list[str]:
+        """The blocks' names, in order."""
         return list(self.scene.blocks)
 
     def satisfied(self, stacks: Mapping[str, tuple[str, ...]]) -> bool:
+        """Whether `stacks` (place → blocks, bottom to top) hold every goal fact."""
         return satisfies(stacks, self.goal)
 
 

@@ -72,10 +72,12 @@ class Task:
 
     @property
     def grid(self) -> GridSpec:
+        """The task's grid (`layout.grid`)."""
         return self.layout.grid
 
     @property
     def cubes(self) -> list[str]:
+        """The cubes of the initial arrangement, in order."""
         return sorted(cube_cells(self.initial), key=cube_order)
 
     def block_positions(self) -> dict[str, FloatArray]:
