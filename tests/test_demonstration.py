@@ -283,7 +283,7 @@ def test_every_hostile_recording_is_exit_2_in_one_line_and_the_policy_is_untouch
         assert "Traceback" not in out + err
     assert policy.read_bytes() == b"the user's policy"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".policy")] == []
-    from dmptamp.api import default_policy_path   # and without --out: the cached policy stays as it was
+    from dmptamp.api import default_policy_path  # and without --out: the cached policy stays as it was
 
     cached = default_policy_path()
     cached.parent.mkdir(parents=True, exist_ok=True)

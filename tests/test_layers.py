@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("baselines", ("baselines",)),
     ("sim", ("sim",)),
     ("experiments", ("experiments",)),
-    ("api", ("api",)),
+    ("api", ("api", "results")),
     ("envs", ("envs",)),
     ("package", ("__init__", "registration")),
     ("cli", ("cli",)),

@@ -13,7 +13,10 @@ The public API (README, "Python API"), by what a user does:
   with a `pick` and a `place` `Motion`, or `ground_plan(task, actions, policy)` for a whole plan;
   the hands' geometry is `GripperGeometry` or `PandaGeometry` (any `HandGeometry` will do);
 - a simulated run: `simulate(task, policy, robot=…)` → `RunRecord`; the online loop itself is
-  `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's).
+  `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's);
+- the command line's experiments and sweeps: `experiment(policy, ExperimentSpec.of(runs=…, faults=…, …),
+  workers=…)` (`dmptamp run`), `sweep(FILE, policy, out=…, workers=…)` (`dmptamp sweep`), and their results
+  as pandas DataFrames: `results.load(PATH)`;
 - Gymnasium environments: ``gymnasium.make("dmptamp/Rearrange-v0")`` (the task level) and
   ``"dmptamp/Shape-v0"`` (the motion level), registered by this import as soon as Gymnasium is
   loaded (`dmptamp.registration`), or by ``gymnasium.make("dmptamp:dmptamp/Rearrange-v0")``.
@@ -31,17 +34,21 @@ from typing import TYPE_CHECKING
 from dmptamp.registration import register_environments_with_gymnasium as _register_environments
 
 if TYPE_CHECKING:
+    from dmptamp import results
     from dmptamp.api import (
         cached_policy,
         default_policy_path,
+        experiment,
         ground_plan,
         load_policy,
         plan,
         simulate,
+        sweep,
         train_policy,
     )
     from dmptamp.config import Config
     from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
+    from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.grounding import GroundedAction, Grounder, Motion
     from dmptamp.motion.policy import Policy
     from dmptamp.motion.recording import Recording
@@ -62,8 +69,9 @@ __version__ = "0.1.0"
 
 # Where each public name lives: imported from there on first use (`__getattr__`).
 _LAZY = {
-    **dict.fromkeys(["cached_policy", "default_policy_path", "ground_plan", "load_policy", "plan", "simulate",
-                     "train_policy"], "dmptamp.api"),
+    **dict.fromkeys(["cached_policy", "default_policy_path", "experiment", "ground_plan", "load_policy", "plan",
+                     "simulate", "sweep", "train_policy"], "dmptamp.api"),
+    "ExperimentSpec": "dmptamp.experiments.spec",
     "Config": "dmptamp.config",
     **dict.fromkeys(["DmptampError", "InputError", "NoPlanError", "OutOfRangeError", "PolicyError"], "dmptamp.errors"),
     **dict.fromkeys(["GroundedAction", "Grounder", "Motion"], "dmptamp.grounding"),
@@ -87,11 +95,13 @@ _RENAMED = {"read_task": "read_any_task"}   # the public name → its name in it
 
 __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "BlockSize", "Config", "CubePose", "CubeSize",
-    "DmptampError", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry", "InputError",
+    "DmptampError", "ExperimentSpec", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry",
+    "InputError",
     "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
     "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
     "StackRunRecord", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose", "ground_plan",
-    "load_policy", "plan", "read_task", "run_task", "simulate", "start_pose", "train_policy",
+    "experiment", "load_policy", "plan", "read_task", "results", "run_task", "simulate", "start_pose", "sweep",
+    "train_policy",
 ]
 
 _register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnasium is loaded
@@ -99,6 +109,10 @@ _register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnas
 
 def __getattr__(name: str) -> object:
     """A public name, imported from its module on first use."""
+    if name == "results":   # a module of its own
+        module = importlib.import_module("dmptamp.results")
+        globals()[name] = module
+        return module
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), _RENAMED.get(name, name))
         globals()[name] = value

@@ -1,5 +1,5 @@
 """The few calls a user of the library needs: a policy, a plan, the hand paths of a plan, a simulated run
-(of a grid task, or of a stacking task).
+(of a grid task, or of a stacking task), and the command line's experiments and sweeps (`experiment`, `sweep`).
 
 Each is a thin composition of the library's layers (see the package docstring); none imports
 MuJoCo unless it simulates (`simulate`).
@@ -31,6 +31,9 @@ from dmptamp.world.stacks import StackTask
 from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
+    from dmptamp.experiments.engines.execution import Outcome
+    from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.experiments.sweep_run import SweepResult
     from dmptamp.motion.recording import Recording
     from dmptamp.sim.hand import HandSpec
 
@@ -145,3 +148,53 @@ def _simulate_stacks(task: StackTask, policy: Policy, hand: HandSpec, *, planner
     grounder = StackGrounder(policy, task.scene, hand=hand, rng=np.random.default_rng(seed))
     return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions),
                       feedback=feedback)
+
+
+def experiment(policy: Policy, spec: ExperimentSpec, *, workers: int | None = None, ray: str | None = None,
+               json: str | Path | None = None, figures: str | Path | None = None, video: str | Path | None = None,
+               resume: bool = False) -> Outcome:
+    """`dmptamp run` from Python: the runs of `spec` (`ExperimentSpec.of(runs=…, seed=…, faults=…, …)`, the run
+    options by their command-line names, '-' as '_') on `workers` local processes or on Ray (`ray`: "local" for
+    an instance of its own, or HOST:PORT), serially without either; `json`: write the results there as
+    `run --json` does, journaled beside it (PATH.jsonl) so that `resume` finishes an interrupted experiment;
+    `figures`: a folder for Fig. 3.7, 3.8/3.9 equivalents and trajectory plots; `video`: an MP4 of the first run.
+    The `Outcome` holds the JSON (`data`), the `totals` and the runs."""
+    from dmptamp.experiments.engines.execution import execute
+    from dmptamp.experiments.engines.journal import journal_path
+    from dmptamp.experiments.engines.parallel import engine_for
+    from dmptamp.io import check_folder, check_writable, write_json
+
+    if resume and json is None:
+        raise InputError("resume needs json=PATH: the finished runs are journaled in PATH.jsonl")
+    for path in (json, video):
+        if path is not None:
+            check_writable(path)
+    if figures is not None:
+        check_folder(figures, "figures")
+    engine = engine_for(workers, None if ray in (None, "local") else ray, use_ray=ray is not None)
+    outcome = execute(policy, spec, engine=engine, journal=None if json is None else journal_path(Path(json)),
+                      resume=resume, video=video)
+    if json is not None:
+        write_json(json, outcome.data)
+    if figures is not None:
+        from dmptamp.experiments.reporting.run_figures import run_figures
+        from dmptamp.world.robots import robot
+
+        run_figures(outcome.fresh, figures, vary_sizes=spec.source.vary_sizes, hand=robot(spec.robot).geometry())
+    return outcome
+
+
+def sweep(file: str | Path, policy: Policy, *, out: str | Path = "results/sweep", workers: int | None = None,
+          ray: str | None = None, resume: bool = False) -> SweepResult:
+    """`dmptamp sweep FILE` from Python: every cell of the sweep file (`examples/sweep_faults.toml`) on one
+    engine (`workers`, `ray` as in `experiment`), written into `out` (cell-NN.json, summary.json and .md,
+    rates.png); the `SweepResult` holds each cell's `Outcome`, the summary, its table and the figure."""
+    from dmptamp.experiments.engines.parallel import engine_for
+    from dmptamp.experiments.sweep import read_sweep
+    from dmptamp.experiments.sweep_run import run_sweep
+
+    cells = read_sweep(file)
+    if not cells.cells:
+        raise InputError(f"{file}: the sweep has no cells")
+    engine = engine_for(workers, None if ray in (None, "local") else ray, use_ray=ray is not None)
+    return run_sweep(cells, policy, out, engine=engine, source=str(file), resume=resume)

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import info
 from dmptamp.cli.run import add_parallel_options, engine_from, engine_label, progress
 from dmptamp.errors import InputError
-from dmptamp.io import check_writable, write_json, write_text
+from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 
 
@@ -25,9 +24,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dmptamp.experiments.engines.execution import execute_all
-    from dmptamp.experiments.engines.journal import journal_path
-    from dmptamp.experiments.sweep import cell_summary, rates_figure, read_sweep, table
+    from dmptamp.experiments.sweep import read_sweep
+    from dmptamp.experiments.sweep_run import run_sweep
 
     sweep = read_sweep(args.spec)
     if not sweep.cells:
@@ -36,28 +34,18 @@ def run(args: argparse.Namespace) -> int:
     check_writable(out / "summary.json")
     policy = Policy.load(args.policy or default_policy_path())
     engine = engine_from(args)
-    cells = [(cell.spec, journal_path(out / f"{cell.name}.json")) for cell in sweep.cells]
     total = sum(cell.spec.runs for cell in sweep.cells)
     info(f"dmptamp sweep: {len(sweep.cells)} cells × {sweep.runs} runs, seed {sweep.seed} ({engine_label(engine)})")
     with progress(total) as bar:
         def finished(*_: object) -> None:
             bar.update(1)
 
-        outcomes = execute_all(policy, cells, engine=engine, resume=args.resume, on_run=finished)
-    rows = []
-    for cell, outcome in zip(sweep.cells, outcomes, strict=True):
-        write_json(out / f"{cell.name}.json", outcome.data)
-        rows.append(cell_summary(cell, outcome.totals, outcome.data["runs"]))
-    summary: dict[str, Any] = {"spec": str(args.spec), "runs_per_cell": sweep.runs, "seed": sweep.seed,
-                               "vary": sweep.vary, "base": sweep.base, "elapsed_s": outcomes[0].elapsed_s,
-                               "cells": rows}
-    write_json(out / "summary.json", summary)
-    text = table(rows)
-    write_text(out / "summary.md", text + "\n")
-    print(text)
-    print(f"\n{len(rows)} cells in {out}/ (cell-NN.json, summary.json, summary.md); "
-          f"figure written to {rates_figure(rows, out / 'rates.png')}")
-    resumed = sum(o.resumed for o in outcomes)
+        result = run_sweep(sweep, policy, out, engine=engine, source=str(args.spec), resume=args.resume,
+                           on_run=finished)
+    print(result.table)
+    print(f"\n{len(result.summary['cells'])} cells in {out}/ (cell-NN.json, summary.json, summary.md); "
+          f"figure written to {result.figure}")
+    resumed = sum(o.resumed for o in result.outcomes)
     if resumed:
         info(f"{resumed} run(s) taken from the cells' journals")
     return 0

@@ -1,0 +1,51 @@
+"""Running a sweep (`experiments.sweep`): every cell's runs on one engine, then each cell's JSON and the summary.
+
+What `dmptamp sweep` and `dmptamp.sweep` both do, in a folder `out`::
+
+    cell-NN.json (and its journal cell-NN.json.jsonl)   each cell as `dmptamp run --json` writes it
+    summary.json, summary.md                            the cells' rates with their 95 % intervals
+    rates.png                                           the rates over the varied options
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from dmptamp.experiments.engines.execution import Outcome, execute_all
+from dmptamp.experiments.engines.journal import journal_path
+from dmptamp.experiments.engines.parallel import Engine
+from dmptamp.experiments.sweep import Sweep, cell_summary, rates_figure, table
+from dmptamp.io import check_writable, write_json, write_text
+from dmptamp.motion.policy import Policy
+
+
+@dataclass
+class SweepResult:
+    """An executed sweep: each cell's outcome, the summary (as summary.json), its table and figure."""
+
+    outcomes: list[Outcome]
+    summary: dict[str, Any]
+    table: str
+    figure: Path
+
+
+def run_sweep(sweep: Sweep, policy: Policy, out: str | Path, *, engine: Engine, source: str = "",
+              resume: bool = False, on_run: Callable[..., None] | None = None) -> SweepResult:
+    """Run `sweep` on `engine` into the folder `out` (see the module docstring); `source` names its file."""
+    out = Path(out)
+    check_writable(out / "summary.json")
+    cells = [(cell.spec, journal_path(out / f"{cell.name}.json")) for cell in sweep.cells]
+    outcomes = execute_all(policy, cells, engine=engine, resume=resume, on_run=on_run)
+    rows = []
+    for cell, outcome in zip(sweep.cells, outcomes, strict=True):
+        write_json(out / f"{cell.name}.json", outcome.data)
+        rows.append(cell_summary(cell, outcome.totals, outcome.data["runs"]))
+    summary: dict[str, Any] = {"spec": source, "runs_per_cell": sweep.runs, "seed": sweep.seed, "vary": sweep.vary,
+                               "base": sweep.base, "elapsed_s": outcomes[0].elapsed_s, "cells": rows}
+    write_json(out / "summary.json", summary)
+    text = table(rows)
+    write_text(out / "summary.md", text + "\n")
+    return SweepResult(outcomes, summary, text, rates_figure(rows, out / "rates.png"))

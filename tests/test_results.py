@@ -1,0 +1,66 @@
+"""`dmptamp.results.load`: a run's JSON, its journal and a sweep's folder as DataFrames, and what it refuses."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import dmptamp
+from dmptamp.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def run_json(tmp_path_factory, reduced_policy):
+    out = tmp_path_factory.mktemp("results") / "run.json"
+    outcome = dmptamp.experiment(reduced_policy, dmptamp.ExperimentSpec.of(runs=2, seed=5, faults=0.3), json=out)
+    return out, outcome
+
+
+def test_a_run_json_and_its_journal_give_the_same_tables(run_json):
+    path, outcome = run_json
+    tables = dmptamp.results.load(path)
+    assert list(tables.runs.run) == [0, 1] and list(tables.runs.completed) == [r["completed"] for r in
+                                                                                outcome.data["runs"]]
+    assert len(tables.actions) == outcome.totals.actions.actions
+    assert tables.actions.success.sum() == outcome.totals.actions.succeeded
+    assert {"pick.r_c", "place.r_L", "tracking.max_mm", "step"} <= set(tables.actions.columns)
+    assert (tables.events.type == "fault").sum() == outcome.totals.faults.faults_injected
+    journal = dmptamp.results.load(path.with_name("run.json.jsonl"))
+    assert journal.runs.sort_values("run").reset_index(drop=True)[["run", "seed", "completed"]].equals(
+        tables.runs[["run", "seed", "completed"]])
+    torn = path.with_name("torn.jsonl")
+    torn.write_text(path.with_name("run.json.jsonl").read_text()[:-20])   # interrupted while writing the last run
+    assert len(dmptamp.results.load(torn).runs) == 1
+
+
+def test_what_is_no_result_is_refused_in_one_line(tmp_path):
+    (tmp_path / "a.json").write_text("{not json")
+    (tmp_path / "b.json").write_text(json.dumps({"seed": 0}))
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "c.jsonl").write_text('{"format": "x"}\n{"index": 0}\n{"index": 1, "run": {}}\n')
+    for name, reason in (("a.json", "is not JSON"), ("b.json", "no list 'runs'"), ("folder", "without cell-NN.json"),
+                         ("c.jsonl", "line 2: not a journaled run"), ("missing.json", "no such file")):
+        with pytest.raises(InputError, match=reason) as refused:
+            dmptamp.results.load(tmp_path / name)
+        assert "\n" not in str(refused.value)
+
+
+def test_every_option_of_run_is_a_name_of_the_python_api():
+    """`dmptamp run`'s options are `ExperimentSpec.of`'s options and `experiment`'s keywords, by the same names
+    ('-' → '_'); what only a command line has, or only towers have yet, is listed here."""
+    import dataclasses
+    import inspect
+
+    from dmptamp.experiments.spec import _PARTS, ExperimentSpec
+    from test_cli_reference import _commands
+
+    spec = {f.name for f in dataclasses.fields(ExperimentSpec)} - set(_PARTS)
+    spec |= {key for _, keys in _PARTS.values() for key in keys}
+    keywords = set(inspect.signature(dmptamp.experiment).parameters) - {"policy", "spec"}
+    command_line_only = {"policy",    # the API takes a Policy (load_policy, cached_policy)
+                         "viewer"}    # a window
+    towers_only = {"scene", "places", "blocks", "feedback"}   # towers run through `simulate` in the API
+    options = {a.dest for a in _commands()["run"]._actions if a.option_strings and a.dest != "help"}
+    assert options - spec - keywords - command_line_only - towers_only == set()
+    assert spec & keywords == set()
