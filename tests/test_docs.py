@@ -68,3 +68,47 @@ def test_every_public_name_and_its_public_members_have_a_docstring():
             if not member.startswith("_") and callable(function) and not (function.__doc__ or "").strip():
                 missing.append(f"{name}.{member}")
     assert missing == []
+
+
+def blocks(language: str) -> list[tuple[str, str]]:
+    """(page, block) of every ```LANGUAGE block in docs/*.md and the README."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return [(page.name, block) for page in pages
+            for block in re.findall(rf"```{language}\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)]
+
+
+QUICK_START = "make demo"   # the README's Quick start: `make test` is what CI runs, `make demo` its own tests
+
+
+@pytest.mark.parametrize("page, block", blocks("toml"))
+def test_every_toml_example_is_a_file_dmptamp_reads(page, block, tmp_path):
+    import tomllib
+
+    from dmptamp.experiments.sweep import sweep_from
+    from dmptamp.task.files import read_any_task
+
+    if "[sweep]" in block:
+        assert sweep_from(tomllib.loads(block)).cells
+    else:
+        (tmp_path / "task.toml").write_text(block)
+        assert read_any_task(tmp_path / "task.toml") is not None
+
+
+@pytest.mark.parametrize("page, block", [b for b in blocks("sh") if QUICK_START not in b[1]])
+def test_every_shell_example_runs(page, block, tmp_path, cache):
+    """In a folder of its own that sees the project's examples, test data and environment."""
+    import os
+    import subprocess
+
+    for name in ("examples", "tests", ".venv"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    env = {**os.environ, "PATH": f"{ROOT / '.venv' / 'bin'}:{os.environ['PATH']}", "DMPTAMP_CACHE": str(cache)}
+    done = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, f"{page}:\n{block}\n{done.stderr[-2000:]}"
+
+
+def test_every_code_block_of_the_docs_is_run_here():
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    languages = {lang for page in pages for lang in re.findall(r"(?m)^```(\w*)\n", page.read_text(encoding="utf-8"))}
+    assert languages <= {"python", "toml", "sh", ""}   # "": idtmp.md's pseudo-code of the planner's loop
