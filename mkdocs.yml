@@ -38,6 +38,12 @@ validation:
 nav:
   - Home: index.md
   - Using dmptamp: usage.md
+  - Tutorials:
+      - Your own task: own-task.md
+      - Towers and free places: towers.md
+      - Your own demonstration: demonstration.md
+      - Faults and execution monitoring: faults.md
+      - Gymnasium: gymnasium.md
   - Command reference: cli.md
   - Python API reference: api.md
   - Results next to the thesis: results.md

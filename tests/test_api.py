@@ -111,9 +111,8 @@ def test_cached_policy_trains_and_saves_when_missing_and_keeps_a_foreign_file(tm
 
 
 def test_the_usage_guides_gymnasium_example_runs(cache):
-    text = (ROOT / "docs" / "usage.md").read_text(encoding="utf-8")
-    section = text.split("\n## Gymnasium environments\n", 1)[1].split("\n## ", 1)[0]
-    [block] = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    text = (ROOT / "docs" / "gymnasium.md").read_text(encoding="utf-8")
+    [block] = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     done = python(block, cache)
     assert done.returncode == 0, done.stderr
     first, second = done.stdout.splitlines()

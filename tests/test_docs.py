@@ -18,17 +18,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def examples() -> list[tuple[str, str]]:
-    """(page, block) of every ```python block in docs/*.md but the Gymnasium one (`test_api` runs that)."""
+    """(page, block) of every ```python block in docs/*.md but gymnasium.md's (`test_api` runs that one)."""
     found = []
     for page in sorted((ROOT / "docs").glob("*.md")):
-        text = page.read_text(encoding="utf-8")
-        text = re.sub(r"\n## Gymnasium environments\n.*?(?=\n## |\Z)", "\n", text, flags=re.S)
-        found += [(page.name, block) for block in re.findall(r"```python\n(.*?)```", text, flags=re.S)]
+        if page.name != "gymnasium.md":
+            text = page.read_text(encoding="utf-8")
+            found += [(page.name, block) for block in re.findall(r"```python\n(.*?)```", text, flags=re.S)]
     return found
 
 
 def test_the_docs_have_their_examples():
-    assert [page for page, _ in examples()] == ["usage.md", "usage.md"]
+    assert [page for page, _ in examples()] == ["demonstration.md", "usage.md"]
 
 
 @pytest.fixture(scope="module")

@@ -43,7 +43,7 @@ def matching_policy(path: Path) -> Policy | None:
     return policy
 
 
-DENSE_PITCH = (0.10, 0.065)   # too tight along Y for the jaws: grasps turn to X (README: Two grasp yaws)
+DENSE_PITCH = (0.10, 0.065)   # too tight along Y for the jaws: grasps turn to X (docs/results.md: Two grasp yaws)
 
 
 def dense_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:

@@ -1,4 +1,4 @@
-"""Gymnasium environments of the thesis' two levels (README, "Gymnasium environments").
+"""Gymnasium environments of the thesis' two levels (docs/gymnasium.md).
 
 - ``dmptamp/Rearrange-v0`` (`envs.rearrange.RearrangeEnv`), the task level: one step is one
   ``pickplace`` (source cell, target cell), grounded by the library and executed in MuJoCo; `info`
