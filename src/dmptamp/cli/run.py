@@ -94,7 +94,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, output
     else:
         add_parallel_options(p, resume="the runs already journaled in DIR/run.json.jsonl of --out DIR")
     p.add_argument("--faults", type=probability, default=0.0, metavar="RATE",
-                   help="inject a fault into each action with probability RATE (default 0; docs/faults.md: the fault model)")
+                   help="inject a fault into each action with probability RATE "
+                        "(default 0; the fault model: docs/faults.md)")
     p.add_argument("--fault-kinds", nargs="+", metavar="KIND",
                    help="among slip, nudge, move, remove, turn "
                         "(default: slip nudge move; a removal makes the goal unreachable)")
