@@ -23,7 +23,7 @@ test: lint docs
 
 # the documentation site (mkdocs.yml), strict: a broken link, a missing reference or a docstring warning fails
 docs: $(STAMP)
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict   # not --quiet: it hides the warnings that strict counts
 	@echo "documentation site written to build/site/index.html"
 
 lint: $(STAMP)
