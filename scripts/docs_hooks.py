@@ -31,17 +31,22 @@ def _escape(text: str) -> str:
     return text.replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;").replace("\n", " ")
 
 
+def _local(text: str) -> str:
+    """The build machine's home (in defaults such as the policy cache's path) written as ~."""
+    return text.replace(str(Path.home()), "~")
+
+
 def _command(name: str, parser: argparse.ArgumentParser) -> list[str]:
-    usage = " ".join(parser.format_usage().split())
-    usage = usage.removeprefix("usage: ")
-    lines = [f"## `dmptamp {name}`", "", parser.description.split("\n")[0] if parser.description else "", "",
-             f"```text\n{usage}\n```", "", "| option | meaning |", "|---|---|"]
+    usage = _local(" ".join(parser.format_usage().split()).removeprefix("usage: "))
+    description = " ".join((parser.description or "").split())
+    lines = [f"## `dmptamp {name}`", "", _escape(_local(description)), "", f"```text\n{usage}\n```", "",
+             "| option | meaning |", "|---|---|"]
+    formatter = parser._get_formatter()
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction) or action.help == argparse.SUPPRESS:
             continue
-        flags = ", ".join(action.option_strings) or action.dest
-        metavar = "" if action.nargs == 0 else f" {action.metavar or action.dest.upper()}"
-        lines.append(f"| `{_escape(flags + metavar)}` | {_escape(action.help or '')} |")
+        invocation = formatter._format_action_invocation(action)   # what --help shows: choices, [optional] values
+        lines.append(f"| `{_escape(invocation)}` | {_escape(_local(action.help or ''))} |")
     return [*lines, ""]
 
 

@@ -26,7 +26,16 @@ from dmptamp.motion.policy import Policy
 from dmptamp.sim.dynamic import DynamicSettings, Scenario
 from dmptamp.sim.faults import RECOVERABLE, FaultInjector, parse_kinds
 from dmptamp.world.grasps import GRASP_MODES
-from dmptamp.world.grid import PITCH, CubeSize, GridSpec, Layout, State, perturbed_layout, random_task
+from dmptamp.world.grid import (
+    PITCH,
+    CubeSize,
+    GridSpec,
+    Layout,
+    State,
+    check_grid_size,
+    perturbed_layout,
+    random_task,
+)
 from dmptamp.world.observation import SuccessCriteria
 from dmptamp.world.robots import robot
 from dmptamp.world.task import Task
@@ -49,6 +58,7 @@ class TaskSource:
     task_file: str | None = None                # where `task` was read from, for the JSON
 
     def __post_init__(self) -> None:
+        check_grid_size(self.rows, self.cols)
         if not (len(self.pitch) == 2 and all(np.isfinite(self.pitch)) and min(self.pitch) > 0):
             raise InputError(f"the pitch is two positive distances v_X v_Y in m, got {self.pitch}")
         width = SuccessCriteria().cell_width
@@ -155,6 +165,59 @@ class ScenarioSpec:
                             "detour": self.detour}}
 
 
+MAX_RUNS = 100_000   # runs of one experiment
+
+
+def _whole(low: int, high: int) -> Any:
+    return lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and low <= v <= high
+
+
+def _number(low: float, high: float) -> Any:
+    return lambda v: isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and low <= v <= high
+
+
+def _names(v: Any) -> bool:
+    return isinstance(v, (list, tuple)) and all(isinstance(k, str) for k in v)
+
+
+# each flat run option's check and what it takes (the command line's `dmptamp run --help`, in Python types)
+OPTION_CHECKS: dict[str, tuple[Any, str]] = {
+    "runs": (_whole(1, MAX_RUNS), f"a whole number of runs, 1 to {MAX_RUNS:,}"),
+    "seed": (_whole(0, 2**63 - 1), "a whole number ≥ 0"),
+    "planner": (lambda v: isinstance(v, str), "a planner's name"),
+    "robot": (lambda v: isinstance(v, str), "a robot's name"),
+    "grasp": (lambda v: isinstance(v, str), "auto or fixed"),
+    "rows": (_whole(1, 100), "a whole number of rows, 1 to 100"),
+    "cols": (_whole(1, 100), "a whole number of columns, 1 to 100"),
+    "cubes": (_whole(1, 99), "a whole number of cubes, 1 to 99"),
+    "vary_sizes": (lambda v: isinstance(v, bool), "True or False"),
+    "pitch": (lambda v: isinstance(v, (list, tuple)) and len(v) == 2 and all(_number(1e-6, 10.0)(x) for x in v),
+              "two distances (v_X, v_Y) in m, each in (0, 10]"),
+    "task": (lambda v: v is None or isinstance(v, Task), "a grid Task (dmptamp.read_task or Task.on_grid)"),
+    "task_file": (lambda v: v is None or isinstance(v, str), "a file name or None"),
+    "faults": (_number(0.0, 1.0), "a probability in [0, 1]"),
+    "fault_kinds": (_names, "a list of fault kinds (slip, nudge, move, remove, turn)"),
+    "dynamic": (_names, "a list of scenario kinds (intruder, moved-target, occupied-target)"),
+    "dynamic_rate": (_number(0.0, 1.0), "a probability in [0, 1]"),
+    "reactive": (lambda v: isinstance(v, bool), "True or False"),
+    "detour": (lambda v: isinstance(v, bool), "True or False"),
+}
+
+
+def checked_options(options: dict[str, Any]) -> dict[str, Any]:
+    """`options` if every name is a run option and every value what it takes (InputError otherwise), the
+    sequences as tuples."""
+    unknown = sorted(set(options) - set(OPTION_CHECKS))
+    if unknown:
+        raise InputError(f"unknown experiment option {unknown[0]!r}; the options are {', '.join(OPTION_CHECKS)} "
+                         "(the command line's, '-' written '_')")
+    for name, value in options.items():
+        test, wanted = OPTION_CHECKS[name]
+        if not test(value):
+            raise InputError(f"{name} must be {wanted}, got {value!r:.60}")
+    return {k: (tuple(v) if isinstance(v, list) else v) for k, v in options.items()}
+
+
 # the flat run options (the command line's and sweep files') each part takes, by its own field name
 _PARTS = {
     "source": (TaskSource, {"rows": "rows", "cols": "cols", "cubes": "cubes", "vary_sizes": "vary_sizes",
@@ -195,7 +258,9 @@ class ExperimentSpec:
     @classmethod
     def of(cls, **options: Any) -> ExperimentSpec:
         """An experiment from the flat run options (runs, seed, planner, robot, grasp; rows, cols, cubes,
-        vary_sizes, pitch, task, task_file; faults, fault_kinds; dynamic, dynamic_rate, reactive, detour)."""
+        vary_sizes, pitch, task, task_file; faults, fault_kinds; dynamic, dynamic_rate, reactive, detour), each
+        checked as the command line checks it (InputError, one line)."""
+        options = checked_options(options)
         parts = {}
         for name, (part, keys) in _PARTS.items():
             parts[name] = part(**{keys[k]: options.pop(k) for k in list(options) if k in keys})
@@ -204,6 +269,9 @@ class ExperimentSpec:
     @classmethod
     def of_task(cls, task: Task, **options: Any) -> ExperimentSpec:
         """An experiment that runs `task` (grid and cubes taken from it), with the other flat run options."""
+        if not isinstance(task, Task):
+            raise InputError(f"an experiment runs a grid Task, got {type(task).__name__} (towers: dmptamp.simulate, or "
+                             "dmptamp run --task FILE)")
         return cls.of(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, **options)
 
     def run_seeds(self) -> list[int]:

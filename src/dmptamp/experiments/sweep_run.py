@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from dmptamp.errors import InputError
 from dmptamp.experiments.engines.execution import Outcome, execute_all
 from dmptamp.experiments.engines.journal import journal_path
 from dmptamp.experiments.engines.parallel import Engine
@@ -37,6 +38,10 @@ def run_sweep(sweep: Sweep, policy: Policy, out: str | Path, *, engine: Engine, 
     """Run `sweep` on `engine` into the folder `out` (see the module docstring); `source` names its file."""
     out = Path(out)
     check_writable(out / "summary.json")
+    stale = sorted(p.name for p in out.glob("cell-*.json") if p.stem not in {c.name for c in sweep.cells})
+    if stale:
+        raise InputError(f"{out} holds {stale[0]} of another sweep (this one has {len(sweep.cells)} cells); give an "
+                         "empty folder or remove it")
     cells = [(cell.spec, journal_path(out / f"{cell.name}.json")) for cell in sweep.cells]
     outcomes = execute_all(policy, cells, engine=engine, resume=resume, on_run=on_run)
     rows = []

@@ -315,7 +315,7 @@ class _StackLoop:
                 continue
             self._execute(grounded, first=True)   # a slip or a fall: the caller observes it and tries again
             return True
-        self._note(ActionRecord(Action("pickplace", (OFF_PLACE, clear[0] if clear else "-", block)), False, True,
+        self._note(ActionRecord(Action("pickplace", (OFF_PLACE, clear[0] if clear else "-", block)), False, False,
                                 str(refusal), self.task_s, 0.0))
         self.record.reason = f"putting {block} back refused: {refusal}"
         return False
@@ -331,7 +331,7 @@ class _StackLoop:
             if self.feedback and isinstance(exc, Refusal):   # the stacks as observed differ from those planned:
                 self._constrain(forbid(action, self.state, exc.in_way, str(exc)))   # feedback, before the hand
                 return self._replan()                                                # moved (no action made)
-            self._note(ActionRecord(action, False, first, str(exc), self.task_s, 0.0))
+            self._note(ActionRecord(action, False, False, str(exc), self.task_s, 0.0))
             self.record.reason = f"'{action}' refused: {exc}"
             return False
         before = self.state
@@ -360,8 +360,9 @@ class _StackLoop:
         step = f"{len(self.record.actions) + 1}"
         report = self.world.execute_pickplace(grounded.pickplace(None if source == OFF_PLACE else source, label=step),
                                               pad_friction=pad)
-        self._note(ActionRecord(action, report.success, first, report.failure, self.task_s, report.wall_time,
-                                grounded, report.verdict.touches, report.tracking))
+        # first_attempt as on the grid: succeeded at the action's first attempt
+        self._note(ActionRecord(action, report.success, first and report.success, report.failure, self.task_s,
+                                report.wall_time, grounded, report.verdict.touches, report.tracking))
         if report.success:
             self.record.offsets.append(release_offset(self.grounder.scene, self.world.cube_poses(), action.cube,
                                                       action.target))

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
-from dmptamp.errors import ClusterLost, InputError
+from dmptamp.errors import ClusterLost, DmptampError, InputError
 from dmptamp.motion.policy import Policy
 from dmptamp.threads import single_blas_thread
 
@@ -121,9 +121,21 @@ def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], 
             if not done:
                 _still_there(gcs, address, finished=len(items) - len(refs), total=len(items))
                 continue
-            yield index[done[0]], ray.get(done[0])
+            yield index[done[0]], _result(ray, done[0])
     finally:
         ray.shutdown()
+
+
+def _result(ray: Any, ref: Any) -> Any:
+    """`ray.get(ref)`, a dmptamp error raised in the task re-raised as itself (Ray wraps it in a RayTaskError
+    whose text is the worker's whole traceback)."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as exc:
+        cause = getattr(exc, "cause", None)
+        if isinstance(cause, DmptampError):
+            raise cause from None
+        raise
 
 
 WATCH_S = 2.0   # s: how often a Ray run that waits checks that its cluster still answers
