@@ -7,7 +7,6 @@ MuJoCo unless it simulates (`simulate`).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -33,7 +32,6 @@ from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
     from dmptamp.experiments.engines.execution import Outcome
-    from dmptamp.experiments.engines.parallel import Engine
     from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.experiments.sweep_run import SweepResult
     from dmptamp.motion.recording import Recording
@@ -164,8 +162,9 @@ def experiment(policy: Policy, spec: ExperimentSpec, *, workers: int | None = No
     calling script again: call this under ``if __name__ == "__main__":`` in a script that uses `workers`."""
     from dmptamp.experiments.engines.execution import execute
     from dmptamp.experiments.engines.journal import journal_path
+    from dmptamp.experiments.engines.parallel import engine_for
     from dmptamp.experiments.spec import ExperimentSpec
-    from dmptamp.io import check_folder, check_writable, write_json
+    from dmptamp.io import check_distinct, check_folder, check_writable, write_json
 
     if not isinstance(policy, Policy) or not isinstance(spec, ExperimentSpec):
         raise InputError("experiment takes a Policy (load_policy, cached_policy) and an ExperimentSpec "
@@ -175,13 +174,18 @@ def experiment(policy: Policy, spec: ExperimentSpec, *, workers: int | None = No
     if resume and figures is not None:
         raise InputError("figures need every run's paths, which the journal does not keep; draw them in an "
                          "experiment without resume")
-    _distinct(json=json, journal=None if json is None else _journal_of(json), video=video, figures=figures)
+    outputs = {"json": json, "its journal": None if json is None else _journal_of(json), "video": video,
+               "figures": figures}
+    odd = [name for name, path in outputs.items() if path is not None and not isinstance(path, (str, Path))]
+    if odd:
+        raise InputError(f"{odd[0]} is a path, got {outputs[odd[0]]!r}")
+    check_distinct([("output", name, path) for name, path in outputs.items() if path is not None])
     for path in (json, video):
         if path is not None:
             check_writable(path)
     if figures is not None:
         check_folder(figures, "figures")
-    engine = _engine(workers, ray)
+    engine = engine_for(workers, ray)
     outcome = execute(policy, spec, engine=engine, journal=None if json is None else journal_path(Path(json)),
                       resume=resume, video=video)
     if json is not None:
@@ -200,41 +204,14 @@ def sweep(file: str | Path, policy: Policy, *, out: str | Path = "results/sweep"
     engine (`workers`, `ray` as in `experiment`), written into `out` (cell-NN.json, summary.json and .md,
     rates.png); the `SweepResult` holds each cell's `Outcome`, the summary, its table and the figure.  As for
     `experiment`, a script with `workers` calls it under ``if __name__ == "__main__":``."""
+    from dmptamp.experiments.engines.parallel import engine_for
     from dmptamp.experiments.sweep import read_sweep
     from dmptamp.experiments.sweep_run import run_sweep
 
     if not isinstance(file, (str, Path)) or not isinstance(out, (str, Path)) or not isinstance(policy, Policy):
         raise InputError("sweep takes the sweep file's path, a Policy and the folder out as a path")
-    cells = read_sweep(file)
-    if not cells.cells:
-        raise InputError(f"{file}: the sweep has no cells")
-    return run_sweep(cells, policy, out, engine=_engine(workers, ray), source=str(file), resume=resume)
-
-
-def _engine(workers: object, ray: object) -> Engine:
-    """The engine of `workers` local processes, or of Ray (`ray`: "local" or HOST:PORT), serial without either."""
-    from dmptamp.experiments.engines.parallel import engine_for
-
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"workers is a whole number of processes ≥ 1, or None, got {workers!r}")
-    if ray is not None and not isinstance(ray, str):
-        raise InputError(f'ray is "local" or a cluster\'s address HOST:PORT, or None, got {ray!r}')
-    return engine_for(workers, None if ray in (None, "local") else ray, use_ray=ray is not None)
+    return run_sweep(read_sweep(file), policy, out, engine=engine_for(workers, ray), source=str(file), resume=resume)
 
 
 def _journal_of(json: str | Path) -> Path:
     return Path(json).with_name(Path(json).name + ".jsonl")
-
-
-def _distinct(**paths: str | Path | None) -> None:
-    """InputError when two outputs are one file (the video would be overwritten by the JSON, say)."""
-    seen: dict[str, str] = {}
-    for name, path in paths.items():
-        if path is None:
-            continue
-        if not isinstance(path, (str, Path)):
-            raise InputError(f"{name} is a path, got {path!r}")
-        where = os.path.realpath(path)
-        if where in seen:
-            raise InputError(f"{name} {path} is also the {seen[where]}: it would be overwritten; give another path")
-        seen[where] = name

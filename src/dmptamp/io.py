@@ -114,11 +114,29 @@ def check_replaceable(path: Path) -> None:
         raise InputError(f"cannot write {path}: it is {what}, which dmptamp does not replace; give another path")
 
 
+def check_distinct(named: Sequence[tuple[str, str, str | Path]]) -> None:
+    """InputError when an output is the file of an input or of another output: `named` holds (kind "input" or
+    "output", the option's label, its path) in order (`--json t.toml --task t.toml`, a video that the JSON
+    would overwrite)."""
+    seen: dict[str, tuple[str, str]] = {}
+    for kind, label, value in named:
+        where = os.path.realpath(value)
+        if where in seen and "output" in (kind, seen[where][0]):
+            raise InputError(f"{label} {value} is also the file of {seen[where][1]}: it would be overwritten; give "
+                             "another path")
+        seen.setdefault(where, (kind, label))
+
+
+def _file_above(path: Path) -> Path | None:
+    """The nearest folder of `path` that exists and is a file (nothing can be written under it), or None."""
+    return next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+
+
 def check_folder(path: str | Path, what: str = "") -> Path:
     """Fail early, before long work, when `path` cannot be a folder to write into (made if missing)."""
     path = Path(path)
     named = f"{what} {path}" if what else str(path)
-    file = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+    file = path if path.exists() and not path.is_dir() else _file_above(path)
     if file is not None:
         raise InputError(f"cannot write into {named}: {file} is a file, not a folder; give a folder")
     try:
@@ -135,7 +153,7 @@ def check_writable(path: str | Path) -> Path:
     path = Path(path)
     if not path.is_dir():
         check_replaceable(path)
-    file = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    file = _file_above(path)
     if file is not None:
         raise InputError(f"cannot write {path}: {file} is a file, not a folder")
     try:

@@ -15,7 +15,8 @@ import sys
 from typing import NoReturn, TextIO
 
 from dmptamp import __version__
-from dmptamp.errors import DmptampError, InputError
+from dmptamp.errors import DmptampError
+from dmptamp.io import check_distinct
 from dmptamp.threads import single_blas_thread
 
 
@@ -63,16 +64,9 @@ OUTPUTS = ("json", "out", "video")
 
 def check_distinct_paths(args: argparse.Namespace) -> None:
     """InputError when an output would overwrite an input or another output (`--json t.toml --task t.toml`)."""
-    named = [(kind, name, value) for kind, names in (("input", INPUTS), ("output", OUTPUTS)) for name in names
-             for value in _paths(getattr(args, name, None)) if value != "-"]
-    seen: dict[str, str] = {}
-    for kind, name, value in named:
-        where = os.path.realpath(value)
-        if where in seen and (kind == "output" or seen[where].startswith("output")):
-            first = seen[where].split(" ", 1)[1]
-            raise InputError(f"--{name.replace('_', '-')} {value} is also the file of --{first}: it would be "
-                             "overwritten; give another path")
-        seen.setdefault(where, f"{kind} {name.replace('_', '-')}")
+    check_distinct([(kind, f"--{name.replace('_', '-')}", value) for kind, names in (("input", INPUTS),
+                    ("output", OUTPUTS)) for name in names for value in _paths(getattr(args, name, None))
+                    if value != "-"])
 
 
 def _paths(value: object) -> list[str]:

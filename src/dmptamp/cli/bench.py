@@ -80,8 +80,7 @@ def run_planning(args: argparse.Namespace) -> int:
          f"seed {spec.seed}")
     from dmptamp.experiments.engines.parallel import engine_for
 
-    address = None if args.ray in (None, "local") else args.ray
-    engine = engine_for(args.workers, address, use_ray=args.ray is not None)
+    engine = engine_for(args.workers, args.ray)
     runs = compare(policy, spec, on_task=_progress, engine=engine)
     data = to_json(spec, runs)
     output.say(report(data))

@@ -116,8 +116,7 @@ def add_parallel_options(p: argparse.ArgumentParser, *,
 def engine_from(args: argparse.Namespace) -> Engine:
     from dmptamp.experiments.engines.parallel import engine_for
 
-    address = None if args.ray in (None, "local") else args.ray
-    return engine_for(args.workers, address, use_ray=args.ray is not None)
+    return engine_for(args.workers, args.ray)
 
 
 def viewer_speed(text: str) -> float:

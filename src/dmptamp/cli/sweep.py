@@ -8,8 +8,6 @@ from pathlib import Path
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import info
 from dmptamp.cli.run import add_parallel_options, engine_from, engine_label, progress
-from dmptamp.errors import InputError
-from dmptamp.io import check_writable
 from dmptamp.motion.policy import Policy
 
 
@@ -28,10 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from dmptamp.experiments.sweep_run import run_sweep
 
     sweep = read_sweep(args.spec)
-    if not sweep.cells:
-        raise InputError(f"{args.spec}: the sweep has no cells")
     out = Path(args.out)
-    check_writable(out / "summary.json")
     policy = Policy.load(args.policy or default_policy_path())
     engine = engine_from(args)
     total = sum(cell.spec.runs for cell in sweep.cells)

@@ -37,6 +37,8 @@ def run_sweep(sweep: Sweep, policy: Policy, out: str | Path, *, engine: Engine, 
               resume: bool = False, on_run: Callable[..., None] | None = None) -> SweepResult:
     """Run `sweep` on `engine` into the folder `out` (see the module docstring); `source` names its file."""
     out = Path(out)
+    if not sweep.cells:
+        raise InputError(f"{source or 'the sweep'}: the sweep has no cells")
     check_writable(out / "summary.json")
     stale = sorted(p.name for p in out.glob("cell-*.json") if p.stem not in {c.name for c in sweep.cells})
     if stale:

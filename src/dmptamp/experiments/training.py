@@ -25,7 +25,7 @@ import numpy as np
 
 from dmptamp.config import Config
 from dmptamp.errors import ExecutionError, InputError
-from dmptamp.motion.demonstration import Demonstration
+from dmptamp.motion.demonstration import Demonstration, dmp_of
 from dmptamp.motion.dmp import DMP, X, Z
 from dmptamp.motion.policy import Policy, fit_policy
 from dmptamp.motion.shaping import (
@@ -70,7 +70,7 @@ class TrainingResult:
     @property
     def dmp(self) -> DMP:
         """The DMP of the training, with its demonstration."""
-        return DMP(self.config.dmp, None if self.demonstration is None else self.demonstration.canonical)
+        return dmp_of(self.config.dmp, self.demonstration)
 
     def summary(self) -> dict[str, Any]:
         """The JSON of `dmptamp train --json` (a public interface; fractions, 0.0027 = 0.27 %).
@@ -164,7 +164,7 @@ def train(
     """Steps 1–5 above, from `demonstration` (None: the thesis' straight one).  All randomness flows from `seed`."""
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    dmp = DMP(cfg.dmp, None if demonstration is None else demonstration.canonical)
+    dmp = dmp_of(cfg.dmp, demonstration)
     library = build_library(dmp, cfg, rng, on_iteration=on_pi2)
     pi2_seconds = time.perf_counter() - start
     if not any(r.converged for r in library.runs):

@@ -75,10 +75,10 @@ class Demonstration:
                 "max_mm": round(max(f.max_mm for f in self.fits), 6),
                 "lateral_max_mm": round(max(f.lateral_max_mm for f in self.fits), 6)}
 
-    def world(self, dmp: DMP, i: int = 0) -> tuple[FloatArray, FloatArray]:
-        """Recording i's transfer and the DMP's reproduction of the demonstration placed on its y_0 and g."""
-        p = self.transfers[i].positions
-        return p, dmp.rollout_between(self.theta, p[0], p[-1])
+
+def dmp_of(cfg: DMPConfig, demonstration: Demonstration | None) -> DMP:
+    """The DMP of `cfg` with `demonstration` (None: the thesis' generated one)."""
+    return DMP(cfg, None if demonstration is None else demonstration.canonical)
 
 
 def canonical(tr: Transfer, length: float) -> tuple[FloatArray, float, FloatArray]:

@@ -154,13 +154,18 @@ def _smoothed(rec: Recording) -> _Signals:
         raise InputError(f"{rec.source}: its time stamps span {rec.t[-1] - rec.t[0]:g} s at a spacing of {dt:g} s, "
                          f"more than {MAX_RESAMPLED:,} samples; are the time stamps in seconds?")
     u = rec.t[0] + dt * np.arange(n)
-    pos = np.column_stack([np.interp(u, rec.t, rec.pos[:, d]) for d in range(3)])
+    pos = _at(u, rec.t, rec.pos)
     speeds = []
     for window in (SPEED_WINDOW_S, SEGMENT_WINDOW_S):
         velocity = _savgol(pos, window / dt, 1, dt)
         speeds.append(np.linalg.norm(np.gradient(pos, dt, axis=0) if velocity is None else velocity, axis=1))
     smooth = _savgol(pos, SMOOTHING_S / dt, 0, dt)
     return _Signals(u, pos if smooth is None else smooth, *speeds)
+
+
+def _at(times: FloatArray, t: FloatArray, pos: FloatArray) -> FloatArray:
+    """Positions (K, 3) at times t, linearly interpolated at `times`."""
+    return np.column_stack([np.interp(times, t, pos[:, d]) for d in range(3)])
 
 
 def _savgol(pos: FloatArray, span: float, deriv: int, dt: float) -> FloatArray | None:
@@ -273,7 +278,7 @@ def transfer(rec: Recording, n_steps: int, n_basis: int) -> Transfer:
         raise InputError(f"{rec.source}: the transfer ({t[-1]:.3g} s) holds {samples} recorded samples; the "
                          f"DMP's {n_basis} basis functions need at least {need}: record faster or move slower")
     times = np.linspace(0.0, float(t[-1]), n_steps + 1)
-    out = np.column_stack([np.interp(times, t, pos[:, d]) for d in range(3)])
+    out = _at(times, t, pos)
     return Transfer(rec.source, times, out, samples, "gripper" if rec.gripper is not None else "rest",
                     len(found), cut)
 

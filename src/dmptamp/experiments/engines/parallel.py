@@ -259,12 +259,17 @@ def resolve(host: str, timeout: float) -> str:
     return found[0]
 
 
-def engine_for(workers: int | None, ray_address: str | None, *, use_ray: bool) -> Engine:
-    """The engine the options `--workers N` and `--ray [ADDRESS]` ask for (serial without either)."""
-    if use_ray and workers is not None:
+def engine_for(workers: object, ray: object) -> Engine:
+    """The engine the options `--workers N` and `--ray [ADDRESS]` ask for: N local processes, or Ray (`ray`
+    "local": an instance of its own; else the cluster's HOST:PORT), serial without either."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers is a whole number of processes ≥ 1, or None, got {workers!r}")
+    if ray is not None and not isinstance(ray, str):
+        raise InputError(f'ray is "local" or a cluster\'s address HOST:PORT, or None, got {ray!r}')
+    if ray is not None and workers is not None:
         raise InputError("give --workers N or --ray [ADDRESS], not both")
-    if use_ray:
-        return Ray(ray_address)
+    if ray is not None:
+        return Ray(None if ray == "local" else ray)
     if workers is not None and workers > 1:
         return Processes(workers)
     return Serial()
