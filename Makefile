@@ -28,6 +28,7 @@ docs: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check --select D --ignore D105,D107 $$($(BIN)/python scripts/public_modules.py)   # the public API's docstrings
 	$(BIN)/mypy
 
 bench: $(STAMP)

@@ -17,6 +17,10 @@ plugins:
         python:
           paths: [src]
           options:
+            docstring_style: google   # the one style of the public API's docstrings (ruff D in `make lint`)
+            docstring_options:
+              warn_unknown_params: true
+              warn_missing_types: false
             show_source: false
             show_root_heading: true
             heading_level: 2
@@ -41,8 +45,10 @@ nav:
   - Tutorials:
       - Your own task: own-task.md
       - Towers and free places: towers.md
+      - Your own arm and hand: own-arm.md
       - Your own demonstration: demonstration.md
       - Faults and execution monitoring: faults.md
+      - Experiments at scale (workers, Ray): scale.md
       - Gymnasium: gymnasium.md
   - Command reference: cli.md
   - Python API reference: api.md

@@ -70,6 +70,22 @@ def test_every_public_name_and_its_public_members_have_a_docstring():
     assert missing == []
 
 
+def test_the_api_reference_shows_every_public_name():
+    """docs/api.md has a `::: module.name` directive for each name of `dmptamp.__all__` (or of its module)."""
+    import inspect
+
+    import dmptamp
+
+    shown = set(re.findall(r"^::: (\S+)", (ROOT / "docs" / "api.md").read_text(encoding="utf-8"), flags=re.M))
+    missing = []
+    for name in dmptamp.__all__:
+        obj = getattr(dmptamp, name)
+        where = obj.__name__ if inspect.ismodule(obj) else f"{obj.__module__}.{obj.__qualname__}"
+        if where not in shown and getattr(inspect.getmodule(obj), "__name__", None) not in shown:
+            missing.append(name)
+    assert missing == []
+
+
 def blocks(language: str) -> list[tuple[str, str]]:
     """(page, block) of every ```LANGUAGE block in docs/*.md and the README."""
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]

@@ -15,8 +15,9 @@ The public API (README, "Python API"), by what a user does:
 - a simulated run: `simulate(task, policy, robot=…)` → `RunRecord`; the online loop itself is
   `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's);
 - the command line's experiments and sweeps: `experiment(policy, ExperimentSpec.of(runs=…, faults=…, …),
-  workers=…)` (`dmptamp run`), `sweep(FILE, policy, out=…, workers=…)` (`dmptamp sweep`), and their results
-  as pandas DataFrames: `results.load(PATH)`;
+  workers=…)` (`dmptamp run`; towers: `experiment(policy, StackSpec(places=…, blocks=…, …))`),
+  `sweep(FILE, policy, out=…, workers=…)` (`dmptamp sweep`), and their results as pandas DataFrames:
+  `results.load(PATH)`;
 - Gymnasium environments: ``gymnasium.make("dmptamp/Rearrange-v0")`` (the task level) and
   ``"dmptamp/Shape-v0"`` (the motion level), registered by this import as soon as Gymnasium is
   loaded (`dmptamp.registration`), or by ``gymnasium.make("dmptamp:dmptamp/Rearrange-v0")``.
@@ -49,6 +50,7 @@ if TYPE_CHECKING:
     from dmptamp.config import Config
     from dmptamp.errors import DmptampError, InputError, NoPlanError, OutOfRangeError, PolicyError
     from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.experiments.stacking import StackSpec
     from dmptamp.grounding import GroundedAction, Grounder, Motion
     from dmptamp.motion.policy import Policy
     from dmptamp.motion.recording import Recording
@@ -72,6 +74,7 @@ _LAZY = {
     **dict.fromkeys(["cached_policy", "default_policy_path", "experiment", "ground_plan", "load_policy", "plan",
                      "simulate", "sweep", "train_policy"], "dmptamp.api"),
     "ExperimentSpec": "dmptamp.experiments.spec",
+    "StackSpec": "dmptamp.experiments.stacking",
     "Config": "dmptamp.config",
     **dict.fromkeys(["DmptampError", "InputError", "NoPlanError", "OutOfRangeError", "PolicyError"], "dmptamp.errors"),
     **dict.fromkeys(["GroundedAction", "Grounder", "Motion"], "dmptamp.grounding"),
@@ -99,7 +102,8 @@ __all__ = [
     "InputError",
     "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
     "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
-    "StackRunRecord", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose", "ground_plan",
+    "StackRunRecord", "StackSpec", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
+    "ground_plan",
     "experiment", "load_policy", "plan", "read_task", "results", "run_task", "simulate", "start_pose", "sweep",
     "train_policy",
 ]

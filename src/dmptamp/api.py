@@ -1,5 +1,7 @@
-"""The few calls a user of the library needs: a policy, a plan, the hand paths of a plan, a simulated run
-(of a grid task, or of a stacking task), and the command line's experiments and sweeps (`experiment`, `sweep`).
+"""The few calls a user of the library needs, each a thin composition of the library's layers.
+
+A policy, a plan, the hand paths of a plan, a simulated run (of a grid task, or of a stacking task), and the
+command line's experiments and sweeps (`experiment`, `sweep`).
 
 Each is a thin composition of the library's layers (see the package docstring); none imports
 MuJoCo unless it simulates (`simulate`).
@@ -16,11 +18,10 @@ import numpy as np
 from dmptamp.config import Config
 from dmptamp.errors import InputError, PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
-from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.io import cache_dir
 from dmptamp.motion.policy import Policy
-from dmptamp.tamp import LoopLimits, RunRecord, run_task
-from dmptamp.tamp.stacking import StackRunRecord, run_stacks
+from dmptamp.tamp import LoopLimits, RunRecord
+from dmptamp.tamp.stacking import StackRunRecord
 from dmptamp.task.planner import PlanResult
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.stacking import plan_stacks
@@ -33,18 +34,32 @@ from dmptamp.world.task import Task
 if TYPE_CHECKING:
     from dmptamp.experiments.engines.execution import Outcome
     from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.experiments.stacking import StackOutcome, StackSpec
     from dmptamp.experiments.sweep_run import SweepResult
     from dmptamp.motion.recording import Recording
-    from dmptamp.sim.hand import HandSpec
 
 
 def default_policy_path() -> Path:
-    """Where `dmptamp train` writes the policy and every command looks for it: ``$DMPTAMP_CACHE/policy.npz``."""
+    """Where `dmptamp train` writes the policy and every command looks for it: ``$DMPTAMP_CACHE/policy.npz``.
+
+    Returns:
+        The path (its folder is created; the file may not exist yet).
+    """
     return cache_dir() / "policy.npz"
 
 
 def load_policy(path: str | Path | None = None) -> Policy:
-    """The policy file at `path` (default: the cached one); `PolicyError` when it is missing or corrupt."""
+    """The policy saved at `path`.
+
+    Args:
+        path: a policy file (`dmptamp train --out`); None: the cached one (`default_policy_path`).
+
+    Returns:
+        The policy, checked (its arrays' shapes, finite values, its training settings).
+
+    Raises:
+        PolicyError: the file is missing, corrupt or not a policy (exit code 2 on the command line).
+    """
     return Policy.load(default_policy_path() if path is None else path)
 
 
@@ -52,9 +67,20 @@ def train_policy(config: Config | None = None, *, seed: int = 0,
                  demo: str | Path | Recording | Sequence[str | Path | Recording] | None = None) -> Policy:
     """Build the shape library and train a policy (thesis §3.2–3.3; a few seconds with the thesis' settings).
 
-    `demo`: learn the DMP from recorded movements instead of the thesis' generated one (`dmptamp train
-    --demo`): recording files (CSV, NPZ, robomimic HDF5, LeRobot; `motion.recording_files`) or `Recording`s,
-    several of one action combined (`motion.demonstration`)."""
+    Args:
+        config: the settings (`Config`, or `dmptamp train --config FILE`'s TOML); None: the thesis'.
+        seed: the seed of every random draw of the training (exploration noise, the network's start).
+        demo: learn the DMP from recorded movements instead of the thesis' generated one (`dmptamp train
+            --demo`): recording files (CSV, NPZ, robomimic HDF5, LeRobot; `motion.recording_files`) or
+            `Recording`s, several of one action combined (`motion.demonstration`).
+
+    Returns:
+        The trained policy (not saved: `Policy.save`).
+
+    Raises:
+        InputError: a bad `demo` (not a recording, unreadable, no transfer in it).
+        PolicyError: a policy from a recording that misses Fig. 3.5's extremes twice over.
+    """
     from dmptamp.experiments.training import train
     from dmptamp.motion.demonstration import recorded
     from dmptamp.motion.recording import Recording
@@ -70,9 +96,18 @@ def train_policy(config: Config | None = None, *, seed: int = 0,
 
 
 def cached_policy(path: str | Path | None = None, *, seed: int = 0) -> Policy:
-    """The policy at `path` (default: the cache) if it was trained with the thesis' settings; otherwise one
-    trained now with `seed` and saved there — unless a policy of other settings is there: that file
-    stays untouched and the new policy is only returned."""
+    """The policy at `path` if it was trained with the thesis' settings, else one trained now.
+
+    A policy trained now is saved at `path` — unless a policy of other settings is there: that file stays
+    untouched and the new policy is only returned.
+
+    Args:
+        path: the policy file; None: the cache (`default_policy_path`).
+        seed: the training's seed where one is trained.
+
+    Returns:
+        The policy.
+    """
     target = Path(default_policy_path() if path is None else path)
     if target.exists():
         try:
@@ -85,8 +120,21 @@ def cached_policy(path: str | Path | None = None, *, seed: int = 0) -> Policy:
 
 
 def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | None = None) -> PlanResult:
-    """A validated plan of `pickplace` actions from the task's initial to its goal arrangement (a grid task),
-    or to a state where its goal's `On` facts hold (a stacking task)."""
+    """A validated plan of `pickplace` actions, shortest with `fd` (Fast Downward, thesis §2.2).
+
+    Args:
+        task: a grid `Task` (planned from its initial to its goal arrangement) or a `StackTask` (to a state
+            where its goal's `On` facts hold).
+        planner: "fd" (optimal, A* + LM-cut), "fd-lama" (satisficing) or "pyperplan" (grid tasks).
+        time_limit: the search's bound in s; None: no bound.
+
+    Returns:
+        The `PlanResult`: its `actions`, the `planner` and the time it took (`seconds`).
+
+    Raises:
+        NoPlanError: no plan exists (exit code 3 on the command line).
+        InputError: an unknown planner.
+    """
     if isinstance(task, StackTask):
         return plan_stacks(task, planner, time_limit=time_limit)
     return plan_task(task.grid, task.initial, task.goal, planner=planner, time_limit=time_limit)
@@ -94,11 +142,23 @@ def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | Non
 
 def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: HandGeometry | None = None,
                 seed: int = 0) -> list[GroundedAction]:
-    """The pick and place paths of every action, as a robot would execute them open loop: each action
-    starts where the previous one released its cube, with every cube where the plan has put it.
+    """The pick and place paths of every action of a plan, as a robot would execute them open loop.
 
-    `hand` is the geometry the paths must clear (default: the floating gripper's); `seed` draws the
-    steepness of moves with nothing in the way (§3.4.2)."""
+    Each action starts where the previous one released its cube, with every cube where the plan has put it.
+
+    Args:
+        task: the grid task the plan solves.
+        actions: the plan (`plan(task).actions`).
+        policy: the action policy.
+        hand: the geometry the paths must clear; None: the floating gripper's.
+        seed: draws the steepness of moves with nothing in the way (§3.4.2).
+
+    Returns:
+        One `GroundedAction` (a `pick` and a `place` `Motion`) per action.
+
+    Raises:
+        OutOfRangeError: an action beyond the policy's trained range (r_c > r_c*), or whose grasp no yaw fits.
+    """
     grounder = Grounder(policy, task.layout, hand=hand, rng=np.random.default_rng(seed))
     state = dict(task.initial)
     tcp, yaw = start_grasp(grounder.hand, task.layout, task.initial, grounder.grasp_height)
@@ -113,62 +173,135 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     return grounded
 
 
-def simulate(task: Task | StackTask, policy: Policy, *, robot: str = "gripper", planner: str = "fd", seed: int = 0,
-             max_actions: int = 100, feedback: bool | None = None) -> RunRecord | StackRunRecord:
-    """Run the task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute,
-    observe, replan), with the floating gripper or the Franka Panda (`robot`): a grid task gives a
-    `RunRecord`, a stacking task a `StackRunRecord`.  `feedback` (`run --feedback`; None: on for towers):
-    moves that grounding refuses become constraints of the task planner, which plans around them; the
-    grid's loop does not feed back, so True is refused for a grid task.  `seed`: a non-negative integer."""
-    from dmptamp.sim.robots import hand_spec, sim_settings
-    from dmptamp.sim.simulation import Simulation
+def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actions: int = 100,
+             feedback: bool | None = None, video: str | Path | None = None,
+             **options: object) -> RunRecord | StackRunRecord:
+    """Run one task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute, observe, replan).
 
+    The run is the one `dmptamp run --task FILE` makes for a run of this seed: `simulate(task, policy, seed=s)`
+    repeats the run whose `seed` a `run --json` file lists.
+
+    Args:
+        task: a grid `Task`, or a stacking `StackTask`.
+        policy: the action policy (`cached_policy`, `load_policy`, `train_policy`).
+        seed: the run's seed, a whole number ≥ 0: the steepness of free moves (§3.4.2), the faults and the
+            dynamic events are drawn from it.
+        max_actions: the loop's bound on executed actions (`LoopLimits.max_actions`).
+        feedback: `run --feedback`: moves that grounding refuses become constraints of the task planner, which
+            plans around them; None is on for towers; the grid's loop does not feed back, so True is refused there.
+        video: write an MP4 of the run there (`run --video`).
+        **options: the run options of `dmptamp run` by their command-line names, '-' written '_', with the same
+            defaults: `robot` ("gripper" or "panda"), `planner` ("fd", "fd-lama", "pyperplan"), `grasp` ("auto",
+            "fixed"), `faults` (a probability per action), `fault_kinds`, `dynamic` (scenario kinds),
+            `dynamic_rate`, `reactive`, `detour`; towers take `robot`, `planner`, `faults` and `fault_kinds`.
+
+    Returns:
+        A `RunRecord` (`completed`, `reason`, `replans`, `actions`, `anomalies`, `to_json()`) for a grid task, a
+        `StackRunRecord` for a stacking task.  The faults injected and their assessment come with
+        `experiment(policy, ExperimentSpec.of_task(task, faults=…))`.
+
+    Raises:
+        InputError: an option that is not a run option, a value it does not take, or one towers do not take.
+    """
     if feedback is not None and not isinstance(feedback, bool):
         raise InputError(f"feedback is True, False or None, got {feedback!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError(f"the seed is a non-negative integer, got {seed!r}")
-    hand = hand_spec(robot)
+    if video is not None and not isinstance(video, (str, Path)):
+        raise InputError(f"video is a path, got {video!r:.60}")
+    if video is not None:
+        from dmptamp.io import check_writable
+
+        check_writable(video)
+    limits = LoopLimits(max_actions=max_actions)
     if isinstance(task, StackTask):
-        return _simulate_stacks(task, policy, hand, planner=planner, seed=seed, max_actions=max_actions,
-                                feedback=feedback is not False)
+        return _simulate_stacks(task, policy, seed=seed, limits=limits, feedback=feedback is not False, video=video,
+                                options=options)
     if feedback:
         raise InputError("feedback: towers only (the grid's loop does not feed motion back to the planner yet)")
-    settings = sim_settings(hand, task.layout.cube)
-    world = Simulation(task.layout, task.initial, settings=settings)
-    grounder = Grounder(policy, task.layout, hand=hand, grasp_height=settings.grasp_height,
-                        rng=np.random.default_rng(seed))
-    return run_task(world, grounder, task.goal, planner=planner, limits=LoopLimits(max_actions=max_actions))
+    from dmptamp.experiments.rearrangement import run_one
+    from dmptamp.experiments.spec import ExperimentSpec
+
+    spec = ExperimentSpec.of_task(task, runs=1, seed=seed, **options)
+    return run_one(policy, spec, 0, seed, video=video, limits=limits).record
 
 
-def _simulate_stacks(task: StackTask, policy: Policy, hand: HandSpec, *, planner: str, seed: int,
-                     max_actions: int, feedback: bool) -> StackRunRecord:
-    from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
-
-    world = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene))
-    grounder = StackGrounder(policy, task.scene, hand=hand, rng=np.random.default_rng(seed))
-    return run_stacks(world, grounder, task, planner=planner, limits=LoopLimits(max_actions=max_actions),
-                      feedback=feedback)
+TOWER_OPTIONS = ("robot", "planner", "faults", "fault_kinds")   # the run options towers take (`simulate`)
 
 
-def experiment(policy: Policy, spec: ExperimentSpec, *, workers: int | None = None, ray: str | None = None,
+def _simulate_stacks(task: StackTask, policy: Policy, *, seed: int, limits: LoopLimits, feedback: bool,
+                     video: str | Path | None, options: dict[str, object]) -> StackRunRecord:
+    from dmptamp.experiments.spec import checked_options
+    from dmptamp.experiments.stacking import StackSpec, run_stack
+
+    checked = checked_options({**options, "seed": seed})
+    refused = sorted(set(checked) - {*TOWER_OPTIONS, "seed"})
+    if refused:
+        raise InputError(f"{refused[0]}: not for towers (yet); towers take {', '.join(TOWER_OPTIONS)}")
+    spec = StackSpec(runs=1, task=task, feedback=feedback, **checked)
+    return run_stack(policy, spec, seed, video=video, limits=limits).record
+
+
+def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int | None = None, ray: str | None = None,
                json: str | Path | None = None, figures: str | Path | None = None, video: str | Path | None = None,
-               resume: bool = False) -> Outcome:
-    """`dmptamp run` from Python: the runs of `spec` (`ExperimentSpec.of(runs=…, seed=…, faults=…, …)`, the run
-    options by their command-line names, '-' as '_') on `workers` local processes or on Ray (`ray`: "local" for
-    an instance of its own, or HOST:PORT), serially without either; `json`: write the results there as
-    `run --json` does, journaled beside it (PATH.jsonl) so that `resume` finishes an interrupted experiment;
-    `figures`: a folder for Fig. 3.7, 3.8/3.9 equivalents and trajectory plots; `video`: an MP4 of the first run.
-    The `Outcome` holds the JSON (`data`), the `totals` and the runs.  Worker processes start by importing the
-    calling script again: call this under ``if __name__ == "__main__":`` in a script that uses `workers`."""
+               resume: bool = False) -> Outcome | StackOutcome:
+    """`dmptamp run` from Python: the runs of an experiment, serially, on local processes or on Ray.
+
+    Worker processes start by importing the calling script again: call this under
+    ``if __name__ == "__main__":`` in a script that uses `workers`.
+
+    Args:
+        policy: the action policy.
+        spec: what to run: `ExperimentSpec.of(runs=…, seed=…, faults=…, …)` (the run options by their
+            command-line names, '-' written '_'; `ExperimentSpec.of_task(task, …)` for a given grid task), or
+            towers: `StackSpec(runs=…, places=…, blocks=…, task=…, faults=…, feedback=…)` (`run --scene stacks`,
+            `run --task` of a stacking task), which take neither `workers`, `ray`, `resume` nor `figures` yet.
+        workers: run on this many local processes (`run --workers`).
+        ray: run as Ray tasks (`run --ray`): "local" for an instance of its own, or a cluster's HOST:PORT.
+        json: write the results there as `run --json` does, journaled beside it (PATH.jsonl).
+        figures: a folder for Fig. 3.7, 3.8/3.9 equivalents and trajectory plots (`run --figures`).
+        video: an MP4 of the first run (`run --video`).
+        resume: take the runs already journaled beside `json` and run the rest (`run --resume`).
+
+    Returns:
+        An `Outcome` (its JSON `data`, the `totals`, the runs executed now as `fresh`), or for towers a
+        `StackOutcome` (`data`, `totals`, `runs`).
+
+    Raises:
+        InputError: a bad option, an output path that cannot be written, or two outputs on one path.
+        ClusterLost: the Ray cluster went away mid-experiment (exit code 1; what was journaled is kept).
+    """
     from dmptamp.experiments.engines.execution import execute
     from dmptamp.experiments.engines.journal import journal_path
     from dmptamp.experiments.engines.parallel import engine_for
     from dmptamp.experiments.spec import ExperimentSpec
-    from dmptamp.io import check_distinct, check_folder, check_writable, write_json
+    from dmptamp.experiments.stacking import StackSpec
+    from dmptamp.io import write_json
 
-    if not isinstance(policy, Policy) or not isinstance(spec, ExperimentSpec):
+    if not isinstance(policy, Policy) or not isinstance(spec, (ExperimentSpec, StackSpec)):
         raise InputError("experiment takes a Policy (load_policy, cached_policy) and an ExperimentSpec "
-                         f"(ExperimentSpec.of(runs=…, …)), got {type(policy).__name__} and {type(spec).__name__}")
+                         f"(ExperimentSpec.of(runs=…, …)) or a StackSpec, got {type(policy).__name__} and "
+                         f"{type(spec).__name__}")
+    _check_outputs(json=json, figures=figures, video=video, resume=resume)
+    if isinstance(spec, StackSpec):
+        return _stack_experiment(policy, spec, json=json, video=video, others=dict(
+            workers=workers, ray=ray, resume=resume, figures=figures))
+    engine = engine_for(workers, ray)
+    outcome = execute(policy, spec, engine=engine, journal=None if json is None else journal_path(Path(json)),
+                      resume=resume, video=video)
+    if json is not None:
+        write_json(json, outcome.data)
+    if figures is not None:
+        from dmptamp.experiments.reporting.run_figures import run_figures
+        from dmptamp.world.robots import robot
+
+        run_figures(outcome.fresh, figures, vary_sizes=spec.source.vary_sizes, hand=robot(spec.robot).geometry())
+    return outcome
+
+
+def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video: str | Path | None,
+                   resume: bool) -> None:
+    """The experiment's outputs: paths, distinct, writable (InputError otherwise) — before any run starts."""
+    from dmptamp.io import check_distinct, check_folder, check_writable
+
     if resume and json is None:
         raise InputError("resume needs json=PATH: the finished runs are journaled in PATH.jsonl")
     if resume and figures is not None:
@@ -185,25 +318,44 @@ def experiment(policy: Policy, spec: ExperimentSpec, *, workers: int | None = No
             check_writable(path)
     if figures is not None:
         check_folder(figures, "figures")
-    engine = engine_for(workers, ray)
-    outcome = execute(policy, spec, engine=engine, journal=None if json is None else journal_path(Path(json)),
-                      resume=resume, video=video)
+
+
+def _stack_experiment(policy: Policy, spec: StackSpec, *, json: str | Path | None, video: str | Path | None,
+                      others: dict[str, object]) -> StackOutcome:
+    """The towers' experiment (`run --scene stacks`, `run --task` of a stacking task), serially."""
+    from dmptamp.experiments.stacking import experiment as stack_experiment
+    from dmptamp.io import write_json
+
+    given = [name for name, value in others.items() if value not in (None, False)]
+    if given:
+        raise InputError(f"{given[0]}: not for towers (yet); a StackSpec runs serially, with json and video")
+    outcome = stack_experiment(policy, spec, video=video)
     if json is not None:
         write_json(json, outcome.data)
-    if figures is not None:
-        from dmptamp.experiments.reporting.run_figures import run_figures
-        from dmptamp.world.robots import robot
-
-        run_figures(outcome.fresh, figures, vary_sizes=spec.source.vary_sizes, hand=robot(spec.robot).geometry())
     return outcome
 
 
 def sweep(file: str | Path, policy: Policy, *, out: str | Path = "results/sweep", workers: int | None = None,
           ray: str | None = None, resume: bool = False) -> SweepResult:
-    """`dmptamp sweep FILE` from Python: every cell of the sweep file (`examples/sweep_faults.toml`) on one
-    engine (`workers`, `ray` as in `experiment`), written into `out` (cell-NN.json, summary.json and .md,
-    rates.png); the `SweepResult` holds each cell's `Outcome`, the summary, its table and the figure.  As for
-    `experiment`, a script with `workers` calls it under ``if __name__ == "__main__":``."""
+    """`dmptamp sweep FILE` from Python: every cell of a sweep file on one engine, written into a folder.
+
+    As for `experiment`, a script with `workers` calls it under ``if __name__ == "__main__":``.
+
+    Args:
+        file: the sweep file (TOML, `examples/sweep_faults.toml`).
+        policy: the action policy.
+        out: the folder of the results: cell-NN.json, summary.json and .md, rates.png (`sweep --out`).
+        workers: run on this many local processes (`sweep --workers`).
+        ray: run as Ray tasks: "local", or a cluster's HOST:PORT (`sweep --ray`).
+        resume: take the runs already journaled in each cell's `out/cell-NN.json.jsonl` and run the rest
+            (`sweep --resume`).
+
+    Returns:
+        The `SweepResult`: each cell's `Outcome`, the summary, its table and the figure.
+
+    Raises:
+        InputError: a bad sweep file or option, or a folder `out` that cannot be written.
+    """
     from dmptamp.experiments.engines.parallel import engine_for
     from dmptamp.experiments.sweep import read_sweep
     from dmptamp.experiments.sweep_run import run_sweep

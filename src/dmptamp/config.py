@@ -75,6 +75,7 @@ class DMPConfig(_Checked):
 
     @property
     def beta(self) -> float:
+        """β = α / 4 of eq. 2.1: the damping that makes the transformation system critically damped (§2.2.1)."""
         return self.alpha / 4.0
 
 
@@ -146,6 +147,12 @@ class GroundingConfig(_Checked):
 
 @dataclass(frozen=True)
 class Config:
+    """Every thesis parameter, by section: the DMP, PI^BB, the shaping cost, the policy network and grounding.
+
+    The defaults are the thesis values (Table 3.2); `load` reads a TOML override file, `from_dict` overlays a
+    mapping of sections.
+    """
+
     dmp: DMPConfig = field(default_factory=DMPConfig)
     pi2: PI2Config = field(default_factory=PI2Config)
     shaping: ShapingConfig = field(default_factory=ShapingConfig)

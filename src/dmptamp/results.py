@@ -114,7 +114,18 @@ def _indexed(data: JSONObject) -> list[JSONObject]:
 
 
 def load(path: str | Path) -> Tables:
-    """The runs, actions and events of a run's JSON, a journal (``*.jsonl``) or a sweep's folder."""
+    """The runs, actions and events of a run's JSON, a journal (``*.jsonl``) or a sweep's folder.
+
+    Args:
+        path: a `dmptamp run --json` file, its journal (PATH.jsonl) or a `dmptamp sweep --out` folder.
+
+    Returns:
+        `Tables` of three pandas DataFrames: `runs` (one row per run), `actions` (one per action) and
+        `events` (one per fault, anomaly or dynamic event), nested keys flattened with dots.
+
+    Raises:
+        InputError: pandas is missing (the `analysis` extra), or the path holds no results.
+    """
     try:
         import pandas as pd
     except ImportError:
@@ -139,8 +150,10 @@ def load(path: str | Path) -> Tables:
 
 
 def _row(keys: dict[str, object], record: dict[str, object], what: str) -> dict[str, object]:
-    """`keys` (cell, its varied options, run, …) and `record`'s own keys; one of those that a key names too
-    is kept as `what.key` (an anomaly's `cubes` beside a sweep's varied `cubes`)."""
+    """`keys` (cell, its varied options, run, …) and `record`'s own keys.
+
+    One of those that a key names too is kept as `what.key` (an anomaly's `cubes` beside a sweep's varied `cubes`).
+    """
     return {**keys, **{(f"{what}.{k}" if k in keys and k != "run" else k): v for k, v in record.items()}}
 
 

@@ -89,7 +89,7 @@ def intrusion_runs(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
 
 def tower_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     """Six blocks spread on the table built into one tower, for the report: its JSON (`tower.json`) and video."""
-    from dmptamp.experiments.stacking import StackSpec, experiment, experiment_json
+    from dmptamp.experiments.stacking import StackSpec, experiment
     from dmptamp.world.stacks import BlockSize, On, Scene, StackTask, row_places
 
     blocks = [f"b{i}" for i in range(1, 7)]
@@ -98,9 +98,9 @@ def tower_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     task = StackTask(scene, {p: (b,) for p, b in zip(scene.place_names, blocks, strict=True)}, goal, "tower")
     spec = StackSpec(runs=1, seed=seed, robot=robot, task=task, task_file="built in: six blocks into one tower")
     info("a tower for the report: six blocks spread on the table built into one")
-    runs, totals = experiment(policy, spec, video=out / "tower.mp4")
-    write_json(out / "tower.json", experiment_json(spec, runs, totals, policy))
-    info(f"tower: {'completed' if runs[0].record.completed else runs[0].record.reason}; video {out / 'tower.mp4'}")
+    record = (outcome := experiment(policy, spec, video=out / "tower.mp4")).runs[0].record
+    write_json(out / "tower.json", outcome.data)
+    info(f"tower: {'completed' if record.completed else record.reason}; video {out / 'tower.mp4'}")
 
 
 def run(args: argparse.Namespace) -> int:

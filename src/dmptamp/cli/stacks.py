@@ -85,7 +85,7 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
 def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     """Run the stacking experiment; exit 0 when every task completed with every action, 3 when the others ended
     because no plan grounds under the constraints fed back from motion, else 1."""
-    from dmptamp.experiments.stacking import experiment, experiment_json
+    from dmptamp.experiments.stacking import experiment
     from dmptamp.task.stacking import plan_stacks
 
     spec = spec_of(args, task)
@@ -98,9 +98,10 @@ def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     what = f"the stacking task of {spec.task_file}" if spec.task_file else \
         f"random towers of {spec.blocks} blocks on {spec.places} places"
     info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({spec.robot})")
-    runs, totals = experiment(policy, spec, video=args.video, on_run=lambda k, run: _print_run(k, spec.runs, run))
+    outcome = experiment(policy, spec, video=args.video, on_run=lambda k, run: _print_run(k, spec.runs, run))
+    totals = outcome.totals
     output.say(summary(spec, totals))
-    output.write(experiment_json(spec, runs, totals, policy))
+    output.write(outcome.data)
     if args.video:
         output.say(f"video of run 1 written to {args.video}")
     if totals.no_grounded_plan and totals.tasks_completed + totals.no_grounded_plan == totals.runs:

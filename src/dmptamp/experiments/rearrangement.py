@@ -27,7 +27,7 @@ from dmptamp.sim.render import VideoRecorder
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.sim.viewer import tee
-from dmptamp.tamp import ActionRecord, run_task
+from dmptamp.tamp import ActionRecord, LoopLimits, run_task
 from dmptamp.world.grasps import grasp_rules
 from dmptamp.world.grid import cell_noise
 from dmptamp.world.robots import robot
@@ -55,7 +55,7 @@ def run_experiment(
 
 def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             on_action: Callable[[int, ActionRecord], None] | None = None, video: str | Path | None = None,
-            viewer: Recorder | None = None) -> Run:
+            viewer: Recorder | None = None, limits: LoopLimits | None = None) -> Run:
     """Run k: its task, layout, grounding and faults all drawn from `run_seed` alone; `viewer` watches it."""
     rng = np.random.default_rng(run_seed)
     layout, initial, goal = spec.source.draw(rng)
@@ -72,7 +72,7 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             hand, layout.grid, layout.cube, settings.grasp_height, margin=grounder.cfg.footprint_margin,
             noise=cell_noise(layout.grid, layout.cube) if spec.source.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
-                          disturbance=injector, rules=rules)
+                          disturbance=injector, rules=rules, limits=limits)
         seconds = time.perf_counter() - start - sim.render_s   # the run's own time: its rendering apart
     render_s = time.perf_counter() - start - seconds              # frames, and the video's encoding at its end
     return Run(run_seed, layout, record, seconds, injector.faults if injector else [],

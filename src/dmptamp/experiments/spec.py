@@ -1,5 +1,6 @@
-"""What an experiment runs (`ExperimentSpec`), built from parts that each check themselves, write their own
-keys of `dmptamp run --json` and make what a run needs of them:
+"""What an experiment runs (`ExperimentSpec`), built from parts that each check themselves.
+
+Each part writes its own keys of `dmptamp run --json` and makes what a run needs of it:
 
     TaskSource     random tasks on a rows × cols grid (§3.4; with `vary_sizes` the blocks of §3.5,
                    Table 3.4), or a given task; draws each run's layout, initial and goal
@@ -77,8 +78,10 @@ class TaskSource:
 
     @property
     def fingerprint(self) -> str | None:
-        """A SHA-256 of the given task's content (grid, pitch, blocks, arrangements), None for random tasks: a
-        task file edited since is another task, whatever its name."""
+        """A SHA-256 of the given task's content (grid, pitch, blocks, arrangements), None for random tasks.
+
+        A task file edited since is another task, whatever its name.
+        """
         if self.task is None:
             return None
         grid, cube = self.task.grid, self.task.layout.cube
@@ -88,6 +91,7 @@ class TaskSource:
 
     @classmethod
     def of_task(cls, task: Task, task_file: str | None = None) -> TaskSource:
+        """The source of one given task: its grid's rows and cols and its cube count, `task_file` for the JSON."""
         return cls(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, task_file=task_file)
 
     def draw(self, rng: np.random.Generator) -> tuple[Layout, State, State]:
@@ -131,13 +135,16 @@ class FaultSpec:
         return FaultInjector(self.rate, self.kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
 
     def to_json(self) -> dict[str, Any]:
+        """Its key of the experiment's JSON (`faults`: the rate and the kinds)."""
         return {"faults": {"rate": self.rate, "kinds": list(self.kinds)}}
 
 
 @dataclass(frozen=True)
 class ScenarioSpec:
-    """What moves during actions (`sim.dynamic`; `kinds` empty: nothing), how often, and how the robot reacts:
-    `reactive` False runs the same episodes open loop, `detour` False waits for an obstacle at rest."""
+    """What moves during actions (`sim.dynamic`; `kinds` empty: nothing), how often, and how the robot reacts.
+
+    `reactive` False runs the same episodes open loop, `detour` False waits for an obstacle at rest.
+    """
 
     kinds: tuple[str, ...] = ()
     rate: float = 0.5
@@ -159,6 +166,7 @@ class ScenarioSpec:
         return ReactiveSettings(reactive=self.reactive, detour=self.detour, dmp=policy.trained.dmp)
 
     def to_json(self) -> dict[str, Any]:
+        """Its key of the experiment's JSON (`dynamic`: kinds, rate, reactive, detour), none when nothing moves."""
         if not self.kinds:
             return {}
         return {"dynamic": {"kinds": list(self.kinds), "rate": self.rate, "reactive": self.reactive,
@@ -205,8 +213,10 @@ OPTION_CHECKS: dict[str, tuple[Any, str]] = {
 
 
 def checked_options(options: dict[str, Any]) -> dict[str, Any]:
-    """`options` if every name is a run option and every value what it takes (InputError otherwise), the
-    sequences as tuples."""
+    """`options` checked as the command line checks them, the sequences as tuples.
+
+    Every name must be a run option and every value what it takes (InputError otherwise).
+    """
     unknown = sorted(set(options) - set(OPTION_CHECKS))
     if unknown:
         raise InputError(f"unknown experiment option {unknown[0]!r}; the options are {', '.join(OPTION_CHECKS)} "
@@ -230,9 +240,11 @@ _PARTS = {
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """What `dmptamp run` runs: `runs` runs from `seed`, planned by `planner`, executed by `robot` grasping in
-    `grasp` mode ("auto": 0° or 90°; "fixed": the thesis' 0°), on the tasks of `source`, with `faults` and
-    `scenario`."""
+    """What `dmptamp run` runs: its runs, their seed, planner, robot and grasp mode, tasks, faults and scenario.
+
+    `runs` runs from `seed`, planned by `planner`, executed by `robot` grasping in `grasp` mode ("auto": 0° or
+    90°; "fixed": the thesis' 0°), on the tasks of `source`, with `faults` and `scenario`.
+    """
 
     runs: int = 20
     seed: int = 0
@@ -257,9 +269,23 @@ class ExperimentSpec:
 
     @classmethod
     def of(cls, **options: Any) -> ExperimentSpec:
-        """An experiment from the flat run options (runs, seed, planner, robot, grasp; rows, cols, cubes,
-        vary_sizes, pitch, task, task_file; faults, fault_kinds; dynamic, dynamic_rate, reactive, detour), each
-        checked as the command line checks it (InputError, one line)."""
+        """An experiment from the flat run options of the command line and of sweep files.
+
+        Each option is checked as the command line checks it (InputError, one line).
+
+        Args:
+            **options: the run options by name, '-' written '_' (`OPTION_CHECKS`): runs, seed, planner, robot,
+                grasp; rows, cols, cubes, vary_sizes, pitch (v_X, v_Y in m), task, task_file; faults (a
+                probability), fault_kinds; dynamic, dynamic_rate (a probability), reactive, detour.  Those left
+                out keep their defaults.
+
+        Returns:
+            The experiment, its parts (`TaskSource`, `FaultSpec`, `ScenarioSpec`) built from the options.
+
+        Raises:
+            InputError: an unknown option, a value of the wrong type or out of range, an unknown robot or grasp
+                mode, or a given task whose blocks the robot's hand cannot grasp (exit code 2).
+        """
         options = checked_options(options)
         parts = {}
         for name, (part, keys) in _PARTS.items():
@@ -268,7 +294,19 @@ class ExperimentSpec:
 
     @classmethod
     def of_task(cls, task: Task, **options: Any) -> ExperimentSpec:
-        """An experiment that runs `task` (grid and cubes taken from it), with the other flat run options."""
+        """An experiment that runs `task` (grid and cubes taken from it), with the other flat run options.
+
+        Args:
+            task: the grid task every run executes (`Task.on_grid`, or `dmptamp.read_task` of a grid task).
+            **options: the other flat run options, as `of` takes them (not rows, cols, cubes or task).
+
+        Returns:
+            The experiment, its `source` the given task.
+
+        Raises:
+            InputError: `task` is not a grid `Task` (towers run with `dmptamp.simulate`), or an option is
+                refused as in `of` (exit code 2).
+        """
         if not isinstance(task, Task):
             raise InputError(f"an experiment runs a grid Task, got {type(task).__name__} (towers: dmptamp.simulate, or "
                              "dmptamp run --task FILE)")

@@ -33,6 +33,7 @@ from dmptamp.sim.faults import Assessment, assess
 from dmptamp.sim.robots import hand_spec
 from dmptamp.sim.stack_faults import STACK_FAULT_KINDS, StackFaultInjector
 from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
+from dmptamp.tamp import LoopLimits
 from dmptamp.tamp.stacking import StackRunRecord, run_stacks
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.planner import PLANNERS
@@ -51,8 +52,12 @@ STACK_PLANNERS = tuple(SEARCH_OPTIONS)   # Fast Downward's: the stacking domain 
 
 @dataclass(frozen=True)
 class StackSpec:
-    """What a stacking experiment runs: a given task (`task`, read from `task_file`) or random ones of `blocks`
-    cubes on `places` places; `runs` runs from `seed`."""
+    """What a stacking experiment runs (`dmptamp run --scene stacks`, or `run --task` of a stacking task).
+
+    A given task (`task`, read from `task_file`) or random ones of `blocks` cubes on `places` places; `runs`
+    runs from `seed`, planned by `planner`, executed by `robot`; `faults` and `fault_kinds` as `run --faults`
+    and `--fault-kinds`; `feedback` as `run --feedback on|off`.
+    """
 
     runs: int = 1
     seed: int = 0
@@ -80,11 +85,13 @@ class StackSpec:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
 
     def task_of(self, rng: np.random.Generator) -> StackTask:
+        """The run's task: the given one, or random towers drawn from `rng`."""
         if self.task is not None:
             return self.task
         return random_stack_task(cube_scene(self.places, self.blocks), rng)
 
     def to_json(self) -> dict[str, Any]:
+        """The experiment's settings, as the top of `dmptamp run --json` has them for towers."""
         source: dict[str, Any] = ({"task_file": self.task_file, "task": _task_json(self.task)} if self.task is not None
                                   else {"places": self.places, "blocks": self.blocks})
         return {"experiment": {"scene": "stacks", "runs": self.runs, "seed": self.seed, "planner": self.planner,
@@ -109,14 +116,20 @@ class StackRun:
     faults: tuple[Assessment, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
+        """The run's JSON: its seed, wall time, record, task and the faults injected."""
         return {"seed": self.seed, "seconds": self.seconds, **self.record.to_json(), "task": _task_json(self.task),
                 "faults": [f.to_json() for f in self.faults]}
 
 
-def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | None = None) -> StackRun:
-    """Run k of the experiment (module docstring)."""
-    run_seed = int(np.random.default_rng([spec.seed, k]).integers(2**31))
-    rng = np.random.default_rng(run_seed)
+def run_seed(spec: StackSpec, k: int) -> int:
+    """The seed of run k, drawn from the experiment's seed."""
+    return int(np.random.default_rng([spec.seed, k]).integers(2**31))
+
+
+def run_stack(policy: Policy, spec: StackSpec, seed: int, *, video: str | Path | None = None,
+              limits: LoopLimits | None = None) -> StackRun:
+    """The run of seed `seed` (module docstring): its task, grounding and faults all drawn from that seed."""
+    rng = np.random.default_rng(seed)
     task = spec.task_of(rng)
     hand = hand_spec(spec.robot)
     recording = video_recording(video, robot(spec.robot).camera_azimuth) if video is not None else nullcontext(None)
@@ -124,12 +137,13 @@ def run_stack(policy: Policy, spec: StackSpec, k: int, *, video: str | Path | No
     with recording as recorder:
         sim = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene), recorder=recorder)
         grounder = StackGrounder(policy, task.scene, hand=hand, rng=rng)
-        injector = (StackFaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((run_seed, FAULT_STREAM)))
+        injector = (StackFaultInjector(spec.faults, spec.fault_kinds, np.random.default_rng((seed, FAULT_STREAM)))
                     if spec.faults > 0 else None)
-        record = run_stacks(sim, grounder, task, planner=spec.planner, disturbance=injector, feedback=spec.feedback)
+        record = run_stacks(sim, grounder, task, planner=spec.planner, disturbance=injector, feedback=spec.feedback,
+                            limits=limits)
         seconds = time.perf_counter() - start - sim.render_s
     faults = tuple(assess(injector.faults, record.anomalies)) if injector is not None else ()
-    return StackRun(run_seed, task, record, seconds, faults)
+    return StackRun(seed, task, record, seconds, faults)
 
 
 @dataclass(frozen=True)
@@ -156,6 +170,7 @@ class StackTotals:
 
     @classmethod
     def of(cls, runs: list[StackRun]) -> StackTotals:
+        """The totals of `runs`."""
         actions = [a for r in runs for a in r.record.actions]
         executed = [a for a in actions if a.grounded is not None]
         offsets = [o * 1000 for r in runs for o in r.record.offsets]
@@ -171,19 +186,30 @@ class StackTotals:
                    float(np.mean([r.record.planning_s for r in runs])) if runs else 0.0)
 
     def to_json(self) -> dict[str, Any]:
+        """Every total by its field's name (the `totals` of `dmptamp run --json` for towers)."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
+@dataclass(frozen=True)
+class StackOutcome:
+    """An executed stacking experiment: its JSON (`dmptamp run --json`), totals and runs."""
+
+    data: dict[str, Any]
+    totals: StackTotals
+    runs: list[StackRun]
+
+
 def experiment(policy: Policy, spec: StackSpec, *, video: str | Path | None = None,
-               on_run: Callable[[int, StackRun], None] | None = None) -> tuple[list[StackRun], StackTotals]:
+               on_run: Callable[[int, StackRun], None] | None = None) -> StackOutcome:
     """Every run of `spec`, serially, the first one filmed to `video`."""
     runs = []
     for k in range(spec.runs):
-        run = run_stack(policy, spec, k, video=video if k == 0 else None)
+        run = run_stack(policy, spec, run_seed(spec, k), video=video if k == 0 else None)
         runs.append(run)
         if on_run is not None:
             on_run(k, run)
-    return runs, StackTotals.of(runs)
+    totals = StackTotals.of(runs)
+    return StackOutcome(experiment_json(spec, runs, totals, policy), totals, runs)
 
 
 def experiment_json(spec: StackSpec, runs: list[StackRun], totals: StackTotals, policy: Policy) -> dict[str, Any]:

@@ -58,9 +58,9 @@ from dmptamp.world.obstacles import penetration
 
 
 class Grounder(GroundingCore):
-    """Turns actions into pick and place paths with the learned policy (no search): `ground` an action,
-    `reground` the rest of a place from a moving hand, `detour` around an obstacle at rest.
+    """Turns actions into pick and place paths with the learned policy (no search).
 
+    `ground` an action, `reground` the rest of a place from a moving hand, `detour` around an obstacle at rest.
     `hand` is any `world.hands.HandGeometry` (default: the floating gripper's); `grasp_height`
     defaults to the height that hand grasps blocks of `layout.cube` at.  `rng` draws r_L for moves
     with nothing in the way (§3.4.2).  `grasp` is "auto" (both yaws) or "fixed" (the thesis' 0°).
@@ -68,15 +68,32 @@ class Grounder(GroundingCore):
 
     def ground(self, action: Action, blocks: dict[str, FloatArray], tcp: FloatArray, *, hand_yaw: float = 0.0,
                block_yaws: dict[str, float] | None = None, ahead: Sequence[Action] = ()) -> GroundedAction:
-        """Paths for `action`, given every block's observed XY position (cube → (x, y)), the TCP, the hand's
-        yaw and the blocks' observed yaws (degrees; absent: square to the grid).
+        """The pick and place paths of `action` among the blocks as observed (§3.4).
 
-        `ahead`: the plan's next actions.  A grasp yaw that grounds is taken only if the next `LOOKAHEAD` of
+        A grasp yaw that grounds is taken only if the next `LOOKAHEAD` of
         them can be grounded after it, from where it leaves the hand and the blocks (a depth-first search over
         their yaws, at most `LOOKAHEAD_BUDGET` groundings, on a copy of the random stream so that the draws
         of this action stay those without looking ahead); else the next yaw, and the first that grounds when
         none keeps the plan groundable.  A yaw that lowers this action's r_c can otherwise leave the hand
-        where the next pick cannot be made."""
+        where the next pick cannot be made.
+
+        Args:
+            action: the ``pickplace ?from ?to ?cube`` action to ground.
+            blocks: every block's observed XY position (cube → (x, y), m), the moved cube's included.
+            tcp: where the hand's tool-centre point stands, (3,) m: the pick path starts there.
+            hand_yaw: the hand's yaw now (degrees, `world.grasps`; 0: jaws along Y).
+            block_yaws: the blocks' observed yaws (cube → degrees); a block left out is square to the grid.
+            ahead: the plan's next actions, which the chosen grasp yaw should leave groundable.
+
+        Returns:
+            The action with its `pick` and `place` `Motion`.
+
+        Raises:
+            OutOfRangeError: the pick or the place needs an r_c beyond the policy's trained range, or no
+                collision-free path was found (exit code 2); never executed.
+            GraspError: no grasp yaw leaves the open hand clear of the neighbouring blocks (an
+                `OutOfRangeError` too).
+        """
         pose = _Pose(blocks, np.asarray(tcp, float), hand_yaw, block_yaws or {})
         fallback: GroundedAction | None = None
         for grounded in self._grounded(action, pose):
@@ -88,8 +105,10 @@ class Grounder(GroundingCore):
         return fallback
 
     def _grounded(self, action: Action, pose: _Pose) -> Iterator[GroundedAction]:
-        """Each yaw's grounding of `action` that succeeds, in the order of `yaws.in_order`; the refusal (the
-        policy's range, or no grasp) when none does."""
+        """Each yaw's grounding of `action` that succeeds, in the order of `yaws.in_order`.
+
+        The refusal (the policy's range, or no grasp) is raised when none does.
+        """
         boxes = block_boxes(pose.blocks, self.layout.cube, self.cfg.footprint_margin, pose.block_yaws)
         grasp = np.array([*pose.blocks[action.cube][:2], self.grasp_height])
         target = np.array([*self.layout.xy(action.target), self.grasp_height])
@@ -118,10 +137,28 @@ class Grounder(GroundingCore):
 
     def reground(self, start: FloatArray, velocity: FloatArray, target: str, blocks: dict[str, FloatArray], *,
                  cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
-        """The rest of a place, from where the hand is now and as fast as it moves (`velocity`, m/s), to
-        `target`'s grasp pose (a replan while carrying `cube`): obstacles → policy → the DMP re-rolled from
-        that state (`control.regrounding.reroll`, continuous in position and velocity) → the collision check,
-        r_c raised as in `ground`.  The hand keeps its `yaw`."""
+        """The rest of a place, from where the hand is now and as fast as it moves, to `target`'s grasp pose.
+
+        A replan while carrying `cube`: obstacles → policy → the DMP re-rolled from that state
+        (`control.regrounding.reroll`, continuous in position and velocity) → the collision check, r_c raised
+        as in `ground`.  The hand keeps its `yaw`.
+
+        Args:
+            start: where the TCP is now, (3,) m.
+            velocity: how fast it moves now, (3,) m/s.
+            target: the cell the carried cube goes to.
+            blocks: every block's observed XY position (cube → (x, y), m); the carried cube's is left out.
+            cube: the cube in the hand.
+            yaw: the hand's yaw, kept over the whole path (degrees).
+            duration: the time the rest of the place is played over (s).
+            block_yaws: the blocks' observed yaws (cube → degrees); a block left out is square to the grid.
+
+        Returns:
+            The rest of the place, a "place" `Motion` starting at `start`.
+
+        Raises:
+            OutOfRangeError: no collision-free path within the policy's trained range of r_c (exit code 2).
+        """
         started = time.perf_counter()
         boxes = block_boxes({n: xy for n, xy in blocks.items() if n != cube}, self.layout.cube,
                             self.cfg.footprint_margin, block_yaws)
@@ -145,8 +182,24 @@ class Grounder(GroundingCore):
 
     def detour(self, request: DetourRequest, blocks: dict[str, FloatArray], *,
                block_yaws: dict[str, float] | None = None) -> Motion:
-        """The rest of the pick or place that `request` stopped, from where the hand stands still, around its
-        obstacle at rest and the blocks as observed (`grounding.detour.plan_detour`)."""
+        """The rest of the pick or place that `request` stopped, around its obstacle at rest (thesis ch. 4).
+
+        From where the hand stands still, around the obstacle and the blocks as observed
+        (`grounding.detour.plan_detour`).
+
+        Args:
+            request: the stopped move: where the hand stands, its goal, the obstacle and the monitoring's
+                thresholds (`control.detour.DetourRequest`).
+            blocks: every block's observed XY position (cube → (x, y), m).
+            block_yaws: the blocks' observed yaws (cube → degrees); a block left out is square to the grid.
+
+        Returns:
+            The detour, a `Motion` of the request's kind from where the hand stands to the move's end.
+
+        Raises:
+            OutOfRangeError: no way around the obstacle within the policy's trained range, or the obstacle
+                too close to the hand at the start or the end (exit code 2).
+        """
         return plan_detour(self, request, blocks, block_yaws)
 
 
@@ -179,8 +232,10 @@ class _Lookahead:
         self.left = LOOKAHEAD_BUDGET
 
     def keeps_groundable(self, actions: list[Action], pose: _Pose) -> bool:
-        """Whether `actions` can be grounded one after the other from `pose` (True too when the budget ends
-        first: the look-ahead cannot tell, and the yaw is taken)."""
+        """Whether `actions` can be grounded one after the other from `pose`.
+
+        True too when the budget ends first: the look-ahead cannot tell, and the yaw is taken.
+        """
         if not actions or self.left <= 0:
             return True
         try:

@@ -1,5 +1,8 @@
-"""What grounding gives: a `Motion` (one hand path and the situation it was asked for), a `GroundedAction`
-(an action's pick and place), a `Situation` (a move before the policy is asked), and the blocks as boxes."""
+"""What grounding gives: hand paths, grounded actions, situations, and the blocks as boxes.
+
+A `Motion` (one hand path and the situation it was asked for), a `GroundedAction` (an action's pick and
+place), a `Situation` (a move before the policy is asked), and the blocks as boxes (`block_boxes`).
+"""
 
 from __future__ import annotations
 
@@ -44,6 +47,8 @@ class Motion:
 
 @dataclass(frozen=True)
 class GroundedAction:
+    """A symbolic action with the hand paths that carry it out: its `pick` and its `place` `Motion`."""
+
     action: Action
     pick: Motion
     place: Motion
@@ -58,7 +63,16 @@ class GroundedAction:
         return {"action": str(self.action), "pick": self.pick.to_json(), "place": self.place.to_json()}
 
     def pickplace(self, source: str | None, *, label: str = "") -> PickPlace:
-        """What a `tamp.World` executes of it: its paths and yaws, from `source` (None: a cube on no cell)."""
+        """What a `tamp.World` executes of it: its paths and yaws, from `source` (None: a cube on no cell).
+
+        Args:
+            source: the cell the cube is picked from; None for a cube on no cell.
+            label: what goes before the action in a recorder's caption (e.g. the plan step).
+
+        Returns:
+            The pick-and-place to execute: both paths (m), the cube, its source and target, and the hand's yaw
+            at every waypoint (degrees).
+        """
         return PickPlace(self.pick.positions, self.place.positions, self.action.cube, source, self.action.target,
                          pick_yaw=self.pick.yaws, place_yaw=self.place.yaws, label=label)
 
@@ -79,8 +93,10 @@ class Situation:
 
 def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
                 yaws: dict[str, float] | None = None) -> dict[str, Box]:
-    """Each block as a box standing on the table (the bound of a block turned by its yaw in degrees,
-    `grasps.turned`), its footprint grown by `margin`."""
+    """Each block as a box standing on the table, its footprint grown by `margin` (m).
+
+    A block turned by its yaw (degrees) is bounded by the box of `grasps.turned`.
+    """
     out = {}
     for name, p in positions.items():
         box = turned(Box((0.0, 0.0), (size.L / 2, size.L / 2), 0.0, size.H), (yaws or {}).get(name, 0.0))

@@ -144,7 +144,17 @@ class Policy:
         return from_dict(self.settings)
 
     def check(self, r_c: FloatArray, r_L: FloatArray) -> None:
-        """OutOfRangeError unless every (r_c, r_L) lies in the trained range."""
+        """Refuse situations outside the trained range: OutOfRangeError unless every (r_c, r_L) lies in it.
+
+        Args:
+            r_c: the height ratios r_c = H / l (eq. 2.12) of the situations, (S,), within `rc_range`.
+            r_L: their steepness values r_L (eq. 3.3), (S,): among `r_L_values`, or within `r_L_range` for a
+                continuous policy.
+
+        Raises:
+            OutOfRangeError: an r_c or r_L that is not finite, an r_c outside the trained range, or an r_L that
+                was not trained (exit code 2).
+        """
         lo, hi = self.rc_range
         tol = 1e-9
         if not (np.isfinite(r_c).all() and np.isfinite(r_L).all()):
@@ -178,7 +188,19 @@ class Policy:
         return np.array(self.r_L_values)
 
     def theta(self, r_c: float | FloatArray, r_L: float | FloatArray) -> FloatArray:
-        """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations."""
+        """θ (N, 3) for one situation, or (S, N, 3) for arrays of S situations.
+
+        Args:
+            r_c: the height ratio r_c = H / l (eq. 2.12), a number or an array of S; within `rc_range`.
+            r_L: the steepness r_L (eq. 3.3), a number or an array broadcast against `r_c`.
+
+        Returns:
+            The DMP weights θ of each situation, N basis weights per Cartesian dimension (X, Y, Z); the
+            dimensions not in `dims` are zero.
+
+        Raises:
+            OutOfRangeError: a situation outside the trained range (`check`).
+        """
         inputs = np.column_stack(np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)),
                                                      np.atleast_1d(np.asarray(r_L, float))))
         self.check(inputs[:, 0], inputs[:, 1])
@@ -192,7 +214,14 @@ class Policy:
     # ---- portable file ------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
-        """Write the policy to `path` (NPZ, atomically); the path written."""
+        """Write the policy to `path` (NPZ, atomically).
+
+        Args:
+            path: the policy file to write (``.npz``, no pickle); replaced atomically if it exists.
+
+        Returns:
+            The path written.
+        """
         meta = {"format": FORMAT, "dims": list(self.dims), "n_basis": self.n_basis,
                 "rc_range": list(self.rc_range), "r_L_values": list(self.r_L_values), "continuous": self.continuous,
                 "settings": self.settings, "info": self.info}
@@ -209,7 +238,20 @@ class Policy:
 
     @classmethod
     def load(cls, path: str | Path, expect: Config | None = None) -> Policy:
-        """Read a policy file; with `expect`, refuse one trained under other DMP or shaping settings."""
+        """Read a policy file; with `expect`, refuse one trained under other DMP or shaping settings.
+
+        Args:
+            path: the policy file (``.npz``, as `save` writes it).
+            expect: the settings in use; the policy must have been trained with the same DMP settings, border
+                count B and r_c* (`require`).  None: no check.
+
+        Returns:
+            The policy, every part of the file checked.
+
+        Raises:
+            PolicyError: no file at `path`, a file too large, corrupt or not a dmptamp policy, or one trained
+                under other settings than `expect` (exit code 2).
+        """
         path = Path(path)
         if not path.is_file():
             raise PolicyError(f"no policy file at {path}; run 'dmptamp train' first (or pass --policy PATH)")
@@ -252,9 +294,18 @@ class Policy:
                    info=_numbers(dict(meta.get("info", {})), "info"))
 
     def require(self, cfg: Config) -> None:
-        """The settings that give θ its meaning must be those the policy was trained with: every DMP
-        setting (θ drives that very system), the border count B (it defines r_L) and r_c*.  How the
-        library was built (repeats, noise, cost weights) does not change what θ means and is not checked."""
+        """Refuse settings under which θ means something other than it did in training.
+
+        The settings that give θ its meaning must be those the policy was trained with: every DMP setting (θ
+        drives that very system), the border count B (it defines r_L) and r_c*.  How the library was built
+        (repeats, noise, cost weights) does not change what θ means and is not checked.
+
+        Args:
+            cfg: the settings in use.
+
+        Raises:
+            PolicyError: a DMP setting, B or r_c* of `cfg` differs from the training run's (exit code 2).
+        """
         current = cfg.to_dict()
         wanted = [("dmp", k) for k in current["dmp"]] + [("shaping", "n_borders"), ("shaping", "rc_star")]
         for section, key in wanted:

@@ -128,13 +128,17 @@ class Transfer:
 
     @property
     def duration(self) -> float:
+        """How long the transfer took in the recording (s), its rests of `SPLIT_REST_S` or longer cut out."""
         return float(self.times[-1] - self.times[0])
 
 
 @dataclass(frozen=True)
 class _Signals:
-    """A recording on uniform times u (M,): smoothed positions (M, 3), the speed (M,) m/s that finds a move's
-    ends, and the coarser one that separates movements."""
+    """A recording on uniform times u (M,) s: smoothed positions and two speeds.
+
+    The smoothed positions (M, 3) m, the speed (M,) m/s that finds a move's ends, and the coarser one that
+    separates movements.
+    """
 
     u: FloatArray
     pos: FloatArray
@@ -169,8 +173,10 @@ def _at(times: FloatArray, t: FloatArray, pos: FloatArray) -> FloatArray:
 
 
 def _savgol(pos: FloatArray, span: float, deriv: int, dt: float) -> FloatArray | None:
-    """The cubic Savitzky–Golay filter (or its derivative) over an odd window of about `span` samples, at most
-    all of them; None where they are too few for a cubic."""
+    """The cubic Savitzky–Golay filter (or its derivative) over an odd window of about `span` samples.
+
+    The window holds at most all the samples; None where they are too few for a cubic.
+    """
     n = len(pos)
     window = min(2 * (int(round(span)) // 2) + 1, n - 1 + n % 2)
     if window < 5:
@@ -255,8 +261,10 @@ def _kept(sig: _Signals, parts: list[tuple[int, int]]) -> tuple[FloatArray, Floa
 
 
 def transfer(rec: Recording, n_steps: int, n_basis: int) -> Transfer:
-    """The transfer of `rec` at T + 1 = `n_steps` + 1 uniform times (steps 1–3 above); InputError when the
-    recording holds none, or too few samples for `n_basis` basis functions."""
+    """The transfer of `rec` at T + 1 = `n_steps` + 1 uniform times (steps 1–3 above).
+
+    InputError when the recording holds none, or too few samples for `n_basis` basis functions.
+    """
     sig = _smoothed(rec)
     span = _closed_span(rec, sig.u) if rec.gripper is not None else (0, len(sig.u) - 1)
     if span[1] - span[0] < 2:

@@ -1,5 +1,8 @@
-"""The simulator's settings: time steps, phase durations, the grasp height, the hand, the success
-criteria, and the robot's reactive controller (`control.settings.ReactiveSettings`)."""
+"""The simulator's settings (`SimSettings`).
+
+Time steps, phase durations, the grasp height, the hand, the success criteria, and the robot's reactive
+controller (`control.settings.ReactiveSettings`).
+"""
 
 from __future__ import annotations
 
@@ -17,10 +20,11 @@ from dmptamp.world.observation import SuccessCriteria
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Time steps and phase durations (s), the grasp height (m), the hand, the success criteria and the
-    reactive controller.
+    """How the simulator runs: time steps, phases, the grasp height, the hand, the success check, the reactions.
 
-    The grasp height must suit the hand and the blocks: `HandSpec.grasp_height` gives it."""
+    Time steps and phase durations (s), the grasp height (m), the hand, the success criteria and the
+    reactive controller.  The grasp height must suit the hand and the blocks: `HandSpec.grasp_height` gives it.
+    """
 
     timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
     motion_time: float = 1.5        # per pick or place path

@@ -63,12 +63,17 @@ RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts fr
 class Recorder(Protocol):
     """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
 
-    def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None: ...
+    def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None:
+        """See the state after one physics step of `model` in `data`, captioned with the action and its phase."""
 
 
 class Simulation:
-    """A MuJoCo world of one task: built from a layout and a state (again by `reset`),
-    acted in by `execute_pickplace`.  `model` and `data` are MuJoCo's, for reading."""
+    """A MuJoCo world of one task, acted in by `execute_pickplace`.
+
+    Built from a layout and a state (again by `reset`), with the open hand at `tcp` (as in `reset`); `settings`
+    default to `SimSettings()`, `recorder` sees every step, `dynamic` is what moves during actions (None:
+    nothing).  `model` and `data` are MuJoCo's, for reading.
+    """
 
     def __init__(self, layout: Layout, state: State, *, settings: SimSettings | None = None,
                  recorder: Recorder | None = None, tcp: np.ndarray | None = None,
@@ -82,9 +87,19 @@ class Simulation:
     # -- world -----------------------------------------------------------------------------------
 
     def reset(self, layout: Layout, state: State, tcp: np.ndarray | None = None, yaw: float = 0.0) -> None:
-        """Build the scene of `layout` with the cubes of `state` at rest on their cells and the
-        open hand at `tcp`, turned by `yaw` degrees (default: `grasps.start_grasp`, the first free
-        cell whose neighbours leave the open hand clear, and its yaw)."""
+        """Build the scene of `layout` with the cubes of `state` at rest on their cells and the open hand.
+
+        Args:
+            layout: the grid, its cells' centres and the cubes' size.
+            state: which cube stands on which cell (every cell of the grid, None where free).
+            tcp: where the open hand's TCP starts, (3,) m; None: `grasps.start_grasp`, above the first free
+                cell whose neighbours leave the open hand clear, turned by that cell's yaw (`yaw` is then unused).
+            yaw: the hand's yaw about the vertical at `tcp` (degrees; 0: jaws along Y).
+
+        Raises:
+            InputError: a state that does not match the grid, a layout the hand cannot work in, or a `tcp`
+                that is not a finite 3-vector (exit code 2).
+        """
         check_state(layout.grid, state)
         self.settings.hand.check_layout(layout, self.settings.grasp_height)
         if tcp is None:
@@ -138,7 +153,14 @@ class Simulation:
         return self.settings.criteria
 
     def grasp_pose(self, cell: str) -> np.ndarray:
-        """Where the TCP grasps a cube on `cell` (m)."""
+        """Where the TCP grasps a cube on `cell`.
+
+        Args:
+            cell: a cell of the grid.
+
+        Returns:
+            The grasp pose, (3,) m: the cell's centre at the settings' grasp height.
+        """
         return grasp_pose(self.layout, cell, self.settings.grasp_height)
 
     def cube_poses(self) -> dict[str, CubePose]:
@@ -155,10 +177,21 @@ class Simulation:
 
     def set_cube_down(self, cube: str, xy: np.ndarray, *, clearance: float, settle: float,
                       yaw: float | None = None) -> bool:
-        """Set `cube` down at rest, upright on the table with its centre over `xy`, keeping its
-        orientation (or upright and turned by `yaw` degrees about the vertical), then let the world
-        settle for `settle` s.  Refused (False, nothing changed) when it would come closer than
-        `clearance` to anything but the table."""
+        """Set `cube` down at rest, upright on the table with its centre over `xy`, then let the world settle.
+
+        Args:
+            cube: the cube to move.
+            xy: where its centre goes, (x, y) m on the table.
+            clearance: how close (m) it may come to anything but the table; closer is refused.
+            settle: how long (s) the world is simulated afterwards.
+            yaw: its yaw about the vertical (degrees); None: its orientation is kept.
+
+        Returns:
+            Whether it was set down; False: refused, nothing changed.
+
+        Raises:
+            InputError: an unknown cube (exit code 2).
+        """
         model, data = self.model, self.data
         saved = data.qpos.copy(), data.qvel.copy()
         quat = None if yaw is None else np.array([np.cos(np.radians(yaw) / 2), 0.0, 0.0, np.sin(np.radians(yaw) / 2)])
@@ -176,7 +209,15 @@ class Simulation:
         return True
 
     def take_off_table(self, cube: str, *, settle: float) -> None:
-        """Take `cube` off the table (1 m beside it, 1 m below its top), then settle for `settle` s."""
+        """Take `cube` off the table (1 m beside it, 1 m below its top), then settle for `settle` s.
+
+        Args:
+            cube: the cube to take away.
+            settle: how long (s) the world is simulated afterwards.
+
+        Raises:
+            InputError: an unknown cube (exit code 2).
+        """
         centre, half = table_extent(self.layout)
         self._put(cube, np.array([centre[0] + half[0] + 1.0, centre[1], -1.0]))
         self.hold(settle, "someone else")
@@ -196,13 +237,25 @@ class Simulation:
 
     def follow(self, path: np.ndarray, duration: float, phase: str = "move",
                yaws: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Servo the TCP along `path` (waypoints equally spaced over `duration` s), the hand turned by
-        `yaws` (degrees, one per waypoint; None: as it is).
+        """Servo the TCP along `path`, its waypoints equally spaced over `duration` s.
 
         Each step commands the target of the step's start time, where the hand should be now (the
-        servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).  Returns the
-        measured TCP at the waypoint times, shaped like `path`, and the distance between the measured
-        and the commanded TCP at the end of every step (m)."""
+        servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).
+
+        Args:
+            path: the TCP's waypoints, (n, 3) m with n ≥ 2.
+            duration: the time the path takes (s).
+            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
+            yaws: the hand's yaw at each waypoint (degrees, one per waypoint); None: as it is.
+
+        Returns:
+            The measured TCP at the waypoint times, shaped like `path` (m), and the distance between the
+            measured and the commanded TCP at the end of every step (m).
+
+        Raises:
+            InputError: a path or yaws that are not finite or not of those shapes (exit code 2).
+            ExecutionError: the simulation became unstable (exit code 1).
+        """
         path = checked_path(path, "path")
         steps = max(1, round(duration / self.model.opt.timestep))
         u = np.minimum(np.arange(steps + 1) / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # along the waypoints
@@ -227,8 +280,10 @@ class Simulation:
 
     def _move(self, path: np.ndarray, duration: float, phase: str, yaws: np.ndarray | None, *,
               target: str | None = None, carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`follow`, or with something moving (`dynamic`) the reactive controller's (`sim.following`); also
-        how far the path's goal moved after a target that moved (zero for `follow`)."""
+        """`follow`, or with something moving (`dynamic`) the reactive controller's (`sim.following`).
+
+        Also how far the path's goal moved after a target that moved (zero for `follow`).
+        """
         if self._following is None:
             return (*self.follow(path, duration, phase, yaws), np.zeros(3))
         path = checked_path(path, "path")
@@ -241,7 +296,14 @@ class Simulation:
 
     def command(self, position: np.ndarray, velocity: np.ndarray, yaw: float | None = None,
                 yaw_rate: float = 0.0) -> None:
-        """Command the hand's TCP towards `position` moving at `velocity` (and its yaw, unless None)."""
+        """Command the hand's TCP towards `position` moving at `velocity` (and its yaw, unless None).
+
+        Args:
+            position: the TCP's target, (3,) m.
+            velocity: how fast the target moves, (3,) m/s (fed forward).
+            yaw: the hand's target yaw (degrees); None: the yaw is not commanded.
+            yaw_rate: how fast the target yaw turns (degrees/s).
+        """
         self._hand.command(self.data, position, velocity, yaw, yaw_rate)
 
     def cube_positions(self) -> dict[str, np.ndarray]:
@@ -249,17 +311,30 @@ class Simulation:
         return {c: self.data.xpos[b] for c, b in self._cube_body.items()}
 
     def hold(self, duration: float, phase: str = "hold") -> None:
-        """Keep the current commands for `duration` s."""
+        """Keep the current commands for `duration` s.
+
+        Args:
+            duration: how long (s), at least one physics step.
+            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
+        """
         for _ in range(max(1, round(duration / self.model.opt.timestep))):
             self.step(phase)
 
     def close_jaws(self, phase: str = "close") -> None:
-        """Close the jaws and hold for the settings' close time."""
+        """Close the jaws and hold for the settings' close time.
+
+        Args:
+            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
+        """
         self._hand.close(self.data)
         self.hold(self.settings.close_time, phase)
 
     def open_jaws(self, phase: str = "release") -> None:
-        """Open the jaws and hold for the settings' open time."""
+        """Open the jaws and hold for the settings' open time.
+
+        Args:
+            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
+        """
         self._hand.open(self.data)
         self.hold(self.settings.open_time, phase)
 
@@ -267,9 +342,24 @@ class Simulation:
                           reactions: Reactions | None = None) -> ActionReport:
         """Carry out `move` (`pickplace source target cube` along its two paths) and judge it.
 
-        `pad_friction` overrides the pads' friction for this grasp only (fault injection).  `reactions`
-        (with `dynamic`): what the controller may ask during the motion (`control.execution.Reactions`); a
-        replan after the target was taken makes the report's `target` the new one.
+        The five phases of the module docstring: pick, close, lift, place, release.
+
+        Args:
+            move: the action and its two paths (m) and yaws (degrees); the pick path must start where the hand
+                stands and the place path where the pick path ends (within the settings' path tolerance).
+            pad_friction: the pads' friction for this grasp only (fault injection); None: the hand's own.
+            reactions: with `dynamic`, what the controller may ask during the motion
+                (`control.execution.Reactions`); a replan after the target was taken makes the report's
+                `target` the new one.
+
+        Returns:
+            The report: the cube, its source and target, the verdict of the success check, the simulated and
+            the wall-clock time (s, rendering left out) and the tracking of both paths.
+
+        Raises:
+            InputError: an unknown cube or cell, or a path that is malformed or starts away from the hand
+                (exit code 2).
+            ExecutionError: the simulation became unstable (exit code 1).
         """
         s = self.settings
         pick, place = self._checked(move)
@@ -344,9 +434,11 @@ class Simulation:
 
     def _carry(self, cube: str, place: np.ndarray, yaws: np.ndarray | None,
                grip_gap: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """After closing: check the jaws, lift and check the grasp, then follow the place path raised by
-        the lift (see the module docstring).  Returns the measured TCP at the waypoints that were
-        followed, the tracking errors, and the slip (m)."""
+        """After closing: check the jaws, lift and check the grasp, then follow the place path raised by the lift.
+
+        See the module docstring.  Returns the measured TCP at the waypoints that were followed, the tracking
+        errors, and the slip (m).
+        """
         s = self.settings
         held = self._grip_offset(cube)
         if abs(grip_gap - self._width(cube)) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
@@ -362,8 +454,24 @@ class Simulation:
 
     def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,
                           pad_friction: float | None = None) -> ActionReport:
-        """`execute_pickplace` along `paths.trapezoid_pickplace`: straight up, across and down,
-        `clearance` above every block, the cube carried too — the reference motion needing no learning."""
+        """`execute_pickplace` along `paths.trapezoid_pickplace`: the reference motion needing no learning.
+
+        Straight up, across and down, `clearance` above every block, the cube carried too.
+
+        Args:
+            cube: the cube to move.
+            source: the cell it stands on.
+            target: the cell it goes to.
+            clearance: how far (m) the path passes above every block, the carried cube's bottom included.
+            pad_friction: the pads' friction for this grasp only (fault injection); None: the hand's own.
+
+        Returns:
+            The report, as `execute_pickplace` gives it.
+
+        Raises:
+            InputError: an unknown cube or cell (exit code 2).
+            ExecutionError: the simulation became unstable (exit code 1).
+        """
         pick, place = trapezoid_pickplace(self.tcp, self.grasp_pose(source), self.grasp_pose(target),
                                           self.layout.cube.H, self.settings.grasp_height, clearance=clearance)
         return self.execute_pickplace(PickPlace(pick, place, cube, source, target), pad_friction=pad_friction)
@@ -371,7 +479,14 @@ class Simulation:
     # -- internals -------------------------------------------------------------------------------
 
     def step(self, phase: str) -> None:
-        """One physics step: the surroundings move on, the contacts are watched, the recorder sees it."""
+        """One physics step: the surroundings move on, the contacts are watched, the recorder sees it.
+
+        Args:
+            phase: the phase the step belongs to, for the contact watch and the recorder's caption.
+
+        Raises:
+            ExecutionError: the simulation became unstable (exit code 1).
+        """
         if self.dynamic is not None:
             self.dynamic.step(self)   # the world moves on, whatever the robot does (holding, closing, moving)
             if not self._reacting:    # a step outside a path (settling, closing, opening): watched all the same
@@ -390,9 +505,11 @@ class Simulation:
             self.render_s += time.perf_counter() - started
 
     def _grip_offset(self, cube: str) -> np.ndarray:
-        """Where `cube` sits relative to the TCP.  A carried cube runs slightly ahead of the fingers
-        while moving (about 0.2 mm, see `ActionVerdict.slip`), so the slip is measured with the hand
-        at rest; the grasp check early in the place path reads it in motion, where that lead is far
-        below its tolerance of a cube left behind."""
+        """Where `cube` sits relative to the TCP (m).
+
+        A carried cube runs slightly ahead of the fingers while moving (about 0.2 mm, see `ActionVerdict.slip`),
+        so the slip is measured with the hand at rest; the grasp check early in the place path reads it in
+        motion, where that lead is far below its tolerance of a cube left behind.
+        """
         offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp
         return offset

@@ -55,6 +55,7 @@ MIN_MOVE = 0.01        # m: a cube turned on its cell is put back on the nearest
 
 
 def goal_reached(state: State, goal: State) -> bool:
+    """Whether every cube of `goal` stands on its goal cell in `state` (the goal's free cells are not checked)."""
     return all(state.get(cell) == cube for cell, cube in goal.items() if cube is not None)
 
 
@@ -92,9 +93,30 @@ def run_task(
     on_action: Callable[[ActionRecord], None] | None = None,
     disturbance: Disturbance[WorldT] | None = None,
 ) -> RunRecord:
-    """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1);
-    `rules` are the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`),
-    `on_action` sees each action's record as it is made, `disturbance` acts on the world meanwhile."""
+    """Drive `world` (e.g. a `sim.Simulation`) from its current state to the configuration `goal` (Fig. 2.1).
+
+    Plan, ground and execute each action, observe, replan (the module docstring).
+
+    Args:
+        world: what the loop acts in and observes (any `World`; `sim.Simulation` is MuJoCo's).
+        grounder: turns each action into the hand's pick and place paths (obstacles → policy → DMP).
+        goal: the configuration to reach, cell → cube (None: air); a partial goal names only some cells.
+        planner: the task planner, one of `task.planner.PLANNERS` ("fd", "fd-lama", "pyperplan").
+        limits: how long the loop keeps trying (None: `LoopLimits`' defaults, 3 tries of an action and 100
+            actions at most).
+        rules: the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`; None:
+            none).
+        on_action: sees each action's record as it is made (None: nothing does).
+        disturbance: acts on the world meanwhile, e.g. fault injection (None: nobody).
+
+    Returns:
+        The run's record: every action with the situation given to the policy (r_c, r_L) and its task-planning,
+            motion-planning and execution times (s), the anomalies, whether the goal was reached (`completed`)
+            or why not (`reason`); a task without a plan is `unsolvable` and never attempted.
+
+    Raises:
+        InputError: an unknown `planner`, or pyperplan asked to respect `rules` (exit code 2).
+    """
     setup = _Setup(planner, limits or LoopLimits(), rules, on_action, disturbance)
     return _OnlineLoop(world, grounder, goal, setup).run()
 
@@ -240,9 +262,12 @@ class _OnlineLoop(Generic[WorldT]):
 
     def _retarget(self, cube: str, position: FloatArray, velocity: FloatArray, yaw: float,
                   duration: float) -> tuple[str, FloatArray] | None:
-        """A replan while the hand carries `cube`: from the world as observed now, the cube in the hand
-        (`plan_holding`, a warm search); its first place becomes the motion's new end, re-grounded from
-        the hand's state (`Grounder.reground`).  The rest of the plan replaces the queue."""
+        """A replan while the hand carries `cube`, from the world as observed now.
+
+        The plan starts with the cube in the hand (`plan_holding`, a warm search); its first place becomes the
+        motion's new end, re-grounded from the hand's state (`Grounder.reground`).  The rest of the plan replaces
+        the queue.
+        """
         observation = self.world.observe()
         poses = self.world.cube_poses()
         rules = self.rules
@@ -267,8 +292,11 @@ class _OnlineLoop(Generic[WorldT]):
         return target, motion.positions
 
     def _detour(self, request: DetourRequest) -> tuple[FloatArray, FloatArray] | None:
-        """The rest of a pick or place from where the hand stands, around the obstacle at rest and the
-        blocks as observed now (`Grounder.detour`); None where the policy finds no way (the hand waits)."""
+        """The rest of a pick or place from where the hand stands, around the obstacle at rest.
+
+        It avoids the blocks as observed now (`Grounder.detour`); None where the policy finds no way (the hand
+        waits).
+        """
         poses = self.world.cube_poses()
         started = time.perf_counter()
         try:

@@ -1,5 +1,7 @@
-"""What a run of the online loop did, action by action (`RunRecord`, `ActionRecord`, `Anomaly`), and their JSON:
-the keys of a run in `dmptamp run --json` (a public interface)."""
+"""What a run of the online loop did, action by action (`RunRecord`, `ActionRecord`, `Anomaly`), and their JSON.
+
+Their JSON is the keys of a run in `dmptamp run --json` (a public interface).
+"""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ def motion_json(motion: Motion | None) -> JSONObject:
 
 
 def tracking_json(tracking: Tracking | None) -> JSONObject | None:
+    """`tracking` of an action's JSON: the TCP's largest and median distance from its paths (mm); None: not executed."""
     return None if tracking is None else {"max_mm": round(tracking.max * 1000, 3),
                                           "median_mm": round(tracking.median * 1000, 3)}
 
@@ -69,7 +72,14 @@ class ActionRecord:
         return list(dict.fromkeys(t.other for t in self.touches))
 
     def to_json(self) -> JSONObject:
-        """The action as `dmptamp run --json` writes it (a public interface)."""
+        """The action as `dmptamp run --json` writes it (a public interface).
+
+        Returns:
+            A JSON object: ``action`` (its text), ``success``, ``first_attempt``, ``failure`` (None, or why),
+                ``pick`` and ``place`` (`motion_json`: r_c, r_L, ``motion_s`` in s, ``corrections``, ``yaw`` in
+                degrees, ``rise_mm`` where the motion rises), ``task_s`` and ``exec_s`` (s), ``tracking``
+                (``max_mm``, ``median_mm``; None: not executed), ``collision`` and ``contacts``.
+        """
         return {"action": str(self.action), "success": self.success, "first_attempt": self.first_attempt,
                 "failure": self.failure, "pick": motion_json(self.pick), "place": motion_json(self.place),
                 "task_s": self.task_s, "exec_s": self.exec_s, "tracking": tracking_json(self.tracking),
@@ -86,7 +96,12 @@ class Anomaly:
     recovered: bool = False     # an action succeeded after it, or the goal was reached
 
     def to_json(self) -> JSONObject:
-        """The anomaly as the run JSON writes it."""
+        """The anomaly as the run JSON writes it.
+
+        Returns:
+            A JSON object: ``action`` (how many actions had been executed when it was seen), ``cubes``, ``what``
+                and ``recovered``.
+        """
         return {"action": self.action, "cubes": list(self.cubes), "what": self.what, "recovered": self.recovered}
 
 
@@ -110,7 +125,13 @@ class RunRecord:
     anomalies: list[Anomaly] = field(default_factory=list)
 
     def to_json(self) -> JSONObject:
-        """The run as `dmptamp run --json` writes it (a public interface)."""
+        """The run as `dmptamp run --json` writes it (a public interface).
+
+        Returns:
+            A JSON object: ``initial`` and ``goal`` (cell → cube, or "air"), ``unsolvable``, ``plan_length``,
+                ``replans``, ``completed``, ``reason`` (None, or why the run ended without the goal), ``actions``
+                (`ActionRecord.to_json`, in order) and ``anomalies`` (`Anomaly.to_json`).
+        """
         return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length,
                 "replans": self.replans, "completed": self.completed, "reason": self.reason,
@@ -118,8 +139,10 @@ class RunRecord:
 
 
 def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:
-    """(r_c, r_L) pairs of all executed motions, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9 (from the
-    six decimals the JSON records)."""
+    """(r_c, r_L) pairs of all executed motions, counted, r_c rounded to 0.01 as in thesis Fig. 3.8/3.9.
+
+    Both are rounded from the six decimals the JSON records; a turn in place is no DMP shape and is left out.
+    """
     shapes: Counter[tuple[float, float]] = Counter()
     for run in records:
         for a in run.actions:

@@ -66,16 +66,26 @@ class StackWorld(Protocol):
     """What the loop between stacks needs of the world it acts in (`sim.StackSimulation` is one)."""
 
     @property
-    def tcp(self) -> FloatArray: ...
+    def tcp(self) -> FloatArray:
+        """Where the hand's tool-centre point is now, (x, y, z) in m."""
+        ...
 
     @property
-    def hand_yaw(self) -> float: ...
+    def hand_yaw(self) -> float:
+        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
+        ...
 
-    def cube_poses(self) -> dict[str, CubePose]: ...
+    def cube_poses(self) -> dict[str, CubePose]:
+        """Every block's current pose."""
+        ...
 
-    def observe_stacks(self) -> StackObservation: ...
+    def observe_stacks(self) -> StackObservation:
+        """The stacks the world shows now (place → blocks, bottom to top), and the blocks on no support."""
+        ...
 
-    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None) -> ActionReport: ...
+    def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None) -> ActionReport:
+        """Carry out `move` and report how it went; `pad_friction` overrides the pads' friction (fault injection)."""
+        ...
 
 
 class StackDisturbance(Protocol):
@@ -115,7 +125,16 @@ class StackRunRecord:
     planning_s: float = 0.0        # s: planning and grounding ahead, the run's whole
 
     def to_json(self) -> JSONObject:
-        """The run as `dmptamp run --json` writes it for towers (a public interface)."""
+        """The run as `dmptamp run --json` writes it for towers (a public interface).
+
+        Returns:
+            A JSON object: ``initial`` and ``final`` (place → its blocks, bottom to top), ``goal`` (the `On` facts
+                as PDDL text), ``unsolvable``, ``plan_length``, ``replans``, ``completed``, ``reason``, ``fallen``
+                (the blocks off every support at the end), ``offsets_mm`` (each placed block from its support's
+                centre, mm), ``actions`` and ``anomalies`` (as on the grid, `RunRecord.to_json`),
+                ``constraints`` (fed back from motion, in order), ``feedback_iterations``, ``no_grounded_plan``
+                and ``planning_s`` (s).
+        """
         return {"initial": stacks_json(self.initial), "goal": list(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length, "replans": self.replans, "completed": self.completed,
                 "reason": self.reason, "final": stacks_json(self.final), "fallen": list(self.fallen),
@@ -127,17 +146,21 @@ class StackRunRecord:
 
 
 def _certain(refusal: Refusal, ahead: StackGrounder) -> bool:
-    """Whether a refusal found ahead stands: it needs more than `AHEAD_MARGIN` beyond r_c* (else execution,
-    on the towers as built, decides)."""
+    """Whether a refusal found ahead stands: it needs more than `AHEAD_MARGIN` beyond r_c*.
+
+    Otherwise execution, on the towers as built, decides.
+    """
     return refusal.r_c > ahead.policy.rc_range[1] + AHEAD_MARGIN
 
 
 def run_stacks(world: StackWorld, grounder: StackGrounder, task: StackTask, *, planner: str = "fd",
                limits: LoopLimits | None = None, disturbance: StackDisturbance | None = None,
                feedback: bool = True) -> StackRunRecord:
-    """Drive `world` from its stacks to `task`'s goal (module docstring); `disturbance` acts on the world
-    meanwhile (`sim.stack_faults.StackFaultInjector`); `feedback` False: refusals end the run, as the
-    thesis' one-way connection does."""
+    """Drive `world` from its stacks to `task`'s goal (module docstring).
+
+    `disturbance` acts on the world meanwhile (`sim.stack_faults.StackFaultInjector`); `feedback` False:
+    refusals end the run, as the thesis' one-way connection does.
+    """
     return _StackLoop(world, grounder, task, planner, (limits or LoopLimits(), disturbance, feedback)).run()
 
 
@@ -177,8 +200,10 @@ class _StackLoop:
         return self._end()
 
     def _plan(self) -> None:
-        """A plan from the believed stacks under the constraints; with feedback, one whose every action grounds
-        ahead (module docstring).  NoPlanError when none is found."""
+        """A plan from the believed stacks under the constraints.
+
+        With feedback, one whose every action grounds ahead (module docstring).  NoPlanError when none is found.
+        """
         started = time.perf_counter()
         try:
             self.queue = self._planned(self.state)
@@ -199,9 +224,12 @@ class _StackLoop:
         return list(plan_stacks(self.task, self.planner, initial=state, constraints=self.record.constraints).actions)
 
     def _ground_ahead(self) -> None:
-        """Rounds of feedback on the queue: a refusal at its step k becomes constraints, the k steps before it (which
-        ground) are kept and the rest is planned again from the stacks they leave (a repair: a search as deep as
-        what is left), or from the believed stacks where the rest has no plan; until every step grounds."""
+        """Rounds of feedback on the queue, until every step grounds.
+
+        A refusal at its step k becomes constraints, the k steps before it (which ground) are kept and the rest is
+        planned again from the stacks they leave (a repair: a search as deep as what is left), or from the
+        believed stacks where the rest has no plan.
+        """
         for _ in range(self.limits.max_feedback):
             k, refused = self._ahead()
             if not refused:
@@ -221,10 +249,13 @@ class _StackLoop:
             raise NoPlanError(f"no plan grounds after {self.limits.max_feedback} rounds of feedback from motion")
 
     def _ahead(self) -> tuple[int, list[Forbidden]]:
-        """Ground every action of the queue from the believed stacks, the hand where the action before leaves it,
-        on a stream of r_L draws of its own; at the first refusal, its step and constraint and those of the same
-        block's moves from there to every other clear support that are refused too (`_siblings`); none: all
-        ground (those refused within `AHEAD_MARGIN` of r_c* are left to execution, the rest checked after them)."""
+        """Ground every action of the queue from the believed stacks, on a stream of r_L draws of its own.
+
+        The hand starts each action where the action before leaves it.  At the first refusal: its step and
+        constraint and those of the same block's moves from there to every other clear support that are refused
+        too (`_siblings`); none: all ground (those refused within `AHEAD_MARGIN` of r_c* are left to execution,
+        the rest checked after them).
+        """
         state, tcp, yaw = self.state, self.world.tcp, self.world.hand_yaw
         seen = {b: p.pos for b, p in self.world.cube_poses().items()}
         ahead = copy.copy(self.grounder)
@@ -248,8 +279,10 @@ class _StackLoop:
 
     def _siblings(self, ahead: StackGrounder, refused: Action, state: Stacks,
                   hand: tuple[FloatArray, float, dict[str, FloatArray]]) -> list[Forbidden]:
-        """The constraints of the refused action's block moved from the same support to each other clear one, where
-        that is refused too: the planner would try them next, one plan each."""
+        """The constraints of the refused action's block moved from the same support to each other clear one.
+
+        Only where that is refused too: the planner would try them next, one plan each.
+        """
         source, target, block = refused.args
         tops = {t[-1] for t in state.values() if t} | {p for p, t in state.items() if not t}
         out = []
@@ -269,8 +302,11 @@ class _StackLoop:
         self.record.feedback_iterations += 1
 
     def _compare(self) -> bool:
-        """Observe between actions (someone else may have acted): put back blocks that lie on the table off
-        every place, believe the observation and replan on any difference; False when the run must end."""
+        """Observe between actions (someone else may have acted); False when the run must end.
+
+        Put back blocks that lie on the table off every place, believe the observation and replan on any
+        difference.
+        """
         seen = self.world.observe_stacks()
         if not seen.fallen and seen.stacks == self.state:
             return True
@@ -296,8 +332,10 @@ class _StackLoop:
         return self._replan()
 
     def _put_back(self, block: str) -> bool:
-        """`block` from where it lies onto the nearest clear support (an empty place, else a stack's top) that
-        grounds, executed; False when none grounds."""
+        """`block` from where it lies onto the nearest clear support that grounds, executed; False when none does.
+
+        A clear support is an empty place, else a stack's top.
+        """
         poses = self.world.cube_poses()
         xy = poses[block].pos[:2]
         scene = self.grounder.scene
@@ -353,8 +391,10 @@ class _StackLoop:
         return True
 
     def _execute(self, grounded: GroundedAction, *, first: bool) -> StackObservation | None:
-        """Execute one grounded action (someone else may act during and after it) and observe; None when a
-        block fell (the next comparison handles it)."""
+        """Execute one grounded action (someone else may act during and after it) and observe.
+
+        None when a block fell (the next comparison handles it).
+        """
         action, source = grounded.action, grounded.action.source
         pad = None if self.disturbance is None else self.disturbance.grasp_friction(action.cube)
         step = f"{len(self.record.actions) + 1}"

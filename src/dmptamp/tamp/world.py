@@ -1,5 +1,8 @@
-"""What the online loop acts in and observes (`World`: `sim.Simulation` is one, a real robot with perception
-can be another), and someone else acting on it meanwhile (`Disturbance`, e.g. fault injection)."""
+"""What the online loop acts in and observes (`World`), and someone else acting on it meanwhile (`Disturbance`).
+
+`sim.Simulation` is one `World`, a real robot with perception can be another; a `Disturbance` is e.g. fault
+injection.
+"""
 
 from __future__ import annotations
 
@@ -31,17 +34,33 @@ class World(Protocol):
         """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
 
     def cube_poses(self) -> dict[str, CubePose]:
-        """Every cube's current pose."""
+        """Every cube's current pose.
+
+        Returns:
+            Cube → its `CubePose` (the centre's position in m and the rotation matrix).
+        """
 
     def observe(self) -> Observation:
-        """The symbolic state the world shows now (which cube is on which cell)."""
+        """The symbolic state the world shows now (which cube is on which cell).
+
+        Returns:
+            The observation: cell → cube (None: air), and the cubes on no cell (`elsewhere`).
+        """
 
     def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
                           reactions: Reactions | None = None) -> ActionReport:
-        """Carry out `move` (`pickplace source target cube` along its two paths, the hand turned by its
-        yaws) and report how it went; `pad_friction` overrides the pads' friction for this grasp (fault
-        injection); `reactions` are what the robot's controller may ask during the motion (a new target,
-        a detour; a world that cannot tell may ignore them)."""
+        """Carry out `move` and report how it went.
+
+        Args:
+            move: `pickplace source target cube` along its two paths, the hand turned by its yaws.
+            pad_friction: overrides the pads' friction for this grasp (fault injection; None: unchanged).
+            reactions: what the robot's controller may ask during the motion: a new target, a detour (a world
+                that cannot tell may ignore them).
+
+        Returns:
+            The report: the verdict on the action (`ActionVerdict`), the TCP's tracking of the paths, and the
+                simulated and wall-clock times it took (s).
+        """
 
 
 W = TypeVar("W", bound=World, contravariant=True)

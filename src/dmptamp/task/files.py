@@ -50,8 +50,10 @@ _GRID_SIZE = re.compile(r"(\d+)x(\d+)")
 
 
 def read_task(path: str | Path, *, rows: int | None = None, cols: int | None = None) -> Task:
-    """The task in `path`: TOML if it ends in ``.toml``, else PDDL.  `rows` and `cols` give a PDDL
-    problem's grid when its name does not."""
+    """The task in `path`: TOML if it ends in ``.toml``, else PDDL.
+
+    `rows` and `cols` give a PDDL problem's grid when its name does not.
+    """
     path = Path(path)
     text = read_text(path)
     if path.suffix.lower() == ".toml":
@@ -64,7 +66,24 @@ def read_task(path: str | Path, *, rows: int | None = None, cols: int | None = N
 
 
 def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None = None) -> Task | StackTask:
-    """The task in `path`: a grid `Task` as `read_task` reads it, or a `StackTask` (module docstring)."""
+    """The task in `path`: a grid `Task` as `read_task` reads it, or a `StackTask` (module docstring).
+
+    Args:
+        path: the task file: TOML if it ends in ``.toml`` (a grid, or places and blocks), else a PDDL problem of
+            the grid domain (Table 3.1) or of the competitions' blocks world.
+        rows: with `cols`, the grid of a PDDL problem of the grid domain (None: from the problem's name, e.g.
+            ``grid3x3``).
+        cols: with `rows`, the grid's columns (None: from the problem's name).
+
+    Returns:
+        A grid `Task`, or a `StackTask` for a TOML file with ``[[places]]`` or ``[[blocks]]`` and for a
+            problem of the blocks world.
+
+    Raises:
+        InputError: the file cannot be read or parsed, or describes no valid task: unknown sections or keys,
+            wrong types, cells off the grid, a cube on two cells, blocks that do not fit their cells (exit
+            code 2; the message names the file).
+    """
     path = Path(path)
     text = read_text(path)
     try:
@@ -94,6 +113,7 @@ def _toml(text: str, path: str) -> dict[str, object]:
 
 
 def task_from_toml(text: str, path: str = "<task>") -> Task:
+    """A grid task from TOML text (the module docstring's format); `path` names it in messages and gives its name."""
     return _grid_task(_toml(text, path), path)
 
 

@@ -1,6 +1,7 @@
-"""The planners `PLANNERS` names, behind one call (`solve`): Fast Downward (A* + LM-cut, or LAMA's first
-iteration; `task.fast_downward`, with spare search processes in `task.warm`) and pyperplan
-(`task.pyperplan_backend`).
+"""The planners `PLANNERS` names, behind one call (`solve`).
+
+They are Fast Downward (A* + LM-cut, or LAMA's first iteration; `task.fast_downward`, with spare search
+processes in `task.warm`) and pyperplan (`task.pyperplan_backend`).
 
 Fast Downward comes from the ``up-fast-downward`` wheel (search binary) and the
 ``fast-downward.translate`` package (translator).  Start-up, not search, dominates its wall time
@@ -37,11 +38,14 @@ PLANNERS = ("fd", "fd-lama", "pyperplan")
 
 @dataclass(frozen=True)
 class Seconds:
+    """How long one plan took, in s: ``translate``, ``search`` and ``wall`` (the module docstring)."""
+
     translate: float
     search: float
     wall: float
 
     def as_dict(self) -> dict[str, float]:
+        """The three times by name (s), as the plan's JSON writes them under ``seconds``."""
         return asdict(self)
 
 
@@ -54,7 +58,12 @@ class PlanResult:
     seconds: Seconds
 
     def to_json(self) -> JSONObject:
-        """The JSON of `dmptamp plan --json` (a public interface)."""
+        """The JSON of `dmptamp plan --json` (a public interface).
+
+        Returns:
+            A JSON object: ``plan`` (each action's text, in order), ``length``, ``planner`` and ``seconds``
+                (``translate``, ``search`` and ``wall``, in s).
+        """
         return {"plan": [str(a) for a in self.actions], "length": len(self.actions), "planner": self.planner,
                 "seconds": self.seconds.as_dict()}
 

@@ -39,7 +39,18 @@ class Action:
 
     @classmethod
     def parse(cls, text: str) -> Action:
-        """``pickplace cell11 cell19 cube3`` or ``(pickplace cell11 cell19 cube3)``, any case."""
+        """A plan step from its text: ``pickplace cell11 cell19 cube3`` or ``(pickplace cell11 cell19 cube3)``.
+
+        Args:
+            text: the step: the action's name and its arguments, separated by white space, in parentheses or
+                not, in any case.
+
+        Returns:
+            The action, its name and arguments in lower case.
+
+        Raises:
+            PDDLError: the text names no action (an `InputError`, exit code 2).
+        """
         words = text.strip().removeprefix("(").removesuffix(")").lower().split()
         if not words:
             raise PDDLError(f"empty plan step {text!r}")
@@ -85,8 +96,11 @@ class InstantiatedAction:
 
 def _violated(state: frozenset[Atom], positive: Iterable[Atom], negative: Iterable[Atom],
               equal: Iterable[tuple[str, str]], distinct: Iterable[tuple[str, str]]) -> str | None:
-    """The first literal of a conjunction over objects that is false in `state`: an (in)equality (they
-    depend on the objects alone), then a missing atom, then a present negated one, each in sorted order."""
+    """The first literal of a conjunction over objects that is false in `state`, as PDDL text; None: all hold.
+
+    First an (in)equality (they depend on the objects alone), then a missing atom, then a present negated one,
+    each in sorted order.
+    """
     for x, y in equal:
         if x != y:
             return literal_text(True, (EQUALITY, x, y))
@@ -130,7 +144,7 @@ def instantiate(domain: Domain, problem: Problem, action: Action) -> Instantiate
 
 
 def successor(state: frozenset[Atom], action: InstantiatedAction) -> frozenset[Atom]:
-    """s' = (s − del(a)) ∪ add(a), for an action applicable in s."""
+    """The successor s' = (s − del(a)) ∪ add(a) of state s, for an action applicable in s."""
     return (state - action.delete) | action.add
 
 

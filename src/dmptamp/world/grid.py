@@ -72,7 +72,7 @@ class GridSpec:
 
     @property
     def n_cells(self) -> int:
-        """rows × cols."""
+        """The number of cells, rows × cols."""
         return self.rows * self.cols
 
     @property
@@ -81,13 +81,33 @@ class GridSpec:
         return [cell_name(k) for k in range(1, self.n_cells + 1)]
 
     def nominal_xy(self, cell: str) -> tuple[float, float]:
-        """Centre of a cell before any perturbation."""
+        """Centre of a cell before any perturbation.
+
+        Args:
+            cell: the cell's name, e.g. ``cell11``.
+
+        Returns:
+            Its centre (x, y) in m: the origin, plus v_x per column and v_y per row.
+
+        Raises:
+            InputError: `cell` is not a cell of this grid (exit code 2).
+        """
         k = self.index(cell)
         row, col = divmod(k - 1, self.cols)
         return (self.origin[0] + col * self.v_x, self.origin[1] + row * self.v_y)
 
     def index(self, cell: str) -> int:
-        """(row, column), from 0, of a cell; InputError for a name not on the grid."""
+        """The 1-based row-major index k of a cell (``cell1k``).
+
+        Args:
+            cell: the cell's name, e.g. ``cell11``.
+
+        Returns:
+            k, from 1 to `n_cells`: the cell sits at row (k−1)//cols, column (k−1)%cols.
+
+        Raises:
+            InputError: a name not on the grid (exit code 2).
+        """
         prefix = "cell1"
         if cell.startswith(prefix) and cell[len(prefix):].isdigit():
             k = int(cell[len(prefix):])
@@ -125,14 +145,27 @@ class Layout:
                 f"blocks of {self.cube.L:.3f} m do not fit cells spaced {self.grid.v_x:.3f} × {self.grid.v_y:.3f} m")
 
     def xy(self, cell: str) -> FloatArray:
-        """The actual centre (x, y) of a cell in metres."""
+        """The actual centre (x, y) of a cell in metres.
+
+        Args:
+            cell: the cell's name, e.g. ``cell11``.
+
+        Returns:
+            Its centre (x, y) in m, where the layout puts it (perturbed in a `perturbed_layout`).
+
+        Raises:
+            InputError: `cell` is not a cell of the grid (exit code 2).
+        """
         self.grid.index(cell)
         return np.asarray(self.cell_xy[cell], dtype=float)
 
 
 def cell_noise(grid: GridSpec, cube: CubeSize) -> float:
-    """e_v = v_X/2 − L̂ − 0.001 (Table 3.4), with the smaller pitch for v_X where v_Y is denser, and none
-    where the blocks leave no room (dense layouts)."""
+    """e_v = v_X/2 − L̂ − 0.001 (Table 3.4): the largest noise of a cell's centre per axis (m).
+
+    The smaller pitch stands for v_X where v_Y is denser, and there is none where the blocks leave no room (dense
+    layouts).
+    """
     return max(0.0, min(grid.v_x, grid.v_y) / 2 - cube.L - 0.001)
 
 
@@ -196,7 +229,9 @@ class Spots(Protocol):
     """Anything with named spots on the table: a `Layout`'s cells, a stacking scene's places."""
 
     @property
-    def cell_xy(self) -> Mapping[str, tuple[float, float]]: ...
+    def cell_xy(self) -> Mapping[str, tuple[float, float]]:
+        """Each spot's name → its centre (x, y) on the table (m)."""
+        ...
 
 
 def table_extent(layout: Spots) -> tuple[FloatArray, FloatArray]:

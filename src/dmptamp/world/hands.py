@@ -49,14 +49,36 @@ class HandGeometry(Protocol):
         """The hand's name, as `--robot` gives it."""
 
     def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block,
-        which is the last part (its bottom `grasp_height` below the TCP)."""
+        """The hand as world-aligned boxes relative to the TCP: open, or closed on the carried block.
+
+        Args:
+            carried: the size of the block between the jaws (None: the hand is open and empty).
+            grasp_height: how far the carried block's bottom lies below the TCP (m).
+
+        Returns:
+            The hand's boxes relative to the TCP (m); the carried block, where there is one, is the last part.
+        """
 
     def grasp_height(self, cube: CubeSize) -> float:
-        """The TCP height above the table at which this hand grasps and releases blocks of `cube`."""
+        """The TCP height above the table at which this hand grasps and releases blocks of `cube`.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m).
+
+        Returns:
+            The TCP's height above the table (m).
+        """
 
     def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
-        """Raise `InputError` when blocks of `cube` do not fit between the open jaws or under the palm."""
+        """Raise `InputError` when blocks of `cube` do not fit between the open jaws or under the palm.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m).
+            grasp_height: the TCP height above the table at which the hand grasps them (m).
+
+        Raises:
+            InputError: the blocks are too wide for the open jaws, or too tall for the palm (exit code 2).
+        """
 
 
 def carried_box(carried: CubeSize, grasp_height: float) -> Box:
@@ -65,12 +87,36 @@ def carried_box(carried: CubeSize, grasp_height: float) -> Box:
 
 
 def grasp_pose(layout: Layout, cell: str, grasp_height: float = GRASP_HEIGHT) -> FloatArray:
-    """The TCP position for grasping or releasing a block on `cell`."""
+    """The TCP position for grasping or releasing a block on `cell`.
+
+    Args:
+        layout: the task's geometry: where the cells are.
+        cell: the cell's name, e.g. ``cell11``.
+        grasp_height: the TCP's height above the table (m; default h_grasp = 0.02 m, Table 3.2).
+
+    Returns:
+        The TCP position (x, y, z) in m: over the cell's centre, `grasp_height` above the table.
+
+    Raises:
+        InputError: `cell` is not a cell of the layout's grid (exit code 2).
+    """
     return np.array([*layout.xy(cell), grasp_height])
 
 
 def start_pose(layout: Layout, state: State, grasp_height: float = GRASP_HEIGHT) -> FloatArray:
-    """Where a task's first pick starts: the grasp pose over the first free cell."""
+    """Where a task's first pick starts: the grasp pose over the first free cell.
+
+    Args:
+        layout: the task's geometry: where the cells are.
+        state: the initial configuration, cell → cube (None: air).
+        grasp_height: the TCP's height above the table (m; default h_grasp = 0.02 m, Table 3.2).
+
+    Returns:
+        The TCP position (x, y, z) in m over the first free cell, row-major.
+
+    Raises:
+        InputError: every cell holds a cube (exit code 2).
+    """
     free = [cell for cell in layout.grid.cells if state[cell] is None]
     if not free:
         raise InputError("every cell holds a cube: there is no free cell for the hand to start over")
@@ -122,7 +168,15 @@ class GripperGeometry:
         return self.open_gap / 2 + self.finger_thickness + 0.005
 
     def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """Two fingers (open, or closed on the carried block), the palm, and the carried block."""
+        """Two fingers (open, or closed on the carried block), the palm, and the carried block.
+
+        Args:
+            carried: the size of the block between the jaws (None: the hand is open and empty).
+            grasp_height: how far the carried block's bottom lies below the TCP (m).
+
+        Returns:
+            The boxes relative to the TCP (m): the two fingers, the palm, then the carried block where there is one.
+        """
         pad = carried.L / 2 if carried is not None else self.open_gap / 2
         finger_y = pad + self.finger_thickness / 2
         fingers = [Box((0.0, sign * finger_y), (self.finger_width / 2, self.finger_thickness / 2),
@@ -135,11 +189,27 @@ class GripperGeometry:
         return parts
 
     def grasp_height(self, cube: CubeSize) -> float:
-        """Table 3.2's 0.02 m for every block: the palm clears the tallest blocks of Table 3.4."""
+        """Table 3.2's 0.02 m for every block: the palm clears the tallest blocks of Table 3.4.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m); the height is the same for all.
+
+        Returns:
+            The TCP's height above the table, 0.02 m (`GRASP_HEIGHT`).
+        """
         return GRASP_HEIGHT
 
     def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
-        """The blocks fit between the jaws and under the palm."""
+        """The blocks fit between the jaws and under the palm.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m).
+            grasp_height: the TCP height above the table at which the hand grasps them (m).
+
+        Raises:
+            InputError: the blocks are wider than `max_block_width`, or at least as tall as the palm stands above
+                the table at `grasp_height` (exit code 2).
+        """
         if cube.L > self.max_block_width:
             raise InputError(f"blocks of {cube.L} m are too wide for jaws opening {self.open_gap} m")
         if cube.H >= grasp_height + self.finger_length:
@@ -181,7 +251,8 @@ class PandaGeometry:
     `finger_closed` are the two fingers' boxes at zero opening; a finger moves by its joint value
     along its slide direction `finger_axis` (±1 in Y).  `pad_inset` is how far the pads' innermost
     points reach past the finger's joint origin towards the centre, so that the gap between the
-    pads is 2 q − 2 pad_inset."""
+    pads is 2 q − 2 pad_inset.
+    """
 
     tcp_offset: float = PANDA_TCP_OFFSET   # TCP below link7's origin, along the hand's axis
 
@@ -229,12 +300,26 @@ class PandaGeometry:
         return 2 * (PANDA_FINGER_TRAVEL - self.pad_inset)
 
     def fingers_at(self, opening: float) -> list[Box]:
-        """The two fingers' boxes with each finger joint at `opening` (m) from closed."""
+        """The two fingers' boxes with each finger joint at `opening` (m) from closed.
+
+        Args:
+            opening: each finger joint's value (m), from 0 (closed) to 0.04 m (`PANDA_FINGER_TRAVEL`).
+
+        Returns:
+            The two fingers' boxes relative to the TCP (m).
+        """
         return [Box((b.centre[0], b.centre[1] + sign * opening), b.half, b.bottom, b.top)
                 for b, sign in zip(self.finger_closed, self.finger_axis, strict=True)]
 
     def finger_opening(self, width: float) -> float:
-        """The finger joint value at which the pads touch a block `width` wide."""
+        """The finger joint value at which the pads touch a block `width` wide.
+
+        Args:
+            width: the block's width across the jaws (m).
+
+        Returns:
+            The joint value (m): half the width plus `pad_inset`.
+        """
         return width / 2 + self.pad_inset
 
     @property
@@ -243,8 +328,16 @@ class PandaGeometry:
         return -min(f.bottom for f in self.fingers_at(PANDA_FINGER_TRAVEL))
 
     def parts(self, carried: CubeSize | None, grasp_height: float) -> list[Box]:
-        """The hand, the wrist link and the two fingers (open, or closed on the carried block),
-        then the carried block."""
+        """The hand, the wrist link and the two fingers (open, or closed on the carried block), then the block.
+
+        Args:
+            carried: the size of the block between the jaws (None: the hand is open and empty).
+            grasp_height: how far the carried block's bottom lies below the TCP (m).
+
+        Returns:
+            The boxes relative to the TCP (m): the wrist link, the palm, the two fingers, then the carried block
+                where there is one.
+        """
         opening = PANDA_FINGER_TRAVEL if carried is None else self.finger_opening(carried.L)
         parts = [self.wrist, self.palm, *self.fingers_at(opening)]
         if carried is not None:
@@ -252,13 +345,29 @@ class PandaGeometry:
         return parts
 
     def grasp_height(self, cube: CubeSize) -> float:
-        """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top: the
-        Panda's palm is only `palm.bottom` (≈ 0.072 m) above the TCP."""
+        """Table 3.2's 0.02 m, raised for blocks so tall that the palm would hit their top.
+
+        The Panda's palm is only `palm.bottom` (≈ 0.072 m) above the TCP.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m).
+
+        Returns:
+            The TCP's height above the table (m): 0.02 m, or Ĥ + `PALM_MARGIN` − `palm.bottom` where that is more.
+        """
         return max(GRASP_HEIGHT, cube.H + PALM_MARGIN - self.palm.bottom)
 
     def check_blocks(self, cube: CubeSize, grasp_height: float) -> None:
-        """InputError when blocks of this size do not fit the Panda's open jaws, or are so tall at `grasp_height`
-        that its palm would hit their top."""
+        """InputError when blocks of this size do not fit the Panda's open jaws, or are too tall for its palm.
+
+        Args:
+            cube: the blocks' size (L̂ × Ĥ, m).
+            grasp_height: the TCP height above the table at which the hand grasps them (m).
+
+        Raises:
+            InputError: the blocks are wider than the open jaws less 10 mm, or so tall at `grasp_height` that the
+                palm would come within `PALM_MARGIN` of their top (exit code 2).
+        """
         if cube.L > self.open_gap - 0.01:
             raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening {self.open_gap:.3f} m")
         if cube.H + PALM_MARGIN > grasp_height + self.palm.bottom + 1e-9:

@@ -59,17 +59,27 @@ class CubePose:
     rot: FloatArray
 
     def tilt_deg(self) -> float:
-        """Angle between the cube's Z axis and the world's vertical."""
+        """Angle between the cube's Z axis and the world's vertical (degrees)."""
         return float(np.degrees(np.arccos(np.clip(self.rot[2, 2], -1.0, 1.0))))
 
     def yaw_deg(self) -> float:
-        """The cube's turn about the vertical from square to the grid, in [−45°, 45°) (its X axis's
-        heading, modulo the cube's 90° symmetry)."""
+        """The cube's turn about the vertical from square to the grid, in [−45°, 45°).
+
+        It is its X axis's heading, modulo the cube's 90° symmetry.
+        """
         heading = float(np.degrees(np.arctan2(self.rot[1, 0], self.rot[0, 0])))
         return (heading + 45.0) % 90.0 - 45.0
 
     def bottom_vertices(self, L: float, H: float) -> FloatArray:
-        """The four corners of the face that is the bottom when upright, shape (4, 3)."""
+        """The four corners of the face that is the bottom when upright, shape (4, 3).
+
+        Args:
+            L: the cube's side (L̂, m).
+            H: the cube's height (Ĥ, m).
+
+        Returns:
+            The corners' positions in world (m), one per row, shape (4, 3).
+        """
         corners = np.array([[sx * L / 2, sy * L / 2, -H / 2] for sx in (-1, 1) for sy in (-1, 1)])
         return self.pos + corners @ self.rot.T
 
@@ -84,6 +94,7 @@ class Touch:
     other: str
 
     def describe(self) -> str:
+        """The contact in words, as a failure reads it: "`actor` touched `other`" (or "the table")."""
         return f"{self.actor} touched {'the table' if self.other == TABLE else self.other}"
 
 
@@ -104,6 +115,7 @@ class ActionVerdict:
 
     @property
     def success(self) -> bool:
+        """Whether every success criterion held (no failure)."""
         return not self.failures
 
     @property
@@ -172,9 +184,12 @@ class Observation:
 
 
 def observe(poses: dict[str, CubePose], layout: Layout, criteria: SuccessCriteria) -> Observation:
-    """Each cube resting upright on the table, square to the grid (within `max_turn_deg`), with its
-    footprint centre inside a cell's w_g square is on that cell; every other cube is reported in
-    `elsewhere` (and put back by the online loop)."""
+    """The symbolic observation of the cubes' poses: which cube is on which cell, and which are on none.
+
+    Each cube resting upright on the table, square to the grid (within `max_turn_deg`), with its footprint
+    centre inside a cell's w_g square is on that cell; every other cube is reported in `elsewhere` (and put
+    back by the online loop).
+    """
     state: State = {cell: None for cell in layout.grid.cells}
     elsewhere = []
     half = criteria.cell_width / 2
@@ -193,7 +208,8 @@ class Tracking:
     """Where the TCP went along an action's pick and place paths, against where the paths told it to go.
 
     `pick` and `place` are the measured TCP at each path's waypoint times (the paths' shapes, so
-    they overlay them); `errors` the distance from the commanded path at every time step of both (m)."""
+    they overlay them); `errors` the distance from the commanded path at every time step of both (m).
+    """
 
     pick: FloatArray
     place: FloatArray
@@ -201,10 +217,12 @@ class Tracking:
 
     @property
     def max(self) -> float:
+        """The TCP's largest distance from the commanded path over the action (m)."""
         return float(self.errors.max())
 
     @property
     def median(self) -> float:
+        """The TCP's median distance from the commanded path over the action (m)."""
         return float(np.median(self.errors))
 
 

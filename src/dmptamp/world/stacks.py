@@ -92,8 +92,11 @@ def grid_places(grid: GridSpec) -> tuple[Place, ...]:
 
 
 def row_places(n: int, pitch: tuple[float, float] = (0.10, 0.15)) -> tuple[Place, ...]:
-    """`n` free places p1 … pn laid out row by row on the thesis' pitch (Table 3.2), as near a square
-    as `n` allows (columns = ⌈√n⌉): where a task of blocks on the table without places puts them."""
+    """`n` free places p1 … pn laid out row by row on the thesis' pitch (Table 3.2).
+
+    They lie as near a square as `n` allows (columns = ⌈√n⌉): where a task of blocks on the table without places
+    puts them.
+    """
     cols = max(1, math.ceil(math.sqrt(n)))
     return tuple(Place(f"p{k + 1}", (k % cols) * pitch[0], (k // cols) * pitch[1]) for k in range(n))
 
@@ -147,19 +150,46 @@ class Scene:
         return max(max(b.L, b.W) for b in self.blocks.values())
 
     def is_place(self, name: str) -> bool:
-        """Whether `name` is a place (not a block)."""
+        """Whether `name` is a place (not a block).
+
+        Args:
+            name: a place's or a block's name.
+
+        Returns:
+            True for one of the scene's places.
+        """
         return name in self._xy
 
     def xy(self, place: str) -> FloatArray:
-        """The centre (x, y) of a place."""
+        """The centre (x, y) of a place.
+
+        Args:
+            place: the place's name.
+
+        Returns:
+            Its centre (x, y) in m.
+
+        Raises:
+            InputError: `place` is not a place of the scene (exit code 2).
+        """
         try:
             return self._xy[place]
         except KeyError:
             raise InputError(f"unknown place '{place}'; places are {', '.join(self.place_names)}") from None
 
     def check_stacks(self, stacks: Mapping[str, Iterable[str]], what: str) -> Stacks:
-        """`stacks` as a whole `Stacks` (every place, empty ones too), checked: known places and blocks,
-        every block exactly once."""
+        """`stacks` as a whole `Stacks` (every place, empty ones too), checked: known places and blocks, each once.
+
+        Args:
+            stacks: place → its blocks, bottom to top; a place left out is empty.
+            what: what the stacks are, for the messages (e.g. "initial arrangement").
+
+        Returns:
+            Every place of the scene → its blocks, bottom to top (an empty tuple for an empty place).
+
+        Raises:
+            InputError: an unknown place or block, a block on two places, or a block left out (exit code 2).
+        """
         whole: Stacks = {p: () for p in self.place_names}
         seen: dict[str, str] = {}
         for place, blocks in stacks.items():
@@ -199,12 +229,16 @@ def holds(fact: On, stacks: Mapping[str, tuple[str, ...]]) -> bool:
 
 
 def satisfies(stacks: Mapping[str, tuple[str, ...]], goal: Iterable[On]) -> bool:
+    """Whether `stacks` (place → blocks, bottom to top) hold every fact of `goal`."""
     return all(holds(fact, stacks) for fact in goal)
 
 
 def check_goal(scene: Scene, goal: Iterable[On]) -> tuple[On, ...]:
-    """The goal's facts, sorted, checked: known names, a block on one support, a support under one block,
-    no block on itself and no cycle ("a on b", "b on a")."""
+    """The goal's facts, sorted and checked; InputError where they cannot hold together.
+
+    The check: known names, a block on one support, a support under one block, no block on itself and no cycle
+    ("a on b", "b on a").
+    """
     goal = tuple(sorted(set(goal)))
     below: dict[str, str] = {}
     above: dict[str, str] = {}
@@ -247,7 +281,21 @@ class StackTask:
     @classmethod
     def whole(cls, scene: Scene, initial: Mapping[str, Iterable[str]], goal: Mapping[str, Iterable[str]],
               name: str = "stacks") -> StackTask:
-        """A task whose goal is a whole arrangement (place → stack, every block placed)."""
+        """A task whose goal is a whole arrangement (place → stack, every block placed).
+
+        Args:
+            scene: the places and the blocks.
+            initial: the initial stacks, place → its blocks, bottom to top (every block once).
+            goal: the goal stacks, likewise: every block's support there is a goal fact.
+            name: the task's name.
+
+        Returns:
+            The task, its goal the `On` facts of `goal`.
+
+        Raises:
+            InputError: either arrangement names an unknown place or block, leaves a block out or places one
+                twice (exit code 2).
+        """
         final = scene.check_stacks(goal, "goal arrangement")
         return cls(scene, dict(initial), tuple(sorted(facts(final))), name)   # type: ignore[arg-type]
 
@@ -257,7 +305,14 @@ class StackTask:
         return list(self.scene.blocks)
 
     def satisfied(self, stacks: Mapping[str, tuple[str, ...]]) -> bool:
-        """Whether `stacks` (place → blocks, bottom to top) hold every goal fact."""
+        """Whether `stacks` hold every goal fact.
+
+        Args:
+            stacks: place → its blocks, bottom to top.
+
+        Returns:
+            True when every `On` fact of the goal holds (`TABLE`: on any place).
+        """
         return satisfies(stacks, self.goal)
 
 
@@ -276,8 +331,10 @@ def block_poses(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str
 
 def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: float, *,
                 without: str | None = None) -> dict[str, Box]:
-    """Every block (but `without`) as the box it fills where it stands, its footprint grown by `margin`:
-    what a move between stacks must clear, towers at their true heights."""
+    """Every block (but `without`) as the box it fills where it stands, its footprint grown by `margin`.
+
+    These are what a move between stacks must clear, towers at their true heights.
+    """
     boxes = {}
     for block, centre in block_poses(scene, stacks).items():
         if block == without:
@@ -289,8 +346,10 @@ def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: flo
 
 
 def as_cube(size: BlockSize) -> CubeSize:
-    """A block as the hands' geometry takes it: its width across the jaws (W, the jaws closing along Y)
-    and its height."""
+    """A block as the hands' geometry takes it (`CubeSize`).
+
+    Its width across the jaws (W, the jaws closing along Y) and its height.
+    """
     return CubeSize(L=size.W, H=size.H)
 
 
@@ -308,8 +367,10 @@ def cube_scene(places: int, blocks: int) -> Scene:
 
 
 def random_stacks(scene: Scene, rng: np.random.Generator) -> Stacks:
-    """The scene's blocks in a random order, cut into random stacks on the places (each of the
-    C(n + p − 1, p − 1) ways to cut n blocks into p ordered stacks equally likely)."""
+    """The scene's blocks in a random order, cut into random stacks on the places.
+
+    Each of the C(n + p − 1, p − 1) ways to cut n blocks into p ordered stacks is equally likely.
+    """
     blocks = [str(b) for b in rng.permutation(list(scene.blocks))]
     n, p = len(blocks), len(scene.places)
     bars = sorted(int(k) for k in rng.choice(n + p - 1, size=p - 1, replace=False))   # stars and bars

@@ -52,11 +52,28 @@ class Task:
     def on_grid(cls, rows: int, cols: int, *, initial: Mapping[str, str], goal: Mapping[str, str],
                 pitch: tuple[float, float] = PITCH, cube: tuple[float, float] = (0.04, 0.04),
                 name: str = "task") -> Task:
-        """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements; a goal
-        that leaves cubes out is partial (those cubes and the cells it does not name are free).
+        """A task on a rows × cols grid from the occupied cells (cell → cube) of both arrangements.
 
-        `pitch` is the cell spacing (v_X, v_Y) and `cube` the block size (L̂, Ĥ), in metres
-        (defaults: Table 3.2)."""
+        A goal that leaves cubes out is partial (those cubes and the cells it does not name are free).
+
+        Args:
+            rows: the grid's rows, at least 1.
+            cols: the grid's columns, at least 1.
+            initial: the initial arrangement's occupied cells, cell → cube (e.g. ``{"cell11": "cube1"}``); the
+                other cells hold air.
+            goal: the goal's occupied cells, cell → cube; where it places every cube, the other cells hold air.
+            pitch: the cell spacing (v_X, v_Y), in metres (default: Table 3.2's 0.10 × 0.15 m).
+            cube: the block size (L̂, Ĥ), in metres (default: Table 3.2's 0.04 × 0.04 m).
+            name: the task's name.
+
+        Returns:
+            The task, checked.
+
+        Raises:
+            InputError: an unknown cell, a cube on two cells, a goal cube not in the initial arrangement (or,
+                for a whole goal, the other way round), a bad cube name, a pitch or block size out of range, or
+                blocks that do not fit their cells (exit code 2).
+        """
         grid = GridSpec(rows=rows, cols=cols, v_x=float(pitch[0]), v_y=float(pitch[1]))
         layout = Layout(grid=grid, cube=CubeSize(L=float(cube[0]), H=float(cube[1])))
         start = arrangement(grid, initial, "initial")
