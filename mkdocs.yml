@@ -53,6 +53,6 @@ nav:
   - Command reference: cli.md
   - Python API reference: api.md
   - Results next to the thesis: results.md
-  - Design, glossary, limitations: design.md
+  - Concepts, glossary, limitations: design.md
   - The IDTMP-style planner: idtmp.md
   - Development: development.md
