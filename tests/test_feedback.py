@@ -163,11 +163,6 @@ def timeless(actions: list[dict]) -> list[dict]:
              for k, val in a.items() if k not in ("task_s", "exec_s")} for a in actions]
 
 
-def test_feedback_is_for_towers_only_yet():
-    code, _, err = cli("run", "--feedback", "off")
-    assert code == 2 and "towers only" in err and "Traceback" not in err
-
-
 def test_constraints_on_one_operator_past_the_cap_leave_out_the_oldest():
     from dmptamp.task.constraints import MAX_COPIES, encodable
 
@@ -189,7 +184,7 @@ def test_a_run_stopped_by_its_action_limit_says_so(reduced_policy):
     assert record.reason == "stopped after 1 actions without reaching the goal"
 
 
-def test_the_python_api_takes_feedback_as_a_switch_for_towers_only(reduced_policy):
+def test_the_python_api_takes_feedback_as_a_switch(reduced_policy):
     import dmptamp
     from dmptamp.errors import InputError
     from dmptamp.task.files import read_any_task
@@ -197,5 +192,7 @@ def test_the_python_api_takes_feedback_as_a_switch_for_towers_only(reduced_polic
     towers = read_any_task(OVER_THE_TOWER)
     assert not dmptamp.simulate(towers, reduced_policy, feedback=False).completed
     assert dmptamp.simulate(towers, reduced_policy).completed
-    with pytest.raises(InputError, match="towers only"):
-        dmptamp.simulate(read_any_task(ROOT / "examples" / "swap.toml"), reduced_policy, feedback=True)
+    grid = dmptamp.simulate(read_any_task(ROOT / "examples" / "swap.toml"), reduced_policy, feedback=True)
+    assert grid.completed and grid.constraints == [] and grid.feedback_iterations == 0
+    with pytest.raises(InputError, match="feedback is True, False or None"):
+        dmptamp.simulate(towers, reduced_policy, feedback="on")

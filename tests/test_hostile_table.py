@@ -335,7 +335,7 @@ ROWS = [
     Row("api", "an unknown planner", _api("plan", planner="oracle"), 2, "oracle"),
     Row("api", "a stacking goal that puts a block on itself", _stack_task(), 2, "on itself"),
     Row("api", "an unknown robot", _api("simulate", robot="r2d2"), 2, "r2d2"),
-    Row("api", "feedback asked of the grid's loop", _api("simulate", feedback=True), 2, "towers only"),
+    Row("api", "feedback given as a number", _api("simulate", feedback=1), 2, "feedback is True, False or None"),
     Row("api", "feedback given as a word", _api("simulate", feedback="off"), 2, "'off'"),
     Row("api", "a negative seed", _api("simulate", seed=-1), 2, "seed must be a whole number ≥ 0"),
 ]

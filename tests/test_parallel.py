@@ -27,6 +27,7 @@ from dmptamp.experiments.totals import (
     ActionCounts,
     EventCounts,
     FaultCounts,
+    FeedbackCounts,
     RunSummary,
     Shapes,
     Timings,
@@ -172,7 +173,8 @@ def a_summary() -> RunSummary:
         EventCounts(events=1, contacts=0, robot_caused=0, min_separation=0.0123, detours=1),
         FaultCounts(faults_injected=0, faults_detected=0, faults_recovered=0), Shapes(((0.1, 1.0),)),
         Timings(task_s=(0.01,), motion_s=(0.001,), exec_s=(0.5,), seconds=0.6),
-        TrackingErrors(tracking_max=(1e-4,), tracking_median=(5e-5,)))
+        TrackingErrors(tracking_max=(1e-4,), tracking_median=(5e-5,)),
+        FeedbackCounts(constraints=0, feedback_iterations=0, no_grounded_plan=0))
 
 
 def test_the_journal_refuses_what_it_cannot_trust(tmp_path):

@@ -85,18 +85,42 @@ def test_a_changed_world_is_replanned_at_once_even_where_the_old_plan_still_appl
     assert all(a.success for a in record.actions) and undone[0] in [a.action for a in record.actions[1:]]
 
 
-def test_a_situation_beyond_the_trained_range_is_refused_not_executed():
-    low = train(reduced(rc_star=0.3), seed=0, precision_samples=20).policy
+@pytest.fixture(scope="module")
+def low_policy():
+    """A policy trained to r_c* = 0.3 only: a place over a 0.112 m cube needs 0.68."""
+    return train(reduced(rc_star=0.3), seed=0, precision_samples=20).policy
+
+
+def over_the_tall_cube() -> tuple[Layout, dict, dict]:
     layout = Layout(cube=CubeSize(0.04, 0.112))
     initial = {c: None for c in layout.grid.cells}
     initial.update(cell11="cube1", cell12="cube2")   # cube1 must pass over the 0.112 m cube2 to cell13
-    goal = dict(initial, cell11=None, cell13="cube1")
+    return layout, initial, dict(initial, cell11=None, cell13="cube1")
+
+
+def test_a_situation_beyond_the_trained_range_is_refused_not_executed(low_policy):
+    layout, initial, goal = over_the_tall_cube()
     sim = Simulation(layout, initial)
     before = {k: p.pos.copy() for k, p in sim.cube_poses().items()}
-    record = run_task(sim, Grounder(low, layout), goal)
-    assert not record.completed
+    record = run_task(sim, Grounder(low_policy, layout), goal, limits=LoopLimits(max_feedback=0))   # one-way
+    assert not record.completed and record.constraints == [] and record.feedback_iterations == 0
     assert record.actions[-1].failure.startswith("refused") and "r_c" in record.reason
     assert all(np.allclose(p.pos, before[k], atol=1e-4) for k, p in sim.cube_poses().items())
+
+
+def test_with_feedback_the_planner_goes_around_what_the_policy_cannot_pass(low_policy):
+    """The one-move plan over cube2 is refused ahead, before the hand moves; its constraint names cube2's cell
+    (the cube in the way) and the planner goes around it, by a cell from which each move grounds."""
+    layout, initial, goal = over_the_tall_cube()
+    sim = Simulation(layout, initial)
+    record = run_task(sim, Grounder(low_policy, layout), goal)
+    assert record.completed and all(a.success and a.first_attempt and not a.collision for a in record.actions)
+    first = record.constraints[0]
+    assert (first.move, first.cells) == (("cell11", "cell13", "cube1"), ("cell12",)) and "r_c = 0.68" in first.reason
+    assert record.feedback_iterations >= 1 and len(record.actions) == 2 and record.plan_length == 2
+    assert first.to_json() == {"kind": "forbidden-move", "action": "pickplace cell11 cell13 cube1",
+                               "while": ["(occupied cell12)"], "reason": first.reason,
+                               "from": "pickplace cell11 cell13 cube1"}
 
 
 def test_a_large_grid_run_succeeds_end_to_end(policy):
@@ -112,6 +136,9 @@ class FlatPlaces:
 
     def __init__(self, grounder: Grounder) -> None:
         self.grounder = grounder
+
+    def __getattr__(self, name):   # the rest (the check ahead, its layout) is the grounder's
+        return getattr(self.grounder, name)
 
     def ground(self, action, blocks, hand, **yaws):
         g = self.grounder.ground(action, blocks, hand, **yaws)

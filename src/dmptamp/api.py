@@ -188,7 +188,7 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
             dynamic events are drawn from it.
         max_actions: the loop's bound on executed actions (`LoopLimits.max_actions`).
         feedback: `run --feedback`: moves that grounding refuses become constraints of the task planner, which
-            plans around them; None is on for towers; the grid's loop does not feed back, so True is refused there.
+            plans around them; None or True: on, False: the thesis' one-way connection.
         video: write an MP4 of the run there (`run --video`).
         **options: the run options of `dmptamp run` by their command-line names, '-' written '_', with the same
             defaults: `robot` ("gripper" or "panda"), `planner` ("fd", "fd-lama", "pyperplan"), `grasp` ("auto",
@@ -215,12 +215,10 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
     if isinstance(task, StackTask):
         return _simulate_stacks(task, policy, seed=seed, limits=limits, feedback=feedback is not False, video=video,
                                 options=options)
-    if feedback:
-        raise InputError("feedback: towers only (the grid's loop does not feed motion back to the planner yet)")
     from dmptamp.experiments.rearrangement import run_one
     from dmptamp.experiments.spec import ExperimentSpec
 
-    spec = ExperimentSpec.of_task(task, runs=1, seed=seed, **options)
+    spec = ExperimentSpec.of_task(task, runs=1, seed=seed, feedback=feedback is not False, **options)
     return run_one(policy, spec, 0, seed, video=video, limits=limits).record
 
 

@@ -35,7 +35,14 @@ class OutOfRangeError(InputError):
 
 
 class GraspError(OutOfRangeError):
-    """No grasp yaw leaves the open hand clear of the neighbouring blocks (the action is refused)."""
+    """No grasp yaw leaves the open hand clear of the neighbouring blocks (the action is refused).
+
+    `in_way` names the blocks the open hand would touch (what the task planner is told, `tamp.grid_feedback`).
+    """
+
+    def __init__(self, message: str, in_way: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.in_way = in_way
 
 
 class PDDLError(InputError):

@@ -165,7 +165,8 @@ def spec_from(args: argparse.Namespace) -> ExperimentSpec:
                                    faults=args.faults, fault_kinds=parse_kinds(args.fault_kinds or RECOVERABLE),
                                    grasp=args.grasp, dynamic=tuple(args.dynamic or ()),
                                    dynamic_rate=0.5 if args.dynamic_rate is None else args.dynamic_rate,
-                                   reactive=args.reactive != "off", detour=args.detour != "off")
+                                   reactive=args.reactive != "off", detour=args.detour != "off",
+                                   feedback=args.feedback != "off")
     if args.task:
         if args.pitch is not None:
             raise InputError("--pitch: the task file gives the cell spacing (its [grid] pitch)")
@@ -363,6 +364,8 @@ def run(args: argparse.Namespace) -> int:
     # with faults, failed actions are expected; every fault must be seen and every task completed
     # random tasks that no plan solves (dense pitches) are reported and never attempted: they fail nothing
     t, faults = totals.actions, totals.faults
+    if totals.feedback.no_grounded_plan and t.tasks_completed + totals.feedback.no_grounded_plan == t.runs:
+        return 3   # the planner proved that no plan avoids what motion refused (the constraints are in the JSON)
     actions_ok = t.succeeded == t.actions or args.faults > 0
     completed = t.tasks_completed == t.runs - t.unsolvable
     return 0 if actions_ok and completed and faults.faults_detected == faults.faults_injected else 1

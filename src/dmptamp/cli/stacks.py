@@ -25,18 +25,15 @@ def add_scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--places", type=int, default=None, metavar="P", help="with --scene stacks: places (default 4)")
     p.add_argument("--blocks", type=int, default=None, metavar="N", help="with --scene stacks: blocks (default 6)")
     p.add_argument("--feedback", choices=("on", "off"), default=None,
-                   help="towers: moves that grounding refuses become constraints of the task planner, which plans "
-                        "around them (default on); off ends the run at the first refusal, as the thesis")
+                   help="moves that grounding refuses become constraints of the task planner, which plans around "
+                        "them (default on); off ends the run at the first refusal, as the thesis")
 
 
 def stacking(args: argparse.Namespace) -> StackTask | bool:
     """The stacking task of `--task` (a `StackTask`), True for `--scene stacks`, False for the grid."""
     if args.scene != "stacks" and (args.places is not None or args.blocks is not None):
         raise InputError("--places and --blocks: only with --scene stacks")
-    towers = _stacking(args)
-    if towers is False and args.feedback is not None:
-        raise InputError("--feedback: towers only (the grid's loop does not feed motion back to the planner yet)")
-    return towers
+    return _stacking(args)
 
 
 def _stacking(args: argparse.Namespace) -> StackTask | bool:

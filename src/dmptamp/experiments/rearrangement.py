@@ -9,6 +9,7 @@ acts on the world during the run, drawing from its own stream of the run's seed.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
@@ -72,11 +73,17 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             hand, layout.grid, layout.cube, settings.grasp_height, margin=grounder.cfg.footprint_margin,
             noise=cell_noise(layout.grid, layout.cube) if spec.source.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
-                          disturbance=injector, rules=rules, limits=limits)
+                          disturbance=injector, rules=rules, limits=_with_feedback(limits, spec.feedback))
         seconds = time.perf_counter() - start - sim.render_s   # the run's own time: its rendering apart
     render_s = time.perf_counter() - start - seconds              # frames, and the video's encoding at its end
     return Run(run_seed, layout, record, seconds, injector.faults if injector else [],
                scenario.events if scenario else [], render_s=render_s if recorder or viewer else 0.0)
+
+
+def _with_feedback(limits: LoopLimits | None, feedback: bool) -> LoopLimits:
+    """The loop's limits, with no rounds of feedback where it is off (the thesis' one-way loop)."""
+    limits = limits or LoopLimits()
+    return limits if feedback else dataclasses.replace(limits, max_feedback=0)
 
 
 def _numbered(on_action: Callable[[int, ActionRecord], None] | None, k: int) -> Callable[[ActionRecord], None] | None:

@@ -38,5 +38,7 @@ class Run:
                 "reason": loop["reason"], "seconds": self.seconds, "actions": loop["actions"],
                 "faults": [f.to_json() for f in assessed], "detected": sum(f.detected for f in assessed),
                 "recovered": sum(f.recovered for f in assessed), "anomalies": loop["anomalies"],
+                "constraints": loop["constraints"], "feedback_iterations": loop["feedback_iterations"],
+                "no_grounded_plan": loop["no_grounded_plan"],
                 **({"events": [e.to_json() for e in self.events]} if self.events else {}),
                 **({"render_s": self.render_s} if self.render_s else {})}

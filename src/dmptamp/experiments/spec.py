@@ -209,6 +209,7 @@ OPTION_CHECKS: dict[str, tuple[Any, str]] = {
     "dynamic_rate": (_number(0.0, 1.0), "a probability in [0, 1]"),
     "reactive": (lambda v: isinstance(v, bool), "True or False"),
     "detour": (lambda v: isinstance(v, bool), "True or False"),
+    "feedback": (lambda v: isinstance(v, bool), "True or False"),
 }
 
 
@@ -243,7 +244,8 @@ class ExperimentSpec:
     """What `dmptamp run` runs: its runs, their seed, planner, robot and grasp mode, tasks, faults and scenario.
 
     `runs` runs from `seed`, planned by `planner`, executed by `robot` grasping in `grasp` mode ("auto": 0° or
-    90°; "fixed": the thesis' 0°), on the tasks of `source`, with `faults` and `scenario`.
+    90°; "fixed": the thesis' 0°), on the tasks of `source`, with `faults` and `scenario`; `feedback` False is
+    the thesis' one-way connection (a refused move ends the run).
     """
 
     runs: int = 20
@@ -251,6 +253,7 @@ class ExperimentSpec:
     planner: str = "fd"
     robot: str = "gripper"
     grasp: str = "auto"
+    feedback: bool = True     # refused moves become constraints of the task planner (`tamp.grid_feedback`)
     source: TaskSource = field(default_factory=TaskSource)
     faults: FaultSpec = field(default_factory=FaultSpec)
     scenario: ScenarioSpec = field(default_factory=ScenarioSpec)
@@ -319,4 +322,5 @@ class ExperimentSpec:
     def to_json(self) -> dict[str, Any]:
         """The experiment's settings, as the top of `dmptamp run --json` has them."""
         return {"seed": self.seed, "robot": self.robot, **self.source.to_json(), "grasp": self.grasp,
-                "planner": self.planner, **self.faults.to_json(), **self.scenario.to_json()}
+                "planner": self.planner, "feedback": "on" if self.feedback else "off", **self.faults.to_json(),
+                **self.scenario.to_json()}

@@ -192,6 +192,42 @@ class FaultTotals:
                 f"injected, {self.faults_detected} detected, {self.faults_recovered} recovered"]
 
 
+# -- motion fed back to the task planner (`tamp.grid_feedback`) -------------------------------------------
+
+@dataclass(frozen=True)
+class FeedbackCounts:
+    constraints: int
+    feedback_iterations: int
+    no_grounded_plan: int
+
+    @classmethod
+    def of(cls, run: Run) -> FeedbackCounts:
+        rec = run.record
+        return cls(len(rec.constraints), rec.feedback_iterations, int(rec.no_grounded_plan))
+
+    @classmethod
+    def read(cls, data: dict[str, Any]) -> FeedbackCounts:
+        return cls(**{f.name: int(data.get(f.name, 0)) for f in dataclasses.fields(cls)})   # 0 in older journals
+
+
+@dataclass(frozen=True)
+class FeedbackTotals:
+    constraints: int              # fed back from motion, all runs
+    feedback_iterations: int      # rounds of feedback, all runs
+    no_grounded_plan: int         # runs that ended because no plan grounds under the constraints
+
+    @classmethod
+    def of(cls, parts: Sequence[FeedbackCounts]) -> FeedbackTotals:
+        return cls(*(sum(getattr(p, f.name) for p in parts) for f in dataclasses.fields(cls)))
+
+    def notes(self, spec: ExperimentSpec) -> list[str]:
+        if not self.constraints:
+            return []
+        ended = f"; {self.no_grounded_plan} run(s) with no plan that grounds" if self.no_grounded_plan else ""
+        return [f"  fed back from motion: {self.constraints} constraint(s) in {self.feedback_iterations} "
+                f"round(s){ended}"]
+
+
 # -- the shapes the policy was asked for (Fig. 3.8 / 3.9) --------------------------------------------------
 
 @dataclass(frozen=True)
@@ -308,11 +344,12 @@ class RunSummary:
     shapes: Shapes
     timing: Timings
     tracking: TrackingErrors
+    feedback: FeedbackCounts
 
     @classmethod
     def of(cls, run: Run) -> RunSummary:
         return cls(ActionCounts.of(run), EventCounts.of(run), FaultCounts.of(run), Shapes.of(run), Timings.of(run),
-                   TrackingErrors.of(run))
+                   TrackingErrors.of(run), FeedbackCounts.of(run))
 
     def to_json(self) -> dict[str, Any]:
         return {k: v for part in self._parts() for k, v in dataclasses.asdict(part).items()}
@@ -322,16 +359,17 @@ class RunSummary:
         """Read back `to_json()`; ValueError for anything else."""
         keys = {f.name for part in (ActionCounts, EventCounts, FaultCounts, Shapes, Timings, TrackingErrors)
                 for f in dataclasses.fields(part)}
-        if not isinstance(data, dict) or set(data) - {"detours"} != keys - {"detours"}:
+        optional = {"detours", *(f.name for f in dataclasses.fields(FeedbackCounts))}   # not in older journals
+        if not isinstance(data, dict) or set(data) - optional != keys - optional:
             raise ValueError("not a run summary")
         try:
             return cls(ActionCounts.read(data), EventCounts.read(data), FaultCounts.read(data), Shapes.read(data),
-                       Timings.read(data), TrackingErrors.read(data))
+                       Timings.read(data), TrackingErrors.read(data), FeedbackCounts.read(data))
         except (TypeError, ValueError) as exc:
             raise ValueError(f"not a run summary ({exc})") from None
 
     def _parts(self) -> tuple[Any, ...]:
-        return (self.actions, self.dynamic, self.faults, self.shapes, self.timing, self.tracking)
+        return (self.actions, self.dynamic, self.faults, self.shapes, self.timing, self.tracking, self.feedback)
 
 
 @dataclass(frozen=True)
@@ -344,19 +382,21 @@ class Totals:
     shapes: ShapeTotals
     timing: TimingTotals
     tracking: TrackingTotals
+    feedback: FeedbackTotals
 
     @classmethod
     def of(cls, summaries: Sequence[RunSummary]) -> Totals:
         """The totals of the runs these summarise (in seed order: the sums are taken in that order)."""
         return cls(ActionTotals.of([s.actions for s in summaries]), EventTotals.of([s.dynamic for s in summaries]),
                    FaultTotals.of([s.faults for s in summaries]), ShapeTotals.of([s.shapes for s in summaries]),
-                   TimingTotals.of([s.timing for s in summaries]), TrackingTotals.of([s.tracking for s in summaries]))
+                   TimingTotals.of([s.timing for s in summaries]), TrackingTotals.of([s.tracking for s in summaries]),
+                   FeedbackTotals.of([s.feedback for s in summaries]))
 
     def to_json(self) -> dict[str, Any]:
-        return {k: v for part in (self.actions, self.dynamic, self.faults, self.shapes, self.timing, self.tracking)
-                for k, v in dataclasses.asdict(part).items()}
+        parts = (self.actions, self.dynamic, self.faults, self.shapes, self.timing, self.tracking, self.feedback)
+        return {k: v for part in parts for k, v in dataclasses.asdict(part).items()}
 
     def notes(self, spec: ExperimentSpec) -> list[str]:
         """The sections' lines of the printed summary, below the table next to the thesis."""
         return [*self.actions.notes(spec), *self.dynamic.notes(spec), *self.faults.notes(spec),
-                *self.tracking.notes(spec), *self.timing.notes(spec)]
+                *self.feedback.notes(spec), *self.tracking.notes(spec), *self.timing.notes(spec)]

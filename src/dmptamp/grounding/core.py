@@ -18,7 +18,7 @@ from dmptamp.motion.policy import Policy
 from dmptamp.world.grasps import GRASP_MODES, turn_stretches, turned_parts, turning_parts
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import GripperGeometry, HandGeometry
-from dmptamp.world.obstacles import Box, Sweep, clipped, describe, penetration, sweeps
+from dmptamp.world.obstacles import Box, Sweep, clipped, describe, needs, penetration, sweeps
 
 RISE_STEPS = 5    # waypoints at least of the straight rise before a pick that could not start where the hand stood
 
@@ -97,6 +97,24 @@ class MotionCore:
         rise = np.linspace(situation.start, risen, n, endpoint=False)
         return Motion(kind, np.vstack([rise, pick.positions]), pick.r_c, pick.r_L, pick.obstacles, pick.corrections,
                       situation.seconds + pick.seconds, *situation.yaws, float(risen[2] - situation.start[2]))
+
+    def named_motion(self, kind: str, situation: Situation, names: dict[Box, str]) -> Motion:
+        """`motion`, its refusal naming the blocks in the way (`Refusal.in_way`; `names`: each block's box → name)."""
+        try:
+            return self.motion(kind, situation)
+        except Refusal as exc:
+            raise Refusal(str(exc), exc.r_c, self.in_way(situation, names)) from None
+
+    def in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
+        """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more
+        blocks about can only need more); where none does alone (a path that grazed), every block it sweeps."""
+        start, goal = situation.start, situation.goal
+        length = float(np.hypot(*(goal - start)[:2]))   # r_c = H / l + clearance, l in the plane (`describe`)
+        allowed = (self.policy.rc_range[1] - self.cfg.clearance) * length
+        need = needs(start, goal, situation.swept, margin=self.cfg.margin, sloped=self.sloped)
+        named = [(n, names[sw.block]) for sw, n in zip(situation.swept, need, strict=True) if sw.block in names]
+        over = [(n, name) for n, name in named if n > allowed]
+        return (max(over)[1],) if over else tuple(sorted({name for _, name in named}))
 
     def _risen_start(self, situation: Situation) -> FloatArray | None:
         """Straight above the move's start, where its parts clear the tops of the blocks it sweeps by the margin;

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +53,8 @@ from dmptamp.grounding.records import TABLE_TOLERANCE, GroundedAction, Motion, b
 from dmptamp.grounding.yaws import Context, in_order
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import square_offset
-from dmptamp.world.grid import Layout
+from dmptamp.world.grid import Layout, State
+from dmptamp.world.observation import CubePose
 from dmptamp.world.obstacles import penetration
 
 
@@ -94,7 +95,7 @@ class Grounder(GroundingCore):
             GraspError: no grasp yaw leaves the open hand clear of the neighbouring blocks (an
                 `OutOfRangeError` too).
         """
-        pose = _Pose(blocks, np.asarray(tcp, float), hand_yaw, block_yaws or {})
+        pose = Pose(blocks, np.asarray(tcp, float), hand_yaw, block_yaws or {})
         fallback: GroundedAction | None = None
         for grounded in self._grounded(action, pose):
             ahead_of = list(ahead)[:LOOKAHEAD]
@@ -104,7 +105,49 @@ class Grounder(GroundingCore):
         assert fallback is not None   # `_grounded` raises when no yaw grounds
         return fallback
 
-    def _grounded(self, action: Action, pose: _Pose) -> Iterator[GroundedAction]:
+    def check_ahead(self, actions: Sequence[Action], start: Pose, *,
+                    siblings: Callable[[int], Sequence[Action]] | None = None,
+                    ) -> tuple[int, list[tuple[Action, OutOfRangeError]]] | None:
+        """Ground a whole plan before the hand moves, as its execution will ground it.
+
+        Each action from where the one before leaves the hand and the blocks (its cube square on its target
+        cell), on a copy of the random stream, so that this grounder's own draws stay those without the check
+        (a plan that grounds is then executed exactly as without it).
+
+        Args:
+            actions: the plan, in order.
+            start: the blocks, the TCP and the hand's yaw the plan starts from (`Pose.observed`, `Pose.planned`).
+            siblings: the actions to ground instead of the k-th where that one is refused (from the same pose:
+                e.g. the same cube to the other free cells), each refusal returned with it.
+
+        Returns:
+            The index k of the first action refused, and that action and each sibling refused, with their
+            refusals (`grounding.core.Refusal` naming the blocks in the way, or a `GraspError`); None when
+            every action grounds.
+        """
+        ahead = copy.copy(self)
+        ahead.rng = copy.deepcopy(self.rng)
+        pose = start
+        for k, action in enumerate(actions):
+            try:
+                grounded = ahead.ground(action, pose.blocks, pose.tcp, hand_yaw=pose.hand_yaw,
+                                        block_yaws=pose.block_yaws, ahead=actions[k + 1:])
+            except OutOfRangeError as exc:
+                return k, [(action, exc), *ahead._refused(siblings(k) if siblings else (), pose)]
+            pose = pose.after(grounded, self.layout)
+        return None
+
+    def _refused(self, actions: Sequence[Action], pose: Pose) -> list[tuple[Action, OutOfRangeError]]:
+        """Those of `actions` that are refused from `pose`, each with its refusal."""
+        refused = []
+        for action in actions:
+            try:
+                self.ground(action, pose.blocks, pose.tcp, hand_yaw=pose.hand_yaw, block_yaws=pose.block_yaws)
+            except OutOfRangeError as exc:
+                refused.append((action, exc))
+        return refused
+
+    def _grounded(self, action: Action, pose: Pose) -> Iterator[GroundedAction]:
         """Each yaw's grounding of `action` that succeeds, in the order of `yaws.in_order`.
 
         The refusal (the policy's range, or no grasp) is raised when none does.
@@ -115,25 +158,27 @@ class Grounder(GroundingCore):
         others = {name: b for name, b in boxes.items() if name != action.cube}
         offset = square_offset(pose.block_yaws.get(action.cube, 0.0)) if self.grasp == "auto" else 0.0
         context = Context(offset, pose.tcp, pose.hand_yaw, grasp, target, boxes, others)
-        refusals: list[tuple[float, str, bool]] = []   # (yaw, why, whether a neighbour was in the way)
+        refusals: list[tuple[float, str, tuple[str, ...] | None]] = []   # (yaw, why, the neighbours in the way)
         first: OutOfRangeError | None = None
         found = False
+        names = {box: name for name, box in others.items()}   # a refusal names the cubes in the way
         for yaw, pick, place in in_order(self, context, refusals):
             try:
-                first_move = pick if isinstance(pick, Motion) else self.motion("pick", pick)
-                grounded = GroundedAction(action, first_move, self.motion("place", place))
+                first_move = pick if isinstance(pick, Motion) else self.named_motion("pick", pick, names)
+                grounded = GroundedAction(action, first_move, self.named_motion("place", place, names))
             except OutOfRangeError as exc:
                 first = first or exc
-                refusals.append((yaw, str(exc), False))
+                refusals.append((yaw, str(exc), None))
                 continue
             found = True
             yield grounded
         if found:
             return
-        if first is not None and not any(blocked for _, _, blocked in refusals):   # the policy's range alone
+        if first is not None and all(blocked is None for _, _, blocked in refusals):   # the policy's range alone
             raise first
         reasons = "; ".join(f"yaw {yaw:g}°: {why}" for yaw, why, _ in refusals)
-        raise GraspError(f"no grasp of {action.cube} for '{action}': {reasons}")
+        in_way = sorted({name for _, _, blocked in refusals for name in blocked or ()})
+        raise GraspError(f"no grasp of {action.cube} for '{action}': {reasons}", tuple(in_way))
 
     def reground(self, start: FloatArray, velocity: FloatArray, target: str, blocks: dict[str, FloatArray], *,
                  cube: str, yaw: float, duration: float, block_yaws: dict[str, float] | None = None) -> Motion:
@@ -208,7 +253,7 @@ LOOKAHEAD_BUDGET = 16    # groundings the look-ahead may spend on one action (th
 
 
 @dataclass(frozen=True)
-class _Pose:
+class Pose:
     """What grounding an action starts from: the blocks (XY, m; yaws, degrees), the TCP and the hand's yaw."""
 
     blocks: dict[str, FloatArray]
@@ -216,11 +261,23 @@ class _Pose:
     hand_yaw: float
     block_yaws: dict[str, float]
 
-    def after(self, grounded: GroundedAction, layout: Layout) -> _Pose:
+    @classmethod
+    def observed(cls, poses: dict[str, CubePose], tcp: FloatArray, hand_yaw: float) -> Pose:
+        """As observed: each cube's pose, the TCP (m) and the hand's yaw (degrees)."""
+        return cls({n: p.pos[:2] for n, p in poses.items()}, np.asarray(tcp, float), hand_yaw,
+                   {n: p.yaw_deg() for n, p in poses.items()})
+
+    @classmethod
+    def planned(cls, layout: Layout, state: State, tcp: FloatArray, hand_yaw: float) -> Pose:
+        """As a plan leaves things: every cube square on its cell's centre."""
+        return cls({c: layout.xy(cell) for cell, c in state.items() if c is not None}, np.asarray(tcp, float),
+                   hand_yaw, {})
+
+    def after(self, grounded: GroundedAction, layout: Layout) -> Pose:
         """Where `grounded` leaves things: its cube square on its target cell, the hand at the release."""
         cube = grounded.action.cube
         blocks = {**self.blocks, cube: np.asarray(layout.xy(grounded.action.target), float)}
-        return _Pose(blocks, grounded.place.positions[-1], grounded.place.yaw_end, {**self.block_yaws, cube: 0.0})
+        return Pose(blocks, grounded.place.positions[-1], grounded.place.yaw_end, {**self.block_yaws, cube: 0.0})
 
 
 class _Lookahead:
@@ -231,7 +288,7 @@ class _Lookahead:
         self.grounder.rng = copy.deepcopy(grounder.rng)   # this action's draws stay those without look-ahead
         self.left = LOOKAHEAD_BUDGET
 
-    def keeps_groundable(self, actions: list[Action], pose: _Pose) -> bool:
+    def keeps_groundable(self, actions: list[Action], pose: Pose) -> bool:
         """Whether `actions` can be grounded one after the other from `pose`.
 
         True too when the budget ends first: the look-ahead cannot tell, and the yaw is taken.

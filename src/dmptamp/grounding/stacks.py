@@ -32,13 +32,13 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.config import GroundingConfig
 from dmptamp.errors import InputError, OutOfRangeError
-from dmptamp.grounding.core import MotionCore, Refusal
-from dmptamp.grounding.records import GroundedAction, Motion, Situation
+from dmptamp.grounding.core import MotionCore
+from dmptamp.grounding.records import GroundedAction, Motion
 from dmptamp.motion.dmp import Placement
 from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
 from dmptamp.world.hands import GripperGeometry, HandGeometry
-from dmptamp.world.obstacles import Box, Obstacles, needs
+from dmptamp.world.obstacles import Box, Obstacles
 from dmptamp.world.stacks import Scene, Stacks, as_cube, stack_boxes, supports, top_height
 
 TOUCH = 0.001     # m: the support's top as an obstacle of the place that ends on it lies this much lower
@@ -137,7 +137,8 @@ class StackGrounder(MotionCore):
                           start.yaw, yaw)
         else:
             open_hand = self.hand.parts(None, self.grasp_height[block])
-            pick = self._motion("pick", self.situation(tcp, grasp, open_hand, list(around), (start.yaw, yaw)), around)
+            situation = self.situation(tcp, grasp, open_hand, list(around), (start.yaw, yaw))
+            pick = self.named_motion("pick", situation, around)
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
@@ -145,26 +146,8 @@ class StackGrounder(MotionCore):
         names = {(Box(b.centre, b.half, b.bottom, b.top - TOUCH) if name in rests else b): name
                  for name, b in zip(*self._named_boxes(after, observed), strict=True)}
         carried = self.hand.parts(as_cube(self.scene.blocks[block]), self.grasp_height[block])
-        place = self._motion("place", self.situation(grasp, goal, carried, list(names), (yaw, yaw)), names)
+        place = self.named_motion("place", self.situation(grasp, goal, carried, list(names), (yaw, yaw)), names)
         return GroundedAction(action, pick, place)
-
-    def _motion(self, kind: str, situation: Situation, names: dict[Box, str]) -> Motion:
-        """`motion`, its refusal naming the blocks in the way (`Refusal`)."""
-        try:
-            return self.motion(kind, situation)
-        except Refusal as exc:
-            raise Refusal(str(exc), exc.r_c, self._in_way(situation, names)) from None
-
-    def _in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
-        """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more
-        blocks about can only need more); where none does alone (a path that grazed), every block it sweeps."""
-        start, goal = situation.start, situation.goal
-        length = float(np.hypot(*(goal - start)[:2]))   # r_c = H / l + clearance, l in the plane (`describe`)
-        allowed = (self.policy.rc_range[1] - self.cfg.clearance) * length
-        need = needs(start, goal, situation.swept, margin=self.cfg.margin, sloped=self.sloped)
-        named = [(n, names[sw.block]) for sw, n in zip(situation.swept, need, strict=True) if sw.block in names]
-        over = [(n, name) for n, name in named if n > allowed]
-        return (max(over)[1],) if over else tuple(sorted({name for _, name in named}))
 
     def _names(self, stacks: Stacks, observed: dict[str, FloatArray]) -> dict[Box, str]:
         return {b: name for name, b in zip(*self._named_boxes(stacks, observed), strict=True)}

@@ -8,6 +8,7 @@ import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,7 +50,14 @@ def rise(pick: Motion | Situation) -> float:
     return pick.obstacles.r_c if isinstance(pick, Motion) else pick.obst.r_c
 
 
-def in_order(core: GroundingCore, context: Context, refusals: list[tuple[float, str, bool]]
+class Touch(NamedTuple):
+    """Why a grasp yaw is refused before any motion: the open hand would touch these neighbouring blocks."""
+
+    why: str
+    blocks: tuple[str, ...]
+
+
+def in_order(core: GroundingCore, context: Context, refusals: list[tuple[float, str, tuple[str, ...] | None]]
               ) -> Iterator[tuple[float, Motion | Situation, Situation]]:
     """The yaws' pick and place situations, lower r_c (pick + place, 0° by `TURNED_BIAS` ahead) first.
 
@@ -62,8 +70,8 @@ def in_order(core: GroundingCore, context: Context, refusals: list[tuple[float, 
         bias = 0.0 if yaw == YAWS[0] else TURNED_BIAS
         beat = candidates[0][0] - bias - floor if candidates else math.inf   # what its pick must stay under
         found = candidate(core, yaw, context, beat)
-        if isinstance(found, str):
-            refusals.append((yaw, found, True))
+        if isinstance(found, Touch):
+            refusals.append((yaw, found.why, found.blocks))
         elif found is None:
             later.append(yaw)
         else:
@@ -76,14 +84,14 @@ def in_order(core: GroundingCore, context: Context, refusals: list[tuple[float, 
         yield yaw, pick, place
     for yaw in later:
         found = candidate(core, yaw, context, math.inf)
-        if isinstance(found, str):
-            refusals.append((yaw, found, True))
+        if isinstance(found, Touch):
+            refusals.append((yaw, found.why, found.blocks))
         elif found is not None:
             yield yaw, *found
 
 
 def candidate(core: GroundingCore, yaw: float, c: Context,
-              beat: float) -> tuple[Motion | Situation, Situation] | str | None:
+              beat: float) -> tuple[Motion | Situation, Situation] | Touch | None:
     """The pick and place situations of a grasp in `yaw` (+ the block's offset); why not (a refusal);
     or None when its pick's r_c alone reaches `beat`, so that it cannot be the lower one."""
     offset, tcp, hand_yaw, grasp, target, boxes, others = (c.offset, c.tcp, c.hand_yaw, c.grasp, c.target,
@@ -93,12 +101,12 @@ def candidate(core: GroundingCore, yaw: float, c: Context,
     start_yaw = grasp_yaw if abs(grasp_yaw - hand_yaw) < YAW_TOLERANCE else hand_yaw   # measured: no turn
     blocked = touched_blocks(core, grasp, grasp_yaw, others)
     if blocked:
-        return f"the open hand would touch {', '.join(blocked)}"
+        return Touch(f"the open hand would touch {', '.join(blocked)}", tuple(blocked))
     pick: Motion | Situation
     if np.hypot(*(grasp - tcp)[:2]) < IN_PLACE:   # a regrasp over the block it just released
         turn = turn_in_place(core, np.asarray(tcp, float), grasp, others, (start_yaw, grasp_yaw))
         if turn is None:
-            return "the open hand cannot turn in place between the blocks"
+            return Touch("the open hand cannot turn in place between the blocks", tuple(others))
         pick = turn
     else:
         pick = core.situation(np.asarray(tcp, float), grasp, core.open_hand, list(boxes.values()),
@@ -107,7 +115,7 @@ def candidate(core: GroundingCore, yaw: float, c: Context,
         return None
     blocked = touched_blocks(core, target, place_yaw, others)
     if blocked:
-        return f"the open hand would touch {', '.join(blocked)}"
+        return Touch(f"the open hand would touch {', '.join(blocked)}", tuple(blocked))
     return pick, core.situation(grasp, target, core.loaded_hand, list(others.values()), (grasp_yaw, place_yaw))
 
 

@@ -1,7 +1,8 @@
 """The online loop of thesis Fig. 2.1: plan, ground and execute each action, observe, replan.
 
-    plan ← Fast Downward(observed state, goal, the grasps' neighbour requirements)
-           (no plan: the task is unsolvable and never attempted)
+    plan ← Fast Downward(observed state, goal, the grasps' neighbour requirements, the constraints from
+           motion), every action grounded ahead (`tamp.grid_feedback`: a refusal is a constraint, and
+           the planner plans again; no plan: the task is unsolvable and never attempted)
     loop:
         observe, and compare with what the loop believes:
           a cube on no cell      put it back on the nearest free cell (a pick from where it lies; a
@@ -10,7 +11,8 @@
           any other difference   note it, believe the observation, replan
         the plan is done: the run is complete when the observed state satisfies the goal
         a ← the plan's next action (its preconditions fail: replan)
-        paths ← ground(a) (obstacles → policy → DMP, no search); execute them in the simulator,
+        paths ← ground(a) (obstacles → policy → DMP, no search; refused: a constraint and a replan, or the
+          run ends); execute them in the simulator,
           which may ask during a motion for a replan (its target taken: `Retarget`) or for a detour
           (an obstacle at rest in the way: `Detour`)
         observe; compare with a's expected effects.  Match: go on.  Mismatch: note it, believe the
@@ -31,7 +33,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
@@ -42,8 +44,10 @@ from dmptamp.control.detour import DetourRequest
 from dmptamp.control.execution import Reactions
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
+from dmptamp.tamp.grid_feedback import GridFeedback, start_of
 from dmptamp.tamp.records import ActionRecord, Anomaly, RunRecord
 from dmptamp.tamp.world import Disturbance, World
+from dmptamp.task.grid_constraints import Blocked
 from dmptamp.task.rearrangement import apply, plan_holding, plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
@@ -51,6 +55,7 @@ from dmptamp.world.grid import Layout, State, cube_cells, cube_order
 from dmptamp.world.observation import CubePose, Observation, SuccessCriteria, rests_on_table
 
 OFF_CELL = "off-cell"  # the source of an action that puts back a cube lying on no cell
+SHOWN = 3              # constraints a run's reason lists (all are in its `constraints`)
 MIN_MOVE = 0.01        # m: a cube turned on its cell is put back on the nearest other free cell (a move needs length)
 
 
@@ -68,7 +73,7 @@ class LoopLimits:
 
     max_attempts: int = 3     # tries of one action before the run ends
     max_actions: int = 100    # actions of a run at most
-    max_feedback: int = 20    # rounds of feedback from motion to one plan at most (towers')
+    max_feedback: int = 20    # rounds of feedback from motion to one plan at most; 0: none (the thesis' one-way loop)
 
 
 @dataclass(frozen=True)
@@ -136,12 +141,15 @@ class _OnlineLoop(Generic[WorldT]):
         self.task_s = 0.0                               # planning time not yet charged to an action
         self.rules = setup.rules
         self.retargeted: tuple[str, State, set[str]] | None = None   # a replan during the current motion
+        limit = setup.limits.max_feedback
+        self.feedback = GridFeedback(grounder, self.record, limit) if limit > 0 else None
 
     def run(self) -> RunRecord:
         try:
             self._plan()
         except NoPlanError as exc:
-            self.record.unsolvable, self.record.reason = True, str(exc)
+            self.record.no_grounded_plan = bool(self.record.constraints)
+            self.record.unsolvable, self.record.reason = not self.record.constraints, self._no_plan(exc)
             return self.record
         self.record.plan_length = len(self.queue)
         while self.record.reason is None:
@@ -173,15 +181,33 @@ class _OnlineLoop(Generic[WorldT]):
 
     def _plan(self) -> None:
         started = time.perf_counter()
-        self.queue = list(plan_task(self.world.layout.grid, self.state, self.goal, planner=self.planner,
-                                    rules=self.rules).actions)
-        self.task_s += time.perf_counter() - started
+        try:
+            self.queue = self.feedback.plan(self._planned, start_of(self.world), self.state) if self.feedback \
+                else self._planned(())
+        finally:
+            self.task_s += time.perf_counter() - started
         self.stale = False
+
+    def _planned(self, constraints: Sequence[Blocked]) -> list[Action]:
+        return list(plan_task(self.world.layout.grid, self.state, self.goal, planner=self.planner, rules=self.rules,
+                              constraints=constraints).actions)
+
+    def _no_plan(self, exc: NoPlanError) -> str:
+        """Why the run ends without a plan; with constraints from motion, the planner proved none avoids them."""
+        if not self.record.constraints:
+            return str(exc)
+        shown = self.record.constraints[:SHOWN]
+        more = f"; … {len(self.record.constraints)} in all (the run's constraints)" if self.record.constraints[SHOWN:] \
+            else ""
+        return f"no plan grounds under the constraints from motion: {'; '.join(map(str, shown))}{more}"
 
     def _replan(self) -> None:
         self.record.replans += 1
         try:
             self._plan()
+        except NoPlanError as exc:
+            self.record.no_grounded_plan = bool(self.record.constraints)
+            self.record.reason = f"replanning failed: {self._no_plan(exc)}"
         except DmptampError as exc:
             self.record.reason = f"replanning failed: {exc}"
 
@@ -228,6 +254,10 @@ class _OnlineLoop(Generic[WorldT]):
             grounded = self.grounder.ground(action, blocks, self.world.tcp, hand_yaw=self.world.hand_yaw,
                                             block_yaws=yaws, ahead=self.queue)   # a yaw that keeps them groundable
         except OutOfRangeError as exc:
+            if source is not None and self.feedback and self.feedback.constrain(action, self.state, exc):
+                self.record.feedback_iterations += 1   # refused as the cubes stand: plan again around it
+                self.stale = True
+                return
             entry = ActionRecord(action, False, False, f"refused: {exc}", self.task_s, 0.0)
             self._log(entry)
             self.record.reason = entry.failure

@@ -12,6 +12,7 @@ import numpy as np
 
 from dmptamp.grounding import GroundedAction, Motion
 from dmptamp.io import JSONObject
+from dmptamp.task.grid_constraints import Blocked
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import AIR, State
 from dmptamp.world.observation import Touch, Tracking
@@ -123,6 +124,9 @@ class RunRecord:
     reason: str | None = None
     actions: list[ActionRecord] = field(default_factory=list)
     anomalies: list[Anomaly] = field(default_factory=list)
+    constraints: list[Blocked] = field(default_factory=list)   # fed back from motion to the planner, in order
+    feedback_iterations: int = 0     # rounds of feedback (a refusal ahead, a plan again), the whole run
+    no_grounded_plan: bool = False   # the planner proved that no plan avoids the constraints
 
     def to_json(self) -> JSONObject:
         """The run as `dmptamp run --json` writes it (a public interface).
@@ -130,12 +134,15 @@ class RunRecord:
         Returns:
             A JSON object: ``initial`` and ``goal`` (cell → cube, or "air"), ``unsolvable``, ``plan_length``,
                 ``replans``, ``completed``, ``reason`` (None, or why the run ended without the goal), ``actions``
-                (`ActionRecord.to_json`, in order) and ``anomalies`` (`Anomaly.to_json`).
+                (`ActionRecord.to_json`, in order), ``anomalies`` (`Anomaly.to_json`), ``constraints`` (fed back
+                from motion, `Blocked.to_json`), ``feedback_iterations`` and ``no_grounded_plan``.
         """
         return {"initial": cells_json(self.initial), "goal": cells_json(self.goal), "unsolvable": self.unsolvable,
                 "plan_length": self.plan_length,
                 "replans": self.replans, "completed": self.completed, "reason": self.reason,
-                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies]}
+                "actions": [a.to_json() for a in self.actions], "anomalies": [a.to_json() for a in self.anomalies],
+                "constraints": [c.to_json() for c in self.constraints],
+                "feedback_iterations": self.feedback_iterations, "no_grounded_plan": self.no_grounded_plan}
 
 
 def distinct_shapes(records: list[RunRecord]) -> Counter[tuple[float, float]]:

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Sequence
 from importlib import resources
 
 import numpy as np
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.bounds import moves_lower_bound
+from dmptamp.task.grid_constraints import Blocked
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.pddl_syntax import Atom
 from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
@@ -99,7 +101,8 @@ def grid_problem(grid: GridSpec, initial: State, goal: Goal, name: str | None = 
 
 
 def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *,
-              time_limit: float | None = None, encoding: str = "auto", rules: GraspRules | None = None) -> PlanResult:
+              time_limit: float | None = None, encoding: str = "auto", rules: GraspRules | None = None,
+              constraints: Sequence[Blocked] = ()) -> PlanResult:
     """A validated plan of pickplace actions from `initial` to `goal` (times include writing the task).
 
     Fast Downward gets the task in SAS form directly (`sas.task_sas`, no translator run), in the
@@ -109,11 +112,15 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     released in some yaw, which is checked (`check_grasps`); a task no such plan solves is a
     `NoPlanError` that names the requirements.  ``fd`` on a grid larger than the thesis' 3 × 3 without
     them first asks LAMA, and takes its plan where it meets the closed-form lower bound
-    (`task.bounds`): optimal all the same.
+    (`task.bounds`): optimal all the same.  `constraints` are moves the motion layer refused
+    (`task.grid_constraints`): the task is then planned in Table 3.1's pickplace encoding, which carries them.
     """
     started = time.perf_counter()
     rules = binding(rules)
     if planner == "pyperplan":
+        if constraints:
+            raise InputError("pyperplan plans Table 3.1's domain without the constraints from motion; use --planner "
+                             "fd or fd-lama, or --feedback off")
         if rules is not None:
             raise InputError("pyperplan plans Table 3.1's domain without the grasps' requirements "
                              f"({rules.describe()}); use --planner fd or fd-lama")
@@ -123,11 +130,14 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     name = f"the {grid.rows}×{grid.cols} grid task"
     if rules is not None:
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
+    if constraints:
+        name += f" under {len(constraints)} constraint(s) from motion"
     result = _proven_by_bound(grid, (initial, conditions), name, planner, (time_limit, started, encoding)) \
-        if rules is None else None
+        if rules is None and not constraints else None
     if result is None:
         result = _plan_sas((grid.cells, initial, conditions), name, planner, time_limit=time_limit, started=started,
-                           encoding=encoding, rules=rules)
+                           encoding="pickplace" if constraints else encoding, rules=rules,
+                           constraints=tuple(constraints))
     check_plan(grid, initial, goal, result.actions)
     if rules is not None:
         check_grasps(rules, initial, result.actions)
@@ -192,12 +202,13 @@ def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: s
 
 
 def _plan_sas(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str, *,
-              time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None) -> PlanResult:
+              time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None,
+              constraints: tuple[Blocked, ...] = ()) -> PlanResult:
     """Plan the grid task (cells, initial state, goal conditions) in its SAS encoding."""
     cells, initial, conditions = grid_state
     yaws = 1 if rules is None else len(rules.yaws)
     encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding, yaws)
-    sas = task_sas(cells, initial, conditions, encoding=encoding, rules=rules)
+    sas = task_sas(cells, initial, conditions, encoding=encoding, rules=rules, constraints=constraints)
     result = solve_sas(sas, name, planner, time_limit=time_limit, started=started)
     return PlanResult(pickplace_steps(result.actions, encoding=encoding), result.planner, result.seconds)
 

@@ -55,6 +55,7 @@ import functools
 from collections.abc import Mapping, Sequence
 
 from dmptamp.errors import InputError, InvalidPlanError
+from dmptamp.task.grid_constraints import Blocked, copies, encodable
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, cube_order
@@ -78,13 +79,19 @@ def binding(rules: GraspRules | None) -> GraspRules | None:
 
 
 def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[str, str], *,
-             encoding: str = "split", rules: GraspRules | None = None, holding: tuple[str, int] | None = None) -> str:
-    """SAS text of the task: `initial` maps every cell to its cube or None, `goal` some cells to the
-    content they must hold (a cube, or air); `rules` (binding ones, see `binding`) add the grasp yaw.
-    `holding` (cube, yaw index): the hand starts with that cube (split encoding only), e.g. a replan
-    while it carries one."""
+             encoding: str = "split", rules: GraspRules | None = None, holding: tuple[str, int] | None = None,
+             constraints: tuple[Blocked, ...] = ()) -> str:
+    """SAS text of the task.
+
+    `initial` maps every cell to its cube or None, `goal` some cells to the content they must hold (a cube,
+    or air); `rules` (binding ones, see `binding`) add the grasp yaw.  `holding` (cube, yaw index): the hand
+    starts with that cube (split encoding only), e.g. a replan while it carries one.  `constraints`: moves
+    the motion layer refused (`task.grid_constraints`; the pickplace encoding only).
+    """
     if holding is not None and encoding != "split":
         raise InputError("a task that starts with a cube in the hand needs the split encoding")
+    if constraints and encoding != "pickplace":
+        raise InputError("a task with constraints from motion needs the pickplace encoding")
     cubes = sorted([*(c for c in initial.values() if c is not None), *([holding[0]] if holding else [])],
                    key=cube_order)
     index = _values(cubes)
@@ -115,7 +122,8 @@ def task_sas(cells: list[str], initial: Mapping[str, str | None], goal: Mapping[
     wanted = [f"{var[cell]} {index[content]}" for cell, content in goal.items()]
     wanted += [f"{hand} {empty}"] if split else []
     out += ["begin_goal", str(len(wanted)), *wanted, "end_goal"]
-    out += (_split_operators if split else _pickplace_operators)(tuple(cells), tuple(cubes), rules)
+    out += _split_operators(tuple(cells), tuple(cubes), rules) if split else \
+        _pickplace_operators(tuple(cells), tuple(cubes), rules, tuple(encodable(constraints)))
     out.append("0")
     return "\n".join(out) + "\n"
 
@@ -153,29 +161,33 @@ def _split_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: Gras
 
 
 @functools.lru_cache(maxsize=8)
-def _pickplace_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None) -> tuple[str, ...]:
+def _pickplace_operators(cells: tuple[str, ...], cubes: tuple[str, ...], rules: GraspRules | None,
+                         constraints: tuple[Blocked, ...] = ()) -> tuple[str, ...]:
     index = _values(cubes)
     air = index[AIR]
     var = {cell: v for v, cell in enumerate(cells)}
     n_yaws = 1 if rules is None else len(rules.yaws)
-    out = [str(len(cells) * (len(cells) - 1) * len(cubes) * n_yaws)]
+    on_move: dict[tuple[str, str, str], list[Blocked]] = {}
+    for c in constraints:
+        on_move.setdefault(c.move, []).append(c)
+    ops: list[str] = []
     for vs, source in enumerate(cells):
         for vt, target in enumerate(cells):
             if target == source:
                 continue
             for cube in cubes:
                 i = index[cube]
+                kept = on_move.get((source, target, cube))
+                extra = copies(kept) if kept else [()]   # one copy per choice of a cell that is empty; none: never
                 for k in range(n_yaws):
-                    if rules is None:
-                        name, prevail = f"pickplace {source} {target} {cube}", ["0"]
-                    else:
-                        beside = [c for c in rules.neighbours(source, k) + rules.neighbours(target, k)
-                                  if c not in (source, target)]
-                        name, prevail = f"pickplace {source} {target} {cube} yaw{rules.yaws[k]:g}", \
-                            _prevail(air, var, beside)
-                    out += ["begin_operator", name, *prevail, "2",
-                            f"0 {vs} {i} {air}", f"0 {vt} {air} {i}", "1", "end_operator"]
-    return tuple(out)
+                    name = f"pickplace {source} {target} {cube}" + ("" if rules is None else f" yaw{rules.yaws[k]:g}")
+                    beside = [] if rules is None else [c for c in rules.neighbours(source, k) +
+                                                       rules.neighbours(target, k) if c not in (source, target)]
+                    for empty in extra:
+                        prevail = _prevail(air, var, [*beside, *empty]) if beside or empty else ["0"]
+                        ops += ["begin_operator", name, *prevail, "2",
+                                f"0 {vs} {i} {air}", f"0 {vt} {air} {i}", "1", "end_operator"]
+    return (str(ops.count("begin_operator")), *ops)
 
 
 HELD = "hand"   # the source of a plan's first action when the hand starts with a cube (`task_sas` holding)
