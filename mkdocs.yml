@@ -45,6 +45,7 @@ nav:
   - Tutorials:
       - Your own task: own-task.md
       - Towers and free places: towers.md
+      - Feedback from motion: feedback.md
       - Your own arm and hand: own-arm.md
       - Your own demonstration: demonstration.md
       - Faults and execution monitoring: faults.md

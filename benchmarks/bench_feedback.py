@@ -5,13 +5,13 @@ which only those whose first plan (Fast Downward, A* + LM-cut) has an action tha
 
   tall    §3.5's blocks (`--vary-sizes`: Ĥ up to 0.112 m, Table 3.4) with a policy trained to r_c* = 0.5
           instead of 1 (`[shaping] rc_star = 0.5`): moves over tall blocks lie beyond its range;
-  dense   4 cubes at a pitch of 0.10 × 0.065 m with the jaws along Y only (`--grasp fixed`): a grasp whose
+  dense   3 cubes at a pitch of 0.10 × 0.065 m with the jaws along Y only (`--grasp fixed`): a grasp whose
           neighbours along Y are taken is refused, and the planner is told nothing of grasps.
 
 For each task, planning only (no simulator; the cubes on their cells' centres, the hand at its start): ours
 without feedback (the first plan, refused), ours with feedback (`tamp.grid_feedback`: plan, ground ahead,
 constraints, plan again, until a plan grounds or Fast Downward proves none does), and the IDTMP-style
-planner (Z3 + RRT-Connect, whose motion failures are fed back as its own constraints; 30 s each) on the
+planner (Z3 + RRT-Connect, whose motion failures are fed back as its own constraints; 10 s each) on the
 same task.  Reported: plans that ground (ours) or refine (theirs), proofs that none does, the rounds or
 candidates, and the planning time, ours as the time with feedback against the first plan's.
 """
@@ -38,7 +38,7 @@ from dmptamp.world.grid import PITCH
 
 TASKS = 8          # tasks per set whose first plan does not ground
 MAX_DRAWS = 300    # random tasks drawn per set at most
-SETS = {"tall": dict(vary_sizes=True), "dense": dict(pitch=(0.10, 0.065), cubes=4)}
+SETS = {"tall": dict(vary_sizes=True), "dense": dict(pitch=(0.10, 0.065), cubes=3)}
 
 
 def ours(policy: Policy, layout, initial, goal, grasp: str, seed: int) -> dict | None:
@@ -67,7 +67,7 @@ def ours(policy: Policy, layout, initial, goal, grasp: str, seed: int) -> dict |
 
 
 def theirs(layout, initial, goal, seed: int) -> dict:
-    result = idtmp.plan(layout, initial, goal, settings=idtmp.IDTMPSettings(time_limit=30.0), seed=seed)
+    result = idtmp.plan(layout, initial, goal, settings=idtmp.IDTMPSettings(time_limit=10.0), seed=seed)
     return {"solved": result.solved, "candidates": result.candidates, "seconds": result.total_s,
             "length": len(result.actions), "reason": result.reason}
 

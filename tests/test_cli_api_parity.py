@@ -49,6 +49,10 @@ def test_every_sweep_option_is_a_parameter_of_the_api_sweep():
     assert cli - CLI_ONLY == keywords(dmptamp.sweep) | {"file"}
 
 
+def test_the_report_command_is_the_api_report():
+    assert set(options(subparser("report"))) | {"run_dir"} == {p for p in inspect.signature(dmptamp.report).parameters}
+
+
 def test_simulate_takes_the_run_options_by_their_names():
     assert keywords(dmptamp.simulate) - {"max_actions", "options"} <= set(options(subparser("run")))
     with pytest.raises(dmptamp.InputError, match="unknown experiment option 'fault_rate'"):

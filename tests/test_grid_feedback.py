@@ -129,3 +129,41 @@ def test_the_command_exits_3_when_no_plan_grounds_and_1_when_refused_one_way(tmp
     got, out, err = cli("run", "--task", str(task), "--grasp", "fixed", "--feedback", mode, "--policy", str(policy))
     assert got == code, err
     assert ("no plan that grounds" in out) == (mode == "on")
+
+
+def test_feedback_grounds_exactly_the_tasks_a_planner_told_the_grasps_can_solve(reduced_policy):
+    """Random dense tasks, jaws along Y only, the planner told nothing of grasps: feedback ends with a plan
+    that grounds exactly where the planner that knows the grasps' requirements (`grasp_rules(mode="fixed")`)
+    finds one, and with a proof that none exists everywhere else (planning only: no simulator)."""
+    import numpy as np
+
+    from dmptamp.config import GroundingConfig
+    from dmptamp.errors import NoPlanError
+    from dmptamp.experiments.spec import TaskSource
+    from dmptamp.tamp.grid_feedback import GridFeedback, start_planned
+    from dmptamp.tamp.records import RunRecord
+    from dmptamp.world.grasps import grasp_rules
+
+    source = TaskSource(pitch=(0.10, 0.065), cubes=3)
+    outcomes = []
+    for seed in range(12):
+        layout, initial, goal = source.draw(np.random.default_rng(seed))
+        grounder = Grounder(reduced_policy, layout, rng=np.random.default_rng(seed), grasp="fixed")
+        rules = grasp_rules(grounder.hand, layout.grid, layout.cube, grounder.grasp_height, mode="fixed",
+                            margin=GroundingConfig().footprint_margin)
+        try:
+            plan_task(layout.grid, initial, goal, rules=rules)
+            solvable = True
+        except NoPlanError:
+            solvable = False
+        start, record = start_planned(grounder, initial), RunRecord(initial=dict(initial), goal=dict(goal))
+        try:
+            plan = GridFeedback(grounder, record, 200).plan(
+                lambda c, lay=layout, i=initial, g=goal: list(plan_task(lay.grid, i, g, constraints=c).actions),
+                start, initial)
+            grounds = grounder.check_ahead(plan, start) is None
+        except NoPlanError:
+            grounds = False
+        assert grounds == solvable, seed
+        outcomes.append(solvable)
+    assert 0 < sum(outcomes) < len(outcomes)   # both kinds occur among these seeds

@@ -160,9 +160,11 @@ def hostile_run_dir(tmp_path):
     run = {"seed": HOSTILE, "robot": HOSTILE, "planner": HOSTILE, "vary_sizes": False,
            "grid": {"rows": HOSTILE, "cols": HOSTILE, "cubes": HOSTILE},
            "totals": {"runs": HOSTILE, "actions": HOSTILE, "faults_injected": HOSTILE, "faults_detected": HOSTILE,
-                      "faults_recovered": HOSTILE, "tracking_max_mm": HOSTILE},
+                      "faults_recovered": HOSTILE, "tracking_max_mm": HOSTILE, "constraints": HOSTILE,
+                      "no_grounded_plan": HOSTILE},
            "runs": [{"plan_length": HOSTILE, "replans": HOSTILE, "completed": False, "reason": HOSTILE,
                      "cube_size": {"L": HOSTILE, "H": HOSTILE},
+                     "constraints": [{"action": HOSTILE, "while": [HOSTILE], "reason": HOSTILE}, HOSTILE],
                      "actions": [{"action": HOSTILE, "success": False, "failure": HOSTILE, "exec_s": HOSTILE,
                                   "pick": {"r_c": HOSTILE}, "place": {"r_L": HOSTILE},
                                   "tracking": {"max_mm": HOSTILE}}]}]}
@@ -180,7 +182,8 @@ def test_a_hostile_run_json_is_shown_as_text_and_runs_no_script(tmp_path):
     page = write_report(hostile_run_dir(tmp_path))
     html = page.read_text(encoding="utf-8")
     assert "<script" not in html and "<img" not in html and "&lt;script&gt;" in html
-    assert "A tower" in html and "Constraints fed back from motion" in html
+    assert "A tower" in html and html.count("Constraints fed back from motion") == 2   # the grid run's, the tower's
+    assert "constraints fed back from motion / runs with no plan that grounds" in html
     if not available():
         missing("chromium and chromium-driver", "not on PATH")
     with Chromium() as browser:

@@ -17,7 +17,7 @@ The public API (README, "Python API"), by what a user does:
 - the command line's experiments and sweeps: `experiment(policy, ExperimentSpec.of(runs=…, faults=…, …),
   workers=…)` (`dmptamp run`; towers: `experiment(policy, StackSpec(places=…, blocks=…, …))`),
   `sweep(FILE, policy, out=…, workers=…)` (`dmptamp sweep`), and their results as pandas DataFrames:
-  `results.load(PATH)`;
+  `results.load(PATH)`, and the page of a run's folder: `report(RUN_DIR)` (`dmptamp report`);
 - Gymnasium environments: ``gymnasium.make("dmptamp/Rearrange-v0")`` (the task level) and
   ``"dmptamp/Shape-v0"`` (the motion level), registered by this import as soon as Gymnasium is
   loaded (`dmptamp.registration`), or by ``gymnasium.make("dmptamp:dmptamp/Rearrange-v0")``.
@@ -43,6 +43,7 @@ if TYPE_CHECKING:
         ground_plan,
         load_policy,
         plan,
+        report,
         simulate,
         sweep,
         train_policy,
@@ -72,7 +73,7 @@ __version__ = "0.1.0"
 # Where each public name lives: imported from there on first use (`__getattr__`).
 _LAZY = {
     **dict.fromkeys(["cached_policy", "default_policy_path", "experiment", "ground_plan", "load_policy", "plan",
-                     "simulate", "sweep", "train_policy"], "dmptamp.api"),
+                     "report", "simulate", "sweep", "train_policy"], "dmptamp.api"),
     "ExperimentSpec": "dmptamp.experiments.spec",
     "StackSpec": "dmptamp.experiments.stacking",
     "Config": "dmptamp.config",
@@ -103,9 +104,8 @@ __all__ = [
     "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
     "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
     "StackRunRecord", "StackSpec", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
-    "ground_plan",
-    "experiment", "load_policy", "plan", "read_task", "results", "run_task", "simulate", "start_pose", "sweep",
-    "train_policy",
+    "ground_plan", "experiment", "load_policy", "plan", "read_task", "report", "results", "run_task", "simulate",
+    "start_pose", "sweep", "train_policy",
 ]
 
 _register_environments()   # dmptamp/Rearrange-v0, dmptamp/Shape-v0, once Gymnasium is loaded

@@ -363,5 +363,26 @@ def sweep(file: str | Path, policy: Policy, *, out: str | Path = "results/sweep"
     return run_sweep(read_sweep(file), policy, out, engine=engine_for(workers, ray), source=str(file), resume=resume)
 
 
+def report(run_dir: str | Path, *, out: str | Path | None = None) -> Path:
+    """`dmptamp report RUN_DIR` from Python: one self-contained HTML page of a run or sweep directory.
+
+    Args:
+        run_dir: a folder with run.json (and train.json, figures/, *.mp4, tower.json), as `dmptamp demo` writes,
+            or a `dmptamp sweep --out` folder.
+        out: where to write the page; None: RUN_DIR/report.html.
+
+    Returns:
+        The page's path (written atomically; every value taken from the files is escaped).
+
+    Raises:
+        InputError: no such folder, or files in it that are not dmptamp's results.
+    """
+    from dmptamp.experiments.reporting.report import write_report
+
+    if not isinstance(run_dir, (str, Path)) or (out is not None and not isinstance(out, (str, Path))):
+        raise InputError("report takes the run directory and out as paths")
+    return write_report(run_dir, out)
+
+
 def _journal_of(json: str | Path) -> Path:
     return Path(json).with_name(Path(json).name + ".jsonl")

@@ -8,12 +8,15 @@
             before k; plan again under every constraint (no plan: the run ends, `no_grounded_plan`)
 
 A refusal is turned into a constraint where the geometry names its cause: the cubes in the way of a move
-beyond r_c* (`Refusal.in_way`; a pick or place that grazed: every cube it sweeps), the occupied cells beside
-the source and the target of a grasp that no yaw fits (`GraspError`).  A refusal within `BORDERLINE` of r_c*
-is left to the grounding at execution, which sees the cubes where they stand (a plan leaves them on cell
-centres), as is a refusal whose constraint is already known.  The check draws on a copy of the grounder's
-random stream, so a plan that grounds is executed exactly as without feedback: the thesis' experiments,
-whose plans all ground, are unchanged.
+beyond r_c* (`Refusal.in_way`; a pick or place that grazed: every cube it sweeps), the neighbours the open
+hand would touch in a grasp that no yaw fits (`GraspError.in_way`; unnamed: every occupied cell beside the
+source and the target).  The same cube's moves from the same cell to the other free cells are grounded with
+the refused one (`siblings`), and each of their refusals is a constraint too.  Grounding ahead sees the cubes a plan
+moves on their cells' centres, execution where they stand (within a millimetre or so): a refusal ahead is a
+constraint however close to r_c* it lies (the towers' loop leaves those to execution: planned towers stand
+higher than built ones), and a refusal whose constraint is already known ends the check.  The check draws on
+a copy of the grounder's random stream, so a plan that grounds is executed exactly as without feedback: the
+thesis' experiments, whose plans all ground, are unchanged.
 """
 
 from __future__ import annotations
@@ -32,8 +35,6 @@ from dmptamp.task.rearrangement import apply
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.grid import State
-
-BORDERLINE = 0.02   # a refusal within this of r_c* is left to execution (the cubes stand off the cell centres)
 
 Planner = Callable[[Sequence[Blocked]], list[Action]]   # a plan from the loop's belief under the constraints
 
@@ -100,11 +101,11 @@ def siblings(action: Action, state: State) -> list[Action]:
 
 
 def constraint_of(action: Action, state: State, exc: OutOfRangeError, grounder: Grounder) -> Blocked | None:
-    """The constraint a refusal teaches, or None (borderline, or nothing the task planner can change)."""
+    """The constraint a refusal teaches, or None where the task planner can change nothing (a move of no length)."""
     if isinstance(exc, GraspError):   # the neighbours the open hand would touch; else every one beside
         beside = neighbours(grounder.layout.grid, [action.source, action.target])
         named = exc.in_way or tuple(cube for c in beside if (cube := state.get(c)) is not None)
         return blocked(action, state, named, str(exc))
-    if isinstance(exc, Refusal) and exc.r_c > grounder.policy.rc_range[1] + BORDERLINE:
+    if isinstance(exc, Refusal):
         return blocked(action, state, exc.in_way, str(exc))
     return None

@@ -107,8 +107,9 @@ def run_task(
         grounder: turns each action into the hand's pick and place paths (obstacles → policy → DMP).
         goal: the configuration to reach, cell → cube (None: air); a partial goal names only some cells.
         planner: the task planner, one of `task.planner.PLANNERS` ("fd", "fd-lama", "pyperplan").
-        limits: how long the loop keeps trying (None: `LoopLimits`' defaults, 3 tries of an action and 100
-            actions at most).
+        limits: how long the loop keeps trying (None: `LoopLimits`' defaults, 3 tries of an action, 100
+            actions and 20 rounds of feedback from motion to one plan at most; `max_feedback=0`: no feedback,
+            the thesis' one-way loop, a refused move ends the run).
         rules: the grasps' neighbour requirements the planner must respect (`world.grasps.grasp_rules`; None:
             none).
         on_action: sees each action's record as it is made (None: nothing does).
@@ -117,7 +118,8 @@ def run_task(
     Returns:
         The run's record: every action with the situation given to the policy (r_c, r_L) and its task-planning,
             motion-planning and execution times (s), the anomalies, whether the goal was reached (`completed`)
-            or why not (`reason`); a task without a plan is `unsolvable` and never attempted.
+            or why not (`reason`); a task without a plan is `unsolvable` and never attempted; the constraints fed
+            back from motion (`constraints`, `feedback_iterations`, `no_grounded_plan`: no plan avoids them).
 
     Raises:
         InputError: an unknown `planner`, or pyperplan asked to respect `rules` (exit code 2).
@@ -141,8 +143,9 @@ class _OnlineLoop(Generic[WorldT]):
         self.task_s = 0.0                               # planning time not yet charged to an action
         self.rules = setup.rules
         self.retargeted: tuple[str, State, set[str]] | None = None   # a replan during the current motion
-        limit = setup.limits.max_feedback
-        self.feedback = GridFeedback(grounder, self.record, limit) if limit > 0 else None
+        limit = setup.limits.max_feedback   # pyperplan reads Table 3.1's PDDL, which carries no constraints
+        self.feedback = GridFeedback(grounder, self.record, limit) if limit > 0 and self.planner != "pyperplan" \
+            else None
 
     def run(self) -> RunRecord:
         try:

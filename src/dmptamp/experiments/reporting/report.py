@@ -156,6 +156,9 @@ def summary_section(run: dict[str, Any]) -> str:
         ["execution in the simulator, all runs (s)", _num(t.get("exec_s"), 1), _num(None)],
         ["wall time, all runs (s)", _num(t.get("wall_s"), 1), _num(None)],
     ]
+    if t.get("constraints"):
+        rows.append(["constraints fed back from motion / runs with no plan that grounds",
+                     f"{_text(t.get('constraints'))} / {_text(t.get('no_grounded_plan'))}", _num(None)])
     if t.get("faults_injected"):
         rows.append(["faults injected / detected / recovered",
                      " / ".join(_text(t.get(k)) for k in ("faults_injected", "faults_detected", "faults_recovered")),
@@ -271,12 +274,17 @@ def tower_section(tower: dict[str, Any]) -> str:
     actions = [a for a in first.get("actions", []) if isinstance(a, dict)]
     steps = "".join(f"<li>{escape(str(a.get('action')))}: "
                     f"{'ok' if a.get('success') else escape(str(a.get('failure')))}</li>" for a in actions)
-    fed = [c for c in first.get("constraints", []) if isinstance(c, dict)]   # fed back from motion to the planner
+    return ("<h2>A tower (beyond the thesis' grid: stacks on free places)</h2>" + _table(["", "this run"], rows)
+            + f"<ol>{steps}</ol>" + constraints_list(first))
+
+
+def constraints_list(run: dict[str, Any]) -> str:
+    """The constraints a run's motion fed back to the planner, as a list (every value escaped; "" for none)."""
+    fed = [c for c in run.get("constraints", []) if isinstance(c, dict)] \
+        if isinstance(run.get("constraints"), list) else []
     told = "".join(f"<li>no {escape(str(c.get('action')))} while {escape(' '.join(map(str, c.get('while') or [])))}"
                    f": {escape(str(c.get('reason')))}</li>" for c in fed)
-    return ("<h2>A tower (beyond the thesis' grid: stacks on free places)</h2>" + _table(["", "this run"], rows)
-            + f"<ol>{steps}</ol>" + (f"<p>Constraints fed back from motion to the planner:</p><ul>{told}</ul>"
-                                     if told else ""))
+    return f"<p>Constraints fed back from motion to the planner:</p><ul>{told}</ul>" if told else ""
 
 
 def video_section(video: Path) -> str:
@@ -309,7 +317,8 @@ def actions_section(run: dict[str, Any]) -> str:
                         "execution (s)", "tracking max (mm)", "tracking median (mm)"], rows)
         parts.append(f"<details{' open' if k == 1 else ''}><summary>run {k}: plan of {_text(r.get('plan_length'))} "
                      f"actions, {ok}/{len(actions)} succeeded, {_text(r.get('replans', 0))} replans, blocks "
-                     f"{_num(size.get('L'), 3)} × {_num(size.get('H'), 3)} m, {status}</summary>{table}</details>")
+                     f"{_num(size.get('L'), 3)} × {_num(size.get('H'), 3)} m, {status}</summary>{table}"
+                     f"{constraints_list(r)}</details>")
     return "".join(parts)
 
 
