@@ -48,6 +48,7 @@ nav:
       - Feedback from motion: feedback.md
       - Your own arm and hand: own-arm.md
       - Your own demonstration: demonstration.md
+      - Reacting to people: reacting.md
       - Faults and execution monitoring: faults.md
       - Experiments at scale (workers, Ray): scale.md
       - Gymnasium: gymnasium.md
