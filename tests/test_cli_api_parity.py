@@ -12,6 +12,7 @@ import re
 import pytest
 
 import dmptamp
+from dmptamp.api import RUN_OPTIONS, TOWER_OPTIONS
 from dmptamp.cli import build_parser
 from dmptamp.experiments.spec import OPTION_CHECKS, ExperimentSpec, FaultSpec, ScenarioSpec, TaskSource
 from dmptamp.experiments.stacking import StackSpec
@@ -55,9 +56,10 @@ def test_the_report_command_is_the_api_report():
 
 def test_simulate_takes_the_run_options_by_their_names():
     assert keywords(dmptamp.simulate) - {"max_actions", "options"} <= set(options(subparser("run")))
-    with pytest.raises(dmptamp.InputError, match="unknown experiment option 'fault_rate'"):
-        dmptamp.simulate(dmptamp.Task.on_grid(3, 3, initial={"cell11": "a"}, goal={"cell12": "a"}), None,
-                         fault_rate=0.1)
+    assert set(RUN_OPTIONS) <= set(OPTION_CHECKS) and set(TOWER_OPTIONS) <= set(RUN_OPTIONS)
+    with pytest.raises(dmptamp.InputError, match="fault_rate: not an option of simulate"):
+        dmptamp.simulate(dmptamp.Task.on_grid(3, 3, initial={"cell11": "a"}, goal={"cell12": "a"}),
+                         dmptamp.Policy.__new__(dmptamp.Policy), fault_rate=0.1)
 
 
 def api_defaults() -> dict[str, object]:
@@ -99,3 +101,24 @@ def test_the_run_options_defaults_are_the_apis():
         checked += 1
     assert checked >= 15
     assert subparser("run").get_default("default_runs") == ExperimentSpec().runs
+
+
+@pytest.mark.parametrize("options, words", [
+    (dict(runs=0), "runs must be a whole number"), (dict(runs="2"), "runs must be a whole number"),
+    (dict(seed=-1), "seed must be a whole number ≥ 0"), (dict(feedback="off"), "feedback must be True or False"),
+    (dict(fault_kinds="slip"), "fault_kinds must be a list"), (dict(places="4"), "places and blocks are whole"),
+    (dict(fault_kinds=("turn",)), "faults between stacks are slip, nudge, move"),
+])
+def test_a_stack_spec_checks_its_fields_as_the_command_line_does(options, words):
+    with pytest.raises(dmptamp.InputError, match=words):
+        StackSpec(**options)
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(runs=3), "runs: not an option of simulate"), (dict(pitch=(0.1, 0.065)), "pitch: not an option"),
+    (dict(max_actions="5"), "max_actions is a whole number"), (dict(max_actions=0), "max_actions is a whole"),
+])
+def test_simulate_refuses_what_is_not_its_option_before_anything_runs(kwargs, words):
+    task = dmptamp.Task.on_grid(3, 3, initial={"cell11": "a"}, goal={"cell12": "a"})
+    with pytest.raises(dmptamp.InputError, match=words):
+        dmptamp.simulate(task, dmptamp.Policy.__new__(dmptamp.Policy), **kwargs)

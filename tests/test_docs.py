@@ -28,7 +28,8 @@ def examples() -> list[tuple[str, str]]:
 
 
 def test_the_docs_have_their_examples():
-    assert [page for page, _ in examples()] == ["demonstration.md", "own-arm.md", "reacting.md", "towers.md", "usage.md"]
+    pages = ["demonstration.md", "own-arm.md", "reacting.md", "towers.md", "usage.md"]
+    assert [page for page, _ in examples()] == pages
 
 
 @pytest.fixture(scope="module")

@@ -167,3 +167,28 @@ def test_feedback_grounds_exactly_the_tasks_a_planner_told_the_grasps_can_solve(
         assert grounds == solvable, seed
         outcomes.append(solvable)
     assert 0 < sum(outcomes) < len(outcomes)   # both kinds occur among these seeds
+
+
+def test_feedback_that_runs_out_of_rounds_ends_the_run_before_the_hand_moves(reduced_policy):
+    """Two rounds are needed to prove that no plan grounds; with one allowed, the run ends unproven (exit 1,
+    not 3) and nothing is executed: the hand never moves on a plan known to be refused."""
+    record = dense_run(reduced_policy, {"cell11": "cube1", "cell14": "cube2"}, {"cell13": "cube1"},
+                       LoopLimits(max_feedback=1))
+    assert not record.completed and record.actions == [] and not record.no_grounded_plan and not record.unsolvable
+    assert record.reason == "no plan grounds after 1 rounds of feedback from motion (LoopLimits.max_feedback)"
+    assert record.feedback_iterations == 1 and record.constraints
+
+
+def test_the_report_refuses_to_write_over_its_input(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "run.json").write_text('{"runs": []}')
+    code, _, err = cli("report", str(run_dir), "--out", str(run_dir / "run.json"))
+    assert code == 2 and "must end in .html" in err and (run_dir / "run.json").read_text() == '{"runs": []}'
+
+
+def test_an_idle_option_is_warned_about_once(tmp_path, reduced_policy):
+    policy = tmp_path / "policy.npz"
+    reduced_policy.save(policy)
+    code, _, err = cli("run", "--task", "examples/swap.toml", "--reactive", "off", "--policy", str(policy))
+    assert code == 0 and err.count("--reactive does nothing without --dynamic") == 1

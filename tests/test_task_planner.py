@@ -292,3 +292,18 @@ def test_the_time_limit_holds_for_the_translator_too():
                           timeout=20)
     said, timing = done.stdout.splitlines()
     assert "within the time limit of 1 s" in said and float(timing.split()[0]) < 5 and timing.endswith("[]")
+
+
+def test_pyperplan_gives_one_plan_whatever_the_interpreters_string_hashes():
+    """Three cubes to move, six shortest plans: pyperplan's choice among them followed the interpreter's hash
+    seed (4 different plans over 5 seeds before); its search now runs with fixed hashes."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import dmptamp; t = dmptamp.Task.on_grid(3, 3, initial={'cell11': 'a', 'cell12': 'b', 'cell13': 'c'}, "
+            "goal={'cell17': 'a', 'cell18': 'b', 'cell19': 'c'}); "
+            "print([str(x) for x in dmptamp.plan(t, planner='pyperplan').actions])")
+    plans = {subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": str(h)},
+                            capture_output=True, text=True, timeout=120).stdout for h in range(1, 6)}
+    assert len(plans) == 1 and "pickplace" in next(iter(plans))

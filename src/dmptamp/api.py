@@ -179,7 +179,8 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
     """Run one task end to end in MuJoCo with the online loop of Fig. 2.1 (plan, ground, execute, observe, replan).
 
     The run is the one `dmptamp run --task FILE` makes for a run of this seed: `simulate(task, policy, seed=s)`
-    repeats the run whose `seed` a `run --json` file lists.
+    repeats the run of that file whose `seed` its `run --json` lists (a random task's run draws its task from
+    the seed first, so a task rebuilt from its JSON is grounded with other draws).
 
     Args:
         task: a grid `Task`, or a stacking `StackTask`.
@@ -203,14 +204,7 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
     Raises:
         InputError: an option that is not a run option, a value it does not take, or one towers do not take.
     """
-    if feedback is not None and not isinstance(feedback, bool):
-        raise InputError(f"feedback is True, False or None, got {feedback!r}")
-    if video is not None and not isinstance(video, (str, Path)):
-        raise InputError(f"video is a path, got {video!r:.60}")
-    if video is not None:
-        from dmptamp.io import check_writable
-
-        check_writable(video)
+    _check_simulate(task, policy, max_actions=max_actions, feedback=feedback, video=video, options=options)
     limits = LoopLimits(max_actions=max_actions)
     if isinstance(task, StackTask):
         return _simulate_stacks(task, policy, seed=seed, limits=limits, feedback=feedback is not False, video=video,
@@ -222,7 +216,34 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
     return run_one(policy, spec, 0, seed, video=video, limits=limits).record
 
 
-TOWER_OPTIONS = ("robot", "planner", "faults", "fault_kinds")   # the run options towers take (`simulate`)
+def _check_simulate(task: object, policy: object, *, max_actions: object, feedback: object, video: object,
+                    options: dict[str, object]) -> None:
+    """`simulate`'s arguments, each what it takes (InputError, one line), before any simulation starts."""
+    if not isinstance(task, (Task, StackTask)):
+        raise InputError(f"simulate takes a Task or a StackTask (dmptamp.read_task), got {type(task).__name__}")
+    if not isinstance(policy, Policy):
+        raise InputError(f"simulate takes a Policy (load_policy, cached_policy), got {type(policy).__name__}")
+    if feedback is not None and not isinstance(feedback, bool):
+        raise InputError(f"feedback is True, False or None, got {feedback!r}")
+    if isinstance(max_actions, bool) or not isinstance(max_actions, int) or max_actions < 1:
+        raise InputError(f"max_actions is a whole number ≥ 1, got {max_actions!r}")
+    towers = isinstance(task, StackTask)
+    allowed = TOWER_OPTIONS if towers else RUN_OPTIONS
+    odd = sorted(set(options) - set(allowed))
+    if odd:
+        what = "towers take" if towers else "simulate takes the run options"
+        raise InputError(f"{odd[0]}: not an option of simulate; {what} {', '.join(allowed)} (the task gives the "
+                         "rest)")
+    if video is not None and not isinstance(video, (str, Path)):
+        raise InputError(f"video is a path, got {video!r:.60}")
+    if video is not None:
+        from dmptamp.io import check_writable
+
+        check_writable(video)
+
+
+RUN_OPTIONS = ("robot", "planner", "grasp", "faults", "fault_kinds", "dynamic", "dynamic_rate", "reactive", "detour")
+TOWER_OPTIONS = ("robot", "planner", "faults", "fault_kinds")   # the run options `simulate` takes (towers: fewer)
 
 
 def _simulate_stacks(task: StackTask, policy: Policy, *, seed: int, limits: LoopLimits, feedback: bool,
@@ -231,9 +252,6 @@ def _simulate_stacks(task: StackTask, policy: Policy, *, seed: int, limits: Loop
     from dmptamp.experiments.stacking import StackSpec, run_stack
 
     checked = checked_options({**options, "seed": seed})
-    refused = sorted(set(checked) - {*TOWER_OPTIONS, "seed"})
-    if refused:
-        raise InputError(f"{refused[0]}: not for towers (yet); towers take {', '.join(TOWER_OPTIONS)}")
     spec = StackSpec(runs=1, task=task, feedback=feedback, **checked)
     return run_stack(policy, spec, seed, video=video, limits=limits).record
 
@@ -305,11 +323,11 @@ def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video
     if resume and figures is not None:
         raise InputError("figures need every run's paths, which the journal does not keep; draw them in an "
                          "experiment without resume")
-    outputs = {"json": json, "its journal": None if json is None else _journal_of(json), "video": video,
-               "figures": figures}
-    odd = [name for name, path in outputs.items() if path is not None and not isinstance(path, (str, Path))]
+    given = {"json": json, "video": video, "figures": figures}
+    odd = [name for name, path in given.items() if path is not None and not isinstance(path, (str, Path))]
     if odd:
-        raise InputError(f"{odd[0]} is a path, got {outputs[odd[0]]!r}")
+        raise InputError(f"{odd[0]} is a path, got {given[odd[0]]!r:.60}")
+    outputs = {**given, "its journal": None if json is None else _journal_of(json)}
     check_distinct([("output", name, path) for name, path in outputs.items() if path is not None])
     for path in (json, video):
         if path is not None:

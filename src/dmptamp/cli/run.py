@@ -338,13 +338,13 @@ def check_options(args: argparse.Namespace) -> None:
         from dmptamp.experiments.engines.parallel import reachable
 
         reachable(args.ray)
-    for line in idle_options(args):
-        info(f"dmptamp: warning: {line}")
 
 
 def idle_options(args: argparse.Namespace) -> list[str]:
     """The options given that change nothing, each as a warning."""
-    idle = [f"--{name} does nothing without --dynamic" for name, value in
+    idle = ["--feedback does nothing with --planner pyperplan (Table 3.1's PDDL carries no constraints)"] \
+        if args.planner == "pyperplan" and args.feedback == "on" else []
+    idle += [f"--{name} does nothing without --dynamic" for name, value in
             (("reactive", args.reactive), ("detour", args.detour), ("dynamic-rate", args.dynamic_rate))
             if value is not None and not args.dynamic]
     if args.fault_kinds and not args.faults:
@@ -359,6 +359,8 @@ def run(args: argparse.Namespace) -> int:
     if towers is not False:
         return run_towers(args, towers)
     check_options(args)
+    for line in idle_options(args):   # once, before the policy is loaded
+        info(f"dmptamp: warning: {line}")
     policy = Policy.load(args.policy or default_policy_path())
     totals = execute(args, policy)
     # with faults, failed actions are expected; every fault must be seen and every task completed

@@ -73,7 +73,7 @@ def run_one(policy: Policy, spec: ExperimentSpec, k: int, run_seed: int, *,
             hand, layout.grid, layout.cube, settings.grasp_height, margin=grounder.cfg.footprint_margin,
             noise=cell_noise(layout.grid, layout.cube) if spec.source.vary_sizes else 0.0)
         record = run_task(sim, grounder, goal, planner=spec.planner, on_action=_numbered(on_action, k),
-                          disturbance=injector, rules=rules, limits=_with_feedback(limits, spec.feedback))
+                          disturbance=injector, rules=rules, limits=_with_feedback(limits, spec.fed_back))
         seconds = time.perf_counter() - start - sim.render_s   # the run's own time: its rendering apart
     render_s = time.perf_counter() - start - seconds              # frames, and the video's encoding at its end
     return Run(run_seed, layout, record, seconds, injector.faults if injector else [],

@@ -315,6 +315,12 @@ class ExperimentSpec:
                              "dmptamp run --task FILE)")
         return cls.of(rows=task.grid.rows, cols=task.grid.cols, cubes=len(task.cubes), task=task, **options)
 
+    @property
+    def fed_back(self) -> bool:
+        """Whether motion feeds back to the planner: `feedback`, and a planner whose task can carry constraints
+        (pyperplan reads Table 3.1's PDDL, which cannot)."""
+        return self.feedback and self.planner != "pyperplan"
+
     def run_seeds(self) -> list[int]:
         """The seed of each run, drawn from `seed`."""
         return [int(s) for s in np.random.default_rng(self.seed).integers(0, 2**31 - 1, size=self.runs)]
@@ -322,5 +328,5 @@ class ExperimentSpec:
     def to_json(self) -> dict[str, Any]:
         """The experiment's settings, as the top of `dmptamp run --json` has them."""
         return {"seed": self.seed, "robot": self.robot, **self.source.to_json(), "grasp": self.grasp,
-                "planner": self.planner, "feedback": "on" if self.feedback else "off", **self.faults.to_json(),
+                "planner": self.planner, "feedback": "on" if self.fed_back else "off", **self.faults.to_json(),
                 **self.scenario.to_json()}

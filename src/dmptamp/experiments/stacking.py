@@ -26,7 +26,7 @@ import numpy as np
 
 from dmptamp.errors import InputError
 from dmptamp.experiments.rearrangement import video_recording
-from dmptamp.experiments.spec import FAULT_STREAM
+from dmptamp.experiments.spec import FAULT_STREAM, checked_options
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.faults import Assessment, assess
@@ -72,6 +72,7 @@ class StackSpec:
     feedback: bool = True                     # refused moves become constraints of the planner (`tamp.stacking`)
 
     def __post_init__(self) -> None:
+        self._check_types()
         if self.planner not in STACK_PLANNERS:
             why = " (pyperplan reads no :equality)" if self.planner in PLANNERS else ""
             raise InputError(f"towers are planned by Fast Downward: --planner {' or '.join(STACK_PLANNERS)}, got "
@@ -83,6 +84,19 @@ class StackSpec:
                              "top blocks keeps their order: a random arrangement is rarely reachable)")
         if not 0.0 <= self.faults <= 1.0:
             raise InputError(f"the fault rate is a probability in [0, 1], got {self.faults}")
+
+    def _check_types(self) -> None:
+        """Each field what it takes, as the command line and `ExperimentSpec.of` check them (InputError)."""
+        checked_options({"runs": self.runs, "seed": self.seed, "planner": self.planner, "robot": self.robot,
+                         "faults": self.faults, "fault_kinds": self.fault_kinds, "feedback": self.feedback,
+                         "task_file": self.task_file})
+        if self.task is not None and not isinstance(self.task, StackTask):
+            raise InputError(f"a StackSpec runs a StackTask (dmptamp.read_task of a stacking file), got "
+                             f"{type(self.task).__name__}; a grid Task runs with ExperimentSpec.of_task")
+        if not all(isinstance(n, int) and not isinstance(n, bool) for n in (self.places, self.blocks)):
+            raise InputError(f"places and blocks are whole numbers, got {self.places!r} and {self.blocks!r}")
+        StackFaultInjector.check_kinds(self.fault_kinds)
+        robot(self.robot)   # InputError for an unknown name
 
     def task_of(self, rng: np.random.Generator) -> StackTask:
         """The run's task: the given one, or random towers drawn from `rng`."""
@@ -167,6 +181,7 @@ class StackTotals:
     constraints: int = 0              # fed back from motion to the planner, all runs
     no_grounded_plan: int = 0         # runs that ended because no plan grounds under the constraints
     planning_s_per_run: float = 0.0   # s: planning and grounding ahead
+    feedback_iterations: int = 0      # rounds of feedback, all runs
 
     @classmethod
     def of(cls, runs: list[StackRun]) -> StackTotals:
@@ -183,7 +198,8 @@ class StackTotals:
                    sum(len(r.faults) for r in runs), sum(f.detected for r in runs for f in r.faults),
                    sum(f.recovered for r in runs for f in r.faults), sum(len(r.record.constraints) for r in runs),
                    sum(r.record.no_grounded_plan for r in runs),
-                   float(np.mean([r.record.planning_s for r in runs])) if runs else 0.0)
+                   float(np.mean([r.record.planning_s for r in runs])) if runs else 0.0,
+                   sum(r.record.feedback_iterations for r in runs))
 
     def to_json(self) -> dict[str, Any]:
         """Every total by its field's name (the `totals` of `dmptamp run --json` for towers)."""

@@ -33,10 +33,15 @@ class StackFaultInjector(FaultDraw):
     `faults`."""
 
     def __init__(self, rate: float, kinds: tuple[str, ...], rng: np.random.Generator) -> None:
+        self.check_kinds(kinds)
+        super().__init__(rate, kinds, rng)
+
+    @staticmethod
+    def check_kinds(kinds: tuple[str, ...]) -> None:
+        """InputError unless every kind is one of `STACK_FAULT_KINDS`."""
         unknown = sorted(set(kinds) - set(STACK_FAULT_KINDS))
         if unknown:
             raise InputError(f"faults between stacks are {', '.join(STACK_FAULT_KINDS)}, got {', '.join(unknown)}")
-        super().__init__(rate, kinds, rng)
 
     def after_action(self, sim: StackWorld, cube: str) -> None:
         assert isinstance(sim, StackSimulation)   # its physics: someone else's hand

@@ -1,7 +1,7 @@
 """The grid's task planner hears from the motion layer (thesis ch. 4, "limited connectivity").
 
     plan ← Fast Downward(state, goal, grasp rules, constraints)
-    repeat (at most `LoopLimits.max_feedback` rounds):
+    repeat (at most `LoopLimits.max_feedback` rounds, then the run ends before the hand moves):
         ground every action of the plan ahead, as its execution will (`Grounder.check_ahead`)
         all ground: execute the plan
         action k refused: its constraint (`task.grid_constraints.blocked`) from the state the plan leaves
@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from dmptamp.errors import GraspError, OutOfRangeError
+from dmptamp.errors import GraspError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.grounding.core import Refusal
 from dmptamp.grounding.grounder import Pose
@@ -35,6 +35,12 @@ from dmptamp.task.rearrangement import apply
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.grid import State
+
+
+class FeedbackEnded(NoPlanError):
+    """Feedback ended without a plan that grounds and without a proof that none does (the bound, or a refusal
+    that teaches nothing new): the run ends before the hand moves."""
+
 
 Planner = Callable[[Sequence[Blocked]], list[Action]]   # a plan from the loop's belief under the constraints
 
@@ -59,21 +65,27 @@ class GridFeedback:
     max_rounds: int
 
     def plan(self, planner: Planner, start: Pose, state: State) -> list[Action]:
-        """A plan from `state` that grounds from `start`, or the last one after `max_rounds` rounds.
+        """A plan from `state` whose every action grounds from `start`; the hand moves on no other.
 
         Raises:
-            NoPlanError: no plan reaches the goal under the constraints (the record says so).
+            NoPlanError: no plan reaches the goal under the constraints (the planner's proof); `FeedbackEnded`
+                when none grounded within `max_rounds` rounds, or a refusal taught nothing new (the run ends
+                before the hand moves; the record keeps the constraints).
         """
-        actions = planner(self.record.constraints)
-        for _ in range(self.max_rounds):
-            if not self._learned(actions, start, state):
-                break
+        rounds = 0
+        while True:
+            actions = planner(self.record.constraints)   # NoPlanError: none avoids the constraints
+            if not self._refused(actions, start, state):
+                return actions
+            if rounds == self.max_rounds:
+                raise FeedbackEnded(f"no plan grounds after {self.max_rounds} rounds of feedback from motion "
+                                    "(LoopLimits.max_feedback)")
+            rounds += 1
             self.record.feedback_iterations += 1
-            actions = planner(self.record.constraints)
-        return actions
 
-    def _learned(self, actions: list[Action], start: Pose, state: State) -> bool:
-        """Ground `actions` ahead from `state` and `start`; whether a refusal taught a new constraint."""
+    def _refused(self, actions: list[Action], start: Pose, state: State) -> bool:
+        """Ground `actions` ahead from `state` and `start`: whether one is refused, its constraints then learned
+        (NoPlanError where it teaches nothing new)."""
         states = [state]
         for action in actions:
             states.append(apply(states[-1], action))
@@ -81,7 +93,9 @@ class GridFeedback:
         if refused is None:
             return False
         k, moves = refused
-        return [self.constrain(action, states[k], exc) for action, exc in moves][0]
+        if not [self.constrain(action, states[k], exc) for action, exc in moves][0]:
+            raise FeedbackEnded(f"'{actions[k]}' is refused ({moves[0][1]}) and teaches the planner nothing new")
+        return True
 
     def constrain(self, action: Action, state: State, exc: OutOfRangeError) -> bool:
         """Add the constraint of `action` refused in `state`; False where none is learned (module docstring)."""

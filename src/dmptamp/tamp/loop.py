@@ -44,7 +44,7 @@ from dmptamp.control.detour import DetourRequest
 from dmptamp.control.execution import Reactions
 from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
-from dmptamp.tamp.grid_feedback import GridFeedback, start_of
+from dmptamp.tamp.grid_feedback import FeedbackEnded, GridFeedback, start_of
 from dmptamp.tamp.records import ActionRecord, Anomaly, RunRecord
 from dmptamp.tamp.world import Disturbance, World
 from dmptamp.task.grid_constraints import Blocked
@@ -151,7 +151,7 @@ class _OnlineLoop(Generic[WorldT]):
         try:
             self._plan()
         except NoPlanError as exc:
-            self.record.no_grounded_plan = bool(self.record.constraints)
+            self.record.no_grounded_plan = bool(self.record.constraints) and not isinstance(exc, FeedbackEnded)
             self.record.unsolvable, self.record.reason = not self.record.constraints, self._no_plan(exc)
             return self.record
         self.record.plan_length = len(self.queue)
@@ -197,7 +197,7 @@ class _OnlineLoop(Generic[WorldT]):
 
     def _no_plan(self, exc: NoPlanError) -> str:
         """Why the run ends without a plan; with constraints from motion, the planner proved none avoids them."""
-        if not self.record.constraints:
+        if not self.record.constraints or isinstance(exc, FeedbackEnded):
             return str(exc)
         shown = self.record.constraints[:SHOWN]
         more = f"; … {len(self.record.constraints)} in all (the run's constraints)" if self.record.constraints[SHOWN:] \
@@ -209,7 +209,7 @@ class _OnlineLoop(Generic[WorldT]):
         try:
             self._plan()
         except NoPlanError as exc:
-            self.record.no_grounded_plan = bool(self.record.constraints)
+            self.record.no_grounded_plan = bool(self.record.constraints) and not isinstance(exc, FeedbackEnded)
             self.record.reason = f"replanning failed: {self._no_plan(exc)}"
         except DmptampError as exc:
             self.record.reason = f"replanning failed: {exc}"

@@ -375,7 +375,13 @@ def render_sweep(path: Path, summary: dict[str, Any]) -> str:
 
 
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write `report.html` (or `out`) for the run directory `run_dir` (or a sweep's directory), atomically."""
+    """Write `report.html` (or `out`) for the run directory `run_dir` (or a sweep's directory), atomically.
+
+    `out` is an HTML page (its name ends in .html or .htm): never one of the files the report reads.
+    """
+    if out is not None and Path(out).suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"the report is an HTML page: --out {out} must end in .html (the files of the run "
+                         "directory are its input)")
     folder = Path(run_dir)
     if folder.is_dir() and not (folder / "run.json").exists() and (folder / "summary.json").exists():
         summary = _read_json(folder / "summary.json")
