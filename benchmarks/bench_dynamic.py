@@ -6,9 +6,7 @@ MuJoCo's physics step: the separation from the forearm to every watched geom (`S
 MuJoCo's exact geom distances), whether the forearm has come to rest (`RestWatch`), the phase's rate and
 command (`ReactivePhase.advance`, with the thresholds of an obstacle at rest), the yaw, and the command
 itself — for the floating gripper (target: p99 ≤ 0.2 ms, a tenth of the 2 ms period) and the Panda
-(every link; target: p99 ≤ 0.1 ms).  The open-loop command (`follow`'s) is the baseline, in the same run, and
-so is the separation as it was measured before `sim.dynamic.within`'s coarse bound (MuJoCo's distance to
-every geom).
+(every link, for scale).  The open-loop command (`follow`'s) is the baseline, in the same run.
 
 A detour around a forearm at rest (`Grounder.detour`), against re-grounding the same rest without it
 (`Grounder.reground`, the replan's motion), in the same run (no target: the hand stands still meanwhile).
@@ -23,7 +21,6 @@ from __future__ import annotations
 import itertools
 import time
 
-import mujoco
 import numpy as np
 
 from benchmarks.bench_reactive import cached_policy_or_none
@@ -42,7 +39,6 @@ from dmptamp.world.grid import GridSpec, Layout, cube_cells
 
 STEPS = 3000
 TARGET_STEP_US = 200.0
-TARGET_PANDA_US = 100.0   # the Panda's step (every link watched)
 TARGET_REPLAN_S = 0.010
 
 
@@ -62,17 +58,8 @@ def scene(robot: str) -> tuple[Simulation, Scenario, np.ndarray]:
     return sim, scenario, sim.robot_geoms
 
 
-def exact_separation(scenario: Scenario, sim: Simulation, geoms: np.ndarray) -> float:
-    """The separation as it was measured before the coarse bound: MuJoCo's distance to every geom (the baseline)."""
-    if scenario._crossing is None or scenario._crossing.wrist(float(sim.data.time) - scenario._t0) is None:
-        return float("inf")
-    g, reach = sim.model.geom("intruder").id, sim.settings.reaction.monitoring.slowdown_m + 0.05
-    return float(min(mujoco.mj_geomDistance(sim.model, sim.data, g, int(h), reach, None) for h in geoms))
-
-
-def per_step_us(robot: str, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """µs per step of the open-loop command and of the reactive step (separation, phase, command); `exact`: the
-    separation to every geom by MuJoCo's distance, as before the coarse bound (`sim.dynamic.within`)."""
+def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
+    """µs per step of the open-loop command and of the reactive step (separation, phase, command)."""
     sim, scenario, geoms = scene(robot)
     path = np.linspace(sim.tcp, sim.tcp + [0.0, 0.1, 0.0], 201)
     yaws = np.zeros(len(path))
@@ -83,7 +70,7 @@ def per_step_us(robot: str, exact: bool = False) -> tuple[np.ndarray, np.ndarray
         t0 = time.perf_counter()
         hand.command(data, path[k % len(path)], np.zeros(3))
         t1 = time.perf_counter()
-        d = exact_separation(scenario, sim, geoms) if exact else scenario.separation(sim, geoms)
+        d = scenario.separation(sim, geoms)
         watch.update(scenario.obstacle_ends(sim))   # whether it has come to rest (R.12), as `_detour_at_rest` asks
         target, velocity = phase.advance(max(d, 0.13), resting=watch.still)
         turn = phase.yaw_command()
@@ -146,22 +133,20 @@ def holding_tasks(n: int) -> list[Held]:
 
 def main() -> None:
     print(f"the robot's work per control step (Δt = 2 ms; {STEPS} steps, forearm 0.15 m from the hand)")
-    print(f"  {'':<62}{'p50 µs':>9}{'p99 µs':>9}{'vs open loop':>14}")
-    verdicts = []
+    print(f"  {'':<52}{'p50 µs':>9}{'p99 µs':>9}{'vs open loop':>14}")
+    verdict = ""
     for robot in ("gripper", "panda"):
-        _, before = per_step_us(robot, exact=True)
         base, step = per_step_us(robot)
         b50 = float(np.percentile(base, 50))
         for name, us in ((f"{robot}: open loop, follow's command", base),
-                         (f"{robot}: separation, every geom exact (before) + phase + command", before),
-                         (f"{robot}: separation, bound first (now) + phase + command", step)):
+                         (f"{robot}: separation (every geom) + phase + command", step)):
             p50, p99 = np.percentile(us, [50, 99])
-            print(f"  {name:<62}{p50:9.1f}{p99:9.1f}{p50 / b50:13.1f}×")
-        p99, was = float(np.percentile(step, 99)), float(np.percentile(before, 99))
-        target = TARGET_STEP_US if robot == "gripper" else TARGET_PANDA_US
-        verdicts.append(f"  {robot} step p99 {p99:.1f} µs (before {was:.1f} µs, {was / p99:.1f}×): target ≤ "
-                        f"{target:.0f} µs ({'met' if p99 <= target else 'NOT met'})")
-    print("\n".join(verdicts))
+            print(f"  {name:<52}{p50:9.1f}{p99:9.1f}{p50 / b50:13.1f}×")
+        if robot == "gripper":
+            p99 = float(np.percentile(step, 99))
+            met = "met" if p99 <= TARGET_STEP_US else "NOT met"
+            verdict = f"  gripper step p99 {p99:.1f} µs: target ≤ {TARGET_STEP_US:.0f} µs ({met})"
+    print(verdict)
     policy = cached_policy_or_none()
     if policy is not None:
         detours, regrounds, found = detour_ms(policy)

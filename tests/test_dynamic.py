@@ -180,30 +180,3 @@ def test_the_hand_reacts_within_one_control_step_on_every_seed(reduced_policy, s
     timed = [e.reaction_s for e in events if e.reaction_s is not None]
     assert timed and all(r <= 0.002 + 1e-9 for r in timed), timed
 
-
-def test_the_coarse_bound_leaves_every_separation_as_mujocos_distance_to_every_geom():
-    """`within` leaves out only geoms whose bounding sphere lies `reach` or more from the forearm, where MuJoCo's
-    distance would be `reach` itself: the Panda's separation is the same as to every one of its 35 geoms, with
-    the forearm anywhere from touching the hand to far off."""
-    import mujoco
-
-    from dmptamp.sim.dynamic import INTRUDER, within
-    from dmptamp.sim.robots import hand_spec, sim_settings
-
-    layout = Layout()
-    scenario = Scenario(DynamicSettings(("intruder",)), np.random.default_rng(0))
-    sim = Simulation(layout, {c: None for c in layout.grid.cells} | {"cell11": "cube1"},
-                     settings=sim_settings(hand_spec("panda"), layout.cube), dynamic=scenario)
-    model, data, geoms = sim.model, sim.data, sim.robot_geoms
-    g, reach = model.geom(INTRUDER).id, sim.settings.reaction.monitoring.slowdown_m + 0.05
-    mocap, rng, pruned = model.body_mocapid[model.body(INTRUDER).id], np.random.default_rng(1), 0
-    for _ in range(300):
-        data.mocap_pos[mocap] = sim.tcp + rng.uniform([-0.5, -0.5, -0.05], [0.5, 0.5, 0.6])
-        data.mocap_quat[mocap] = (q := rng.normal(size=4)) / np.linalg.norm(q)
-        mujoco.mj_kinematics(model, data)
-        every = min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms)
-        near = within(model, data, g, geoms, reach)
-        assert min((mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in near), default=reach) \
-            == every
-        pruned += len(geoms) - len(near)
-    assert pruned > 300 * len(geoms) / 4   # the bound leaves out a good part of the arm

@@ -49,7 +49,6 @@ from dmptamp.world.observation import CubePose, Touch
 
 DYNAMIC_KINDS = ("intruder", "moved-target", "occupied-target")
 INTRUDER = "intruder"
-FEW = 8   # robot geoms up to which `within` asks MuJoCo's distance of all of them
 PARKED = np.array([0.0, 0.0, -2.0])     # where the forearm waits, out of sight, between events
 APPROACH = 0.6                          # m the wrist travels to the crossing point
 SPEED = (0.2, 1.0)                      # m/s
@@ -232,8 +231,7 @@ class Scenario:
         data.mocap_quat[mocap] = _z_to(crossing.direction)
         mujoco.mj_kinematics(model, data)
         g, reach = model.geom(INTRUDER).id, sim.settings.reaction.monitoring.slowdown_m + 0.05
-        clear = all(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) >= reach
-                    for h in within(model, data, g, sim.robot_geoms, reach))
+        clear = all(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) >= reach for h in sim.robot_geoms)
         data.mocap_pos[mocap] = PARKED
         mujoco.mj_kinematics(model, data)
         return clear
@@ -346,8 +344,7 @@ class Scenario:
         model, data = sim.model, sim.data
         g = model.geom(INTRUDER).id
         reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
-        near = within(model, data, g, geoms, reach)
-        return float(min((mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in near), default=reach))
+        return float(min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms))
 
     def end(self, sim: SimView, touched: bool) -> tuple[Touch, ...]:
         """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube).
@@ -365,27 +362,6 @@ class Scenario:
             event.contact = event.robot_caused = touched
         self.events.append(event)
         return () if caused is None else (Touch(caused, "moving", HAND, INTRUDER),)
-
-
-def within(model: mujoco.MjModel, data: mujoco.MjData, capsule: int, geoms: np.ndarray, reach: float) -> np.ndarray:
-    """Those of `geoms` that may come within `reach` of the geom `capsule` (a capsule): the coarse bound first.
-
-    A geom's bounding sphere (centre `geom_xpos`, radius `geom_rbound`) and the capsule's segment give a lower
-    bound of their distance, d ≥ |p − closest point of the segment| − r_bound − r_capsule; a geom whose bound is
-    `reach` or more lies at least that far, where `mj_geomDistance(…, distmax=reach)` returns `reach` itself, so
-    leaving it out changes no separation (MuJoCo's exact distance is asked only where it is near).  A few geoms
-    (`FEW`, the gripper's) are all kept: for them the bound costs more than the distances.
-    """
-    if len(geoms) <= FEW:
-        return geoms
-    radius, half = model.geom_size[capsule][:2]
-    axis = data.geom_xmat[capsule][2::3]                       # the capsule's z axis (column 2 of its frame)
-    offset = data.geom_xpos[geoms] - (data.geom_xpos[capsule] - half * axis)
-    along = np.clip(offset @ axis, 0.0, 2 * half)
-    gap = offset - np.outer(along, axis)                       # from the segment's nearest point to each centre
-    limit = reach + radius + model.geom_rbound[geoms]
-    near: np.ndarray = geoms[np.einsum("ij,ij->i", gap, gap) < limit * limit]
-    return near
 
 
 def _z_to(direction: np.ndarray) -> np.ndarray:
