@@ -29,7 +29,7 @@ BOXES = {
 ARROWS = [("demo", "dmp", ""), ("dmp", "pibb", ""), ("pibb", "policy", "training data"),
           ("task", "obst", "each pickplace"), ("obst", "shape", ""), ("policy", "shape", "θ in µs"),
           ("shape", "exec", "hand paths"), ("exec", "obs", ""), ("obs", "replan", "differs"),
-          ("replan", "task", ""), ("shape", "task", "refusal → constraint\n(towers: --feedback)")]
+          ("replan", "task", ""), ("shape", "task", "refusal → constraint\n(--feedback)")]
 W, H = 2.5, 0.95
 
 

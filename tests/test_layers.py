@@ -4,8 +4,9 @@
 below it, never above, and counting every import statement wherever it stands (inside a function, under
 ``if TYPE_CHECKING:``) there is no cycle between modules.  Only `sim/` imports MuJoCo (and `mink`), so
 that a user can plan and ground for a real arm without it; and importing the package or a lower layer
-loads neither MuJoCo, Gymnasium, Ray nor Fast Downward, and registers no exit hook.  The README's layer
-table lists the packages in this order (`test_the_readme_lists_the_layers_in_their_order`).
+loads neither MuJoCo, Gymnasium, Ray nor Fast Downward, and registers no exit hook.  The layer
+table in docs/development.md lists the packages in this order
+(`test_the_development_page_lists_the_layers_in_their_order`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "dmptamp"
-README = Path(__file__).resolve().parents[1] / "README.md"
+DEVELOPMENT = Path(__file__).resolve().parents[1] / "docs" / "development.md"
 
 # bottom up: (layer, its top-level modules and packages of dmptamp)
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -208,9 +209,9 @@ def test_gymnasium_finds_the_environments_whichever_is_imported_first(code):
     assert done.returncode == 0, done.stderr
 
 
-def test_the_readme_lists_the_layers_in_their_order():
-    """The README's layer table names each layer's folders and modules in the first column of its rows."""
-    section = README.read_text(encoding="utf-8").split("### Layers", 1)[1].split("\n#", 1)[0]
+def test_the_development_page_lists_the_layers_in_their_order():
+    """docs/development.md's layer table names each layer's folders and modules in the first column of its rows."""
+    section = DEVELOPMENT.read_text(encoding="utf-8").split("## Layers", 1)[1].split("\n#", 1)[0]
     rows = re.findall(r"^\| ([^|]*`[^|]*)\|", section, flags=re.M)
     listed = [re.findall(r"`([a-z_]+)/?`", row) for row in rows]
     order = [[m for m in members if m != "__init__"] for _, members in LAYERS]

@@ -57,7 +57,7 @@ if TYPE_CHECKING:
     from dmptamp.motion.recording import Recording
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
-    from dmptamp.tamp import ActionRecord, Anomaly, RunRecord, World, run_task
+    from dmptamp.tamp import ActionRecord, Anomaly, LoopLimits, RunRecord, World, run_task
     from dmptamp.tamp.stacking import StackRunRecord
     from dmptamp.task.files import read_any_task as read_task
     from dmptamp.task.planner import PlanResult
@@ -83,7 +83,7 @@ _LAZY = {
     "Recording": "dmptamp.motion.recording",
     "SimSettings": "dmptamp.sim.settings",
     "Simulation": "dmptamp.sim.simulation",
-    **dict.fromkeys(["ActionRecord", "Anomaly", "RunRecord", "World", "run_task"], "dmptamp.tamp"),
+    **dict.fromkeys(["ActionRecord", "Anomaly", "LoopLimits", "RunRecord", "World", "run_task"], "dmptamp.tamp"),
     "read_task": "dmptamp.task.files",
     "PlanResult": "dmptamp.task.planner",
     "Action": "dmptamp.task.strips",
@@ -101,7 +101,7 @@ __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "BlockSize", "Config", "CubePose", "CubeSize",
     "DmptampError", "ExperimentSpec", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry",
     "InputError",
-    "Layout", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
+    "Layout", "LoopLimits", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
     "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
     "StackRunRecord", "StackSpec", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
     "ground_plan", "experiment", "load_policy", "plan", "read_task", "report", "results", "run_task", "simulate",

@@ -317,8 +317,10 @@ class ExperimentSpec:
 
     @property
     def fed_back(self) -> bool:
-        """Whether motion feeds back to the planner: `feedback`, and a planner whose task can carry constraints
-        (pyperplan reads Table 3.1's PDDL, which cannot)."""
+        """Whether motion feeds back to the planner: `feedback`, and a planner whose task carries constraints.
+
+        pyperplan reads Table 3.1's PDDL, which cannot.
+        """
         return self.feedback and self.planner != "pyperplan"
 
     def run_seeds(self) -> list[int]:
