@@ -40,7 +40,7 @@ validation:
   unrecognized_links: warn
   anchors: warn
 nav:
-  - Home: index.md
+  - Getting started: index.md
   - Using dmptamp: usage.md
   - Tutorials:
       - Your own task: own-task.md
