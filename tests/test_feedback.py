@@ -196,3 +196,22 @@ def test_the_python_api_takes_feedback_as_a_switch(reduced_policy):
     assert grid.completed and grid.constraints == [] and grid.feedback_iterations == 0
     with pytest.raises(InputError, match="feedback is True, False or None"):
         dmptamp.simulate(towers, reduced_policy, feedback="on")
+
+
+def test_towers_feedback_that_runs_out_of_rounds_ends_the_run_before_the_hand_moves(reduced_policy):
+    """As on the grid: no round allowed, the one-move plan over the tower refused ahead: the run ends unproven
+    (not `no_grounded_plan`, not unsolvable) and nothing is executed."""
+    import dmptamp
+    from dmptamp.grounding.stacks import StackGrounder
+    from dmptamp.sim.robots import hand_spec
+    from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
+    from dmptamp.tamp import LoopLimits
+    from dmptamp.tamp.stacking import run_stacks
+
+    task = dmptamp.read_task(OVER_THE_TOWER)
+    hand = hand_spec("gripper")
+    sim = StackSimulation(task.scene, task.initial, settings=stack_settings(hand, task.scene))
+    record = run_stacks(sim, StackGrounder(reduced_policy, task.scene, hand=hand), task,
+                        limits=LoopLimits(max_feedback=0))
+    assert not record.completed and record.actions == [] and not record.no_grounded_plan and not record.unsolvable
+    assert record.reason.startswith("no plan grounds after 0 rounds of feedback from motion")

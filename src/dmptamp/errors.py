@@ -59,6 +59,11 @@ class PlannerTimeout(NoPlanError):
     """The planner did not finish within its time limit."""
 
 
+class FeedbackEnded(NoPlanError):
+    """Feedback from motion ended without a plan that grounds and without a proof that none does (its round
+    bound, or a refusal that teaches nothing new): the run ends before the hand moves, not counted as proven."""
+
+
 class InvalidPlanError(NoPlanError):
     """A plan step's preconditions do not hold, or the plan ends before the goal: there is no usable plan."""
 

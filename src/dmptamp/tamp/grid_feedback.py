@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from dmptamp.errors import GraspError, NoPlanError, OutOfRangeError
+from dmptamp.errors import FeedbackEnded, GraspError, OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.grounding.core import Refusal
 from dmptamp.grounding.grounder import Pose
@@ -35,12 +35,6 @@ from dmptamp.task.rearrangement import apply
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import start_grasp
 from dmptamp.world.grid import State
-
-
-class FeedbackEnded(NoPlanError):
-    """Feedback ended without a plan that grounds and without a proof that none does (the bound, or a refusal
-    that teaches nothing new): the run ends before the hand moves."""
-
 
 Planner = Callable[[Sequence[Blocked]], list[Action]]   # a plan from the loop's belief under the constraints
 
@@ -85,7 +79,7 @@ class GridFeedback:
 
     def _refused(self, actions: list[Action], start: Pose, state: State) -> bool:
         """Ground `actions` ahead from `state` and `start`: whether one is refused, its constraints then learned
-        (NoPlanError where it teaches nothing new)."""
+        (FeedbackEnded where it teaches nothing new)."""
         states = [state]
         for action in actions:
             states.append(apply(states[-1], action))

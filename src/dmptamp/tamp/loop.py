@@ -42,9 +42,9 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.control.detour import DetourRequest
 from dmptamp.control.execution import Reactions
-from dmptamp.errors import DmptampError, InvalidPlanError, NoPlanError, OutOfRangeError
+from dmptamp.errors import DmptampError, FeedbackEnded, InvalidPlanError, NoPlanError, OutOfRangeError
 from dmptamp.grounding import Grounder
-from dmptamp.tamp.grid_feedback import FeedbackEnded, GridFeedback, start_of
+from dmptamp.tamp.grid_feedback import GridFeedback, start_of
 from dmptamp.tamp.records import ActionRecord, Anomaly, RunRecord
 from dmptamp.tamp.world import Disturbance, World
 from dmptamp.task.grid_constraints import Blocked

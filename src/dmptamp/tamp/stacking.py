@@ -41,7 +41,7 @@ import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.control.execution import PickPlace
-from dmptamp.errors import NoPlanError, OutOfRangeError
+from dmptamp.errors import FeedbackEnded, NoPlanError, OutOfRangeError
 from dmptamp.grounding.core import Refusal
 from dmptamp.grounding.records import GroundedAction
 from dmptamp.grounding.stacks import OFF_PLACE, StackGrounder
@@ -184,8 +184,8 @@ class _StackLoop:
         else:
             try:
                 self._plan()
-            except NoPlanError as exc:
-                self.record.unsolvable, self.record.reason = True, str(exc)
+            except NoPlanError as exc:   # FeedbackEnded: a plan may exist, none was found that grounds
+                self.record.unsolvable, self.record.reason = not isinstance(exc, FeedbackEnded), str(exc)
                 return self._end()
         self.record.plan_length = len(self.queue)
         while len(self.record.actions) < self.limits.max_actions:
@@ -210,7 +210,7 @@ class _StackLoop:
             if self.feedback:
                 self._ground_ahead()
         except NoPlanError as exc:
-            if self.record.constraints:
+            if self.record.constraints and not isinstance(exc, FeedbackEnded):
                 self.record.no_grounded_plan = True
                 raise NoPlanError(f"{exc}; under {len(self.record.constraints)} constraint(s) fed back from motion: "
                                   f"{'; '.join(map(str, self.record.constraints))}") from None
@@ -245,8 +245,9 @@ class _StackLoop:
                 if not prefix:
                     raise
                 self.queue = self._planned(self.state)
-        if self._ahead()[1]:
-            raise NoPlanError(f"no plan grounds after {self.limits.max_feedback} rounds of feedback from motion")
+        if self._ahead()[1]:   # not proven: the run ends before the hand moves, as on the grid
+            raise FeedbackEnded(f"no plan grounds after {self.limits.max_feedback} rounds of feedback from motion "
+                                "(LoopLimits.max_feedback)")
 
     def _ahead(self) -> tuple[int, list[Forbidden]]:
         """Ground every action of the queue from the believed stacks, on a stream of r_L draws of its own.
