@@ -60,8 +60,11 @@ class PlannerTimeout(NoPlanError):
 
 
 class FeedbackEnded(NoPlanError):
-    """Feedback from motion ended without a plan that grounds and without a proof that none does (its round
-    bound, or a refusal that teaches nothing new): the run ends before the hand moves, not counted as proven."""
+    """Feedback from motion ended without a plan that grounds and without a proof that none does.
+
+    Its round bound, or a refusal that teaches nothing new: the run ends before the hand moves, not counted as
+    proven (neither `no_grounded_plan` nor unsolvable).
+    """
 
 
 class InvalidPlanError(NoPlanError):
