@@ -316,6 +316,7 @@ def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int
 def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video: str | Path | None,
                    resume: bool) -> None:
     """The experiment's outputs: paths, distinct, writable (InputError otherwise) — before any run starts."""
+    from dmptamp.experiments.engines.journal import journal_path
     from dmptamp.io import check_distinct, check_folder, check_writable
 
     if resume and json is None:
@@ -327,7 +328,7 @@ def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video
     odd = [name for name, path in given.items() if path is not None and not isinstance(path, (str, Path))]
     if odd:
         raise InputError(f"{odd[0]} is a path, got {given[odd[0]]!r:.60}")
-    outputs = {**given, "its journal": None if json is None else _journal_of(json)}
+    outputs = {**given, "its journal": None if json is None else journal_path(json)}
     check_distinct([("output", name, path) for name, path in outputs.items() if path is not None])
     for path in (json, video):
         if path is not None:
@@ -400,7 +401,3 @@ def report(run_dir: str | Path, *, out: str | Path | None = None) -> Path:
     if not isinstance(run_dir, (str, Path)) or (out is not None and not isinstance(out, (str, Path))):
         raise InputError("report takes the run directory and out as paths")
     return write_report(run_dir, out)
-
-
-def _journal_of(json: str | Path) -> Path:
-    return Path(json).with_name(Path(json).name + ".jsonl")

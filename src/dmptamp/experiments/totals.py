@@ -24,8 +24,6 @@ from dmptamp.tamp import ActionRecord, distinct_shapes
 P = TypeVar("P")
 
 
-
-
 def _read(cls: type[P], data: dict[str, Any], convert: dict[str, Any] | None = None) -> P:
     """The part `cls` of a flat run summary: its fields, each through `convert` where given."""
     names = [f.name for f in dataclasses.fields(cls)]   # type: ignore[arg-type]

@@ -53,10 +53,6 @@ class Blocked:
         """The forbidden action's arguments: (source, target, cube)."""
         return self.source, self.target, self.cube
 
-    def holds_in(self, state: State) -> bool:
-        """Whether this constraint forbids its move in `state` (its cube on the source, every cell occupied)."""
-        return state.get(self.source) == self.cube and all(state.get(c) is not None for c in self.cells)
-
     def to_json(self) -> JSONObject:
         """The JSON of a run's ``constraints`` (a public interface, as the towers' `Forbidden`)."""
         return {"kind": "forbidden-move" if self.cells else "never", "action": f"pickplace {' '.join(self.move)}",
