@@ -8,11 +8,13 @@ STAMP  := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+# robosuite only for the arms' model files its wheel ships (never imported; its own pins clash with ours)
+$(STAMP): pyproject.toml Makefile
 	bash scripts/system-deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet --no-deps robosuite==1.5.2
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -8,8 +8,9 @@ import pytest
 from dmptamp.errors import InputError
 from dmptamp.grounding import Grounder
 from dmptamp.sim import Simulation
+from dmptamp.sim.arms import ArmSpec
+from dmptamp.sim.hand_geometry import measure_hand
 from dmptamp.sim.panda import PandaSpec
-from dmptamp.sim.panda_geometry import measure_hand
 from dmptamp.sim.robots import sim_settings
 from dmptamp.tamp import run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout
@@ -80,14 +81,15 @@ def test_a_tall_block_is_carried_by_friction_with_the_hand_tracking_its_path():
     assert np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
 
 
-def test_two_panda_actions_end_to_end(reduced_policy):
+@pytest.mark.parametrize("hand", [PANDA, ArmSpec(arm="ur5e")], ids=["panda", "ur5e"])
+def test_two_arm_actions_end_to_end(reduced_policy, hand):
     layout = Layout()
     initial = {c: None for c in layout.grid.cells}
     initial.update(cell11="cube1", cell12="cube2", cell14="cube3")
     goal = dict(initial, cell11=None, cell13="cube1", cell14=None, cell16="cube3")
-    settings = sim_settings(PANDA, layout.cube)
+    settings = sim_settings(hand, layout.cube)
     sim = Simulation(layout, initial, settings=settings)
-    grounder = Grounder(reduced_policy, layout, hand=PANDA, grasp_height=settings.grasp_height,
+    grounder = Grounder(reduced_policy, layout, hand=hand, grasp_height=settings.grasp_height,
                         rng=np.random.default_rng(0))
     record = run_task(sim, grounder, goal)
     assert record.completed and len(record.actions) == 2

@@ -192,8 +192,8 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
             plans around them; None or True: on, False: the thesis' one-way connection.
         video: write an MP4 of the run there (`run --video`).
         **options: the run options of `dmptamp run` by their command-line names, '-' written '_', with the same
-            defaults: `robot` ("gripper" or "panda"), `planner` ("fd", "fd-lama", "pyperplan"), `grasp` ("auto",
-            "fixed"), `faults` (a probability per action), `fault_kinds`, `dynamic` (scenario kinds),
+            defaults: `robot` ("gripper", "panda" or a built-in arm), `planner` ("fd", "fd-lama", "pyperplan"),
+            `grasp` ("auto", "fixed"), `faults` (a probability per action), `fault_kinds`, `dynamic` (scenario kinds),
             `dynamic_rate`, `reactive`, `detour`; towers take `robot`, `planner`, `faults` and `fault_kinds`.
 
     Returns:

@@ -78,7 +78,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, output
     p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
     p.add_argument("--robot", choices=ROBOT_NAMES, default="gripper",
-                   help="the hand: a floating parallel-jaw gripper, or the Franka Panda arm (default gripper)")
+                   help="the hand: a floating parallel-jaw gripper, the Franka Panda arm, or an arm of robosuite's "
+                        "files with the Franka hand (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     if outputs:
         add_json_option(p, "the results")

@@ -32,7 +32,7 @@ cell nearest to it: ``(that cell, target)`` picks it from where it lies, and a p
 it back there, as the online loop of `tamp` does.
 
 Keywords of `gymnasium.make`: ``rows``, ``cols``, ``cubes`` (default: all cells but one), ``robot``
-("gripper" or "panda", as ``--robot``), ``pitch`` (v_X, v_Y) in m (``--pitch``; Table 3.2's 0.10, 0.15),
+(as ``--robot``: "gripper", "panda" or a built-in arm), ``pitch`` (v_X, v_Y) in m (``--pitch``; Table 3.2's 0.10, 0.15),
 ``policy`` (a `Policy`, a path, or None for `api.cached_policy`), ``planner`` ("fd", "fd-lama",
 "pyperplan"; default "fd", optimal, up to 9 cells, and "fd-lama", satisficing, beyond: A* with LM-cut
 takes seconds to minutes where cubes must swap on larger grids), ``plan_time_limit`` (s for the plan of

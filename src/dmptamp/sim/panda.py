@@ -1,5 +1,5 @@
 """The Franka Emika Panda: its MJCF (from the `gymnasium-robotics` wheel) and IK controller (its hand's
-boxes measured on the model: `sim.panda_geometry`).
+boxes measured on the model: `sim.hand_geometry`).
 
 Model.  The arm's kinematic chain, collision meshes and hand are those of the Franka model that
 ships inside `gymnasium-robotics` (``envs/assets/kitchen_franka/franka_assets``: ``chain.xml``,
@@ -12,19 +12,9 @@ by force-limited servos; the pads made the only friction on a grasped block (geo
 the floating gripper.  The base stands `base_distance` behind the grid's first column, on its
 centre line, facing +X.
 
-Orientation.  The hand points down with its jaws closing along world Y at yaw 0: the TCP frame's
-target rotation is R_z(ψ) diag(1, −1, −1) for a hand yaw ψ (`world.grasps`; 90°: jaws along X).
-In this model q = (0, 0, 0, −1.57, 0, 0, 0) already points the hand down (joint 6 follows a
-different convention from the usual Panda home
+Orientation and control are `sim.arm_control`'s.  In this model q = (0, 0, 0, −1.57, 0, 0, 0)
+already points the hand down (joint 6 follows a different convention from the usual Panda home
 pose), which makes it the posture the IK is drawn to.
-
-Control (`PandaController.command`, once per time step dt).  Differential inverse kinematics
-(`mink`): the QP  min ‖J v − e/dt‖² + c_p ‖q + v dt − q_home‖² + λ‖v‖²  under the joint limits
-(FrameTask on the TCP site, PostureTask, ConfigurationLimit) gives the joint velocity v that
-takes the reference configuration q_ref onto the Cartesian target; q_ref ← q_ref + v dt.  The
-joint servos track (q_ref, v) as the gripper's do: u = q_ref + (k_v / k_p) v gives
-τ = k_p (q_ref − q) + k_v (v − q̇).  The IK runs on the reference, not on the measured joints,
-so the arm's dynamic lag is not hidden: it is what `Simulation` records as the tracking error.
 """
 
 from __future__ import annotations
@@ -35,11 +25,11 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-import mink
 import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
+from dmptamp.sim.arm_control import ArmController, ArmIK, Chain, IKSettings
 from dmptamp.sim.hand import HandMJCF
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
@@ -54,9 +44,7 @@ ARM_JOINTS = tuple(f"robot:{PREFIX}joint{i}" for i in range(1, 8))
 FINGER_JOINTS = (f"robot:{PREFIX}finger_joint1", f"robot:{PREFIX}finger_joint2")
 TCP_SITE = "tcp"
 HOME = (0.0, 0.0, 0.0, -1.57, 0.0, 0.0, 0.0)
-HAND_DOWN = np.diag([1.0, -1.0, -1.0])   # TCP frame in world: jaws along ±Y, fingers pointing down
 REACH_CHECK_HEIGHT = 0.3                 # m above the grasp height that every cell must be reachable at
-IK_TOLERANCE = 1e-4                      # m: a reset pose or reach check must be met this closely
 
 
 @dataclass(frozen=True)
@@ -91,8 +79,8 @@ class PandaSpec(PandaGeometry):
     def mjcf(self, layout: Layout | Scene) -> HandMJCF:
         return panda_mjcf(self, base_position(self, layout))
 
-    def controller(self, model: mujoco.MjModel, timestep: float) -> PandaController:
-        return PandaController(model, self, timestep)
+    def controller(self, model: mujoco.MjModel, timestep: float) -> ArmController:
+        return panda_controller(model, self, timestep)
 
     def check(self, timestep: float, grasp_height: float) -> None:
         if self.pad_solref < 2 * timestep:
@@ -106,7 +94,7 @@ class PandaSpec(PandaGeometry):
         """The blocks fit the hand, and every cell's grasp pose and a point `REACH_CHECK_HEIGHT` above it are
         in reach."""
         self.check_blocks(layout.cube, grasp_height)
-        ik = ArmIK(self, np.array(base_position(self, layout)))
+        ik = panda_ik(self, np.array(base_position(self, layout)))
         for cell, (x, y) in layout.cell_xy.items():
             for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
                 if ik.solve(np.array([x, y, z])) is None:
@@ -135,8 +123,9 @@ def base_position(spec: PandaSpec, layout: Layout | Scene) -> tuple[float, float
     return (-spec.base_distance, (grid.rows - 1) * grid.v_y / 2, 0.0)
 
 
-def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
-    """The Panda's MJCF fragments, from the wheel's files with the changes of the module docstring."""
+def franka_parts(spec: PandaSpec) -> tuple[ET.Element, ET.Element, ET.Element]:
+    """The Franka model's meshes, default classes and arm body, changed as the module docstring says (but for
+    the base's placement, the TCP site and the actuators)."""
     root = assets_dir()
     assets = ET.parse(root / "assets.xml").getroot()
     meshes = assets.find("asset")
@@ -158,6 +147,19 @@ def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
             for key, value in (("priority", "1"), ("condim", "3"), ("friction", f"{spec.pad_friction} 0.005 0.0001"),
                                ("solref", f"{spec.pad_solref} 1"), ("solimp", "0.9 0.95 0.001"), ("margin", "0")):
                 geom.set(key, value)
+    return meshes, defaults, body
+
+
+def jaw_actuators(spec: PandaSpec, joints: tuple[str, str], names: tuple[str, str] | None = None) -> str:
+    """The two fingers' force-limited position servos (MJCF), named after their joints unless `names` says."""
+    return "".join(f'\n    <position name="{n}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {FINGER_TRAVEL}" '
+                   f'forcerange="{-spec.grip_force} {spec.grip_force}"/>'
+                   for j, n in zip(joints, names or joints, strict=True))
+
+
+def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
+    """The Panda's MJCF fragments, from the wheel's files with the changes of the module docstring."""
+    meshes, defaults, body = franka_parts(spec)
     body.set("pos", " ".join(f"{v:.6g}" for v in base))
     for link in body.iter("body"):
         link.set("gravcomp", "1")
@@ -169,8 +171,7 @@ def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:
     kv = [spec.arm_damping_ratio * 2 * np.sqrt(kp) for kp in spec.arm_kp]
     arm = "".join(f'\n    <position name="{j}" joint="{j}" kp="{kp}" kv="{v:.1f}" forcerange="{-t} {t}"/>'
                   for j, kp, v, t in zip(ARM_JOINTS, spec.arm_kp, kv, spec.arm_torque, strict=True))
-    jaws = "".join(f'\n    <position name="{j}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {FINGER_TRAVEL}" '
-                   f'forcerange="{-spec.grip_force} {spec.grip_force}"/>' for j in FINGER_JOINTS)
+    jaws = jaw_actuators(spec, FINGER_JOINTS)
     return HandMJCF(
         worldbody=stand + "\n    " + ET.tostring(body, encoding="unicode"),
         actuator=arm + jaws,
@@ -198,151 +199,21 @@ def arm_model(spec: PandaSpec) -> mujoco.MjModel:
 </mujoco>""")
 
 
-class ArmIK:
-    """Differential IK of the arm alone (`mink`): the TCP onto a world position with the hand down, near home.
-
-    The arm's model has its base at the origin; `base` is where the base stands in the world."""
-
-    def __init__(self, spec: PandaSpec, base: np.ndarray) -> None:
-        self.model = arm_model(spec)
-        self.base = np.asarray(base, dtype=float)
-        self.configuration = mink.Configuration(self.model)
-        self._damping = spec.ik_damping
-        self._target = mink.FrameTask(TCP_SITE, "site", position_cost=1.0, orientation_cost=1.0)
-        self._posture = mink.PostureTask(self.model, cost=spec.posture_cost)
-        self.home = np.zeros(self.model.nq)
-        self.home[: len(HOME)] = HOME
-        self.home[len(HOME):] = FINGER_TRAVEL
-        self._posture.set_target(self.home)
-        self._limits = [mink.ConfigurationLimit(self.model)]
-
-    @property
-    def q(self) -> np.ndarray:
-        return self.configuration.q
-
-    def step(self, position: np.ndarray, dt: float, yaw: float = 0.0) -> np.ndarray:
-        """Move the configuration one step of `dt` towards the TCP at `position`, the hand turned by `yaw`
-        degrees; the joint velocity taken."""
-        self._target.set_target(_pose(position - self.base, yaw))
-        v = mink.solve_ik(self.configuration, [self._target, self._posture], dt, "daqp", damping=self._damping,
-                          limits=self._limits)
-        self.configuration.integrate_inplace(v, dt)
-        return v
-
-    def solve(self, position: np.ndarray, yaw: float = 0.0) -> np.ndarray | None:
-        """Joint values from home that put the TCP at `position` with the hand down, the posture settled
-        (so that no self-motion of the elbow is left for the first step), or None if out of reach."""
-        self.configuration.update(self.home)
-        for _ in range(200):
-            moved = np.abs(self.step(position, 1.0, yaw)).max()
-            error = self._target.compute_error(self.configuration)
-            if moved < 1e-6 and np.linalg.norm(error[:3]) < IK_TOLERANCE and np.linalg.norm(error[3:]) < 1e-3:
-                return self.configuration.q.copy()
-        return None
+def panda_chain() -> Chain:
+    """The Panda's names in its model, and its home posture."""
+    return Chain(ARM_JOINTS, FINGER_JOINTS, FINGER_BODIES, BASE_BODY, TCP_SITE, HOME, FINGER_TRAVEL, "Panda")
 
 
-class PandaController:
-    """Reads and commands the Panda of a compiled scene (see the module docstring for the control law)."""
-
-    def __init__(self, model: mujoco.MjModel, spec: PandaSpec, timestep: float) -> None:
-        self.dt = timestep
-        self._arm_qpos = np.array([model.joint(j).qposadr[0] for j in ARM_JOINTS])
-        self._arm_qvel = np.array([model.joint(j).dofadr[0] for j in ARM_JOINTS])
-        self._jaw_qpos = np.array([model.joint(j).qposadr[0] for j in FINGER_JOINTS])
-        self._jaw_qvel = np.array([model.joint(j).dofadr[0] for j in FINGER_JOINTS])
-        self._arm_act = np.array([model.actuator(j).id for j in ARM_JOINTS])
-        self._jaw_act = np.array([model.actuator(j).id for j in FINGER_JOINTS])
-        self._lead = -model.actuator_biasprm[self._arm_act, 2] / model.actuator_gainprm[self._arm_act, 0]   # k_v / k_p
-        robot = [b for b in range(model.nbody) if _in_subtree(model, b, model.body(BASE_BODY).id)]
-        self.geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in robot
-                               and (model.geom_contype[g] or model.geom_conaffinity[g])])
-        fingers = [model.body(f).id for f in FINGER_BODIES]
-        self.pad_geoms = np.array([g for g in self.geoms if model.geom_bodyid[g] in fingers])
-        self._pad_inset = spec.pad_inset
-        self._ik = ArmIK(spec, model.body(BASE_BODY).pos.copy())
-        self._fk = mujoco.MjData(self._ik.model)
-        self._period = spec.ik_period
-        self._phase = 0
-        self._start = self._velocity = np.zeros(len(ARM_JOINTS))
-        self._yaw = 0.0
-
-    def place(self, data: mujoco.MjData, tcp: np.ndarray, yaw: float = 0.0) -> None:
-        self._yaw = float(yaw)
-        q = self._ik.solve(tcp, self._yaw)
-        if q is None:
-            raise InputError(f"the Panda cannot reach {np.round(tcp, 3).tolist()} with its hand down")
-        n = len(ARM_JOINTS)
-        data.qpos[self._arm_qpos] = q[:n]
-        data.qpos[self._jaw_qpos] = FINGER_TRAVEL
-        data.qvel[self._arm_qvel] = 0.0
-        data.qvel[self._jaw_qvel] = 0.0
-        data.ctrl[self._arm_act] = q[:n]
-        self._phase = 0
-        self.open(data)
-
-    def command(self, data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray,
-                yaw: float | None = None, yaw_rate: float = 0.0) -> None:
-        """Every `ik_period` steps the IK solves for the target one period ahead, position + velocity·period
-        (and yaw + yaw_rate·period; `yaw` None keeps the last one), and the joint reference moves there
-        linearly; a zero `velocity` and `yaw_rate` (hold still) is solved at once."""
-        n = len(ARM_JOINTS)
-        if yaw is not None:
-            self._yaw = float(yaw)
-        if not np.any(velocity) and not yaw_rate:
-            self._ik.step(position, self.dt, self._yaw)
-            self._phase, self._start, self._velocity = 0, self._ik.q[:n].copy(), np.zeros(n)
-        elif self._phase == 0:
-            horizon = self.dt * self._period
-            self._start = self._ik.q[:n].copy()
-            ahead = self._yaw + yaw_rate * horizon
-            self._velocity = self._ik.step(position + velocity * horizon, horizon, ahead)[:n]
-        reference = self._start + self._velocity * (self._phase * self.dt)
-        self._phase = (self._phase + 1) % self._period
-        data.ctrl[self._arm_act] = reference + self._lead * self._velocity
-
-    def open(self, data: mujoco.MjData) -> None:
-        data.ctrl[self._jaw_act] = FINGER_TRAVEL
-
-    def close(self, data: mujoco.MjData) -> None:
-        data.ctrl[self._jaw_act] = 0.0
-
-    def tcp(self, data: mujoco.MjData) -> np.ndarray:
-        """Forward kinematics of the measured joints (on the arm-only model, leaving `data` alone)."""
-        n = len(ARM_JOINTS)
-        self._fk.qpos[:n] = data.qpos[self._arm_qpos]
-        self._fk.qpos[n:] = data.qpos[self._jaw_qpos]
-        mujoco.mj_kinematics(self._ik.model, self._fk)
-        tcp: np.ndarray = self._fk.site(TCP_SITE).xpos + self._ik.base
-        return tcp
-
-    def gap(self, data: mujoco.MjData) -> float:
-        return float(data.qpos[self._jaw_qpos].sum() - 2 * self._pad_inset)
-
-    def yaw(self, data: mujoco.MjData) -> float:
-        """The TCP frame's turn about the vertical from R_z(0) diag(1, −1, −1) (forward kinematics)."""
-        self.tcp(data)
-        rot = self._fk.site(TCP_SITE).xmat.reshape(3, 3)
-        return float(np.degrees(np.arctan2(rot[1, 0], rot[0, 0])))
-
-    def set_pad_friction(self, model: mujoco.MjModel, friction: float) -> None:
-        if not (np.isfinite(friction) and friction >= 0):
-            raise InputError(f"pad friction must be finite and non-negative, got {friction}")
-        model.geom_friction[self.pad_geoms, 0] = friction
+def ik_settings(spec: PandaSpec) -> IKSettings:
+    return IKSettings(spec.posture_cost, spec.ik_damping, spec.ik_period, spec.pad_inset)
 
 
-def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = model.body_parentid[body]
-    return False
+def panda_ik(spec: PandaSpec, base: np.ndarray) -> ArmIK:
+    """The IK of the Panda alone, its base standing at `base` in the world."""
+    return ArmIK(arm_model(spec), panda_chain(), ik_settings(spec), base)
 
 
-def _pose(position: np.ndarray, yaw: float = 0.0) -> mink.SE3:
-    rotation = HAND_DOWN if yaw == 0.0 else _rz(yaw) @ HAND_DOWN
-    return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), np.asarray(position, float))
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(np.radians(yaw)), np.sin(np.radians(yaw))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def panda_controller(model: mujoco.MjModel, spec: PandaSpec, timestep: float) -> ArmController:
+    """Reads and commands the Panda of a compiled scene (`sim.arm_control`)."""
+    ik = panda_ik(spec, model.body(BASE_BODY).pos.copy())
+    return ArmController(model, ik, ik_settings(spec), timestep)

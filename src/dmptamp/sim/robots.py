@@ -14,8 +14,10 @@ from dmptamp.world.robots import robot
 def hand_spec(name: str) -> HandSpec:
     """The default description of the robot `name` (`world.robots`), its module imported when first asked
     for (the Panda's loads `mink`)."""
-    module, _, cls = robot(name).spec.partition(":")
-    spec: HandSpec = getattr(importlib.import_module(module), cls)()
+    described = robot(name)
+    module, _, cls = described.spec.partition(":")
+    options = {"arm": described.arm} if described.arm else {}
+    spec: HandSpec = getattr(importlib.import_module(module), cls)(**options)
     return spec
 
 

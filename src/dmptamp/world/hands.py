@@ -240,7 +240,7 @@ PANDA_FINGER_TRAVEL = 0.04                    # each finger's joint range is [0,
 PALM_MARGIN = 0.01                            # m between a block's top and the palm at the grasp height
 
 
-def _lowered(box: Box, dz: float) -> Box:
+def lowered(box: Box, dz: float) -> Box:
     return box if dz == 0.0 else Box(box.centre, box.half, box.bottom + dz, box.top + dz)
 
 
@@ -272,17 +272,17 @@ class PandaGeometry:
     @property
     def wrist(self) -> Box:
         """The wrist's collision box relative to the TCP (m), as measured on the model."""
-        return _lowered(PANDA_WRIST, self._dz)
+        return lowered(PANDA_WRIST, self._dz)
 
     @property
     def palm(self) -> Box:
         """The palm's collision box relative to the TCP (m)."""
-        return _lowered(PANDA_PALM, self._dz)
+        return lowered(PANDA_PALM, self._dz)
 
     @property
     def finger_closed(self) -> tuple[Box, Box]:
         """The two fingers' collision boxes with the jaws closed, relative to the TCP (m)."""
-        return (_lowered(PANDA_FINGERS_CLOSED[0], self._dz), _lowered(PANDA_FINGERS_CLOSED[1], self._dz))
+        return (lowered(PANDA_FINGERS_CLOSED[0], self._dz), lowered(PANDA_FINGERS_CLOSED[1], self._dz))
 
     @property
     def finger_axis(self) -> tuple[float, float]:

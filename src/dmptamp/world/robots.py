@@ -3,10 +3,12 @@ MuJoCo description, named by module path so that nothing here loads MuJoCo) and 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from dmptamp.errors import InputError
+from dmptamp.world.arms import ARMS, ArmGeometry
 from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry
 
 
@@ -18,11 +20,14 @@ class Robot:
     geometry: Callable[[], HandGeometry]   # what planning and grounding must clear (`world.hands`)
     spec: str                              # "module:Class" of its `sim.hand.HandSpec`, imported by `sim.robots`
     camera_azimuth: float                  # degrees: the view of videos and environments (the Panda's base at −X)
+    arm: str = ""                          # a built-in arm of `world.arms` (its spec's `arm`); "": none
 
 
 ROBOTS = {
     "gripper": Robot("gripper", GripperGeometry, "dmptamp.sim.gripper:GripperSpec", 60.0),
     "panda": Robot("panda", PandaGeometry, "dmptamp.sim.panda:PandaSpec", 125.0),
+    **{name: Robot(name, functools.partial(ArmGeometry, arm=name), "dmptamp.sim.arms:ArmSpec", 125.0, arm=name)
+       for name in ARMS},
 }
 ROBOT_NAMES = tuple(ROBOTS)
 

@@ -1,0 +1,65 @@
+"""The built-in arms (robosuite's MJCF with the Franka hand): geometry measured on the composed model,
+friction grasps tracked within the Panda's bounds (two actions end to end: `tests/test_sim_panda.py`)."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from dmptamp.errors import InputError
+from dmptamp.sim import Simulation
+from dmptamp.sim import arms as sim_arms
+from dmptamp.sim.arms import ArmSpec
+from dmptamp.sim.hand_geometry import measure_arm
+from dmptamp.sim.robots import hand_spec, sim_settings
+from dmptamp.world.arms import ARMS, ArmGeometry
+from dmptamp.world.grid import CubeSize, GridSpec, perturbed_layout
+from dmptamp.world.hands import PandaGeometry
+from dmptamp.world.robots import ROBOT_NAMES, robot
+
+
+def _box(b):
+    return [*b.centre, *b.half, b.bottom, b.top]
+
+
+def test_five_arms_are_built_in_and_named_by_robot():
+    assert set(ARMS) == {"ur5e", "iiwa", "kinova3", "sawyer", "xarm7"}
+    for name in ARMS:
+        assert name in ROBOT_NAMES and robot(name).geometry().name == name
+        assert isinstance(hand_spec(name), ArmSpec) and hand_spec(name).arm == name
+
+
+@pytest.mark.parametrize("arm", sorted(ARMS))
+def test_the_stored_geometry_is_the_one_measured_on_the_composed_model(arm):
+    """Planning uses `world.arms` without MuJoCo: the wrist as measured, the hand the Panda's own."""
+    measured, stored, panda = measure_arm(ArmSpec(arm=arm)), ArmGeometry(arm=arm), PandaGeometry()
+    assert np.allclose(_box(measured.wrist), _box(stored.wrist), atol=1e-7, rtol=0)   # stored to 0.1 µm
+    for got, want in [(measured.palm, panda.palm), *zip(measured.finger_closed, panda.finger_closed, strict=True)]:
+        assert np.allclose(_box(got), _box(want), atol=1e-4, rtol=0)
+    assert measured.finger_axis == panda.finger_axis
+    assert measured.pad_inset == pytest.approx(panda.pad_inset, abs=1e-4)
+
+
+@pytest.mark.parametrize("arm", sorted(ARMS))
+def test_each_arm_carries_a_block_by_friction_tracking_its_path(arm):
+    spec = ArmSpec(arm=arm)
+    layout = perturbed_layout(GridSpec(), CubeSize(), np.random.default_rng(1))
+    state = {c: None for c in layout.grid.cells}
+    state.update(cell11="cube1", cell12="cube2", cell15="cube3")
+    sim = Simulation(layout, state, settings=sim_settings(spec, layout.cube))
+    report = sim.execute_trapezoid("cube1", "cell11", "cell13")
+    assert report.success, report.failure
+    assert abs(report.verdict.grip_gap - 0.04) < 0.002 and report.verdict.slip < 0.002
+    # the Panda's bound on a trapezoid (its corners are harder than a DMP path); measured 0.49–0.96 mm at worst
+    assert report.tracking.max < 0.0015 and report.tracking.median < 0.00025
+    assert np.linalg.norm(report.tracking.place[-1] - sim.grasp_pose("cell13")) < 0.002
+
+
+def test_an_unknown_arm_and_missing_model_files_are_input_errors(monkeypatch):
+    with pytest.raises(InputError, match="unknown arm 'ur10'"):
+        ArmSpec(arm="ur10")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(sim_arms.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "robosuite" else real(name, *a))
+    with pytest.raises(InputError, match="pip install --no-deps robosuite"):
+        sim_arms.robot_file("ur5e")
