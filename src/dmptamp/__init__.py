@@ -11,7 +11,10 @@ The public API (README, "Python API"), by what a user does:
 - a plan: `plan(task)` → `PlanResult` of `Action`s (Fast Downward);
 - hand paths: `Grounder(policy, layout, hand=…).ground(action, blocks, tcp)` → `GroundedAction`
   with a `pick` and a `place` `Motion`, or `ground_plan(task, actions, policy)` for a whole plan;
-  the hands' geometry is `GripperGeometry` or `PandaGeometry` (any `HandGeometry` will do);
+  the hands' geometry is `GripperGeometry` or `PandaGeometry` (any `HandGeometry` will do), or a robot's
+  whole description by its `--robot` name: `hand_spec("ur5e")`;
+- trajectories in time: `GroundedAction.trajectories()` → the pick's and place's `Trajectory` (time stamps,
+  velocities, accelerations), and an arm's `joint_trajectory(arm, layout, trajectory)` → `JointTrajectory`;
 - a simulated run: `simulate(task, policy, robot=…)` → `RunRecord`; the online loop itself is
   `run_task(world, grounder, goal)` on any `World` (`Simulation` is MuJoCo's);
 - the command line's experiments and sweeps: `experiment(policy, ExperimentSpec.of(runs=…, faults=…, …),
@@ -55,6 +58,9 @@ if TYPE_CHECKING:
     from dmptamp.grounding import GroundedAction, Grounder, Motion
     from dmptamp.motion.policy import Policy
     from dmptamp.motion.recording import Recording
+    from dmptamp.motion.trajectory import Trajectory
+    from dmptamp.sim.joint_trajectory import JointTrajectory, joint_trajectory
+    from dmptamp.sim.robots import hand_spec
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
     from dmptamp.tamp import ActionRecord, Anomaly, LoopLimits, RunRecord, World, run_task
@@ -81,6 +87,9 @@ _LAZY = {
     **dict.fromkeys(["GroundedAction", "Grounder", "Motion"], "dmptamp.grounding"),
     "Policy": "dmptamp.motion.policy",
     "Recording": "dmptamp.motion.recording",
+    "Trajectory": "dmptamp.motion.trajectory",
+    **dict.fromkeys(["JointTrajectory", "joint_trajectory"], "dmptamp.sim.joint_trajectory"),
+    "hand_spec": "dmptamp.sim.robots",
     "SimSettings": "dmptamp.sim.settings",
     "Simulation": "dmptamp.sim.simulation",
     **dict.fromkeys(["ActionRecord", "Anomaly", "LoopLimits", "RunRecord", "World", "run_task"], "dmptamp.tamp"),
@@ -100,11 +109,11 @@ _RENAMED = {"read_task": "read_any_task"}   # the public name → its name in it
 __all__ = [
     "Action", "ActionRecord", "ActionReport", "Anomaly", "BlockSize", "Config", "CubePose", "CubeSize",
     "DmptampError", "ExperimentSpec", "GridSpec", "GripperGeometry", "GroundedAction", "Grounder", "HandGeometry",
-    "InputError",
-    "Layout", "LoopLimits", "Motion", "NoPlanError", "Observation", "On", "OutOfRangeError", "PandaGeometry", "Place",
-    "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord", "Scene", "SimSettings", "Simulation",
-    "StackRunRecord", "StackSpec", "StackTask", "Task", "World", "cached_policy", "default_policy_path", "grasp_pose",
-    "ground_plan", "experiment", "load_policy", "plan", "read_task", "report", "results", "run_task", "simulate",
+    "InputError", "JointTrajectory", "Layout", "LoopLimits", "Motion", "NoPlanError", "Observation", "On",
+    "OutOfRangeError", "PandaGeometry", "Place", "PlanResult", "Policy", "PolicyError", "Recording", "RunRecord",
+    "Scene", "SimSettings", "Simulation", "StackRunRecord", "StackSpec", "StackTask", "Task", "Trajectory", "World",
+    "cached_policy", "default_policy_path", "grasp_pose", "ground_plan", "experiment", "hand_spec",
+    "joint_trajectory", "load_policy", "plan", "read_task", "report", "results", "run_task", "simulate",
     "start_pose", "sweep", "train_policy",
 ]
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from dmptamp.arrays import FloatArray
 from dmptamp.control.execution import PickPlace
 from dmptamp.io import JSONObject
+from dmptamp.motion.trajectory import MOTION_TIME, Trajectory, pick_duration, timed
 from dmptamp.task.strips import Action
 from dmptamp.world.grasps import turned, yaw_profile
 from dmptamp.world.grid import CubeSize
@@ -29,7 +30,7 @@ class Motion:
     r_L: float
     obstacles: Obstacles
     corrections: int              # how often r_c was raised after the collision check
-    seconds: float                # obstacle description + policy + DMP + check
+    seconds: float                # compute time: obstacle description + policy + DMP + check (`trajectory`: duration)
     yaw_start: float = 0.0        # the hand's yaw (degrees, `world.grasps`) at the start and at the end
     yaw_end: float = 0.0
     rise: float = 0.0             # m: a pick that first rose straight up where the hand stood (`MotionCore.motion`)
@@ -38,6 +39,17 @@ class Motion:
     def yaws(self) -> FloatArray:
         """The hand's yaw (degrees) at each waypoint: constant, or turning mid-move (`grasps.yaw_profile`)."""
         return yaw_profile(self.positions, self.positions[0], self.positions[-1], self.yaw_start, self.yaw_end)
+
+    def trajectory(self, duration: float = MOTION_TIME) -> Trajectory:
+        """This path in time, played over `duration` s: time stamps, velocities, accelerations (`motion.trajectory`).
+
+        Args:
+            duration: how long the hand takes (s); the simulator's `SimSettings.motion_time` by default.
+
+        Returns:
+            The TCP trajectory, with the hand's yaw and its rate.
+        """
+        return timed(self.positions, duration, self.yaws)
 
     def to_json(self) -> JSONObject:
         """The motion's situation and shape as the run JSON writes them (positions left out)."""
@@ -57,6 +69,20 @@ class GroundedAction:
     def seconds(self) -> float:
         """Motion planning of the pick and the place together (s)."""
         return self.pick.seconds + self.place.seconds
+
+    def trajectories(self, motion_time: float = MOTION_TIME) -> tuple[Trajectory, Trajectory]:
+        """The pick and the place in time, as the simulator plays them.
+
+        The place takes `motion_time` s, the pick goes at the same pace (longer where it first rose straight up).
+
+        Args:
+            motion_time: the place path's duration (s); the simulator's `SimSettings.motion_time` by default.
+
+        Returns:
+            The pick's and the place's TCP trajectories.
+        """
+        n_pick, n_place = len(self.pick.positions), len(self.place.positions)
+        return (self.pick.trajectory(pick_duration(n_pick, n_place, motion_time)), self.place.trajectory(motion_time))
 
     def to_json(self) -> JSONObject:
         """The pick and place motions as the run JSON writes them."""

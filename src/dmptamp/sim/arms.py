@@ -56,6 +56,8 @@ class ArmSpec(ArmGeometry, PandaSpec):
     arm_torque: tuple[float, ...] = ()     # N m per joint; () takes the model's motors' limits
     kp_per_torque: float = 0.0             # k_p / torque limit (rad⁻¹; the Panda's is 20000 / 87 = 230); 0: the arm's
     base_distance: float = -1.0            # m; negative: the arm's own (`world.arms`)
+    velocity_limits: tuple[float, ...] = ()       # rad/s per joint; (): the arm's own (`world.arms`)
+    acceleration_limits: tuple[float, ...] = ()   # rad/s² per joint; (): the arm's own
 
     def __post_init__(self) -> None:
         ArmGeometry.__post_init__(self)
@@ -72,6 +74,15 @@ class ArmSpec(ArmGeometry, PandaSpec):
     def controller(self, model: mujoco.MjModel, timestep: float) -> ArmController:
         ik = arm_ik(self, model.body(BASE_BODY).pos.copy())
         return ArmController(model, ik, _ik_settings(self), timestep)
+
+    def ik(self, layout: Layout | Scene) -> ArmIK:
+        """The arm's IK, its base where a scene of `layout` puts it."""
+        return arm_ik(self, np.array(base_position(_placed(self), layout)))
+
+    def joint_limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Each arm joint's velocity (rad/s) and acceleration (rad/s²) limit (`world.arms`)."""
+        velocity, acceleration = built_in_arm(self.arm).limits()
+        return self.velocity_limits or velocity, self.acceleration_limits or acceleration
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
         """The blocks fit the hand, and every cell's grasp pose and a point above it are in reach."""

@@ -65,6 +65,8 @@ class PandaSpec(PandaGeometry):
     posture_cost: float = 1e-3       # c_p: pull of the home posture in the IK
     ik_damping: float = 1e-6         # λ
     ik_period: int = 2               # time steps per IK solve (4 ms at 2 ms)
+    velocity_limits: tuple[float, ...] = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)   # rad/s: Franka's datasheet
+    acceleration_limits: tuple[float, ...] = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)     # rad/s²: the same
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,6 +83,14 @@ class PandaSpec(PandaGeometry):
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> ArmController:
         return panda_controller(model, self, timestep)
+
+    def ik(self, layout: Layout | Scene) -> ArmIK:
+        """The arm's IK, its base where a scene of `layout` puts it."""
+        return panda_ik(self, np.array(base_position(self, layout)))
+
+    def joint_limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Each arm joint's velocity (rad/s) and acceleration (rad/s²) limit."""
+        return self.velocity_limits, self.acceleration_limits
 
     def check(self, timestep: float, grasp_height: float) -> None:
         if self.pad_solref < 2 * timestep:

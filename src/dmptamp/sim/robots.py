@@ -12,8 +12,19 @@ from dmptamp.world.robots import robot
 
 
 def hand_spec(name: str) -> HandSpec:
-    """The default description of the robot `name` (`world.robots`), its module imported when first asked
-    for (the Panda's loads `mink`)."""
+    """The default description of the robot `name` (`world.robots`).
+
+    Its module is imported when first asked for (the Panda's and the arms' load `mink`).
+
+    Args:
+        name: a `--robot` name: "gripper", "panda", or a built-in arm ("ur5e", "iiwa", "kinova3", "sawyer", "xarm7").
+
+    Returns:
+        The robot's `HandSpec`: its hand's geometry for grounding, and for an arm its IK and joint limits.
+
+    Raises:
+        InputError: an unknown name (exit code 2).
+    """
     described = robot(name)
     module, _, cls = described.spec.partition(":")
     options = {"arm": described.arm} if described.arm else {}
@@ -22,6 +33,14 @@ def hand_spec(name: str) -> HandSpec:
 
 
 def sim_settings(hand: HandSpec, cube: CubeSize, reaction: ReactiveSettings | None = None) -> SimSettings:
-    """Default settings with `hand`, grasping blocks of `cube` at the height that hand needs for them, and
-    the reactive controller's `reaction` (default: `ReactiveSettings()`)."""
+    """Default settings with `hand`, grasping blocks of `cube` at the height that hand needs for them.
+
+    Args:
+        hand: the robot's description (`hand_spec`).
+        cube: the blocks' size.
+        reaction: the reactive controller's settings (default: `ReactiveSettings()`).
+
+    Returns:
+        The simulator's settings.
+    """
     return SimSettings(hand=hand, grasp_height=hand.grasp_height(cube), reaction=reaction or ReactiveSettings())

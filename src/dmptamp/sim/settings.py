@@ -12,6 +12,7 @@ import numpy as np
 
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.errors import InputError
+from dmptamp.motion.trajectory import MOTION_TIME
 from dmptamp.sim.gripper import GripperSpec
 from dmptamp.sim.hand import HandSpec
 from dmptamp.world.hands import GRASP_HEIGHT
@@ -27,7 +28,7 @@ class SimSettings:
     """
 
     timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
-    motion_time: float = 1.5        # per pick or place path
+    motion_time: float = MOTION_TIME   # per pick or place path (1.5 s)
     settle_time: float = 0.1        # holding a path's end before closing or opening
     close_time: float = 0.25
     open_time: float = 0.25

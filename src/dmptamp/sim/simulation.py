@@ -34,6 +34,7 @@ import numpy as np
 
 from dmptamp.control.execution import PickPlace, Reactions
 from dmptamp.errors import ExecutionError, InputError
+from dmptamp.motion.trajectory import pick_duration
 from dmptamp.sim.following import ReactiveFollowing
 from dmptamp.sim.monitor import ContactWatch
 from dmptamp.sim.paths import checked_path, checked_point, checked_yaws, lifted, shifted, trapezoid_pickplace
@@ -377,8 +378,8 @@ class Simulation:
             self.dynamic.begin(self, cube, move.target, pick, place)
             self._following = ReactiveFollowing(self, self.dynamic, move.target, reactions)
         try:
-            pace = max(1.0, len(pick) / len(place))   # a pick that first rose has more waypoints: more time
-            tracked_pick, pick_errors, moved = self._move(pick, s.motion_time * pace, "pick", pick_yaws, target=cube)
+            duration = pick_duration(len(pick), len(place), s.motion_time)
+            tracked_pick, pick_errors, moved = self._move(pick, duration, "pick", pick_yaws, target=cube)
             if moved.any():   # the target moved: the place path starts where the grasp ended up
                 place = shifted(place, moved)
             self.hold(s.settle_time, "pick")

@@ -241,6 +241,7 @@ PALM_MARGIN = 0.01                            # m between a block's top and the 
 
 
 def lowered(box: Box, dz: float) -> Box:
+    """`box` moved `dz` along Z (m)."""
     return box if dz == 0.0 else Box(box.centre, box.half, box.bottom + dz, box.top + dz)
 
 

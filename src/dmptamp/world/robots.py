@@ -30,6 +30,7 @@ ROBOTS = {
        for name in ARMS},
 }
 ROBOT_NAMES = tuple(ROBOTS)
+ARM_NAMES = tuple(name for name in ROBOTS if name != "gripper")   # the robots with joints
 
 
 def robot(name: str) -> Robot:
