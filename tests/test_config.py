@@ -17,7 +17,8 @@ from dmptamp.config import (
     from_dict,
 )
 from dmptamp.errors import InputError
-from dmptamp.world.hands import GripperGeometry, PandaGeometry
+from dmptamp.world.hands import GripperGeometry
+from dmptamp.world.jaw_hand import PandaGeometry
 from dmptamp.world.observation import SuccessCriteria
 
 

@@ -26,7 +26,8 @@ from dmptamp.world.grasps import (
     yaw_profile,
 )
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, cell_noise, cube_cells
-from dmptamp.world.hands import GripperGeometry, PandaGeometry
+from dmptamp.world.hands import GripperGeometry
+from dmptamp.world.jaw_hand import PandaGeometry
 from dmptamp.world.obstacles import Box
 
 CUBE = CubeSize()

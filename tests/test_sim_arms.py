@@ -14,7 +14,7 @@ from dmptamp.sim.hand_geometry import measure_arm
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.world.arms import ARMS, ArmGeometry
 from dmptamp.world.grid import CubeSize, GridSpec, perturbed_layout
-from dmptamp.world.hands import PandaGeometry
+from dmptamp.world.jaw_hand import PandaGeometry
 from dmptamp.world.robots import ROBOT_NAMES, robot
 
 

@@ -14,7 +14,7 @@ from dmptamp.sim.panda import PandaSpec
 from dmptamp.sim.robots import sim_settings
 from dmptamp.tamp import run_task
 from dmptamp.world.grid import CubeSize, GridSpec, Layout, perturbed_layout
-from dmptamp.world.hands import PALM_MARGIN, PandaGeometry
+from dmptamp.world.jaw_hand import PALM_MARGIN, PandaGeometry
 
 PANDA = PandaSpec()
 

@@ -69,7 +69,8 @@ if TYPE_CHECKING:
     from dmptamp.task.planner import PlanResult
     from dmptamp.task.strips import Action
     from dmptamp.world.grid import CubeSize, GridSpec, Layout
-    from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry, grasp_pose, start_pose
+    from dmptamp.world.hands import GripperGeometry, HandGeometry, grasp_pose, start_pose
+    from dmptamp.world.jaw_hand import PandaGeometry
     from dmptamp.world.observation import ActionReport, CubePose, Observation
     from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask
     from dmptamp.world.task import Task
@@ -97,8 +98,8 @@ _LAZY = {
     "PlanResult": "dmptamp.task.planner",
     "Action": "dmptamp.task.strips",
     **dict.fromkeys(["CubeSize", "GridSpec", "Layout"], "dmptamp.world.grid"),
-    **dict.fromkeys(["GripperGeometry", "HandGeometry", "PandaGeometry", "grasp_pose", "start_pose"],
-                    "dmptamp.world.hands"),
+    **dict.fromkeys(["GripperGeometry", "HandGeometry", "grasp_pose", "start_pose"], "dmptamp.world.hands"),
+    "PandaGeometry": "dmptamp.world.jaw_hand",
     **dict.fromkeys(["ActionReport", "CubePose", "Observation"], "dmptamp.world.observation"),
     "Task": "dmptamp.world.task",
     **dict.fromkeys(["BlockSize", "On", "Place", "Scene", "StackTask"], "dmptamp.world.stacks"),

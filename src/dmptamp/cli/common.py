@@ -21,6 +21,27 @@ def finite_float(text: str) -> float:
     return value
 
 
+def robot_option(text: str) -> str:
+    """A `--robot` value: a built-in robot's name, or an arm's MJCF file, found and measured now (cached) so that
+    a model that lacks a part is refused before anything runs."""
+    from dmptamp.errors import InputError
+    from dmptamp.world.robots import ROBOT_NAMES
+    from dmptamp.world.user_arms import is_model_path
+
+    if text in ROBOT_NAMES:
+        return text
+    if not is_model_path(text):
+        raise argparse.ArgumentTypeError(f"unknown robot '{text}'; known: {', '.join(ROBOT_NAMES)}, "
+                                         "or an arm's MJCF file (PATH.xml)")
+    from dmptamp.sim.robots import hand_spec
+
+    try:
+        hand_spec(text)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
+
+
 def probability(text: str) -> float:
     value = finite_float(text)
     if not 0.0 <= value <= 1.0:

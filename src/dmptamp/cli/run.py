@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from dmptamp import thesis as thesis_numbers
 from dmptamp.api import default_policy_path
-from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, seed
+from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, robot_option, seed
 from dmptamp.cli.stacks import add_scene_options, run_towers, stacking
 from dmptamp.errors import InputError
 from dmptamp.io import check_folder, check_writable
@@ -77,9 +77,10 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, output
                         "thesis' jaws along Y (default auto)")
     p.set_defaults(default_runs=runs)
     p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
-    p.add_argument("--robot", choices=ROBOT_NAMES, default="gripper",
-                   help="the hand: a floating parallel-jaw gripper, the Franka Panda arm, or an arm of robosuite's "
-                        "files with the Franka hand (default gripper)")
+    p.add_argument("--robot", type=robot_option, default="gripper", metavar="ROBOT",
+                   help=f"the hand: a floating parallel-jaw gripper, the Franka Panda arm, an arm of robosuite's files "
+                        f"with the Franka hand ({', '.join(ROBOT_NAMES)}), or your arm's MJCF file PATH.xml with its "
+                        "two-finger gripper (default gripper)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     if outputs:
         add_json_option(p, "the results")

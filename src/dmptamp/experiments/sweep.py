@@ -47,6 +47,7 @@ from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.grid import MAX_CELLS, check_grid_size
 from dmptamp.world.robots import ROBOT_NAMES
+from dmptamp.world.user_arms import is_model_path
 
 Z95 = 1.959963984540054
 BOOTSTRAP = 2000
@@ -136,7 +137,8 @@ def _words(value: Any) -> bool:
 
 # each option's check and what it takes, as the command line's (`dmptamp run --help`)
 _CHECKS: dict[str, tuple[Any, str]] = {
-    "robot": (lambda v: v in ROBOT_NAMES, f"one of {', '.join(ROBOT_NAMES)}"),
+    "robot": (lambda v: isinstance(v, str) and (v in ROBOT_NAMES or is_model_path(v)),
+              f"one of {', '.join(ROBOT_NAMES)}, or an arm's MJCF file (PATH.xml)"),
     "planner": (lambda v: v in PLANNERS, f"one of {', '.join(PLANNERS)}"),
     "vary_sizes": (lambda v: isinstance(v, bool), "true or false"),
     "reactive": (lambda v: isinstance(v, bool), "true or false"),

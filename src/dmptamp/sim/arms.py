@@ -39,7 +39,7 @@ from dmptamp.sim.panda import (
 )
 from dmptamp.world.arms import ArmGeometry, built_in_arm
 from dmptamp.world.grid import Layout
-from dmptamp.world.hands import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
+from dmptamp.world.jaw_hand import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
 from dmptamp.world.stacks import Scene
 
 ROBOTS_DIR = Path("models/assets/robots")   # inside the robosuite package
@@ -66,13 +66,29 @@ class ArmSpec(ArmGeometry, PandaSpec):
 
     @property
     def distance(self) -> float:
+        """The base's distance behind the grid's first column (m)."""
         return self.base_distance if self.base_distance > 0 else built_in_arm(self.arm).base_distance
 
+    @property
+    def label(self) -> str:
+        """The arm's name in errors."""
+        return built_in_arm(self.arm).label
+
+    def composed(self, base: tuple[float, float, float]) -> mujoco.MjSpec:
+        """The arm with its hand, servoed, its base at `base`."""
+        return compose(self, base)
+
+    def chain(self) -> Chain:
+        """The arm's names in the composed model, and its home posture."""
+        return arm_chain(self)
+
     def mjcf(self, layout: Layout | Scene) -> HandMJCF:
-        return fragments(compose(self, base_position(_placed(self), layout)))
+        chain = self.chain()
+        return fragments(self.composed(base_position(_placed(self), layout)),
+                         jaw_actuators(self, chain.fingers, travel=chain.finger_travel))
 
     def controller(self, model: mujoco.MjModel, timestep: float) -> ArmController:
-        ik = arm_ik(self, model.body(BASE_BODY).pos.copy())
+        ik = arm_ik(self, model.body(self.chain().base_body).pos.copy())
         return ArmController(model, ik, _ik_settings(self), timestep)
 
     def ik(self, layout: Layout | Scene) -> ArmIK:
@@ -91,7 +107,7 @@ class ArmSpec(ArmGeometry, PandaSpec):
         for cell, (x, y) in layout.cell_xy.items():
             for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
                 if ik.solve(np.array([x, y, z])) is None:
-                    raise InputError(f"{cell} lies out of the {built_in_arm(self.arm).label}'s reach (at {z:.2f} m, "
+                    raise InputError(f"{cell} lies out of the {self.label}'s reach (at {z:.2f} m, "
                                      f"with its hand down): use a smaller grid")
 
 
@@ -172,9 +188,9 @@ def compose(spec: ArmSpec, base: tuple[float, float, float]) -> mujoco.MjSpec:
     return arm
 
 
-def fragments(spec: mujoco.MjSpec) -> HandMJCF:
+def fragments(spec: mujoco.MjSpec, jaws: str) -> HandMJCF:
     """The composed model as the MJCF fragments the scene splices in (its worldbody, assets, defaults, servos),
-    the hand's two jaw servos added."""
+    the hand's two jaw servos (`jaws`, MJCF) added."""
     spec.compile()
     root = ET.fromstring(spec.to_xml())
 
@@ -183,8 +199,6 @@ def fragments(spec: mujoco.MjSpec) -> HandMJCF:
         return "" if section is None else "".join("\n    " + ET.tostring(e, encoding="unicode").strip()
                                                   for e in section)
 
-    hand = PandaSpec()
-    jaws = jaw_actuators(hand, (HAND + FINGER_JOINTS[0], HAND + FINGER_JOINTS[1]))
     return HandMJCF(worldbody=inner("worldbody"), actuator=inner("actuator") + jaws, equality=inner("equality"),
                     asset=inner("asset"), default=inner("default"))
 
@@ -203,10 +217,10 @@ def arm_chain(spec: ArmSpec) -> Chain:
 @functools.lru_cache(maxsize=8)
 def arm_model(spec: ArmSpec) -> mujoco.MjModel:
     """The arm and hand alone with the base at the origin: the kinematic model of the IK and the TCP readings."""
-    model: mujoco.MjModel = compose(spec, (0.0, 0.0, 0.0)).compile()
+    model: mujoco.MjModel = spec.composed((0.0, 0.0, 0.0)).compile()
     return model
 
 
 def arm_ik(spec: ArmSpec, base: np.ndarray) -> ArmIK:
     """The IK of the arm alone, its base standing at `base` in the world."""
-    return ArmIK(arm_model(spec), arm_chain(spec), _ik_settings(spec), base)
+    return ArmIK(arm_model(spec), spec.chain(), _ik_settings(spec), base)

@@ -3,28 +3,17 @@ and `world.arms` hold as numbers (so that planning needs no MuJoCo), and what th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
 
 import mujoco
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.sim.arm_control import HAND_DOWN
+from dmptamp.sim.arm_control import HAND_DOWN, ArmIK, _in_subtree
 from dmptamp.sim.arms import HAND, ArmSpec, arm_ik
 from dmptamp.sim.panda import FINGER_BODIES, HOME, TCP_SITE, WRIST_BODY, PandaSpec, arm_model
+from dmptamp.world.jaw_hand import MeasuredHand
 from dmptamp.world.obstacles import Box
-
-
-@dataclass(frozen=True)
-class MeasuredHand:
-    """The Panda hand's collision boxes relative to the TCP, hand down, measured on the compiled model
-    (`world.hands.PandaGeometry` holds the same numbers, which planning uses without MuJoCo)."""
-
-    wrist: Box
-    palm: Box
-    finger_closed: tuple[Box, Box]
-    finger_axis: tuple[float, float]
-    pad_inset: float
 
 
 def measure_hand(spec: PandaSpec) -> MeasuredHand:
@@ -36,8 +25,13 @@ def measure_hand(spec: PandaSpec) -> MeasuredHand:
 
 
 def measure_arm(spec: ArmSpec) -> MeasuredHand:
-    """An arm with the Franka hand, hand down above its home's TCP: its last link is the wrist."""
-    ik = arm_ik(spec, np.zeros(3))
+    """A built-in arm with the Franka hand, hand down above its home's TCP: its last link is the wrist."""
+    return measure_chain(arm_ik(spec, np.zeros(3)), HAND + "hand")
+
+
+def measure_chain(ik: ArmIK, palm: str) -> MeasuredHand:
+    """An arm's hand (`palm`: its body), hand down above the home posture's TCP; the wrist is the palm's nearest
+    ancestor with collision geoms, each finger its body's subtree."""
     data = mujoco.MjData(ik.model)
     data.qpos[:] = ik.home
     mujoco.mj_kinematics(ik.model, data)
@@ -46,12 +40,15 @@ def measure_arm(spec: ArmSpec) -> MeasuredHand:
         raise InputError(f"the {ik.chain.label}'s home posture cannot be made to point its hand down")
     data.qpos[:] = q
     data.qpos[len(ik.chain.joints):] = 0.0                    # the jaws closed
-    wrist = ik.model.body_parentid[ik.model.body(HAND + "hand").id]   # the first link above it with collision geoms
+    wrist = ik.model.body_parentid[ik.model.body(palm).id]   # the first link above it with collision geoms
     while wrist > 0 and not any(_collides(ik.model, g) for g in range(ik.model.ngeom)
                                 if ik.model.geom_bodyid[g] == wrist):
         wrist = ik.model.body_parentid[wrist]
-    return _measure(ik.model, data, ik.chain.tcp_site, ik.model.body(wrist).name, ik.chain.finger_bodies,
-                    palm=HAND + "hand")
+    if wrist == 0:
+        raise InputError(f"the {ik.chain.label} has no link with collision geoms above its hand")
+    measured = _measure(ik.model, data, ik.chain.tcp_site, ik.model.body(wrist).name, ik.chain.finger_bodies,
+                        palm=palm)
+    return dataclasses.replace(measured, finger_travel=ik.chain.finger_travel)
 
 
 def _measure(model: mujoco.MjModel, data: mujoco.MjData, tcp_site: str, wrist_body: str,
@@ -65,16 +62,17 @@ def _measure(model: mujoco.MjModel, data: mujoco.MjData, tcp_site: str, wrist_bo
     origin = tcp.xpos.copy()
 
     def extent(geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        points = np.concatenate([_geom_points(model, data, g) for g in geoms]) - origin
+        points = np.concatenate([geom_points(model, data, g) for g in geoms]) - origin
         return points.min(axis=0), points.max(axis=0)
 
     def box(geoms: list[int]) -> Box:
         (x0, y0, z0), (x1, y1, z1) = (v.tolist() for v in extent(geoms))
         return Box(((x0 + x1) / 2, (y0 + y1) / 2), ((x1 - x0) / 2, (y1 - y0) / 2), z0, z1)
 
-    def collision(body: str) -> list[int]:
+    def collision(body: str, subtree: bool = False) -> list[int]:
         b = model.body(body).id
-        return [g for g in range(model.ngeom) if model.geom_bodyid[g] == b and _collides(model, g)]
+        return [g for g in range(model.ngeom) if _collides(model, g)
+                and (model.geom_bodyid[g] == b or subtree and _in_subtree(model, model.geom_bodyid[g], b))]
 
     wrist_geoms = collision(wrist_body)
     if palm is None:
@@ -84,11 +82,11 @@ def _measure(model: mujoco.MjModel, data: mujoco.MjData, tcp_site: str, wrist_bo
         wrist_geoms = [g for g in wrist_geoms if g not in palm_geoms]
     else:
         palm_geoms = collision(palm)
-    fingers = tuple(box(collision(f)) for f in finger_bodies)
+    fingers = tuple(box(collision(f, subtree=True)) for f in finger_bodies)
     axis = tuple(float(np.sign(f.centre[1])) for f in fingers)
 
     def reach_past_centre(body: str, sign: float) -> float:   # the innermost pad point at zero opening
-        lo, hi = extent(collision(body))
+        lo, hi = extent(collision(body, subtree=True))
         return float(-lo[1] if sign > 0 else hi[1])
 
     inset = max(reach_past_centre(f, s) for f, s in zip(finger_bodies, axis, strict=True))
@@ -100,7 +98,7 @@ def _collides(model: mujoco.MjModel, g: int) -> bool:
     return bool(model.geom_contype[g] or model.geom_conaffinity[g])
 
 
-def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
+def geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
     """World points that bound geom g exactly: a mesh's vertices, a box's corners, a capsule's end spheres."""
     pos, rot = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
     size = model.geom_size[g]

@@ -32,8 +32,8 @@ from dmptamp.errors import InputError
 from dmptamp.sim.arm_control import ArmController, ArmIK, Chain, IKSettings
 from dmptamp.sim.hand import HandMJCF
 from dmptamp.world.grid import Layout
-from dmptamp.world.hands import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
-from dmptamp.world.hands import PandaGeometry
+from dmptamp.world.jaw_hand import PANDA_FINGER_TRAVEL as FINGER_TRAVEL
+from dmptamp.world.jaw_hand import PandaGeometry
 from dmptamp.world.stacks import Scene
 
 ASSETS = Path("envs/assets/kitchen_franka/franka_assets")   # inside the gymnasium_robotics package
@@ -97,7 +97,7 @@ class PandaSpec(PandaGeometry):
             raise InputError(f"the pads' contact time constant ({self.pad_solref} s) must be at least "
                              f"two time steps ({2 * timestep} s)")
         if not self.fingertip_reach < grasp_height:
-            raise InputError(f"at a grasp height of {grasp_height} m the Panda's fingertips "
+            raise InputError(f"at a grasp height of {grasp_height} m the {self.name}'s fingertips "
                              f"({self.fingertip_reach:.3f} m below the TCP) would touch the table")
 
     def check_layout(self, layout: Layout, grasp_height: float) -> None:
@@ -160,11 +160,11 @@ def franka_parts(spec: PandaSpec) -> tuple[ET.Element, ET.Element, ET.Element]:
     return meshes, defaults, body
 
 
-def jaw_actuators(spec: PandaSpec, joints: tuple[str, str], names: tuple[str, str] | None = None) -> str:
-    """The two fingers' force-limited position servos (MJCF), named after their joints unless `names` says."""
-    return "".join(f'\n    <position name="{n}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {FINGER_TRAVEL}" '
-                   f'forcerange="{-spec.grip_force} {spec.grip_force}"/>'
-                   for j, n in zip(joints, names or joints, strict=True))
+def jaw_actuators(spec: PandaSpec, joints: tuple[str, str], travel: float = FINGER_TRAVEL) -> str:
+    """The two fingers' force-limited position servos (MJCF), named after their joints, from 0 (closed) to
+    `travel` (m, open)."""
+    return "".join(f'\n    <position name="{j}" joint="{j}" kp="{spec.jaw_kp}" ctrlrange="0 {travel}" '
+                   f'forcerange="{-spec.grip_force} {spec.grip_force}"/>' for j in joints)
 
 
 def panda_mjcf(spec: PandaSpec, base: tuple[float, float, float]) -> HandMJCF:

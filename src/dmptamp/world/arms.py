@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 from dmptamp.errors import InputError
-from dmptamp.world.hands import PandaGeometry, lowered
+from dmptamp.world.jaw_hand import PandaGeometry, lowered
 from dmptamp.world.obstacles import Box
 
 
@@ -76,13 +76,15 @@ def built_in_arm(name: str) -> BuiltInArm:
 
 @dataclass(frozen=True)
 class ArmGeometry(PandaGeometry):
-    """An arm carrying the Franka hand: the Panda's hand, the arm's own wrist (m, relative to the TCP)."""
+    """An arm carrying the Franka hand: the Panda's hand, the arm's own wrist (m, relative to the TCP); or a user's
+    arm with its own hand, `measured` on its model (`arm` is then the model's path)."""
 
     arm: str = "ur5e"
 
     def __post_init__(self) -> None:
         PandaGeometry.__post_init__(self)   # not the next class's: an ArmSpec's gains are checked there
-        built_in_arm(self.arm)
+        if self.measured is None:           # a user's arm (`--robot PATH.xml`) comes with its measured hand
+            built_in_arm(self.arm)
 
     @property
     def name(self) -> str:
@@ -92,4 +94,6 @@ class ArmGeometry(PandaGeometry):
     @property
     def wrist(self) -> Box:
         """The arm's last link as a box relative to the TCP (m), as measured on the composed model."""
+        if self.measured is not None:
+            return self.measured.wrist
         return lowered(built_in_arm(self.arm).wrist, self._dz)

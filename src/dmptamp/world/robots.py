@@ -9,7 +9,9 @@ from dataclasses import dataclass
 
 from dmptamp.errors import InputError
 from dmptamp.world.arms import ARMS, ArmGeometry
-from dmptamp.world.hands import GripperGeometry, HandGeometry, PandaGeometry
+from dmptamp.world.hands import GripperGeometry, HandGeometry
+from dmptamp.world.jaw_hand import PandaGeometry
+from dmptamp.world.user_arms import is_model_path, user_arm_geometry
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,11 @@ ARM_NAMES = tuple(name for name in ROBOTS if name != "gripper")   # the robots w
 
 
 def robot(name: str) -> Robot:
-    """The robot `name` names; InputError for any other name."""
+    """The robot `name` names, or a user's arm from its MJCF file (a path ending in .xml, `world.user_arms`);
+    InputError for any other name."""
+    if is_model_path(name):
+        return Robot(name, functools.partial(user_arm_geometry, name), "dmptamp.sim.user_arm:user_arm_spec", 125.0,
+                     arm=name)
     if name not in ROBOTS:
-        raise InputError(f"unknown robot '{name}'; known: {', '.join(ROBOTS)}")
+        raise InputError(f"unknown robot '{name}'; known: {', '.join(ROBOTS)}, or an arm's MJCF file (PATH.xml)")
     return ROBOTS[name]
