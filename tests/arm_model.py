@@ -40,3 +40,9 @@ def six_joint_arm(path: Path, *, fingers: int = 2, joints: int = 6) -> Path:
     spec.compile()
     path.write_text(spec.to_xml(), encoding="utf-8")
     return path
+
+
+if __name__ == "__main__":   # python tests/arm_model.py my_arm.xml
+    import sys
+
+    six_joint_arm(Path(sys.argv[1]))

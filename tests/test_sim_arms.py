@@ -63,3 +63,16 @@ def test_an_unknown_arm_and_missing_model_files_are_input_errors(monkeypatch):
                         lambda name, *a: None if name == "robosuite" else real(name, *a))
     with pytest.raises(InputError, match="pip install --no-deps robosuite"):
         sim_arms.robot_file("ur5e")
+
+
+def test_gymnasium_takes_a_built_in_arm():
+    import gymnasium
+
+    import dmptamp  # noqa: F401  (registers the environments)
+
+    env = gymnasium.make("dmptamp/Rearrange-v0", robot="kinova3")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert info["collision"] is False
+    assert env.unwrapped.hand.arm == "kinova3"
+    env.close()

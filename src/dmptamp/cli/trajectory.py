@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from dmptamp.api import default_policy_path
-from dmptamp.cli.common import JsonOutput, add_json_option, finite_float
+from dmptamp.cli.common import JsonOutput, add_json_option, finite_float, robot_option
 from dmptamp.io import JSONObject
 from dmptamp.motion.dmp import DMP
 from dmptamp.motion.policy import Policy
@@ -32,6 +32,14 @@ def coordinate(text: str) -> float:
     return value
 
 
+def arm_option(text: str) -> str:
+    """A robot with joints: `--robot`'s values but the floating gripper."""
+    if text == "gripper":
+        raise argparse.ArgumentTypeError(f"the floating gripper has no joints; an arm: {', '.join(ARM_NAMES)}, "
+                                         "or an arm's MJCF file (PATH.xml)")
+    return robot_option(text)
+
+
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("trajectory", help="roll out the policy's DMP for (r_c, r_L) between a start and a goal",
                        description=__doc__)
@@ -42,8 +50,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
     p.add_argument("--duration", type=finite_float, default=MOTION_TIME, metavar="S",
                    help=f"how long the hand takes along the path (s, default {MOTION_TIME}: the simulator's)")
-    p.add_argument("--robot", choices=ARM_NAMES, metavar="ARM",
-                   help=f"an arm whose joint trajectory to add (one of {', '.join(ARM_NAMES)})")
+    p.add_argument("--robot", type=arm_option, metavar="ARM",
+                   help=f"an arm whose joint trajectory to add ({', '.join(ARM_NAMES)}, or an arm's MJCF PATH.xml)")
     add_json_option(p, "{r_c, r_L, start, goal, positions, duration_s, time_s, velocities, accelerations[, joints]}")
     p.set_defaults(func=run)
 
