@@ -105,3 +105,12 @@ def test_a_model_that_lacks_a_part_is_exit_2_naming_it(tmp_path, capsys, make, m
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     with pytest.raises(InputError, match="measured yet|cannot read"):
         robot(str(path)).geometry()
+
+
+def test_an_experiment_that_names_the_arm_measures_it_first(arm_file):
+    from dmptamp.experiments.spec import ExperimentSpec
+
+    with pytest.raises(InputError, match="measured yet"):
+        robot(str(arm_file)).geometry()
+    ExperimentSpec.of(runs=1, robot=str(arm_file))      # the API's `simulate` and `experiment` come this way
+    assert robot(str(arm_file)).geometry().open_gap == pytest.approx(0.08)

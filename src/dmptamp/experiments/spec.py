@@ -40,11 +40,22 @@ from dmptamp.world.grid import (
 from dmptamp.world.observation import SuccessCriteria
 from dmptamp.world.robots import robot
 from dmptamp.world.task import Task
+from dmptamp.world.user_arms import is_model_path
 
 H_CUBE = 0.04  # h_cube (Table 3.2)
 FAULT_STREAM = 1  # the injector's generator: seeded (run seed, FAULT_STREAM), apart from the task draw
 DYNAMIC_STREAM = 2  # the dynamic scenario's generator: seeded (run seed, DYNAMIC_STREAM)
 
+
+
+def known_robot(name: str) -> None:
+    """InputError unless `name` is a robot's name or an arm's MJCF file, which is found and measured now (cached,
+    `sim.user_arm`) so that planning finds its hand."""
+    robot(name)
+    if is_model_path(name):
+        from dmptamp.sim.robots import hand_spec
+
+        hand_spec(name)
 
 @dataclass(frozen=True)
 class TaskSource:
@@ -262,7 +273,7 @@ class ExperimentSpec:
         if self.runs < 1 or self.seed < 0:
             raise InputError("an experiment needs at least one run and a seed ≥ 0, "
                              f"got {self.runs} runs, seed {self.seed}")
-        robot(self.robot)   # InputError for an unknown name
+        known_robot(self.robot)   # InputError for an unknown name or a model that lacks a part
         if self.grasp not in GRASP_MODES:
             raise InputError(f"unknown grasp mode '{self.grasp}'; choose one of {', '.join(GRASP_MODES)}")
         task = self.source.task

@@ -26,7 +26,7 @@ import numpy as np
 
 from dmptamp.errors import InputError
 from dmptamp.experiments.rearrangement import video_recording
-from dmptamp.experiments.spec import FAULT_STREAM, checked_options
+from dmptamp.experiments.spec import FAULT_STREAM, checked_options, known_robot
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.faults import Assessment, assess
@@ -96,7 +96,7 @@ class StackSpec:
         if not all(isinstance(n, int) and not isinstance(n, bool) for n in (self.places, self.blocks)):
             raise InputError(f"places and blocks are whole numbers, got {self.places!r} and {self.blocks!r}")
         StackFaultInjector.check_kinds(self.fault_kinds)
-        robot(self.robot)   # InputError for an unknown name
+        known_robot(self.robot)   # InputError for an unknown name or a model that lacks a part
 
     def task_of(self, rng: np.random.Generator) -> StackTask:
         """The run's task: the given one, or random towers drawn from `rng`."""
