@@ -116,4 +116,29 @@ def test_trajectory_command_adds_the_time_base_and_an_arm_s_joints(reduced_polic
     assert data["duration_s"] == 2.0 and len(data["time_s"]) == len(data["positions"]) == len(data["velocities"])
     assert data["joints"]["joints"][0] == "shoulder_pan_joint" and data["joints"]["tcp_error_mm"] < 1.0
     assert data["joints"]["duration_s"] >= 2.0
-    assert main(["trajectory", "--rc", "0.5", "--rl", "0.5", "--duration", "0"]) == 2
+
+
+def test_a_joint_trajectory_the_arm_cannot_follow_is_refused(grounded):
+    layout, action = grounded
+    arm, place = hand_spec("ur5e"), action.trajectories()[1]
+    far = timed(place.positions + np.linspace(0, 1, len(place.positions))[:, None] * [1.5, 0, 0], place.duration)
+    with pytest.raises(InputError, match="cannot follow the trajectory: .* mm from it"):
+        joint_trajectory(arm, layout, far)
+    with pytest.raises(InputError, match="needs an arm"):
+        joint_trajectory(hand_spec("gripper"), layout, place)
+    with pytest.raises(InputError, match="Layout or the stacking Scene"):
+        joint_trajectory(arm, None, place)
+    with pytest.raises(InputError, match="follows a Trajectory"):
+        joint_trajectory(arm, layout, place.positions)
+    for period in (0, -1, 10, float("nan")):
+        with pytest.raises(InputError, match="control period"):
+            joint_trajectory(arm, layout, place, control_period=period)
+    with pytest.raises(InputError, match="positive and finite"):
+        action.trajectories("1.5")
+
+
+@pytest.mark.parametrize("duration", ["0", "0.001", "1e4", "nan"])
+def test_a_duration_out_of_bounds_is_refused_while_reading_the_options(duration, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(["trajectory", "--rc", "0.5", "--rl", "0.5", "--robot", "ur5e", "--duration", duration])
+    assert exited.value.code == 2 and "duration" in capsys.readouterr().err

@@ -3,6 +3,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -91,7 +92,7 @@ def _written(path, text):
 
 
 @pytest.mark.parametrize(("make", "message"), [
-    (lambda p: six_joint_arm(p, fingers=1), "two slide joints, one per finger; found 1"),
+    (lambda p: six_joint_arm(p, fingers=1), "two slide joints, one per finger, and the arm none; found 1: left_slide"),
     (lambda p: six_joint_arm(p, joints=5), "at least 6 hinge joints between its base and its palm"),
     (lambda p: _written(p, "<mujoco><worldbody><body><geom size='1'/></body></worldbody>"), "MuJoCo cannot load it"),
     (lambda p: p, "arm model"),
@@ -114,3 +115,46 @@ def test_an_experiment_that_names_the_arm_measures_it_first(arm_file):
         robot(str(arm_file)).geometry()
     ExperimentSpec.of(runs=1, robot=str(arm_file))      # the API's `simulate` and `experiment` come this way
     assert robot(str(arm_file)).geometry().open_gap == pytest.approx(0.08)
+
+
+def test_an_edited_cache_entry_is_measured_again(arm_file):
+    spec = hand_spec(str(arm_file))
+    entry = cache_path(arm_file)
+    data = json.loads(entry.read_text())
+    data["found"]["joints"] = ["nope"] * 6                      # plausible, and wrong
+    entry.write_text(json.dumps(data))
+    assert hand_spec(str(arm_file)) == spec
+
+
+def test_odd_models_and_names_are_refused_saying_what_to_do(tmp_path):
+    upper = six_joint_arm(tmp_path / "arm.xml").rename(tmp_path / "ARM.XML")
+    with pytest.raises(InputError, match="rename it to end in lowercase .xml"):
+        hand_spec(str(upper))
+    text = re.sub(r'<joint name="j4"[^>]*/>', '<joint name="j4" type="ball"/>', (tmp_path / "ARM.XML").read_text())
+    with pytest.raises(InputError, match="j4 is a ball joint"):
+        hand_spec(str(_written(tmp_path / "ball.xml", text)))
+    with pytest.raises(InputError, match="a robot is named by a string"):
+        hand_spec(None)
+    assert hand_spec(Path(six_joint_arm(tmp_path / "ok.xml"))).found.palm == "palm"
+
+
+def test_jaws_that_cannot_close_on_the_blocks_are_refused():
+    from dmptamp.world.arms import ArmGeometry
+    from dmptamp.world.grid import CubeSize
+    from dmptamp.world.jaw_hand import MeasuredHand, PandaGeometry
+
+    panda = PandaGeometry()
+    hand = MeasuredHand(panda.wrist, panda.palm, panda.finger_closed, panda.finger_axis, -0.027, 0.04)
+    with pytest.raises(InputError, match="too narrow for the wide_jaws.xml's jaws, which close only to 0.054 m"):
+        ArmGeometry(arm="wide_jaws.xml", measured=hand).check_blocks(CubeSize(), 0.02)
+
+
+def test_a_journal_of_another_arm_file_is_not_resumed(arm_file, reduced_policy):
+    from dmptamp.experiments.engines.execution import journal_header
+    from dmptamp.experiments.spec import ExperimentSpec
+
+    before = journal_header(ExperimentSpec.of(runs=1, robot=str(arm_file)), reduced_policy)
+    arm_file.write_text(arm_file.read_text().replace('range="-2.8 2.8"', 'range="-2.7 2.7"', 1))
+    after = journal_header(ExperimentSpec.of(runs=1, robot=str(arm_file)), reduced_policy)
+    assert before["robot_sha256"] != after["robot_sha256"] and before["experiment"] == after["experiment"]
+    assert "robot_sha256" not in journal_header(ExperimentSpec.of(runs=1), reduced_policy)   # built-in: as before

@@ -140,7 +140,7 @@ def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | Non
     return plan_task(task.grid, task.initial, task.goal, planner=planner, time_limit=time_limit)
 
 
-def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: HandGeometry | None = None,
+def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: HandGeometry | str | None = None,
                 seed: int = 0) -> list[GroundedAction]:
     """The pick and place paths of every action of a plan, as a robot would execute them open loop.
 
@@ -150,7 +150,7 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
         task: the grid task the plan solves.
         actions: the plan (`plan(task).actions`).
         policy: the action policy.
-        hand: the geometry the paths must clear; None: the floating gripper's.
+        hand: the geometry the paths must clear, or a robot by its `--robot` name; None: the floating gripper's.
         seed: draws the steepness of moves with nothing in the way (§3.4.2).
 
     Returns:
@@ -159,6 +159,10 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     Raises:
         OutOfRangeError: an action beyond the policy's trained range (r_c > r_c*), or whose grasp no yaw fits.
     """
+    if isinstance(hand, str):
+        from dmptamp.sim.robots import hand_spec
+
+        hand = hand_spec(hand)   # a user's arm file is measured (cached) on the way
     grounder = Grounder(policy, task.layout, hand=hand, rng=np.random.default_rng(seed))
     state = dict(task.initial)
     tcp, yaw = start_grasp(grounder.hand, task.layout, task.initial, grounder.grasp_height)

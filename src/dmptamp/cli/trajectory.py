@@ -32,6 +32,14 @@ def coordinate(text: str) -> float:
     return value
 
 
+def duration(text: str) -> float:
+    """A motion's duration in s: from 0.1 s (a few dozen control periods) to 10 minutes."""
+    value = finite_float(text)
+    if not 0.1 <= value <= 600.0:
+        raise argparse.ArgumentTypeError(f"a motion's duration lies within 0.1–600 s, got {value:g}")
+    return value
+
+
 def arm_option(text: str) -> str:
     """A robot with joints: `--robot`'s values but the floating gripper."""
     if text == "gripper":
@@ -48,7 +56,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--start", type=coordinate, nargs=3, metavar=("X", "Y", "Z"), help="start y0 in m (default 0 0 0)")
     p.add_argument("--goal", type=coordinate, nargs=3, metavar=("X", "Y", "Z"), help="goal g in m (default l_D 0 0)")
     p.add_argument("--policy", metavar="PATH", help=f"policy file (default: {default_policy_path()})")
-    p.add_argument("--duration", type=finite_float, default=MOTION_TIME, metavar="S",
+    p.add_argument("--duration", type=duration, default=MOTION_TIME, metavar="S",
                    help=f"how long the hand takes along the path (s, default {MOTION_TIME}: the simulator's)")
     p.add_argument("--robot", type=arm_option, metavar="ARM",
                    help=f"an arm whose joint trajectory to add ({', '.join(ARM_NAMES)}, or an arm's MJCF PATH.xml)")

@@ -49,8 +49,10 @@ DYNAMIC_STREAM = 2  # the dynamic scenario's generator: seeded (run seed, DYNAMI
 
 
 def known_robot(name: str) -> None:
-    """InputError unless `name` is a robot's name or an arm's MJCF file, which is found and measured now (cached,
-    `sim.user_arm`) so that planning finds its hand."""
+    """InputError unless `name` is a robot's name or an arm's MJCF file.
+
+    The file is found and measured now (cached, `sim.user_arm`) so that planning finds its hand.
+    """
     robot(name)
     if is_model_path(name):
         from dmptamp.sim.robots import hand_spec

@@ -72,7 +72,8 @@ def timed(positions: FloatArray, duration: float, yaws: FloatArray | None = None
     y = np.asarray(positions, dtype=float)
     if y.ndim != 2 or y.shape[0] < 2 or y.shape[1] != 3 or not np.isfinite(y).all():
         raise InputError(f"a trajectory needs at least two finite 3-D waypoints, got shape {y.shape}")
-    if not (np.isfinite(duration) and duration > 0):
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (np.isfinite(duration)
+                                                                                  and duration > 0):
         raise InputError(f"a trajectory's duration must be positive and finite (s), got {duration}")
     yaw = np.zeros(len(y)) if yaws is None else np.asarray(yaws, dtype=float)
     if yaw.shape != (len(y),) or not np.isfinite(yaw).all():
@@ -103,5 +104,11 @@ def pick_duration(pick_waypoints: int, place_waypoints: int, motion_time: float 
 
     Returns:
         The pick's duration (s).
+
+    Raises:
+        InputError: a motion time that is not a positive finite number of seconds (exit code 2).
     """
+    if isinstance(motion_time, bool) or not isinstance(motion_time, (int, float)) or not (np.isfinite(motion_time)
+                                                                                        and motion_time > 0):
+        raise InputError(f"a motion's duration must be positive and finite (s), got {motion_time!r}")
     return motion_time * max(1.0, pick_waypoints / place_waypoints)

@@ -69,11 +69,6 @@ class ArmSpec(ArmGeometry, PandaSpec):
         """The base's distance behind the grid's first column (m)."""
         return self.base_distance if self.base_distance > 0 else built_in_arm(self.arm).base_distance
 
-    @property
-    def label(self) -> str:
-        """The arm's name in errors."""
-        return built_in_arm(self.arm).label
-
     def composed(self, base: tuple[float, float, float]) -> mujoco.MjSpec:
         """The arm with its hand, servoed, its base at `base`."""
         return compose(self, base)

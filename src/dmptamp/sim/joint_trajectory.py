@@ -31,6 +31,8 @@ from dmptamp.world.grid import Layout
 from dmptamp.world.stacks import Scene
 
 CONTROL_PERIOD = 0.002   # s: the simulator's time step, at which the arm's servos are commanded
+TCP_TOLERANCE = 0.001    # m: the farthest the joints' TCP may stray from the trajectory (the tests' tracking bound)
+MAX_SAMPLES = 1_000_000  # joint samples in one trajectory (33 min at 2 ms)
 
 
 class ArmDescription(Protocol):
@@ -85,8 +87,11 @@ def joint_trajectory(arm: ArmDescription, layout: Layout | Scene, trajectory: Tr
         The joint trajectory at the control rate, slowed where a joint would exceed its limits.
 
     Raises:
-        InputError: the trajectory's start is out of the arm's reach with the hand down (exit code 2).
+        InputError: not an arm, layout or trajectory; a control period that is not positive and at most the
+            trajectory's waypoint spacing, or too many samples; a trajectory that leaves the arm's reach (the start
+            out of reach, or the joints' TCP more than `TCP_TOLERANCE` from it anywhere) (exit code 2).
     """
+    _check(arm, layout, trajectory, control_period)
     ik = arm.ik(layout)
     n_joints = len(ik.chain.joints)
     if ik.solve(trajectory.positions[0], float(trajectory.yaws[0])) is None:
@@ -108,7 +113,32 @@ def joint_trajectory(arm: ArmDescription, layout: Layout | Scene, trajectory: Tr
     m = max(1, round(trajectory.duration / (len(trajectory.time) - 1) / dt))   # control periods per waypoint
     ahead = np.concatenate([velocity[m:], np.zeros((m, n_joints))])
     acceleration = (ahead - velocity) / (m * dt)
+    stray = np.linalg.norm(reached - targets, axis=1)
+    if stray.max() > TCP_TOLERANCE:
+        far = int(stray.argmax())
+        raise InputError(f"the {ik.chain.label} cannot follow the trajectory: {stray.max() * 1000:.1f} mm from it at "
+                         f"t = {t[far]:.3f} s ({np.round(targets[far], 3).tolist()} m): out of reach with the hand "
+                         "down, or too fast for the control period")
     v_max, a_max = (np.asarray(limit, dtype=float) for limit in arm.joint_limits())
     scale = max(1.0, float(np.max(np.abs(velocity) / v_max)), float(np.sqrt(np.max(np.abs(acceleration) / a_max))))
     return JointTrajectory(ik.chain.joints, t * scale, q, velocity / scale, acceleration / scale**2, scale,
-                           float(np.linalg.norm(reached - targets, axis=1).max()), tuple(v_max), tuple(a_max))
+                           float(stray.max()), tuple(v_max), tuple(a_max))
+
+
+def _check(arm: object, layout: object, trajectory: object, control_period: float) -> None:
+    if not (callable(getattr(arm, "ik", None)) and callable(getattr(arm, "joint_limits", None))):
+        raise InputError(f"a joint trajectory needs an arm (hand_spec of 'panda', a built-in arm or an MJCF file), "
+                         f"got {type(arm).__name__}")
+    if not isinstance(layout, (Layout, Scene)):
+        raise InputError(f"a joint trajectory needs the grid's Layout or the stacking Scene, "
+                         f"got {type(layout).__name__}")
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(f"a joint trajectory follows a Trajectory (Motion.trajectory()), "
+                         f"got {type(trajectory).__name__}")
+    spacing = trajectory.duration / max(1, len(trajectory.time) - 1)
+    if not (isinstance(control_period, (int, float)) and 0 < control_period <= spacing):
+        raise InputError(f"the control period must be positive and at most the waypoints' spacing ({spacing:.4g} s), "
+                         f"got {control_period!r}")
+    if trajectory.duration / control_period > MAX_SAMPLES:
+        raise InputError(f"a {trajectory.duration:g} s trajectory at {control_period:g} s is more than {MAX_SAMPLES} "
+                         "joint samples: give a shorter duration or a longer control period")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 
 from dmptamp.control.settings import ReactiveSettings
 from dmptamp.sim.hand import HandSpec
@@ -11,7 +12,7 @@ from dmptamp.world.grid import CubeSize
 from dmptamp.world.robots import robot
 
 
-def hand_spec(name: str) -> HandSpec:
+def hand_spec(name: str | os.PathLike[str]) -> HandSpec:
     """The default description of the robot `name` (`world.robots`).
 
     Its module is imported when first asked for (the Panda's and the arms' load `mink`).

@@ -24,6 +24,7 @@ joints 0.1 rad inside their limits.
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -41,7 +42,7 @@ from dmptamp.sim.panda import PandaSpec, base_position
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import grasp_pose
 from dmptamp.world.jaw_hand import MeasuredHand
-from dmptamp.world.user_arms import CACHE_VERSION, cache_path, digest, read_measurement
+from dmptamp.world.user_arms import CACHE_VERSION, cache_path, content_check, digest, read_measurement
 
 TCP_SITE = "dmptamp_tcp"
 MIN_ARM_JOINTS = 6
@@ -129,9 +130,9 @@ def user_arm_spec(arm: str) -> UserArmSpec:
         except (KeyError, TypeError, ValueError):
             pass   # written by another version: measured again below
     spec = measure_user_arm(path)
-    hand = spec.measured.numbers() if spec.measured else []
-    write_json(cache_path(path), {"version": CACHE_VERSION, "file": path, "sha256": digest(path),
-                                  "found": asdict(spec.found), "hand": hand})
+    hand, found = spec.measured.numbers() if spec.measured else [], json.loads(json.dumps(asdict(spec.found)))
+    write_json(cache_path(path), {"version": CACHE_VERSION, "file": path, "sha256": digest(path), "found": found,
+                                  "hand": hand, "check": content_check(found, hand)})
     return spec
 
 
@@ -162,6 +163,8 @@ def _from_cache(path: str, cached: Mapping[str, JSONValue]) -> UserArmSpec:
 
 
 def _load(path: str) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
+    if not path.endswith(".xml"):
+        raise InputError(f"{path}: MuJoCo reads MJCF files by their '.xml' ending: rename it to end in lowercase .xml")
     try:
         raw = mujoco.MjSpec.from_file(path)
         return raw, raw.compile()
@@ -194,9 +197,15 @@ def find_parts(path: str) -> Found:
     kinds = model.jnt_type
     if any(k == mujoco.mjtJoint.mjJNT_FREE for k in kinds):
         raise InputError(f"{path}: a fixed arm has no free joint: remove it (the base stands beside the grid)")
+    balls = [model.joint(j).name or f"joint {j}" for j in range(model.njnt) if kinds[j] == mujoco.mjtJoint.mjJNT_BALL]
+    if balls:
+        raise InputError(f"{path}: the arm's joints must be hinges (and the fingers' slides); "
+                         f"{', '.join(balls)} is a ball joint")
     slides = [j for j in range(model.njnt) if kinds[j] == mujoco.mjtJoint.mjJNT_SLIDE]
     if len(slides) != 2:
-        raise InputError(f"{path}: the gripper needs two slide joints, one per finger; found {len(slides)}")
+        names = ", ".join(model.joint(j).name or f"joint {j}" for j in slides)
+        raise InputError(f"{path}: the gripper needs two slide joints, one per finger, and the arm none; "
+                         f"found {len(slides)}{': ' + names if names else ''}")
     finger_bodies = [int(model.jnt_bodyid[j]) for j in slides]
     palm = int(model.body_parentid[finger_bodies[0]])
     if finger_bodies[0] == finger_bodies[1] or int(model.body_parentid[finger_bodies[1]]) != palm:

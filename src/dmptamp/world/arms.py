@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from dmptamp.errors import InputError
 from dmptamp.world.jaw_hand import PandaGeometry, lowered
@@ -90,6 +91,11 @@ class ArmGeometry(PandaGeometry):
     def name(self) -> str:
         """The arm's name, as `--robot` gives it."""
         return self.arm
+
+    @property
+    def label(self) -> str:
+        """The arm's name in messages: a built-in arm's, or a user's model file's name."""
+        return Path(self.arm).name if self.measured is not None else built_in_arm(self.arm).label
 
     @property
     def wrist(self) -> Box:

@@ -105,6 +105,11 @@ class PandaGeometry:
         return "panda"
 
     @property
+    def label(self) -> str:
+        """The robot's name in messages."""
+        return "Panda"
+
+    @property
     def _dz(self) -> float:
         return self.tcp_offset - PANDA_TCP_OFFSET
 
@@ -216,8 +221,13 @@ class PandaGeometry:
                 palm would come within `PALM_MARGIN` of their top (exit code 2).
         """
         if cube.L > self.open_gap - 0.01:
-            raise InputError(f"blocks of {cube.L} m are too wide for the Panda's jaws opening {self.open_gap:.3f} m")
+            raise InputError(f"blocks of {cube.L} m are too wide for the {self.label}'s jaws opening "
+                             f"{self.open_gap:.3f} m")
+        if cube.L < -2 * self.pad_inset + 0.002:
+            raise InputError(f"blocks of {cube.L} m are too narrow for the {self.label}'s jaws, which close only to "
+                             f"{-2 * self.pad_inset:.3f} m")
         if cube.H + PALM_MARGIN > grasp_height + self.palm.bottom + 1e-9:
-            raise InputError(f"blocks of {cube.H} m are too tall for the Panda at a grasp height of {grasp_height} m: "
+            raise InputError(f"blocks of {cube.H} m are too tall for the {self.label} at a grasp height of "
+                             f"{grasp_height} m: "
                              f"its palm would be {grasp_height + self.palm.bottom:.3f} m above the table")
 

@@ -4,6 +4,7 @@ MuJoCo description, named by module path so that nothing here loads MuJoCo) and 
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -35,9 +36,13 @@ ROBOT_NAMES = tuple(ROBOTS)
 ARM_NAMES = tuple(name for name in ROBOTS if name != "gripper")   # the robots with joints
 
 
-def robot(name: str) -> Robot:
+def robot(name: str | os.PathLike[str]) -> Robot:
     """The robot `name` names, or a user's arm from its MJCF file (a path ending in .xml, `world.user_arms`);
     InputError for any other name."""
+    if isinstance(name, os.PathLike):
+        name = os.fspath(name)
+    if not isinstance(name, str):
+        raise InputError(f"a robot is named by a string ('gripper', 'panda', 'ur5e', …, or PATH.xml), got {name!r}")
     if is_model_path(name):
         return Robot(name, functools.partial(user_arm_geometry, name), "dmptamp.sim.user_arm:user_arm_spec", 125.0,
                      arm=name)

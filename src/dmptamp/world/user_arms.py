@@ -43,7 +43,14 @@ def read_measurement(path: str | Path) -> JSONObject | None:
         return None
     if not isinstance(data, dict) or data.get("version") != CACHE_VERSION or data.get("sha256") != digest(path):
         return None
+    if data.get("check") != content_check(data.get("found"), data.get("hand")):
+        return None   # edited by hand, or half written: measured again
     return data
+
+
+def content_check(found: object, hand: object) -> str:
+    """A digest of what was found and measured, so that an entry edited or damaged is measured again."""
+    return hashlib.sha256(json.dumps([found, hand], sort_keys=True).encode()).hexdigest()
 
 
 def user_arm_geometry(path: str) -> ArmGeometry:

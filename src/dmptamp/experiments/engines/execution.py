@@ -27,6 +27,7 @@ from dmptamp.experiments.run import Run
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.totals import RunSummary, Totals
 from dmptamp.motion.policy import Policy
+from dmptamp.world.user_arms import digest, is_model_path
 
 
 @dataclass
@@ -53,8 +54,9 @@ def execute(policy: Policy, spec: ExperimentSpec, *, engine: Engine | None = Non
 def journal_header(spec: ExperimentSpec, policy: Policy) -> dict[str, Any]:
     """What identifies an experiment in its journal: every option, the number of runs, the task's content
     and the policy."""
+    arm = {"robot_sha256": digest(spec.robot)} if is_model_path(spec.robot) else {}   # a user's arm file
     return {"experiment": spec.to_json(), "runs": spec.runs, "task_sha256": spec.source.fingerprint,
-            "policy_sha256": policy.fingerprint}
+            "policy_sha256": policy.fingerprint, **arm}
 
 
 def execute_all(policy: Policy, experiments: Sequence[tuple[ExperimentSpec, Path | None]], *,

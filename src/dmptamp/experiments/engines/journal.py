@@ -154,5 +154,5 @@ def _difference(found: Any, wanted: dict[str, Any]) -> str:
         return "written by another version of dmptamp" if isinstance(found, dict) else "not a journal header"
     keys = [k for k in wanted if found.get(k) != wanted[k]]
     names = {"experiment": "other settings", "runs": "another number of runs", "task_sha256": "another task",
-             "policy_sha256": "another policy"}
+             "policy_sha256": "another policy", "robot_sha256": "another arm model file"}
     return ", ".join(names.get(k, k) for k in keys) or "other settings"
