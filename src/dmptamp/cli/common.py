@@ -34,9 +34,11 @@ def robot_option(text: str) -> str:
         raise argparse.ArgumentTypeError(f"unknown robot '{text}'; known: {', '.join(ROBOT_NAMES)}, "
                                          "or an arm's MJCF file (PATH.xml)")
     from dmptamp.sim.robots import hand_spec
+    from dmptamp.sim.user_arm import check_loads
 
     try:
         hand_spec(text)
+        check_loads(text)   # a cached file whose meshes have gone since: refused here, not mid-run
     except InputError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
     return text

@@ -172,6 +172,11 @@ def _load(path: str) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
         raise InputError(f"{path}: MuJoCo cannot load it: {str(err).strip().splitlines()[0]}") from err
 
 
+def check_loads(path: str) -> None:
+    """InputError unless MuJoCo compiles the model at `path` (with its meshes) as it stands now."""
+    _load(str(Path(path).expanduser().resolve()))
+
+
 def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
     return [b for b in range(model.nbody) if _below(model, b, root)]
 
