@@ -8,8 +8,9 @@ from pathlib import Path
 import mujoco
 
 
-def six_joint_arm(path: Path, *, fingers: int = 2, joints: int = 6) -> Path:
-    """Write the arm's MJCF to `path` (with `fingers` slide joints and `joints` hinges, for the malformed ones)."""
+def six_joint_arm(path: Path, *, fingers: int = 2, joints: int = 6, scale: float = 1.0) -> Path:
+    """Write the arm's MJCF to `path` (with `fingers` slide joints and `joints` hinges, for the malformed ones; its
+    links `scale` times as long and thick)."""
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
     world = spec.worldbody
@@ -22,10 +23,10 @@ def six_joint_arm(path: Path, *, fingers: int = 2, joints: int = 6) -> Path:
              ("link5", [0, 0, 0.08], [0, 1, 0], 0.06), ("link6", [0, 0, 0.06], [0, 0, 1], 0.0)]
     parent = base
     for i, (name, pos, axis, length) in enumerate(links[:joints]):
-        body = parent.add_body(name=name, pos=pos)
+        body, length = parent.add_body(name=name, pos=[scale * p for p in pos]), scale * length
         body.add_joint(name=f"j{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, range=[-2.8, 2.8])
         if length:
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.03, 0, 0], fromto=[0, 0, 0, 0, 0, length])
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.03 * scale, 0, 0], fromto=[0, 0, 0, 0, 0, length])
         else:
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.005, 0], pos=[0, 0, 0.005])
         spec.add_actuator(name=f"m{i + 1}", target=f"j{i + 1}", trntype=mujoco.mjtTrn.mjTRN_JOINT,

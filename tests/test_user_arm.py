@@ -158,3 +158,10 @@ def test_a_journal_of_another_arm_file_is_not_resumed(arm_file, reduced_policy):
     after = journal_header(ExperimentSpec.of(runs=1, robot=str(arm_file)), reduced_policy)
     assert before["robot_sha256"] != after["robot_sha256"] and before["experiment"] == after["experiment"]
     assert "robot_sha256" not in journal_header(ExperimentSpec.of(runs=1), reduced_policy)   # built-in: as before
+
+
+def test_an_arm_whose_start_sweeps_the_blocks_away_is_exit_2(tmp_path, reduced_policy, capsys):
+    huge = six_joint_arm(tmp_path / "huge.xml", scale=10.0)    # reaches the cells, but its links cross the grid
+    policy = reduced_policy.save(tmp_path / "policy.npz")
+    assert main(["run", "--robot", str(huge), "--runs", "1", "--policy", str(policy)]) == 2
+    assert "starting posture moves cube" in capsys.readouterr().err

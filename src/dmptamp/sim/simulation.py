@@ -59,6 +59,7 @@ from dmptamp.world.observation import (
 __all__ = ["Recorder", "Simulation"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
+RESET_MOVE = 0.002       # m a block may settle at a reset; more: the robot pushed it
 
 
 class Recorder(Protocol):
@@ -125,7 +126,12 @@ class Simulation:
         self._following: ReactiveFollowing | None = None   # the reactive controller of the current action
         self._reacting = False                      # inside `ReactiveFollowing.follow`, which measures for itself
         self.caption = ""
+        placed = {c: self.model.body_pos[b] for c, b in self._cube_body.items()}   # where the scene put them
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
+        moved = sorted(c for c, p in self.cube_positions().items() if np.linalg.norm(p - placed[c]) > RESET_MOVE)
+        if moved:   # an arm too large for the grid, or standing too close: it sweeps the blocks away
+            raise InputError(f"the robot's starting posture moves {', '.join(moved)}: use a smaller arm, or one "
+                             "whose base stands farther from the grid")
 
     @property
     def tcp(self) -> np.ndarray:
