@@ -103,7 +103,7 @@ class ArmSpec(ArmGeometry, PandaSpec):
             for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
                 if ik.solve(np.array([x, y, z])) is None:
                     raise InputError(f"{cell} lies out of the {self.label}'s reach (at {z:.2f} m, "
-                                     f"with its hand down): use a smaller grid")
+                                     f"with its hand down): use a smaller grid or pitch")
 
 
 def _placed(spec: ArmSpec) -> PandaSpec:

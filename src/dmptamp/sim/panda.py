@@ -109,7 +109,7 @@ class PandaSpec(PandaGeometry):
             for z in (grasp_height, grasp_height + REACH_CHECK_HEIGHT):
                 if ik.solve(np.array([x, y, z])) is None:
                     raise InputError(f"{cell} lies out of the Panda's reach (at {z:.2f} m, with its hand down): "
-                                     f"use a smaller grid")
+                                     f"use a smaller grid or pitch")
 
 
 def assets_dir() -> Path:

@@ -169,7 +169,8 @@ def _load(path: str) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
         raw = mujoco.MjSpec.from_file(path)
         return raw, raw.compile()
     except ValueError as err:
-        raise InputError(f"{path}: MuJoCo cannot load it: {str(err).strip().splitlines()[0]}") from err
+        reason = "; ".join(line.strip() for line in str(err).strip().splitlines() if line.strip())
+        raise InputError(f"{path}: MuJoCo cannot load it: {reason}") from err
 
 
 def check_loads(path: str) -> None:
