@@ -59,7 +59,7 @@ from dmptamp.world.observation import (
 __all__ = ["Recorder", "Simulation"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
-RESET_MOVE = 0.002       # m a block may settle at a reset; more: the robot pushed it
+RESET_MOVE = 0.002       # m a block may shift sideways at a reset (a tower's blocks settle down); more: pushed
 
 
 class Recorder(Protocol):
@@ -128,7 +128,7 @@ class Simulation:
         self.caption = ""
         placed = {c: self.model.body_pos[b] for c, b in self._cube_body.items()}   # where the scene put them
         self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
-        moved = sorted(c for c, p in self.cube_positions().items() if np.linalg.norm(p - placed[c]) > RESET_MOVE)
+        moved = sorted(c for c, p in self.cube_positions().items() if np.linalg.norm((p - placed[c])[:2]) > RESET_MOVE)
         if moved:   # an arm too large for the grid, or standing too close: it sweeps the blocks away
             raise InputError(f"the robot's starting posture moves {', '.join(moved)}: use a smaller arm, or one "
                              "whose base stands farther from the grid")
