@@ -33,8 +33,8 @@ def robot_option(text: str) -> str:
     if not is_model_path(text):
         raise argparse.ArgumentTypeError(f"unknown robot '{text}'; known: {', '.join(ROBOT_NAMES)}, "
                                          "or an arm's MJCF file (PATH.xml)")
+    from dmptamp.sim.arm_parts import check_loads
     from dmptamp.sim.robots import hand_spec
-    from dmptamp.sim.user_arm import check_loads
 
     try:
         hand_spec(text)
