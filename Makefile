@@ -20,8 +20,10 @@ $(STAMP): pyproject.toml Makefile
 demo: $(STAMP)
 	$(BIN)/dmptamp demo
 
+# on every core (pytest-xdist), then the tests that start Ray one at a time (the `ray` marker: pyproject.toml)
 test: lint docs
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto -m "not ray" --durations=10
+	$(BIN)/python -m pytest -m ray
 
 # the documentation site (mkdocs.yml), strict: a broken link, a missing reference or a docstring warning fails
 docs: $(STAMP)

@@ -15,6 +15,12 @@ from test_api import python
 from test_cli_reference import _commands, _options
 
 ROOT = Path(__file__).resolve().parents[1]
+RAY = re.compile(r"--ray\b|\bray start\b|\bray=")
+
+
+def one_ray_at_a_time(found: list[tuple[str, str]]) -> list[object]:
+    """The examples as test parameters, those that start Ray marked `ray` (run one at a time: see pyproject)."""
+    return [pytest.param(*b, marks=pytest.mark.ray) if RAY.search(b[1]) else b for b in found]
 
 
 def examples() -> list[tuple[str, str]]:
@@ -39,7 +45,7 @@ def cache(tmp_path_factory, reduced_policy) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("page, block", examples())
+@pytest.mark.parametrize("page, block", one_ray_at_a_time(examples()))
 def test_every_python_example_of_the_docs_runs(page, block, cache):
     done = python(block, cache)
     assert done.returncode == 0, f"{page}:\n{done.stderr}"
@@ -111,7 +117,7 @@ def test_every_toml_example_is_a_file_dmptamp_reads(page, block, tmp_path):
         assert read_any_task(tmp_path / "task.toml") is not None
 
 
-@pytest.mark.parametrize("page, block", [b for b in blocks("sh") if QUICK_START not in b[1]])
+@pytest.mark.parametrize("page, block", one_ray_at_a_time([b for b in blocks("sh") if QUICK_START not in b[1]]))
 def test_every_shell_example_runs(page, block, tmp_path, cache):
     """In a folder of its own that sees the project's examples, test data and environment."""
     import os

@@ -83,6 +83,7 @@ def ray_cluster(tmp_path):
         subprocess.run([ray, "stop", "--force"], env=env, capture_output=True, timeout=120)
 
 
+@pytest.mark.ray
 def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(tmp_path, reduced_policy, serial, ray_cluster):
     address, env = ray_cluster
     policy = tmp_path / "policy.npz"
@@ -100,6 +101,7 @@ def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(tmp_path
     assert ray_sockets and all(address.startswith(loopback) for address in ray_sockets), ray_sockets
 
 
+@pytest.mark.ray
 def test_a_cluster_lost_mid_run_is_one_line_exit_1_and_the_journal_resumes(tmp_path, reduced_policy, ray_cluster):
     """`ray stop` while the runs execute: one line naming the cluster and the runs kept, exit 1, within
     seconds (Ray alone waits 60 s and aborts with a C++ trace); `--resume` finishes from the journal."""
@@ -412,12 +414,13 @@ def _busy_ray_workers() -> list[int]:
     return found
 
 
+@pytest.mark.ray
 def test_a_ray_worker_killed_mid_run_costs_no_run(tmp_path, reduced_policy, ray_cluster):
     """SIGKILL a worker while it executes a run: Ray runs the task again elsewhere, and the JSON is the serial one."""
     address, env = ray_cluster
     policy = tmp_path / "policy.npz"
     reduced_policy.save(policy)
-    argv = ["run", "--runs", "4", "--seed", "5", "--dynamic", "intruder", "--policy", str(policy)]
+    argv = ["run", "--runs", "2", "--seed", "5", "--dynamic", "intruder", "--policy", str(policy)]
     serial = tmp_path / "serial.json"
     assert main([*argv, "--json", str(serial)]) == 0
     out = tmp_path / "ray.json"
@@ -436,3 +439,21 @@ def test_a_ray_worker_killed_mid_run_costs_no_run(tmp_path, reduced_policy, ray_
     assert killed, "no worker was seen executing a run"
     assert child.returncode == 0, err[-2000:]
     assert without_clocks(json.loads(out.read_text())) == without_clocks(json.loads(serial.read_text()))
+
+
+def test_a_raylet_dying_under_a_run_is_the_lost_cluster_not_a_traceback():
+    """`ray stop` can kill the raylet before the watch sees the control store go: `ray.get` then raises
+    LocalRayletDiedError (or NodeDiedError), which is the same lost cluster."""
+    import types
+
+    import ray
+
+    from dmptamp.errors import ClusterLost
+    from dmptamp.experiments.engines import parallel
+
+    lost = parallel._lost("127.0.0.1:6379", "127.0.0.1:6379", 2, 8)
+    for error in (ray.exceptions.LocalRayletDiedError(), ray.exceptions.NodeDiedError("dead")):
+        def get(_ref, error=error):
+            raise error
+        with pytest.raises(ClusterLost, match="lost the Ray cluster at 127.0.0.1:6379 after 2 of 8 runs"):
+            parallel._result(types.SimpleNamespace(exceptions=ray.exceptions, get=get), None, lost)

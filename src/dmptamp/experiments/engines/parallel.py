@@ -121,14 +121,16 @@ def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], 
             if not done:
                 _still_there(gcs, address, finished=len(items) - len(refs), total=len(items))
                 continue
-            yield index[done[0]], _result(ray, done[0])
+            yield index[done[0]], _result(ray, done[0], lost=_lost(address, gcs, len(items) - len(refs) - 1,
+                                                                  len(items)))
     finally:
         ray.shutdown()
 
 
-def _result(ray: Any, ref: Any) -> Any:
+def _result(ray: Any, ref: Any, lost: ClusterLost) -> Any:
     """`ray.get(ref)`, a dmptamp error raised in the task re-raised as itself (Ray wraps it in a RayTaskError
-    whose text is the worker's whole traceback)."""
+    whose text is the worker's whole traceback); the raylet or node under the task dying (`ray stop` while
+    it ran) is `lost`."""
     try:
         return ray.get(ref)
     except ray.exceptions.RayTaskError as exc:
@@ -136,6 +138,8 @@ def _result(ray: Any, ref: Any) -> Any:
         if isinstance(cause, DmptampError):
             raise cause from None
         raise
+    except (ray.exceptions.LocalRayletDiedError, ray.exceptions.NodeDiedError, ray.exceptions.RaySystemError):
+        raise lost from None
 
 
 WATCH_S = 2.0   # s: how often a Ray run that waits checks that its cluster still answers
@@ -148,9 +152,13 @@ def _still_there(gcs: str, address: str | None, *, finished: int, total: int) ->
     try:
         _answers(host, int(port), WATCH_S)
     except OSError:
-        where = address or f"local instance {gcs}"
-        raise ClusterLost(f"lost the Ray cluster at {where} after {finished} of {total} runs; the journal "
-                          "(--json PATH.jsonl) keeps the finished ones: rerun with --resume") from None
+        raise _lost(address, gcs, finished, total) from None
+
+
+def _lost(address: str | None, gcs: str, finished: int, total: int) -> ClusterLost:
+    where = address or f"local instance {gcs}"
+    return ClusterLost(f"lost the Ray cluster at {where} after {finished} of {total} runs; the journal "
+                       "(--json PATH.jsonl) keeps the finished ones: rerun with --resume")
 
 
 def _run_job(policy: Policy, item: tuple[Job, str | Path | None]) -> tuple[Hashable, Run]:
