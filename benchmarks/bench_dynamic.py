@@ -6,7 +6,8 @@ MuJoCo's physics step: the separation from the forearm to every watched geom (`S
 MuJoCo's exact geom distances), whether the forearm has come to rest (`RestWatch`), the phase's rate and
 command (`ReactivePhase.advance`, with the thresholds of an obstacle at rest), the yaw, and the command
 itself — for the floating gripper (target: p99 ≤ 0.2 ms, a tenth of the 2 ms period) and the Panda
-(every link, for scale).  The open-loop command (`follow`'s) is the baseline, in the same run.
+(every link; target: its separation alone p99 ≤ 0.1 ms, against the computation before, in the same
+run).  The open-loop command (`follow`'s) is the baseline, in the same run.
 
 A detour around a forearm at rest (`Grounder.detour`), against re-grounding the same rest without it
 (`Grounder.reground`, the replan's motion), in the same run (no target: the hand stands still meanwhile).
@@ -21,6 +22,7 @@ from __future__ import annotations
 import itertools
 import time
 
+import mujoco
 import numpy as np
 
 from benchmarks.bench_reactive import cached_policy_or_none
@@ -31,14 +33,15 @@ from dmptamp.control.separation import SeparationMonitoring
 from dmptamp.errors import OutOfRangeError
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
-from dmptamp.sim.dynamic import Crossing, DynamicSettings, Event, Scenario
+from dmptamp.sim.dynamic import INTRUDER, Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.task.rearrangement import plan_holding, task_of_length
 from dmptamp.world.grid import GridSpec, Layout, cube_cells
 
 STEPS = 3000
-TARGET_STEP_US = 200.0
+TARGET_STEP_US = 200.0         # the gripper's whole reactive step
+TARGET_SEPARATION_US = 100.0   # the Panda's separation from every link (issue 31)
 TARGET_REPLAN_S = 0.010
 
 
@@ -58,26 +61,40 @@ def scene(robot: str) -> tuple[Simulation, Scenario, np.ndarray]:
     return sim, scenario, sim.robot_geoms
 
 
-def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray]:
-    """µs per step of the open-loop command and of the reactive step (separation, phase, command)."""
+def separation_before(sim: Simulation, geoms: np.ndarray) -> float:
+    """`Scenario.separation`'s distances as they were computed before (numpy ints, a generator): the baseline."""
+    reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
+    g = sim.model.geom(INTRUDER).id
+    return float(min(mujoco.mj_geomDistance(sim.model, sim.data, g, int(h), reach, None) for h in geoms))
+
+
+def per_step_us(robot: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """µs per step of the open-loop command, of the separation alone (before and now, the same number), and
+    of the reactive step (separation, phase, command)."""
     sim, scenario, geoms = scene(robot)
     path = np.linspace(sim.tcp, sim.tcp + [0.0, 0.1, 0.0], 201)
     yaws = np.zeros(len(path))
     phase = ReactivePhase(path, STEPS * 0.002, monitoring=sim.settings.reaction.monitoring, yaws=yaws)
     data, hand = sim.data, sim._hand
-    open_loop, reactive, watch = np.empty(STEPS), np.empty(STEPS), RestWatch(0.002)
+    open_loop, before, alone, reactive = (np.empty(STEPS) for _ in range(4))
+    watch = RestWatch(0.002)
     for k in range(STEPS):
+        t0 = time.perf_counter()
+        d0 = separation_before(sim, geoms)
+        before[k] = (time.perf_counter() - t0) * 1e6
         t0 = time.perf_counter()
         hand.command(data, path[k % len(path)], np.zeros(3))
         t1 = time.perf_counter()
         d = scenario.separation(sim, geoms)
+        alone[k] = (time.perf_counter() - t1) * 1e6
+        assert d == d0, (d, d0)
         watch.update(scenario.obstacle_ends(sim))   # whether it has come to rest (R.12), as `_detour_at_rest` asks
         target, velocity = phase.advance(max(d, 0.13), resting=watch.still)
         turn = phase.yaw_command()
         hand.command(data, target, velocity, *(turn if turn is not None else (None, 0.0)))
         t2 = time.perf_counter()
         open_loop[k], reactive[k] = (t1 - t0) * 1e6, (t2 - t1) * 1e6
-    return open_loop, reactive
+    return open_loop, before, alone, reactive
 
 
 def detour_ms(policy: Policy, repeats: int = 3) -> tuple[list[float], list[float], int]:
@@ -134,19 +151,24 @@ def holding_tasks(n: int) -> list[Held]:
 def main() -> None:
     print(f"the robot's work per control step (Δt = 2 ms; {STEPS} steps, forearm 0.15 m from the hand)")
     print(f"  {'':<52}{'p50 µs':>9}{'p99 µs':>9}{'vs open loop':>14}")
-    verdict = ""
+    verdicts = []
     for robot in ("gripper", "panda"):
-        base, step = per_step_us(robot)
+        base, before, alone, step = per_step_us(robot)
         b50 = float(np.percentile(base, 50))
         for name, us in ((f"{robot}: open loop, follow's command", base),
-                         (f"{robot}: separation (every geom) + phase + command", step)):
+                         (f"{robot}: separation alone, before (every geom)", before),
+                         (f"{robot}: separation alone, now (every geom)", alone),
+                         (f"{robot}: separation + phase + command", step)):
             p50, p99 = np.percentile(us, [50, 99])
             print(f"  {name:<52}{p50:9.1f}{p99:9.1f}{p50 / b50:13.1f}×")
-        if robot == "gripper":
-            p99 = float(np.percentile(step, 99))
-            met = "met" if p99 <= TARGET_STEP_US else "NOT met"
-            verdict = f"  gripper step p99 {p99:.1f} µs: target ≤ {TARGET_STEP_US:.0f} µs ({met})"
-    print(verdict)
+        checked, target, what = (step, TARGET_STEP_US, "step") if robot == "gripper" else \
+            (alone, TARGET_SEPARATION_US, "separation")
+        p99 = float(np.percentile(checked, 99))
+        verdicts.append(f"  {robot} {what} p99 {p99:.1f} µs: target ≤ {target:.0f} µs "
+                        f"({'met' if p99 <= target else 'NOT met'})")
+    print("\n".join(verdicts))
+    print("  (the Panda's command is its IK, mink's QP, solved every other step while it moves and every step "
+          "while it holds)")
     policy = cached_policy_or_none()
     if policy is not None:
         detours, regrounds, found = detour_ms(policy)

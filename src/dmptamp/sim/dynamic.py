@@ -344,7 +344,8 @@ class Scenario:
         model, data = sim.model, sim.data
         g = model.geom(INTRUDER).id
         reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
-        return float(min(mujoco.mj_geomDistance(model, data, g, int(h), reach, None) for h in geoms))
+        # a list of Python ints, not numpy's, and a list, not a generator: a third less per control step
+        return float(min([mujoco.mj_geomDistance(model, data, g, h, reach, None) for h in geoms.tolist()]))
 
     def end(self, sim: SimView, touched: bool) -> tuple[Touch, ...]:
         """The action is over: close its event (`touched`: the contact watch saw the hand touch a cube).
