@@ -76,3 +76,57 @@ def test_gymnasium_takes_a_built_in_arm():
     assert info["collision"] is False
     assert env.unwrapped.hand.arm == "kinova3"
     env.close()
+
+
+def _ik(name: str):
+    from dmptamp.sim import panda
+
+    spec = hand_spec(name)
+    return panda.panda_ik(spec, np.zeros(3)) if name == "panda" else sim_arms.arm_ik(spec, np.zeros(3))
+
+
+def _least_gap(ik, pairs) -> float:
+    import mujoco
+
+    data = ik.configuration.data
+    return min(mujoco.mj_geomDistance(ik.model, data, a, b, 0.2, None) for a, b in pairs)
+
+
+@pytest.mark.parametrize("arm, target", [("panda", (-0.1, 0.0, 0.3)), ("ur5e", (0.1, 0.0, 0.05))])
+def test_the_ik_keeps_the_arm_off_itself(arm, target):
+    """The TCP led smoothly from home to a point over the arm's own base: without mink's collision limit the
+    links pass through each other; with it (the default) every pair keeps its clearance."""
+    from dmptamp.sim.arm_control import SELF_CLEARANCE
+
+    gaps = []
+    for limited in (True, False):
+        ik = _ik(arm)
+        pairs = ik.self_collision.geom_id_pairs
+        if not limited:
+            ik._limits = ik._limits[:1]
+        ik.configuration.update(ik.home)
+        start = ik.configuration.get_transform_frame_to_world(ik.chain.tcp_site, "site").translation()
+        least = np.inf
+        for k in range(1600):
+            ik.step(start + (np.array(target) - start) * min(1.0, k / 1500), 0.004)
+            least = min(least, _least_gap(ik, pairs))
+        gaps.append(least)
+    assert gaps[0] >= SELF_CLEARANCE - 1e-3 and gaps[1] < 0.0, gaps
+
+
+def test_links_that_touch_at_home_are_left_out_of_the_limit():
+    """robosuite's Sawyer meshes overlap where its turntable sits on its base link: that pair, within the
+    detection distance at home, would hold the IK still, so the limit leaves it out."""
+    import mujoco
+
+    from dmptamp.sim.arm_control import SELF_DETECTION
+
+    ik = _ik("sawyer")
+    data = mujoco.MjData(ik.model)
+    data.qpos[:] = ik.home
+    mujoco.mj_kinematics(ik.model, data)
+    pairs = ik.self_collision.geom_id_pairs
+    assert pairs and all(mujoco.mj_geomDistance(ik.model, data, a, b, 1.0, None) >= SELF_DETECTION for a, b in pairs)
+    names = {(ik.model.body(int(ik.model.geom_bodyid[a])).name, ik.model.body(int(ik.model.geom_bodyid[b])).name)
+             for a, b in pairs}
+    assert ("right_arm_base_link", "right_l1_2") not in names and ("right_l1_2", "right_arm_base_link") not in names

@@ -5,7 +5,8 @@ finger joints and bodies, the base body, the TCP site and a home posture that po
 
 Control (`ArmController.command`, once per time step dt).  Differential inverse kinematics
 (`mink`): the QP  min ‖J v − e/dt‖² + c_p ‖q + v dt − q_home‖² + λ‖v‖²  under the joint limits
-(FrameTask on the TCP site, PostureTask, ConfigurationLimit) gives the joint velocity v that
+(FrameTask on the TCP site, PostureTask, ConfigurationLimit, and CollisionAvoidanceLimit between the
+arm's own links: `self_collision_limit`) gives the joint velocity v that
 takes the reference configuration q_ref onto the Cartesian target; q_ref ← q_ref + v dt.  The
 joint servos track (q_ref, v): u = q_ref + (k_v / k_p) v gives τ = k_p (q_ref − q) + k_v (v − q̇).
 The IK runs on the reference, not on the measured joints, so the arm's dynamic lag is not hidden:
@@ -69,7 +70,8 @@ class ArmIK:
         self.home[: len(chain.home)] = chain.home
         self.home[len(chain.home):] = chain.finger_travel
         self._posture.set_target(self.home)
-        self._limits = [mink.ConfigurationLimit(self.model)]
+        self.self_collision = self_collision_limit(self.model, self.home)
+        self._limits = [mink.ConfigurationLimit(self.model), self.self_collision]
 
     @property
     def q(self) -> np.ndarray:
@@ -94,6 +96,28 @@ class ArmIK:
             if moved < 1e-6 and np.linalg.norm(error[:3]) < IK_TOLERANCE and np.linalg.norm(error[3:]) < 1e-3:
                 return self.configuration.q.copy()
         return None
+
+
+SELF_CLEARANCE = 0.005   # m: the least gap the IK leaves between two of the arm's links (mink's minimum distance)
+SELF_DETECTION = 0.01    # m: a pair of links nearer than this constrains the IK's step
+
+
+def self_collision_limit(model: mujoco.MjModel, home: np.ndarray) -> mink.CollisionAvoidanceLimit:
+    """mink's collision limit over the pairs of the arm's collision geoms that can touch: not on one body,
+    welded, or parent and child (mink leaves those out), nor already within SELF_DETECTION at `home` (meshes
+    that touch by design, as the Sawyer's turntable on its base link, would hold the IK still).  The
+    constraint  n·(J₂ − J₁) v ≤ γ (d − d_min) / dt  per pair within the detection distance keeps the gap d
+    from closing below d_min (mink's gain γ)."""
+    geoms = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    every = mink.CollisionAvoidanceLimit(model, [(geoms, geoms)])
+    data = mujoco.MjData(model)
+    data.qpos[:] = home
+    mujoco.mj_kinematics(model, data)
+    apart = [(a, b) for a, b in every.geom_id_pairs
+             if mujoco.mj_geomDistance(model, data, a, b, SELF_DETECTION, None) >= SELF_DETECTION]
+    return mink.CollisionAvoidanceLimit(model, [([a], [b]) for a, b in apart],
+                                        collision_detection_distance=SELF_DETECTION,
+                                        minimum_distance_from_collisions=SELF_CLEARANCE)
 
 
 class ArmController:
