@@ -130,3 +130,19 @@ def test_links_that_touch_at_home_are_left_out_of_the_limit():
     names = {(ik.model.body(int(ik.model.geom_bodyid[a])).name, ik.model.body(int(ik.model.geom_bodyid[b])).name)
              for a, b in pairs}
     assert ("right_arm_base_link", "right_l1_2") not in names and ("right_l1_2", "right_arm_base_link") not in names
+
+
+def test_the_demo_shows_an_arm_s_pick_and_place_on_video(reduced_policy, tmp_path):
+    """`make demo` adds one pick-and-place per arm to the report (`arm_NAME.mp4`), here the UR5e's."""
+    import json
+
+    from dmptamp.cli.demo import arm_clip
+    from dmptamp.experiments.reporting.report import write_report
+
+    assert arm_clip(reduced_policy, "ur5e", tmp_path, 0).startswith("ur5e: completed")
+    clip = json.loads((tmp_path / "arm_ur5e.json").read_text())
+    assert clip["robot"] == "ur5e" and clip["totals"]["collisions"] == 0 and clip["runs"][0]["completed"]
+    assert (tmp_path / "arm_ur5e.mp4").stat().st_size > 10_000
+    (tmp_path / "run.json").write_text(json.dumps({"totals": {}, "runs": []}))
+    html = write_report(tmp_path).read_text()
+    assert "the UR5e: one pick-and-place" in html and "data:video/mp4" in html

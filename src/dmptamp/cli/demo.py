@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import Future, ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 from dmptamp import config as config_mod
@@ -14,6 +16,7 @@ from dmptamp.errors import PolicyError
 from dmptamp.io import check_folder, write_json
 from dmptamp.motion.demonstration import recorded
 from dmptamp.motion.policy import Policy
+from dmptamp.threads import single_blas_thread
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -103,6 +106,37 @@ def tower_run(policy: Policy, out: Path, *, seed: int, robot: str) -> None:
     info(f"tower: {'completed' if record.completed else record.reason}; video {out / 'tower.mp4'}")
 
 
+def arm_clip(policy: Policy, arm: str, out: Path, seed: int) -> str:
+    """One pick-and-place of §3.4's scene by a built-in arm, for the report: `arm_NAME.mp4` and its JSON.
+    Returns the line to print."""
+    from dmptamp.experiments.rearrangement import run_experiment, to_json
+    from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.world.task import Task
+
+    task = Task.on_grid(3, 3, initial={"cell11": "cube1", "cell14": "cube2"},
+                        goal={"cell17": "cube1", "cell14": "cube2"})
+    spec = ExperimentSpec.of(runs=1, seed=seed, robot=arm, rows=3, cols=3, cubes=2, task=task,
+                             task_file="built in: one pick-and-place")
+    [done] = run_experiment(policy, spec, video=out / f"arm_{arm}.mp4")
+    write_json(out / f"arm_{arm}.json", to_json(spec, [done]))
+    return f"{arm}: {'completed' if done.record.completed else done.record.reason}; video {out / f'arm_{arm}.mp4'}"
+
+
+def arm_clips(policy: Policy, out: Path, seed: int) -> Future[list[str]]:
+    """Every built-in arm's clip (`arm_clip`), in one worker process beside the main experiment (the machine
+    has a core for it: the clips add no wall time); the worker ends with this process (`Processes`'s pool)."""
+    from dmptamp.world.robots import ARM_NAMES
+
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"), initializer=single_blas_thread)
+    clips = pool.submit(_clips, policy, ARM_NAMES, out, seed)
+    pool.shutdown(wait=False)
+    return clips
+
+
+def _clips(policy: Policy, arms: tuple[str, ...], out: Path, seed: int) -> list[str]:
+    return [arm_clip(policy, arm, out, seed) for arm in arms]
+
+
 def run(args: argparse.Namespace) -> int:
     if args.viewer is not None:   # no display: exit code 2 now, not after the training
         from dmptamp.sim.viewer import check_display
@@ -128,10 +162,13 @@ def run(args: argparse.Namespace) -> int:
         training_figures(result, out / "figures")
         policy = result.policy
     args.json, args.figures, args.video = str(out / "run.json"), str(out / "figures"), str(out / "run1.mp4")
+    clips = arm_clips(policy, out, args.seed) if args.robot == "gripper" else None
     execute(args, policy)
     dense_run(policy, out, seed=args.seed, robot=args.robot)
     intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
     tower_run(policy, out, seed=args.seed, robot=args.robot)
+    if clips is not None:
+        info("each built-in arm's pick-and-place for the report:\n  " + "\n  ".join(clips.result()))
     from dmptamp.experiments.reporting.report import write_report
 
     print(f"report written to {write_report(out)}")

@@ -129,12 +129,17 @@ def offscreen_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco
 
 def aim_at_table(camera: mujoco.MjvCamera, model: mujoco.MjModel, azimuth: float) -> None:
     """Point `camera` at the model's fixed geometry: the table and what stands beside it (the Panda's base)."""
-    fixed = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
-    reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
-             else model.geom_size[g, [0, 0]]
-             for g in fixed]   # half sizes in X and Y: a box's, or a cylinder's radius
-    lo = np.min([model.geom_pos[g, :2] - r for g, r in zip(fixed, reach, strict=True)], axis=0)
-    hi = np.max([model.geom_pos[g, :2] + r for g, r in zip(fixed, reach, strict=True)], axis=0)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    # the world's geoms and those of bodies welded to it (an arm's base link)
+    fixed = [g for g in range(model.ngeom) if model.body_weldid[model.geom_bodyid[g]] == 0
+             and model.body_mocapid[model.geom_bodyid[g]] < 0 and model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+    reach = [model.geom_size[g, :2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and model.geom_bodyid[g] == 0
+             else model.geom_size[g, [0, 0]] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+             else model.geom_rbound[g, None].repeat(2)
+             for g in fixed]   # half sizes in X and Y: a box's, a cylinder's radius, a bounding sphere's
+    lo = np.min([data.geom_xpos[g, :2] - r for g, r in zip(fixed, reach, strict=True)], axis=0)
+    hi = np.max([data.geom_xpos[g, :2] + r for g, r in zip(fixed, reach, strict=True)], axis=0)
     half = (hi - lo) / 2
     # a robot standing beside the table (the Panda's base) widens the view, and the arm rises above it
     beside = float(np.max(half - model.geom("table").size[:2]))

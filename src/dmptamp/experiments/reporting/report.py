@@ -75,7 +75,7 @@ class RunDirectory:
         if not isinstance(run.get("totals"), dict) or not isinstance(run.get("runs"), list):
             raise InputError(f"{path / 'run.json'} is not the JSON of `dmptamp run` (no totals or runs)")
         videos = sorted((p for p in path.glob("*.mp4") if _regular(p)),
-                        key=lambda p: (p.stem != "run1", p.name))   # run 1's first
+                        key=lambda p: (p.stem != "run1", p.stem.startswith("arm_"), p.name))   # run 1, …, arms
         return cls(path, run, _read_json(path / "train.json"), find_figures(path), videos[0] if videos else None,
                    tuple(videos[1:]), _read_json(path / "tower.json"))
 
@@ -259,7 +259,10 @@ def figures_section(figures: list[Path]) -> str:
 VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws along X where Y is too tight",
           "intrusion": "an intruding forearm, the robot reacting (it slows and stops, then resumes)",
           "intrusion_open_loop": "the same episode open loop (the thesis' execution): the hand runs into the forearm",
-          "tower": "a tower built: six blocks spread on the table stacked into one, by friction grasps"}
+          "tower": "a tower built: six blocks spread on the table stacked into one, by friction grasps",
+          **{f"arm_{name}": f"{label}: one pick-and-place over the same grid (--robot {name})" for name, label in
+             (("panda", "the Franka Panda"), ("ur5e", "the UR5e"), ("iiwa", "the KUKA iiwa"),
+              ("kinova3", "the Kinova Gen3"), ("sawyer", "the Rethink Sawyer"), ("xarm7", "the UFactory xArm 7"))}}
 
 
 def tower_section(tower: dict[str, Any]) -> str:
