@@ -262,3 +262,20 @@ def test_a_run_whose_goal_holds_with_a_block_tipped_over_is_not_completed(reduce
     sim.hold(0.5)   # c on its side, off every place
     record = run_stacks(sim, StackGrounder(reduced_policy, scene), task)
     assert "c" in record.fallen and not record.completed and "cannot be grasped" in record.reason
+
+
+def test_a_block_lying_beside_a_tower_is_picked_straight_down_from_above_it(reduced_policy):
+    """Pushed off, a block may land beside a tower: the line to it from above the towers passes the tower's
+    side (r_c beyond r_c*), so its pick comes straight down onto it from above the tower — unless the open
+    hand would come within 2 cm of the tower on the way down (refused, with the policy's reason)."""
+    scene = Scene(row_places(3), {b: BlockSize() for b in "abcde"})
+    grounder = StackGrounder(reduced_policy, scene)
+    stacks = {"p1": (), "p2": ("a", "b", "c", "d"), "p3": ()}   # a 16 cm tower on p2
+    tcp = np.array([*scene.xy("p1"), 0.03])
+    beside = scene.xy("p2") + [0.0, 0.065]   # 25 mm from the tower's side, the jaws opening towards it
+    pick = grounder.ground_loose("e", beside, "p3", stacks, tcp).pick
+    down = np.all(np.abs(pick.positions[:, :2] - beside) < 1e-9, axis=1)
+    first = int(np.argmax(down))
+    assert down[first:].all() and pick.positions[first, 2] > 0.16 and abs(pick.positions[-1, 2] - 0.02) < 1e-9
+    with pytest.raises(OutOfRangeError, match="the pick needs r_c"):   # 10 mm from the tower: the hand cannot
+        grounder.ground_loose("e", scene.xy("p2") + [0.0, 0.05], "p3", stacks, tcp)

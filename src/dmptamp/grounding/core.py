@@ -21,6 +21,8 @@ from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Sweep, clipped, describe, needs, penetration, sweeps
 
 RISE_STEPS = 5    # waypoints at least of the straight rise before a pick that could not start where the hand stood
+DESCENT_STEPS = 5  # waypoints at least of the straight line down of a pick onto a block from above (`onto_from_above`)
+DESCENT_GAP = 0.02  # m: the open hand coming down keeps this from other blocks (a 4 cm block turned 45°: 8 mm more)
 
 
 class Refusal(OutOfRangeError):
@@ -98,12 +100,41 @@ class MotionCore:
         return Motion(kind, np.vstack([rise, pick.positions]), pick.r_c, pick.r_L, pick.obstacles, pick.corrections,
                       situation.seconds + pick.seconds, *situation.yaws, float(risen[2] - situation.start[2]))
 
-    def named_motion(self, kind: str, situation: Situation, names: dict[Box, str]) -> Motion:
-        """`motion`, its refusal naming the blocks in the way (`Refusal.in_way`; `names`: each block's box → name)."""
+    def named_motion(self, kind: str, situation: Situation, names: dict[Box, str], *,
+                     from_above: bool = False) -> Motion:
+        """`motion`, its refusal naming the blocks in the way (`Refusal.in_way`; `names`: each block's box → name).
+        `from_above`: a pick refused so may still come straight down onto its block (`onto_from_above`)."""
         try:
             return self.motion(kind, situation)
         except Refusal as exc:
-            raise Refusal(str(exc), exc.r_c, self.in_way(situation, names)) from None
+            found = self.onto_from_above(situation) if from_above and kind == "pick" else None
+            if found is None:
+                raise Refusal(str(exc), exc.r_c, self.in_way(situation, names)) from None
+            return found
+
+    def onto_from_above(self, situation: Situation) -> Motion | None:
+        """A pick that comes straight down onto its block from where the hand's lowest part clears every block the
+        move sweeps by the margin: the policy's shape to that point above the goal (rising first where the hand
+        stands low, as `motion`), then a straight line down at the pick's own pace, the open hand's boxes swept
+        down it kept `DESCENT_GAP` from every other block (`_meets_going_down`).  For a block that lies
+        beside a tower (pushed off one): the line from above the towers to it passes the tower's side.  None
+        when no such pick grounds."""
+        goal = situation.goal
+        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
+        if clear <= goal[2] + 1e-6:
+            return None
+        above = np.array([goal[0], goal[1], clear])
+        parts, blocks = situation.parts, list(situation.blocks)
+        if _meets_going_down(turned_parts(parts, situation.yaws[1]), blocks, above, goal, DESCENT_GAP):
+            return None
+        try:
+            over = self.motion("pick", self.situation(situation.start, above, parts, blocks, situation.yaws))
+        except Refusal:
+            return None
+        step = float(np.mean(np.linalg.norm(np.diff(over.positions, axis=0), axis=1)))   # the pick's own pace
+        n = max(DESCENT_STEPS, int(np.ceil((clear - goal[2]) / max(step, 1e-6))))
+        return Motion("pick", np.vstack([over.positions, np.linspace(above, goal, n + 1)[1:]]), over.r_c, over.r_L,
+                      over.obstacles, over.corrections, over.seconds, *situation.yaws, over.rise)
 
     def in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
         """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more
@@ -154,6 +185,21 @@ class MotionCore:
                 return Motion(kind, path, float(r_c), float(r_L), obst, corrections, seconds, *situation.yaws)
             r_c += deficit / length + self.cfg.correction_step
         raise Refusal(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c", math.inf)
+
+
+def _meets_going_down(parts: list[Box], blocks: list[Box], above: FloatArray, goal: FloatArray, gap: float) -> bool:
+    """Whether a part of the hand (relative to its TCP), the TCP going straight down from `above` to `goal`,
+    comes within `gap` of a block other than the one at the goal (whose centre is the goal's x, y): boxes
+    overlap where they do along x, along y, and in height over the whole way down."""
+    for b in blocks:
+        if math.hypot(b.centre[0] - goal[0], b.centre[1] - goal[1]) < 1e-9:
+            continue   # the block the hand comes down onto
+        for p in parts:
+            if (abs(goal[0] + p.centre[0] - b.centre[0]) < p.half[0] + b.half[0] + gap
+                    and abs(goal[1] + p.centre[1] - b.centre[1]) < p.half[1] + b.half[1] + gap
+                    and goal[2] + p.bottom < b.top + gap and above[2] + p.top > b.bottom - gap):
+                return True
+    return False
 
 
 class GroundingCore(MotionCore):

@@ -138,7 +138,7 @@ class StackGrounder(MotionCore):
         else:
             open_hand = self.hand.parts(None, self.grasp_height[block])
             situation = self.situation(tcp, grasp, open_hand, list(around), (start.yaw, yaw))
-            pick = self.named_motion("pick", situation, around)
+            pick = self.named_motion("pick", situation, around, from_above=action.source == OFF_PLACE)
         centre = observed.get(target) if target in self.scene.blocks else None
         if centre is None:
             centre = self.scene.xy(target if self.scene.is_place(target) else _place_of(after, target))
