@@ -75,7 +75,7 @@ def test_blocks_of_three_sizes_shuffle_between_grid_cells(policy_file, tmp_path)
     assert data["runs"][0]["final"]["cell13"] == ["big", "cube", "small"]
 
 
-def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
+def test_random_towers_run_from_their_seed_and_say_so_on_any_engine(policy_file, tmp_path):
     out = tmp_path / "r.json"
     args = ("run", "--scene", "stacks", "--places", "3", "--blocks", "4", "--runs", "2", "--seed", "3",
             "--policy", str(policy_file), "--json", str(out))
@@ -85,7 +85,8 @@ def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
     assert first["experiment"] == {"scene": "stacks", "runs": 2, "seed": 3, "planner": "fd", "robot": "gripper",
                                    "feedback": "on", "places": 3, "blocks": 4}
     assert_clean(first)
-    cli(*args)
+    code, _, err = cli(*args, "--workers", "2")   # in two local worker processes: the same runs
+    assert code == 0 and "2 local worker processes" in err, err
     again = json.loads(out.read_text())
     for run in (*first["runs"], *again["runs"]):   # wall-clock times aside, the same seed gives the same JSON
         run.pop("seconds")
@@ -102,7 +103,8 @@ def test_random_towers_run_from_their_seed_and_say_so(policy_file, tmp_path):
     (("--grasp", "fixed"), "--grasp: not for towers"),
     (("--vary-sizes",), "--vary-sizes: not for towers"),
     (("--dynamic", "intruder"), "--dynamic: not for towers"),
-    (("--workers", "2"), "--workers: not for towers"),
+    (("--figures", "figs"), "--figures: not for towers"),
+    (("--ray", "--video", "v.mp4"), "--video is not written by Ray tasks"),
     (("--places", "3"), "only with --scene stacks"),
 ])
 def test_options_towers_do_not_take_are_one_line(policy_file, option, words):
@@ -279,3 +281,31 @@ def test_a_block_lying_beside_a_tower_is_picked_straight_down_from_above_it(redu
     assert down[first:].all() and pick.positions[first, 2] > 0.16 and abs(pick.positions[-1, 2] - 0.02) < 1e-9
     with pytest.raises(OutOfRangeError, match="the pick needs r_c"):   # 10 mm from the tower: the hand cannot
         grounder.ground_loose("e", scene.xy("p2") + [0.0, 0.05], "p3", stacks, tcp)
+
+
+@pytest.mark.ray
+def test_towers_on_a_local_ray_instance_are_the_serial_runs(policy_file, tmp_path):
+    args = ("run", "--scene", "stacks", "--places", "3", "--blocks", "4", "--runs", "2", "--seed", "5",
+            "--policy", str(policy_file))
+    runs = []
+    for engine in ((), ("--ray",)):
+        out = tmp_path / f"{len(engine)}.json"
+        code, _, err = cli(*args, *engine, "--json", str(out))
+        assert code == 0, err
+        runs.append([{k: v for k, v in r.items() if k not in ("seconds", "planning_s", "actions")}
+                     for r in json.loads(out.read_text())["runs"]])
+    assert runs[0] == runs[1]
+
+
+def test_the_api_runs_towers_on_workers_and_refuses_a_video_from_ray(reduced_policy, tmp_path):
+    from dmptamp.api import experiment
+    from dmptamp.experiments.stacking import StackSpec
+
+    spec = StackSpec(runs=2, seed=5, places=3, blocks=4)
+    with pytest.raises(InputError, match="video is not written by Ray tasks"):
+        experiment(reduced_policy, spec, ray="local", video=tmp_path / "v.mp4")
+    with pytest.raises(InputError, match="resume: not for towers"):
+        experiment(reduced_policy, spec, json=tmp_path / "r.json", resume=True)
+    serial, two = experiment(reduced_policy, spec), experiment(reduced_policy, spec, workers=2)
+    assert [r.record.plan_length for r in serial.runs] == [r.record.plan_length for r in two.runs]
+    assert serial.totals.actions == two.totals.actions and two.totals.tasks_completed == 2

@@ -33,6 +33,7 @@ from dmptamp.world.task import Task
 
 if TYPE_CHECKING:
     from dmptamp.experiments.engines.execution import Outcome
+    from dmptamp.experiments.engines.parallel import Engine
     from dmptamp.experiments.spec import ExperimentSpec
     from dmptamp.experiments.stacking import StackOutcome, StackSpec
     from dmptamp.experiments.sweep_run import SweepResult
@@ -273,7 +274,7 @@ def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int
         spec: what to run: `ExperimentSpec.of(runs=…, seed=…, faults=…, …)` (the run options by their
             command-line names, '-' written '_'; `ExperimentSpec.of_task(task, …)` for a given grid task), or
             towers: `StackSpec(runs=…, places=…, blocks=…, task=…, faults=…, feedback=…)` (`run --scene stacks`,
-            `run --task` of a stacking task), which take neither `workers`, `ray`, `resume` nor `figures` yet.
+            `run --task` of a stacking task), which take neither `resume` nor `figures` yet.
         workers: run on this many local processes (`run --workers`).
         ray: run as Ray tasks (`run --ray`): "local" for an instance of its own, or a cluster's HOST:PORT.
         json: write the results there as `run --json` does, journaled beside it (PATH.jsonl).
@@ -301,10 +302,10 @@ def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int
                          f"(ExperimentSpec.of(runs=…, …)) or a StackSpec, got {type(policy).__name__} and "
                          f"{type(spec).__name__}")
     _check_outputs(json=json, figures=figures, video=video, resume=resume)
-    if isinstance(spec, StackSpec):
-        return _stack_experiment(policy, spec, json=json, video=video, others=dict(
-            workers=workers, ray=ray, resume=resume, figures=figures))
     engine = engine_for(workers, ray)
+    if isinstance(spec, StackSpec):
+        return _stack_experiment(policy, spec, json=json, video=video, engine=engine,
+                                 others=dict(resume=resume, figures=figures))
     outcome = execute(policy, spec, engine=engine, journal=None if json is None else journal_path(Path(json)),
                       resume=resume, video=video)
     if json is not None:
@@ -342,15 +343,18 @@ def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video
 
 
 def _stack_experiment(policy: Policy, spec: StackSpec, *, json: str | Path | None, video: str | Path | None,
-                      others: dict[str, object]) -> StackOutcome:
-    """The towers' experiment (`run --scene stacks`, `run --task` of a stacking task), serially."""
+                      engine: Engine, others: dict[str, object]) -> StackOutcome:
+    """The towers' experiment (`run --scene stacks`, `run --task` of a stacking task) on `engine`."""
+    from dmptamp.experiments.engines.parallel import Ray
     from dmptamp.experiments.stacking import experiment as stack_experiment
     from dmptamp.io import write_json
 
     given = [name for name, value in others.items() if value not in (None, False)]
     if given:
-        raise InputError(f"{given[0]}: not for towers (yet); a StackSpec runs serially, with json and video")
-    outcome = stack_experiment(policy, spec, video=video)
+        raise InputError(f"{given[0]}: not for towers (yet); a StackSpec runs with json, video, workers and ray")
+    if video is not None and isinstance(engine, Ray):
+        raise InputError("video is not written by Ray tasks (they may run on other machines); use workers")
+    outcome = stack_experiment(policy, spec, video=video, engine=engine)
     if json is not None:
         write_json(json, outcome.data)
     return outcome

@@ -226,13 +226,9 @@ def distance(text: str) -> float:
 
 
 def engine_label(engine: Engine) -> str:
-    from dmptamp.experiments.engines.parallel import Processes, Ray
+    from dmptamp.experiments.engines.parallel import label
 
-    if isinstance(engine, Processes):
-        return f"{engine.workers} local worker processes"
-    if isinstance(engine, Ray):
-        return f"Ray at {engine.address}" if engine.address else "Ray, a local instance"
-    return "serially, in this process"
+    return label(engine)
 
 
 @contextmanager

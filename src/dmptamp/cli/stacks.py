@@ -53,8 +53,7 @@ def _stacking(args: argparse.Namespace) -> StackTask | bool:
 
 _GRID_ONLY = (("vary_sizes", "--vary-sizes"), ("rows", "--rows"), ("cols", "--cols"), ("cubes", "--cubes"),
               ("pitch", "--pitch"), ("dynamic", "--dynamic"), ("dynamic_rate", "--dynamic-rate"),
-              ("reactive", "--reactive"), ("detour", "--detour"), ("figures", "--figures"), ("viewer", "--viewer"),
-              ("workers", "--workers"), ("ray", "--ray"))
+              ("reactive", "--reactive"), ("detour", "--detour"), ("figures", "--figures"), ("viewer", "--viewer"))
 
 
 def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
@@ -66,7 +65,7 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
     given += ["--grasp"] * (args.grasp != "auto") + ["--resume"] * args.resume
     if given:
         raise InputError(f"{given[0]}: not for towers (yet); towers take --runs, --seed, --planner, --robot, --policy, "
-                         "--json, --video, --faults, --fault-kinds and --feedback")
+                         "--json, --video, --faults, --fault-kinds, --feedback, --workers and --ray")
     if args.fault_kinds and not args.faults:
         info("dmptamp: warning: --fault-kinds does nothing without --faults RATE")
     faults = dict(faults=args.faults, fault_kinds=tuple(args.fault_kinds or STACK_FAULT_KINDS),
@@ -82,20 +81,26 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
 def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     """Run the stacking experiment; exit 0 when every task completed with every action, 3 when the others ended
     because no plan grounds under the constraints fed back from motion, else 1."""
+    from dmptamp.experiments.engines.parallel import Ray, engine_for, label
     from dmptamp.experiments.stacking import experiment
     from dmptamp.task.stacking import plan_stacks
 
     spec = spec_of(args, task)
+    engine = engine_for(args.workers, args.ray)
     output = JsonOutput(args.json)
     if args.video:
+        if isinstance(engine, Ray):
+            raise InputError("--video is not written by Ray tasks (they may run on other machines); "
+                             "use --workers N for a local video")
         check_writable(args.video)
     if spec.task is not None:
         plan_stacks(spec.task, spec.planner)   # no plan: exit code 3, before the simulator
     policy = Policy.load(args.policy or default_policy_path())
     what = f"the stacking task of {spec.task_file}" if spec.task_file else \
         f"random towers of {spec.blocks} blocks on {spec.places} places"
-    info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({spec.robot})")
-    outcome = experiment(policy, spec, video=args.video, on_run=lambda k, run: _print_run(k, spec.runs, run))
+    info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({spec.robot}; {label(engine)})")
+    outcome = experiment(policy, spec, video=args.video, on_run=lambda k, run: _print_run(k, spec.runs, run),
+                         engine=engine)
     totals = outcome.totals
     output.say(summary(spec, totals))
     output.write(outcome.data)

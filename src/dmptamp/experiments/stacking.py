@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
+from dmptamp.experiments.engines.parallel import Engine, Serial, map_items
 from dmptamp.experiments.rearrangement import video_recording
 from dmptamp.experiments.spec import FAULT_STREAM, checked_options, known_robot
 from dmptamp.grounding.stacks import StackGrounder
@@ -216,16 +217,30 @@ class StackOutcome:
 
 
 def experiment(policy: Policy, spec: StackSpec, *, video: str | Path | None = None,
-               on_run: Callable[[int, StackRun], None] | None = None) -> StackOutcome:
-    """Every run of `spec`, serially, the first one filmed to `video`."""
-    runs = []
-    for k in range(spec.runs):
-        run = run_stack(policy, spec, run_seed(spec, k), video=video if k == 0 else None)
-        runs.append(run)
-        if on_run is not None:
-            on_run(k, run)
+               on_run: Callable[[int, StackRun], None] | None = None, engine: Engine | None = None) -> StackOutcome:
+    """Every run of `spec`, the first one filmed to `video`: serially (`on_run` after each), or on `engine`'s
+    local processes or Ray tasks (`on_run` for each once all are done).  Run k depends on its own seed
+    alone, so every engine gives the same runs."""
+    items = [(spec, k, video if k == 0 else None) for k in range(spec.runs)]
+    if engine is None or isinstance(engine, Serial):
+        runs = []
+        for k, item in enumerate(items):
+            runs.append(_stack_job(policy, item))
+            if on_run is not None:
+                on_run(k, runs[-1])
+    else:
+        runs = map_items(engine, _stack_job, policy, items)
+        for k, run in enumerate(runs):
+            if on_run is not None:
+                on_run(k, run)
     totals = StackTotals.of(runs)
     return StackOutcome(experiment_json(spec, runs, totals, policy), totals, runs)
+
+
+def _stack_job(policy: Policy, item: tuple[StackSpec, int, str | Path | None]) -> StackRun:
+    """Run k of the experiment (module level: a worker process or a Ray task imports it)."""
+    spec, k, video = item
+    return run_stack(policy, spec, run_seed(spec, k), video=video)
 
 
 def experiment_json(spec: StackSpec, runs: list[StackRun], totals: StackTotals, policy: Policy) -> dict[str, Any]:

@@ -283,6 +283,15 @@ def engine_for(workers: object, ray: object) -> Engine:
     return Serial()
 
 
+def label(engine: Engine) -> str:
+    """How the progress lines name where the runs execute."""
+    if isinstance(engine, Processes):
+        return f"{engine.workers} local worker processes"
+    if isinstance(engine, Ray):
+        return f"Ray at {engine.address}" if engine.address else "Ray, a local instance"
+    return "serially, in this process"
+
+
 def map_items(engine: Engine, fn: Callable[[Policy, Item], Result], policy: Policy,
               items: list[Item]) -> list[Result]:
     """`[fn(policy, item) for item in items]` on the engine's workers (any other engine: here), in item
