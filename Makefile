@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test lint docs bench clean
+.PHONY: install demo test test-fast lint docs bench clean
 
 install: $(STAMP)
 
@@ -24,6 +24,10 @@ demo: $(STAMP)
 test: lint docs
 	$(BIN)/python -m pytest -n auto -m "not ray" --durations=10
 	$(BIN)/python -m pytest -m ray
+
+# the inner loop: every test but the slow ones (`slow`: 5 s or more) and Ray's, on every core, no lint
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -n auto -m "not slow and not ray"
 
 # the documentation site (mkdocs.yml), strict: a broken link, a missing reference or a docstring warning fails
 docs: $(STAMP)

@@ -46,6 +46,7 @@ def without_wall_clock(data):
     return data
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_the_same_json_in_two_fresh_processes(policy_path):
     """Two interpreters, started side by side, run the same seeded experiment (with faults, so the injector's
     stream is in it too): their JSON differs only in wall-clock times."""

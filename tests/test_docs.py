@@ -45,6 +45,7 @@ def cache(tmp_path_factory, reduced_policy) -> Path:
     return folder
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("page, block", one_ray_at_a_time(examples()))
 def test_every_python_example_of_the_docs_runs(page, block, cache):
     done = python(block, cache)
@@ -117,6 +118,7 @@ def test_every_toml_example_is_a_file_dmptamp_reads(page, block, tmp_path):
         assert read_any_task(tmp_path / "task.toml") is not None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("page, block", one_ray_at_a_time([b for b in blocks("sh") if QUICK_START not in b[1]]))
 def test_every_shell_example_runs(page, block, tmp_path, cache):
     """In a folder of its own that sees the project's examples, test data and environment."""

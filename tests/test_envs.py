@@ -336,6 +336,7 @@ def shot_while_running(screen: Path, proc: subprocess.Popen[str], timeout: float
     return None
 
 
+@pytest.mark.slow
 def test_dmptamp_run_viewer_shows_the_run_in_a_window(xvfb, policy_path, tmp_path):
     display, screen = xvfb
     assert screenshot(screen).std() == 0                         # the empty screen: black
@@ -353,6 +354,7 @@ def test_dmptamp_run_viewer_shows_the_run_in_a_window(xvfb, policy_path, tmp_pat
     assert screenshot(screen).std() == 0                         # and the window closed after the run
 
 
+@pytest.mark.slow
 def test_human_render_mode_passes_check_env_in_a_window(xvfb, policy_path):
     """The full `check_env`, which makes each environment in both render modes and renders it; then, with the
     viewer's window open (GLFW), an offscreen frame in the same process (EGL)."""

@@ -159,6 +159,7 @@ def test_the_same_seed_gives_the_same_plans_trajectories_and_json(reduced_policy
             assert np.array_equal(a.grounded.place.positions, b.grounded.place.positions)
 
 
+@pytest.mark.slow
 def test_faults_draw_from_their_own_stream(reduced_policy, monkeypatch):
     """The injector's generator is seeded (run seed, 1): a stream of its own, apart from the task draw and
     from the grounding's r_L draws.  An injector that draws for every action but never fires leaves the runs

@@ -102,6 +102,7 @@ def test_where_no_plan_avoids_the_constraints_the_run_ends_saying_so(reduced_pol
     assert all(c["kind"] == "forbidden-move" and c["while"] for c in data["constraints"])
 
 
+@pytest.mark.slow
 def test_feedback_never_fires_in_the_thesis_experiment_and_changes_no_json(tmp_path, reduced_policy):
     """Grounding ahead draws on a copy of the grounder's random stream: runs whose plans ground are the same
     with feedback on and off, actions and shapes, wall-clock times aside."""

@@ -54,6 +54,7 @@ def serial(reduced_policy) -> dict[str, object]:
     return execute(reduced_policy, SPEC).data
 
 
+@pytest.mark.slow
 def test_local_worker_processes_give_the_serial_json(reduced_policy, serial):
     parallel = execute(reduced_policy, SPEC, engine=Processes(2)).data
     assert without_clocks(parallel) == without_clocks(serial)
@@ -141,6 +142,7 @@ def test_an_unreachable_cluster_is_one_line_and_exit_2(capsys):
         reachable("nowhere")
 
 
+@pytest.mark.slow
 def test_a_killed_experiment_resumed_gives_the_same_json(tmp_path, reduced_policy):
     spec = ExperimentSpec.of(runs=4, seed=13)
     policy = tmp_path / "policy.npz"
@@ -338,6 +340,7 @@ def test_a_sweeps_dynamic_scenarios_are_not_taken_for_fault_kinds():
     assert one.cells[0].spec.scenario.kinds == ("moved-target",)
 
 
+@pytest.mark.slow
 def test_a_small_sweep_end_to_end_with_resume(tmp_path, reduced_policy, capsys):
     policy = tmp_path / "policy.npz"
     reduced_policy.save(policy)

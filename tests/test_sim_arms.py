@@ -132,6 +132,7 @@ def test_links_that_touch_at_home_are_left_out_of_the_limit():
     assert ("right_arm_base_link", "right_l1_2") not in names and ("right_l1_2", "right_arm_base_link") not in names
 
 
+@pytest.mark.slow
 def test_the_demo_shows_an_arm_s_pick_and_place_on_video(reduced_policy, tmp_path):
     """`make demo` adds one pick-and-place per arm to the report (`arm_NAME.mp4`), here the UR5e's."""
     import json

@@ -35,6 +35,7 @@ def run_task(seed, cube=DEFAULT_CUBE, n=6):
     return sim, random_pickplaces(sim, state, rng, n)
 
 
+@pytest.mark.slow
 def test_random_pickplaces_succeed_and_are_deterministic():
     sim_a, reports_a = run_task(seed=11, n=30)
     sim_b, reports_b = run_task(seed=11, n=30)

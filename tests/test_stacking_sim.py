@@ -224,6 +224,7 @@ def test_a_block_pushed_off_its_tower_is_put_back_from_where_it_lies(reduced_pol
     assert str(record.actions[0].action).startswith(f"pickplace {OFF_PLACE}")
 
 
+@pytest.mark.slow
 def test_the_demo_builds_a_tower_on_video_and_the_report_shows_it(reduced_policy, tmp_path):
     from dmptamp.cli.demo import tower_run
     from dmptamp.experiments.reporting.report import write_report

@@ -216,6 +216,7 @@ class SlowRecorder:
             pass
 
 
+@pytest.mark.slow
 def test_the_runs_and_actions_times_leave_rendering_out(policy):
     """A Panda run with a video once recorded 103 s for 7 s of execution: the times now leave the recorder's
     time out, and the run says how long it rendered (`render_s`)."""

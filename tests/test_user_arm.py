@@ -67,6 +67,7 @@ def test_the_fingers_are_normalised_to_open_from_zero(arm_file):
     assert model.ngeom == 1 + 6 + 1 + 2                # the floor gone: base, links, palm, fingers
 
 
+@pytest.mark.slow
 def test_section_3_4_s_tasks_run_with_the_user_s_arm(arm_file, reduced_policy, tmp_path):
     policy = reduced_policy.save(tmp_path / "policy.npz")
     runs = {}
