@@ -218,9 +218,11 @@ class StackOutcome:
 
 def experiment(policy: Policy, spec: StackSpec, *, video: str | Path | None = None,
                on_run: Callable[[int, StackRun], None] | None = None, engine: Engine | None = None) -> StackOutcome:
-    """Every run of `spec`, the first one filmed to `video`: serially (`on_run` after each), or on `engine`'s
-    local processes or Ray tasks (`on_run` for each once all are done).  Run k depends on its own seed
-    alone, so every engine gives the same runs."""
+    """Every run of `spec`, the first one filmed to `video`.
+
+    Serially (`on_run` after each), or on `engine`'s local processes or Ray tasks (`on_run` for each once
+    all are done).  Run k depends on its own seed alone, so every engine gives the same runs.
+    """
     items = [(spec, k, video if k == 0 else None) for k in range(spec.runs)]
     if engine is None or isinstance(engine, Serial):
         runs = []
