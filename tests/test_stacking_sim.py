@@ -280,7 +280,8 @@ def test_a_block_lying_beside_a_tower_is_picked_straight_down_from_above_it(redu
     down = np.all(np.abs(pick.positions[:, :2] - beside) < 1e-9, axis=1)
     first = int(np.argmax(down))
     assert down[first:].all() and pick.positions[first, 2] > 0.16 and abs(pick.positions[-1, 2] - 0.02) < 1e-9
-    with pytest.raises(OutOfRangeError, match="the pick needs r_c"):   # 10 mm from the tower: the hand cannot
+    with pytest.raises(OutOfRangeError, match="the pick needs r_c .*; straight down from above, the open hand "
+                                              "would come within 20 mm of [abcd]$"):   # 10 mm from the tower
         grounder.ground_loose("e", scene.xy("p2") + [0.0, 0.05], "p3", stacks, tcp)
 
 

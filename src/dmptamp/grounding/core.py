@@ -109,24 +109,24 @@ class MotionCore:
         except Refusal as exc:
             found = self.onto_from_above(situation) if from_above and kind == "pick" else None
             if found is None:
-                raise Refusal(str(exc), exc.r_c, self.in_way(situation, names)) from None
+                met = self.met_coming_down(situation) if from_above and kind == "pick" else None
+                why = "" if met is None or met not in names else \
+                    f"; straight down from above, the open hand would come within {DESCENT_GAP * 1000:.0f} mm of " \
+                    f"{names[met]}"
+                raise Refusal(str(exc) + why, exc.r_c, self.in_way(situation, names)) from None
             return found
 
     def onto_from_above(self, situation: Situation) -> Motion | None:
         """A pick that comes straight down onto its block from where the hand's lowest part clears every block the
         move sweeps by the margin: the policy's shape to that point above the goal (rising first where the hand
         stands low, as `motion`), then a straight line down at the pick's own pace, the open hand's boxes swept
-        down it kept `DESCENT_GAP` from every other block (`_meets_going_down`).  For a block that lies
+        down it kept `DESCENT_GAP` from every other block (`met_coming_down`).  For a block that lies
         beside a tower (pushed off one): the line from above the towers to it passes the tower's side.  None
         when no such pick grounds."""
-        goal = situation.goal
-        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
-        if clear <= goal[2] + 1e-6:
+        goal, above = situation.goal, self._above(situation)
+        if above is None or self.met_coming_down(situation) is not None:
             return None
-        above = np.array([goal[0], goal[1], clear])
-        parts, blocks = situation.parts, list(situation.blocks)
-        if _meets_going_down(turned_parts(parts, situation.yaws[1]), blocks, above, goal, DESCENT_GAP):
-            return None
+        clear, parts, blocks = float(above[2]), situation.parts, list(situation.blocks)
         try:
             over = self.motion("pick", self.situation(situation.start, above, parts, blocks, situation.yaws))
         except Refusal:
@@ -135,6 +135,22 @@ class MotionCore:
         n = max(DESCENT_STEPS, int(np.ceil((clear - goal[2]) / max(step, 1e-6))))
         return Motion("pick", np.vstack([over.positions, np.linspace(above, goal, n + 1)[1:]]), over.r_c, over.r_L,
                       over.obstacles, over.corrections, over.seconds, *situation.yaws, over.rise)
+
+    def _above(self, situation: Situation) -> FloatArray | None:
+        """Straight above the move's goal, where the hand's parts clear every block it sweeps by the margin; None
+        when the goal is that high already."""
+        goal = situation.goal
+        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
+        return None if clear <= goal[2] + 1e-6 else np.array([goal[0], goal[1], clear])
+
+    def met_coming_down(self, situation: Situation) -> Box | None:
+        """The block (other than the one at the goal) that the open hand would come within `DESCENT_GAP` of, coming
+        straight down onto the goal from `_above`; None when it meets none (or there is no way down)."""
+        above = self._above(situation)
+        if above is None:
+            return None
+        return _met_going_down(turned_parts(situation.parts, situation.yaws[1]), list(situation.blocks), above,
+                               situation.goal, DESCENT_GAP)
 
     def in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
         """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more
@@ -187,10 +203,11 @@ class MotionCore:
         raise Refusal(f"no collision-free {kind} path after {self.cfg.max_corrections} corrections of r_c", math.inf)
 
 
-def _meets_going_down(parts: list[Box], blocks: list[Box], above: FloatArray, goal: FloatArray, gap: float) -> bool:
-    """Whether a part of the hand (relative to its TCP), the TCP going straight down from `above` to `goal`,
-    comes within `gap` of a block other than the one at the goal (whose centre is the goal's x, y): boxes
-    overlap where they do along x, along y, and in height over the whole way down."""
+def _met_going_down(parts: list[Box], blocks: list[Box], above: FloatArray, goal: FloatArray,
+                    gap: float) -> Box | None:
+    """The first block other than the one at the goal (whose centre is the goal's x, y) that a part of the hand
+    (relative to its TCP) comes within `gap` of, the TCP going straight down from `above` to `goal`: boxes
+    overlap where they do along x, along y, and in height over the whole way down.  None: it meets none."""
     for b in blocks:
         if math.hypot(b.centre[0] - goal[0], b.centre[1] - goal[1]) < 1e-9:
             continue   # the block the hand comes down onto
@@ -198,8 +215,8 @@ def _meets_going_down(parts: list[Box], blocks: list[Box], above: FloatArray, go
             if (abs(goal[0] + p.centre[0] - b.centre[0]) < p.half[0] + b.half[0] + gap
                     and abs(goal[1] + p.centre[1] - b.centre[1]) < p.half[1] + b.half[1] + gap
                     and goal[2] + p.bottom < b.top + gap and above[2] + p.top > b.bottom - gap):
-                return True
-    return False
+                return b
+    return None
 
 
 class GroundingCore(MotionCore):
