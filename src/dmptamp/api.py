@@ -345,15 +345,12 @@ def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video
 def _stack_experiment(policy: Policy, spec: StackSpec, *, json: str | Path | None, video: str | Path | None,
                       engine: Engine, others: dict[str, object]) -> StackOutcome:
     """The towers' experiment (`run --scene stacks`, `run --task` of a stacking task) on `engine`."""
-    from dmptamp.experiments.engines.parallel import Ray
     from dmptamp.experiments.stacking import experiment as stack_experiment
     from dmptamp.io import write_json
 
     given = [name for name, value in others.items() if value not in (None, False)]
     if given:
         raise InputError(f"{given[0]}: not for towers (yet); a StackSpec runs with json, video, workers and ray")
-    if video is not None and isinstance(engine, Ray):
-        raise InputError("video is not written by Ray tasks (they may run on other machines); use workers")
     outcome = stack_experiment(policy, spec, video=video, engine=engine)
     if json is not None:
         write_json(json, outcome.data)

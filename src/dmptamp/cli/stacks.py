@@ -81,7 +81,7 @@ def spec_of(args: argparse.Namespace, task: StackTask | bool) -> StackSpec:
 def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     """Run the stacking experiment; exit 0 when every task completed with every action, 3 when the others ended
     because no plan grounds under the constraints fed back from motion, else 1."""
-    from dmptamp.experiments.engines.parallel import Ray, engine_for, label
+    from dmptamp.experiments.engines.parallel import RAY_VIDEO, Ray, engine_for, label
     from dmptamp.experiments.stacking import experiment
     from dmptamp.task.stacking import plan_stacks
 
@@ -90,8 +90,7 @@ def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
     output = JsonOutput(args.json)
     if args.video:
         if isinstance(engine, Ray):
-            raise InputError("--video is not written by Ray tasks (they may run on other machines); "
-                             "use --workers N for a local video")
+            raise InputError(RAY_VIDEO)   # before the policy loads (`experiment` refuses it too)
         check_writable(args.video)
     if spec.task is not None:
         plan_stacks(spec.task, spec.planner)   # no plan: exit code 3, before the simulator

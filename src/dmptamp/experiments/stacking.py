@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from dmptamp.errors import InputError
-from dmptamp.experiments.engines.parallel import Engine, Serial, map_items
+from dmptamp.experiments.engines.parallel import RAY_VIDEO, Engine, Ray, Serial, map_items
 from dmptamp.experiments.rearrangement import video_recording
 from dmptamp.experiments.spec import FAULT_STREAM, checked_options, known_robot
 from dmptamp.grounding.stacks import StackGrounder
@@ -223,6 +223,8 @@ def experiment(policy: Policy, spec: StackSpec, *, video: str | Path | None = No
     Serially (`on_run` after each), or on `engine`'s local processes or Ray tasks (`on_run` for each once
     all are done).  Run k depends on its own seed alone, so every engine gives the same runs.
     """
+    if video is not None and isinstance(engine, Ray):
+        raise InputError(RAY_VIDEO)
     items = [(spec, k, video if k == 0 else None) for k in range(spec.runs)]
     if engine is None or isinstance(engine, Serial):
         runs = []

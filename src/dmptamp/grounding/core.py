@@ -139,9 +139,12 @@ class MotionCore:
     def _above(self, situation: Situation) -> FloatArray | None:
         """Straight above the move's goal, where the hand's parts clear every block it sweeps by the margin; None
         when the goal is that high already."""
-        goal = situation.goal
-        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
+        goal, clear = situation.goal, self._clear(situation)
         return None if clear <= goal[2] + 1e-6 else np.array([goal[0], goal[1], clear])
+
+    def _clear(self, situation: Situation) -> float:
+        """The TCP's height at which the hand's lowest part clears every block the move sweeps by the margin."""
+        return max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
 
     def met_coming_down(self, situation: Situation) -> Box | None:
         """The block (other than the one at the goal) that the open hand would come within `DESCENT_GAP` of, coming
@@ -166,7 +169,7 @@ class MotionCore:
     def _risen_start(self, situation: Situation) -> FloatArray | None:
         """Straight above the move's start, where its parts clear the tops of the blocks it sweeps by the margin;
         None when the hand stands that high already (rising would not change the move)."""
-        clear = max((sw.block.top - sw.part.bottom + self.cfg.margin for sw in situation.swept), default=-math.inf)
+        clear = self._clear(situation)
         if clear <= situation.start[2] + 1e-6:
             return None
         return np.array([situation.start[0], situation.start[1], clear])

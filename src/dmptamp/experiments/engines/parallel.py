@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 # One run to execute: a key to hand back with it (its experiment and index), its experiment, index k and seed.
 Job = tuple[Hashable, "ExperimentSpec", int, int]
+RAY_VIDEO = "--video is not written by Ray tasks (they may run on other machines); use --workers N for a local video"
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -197,8 +198,7 @@ class Ray:
 
     def runs(self, policy: Policy, jobs: list[Job], video: str | Path | None) -> Iterator[tuple[Hashable, Run]]:
         if video is not None:
-            raise InputError("--video is not written by Ray tasks (they may run on other machines); "
-                             "use --workers N for a local video")
+            raise InputError(RAY_VIDEO)
         for _, result in _on_ray(self.address, self.cpus, _run_job, policy, _with_video(jobs, None)):
             yield result
 

@@ -19,6 +19,7 @@ from typing import Any
 from dmptamp import thesis as thesis_numbers
 from dmptamp.errors import InputError
 from dmptamp.io import read_text, write_text
+from dmptamp.world.arms import ARMS
 
 FIGURES = {   # file stem → caption
     "fig2_5_demonstration": "Fig. 2.5 from a recording — the demonstration, its DMP, θ and the shapes learned from it",
@@ -260,9 +261,8 @@ VIDEOS = {"dense": "a dense layout: pitch 0.10 × 0.065 m, grasps with the jaws 
           "intrusion": "an intruding forearm, the robot reacting (it slows and stops, then resumes)",
           "intrusion_open_loop": "the same episode open loop (the thesis' execution): the hand runs into the forearm",
           "tower": "a tower built: six blocks spread on the table stacked into one, by friction grasps",
-          **{f"arm_{name}": f"{label}: one pick-and-place over the same grid (--robot {name})" for name, label in
-             (("panda", "the Franka Panda"), ("ur5e", "the UR5e"), ("iiwa", "the KUKA iiwa"),
-              ("kinova3", "the Kinova Gen3"), ("sawyer", "the Rethink Sawyer"), ("xarm7", "the UFactory xArm 7"))}}
+          **{f"arm_{name}": f"the {label}: one pick-and-place over the same grid (--robot {name})" for name, label in
+             (("panda", "Franka Panda"), *((name, arm.label) for name, arm in ARMS.items()))}}
 
 
 def tower_section(tower: dict[str, Any]) -> str:
