@@ -8,6 +8,7 @@ the states of small tasks (the optimal length, counted independently), and the c
 
 from __future__ import annotations
 
+import pickle
 from collections import deque
 from pathlib import Path
 
@@ -181,6 +182,13 @@ def test_competition_names_in_any_case_and_its_variants_read_alike():
     first, second = task_from_blocksworld(upper, "upper.pddl"), task_from_blocksworld(lower, "lower.pddl")
     assert first.goal == second.goal and first.initial == second.initial
     assert first.initial["p1"] == ("a",) and len(first.scene.places) == 4
+
+
+def test_a_competition_task_travels_to_worker_processes_whole():
+    """`run --task bw-04.pddl --workers 2` pickles the task: its names, read with their lines, come back alike."""
+    task = task_from_blocksworld(BLOCKSWORLD[0].read_text(), str(BLOCKSWORLD[0]))
+    again = pickle.loads(pickle.dumps(task))
+    assert again == task and [b.line for b in again.scene.blocks] == [b.line for b in task.scene.blocks]
 
 
 def test_competition_goals_on_the_table_plan():

@@ -23,6 +23,9 @@ class Token(str):
         token.line = line
         return token
 
+    def __reduce__(self) -> tuple[type[Token], tuple[str, int]]:   # with its line: a task read from a file
+        return Token, (str(self), self.line)                            # travels to worker processes
+
 
 class SList(list["SExpr"]):
     """A parenthesised list of the input (tokens and lists) that remembers the line of its '('."""
