@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from dmptamp.cli import main
-from dmptamp.errors import DmptampError, InputError
+from dmptamp.errors import DmptampError, ExecutionError, InputError
 from dmptamp.experiments.engines.execution import execute
 from dmptamp.experiments.engines.journal import Journal, journal_path
 from dmptamp.experiments.engines.parallel import Processes, reachable
@@ -370,6 +370,21 @@ def test_the_planning_comparison_runs_its_tasks_in_workers_too(reduced_policy):
     here, there = compare(reduced_policy, spec), compare(reduced_policy, spec, engine=Processes(2))
     assert [(r.length, r.initial, r.goal, r.ours.plan_length, r.baseline.plan_length) for r in here] == \
            [(r.length, r.initial, r.goal, r.ours.plan_length, r.baseline.plan_length) for r in there]
+
+
+class _Fatal:
+    """An item whose unpickling ends the worker process that reads it (as a killed worker would end)."""
+
+    def __reduce__(self):
+        return os._exit, (3,)
+
+
+def test_a_worker_process_that_dies_is_one_line_exit_1(reduced_policy):
+    from dmptamp.experiments.engines.parallel import map_items
+
+    with pytest.raises(ExecutionError, match=r"a worker process died after 0 of 2 runs .*fewer --workers") as died:
+        map_items(Processes(2), json.dumps, reduced_policy, [_Fatal(), _Fatal()])
+    assert died.value.exit_code == 1
 
 
 def test_the_rates_figure_takes_intervals_rounded_below_a_rate_of_one(tmp_path):

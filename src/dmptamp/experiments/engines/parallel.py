@@ -20,13 +20,14 @@ import socket
 import threading
 from collections.abc import Callable, Hashable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
-from dmptamp.errors import ClusterLost, DmptampError, InputError
+from dmptamp.errors import ClusterLost, DmptampError, ExecutionError, InputError
 from dmptamp.motion.policy import Policy
 from dmptamp.threads import single_blas_thread
 
@@ -91,11 +92,17 @@ def _in_processes(workers: int, fn: Callable[[Policy, Item], Result], policy: Po
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
                              initializer=_start_worker, initargs=(policy,)) as pool:
         pending = {pool.submit(_apply, fn, item): i for i, item in enumerate(items)}
+        finished = 0
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
-                    yield pending.pop(future), future.result()
+                    result = future.result()
+                    yield pending.pop(future), result
+                    finished += 1
+        except BrokenProcessPool:   # killed (out of memory, a signal), or it could not read its run
+            raise ExecutionError(f"a worker process died after {finished} of {len(items)} runs "
+                                 "(killed, or out of memory): rerun with fewer --workers, or serially") from None
         finally:
             for future in pending:
                 future.cancel()
