@@ -56,9 +56,13 @@ def test_a_six_block_tower_is_reversed_with_friction_grasps(policy_file, tmp_pat
     assert run["final"]["p2"] == ["f", "e", "d", "c", "b", "a"]   # the new tower: f at the bottom, a on top
 
 
-def test_ten_blocks_spread_on_the_table_become_one_tower(policy_file, tmp_path):
-    data = towers(ROOT / "examples" / "blocksworld" / "bw-10.pddl", policy_file, tmp_path)
+@pytest.mark.parametrize("robot", ["gripper", pytest.param("panda", marks=pytest.mark.slow)])
+def test_ten_blocks_spread_on_the_table_become_one_tower(policy_file, tmp_path, robot):
+    """Each block is set down on its support's centre, not where the TCP would put it: it lags in the Panda's
+    pads by about 1 mm, and set down there the Panda's tower falls at its eighth or ninth block."""
+    data = towers(ROOT / "examples" / "blocksworld" / "bw-10.pddl", policy_file, tmp_path, "--robot", robot)
     assert_clean(data)
+    assert data["totals"]["worst_offset_mm"] <= 1.0
     final = data["runs"][0]["final"]
     assert ["j", "i", "h", "g", "f", "e", "d", "c", "b", "a"] in final.values()
 

@@ -86,14 +86,15 @@ def place_marks(spots: Mapping[str, tuple[float, float]], width: float) -> str:
 
 
 def scene_xml(parts: HandMJCF, table: tuple[FloatArray, FloatArray], bodies: str, timestep: float,
-              extra: str = "") -> str:
-    """The MJCF of a scene: the physics options, the table (centre, half size), `bodies`, the hand's parts."""
+              extra: str = "", tolerance: float = 1e-8) -> str:
+    """The MJCF of a scene: the physics options (the solver's `tolerance`: MuJoCo's default), the table (centre,
+    half size), `bodies`, the hand's parts."""
     centre, half = table
     sky = ('<texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.75" rgb2="0.1 0.1 0.12" '
            'width="64" height="64"/>')
     return f"""<mujoco model="dmptamp grid">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10" tolerance="{tolerance:g}"/>
   <default>
     <geom condim="3" friction="1 0.005 0.0001"/>{parts.default}
   </default>

@@ -21,21 +21,22 @@ waypoints the TCP target is interpolated linearly and the
 segment's velocity is fed forward to the hand's controller.  The TCP the hand actually reaches
 is recorded at every step (`Tracking`).  The next action's pick path starts where the hand
 stands.  Throughout, `ContactWatch` records forbidden contacts; at the end `check_action` gives
-the verdict.  Every hand of `sim.hand` (the floating gripper, the Panda) runs the same way.
+the verdict.  Every hand of `sim.hand` (the floating gripper, the Panda) runs the same way.  The
+stepping, the servo and the jaws are `sim.hand_world.HandWorld`'s, shared with the stacks' simulator.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from dmptamp.control.execution import PickPlace, Reactions
-from dmptamp.errors import ExecutionError, InputError
+from dmptamp.errors import InputError
 from dmptamp.motion.trajectory import pick_duration
 from dmptamp.sim.following import ReactiveFollowing
+from dmptamp.sim.hand_world import HandWorld, Recorder
 from dmptamp.sim.monitor import ContactWatch
 from dmptamp.sim.paths import checked_path, checked_point, checked_yaws, lifted, shifted, trapezoid_pickplace
 from dmptamp.sim.scene import build_scene, cube_names
@@ -58,24 +59,17 @@ from dmptamp.world.observation import (
 
 __all__ = ["Recorder", "Simulation"]
 
-RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
-RESET_MOVE = 0.002       # m a block may shift sideways at a reset (a tower's blocks settle down); more: pushed
 
-
-class Recorder(Protocol):
-    """Anything that wants to see every simulation step (e.g. `render.VideoRecorder`)."""
-
-    def capture(self, model: mujoco.MjModel, data: mujoco.MjData, caption: str) -> None:
-        """See the state after one physics step of `model` in `data`, captioned with the action and its phase."""
-
-
-class Simulation:
+class Simulation(HandWorld):
     """A MuJoCo world of one task, acted in by `execute_pickplace`.
 
     Built from a layout and a state (again by `reset`), with the open hand at `tcp` (as in `reset`); `settings`
     default to `SimSettings()`, `recorder` sees every step, `dynamic` is what moves during actions (None:
     nothing).  `model` and `data` are MuJoCo's, for reading.
     """
+
+    _following: ReactiveFollowing | None = None   # the reactive controller of the current action (set and unset by it)
+    _reacting = False                             # inside `ReactiveFollowing.follow`, which measures for itself
 
     def __init__(self, layout: Layout, state: State, *, settings: SimSettings | None = None,
                  recorder: Recorder | None = None, tcp: np.ndarray | None = None,
@@ -113,47 +107,6 @@ class Simulation:
         self._load(build_scene(layout, state, s.hand, s.timestep, s.criteria.cell_width, extra), cube_names(state),
                    tcp, yaw)
 
-    def _load(self, xml: str, cubes: list[str], tcp: np.ndarray, yaw: float) -> None:
-        """Compile the scene `xml` holding `cubes`, put the open hand at `tcp` turned by `yaw`, let it settle."""
-        s = self.settings
-        self.model = mujoco.MjModel.from_xml_string(xml)
-        self.data = mujoco.MjData(self.model)
-        self.cubes = cubes
-        self._cube_body = {c: self.model.body(c).id for c in self.cubes}
-        self._hand = s.hand.controller(self.model, s.timestep)
-        self._hand.place(self.data, tcp, yaw)
-        self._watch: ContactWatch | None = None
-        self._following: ReactiveFollowing | None = None   # the reactive controller of the current action
-        self._reacting = False                      # inside `ReactiveFollowing.follow`, which measures for itself
-        self.caption = ""
-        placed = {c: self.model.body_pos[b] for c, b in self._cube_body.items()}   # where the scene put them
-        self.hold(RESET_SETTLE_TIME, "reset")  # the cubes sink into their contacts (≈ 0.1 mm)
-        moved = sorted(c for c, p in self.cube_positions().items() if np.linalg.norm((p - placed[c])[:2]) > RESET_MOVE)
-        if moved:   # an arm too large for the grid, or standing too close: it sweeps the blocks away
-            raise InputError(f"the robot's starting posture moves {', '.join(moved)}: use a smaller arm, or one "
-                             "whose base stands farther from the grid")
-
-    @property
-    def tcp(self) -> np.ndarray:
-        """Where the hand's tool-centre point is now."""
-        return self._hand.tcp(self.data)
-
-    @property
-    def robot_geoms(self) -> np.ndarray:
-        """Every geom of the robot that the contact watch watches (for the Panda, every link)."""
-        geoms: np.ndarray = self._hand.geoms
-        return geoms
-
-    @property
-    def hand_yaw(self) -> float:
-        """The hand's yaw about the vertical now (degrees; 0: jaws along Y)."""
-        return self._hand.yaw(self.data)
-
-    @property
-    def jaw_gap(self) -> float:
-        """The gap between the jaws now (m)."""
-        return self._hand.gap(self.data)
-
     @property
     def criteria(self) -> SuccessCriteria:
         """The thresholds of the success check and the observation."""
@@ -169,12 +122,6 @@ class Simulation:
             The grasp pose, (3,) m: the cell's centre at the settings' grasp height.
         """
         return grasp_pose(self.layout, cell, self.settings.grasp_height)
-
-    def cube_poses(self) -> dict[str, CubePose]:
-        """Every cube's current pose."""
-        mujoco.mj_kinematics(self.model, self.data)
-        return {c: CubePose(self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy())
-                for c, b in self._cube_body.items()}
 
     def observe(self) -> Observation:
         """The symbolic state the simulator shows now (see `monitor.observe`)."""
@@ -229,62 +176,6 @@ class Simulation:
         self._put(cube, np.array([centre[0] + half[0] + 1.0, centre[1], -1.0]))
         self.hold(settle, "someone else")
 
-    def _put(self, cube: str, pos: np.ndarray, quat: np.ndarray | None = None) -> None:
-        """Write the position of `cube`'s free joint (its orientation kept, or `quat`) and stop it."""
-        if cube not in self._cube_body:
-            raise InputError(f"unknown cube '{cube}'; the scene holds {', '.join(self.cubes)}")
-        joint = self.model.joint(cube).id
-        q, v = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
-        self.data.qpos[q:q + 3] = pos
-        if quat is not None:
-            self.data.qpos[q + 3:q + 7] = quat
-        self.data.qvel[v:v + 6] = 0.0
-
-    # -- motion ----------------------------------------------------------------------------------
-
-    def follow(self, path: np.ndarray, duration: float, phase: str = "move",
-               yaws: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Servo the TCP along `path`, its waypoints equally spaced over `duration` s.
-
-        Each step commands the target of the step's start time, where the hand should be now (the
-        servo law τ(t) = k_p (r(t) − q(t)) + k_v (ṙ(t) − q̇(t)) of the controllers).
-
-        Args:
-            path: the TCP's waypoints, (n, 3) m with n ≥ 2.
-            duration: the time the path takes (s).
-            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
-            yaws: the hand's yaw at each waypoint (degrees, one per waypoint); None: as it is.
-
-        Returns:
-            The measured TCP at the waypoint times, shaped like `path` (m), and the distance between the
-            measured and the commanded TCP at the end of every step (m).
-
-        Raises:
-            InputError: a path or yaws that are not finite or not of those shapes (exit code 2).
-            ExecutionError: the simulation became unstable (exit code 1).
-        """
-        path = checked_path(path, "path")
-        steps = max(1, round(duration / self.model.opt.timestep))
-        u = np.minimum(np.arange(steps + 1) / steps * (len(path) - 1), len(path) - 1 - 1e-9)  # along the waypoints
-        i = u.astype(int)
-        period = duration / (len(path) - 1)
-        targets = path[i] + (u - i)[:, None] * (path[i + 1] - path[i])
-        velocities = (path[i + 1] - path[i]) / period
-        turn = None if yaws is None else checked_yaws(yaws, len(path))
-        reached = np.empty((steps + 1, 3))
-        reached[0] = self.tcp
-        for k in range(steps):
-            if turn is None:
-                self._hand.command(self.data, targets[k], velocities[k])
-            else:
-                self._hand.command(self.data, targets[k], velocities[k], float(turn[i[k]] + (u[k] - i[k])
-                                   * (turn[i[k] + 1] - turn[i[k]])), float((turn[i[k] + 1] - turn[i[k]]) / period))
-            self.step(phase)
-            reached[k + 1] = self.tcp
-        self._hand.command(self.data, path[-1], np.zeros(3), None if turn is None else float(turn[-1]))
-        at_waypoints = np.round(np.linspace(0, steps, len(path))).astype(int)
-        return reached[at_waypoints], np.linalg.norm(reached[1:] - targets[1:], axis=1)
-
     def _move(self, path: np.ndarray, duration: float, phase: str, yaws: np.ndarray | None, *,
               target: str | None = None, carried: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`follow`, or with something moving (`dynamic`) the reactive controller's (`sim.following`).
@@ -301,49 +192,18 @@ class Simulation:
         finally:
             self._reacting = False
 
-    def command(self, position: np.ndarray, velocity: np.ndarray, yaw: float | None = None,
-                yaw_rate: float = 0.0) -> None:
-        """Command the hand's TCP towards `position` moving at `velocity` (and its yaw, unless None).
+    def _surroundings_move(self) -> np.ndarray | None:
+        if self.dynamic is None:
+            return None
+        self.dynamic.step(self)   # the world moves on, whatever the robot does (holding, closing, moving)
+        return None if self._reacting else self.tcp   # outside a path (settling, closing, opening): watched too
 
-        Args:
-            position: the TCP's target, (3,) m.
-            velocity: how fast the target moves, (3,) m/s (fed forward).
-            yaw: the hand's target yaw (degrees); None: the yaw is not commanded.
-            yaw_rate: how fast the target yaw turns (degrees/s).
-        """
-        self._hand.command(self.data, position, velocity, yaw, yaw_rate)
+    def _surroundings_measure(self, tcp: np.ndarray | None) -> None:
+        if self.dynamic is not None and tcp is not None:
+            d = self.dynamic.separation(self, self._hand.geoms)
+            self.dynamic.measure(self, d, None, float(np.linalg.norm(self.tcp - tcp)) / self.model.opt.timestep)
 
-    def cube_positions(self) -> dict[str, np.ndarray]:
-        """Every cube's centre as the last physics step left it (no kinematics recomputed): views, for reading."""
-        return {c: self.data.xpos[b] for c, b in self._cube_body.items()}
-
-    def hold(self, duration: float, phase: str = "hold") -> None:
-        """Keep the current commands for `duration` s.
-
-        Args:
-            duration: how long (s), at least one physics step.
-            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
-        """
-        for _ in range(max(1, round(duration / self.model.opt.timestep))):
-            self.step(phase)
-
-    def close_jaws(self, phase: str = "close") -> None:
-        """Close the jaws and hold for the settings' close time.
-
-        Args:
-            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
-        """
-        self._hand.close(self.data)
-        self.hold(self.settings.close_time, phase)
-
-    def open_jaws(self, phase: str = "release") -> None:
-        """Open the jaws and hold for the settings' open time.
-
-        Args:
-            phase: the phase the steps belong to, for the contact watch and the recorder's caption.
-        """
-        self._hand.open(self.data)
-        self.hold(self.settings.open_time, phase)
+    # -- an action -------------------------------------------------------------------------------
 
     def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None,
                           reactions: Reactions | None = None) -> ActionReport:
@@ -391,7 +251,7 @@ class Simulation:
             self.hold(s.settle_time, "pick")
             self.close_jaws()
             grip_gap = self.jaw_gap
-            tracked_place, place_errors, slip = self._carry(cube, place, place_yaws, grip_gap)
+            tracked_place, place_errors, slip = self._carry((cube, move.target), place, place_yaws, grip_gap)
             self.open_jaws()
         finally:
             self._hand.set_pad_friction(self.model, s.hand.pad_friction)
@@ -439,14 +299,14 @@ class Simulation:
                                  f"position {np.round(expected, 3).tolist()}")
         return pick, place
 
-    def _carry(self, cube: str, place: np.ndarray, yaws: np.ndarray | None,
+    def _carry(self, ends: tuple[str, str], place: np.ndarray, yaws: np.ndarray | None,
                grip_gap: float) -> tuple[np.ndarray, np.ndarray, float]:
         """After closing: check the jaws, lift and check the grasp, then follow the place path raised by the lift.
 
         See the module docstring.  Returns the measured TCP at the waypoints that were followed, the tracking
-        errors, and the slip (m).
+        errors, and the slip (m).  `ends`: the cube and its target.
         """
-        s = self.settings
+        s, cube = self.settings, ends[0]
         held = self._grip_offset(cube)
         if abs(grip_gap - self._width(cube)) > s.criteria.grasp_tolerance:   # on nothing, or askew: never carry
             return self.tcp[None], np.zeros(0), 0.0
@@ -454,10 +314,19 @@ class Simulation:
         lifted_at, errors, _ = self._move(up, s.lift_time, "lift", None if yaws is None else yaws[[0, 0]], carried=cube)
         tracked = lifted_at[-1:]
         if held[2] - self._grip_offset(cube)[2] <= s.criteria.slip_tolerance:   # it came along
-            tracked, place_errors, _ = self._move(lifted(place, s.lift), s.motion_time, "place", yaws, carried=cube)
+            tracked, place_errors = self._set_down(ends, lifted(place, s.lift), yaws)
             errors = np.concatenate([errors, place_errors])
-            self.hold(s.settle_time, "place")
         return tracked, errors, float(np.linalg.norm(self._grip_offset(cube) - held))
+
+    def _set_down(self, ends: tuple[str, str], path: np.ndarray,
+                  yaws: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Follow the (lifted) place path to its end carrying the cube of `ends` (the cube, its target), settle.
+
+        Returns the measured TCP at the path's waypoints and the tracking errors.
+        """
+        tracked, errors, _ = self._move(path, self.settings.motion_time, "place", yaws, carried=ends[0])
+        self.hold(self.settings.settle_time, "place")
+        return tracked, errors
 
     def execute_trapezoid(self, cube: str, source: str, target: str, *, clearance: float = 0.03,
                           pad_friction: float | None = None) -> ActionReport:
@@ -482,41 +351,3 @@ class Simulation:
         pick, place = trapezoid_pickplace(self.tcp, self.grasp_pose(source), self.grasp_pose(target),
                                           self.layout.cube.H, self.settings.grasp_height, clearance=clearance)
         return self.execute_pickplace(PickPlace(pick, place, cube, source, target), pad_friction=pad_friction)
-
-    # -- internals -------------------------------------------------------------------------------
-
-    def step(self, phase: str) -> None:
-        """One physics step: the surroundings move on, the contacts are watched, the recorder sees it.
-
-        Args:
-            phase: the phase the step belongs to, for the contact watch and the recorder's caption.
-
-        Raises:
-            ExecutionError: the simulation became unstable (exit code 1).
-        """
-        if self.dynamic is not None:
-            self.dynamic.step(self)   # the world moves on, whatever the robot does (holding, closing, moving)
-            if not self._reacting:    # a step outside a path (settling, closing, opening): watched all the same
-                before = self.tcp
-        mujoco.mj_step(self.model, self.data)
-        if self.dynamic is not None and not self._reacting:
-            d = self.dynamic.separation(self, self._hand.geoms)
-            self.dynamic.measure(self, d, None, float(np.linalg.norm(self.tcp - before)) / self.model.opt.timestep)
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            raise ExecutionError(f"the simulation became unstable at t = {self.data.time:.3f} s ({phase})")
-        if self._watch is not None:
-            self._watch.update(self.data, phase)
-        if self.recorder is not None:
-            started = time.perf_counter()
-            self.recorder.capture(self.model, self.data, f"{self.caption}  ({phase})" if self.caption else phase)
-            self.render_s += time.perf_counter() - started
-
-    def _grip_offset(self, cube: str) -> np.ndarray:
-        """Where `cube` sits relative to the TCP (m).
-
-        A carried cube runs slightly ahead of the fingers while moving (about 0.2 mm, see `ActionVerdict.slip`),
-        so the slip is measured with the hand at rest; the grasp check early in the place path reads it in
-        motion, where that lead is far below its tolerance of a cube left behind.
-        """
-        offset: np.ndarray = self.cube_poses()[cube].pos - self.tcp
-        return offset

@@ -6,6 +6,21 @@ its own L × W × H, resting on the block below (or the table) at the heights th
 hand, its servo, the lift after closing, the contact watch and the times are `Simulation`'s; a grasp
 is judged against the block's own width, an action by `world.stack_observation.check_stack_action`,
 and `observe` shows stacks (`observe_stacks`).  Friction grasps only: no weld, no teleport.
+
+A block is set down the way a careful hand sets one on a tower (`_set_down`): the place path ends
+`HOVER` above its end, the hand settles there and reads where the block sits in it and where its
+support stands now, and comes the last `HOVER` straight down with the TCP shifted by both, so that
+the block, not the TCP, lands on the support's centre (a tower's top may have swayed a millimetre or
+two since the action was grounded).  A carried block lags about 1 mm in the Panda's pads over a move (0.2 mm in the
+gripper's); set down off centre so, each block of a tower moved its centre of mass further out,
+the soft contacts gave, and the Panda's ten-block tower leaned 1.5° by its seventh block and fell.
+The grid's `Simulation` keeps the thesis' place (the same results).
+
+Towers stand because MuJoCo's solver runs to a tolerance of 1e-12 here (`TOLERANCE`), not its
+default 1e-8: at 1e-8 the Newton solver stops after one iteration on a resting tower, and what it
+leaves unsolved adds up, so that an eight-block tower of 40 mm cubes set up square and left alone
+starts to rock after about 2 s, its top 2.5 mm off within 12 s (1e-10: 0.6 mm, 1e-11: 0.03 mm,
+1e-12: 0.006 mm, at the same cost per step).  The grid keeps the default (the thesis' results).
 """
 
 from __future__ import annotations
@@ -25,7 +40,11 @@ from dmptamp.world.observation import ActionVerdict, CubePose, Handling
 from dmptamp.world.stack_observation import StackCriteria, StackObservation, check_stack_action, observe_stacks
 from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, top_height
 
+TOLERANCE = 1e-12        # MuJoCo's solver tolerance here (module docstring); the grid keeps its default 1e-8
 START_CLEARANCE = 0.05   # m: a hand that starts over the tallest stack keeps this above its top
+HOVER = 0.005            # m: the place path ends this far above its end, where the block in the hand is read
+DESCENT_TIME = 0.25      # s: the last HOVER straight down, the block's offset in the hand taken out
+ALIGN_LIMIT = 0.005      # m: a larger shift is a slipped block or a pushed tower (the judge's to see), no lead
 
 
 def stack_settings(hand: HandSpec, scene: Scene) -> SimSettings:
@@ -62,7 +81,8 @@ class StackSimulation(Simulation):
         bodies = "".join(block_body(b, tuple(poses[b]), (s.L / 2, s.W / 2, s.H / 2), cube_rgba(i))
                          for i, (b, s) in enumerate(scene.blocks.items()))
         xml = scene_xml(hand.mjcf(scene), table_extent(scene),
-                        place_marks(scene.cell_xy, self.settings.criteria.cell_width) + bodies, self.settings.timestep)
+                        place_marks(scene.cell_xy, self.settings.criteria.cell_width) + bodies, self.settings.timestep,
+                        tolerance=TOLERANCE)
         self._load(xml, list(scene.blocks), self._start(stacks), 0.0)
 
     def _start(self, stacks: Stacks) -> np.ndarray:
@@ -110,6 +130,24 @@ class StackSimulation(Simulation):
 
     def _width(self, cube: str) -> float:
         return self.scene.blocks[cube].W
+
+    def _set_down(self, ends: tuple[str, str], path: np.ndarray,
+                  yaws: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The place path raised to end `HOVER` above its end (never below it), a settle, then straight down
+        onto the support as it stands now, less the block's offset in the hand (module docstring)."""
+        (cube, support), s, u = ends, self.settings, np.linspace(0.0, 1.0, len(path))
+        hovering = path + np.outer(HOVER * u * u * (3.0 - 2.0 * u), [0.0, 0.0, 1.0])
+        tracked, errors, _ = self._move(hovering, s.motion_time, "place", yaws, carried=cube)
+        self.hold(s.settle_time, "place")
+        aim = path[-1].copy()
+        drift = self.cube_positions()[support][:2] - aim[:2] if support in self.scene.blocks else np.zeros(2)
+        shift = drift - self._grip_offset(cube)[:2]   # where the support stands now, less the block's lead
+        if np.linalg.norm(shift) <= ALIGN_LIMIT:
+            aim[:2] += shift
+        _, descent = self.follow(np.vstack([self.tcp, aim]), DESCENT_TIME, "place",
+                                 None if yaws is None else yaws[[-1, -1]])
+        self.hold(s.settle_time, "place")
+        return tracked, np.concatenate([errors, descent])
 
     def _check_ends(self, move: PickPlace) -> None:
         for end in (move.source, move.target):
