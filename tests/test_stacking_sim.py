@@ -13,16 +13,18 @@ import numpy as np
 import pytest
 
 from dmptamp.errors import InputError, OutOfRangeError
+from dmptamp.grounding.core import Refusal
 from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.sim.robots import hand_spec, sim_settings
-from dmptamp.sim.stack_simulation import StackSimulation
+from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
+from dmptamp.tamp.stacking import run_stacks
 from dmptamp.task.files import read_any_task
 from dmptamp.task.strips import Action
 from dmptamp.world.observation import CubePose, SuccessCriteria
 from dmptamp.world.obstacles import Box, describe, sweeps
 from dmptamp.world.stack_observation import observe_stacks
-from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask, as_cube, row_places
+from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask, as_cube, cube_scene, row_places
 from test_hostile_input import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -216,7 +218,6 @@ def test_faults_between_stacks_are_each_detected_and_recovered(policy_file, tmp_
 
 def test_a_block_pushed_off_its_tower_is_put_back_from_where_it_lies(reduced_policy):
     from dmptamp.grounding.stacks import OFF_PLACE
-    from dmptamp.tamp.stacking import run_stacks
 
     scene = Scene(row_places(3), {b: BlockSize() for b in "abc"})
     task = StackTask(scene, {"p1": ("a", "b"), "p2": ("c",)}, (On("c", "b"),))
@@ -260,7 +261,6 @@ def test_a_block_released_more_than_3_mm_off_its_supports_centre_fails_its_actio
 
 
 def test_a_run_whose_goal_holds_with_a_block_tipped_over_is_not_completed(reduced_policy):
-    from dmptamp.tamp.stacking import run_stacks
 
     scene = Scene(row_places(3), {b: BlockSize() for b in "abc"})
     task = StackTask(scene, {"p1": ("a",), "p2": ("b",), "p3": ("c",)}, (On("a", "p1"),))   # holds from the start
@@ -315,3 +315,41 @@ def test_the_api_runs_towers_on_workers_and_refuses_a_video_from_ray(reduced_pol
     serial, two = experiment(reduced_policy, spec), experiment(reduced_policy, spec, workers=2)
     assert [r.record.plan_length for r in serial.runs] == [r.record.plan_length for r in two.runs]
     assert serial.totals.actions == two.totals.actions and two.totals.tasks_completed == 2
+
+
+def _beyond_a_tower(height: int) -> tuple[StackTask, StackSimulation]:
+    """A block on p4 to go to p2, beyond a tower of `height` blocks on p3, the row nearer the Panda's base."""
+    scene = cube_scene(4, height + 1)
+    names = list(scene.blocks)
+    stacks = {"p1": (), "p2": (), "p3": tuple(names[:height]), "p4": (names[height],)}
+    hand = hand_spec("panda")
+    return (StackTask(scene, stacks, (On(names[height], "p2"),)),
+            StackSimulation(scene, stacks, settings=stack_settings(hand, scene)))
+
+
+@pytest.mark.parametrize("height, touches", [(5, False), (6, True)])
+def test_the_pandas_links_above_its_hand_are_checked_before_it_moves(reduced_policy, height, touches):
+    """Grounding models the hand alone; over a six-block tower the Panda's forearm (link 5) would touch the
+    top block. The reach check says so before the hand moves, and the move, executed, does touch it."""
+    task, sim = _beyond_a_tower(height)
+    block = task.goal[0].block
+    grounder = StackGrounder(reduced_policy, task.scene, hand=hand_spec("panda"), rng=np.random.default_rng(0))
+    move = grounder.ground(Action("pickplace", ("p4", "p2", block)), task.initial, sim.tcp,
+                           hand_yaw=sim.hand_yaw).pickplace("p4")
+    if touches:
+        with pytest.raises(Refusal, match=rf"the Panda's panda0_link5 would pass within \d+ mm of b{height} "
+                                          "on the pick path") as refused:
+            sim.check_reach(move)
+        assert refused.value.in_way == (f"b{height}",)
+    else:
+        sim.check_reach(move)
+    assert bool(sim.execute_pickplace(move).verdict.touches) == touches
+
+
+def test_a_move_the_pandas_forearm_refuses_is_planned_around(reduced_policy):
+    """Fed back, the refusal makes the planner take the tower's top block away first: no collision."""
+    task, sim = _beyond_a_tower(6)
+    record = run_stacks(sim, StackGrounder(reduced_policy, task.scene, hand=hand_spec("panda")), task)
+    assert record.completed and not any(a.collision for a in record.actions)
+    assert [str(a.action) for a in record.actions] == ["pickplace b5 p1 b6", "pickplace p4 p2 b7"]
+    assert "panda0_link5 would pass within" in record.constraints[0].reason

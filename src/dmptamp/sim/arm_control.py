@@ -139,6 +139,7 @@ class ArmController:
         fingers = [model.body(f).id for f in chain.finger_bodies]
         self.pad_geoms = np.array([g for g in self.geoms if model.geom_bodyid[g] in fingers])
         self._pad_inset = settings.pad_inset
+        self.ik, self.ik_settings = ik, settings
         self._ik = ik
         self._fk = mujoco.MjData(self._ik.model)
         self._period = settings.period
@@ -179,6 +180,15 @@ class ArmController:
         reference = self._start + self._velocity * (self._phase * self.dt)
         self._phase = (self._phase + 1) % self._period
         data.ctrl[self._arm_act] = reference + self._lead * self._velocity
+
+    @property
+    def current_yaw(self) -> float:
+        """The yaw (degrees) the IK holds the hand at now."""
+        return self._yaw
+
+    def set_arm(self, data: mujoco.MjData, q: np.ndarray) -> None:
+        """Write the arm's joint values `q` into `data` (a scratch copy: for kinematics, not for control)."""
+        data.qpos[self._arm_qpos] = q[:len(self.chain.joints)]
 
     def open(self, data: mujoco.MjData) -> None:
         data.ctrl[self._jaw_act] = self.chain.finger_travel

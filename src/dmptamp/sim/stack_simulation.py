@@ -25,12 +25,18 @@ starts to rock after about 2 s, its top 2.5 mm off within 12 s (1e-10: 0.6 mm, 1
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from dmptamp.control.execution import PickPlace
 from dmptamp.errors import InputError
+from dmptamp.grounding.core import Refusal
+from dmptamp.sim.arm_control import ArmController
+from dmptamp.sim.arm_reach import ArmReach
 from dmptamp.sim.hand import HandSpec
+from dmptamp.sim.paths import lifted
 from dmptamp.sim.robots import sim_settings
 from dmptamp.sim.scene import block_body, cube_rgba, place_marks, scene_xml
 from dmptamp.sim.settings import SimSettings
@@ -84,6 +90,8 @@ class StackSimulation(Simulation):
                         place_marks(scene.cell_xy, self.settings.criteria.cell_width) + bodies, self.settings.timestep,
                         tolerance=TOLERANCE)
         self._load(xml, list(scene.blocks), self._start(stacks), 0.0)
+        self._reach = ArmReach(self.model, self._hand, list(scene.blocks)) if isinstance(self._hand, ArmController) \
+            else None   # a floating hand has no links above it
 
     def _start(self, stacks: Stacks) -> np.ndarray:
         empty = [p for p in self.scene.place_names if not stacks[p]]
@@ -116,6 +124,20 @@ class StackSimulation(Simulation):
                 return False
         self.hold(settle, "someone else")
         return True
+
+    def check_reach(self, move: PickPlace) -> None:
+        """Refusal when an arm's links above its hand would come within `sim.arm_reach.MARGIN` of a block along
+        `move`'s paths (the IK replayed from the arm's posture now); nothing for a floating hand."""
+        if self._reach is None:
+            return
+        pick, place = self._checked(move)
+        touch = self._reach.first_touch(self.data, (("pick", pick, move.pick_yaw),
+                                                    ("place", lifted(place, self.settings.lift), move.place_yaw)),
+                                        move.cube)
+        if touch is not None:
+            raise Refusal(f"the {self._reach.label}'s {touch.link} would pass within "
+                          f"{max(touch.distance, 0.0) * 1000:.0f} mm of {touch.block} on the {touch.path} path "
+                          "(the links above the hand, replayed by the IK)", math.inf, (touch.block,))
 
     def observe_stacks(self) -> StackObservation:
         return observe_stacks(self.cube_poses(), self.scene, self.settings.criteria)

@@ -18,7 +18,8 @@
         the plan is done: the run is complete when no block is off its supports and the goal's facts hold
         a ← the plan's next action
         paths ← ground(a) between the stacks as observed (`grounding.stacks.StackGrounder`: obstacles →
-          policy → DMP, no search); refused (beyond the policy's range): with feedback a constraint, and
+          policy → DMP, no search); refused (beyond the policy's range, or an arm's links above the hand
+          would touch a block on the way: `StackWorld.check_reach`): with feedback a constraint, and
           plan again (nothing was executed: no action is recorded); without, the run ends with the reason
         execute them; observe; compare with a's effect.  Match: go on.  Mismatch: note it, replan
         (with feedback an action that failed `FEEDBACK_AFTER` times becomes a constraint; an action is
@@ -81,6 +82,13 @@ class StackWorld(Protocol):
 
     def observe_stacks(self) -> StackObservation:
         """The stacks the world shows now (place → blocks, bottom to top), and the blocks on no support."""
+        ...
+
+    def check_reach(self, move: PickPlace) -> None:
+        """Raise `grounding.core.Refusal` when the robot's links above its hand would touch a block along `move`.
+
+        Grounding models the hand alone; a floating hand has no links above it.
+        """
         ...
 
     def execute_pickplace(self, move: PickPlace, *, pad_friction: float | None = None) -> ActionReport:
@@ -349,10 +357,11 @@ class _StackLoop:
             try:
                 grounded = self.grounder.ground_loose(block, xy, target, self.state, self.world.tcp,
                                                       observed=observed, hand_yaw=self.world.hand_yaw)
+                move = self._move_of(grounded)
             except OutOfRangeError as exc:
                 refusal = refusal or exc
                 continue
-            self._execute(grounded, first=True)   # a slip or a fall: the caller observes it and tries again
+            self._execute(grounded, move, first=True)   # a slip or a fall: the caller observes it and tries again
             return True
         self._note(ActionRecord(Action("pickplace", (OFF_PLACE, clear[0] if clear else "-", block)), False, False,
                                 str(refusal), self.task_s, 0.0))
@@ -366,6 +375,7 @@ class _StackLoop:
         try:
             grounded = self.grounder.ground(action, self.state, self.world.tcp, observed=observed,
                                             hand_yaw=self.world.hand_yaw)
+            move = self._move_of(grounded)
         except OutOfRangeError as exc:
             if self.feedback and isinstance(exc, Refusal):   # the stacks as observed differ from those planned:
                 self._constrain(forbid(action, self.state, exc.in_way, str(exc)))   # feedback, before the hand
@@ -375,7 +385,7 @@ class _StackLoop:
             return False
         before = self.state
         expected = apply_move(before, action)
-        seen = self._execute(grounded, first=first)
+        seen = self._execute(grounded, move, first=first)
         if seen is None:
             return True   # a fall: seen, and handled, when the loop next compares
         self.state = seen.stacks
@@ -391,16 +401,21 @@ class _StackLoop:
             return self._replan()
         return True
 
-    def _execute(self, grounded: GroundedAction, *, first: bool) -> StackObservation | None:
-        """Execute one grounded action (someone else may act during and after it) and observe.
+    def _move_of(self, grounded: GroundedAction) -> PickPlace:
+        """The paths of `grounded` as the world executes them, once its reach check passed (else a Refusal)."""
+        source = grounded.action.source
+        move = grounded.pickplace(None if source == OFF_PLACE else source, label=f"{len(self.record.actions) + 1}")
+        self.world.check_reach(move)
+        return move
+
+    def _execute(self, grounded: GroundedAction, move: PickPlace, *, first: bool) -> StackObservation | None:
+        """Execute one grounded action along `move` (someone else may act during and after it) and observe.
 
         None when a block fell (the next comparison handles it).
         """
-        action, source = grounded.action, grounded.action.source
+        action = grounded.action
         pad = None if self.disturbance is None else self.disturbance.grasp_friction(action.cube)
-        step = f"{len(self.record.actions) + 1}"
-        report = self.world.execute_pickplace(grounded.pickplace(None if source == OFF_PLACE else source, label=step),
-                                              pad_friction=pad)
+        report = self.world.execute_pickplace(move, pad_friction=pad)
         # first_attempt as on the grid: succeeded at the action's first attempt
         self._note(ActionRecord(action, report.success, first and report.success, report.failure, self.task_s,
                                 report.wall_time, grounded, report.verdict.touches, report.tracking))
