@@ -24,7 +24,19 @@ from dmptamp.task.strips import Action
 from dmptamp.world.observation import CubePose, SuccessCriteria
 from dmptamp.world.obstacles import Box, describe, sweeps
 from dmptamp.world.stack_observation import observe_stacks
-from dmptamp.world.stacks import BlockSize, On, Place, Scene, StackTask, as_cube, cube_scene, row_places
+from dmptamp.world.stacks import (
+    BlockSize,
+    On,
+    Place,
+    Scene,
+    StackTask,
+    as_cube,
+    cube_scene,
+    footprint,
+    rotated_xy,
+    row_places,
+    stack_boxes,
+)
 from test_hostile_input import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,10 +191,31 @@ def test_the_sloped_description_is_the_level_one_where_start_and_goal_are_level(
     assert higher.height < level.height   # a line rising towards the tower's top needs less above it
 
 
-def test_places_with_a_yaw_are_planned_not_simulated():
-    scene = Scene((Place("p1", 0.0, 0.0, yaw=30.0), Place("p2", 0.15, 0.0)), {"a": BlockSize()})
-    with pytest.raises(InputError, match="yaw"):
-        StackSimulation(scene, {"p1": ("a",), "p2": ()})
+@pytest.mark.parametrize("robot", ["gripper", "panda"])
+def test_blocks_on_places_with_a_yaw_stand_turned_and_are_stacked_square(reduced_policy, robot):
+    """A tower on a place turned 30°, of blocks from a square place and one turned −15°: the hand grasps each
+    block along its faces and turns it by the least turn onto the tower, every block within 5° of it."""
+    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.15, 0.0, yaw=30.0), Place("p3", 0.0, 0.15, yaw=-15.0)),
+                  {b: BlockSize() for b in "abcd"})
+    task = StackTask(scene, {"p1": ("a", "b"), "p2": ("c",), "p3": ("d",)}, (On("a", "c"), On("b", "a"), On("d", "b")))
+    hand = hand_spec(robot)
+    sim = StackSimulation(scene, task.initial, settings=stack_settings(hand, scene))
+    assert sim.cube_poses()["d"].yaw_deg() == pytest.approx(-15.0, abs=0.1)
+    record = run_stacks(sim, StackGrounder(reduced_policy, scene, hand=hand, rng=np.random.default_rng(0)), task)
+    assert record.completed and all(a.success and a.first_attempt and not a.collision for a in record.actions)
+    assert record.final["p2"] == ("c", "a", "b", "d") and max(record.offsets) < 0.001
+    assert all(abs(sim.cube_poses()[b].yaw_deg() - 30.0) < 1.0 for b in "abcd")
+
+
+def test_a_turned_footprint_is_bounded_in_any_frame():
+    size = BlockSize(0.06, 0.04, 0.04)
+    assert footprint(size, 0.0, 0.0) == (0.03, 0.02) and footprint(size, 90.0, 0.0) == (0.02, 0.03)
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    assert footprint(size, 30.0, 0.01) == pytest.approx((0.03 * c + 0.02 * s + 0.01, 0.03 * s + 0.02 * c + 0.01))
+    scene = Scene((Place("p1", 0.1, 0.0, yaw=30.0), Place("p2", 0.25, 0.0)), {"a": size})
+    [box] = stack_boxes(scene, {"p1": ("a",), "p2": ()}, 0.0, frame=30.0).values()   # square in its own frame
+    assert box.half == pytest.approx((0.03, 0.02)) and box.centre == pytest.approx((0.1 * c, -0.1 * s))
+    assert rotated_xy(rotated_xy(np.array([0.1, 0.2, 0.3]), 30.0), -30.0) == pytest.approx([0.1, 0.2, 0.3])
 
 
 def test_every_example_file_reads(tmp_path):
@@ -274,19 +307,22 @@ def test_a_run_whose_goal_holds_with_a_block_tipped_over_is_not_completed(reduce
 def test_a_block_lying_beside_a_tower_is_picked_straight_down_from_above_it(reduced_policy):
     """Pushed off, a block may land beside a tower: the line to it from above the towers passes the tower's
     side (r_c beyond r_c*), so its pick comes straight down onto it from above the tower — unless the open
-    hand would come within 2 cm of the tower on the way down (refused, with the policy's reason)."""
+    hand would come within 1 cm of the tower on the way down (refused, with the policy's reason).  The jaws
+    close along the block's faces, as it lies turned."""
     scene = Scene(row_places(3), {b: BlockSize() for b in "abcde"})
     grounder = StackGrounder(reduced_policy, scene)
     stacks = {"p1": (), "p2": ("a", "b", "c", "d"), "p3": ()}   # a 16 cm tower on p2
     tcp = np.array([*scene.xy("p1"), 0.03])
     beside = scene.xy("p2") + [0.0, 0.065]   # 25 mm from the tower's side, the jaws opening towards it
-    pick = grounder.ground_loose("e", beside, "p3", stacks, tcp).pick
+    pick = grounder.ground_loose("e", (beside, 0.0), "p3", stacks, tcp).pick
     down = np.all(np.abs(pick.positions[:, :2] - beside) < 1e-9, axis=1)
     first = int(np.argmax(down))
     assert down[first:].all() and pick.positions[first, 2] > 0.16 and abs(pick.positions[-1, 2] - 0.02) < 1e-9
+    turned = grounder.ground_loose("e", (beside, 20.0), "p3", stacks, tcp).pick
+    assert turned.yaw_end % 90.0 == pytest.approx(20.0) and turned.positions[-1] == pytest.approx(pick.positions[-1])
     with pytest.raises(OutOfRangeError, match="the pick needs r_c .*; straight down from above, the open hand "
-                                              "would come within 20 mm of [abcd]$"):   # 10 mm from the tower
-        grounder.ground_loose("e", scene.xy("p2") + [0.0, 0.05], "p3", stacks, tcp)
+                                              "would come within 10 mm of [abcd]$"):   # 6 mm from the tower
+        grounder.ground_loose("e", (scene.xy("p2") + [0.0, 0.046], 0.0), "p3", stacks, tcp)
 
 
 @pytest.mark.ray

@@ -22,7 +22,8 @@ from dmptamp.world.obstacles import Box, Sweep, clipped, describe, needs, penetr
 
 RISE_STEPS = 5    # waypoints at least of the straight rise before a pick that could not start where the hand stood
 DESCENT_STEPS = 5  # waypoints at least of the straight line down of a pick onto a block from above (`onto_from_above`)
-DESCENT_GAP = 0.02  # m: the open hand coming down keeps this from other blocks (a 4 cm block turned 45°: 8 mm more)
+DESCENT_GAP = 0.01  # m: the open hand coming down keeps this from other blocks (the block it comes down onto is
+                    # bounded as it lies turned, and the jaws close along its faces: they turn nothing into a neighbour)
 
 
 class Refusal(OutOfRangeError):
@@ -154,6 +155,12 @@ class MotionCore:
             return None
         return _met_going_down(turned_parts(situation.parts, situation.yaws[1]), list(situation.blocks), above,
                                situation.goal, DESCENT_GAP)
+
+    def met_straight_down(self, parts: list[Box], blocks: list[Box], ends: tuple[FloatArray, FloatArray],
+                          yaw: float) -> Box | None:
+        """The block (other than the one at the end) that the open hand, turned by `yaw` degrees, would come within
+        `DESCENT_GAP` of, its TCP going straight down between `ends` (start, end); None when it meets none."""
+        return _met_going_down(turned_parts(parts, yaw), blocks, ends[0], ends[1], DESCENT_GAP)
 
     def in_way(self, situation: Situation, names: dict[Box, str]) -> tuple[str, ...]:
         """The blocks that made a move refused: the one that alone needs more than r_c* allows, the highest (more

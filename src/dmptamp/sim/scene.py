@@ -15,6 +15,7 @@ Physics options are those measured to make friction grasps reliable (DESIGN.md):
 from __future__ import annotations
 
 import colorsys
+import math
 from collections.abc import Mapping
 
 from dmptamp.arrays import FloatArray
@@ -67,11 +68,13 @@ def build_scene(layout: Layout, state: State, hand: HandSpec, timestep: float, c
 
 
 def block_body(name: str, pos: tuple[float, float, float], half: tuple[float, float, float],
-               rgba: tuple[float, float, float, float]) -> str:
-    """A free-floating box, its body and geom named `name`, of half extents `half`, centred at `pos`."""
+               rgba: tuple[float, float, float, float], yaw: float = 0.0) -> str:
+    """A free-floating box, its body and geom named `name`, of half extents `half`, centred at `pos`, turned by
+    `yaw` degrees about the vertical."""
     colour = " ".join(f"{c:.3f}" for c in rgba)
+    turn = f' euler="0 0 {math.radians(yaw)!r}"' if yaw else ""
     return f"""
-    <body name="{name}" pos="{pos[0]} {pos[1]} {pos[2]}">
+    <body name="{name}" pos="{pos[0]} {pos[1]} {pos[2]}"{turn}>
       <freejoint name="{name}"/>
       <geom name="{name}" type="box" size="{half[0]} {half[1]} {half[2]}" density="{CUBE_DENSITY}"
             rgba="{colour}"/>

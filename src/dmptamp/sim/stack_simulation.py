@@ -44,7 +44,7 @@ from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.world.grid import TABLE, table_extent
 from dmptamp.world.observation import ActionVerdict, CubePose, Handling
 from dmptamp.world.stack_observation import StackCriteria, StackObservation, check_stack_action, observe_stacks
-from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, top_height
+from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, block_yaws, top_height
 
 TOLERANCE = 1e-12        # MuJoCo's solver tolerance here (module docstring); the grid keeps its default 1e-8
 START_CLEARANCE = 0.05   # m: a hand that starts over the tallest stack keeps this above its top
@@ -74,8 +74,6 @@ class StackSimulation(Simulation):
         """Build the scene with the blocks of `stacks` at rest, the open hand `START_CLEARANCE` above the
         tallest stack, over the first empty place (or the first place): an arm at rest clears the towers."""
         stacks = scene.check_stacks(stacks, "state")
-        if any(p.yaw for p in scene.places):
-            raise InputError("places with a yaw are planned, not yet simulated: give every place yaw = 0")
         hand = self.settings.hand
         for name, size in scene.blocks.items():
             try:
@@ -83,8 +81,8 @@ class StackSimulation(Simulation):
             except InputError as exc:
                 raise InputError(f"block {name}: {exc}") from None
         self.scene = scene
-        poses = block_poses(scene, stacks)
-        bodies = "".join(block_body(b, tuple(poses[b]), (s.L / 2, s.W / 2, s.H / 2), cube_rgba(i))
+        poses, yaws = block_poses(scene, stacks), block_yaws(scene, stacks)
+        bodies = "".join(block_body(b, tuple(poses[b]), (s.L / 2, s.W / 2, s.H / 2), cube_rgba(i), yaws[b])
                          for i, (b, s) in enumerate(scene.blocks.items()))
         xml = scene_xml(hand.mjcf(scene), table_extent(scene),
                         place_marks(scene.cell_xy, self.settings.criteria.cell_width) + bodies, self.settings.timestep,

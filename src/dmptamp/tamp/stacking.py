@@ -355,8 +355,8 @@ class _StackLoop:
         refusal = None
         for target in clear:
             try:
-                grounded = self.grounder.ground_loose(block, xy, target, self.state, self.world.tcp,
-                                                      observed=observed, hand_yaw=self.world.hand_yaw)
+                grounded = self.grounder.ground_loose(block, (xy, poses[block].yaw_deg()), target, self.state,
+                                                      self.world.tcp, observed=observed, hand_yaw=self.world.hand_yaw)
                 move = self._move_of(grounded)
             except OutOfRangeError as exc:
                 refusal = refusal or exc

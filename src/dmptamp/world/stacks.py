@@ -108,6 +108,7 @@ class Scene:
     places: tuple[Place, ...]
     blocks: Mapping[str, BlockSize]
     _xy: dict[str, FloatArray] = field(init=False, repr=False, compare=False)
+    _yaw: dict[str, float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.places) <= MAX_PLACES:
@@ -121,18 +122,22 @@ class Scene:
         if twice:
             raise InputError(f"'{twice[0]}' names two things; every place and block needs its own name")
         object.__setattr__(self, "_xy", {p.name: np.array([p.x, p.y]) for p in self.places})
+        object.__setattr__(self, "_yaw", {p.name: float(p.yaw) for p in self.places})
         self._check_room()
 
     def _check_room(self) -> None:
-        """Two places closer than their largest blocks' footprints would have their stacks touch."""
+        """Refuse places nearer than their largest blocks' footprints (turned by the places' yaws): stacks touch."""
         widest = self.widest
         xy = np.array([[p.x, p.y] for p in self.places])
         if len(xy) > 1:
-            gaps = np.abs(xy[:, None, :] - xy[None, :, :]).max(axis=2) + np.eye(len(xy)) * 1e9
+            reach = np.array([widest * _spread(p.yaw) for p in self.places])   # each footprint's bound's width
+            gaps = (np.abs(xy[:, None, :] - xy[None, :, :]).max(axis=2) - (reach[:, None] + reach[None, :]) / 2
+                    + np.eye(len(xy)) * 1e9)
             i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
-            if gaps[i, j] <= widest:
+            if gaps[i, j] <= 0.0:
+                apart = float(np.abs(xy[i] - xy[j]).max())
                 raise InputError(f"places {self.places[i].name} and {self.places[j].name} are "
-                                 f"{gaps[i, j] * 1000:.0f} mm apart; blocks of {widest * 1000:.0f} mm need more")
+                                 f"{apart * 1000:.0f} mm apart; blocks of {widest * 1000:.0f} mm need more")
 
     @property
     def place_names(self) -> list[str]:
@@ -176,6 +181,11 @@ class Scene:
             return self._xy[place]
         except KeyError:
             raise InputError(f"unknown place '{place}'; places are {', '.join(self.place_names)}") from None
+
+    def yaw(self, place: str) -> float:
+        """How a place's blocks stand turned about the vertical (degrees; InputError for no place)."""
+        self.xy(place)
+        return self._yaw[place]
 
     def check_stacks(self, stacks: Mapping[str, Iterable[str]], what: str) -> Stacks:
         """`stacks` as a whole `Stacks` (every place, empty ones too), checked: known places and blocks, each once.
@@ -329,20 +339,60 @@ def block_poses(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str
     return poses
 
 
-def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: float, *,
-                without: str | None = None) -> dict[str, Box]:
-    """Every block (but `without`) as the box it fills where it stands, its footprint grown by `margin`.
+def block_yaws(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str, float]:
+    """Each block's yaw (degrees) where it stands square on its stack: its place's."""
+    return {block: scene.yaw(place) for place, tower in stacks.items() for block in tower}
 
-    These are what a move between stacks must clear, towers at their true heights.
+
+def footprint(size: BlockSize, yaw: float, margin: float) -> tuple[float, float]:
+    """The half extents (x, y) of the bound of a block's footprint turned by `yaw` degrees, grown by `margin`.
+
+    Exact at multiples of 90°.
+    """
+    quarter = yaw / 90.0
+    if quarter == round(quarter):
+        half = (size.L / 2, size.W / 2) if round(quarter) % 2 == 0 else (size.W / 2, size.L / 2)
+        return half[0] + margin, half[1] + margin
+    c, s = abs(math.cos(math.radians(yaw))), abs(math.sin(math.radians(yaw)))
+    return c * size.L / 2 + s * size.W / 2 + margin, s * size.L / 2 + c * size.W / 2 + margin
+
+
+def rotated_xy(points: FloatArray, deg: float) -> FloatArray:
+    """`points` ((2,), (3,) or (n, 3)) turned by `deg` degrees about the vertical through the origin (0: themselves)."""
+    if deg == 0.0:
+        return points
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    out = np.array(points, dtype=float)
+    x, y = out[..., 0].copy(), out[..., 1].copy()
+    out[..., 0], out[..., 1] = c * x - s * y, s * x + c * y
+    return out
+
+
+def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: float, *,
+                without: str | None = None, frame: float = 0.0) -> dict[str, Box]:
+    """Every block (but `without`) as the box it fills where it stands, in the frame turned by `frame` degrees.
+
+    Each footprint, turned by its place's yaw less `frame`, is bounded and grown by `margin`.  These are what
+    a move between stacks must clear, towers at their true heights.
     """
     boxes = {}
+    yaws = block_yaws(scene, stacks)
     for block, centre in block_poses(scene, stacks).items():
         if block == without:
             continue
         size = scene.blocks[block]
-        boxes[block] = Box((float(centre[0]), float(centre[1])), (size.L / 2 + margin, size.W / 2 + margin),
+        x, y = rotated_xy(centre[:2], -frame)
+        boxes[block] = Box((float(x), float(y)), footprint(size, yaws[block] - frame, margin),
                            float(centre[2] - size.H / 2), float(centre[2] + size.H / 2))
     return boxes
+
+
+def _spread(yaw: float) -> float:
+    """|cos| + |sin| of `yaw` degrees: how much wider a square turned by it is bounded (1 at multiples of 90°)."""
+    quarter = yaw / 90.0
+    if quarter == round(quarter):
+        return 1.0
+    return abs(math.cos(math.radians(yaw))) + abs(math.sin(math.radians(yaw)))
 
 
 def as_cube(size: BlockSize) -> CubeSize:
