@@ -114,6 +114,8 @@ def test_every_toml_example_is_a_file_dmptamp_reads(page, block, tmp_path):
     if "[sweep]" in block:
         assert sweep_from(tomllib.loads(block)).cells
     else:
+        for problem in (ROOT / "examples" / "blocksworld").glob("*.pddl"):   # what problem = "…" may name
+            (tmp_path / problem.name).write_bytes(problem.read_bytes())
         (tmp_path / "task.toml").write_text(block)
         assert read_any_task(tmp_path / "task.toml") is not None
 

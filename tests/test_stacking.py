@@ -9,6 +9,7 @@ the states of small tasks (the optimal length, counted independently), and the c
 from __future__ import annotations
 
 import pickle
+import shutil
 from collections import deque
 from pathlib import Path
 
@@ -189,6 +190,21 @@ def test_a_competition_task_travels_to_worker_processes_whole():
     task = task_from_blocksworld(BLOCKSWORLD[0].read_text(), str(BLOCKSWORLD[0]))
     again = pickle.loads(pickle.dumps(task))
     assert again == task and [b.line for b in again.scene.blocks] == [b.line for b in task.scene.blocks]
+
+
+def test_a_toml_file_lays_out_the_table_of_a_competition_problem(tmp_path):
+    """`problem = "FILE.pddl"` and the places (and optionally the blocks' size): the problem's table as you lay it."""
+    shutil.copy(BLOCKSWORLD[0], tmp_path / "bw.pddl")
+    places = "".join(f'[[places]]\nname = "s{k}"\nx = {0.12 * k}\ny = 0.0\n' for k in range(4))
+    (tmp_path / "laid.toml").write_text(f'problem = "bw.pddl"\nblock = [0.05, 0.05, 0.03]\n{places}')
+    task = read_any_task(tmp_path / "laid.toml")
+    plain = task_from_blocksworld(BLOCKSWORLD[0].read_text(), str(BLOCKSWORLD[0]))
+    assert [p.name for p in task.scene.places] == ["s0", "s1", "s2", "s3"] and task.scene.xy("s3")[0] == 0.36
+    assert {b: s.H for b, s in task.scene.blocks.items()} == dict.fromkeys(plain.scene.blocks, 0.03)
+    assert task.goal == plain.goal and len(plan_stacks(task).actions) == len(plan_stacks(plain).actions)
+    (tmp_path / "bad.toml").write_text('problem = "bw.pddl"\nblocks = 3\n' + places)
+    with pytest.raises(InputError, match="bad.toml: unknown key 'blocks'; a file with problem"):
+        read_any_task(tmp_path / "bad.toml")
 
 
 def test_competition_goals_on_the_table_plan():

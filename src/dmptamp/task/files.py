@@ -40,7 +40,7 @@ from dmptamp.errors import InputError
 from dmptamp.task.blocksworld import is_blocksworld, task_from_blocksworld
 from dmptamp.task.pddl import Problem, parse_problem, read_text
 from dmptamp.task.rearrangement import check_problem, domain
-from dmptamp.task.stack_files import is_stack_file, stack_task_from_toml
+from dmptamp.task.stack_files import is_stack_file, problem_layout, stack_task_from_toml
 from dmptamp.world.grid import AIR, PITCH, cell_name, check_grid_size
 from dmptamp.world.stacks import StackTask
 from dmptamp.world.task import Task
@@ -76,8 +76,9 @@ def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None
         cols: with `rows`, the grid's columns (None: from the problem's name).
 
     Returns:
-        A grid `Task`, or a `StackTask` for a TOML file with ``[[places]]`` or ``[[blocks]]`` and for a
-            problem of the blocks world.
+        A grid `Task`, or a `StackTask` for a TOML file with ``[[places]]`` or ``[[blocks]]``, for a problem of
+            the blocks world, and for a TOML file with ``problem = "FILE.pddl"`` that lays out such a
+            problem's table (`stack_files`).
 
     Raises:
         InputError: the file cannot be read or parsed, or describes no valid task: unknown sections or keys,
@@ -89,6 +90,8 @@ def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None
     try:
         if path.suffix.lower() == ".toml":
             data = _toml(text, str(path))
+            if "problem" in data:
+                return _laid_out(data, path)
             if is_stack_file(data):
                 return stack_task_from_toml(data, _task_name(path))
             return _grid_task(data, str(path))
@@ -98,6 +101,16 @@ def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None
         message = str(exc)
         raise InputError(message if message.startswith(str(path)) else f"{path}: {message}") from None
     return task_from_pddl(text, str(path), rows=rows, cols=cols)
+
+
+def _laid_out(data: dict[str, object], path: Path) -> StackTask:
+    """The blocks-world problem a TOML file names, on the file's places (`stack_files.problem_layout`)."""
+    problem, places, block = problem_layout(data)
+    where = path.parent / problem
+    text = read_text(where)
+    if not is_blocksworld(text, str(where)):
+        raise InputError(f"problem = {problem!r} is no problem of the competitions' blocks world")
+    return task_from_blocksworld(text, str(where), places=places, block=block)
 
 
 def _task_name(path: Path) -> str:

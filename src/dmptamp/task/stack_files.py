@@ -16,6 +16,14 @@
     on = [["blue", "p2"], ["green", "blue"], ["red", "green"]]   # [X, Y]: X stands on Y (a block or a place)
                              # …or a whole arrangement: place = its stack, as [initial]
 
+A file may instead lay out the table of a problem of the competitions' blocks world::
+
+    problem = "bw-10.pddl"   # the problem (relative to this file), its blocks and goal
+    block = [0.04, 0.04, 0.04]   # optional: every block's size L, W, H in m
+    [[places]]               # …or [grid]: where its blocks on the table stand, in the order of :objects
+    name = "p1"
+    …
+
 A support named "table" in a goal fact means any place.  Every problem is an `InputError` naming
 the file (exit code 2): unknown sections or keys, wrong types, unknown names, a block twice, a goal
 that stacks blocks in a circle, places too close for their blocks.
@@ -34,9 +42,29 @@ _SECTIONS = {"places", "grid", "blocks", "initial", "goal"}
 _PLACE_KEYS, _BLOCK_KEYS, _GRID_KEYS = {"name", "x", "y", "yaw"}, {"name", "size"}, {"rows", "cols", "pitch"}
 
 
+_LAYOUT_KEYS = {"problem", "block", "places", "grid"}
+
+
 def is_stack_file(data: Mapping[str, object]) -> bool:
     """Whether a task file's TOML describes stacks: it has [[places]] or [[blocks]]."""
     return "places" in data or "blocks" in data
+
+
+def problem_layout(data: Mapping[str, object]) -> tuple[str, tuple[Place, ...], BlockSize | None]:
+    """A TOML file that lays out the table of a blocks-world problem (module docstring): the problem's path as
+    written, its places, and its blocks' size (None: the problem's default)."""
+    unknown = sorted(set(data) - _LAYOUT_KEYS)
+    if unknown:
+        raise InputError(f"unknown key '{unknown[0]}'; a file with problem = \"FILE.pddl\" takes "
+                         f"{', '.join(sorted(_LAYOUT_KEYS))}")
+    problem = data["problem"]
+    if not isinstance(problem, str) or not problem:
+        raise InputError(f"problem must be the path of a blocks-world problem, got {problem!r}")
+    size = data.get("block")
+    if size is not None and not (isinstance(size, list) and len(size) == 3):
+        raise InputError(f"block must be [L, W, H] in m, got {size!r}")
+    block = None if size is None else BlockSize(*(_number(v, "block") for v in size))
+    return problem, _places(data), block
 
 
 def stack_task_from_toml(data: Mapping[str, object], name: str) -> StackTask:
