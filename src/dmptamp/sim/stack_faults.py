@@ -66,7 +66,7 @@ class StackFaultInjector(FaultDraw):
             xy = sim.scene.xy(place) + offset
             on_a_place = (np.abs(centres - xy).max(axis=1) <= half + max(size.L, size.W) / 2).any()
             if not on_a_place and sim.put_block(placed, np.array([*xy, size.H / 2]), clearance=CLEARANCE,
-                                                settle=SETTLE_TIME):
+                                                settle=SETTLE_TIME, yaw=sim.scene.yaw(place)):
                 return placed, f"pushed off {place} onto the table, {np.linalg.norm(offset) * 1000:.0f} mm away"
         return None
 
@@ -83,7 +83,7 @@ class StackFaultInjector(FaultDraw):
             centre = np.array([*sim.scene.xy(place), top_height(sim.scene, after, to) + sim.scene.blocks[block].H / 2])
             if to in sim.scene.blocks:
                 centre[:2] = sim.cube_poses()[to].pos[:2]
-            if sim.put_block(block, centre, clearance=CLEARANCE, settle=SETTLE_TIME):
+            if sim.put_block(block, centre, clearance=CLEARANCE, settle=SETTLE_TIME, yaw=sim.scene.yaw(place)):
                 return block, f"moved from {below[block]} onto {to}"
         return None
 

@@ -101,13 +101,14 @@ class StackSimulation(Simulation):
         """The TCP's height above `block`'s bottom when grasping it (the hand's, for its size)."""
         return self.settings.hand.grasp_height(as_cube(self.scene.blocks[block]))
 
-    def put_block(self, block: str, centre: np.ndarray, *, clearance: float, settle: float) -> bool:
-        """Someone else sets `block` down upright, square, its centre at `centre` (x, y, z), then the world
-        settles for `settle` s.  Refused (False, nothing changed) when it would come closer than `clearance`
-        to anything but the table and what it stands on."""
+    def put_block(self, block: str, centre: np.ndarray, *, clearance: float, settle: float, yaw: float = 0.0) -> bool:
+        """Someone else sets `block` down upright, turned by `yaw` degrees, its centre at `centre` (x, y, z), then
+        the world settles for `settle` s.  Refused (False, nothing changed) when it would come closer than
+        `clearance` to anything but the table and what it stands on."""
         model, data = self.model, self.data
         saved = data.qpos.copy(), data.qvel.copy()
-        self._put(block, np.asarray(centre, float), np.array([1.0, 0.0, 0.0, 0.0]))
+        half = math.radians(yaw) / 2
+        self._put(block, np.asarray(centre, float), np.array([math.cos(half), 0.0, 0.0, math.sin(half)]))
         mujoco.mj_forward(model, data)
         own = model.geom(block).id
         for g in range(model.ngeom):
