@@ -387,6 +387,54 @@ def test_a_worker_process_that_dies_is_one_line_exit_1(reduced_policy):
     assert died.value.exit_code == 1
 
 
+WORKERS_OF_A_KILLED_RUN = """
+import sys, time
+from dmptamp.experiments.engines.parallel import Processes, map_items
+class Slow:
+    def __reduce__(self):
+        return time.sleep, (60,)   # the worker reading it stays busy for a minute
+print("started", flush=True)
+map_items(Processes(2), print, None, [Slow(), Slow()])
+"""
+
+
+def test_the_worker_processes_of_a_killed_experiment_die_with_it():
+    """SIGKILL leaves a parent no time to stop its pool: its workers ask the kernel to end them (`die_with`)."""
+    parent = subprocess.Popen([sys.executable, "-c", WORKERS_OF_A_KILLED_RUN], stdout=subprocess.PIPE, text=True)
+    try:
+        assert parent.stdout is not None and parent.stdout.readline().strip() == "started"
+        workers: list[int] = []
+        for _ in range(300):   # spawned workers need a few seconds to import
+            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(parent.pid), "-f", "spawn_main"],
+                                                     capture_output=True, text=True).stdout.split()]
+            if len(workers) == 2 and all(_worker_ready(w) for w in workers):
+                break
+            time.sleep(0.1)
+        assert len(workers) == 2
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 10
+    while any(Path(f"/proc/{w}").exists() and _not_zombie(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{w}").exists() and _not_zombie(w) for w in workers)
+
+
+def _worker_ready(pid: int) -> bool:
+    """Whether the worker has run its initializer: it is asleep in the item's time.sleep (its wchan a sleep)."""
+    try:
+        return Path(f"/proc/{pid}/wchan").read_text() in ("hrtimer_nanosleep", "do_nanosleep")
+    except OSError:
+        return False
+
+
+def _not_zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
 def test_the_rates_figure_takes_intervals_rounded_below_a_rate_of_one(tmp_path):
     from dmptamp.experiments.sweep import rates_figure
 

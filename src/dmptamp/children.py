@@ -11,7 +11,8 @@ survives exec.  The kernel sends it when the *thread* that started the child end
   as long as the process, through ``setpriv --pdeathsig KILL`` (util-linux): a function run between fork
   and exec would also run the fork hooks of the spare pool, whose lock the caller holds.
 
-Elsewhere (no Linux, no setpriv for `start`) they are plain `subprocess` calls.
+A worker process of Python's own (a `ProcessPoolExecutor`'s, started by spawning) asks for it in its
+initializer: `die_with`.  Elsewhere (no Linux, no setpriv for `start`) they are plain `subprocess` calls.
 """
 
 from __future__ import annotations
@@ -40,6 +41,13 @@ def _die_with_parent(parent: int) -> Callable[[], None]:
         if os.getppid() != parent:   # the parent died before the request took effect
             os._exit(1)
     return arm
+
+
+def die_with(parent: int) -> None:
+    """Called in a child (a worker process's initializer): SIGKILL when `parent`, the process whose thread started
+    it, dies, and now if it already has; nothing off Linux."""
+    if _PRCTL is not None:
+        _die_with_parent(parent)()
 
 
 def run(command: list[str], stdin: str, *, cwd: str, timeout: float | None) -> subprocess.CompletedProcess[str]:

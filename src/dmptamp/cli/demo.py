@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 from concurrent.futures import Future, ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
 from dmptamp import config as config_mod
 from dmptamp.api import default_policy_path
+from dmptamp.children import die_with
 from dmptamp.cli.common import info
 from dmptamp.cli.run import add_experiment_options, execute
 from dmptamp.cli.train import DEFAULT_SEED, demonstration_table, run_training, summary_table
@@ -124,13 +126,19 @@ def arm_clip(policy: Policy, arm: str, out: Path, seed: int) -> str:
 
 def arm_clips(policy: Policy, out: Path, seed: int) -> Future[list[str]]:
     """Every built-in arm's clip (`arm_clip`), in one worker process beside the main experiment (the machine
-    has a core for it: the clips add no wall time); the worker ends with this process (`Processes`'s pool)."""
+    has a core for it: the clips add no wall time); the worker ends with this process, however it ends."""
     from dmptamp.world.robots import ARM_NAMES
 
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"), initializer=single_blas_thread)
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"), initializer=_start_clips,
+                               initargs=(os.getpid(),))
     clips = pool.submit(_clips, policy, ARM_NAMES, out, seed)
     pool.shutdown(wait=False)
     return clips
+
+
+def _start_clips(parent: int) -> None:
+    die_with(parent)
+    single_blas_thread()
 
 
 def _clips(policy: Policy, arms: tuple[str, ...], out: Path, seed: int) -> list[str]:

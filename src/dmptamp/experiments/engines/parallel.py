@@ -27,6 +27,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
+from dmptamp.children import die_with
 from dmptamp.errors import ClusterLost, DmptampError, ExecutionError, InputError
 from dmptamp.motion.policy import Policy
 from dmptamp.threads import single_blas_thread
@@ -74,8 +75,9 @@ class Serial:
 _WORKER_POLICY: Policy | None = None
 
 
-def _start_worker(policy: Policy) -> None:
+def _start_worker(policy: Policy, parent: int) -> None:
     global _WORKER_POLICY
+    die_with(parent)   # a killed experiment leaves no worker behind
     os.environ.update(WORKER_ENV)
     single_blas_thread()
     _WORKER_POLICY = policy
@@ -90,7 +92,7 @@ def _in_processes(workers: int, fn: Callable[[Policy, Item], Result], policy: Po
                   items: list[Item]) -> Iterator[tuple[int, Result]]:
     """(i, fn(policy, items[i])) in `workers` fresh processes, as each finishes."""
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                             initializer=_start_worker, initargs=(policy,)) as pool:
+                             initializer=_start_worker, initargs=(policy, os.getpid())) as pool:
         pending = {pool.submit(_apply, fn, item): i for i, item in enumerate(items)}
         finished = 0
         try:
