@@ -274,7 +274,8 @@ def test_a_pick_refused_where_the_hand_stands_low_rises_first_and_clears_every_b
     """The open hand stands at the table 70 mm from a 3-block tower, the block to pick behind it: from there
     the pick needs more than r_c*; the hand rises straight up, then picks from above, touching nothing."""
     from dmptamp.grounding.stacks import StackGrounder
-    from dmptamp.world.stacks import BlockSize, Place, Scene, stack_boxes
+    from dmptamp.world.stack_geometry import stack_boxes
+    from dmptamp.world.stacks import BlockSize, Place, Scene
 
     scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.0, 0.10), Place("p3", 0.14, 0.0)),
                   {b: BlockSize() for b in "abcx"})

@@ -29,18 +29,17 @@ from dmptamp.task.planner import solve
 from dmptamp.task.stacking import apply_move, check_stack_plan, plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE, GridSpec
+from dmptamp.world.stack_geometry import block_poses, top_height
 from dmptamp.world.stacks import (
     BlockSize,
     On,
     Place,
     Scene,
     StackTask,
-    block_poses,
     grid_places,
     random_stack_task,
     row_places,
     satisfies,
-    top_height,
 )
 from test_hostile_input import cli
 

@@ -23,6 +23,7 @@ from dmptamp.task.files import read_any_task
 from dmptamp.task.strips import Action
 from dmptamp.world.observation import CubePose, SuccessCriteria
 from dmptamp.world.obstacles import Box, describe, sweeps
+from dmptamp.world.stack_geometry import footprint, rotated_xy, stack_boxes
 from dmptamp.world.stack_observation import observe_stacks
 from dmptamp.world.stacks import (
     BlockSize,
@@ -32,10 +33,7 @@ from dmptamp.world.stacks import (
     StackTask,
     as_cube,
     cube_scene,
-    footprint,
-    rotated_xy,
     row_places,
-    stack_boxes,
 )
 from test_hostile_input import cli
 
@@ -193,18 +191,19 @@ def test_the_sloped_description_is_the_level_one_where_start_and_goal_are_level(
 
 @pytest.mark.parametrize("robot", ["gripper", "panda"])
 def test_blocks_on_places_with_a_yaw_stand_turned_and_are_stacked_square(reduced_policy, robot):
-    """A tower on a place turned 30°, of blocks from a square place and one turned −15°: the hand grasps each
-    block along its faces and turns it by the least turn onto the tower, every block within 5° of it."""
-    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.15, 0.0, yaw=30.0), Place("p3", 0.0, 0.15, yaw=-15.0)),
+    """A tower on a place turned 60°, of blocks from a square place and one turned −30°: the hand grasps each
+    block along its faces and turns it by the least turn onto the tower (60° is −30° for a square block),
+    every block within 5° of it.  Grounded in the world's frame, the hand's turned boxes refused the grasps."""
+    scene = Scene((Place("p1", 0.0, 0.0), Place("p2", 0.15, 0.0, yaw=60.0), Place("p3", 0.0, 0.15, yaw=-30.0)),
                   {b: BlockSize() for b in "abcd"})
     task = StackTask(scene, {"p1": ("a", "b"), "p2": ("c",), "p3": ("d",)}, (On("a", "c"), On("b", "a"), On("d", "b")))
     hand = hand_spec(robot)
     sim = StackSimulation(scene, task.initial, settings=stack_settings(hand, scene))
-    assert sim.cube_poses()["d"].yaw_deg() == pytest.approx(-15.0, abs=0.1)
+    assert sim.cube_poses()["d"].yaw_deg() == pytest.approx(-30.0, abs=0.1)
     record = run_stacks(sim, StackGrounder(reduced_policy, scene, hand=hand, rng=np.random.default_rng(0)), task)
     assert record.completed and all(a.success and a.first_attempt and not a.collision for a in record.actions)
     assert record.final["p2"] == ("c", "a", "b", "d") and max(record.offsets) < 0.001
-    assert all(abs(sim.cube_poses()[b].yaw_deg() - 30.0) < 1.0 for b in "abcd")
+    assert all(abs(sim.cube_poses()[b].yaw_deg() + 30.0) < 1.0 for b in "abcd")
 
 
 def test_a_turned_footprint_is_bounded_in_any_frame():
@@ -323,6 +322,18 @@ def test_a_block_lying_beside_a_tower_is_picked_straight_down_from_above_it(redu
     with pytest.raises(OutOfRangeError, match="the pick needs r_c .*; straight down from above, the open hand "
                                               "would come within 10 mm of [abcd]$"):   # 6 mm from the tower
         grounder.ground_loose("e", (scene.xy("p2") + [0.0, 0.046], 0.0), "p3", stacks, tcp)
+
+
+def test_a_pick_that_starts_over_its_block_keeps_the_open_hand_off_its_neighbours(reduced_policy):
+    """Straight down from where the hand stands (a retry after a slip): with the jaws along Y a finger would
+    come down into the 14 mm beside the block it is to be put back onto (unchecked, one touched it), so the
+    jaws turn along X."""
+    scene = Scene(row_places(3), {b: BlockSize() for b in "ab"})
+    grounder = StackGrounder(reduced_policy, scene)
+    lying = scene.xy("p3") - [0.0, 0.054]   # a, pushed off, 14 mm from b along Y
+    grounded = grounder.ground_loose("a", (lying, 0.0), "b", {"p1": (), "p2": (), "p3": ("b",)},
+                                     np.array([*lying, 0.1]))
+    assert grounded.pick.kind == "turn" and grounded.pick.yaw_end == 90.0
 
 
 @pytest.mark.ray

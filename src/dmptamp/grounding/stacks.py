@@ -5,7 +5,7 @@ For ``pickplace FROM TO BLOCK`` and the stacks as they stand:
   pick   the open hand, from where it stands to BLOCK's grasp pose on top of its stack (its bottom plus
          the hand's grasp height for its size): L̃ = (1, 20) (r_L = 1, §3.4), r_c from every block the
          fingers would sweep, BLOCK included (the open jaws come down around it), towers at their true
-         heights (`world.stacks.stack_boxes`);
+         heights (`world.stack_geometry.stack_boxes`);
   place  the hand with BLOCK, from the grasp pose to TO's top (a place: the table; a block: its top)
          plus the grasp height: L̃ and r_c from the blocks in the way, the supports' own tops included
          (lowered by `TOUCH`: the carried block rests on the one at the start and comes to rest on the
@@ -42,16 +42,8 @@ from dmptamp.motion.policy import Policy
 from dmptamp.task.strips import Action
 from dmptamp.world.hands import GripperGeometry, HandGeometry
 from dmptamp.world.obstacles import Box, Obstacles
-from dmptamp.world.stacks import (
-    Scene,
-    Stacks,
-    as_cube,
-    footprint,
-    rotated_xy,
-    stack_boxes,
-    supports,
-    top_height,
-)
+from dmptamp.world.stack_geometry import footprint, rotated_xy, stack_boxes, top_height
+from dmptamp.world.stacks import Scene, Stacks, as_cube, supports
 
 TOUCH = 0.001     # m: the support's top as an obstacle of the place that ends on it lies this much lower
 GRASP_YAWS = (0.0, 90.0)  # degrees: the jaws along Y (the thesis'), then along X (ch. 4)

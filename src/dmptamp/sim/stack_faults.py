@@ -23,7 +23,8 @@ from dmptamp.errors import InputError
 from dmptamp.sim.faults import CLEARANCE, NUDGE, SETTLE_TIME, TRIES, Fault, FaultDraw
 from dmptamp.sim.stack_simulation import StackSimulation
 from dmptamp.tamp.stacking import StackWorld
-from dmptamp.world.stacks import supports, top_height
+from dmptamp.world.stack_geometry import top_height
+from dmptamp.world.stacks import supports
 
 STACK_FAULT_KINDS = ("slip", "nudge", "move")
 

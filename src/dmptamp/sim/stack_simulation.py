@@ -43,8 +43,9 @@ from dmptamp.sim.settings import SimSettings
 from dmptamp.sim.simulation import Recorder, Simulation
 from dmptamp.world.grid import TABLE, table_extent
 from dmptamp.world.observation import ActionVerdict, CubePose, Handling
+from dmptamp.world.stack_geometry import block_poses, block_yaws, top_height
 from dmptamp.world.stack_observation import StackCriteria, StackObservation, check_stack_action, observe_stacks
-from dmptamp.world.stacks import Scene, Stacks, as_cube, block_poses, block_yaws, top_height
+from dmptamp.world.stacks import Scene, Stacks, as_cube
 
 TOLERANCE = 1e-12        # MuJoCo's solver tolerance here (module docstring); the grid keeps its default 1e-8
 START_CLEARANCE = 0.05   # m: a hand that starts over the tallest stack keeps this above its top

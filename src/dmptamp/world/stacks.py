@@ -24,7 +24,6 @@ import numpy as np
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
 from dmptamp.world.grid import MAX_BLOCK, MAX_PITCH, MIN_BLOCK, TABLE, CubeSize, GridSpec
-from dmptamp.world.obstacles import Box
 
 NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # names of places and blocks are PDDL names
 MAX_PLACES = 100     # as many as the grid's cells (`grid.MAX_CELLS`)
@@ -326,67 +325,6 @@ class StackTask:
         return satisfies(stacks, self.goal)
 
 
-def block_poses(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str, FloatArray]:
-    """Each block's centre (x, y, z) where it stands centred on its support, its bottom on the one below."""
-    poses = {}
-    for place, tower in stacks.items():
-        x, y = scene.xy(place)
-        z = 0.0
-        for block in tower:
-            height = scene.blocks[block].H
-            poses[block] = np.array([x, y, z + height / 2])
-            z += height
-    return poses
-
-
-def block_yaws(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str, float]:
-    """Each block's yaw (degrees) where it stands square on its stack: its place's."""
-    return {block: scene.yaw(place) for place, tower in stacks.items() for block in tower}
-
-
-def footprint(size: BlockSize, yaw: float, margin: float) -> tuple[float, float]:
-    """The half extents (x, y) of the bound of a block's footprint turned by `yaw` degrees, grown by `margin`.
-
-    Exact at multiples of 90°.
-    """
-    quarter = yaw / 90.0
-    if quarter == round(quarter):
-        half = (size.L / 2, size.W / 2) if round(quarter) % 2 == 0 else (size.W / 2, size.L / 2)
-        return half[0] + margin, half[1] + margin
-    c, s = abs(math.cos(math.radians(yaw))), abs(math.sin(math.radians(yaw)))
-    return c * size.L / 2 + s * size.W / 2 + margin, s * size.L / 2 + c * size.W / 2 + margin
-
-
-def rotated_xy(points: FloatArray, deg: float) -> FloatArray:
-    """`points` ((2,), (3,) or (n, 3)) turned by `deg` degrees about the vertical through the origin (0: themselves)."""
-    if deg == 0.0:
-        return points
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    out = np.array(points, dtype=float)
-    x, y = out[..., 0].copy(), out[..., 1].copy()
-    out[..., 0], out[..., 1] = c * x - s * y, s * x + c * y
-    return out
-
-
-def stack_boxes(scene: Scene, stacks: Mapping[str, tuple[str, ...]], margin: float, *,
-                without: str | None = None, frame: float = 0.0) -> dict[str, Box]:
-    """Every block (but `without`) as the box it fills where it stands, in the frame turned by `frame` degrees.
-
-    Each footprint, turned by its place's yaw less `frame`, is bounded and grown by `margin`.  These are what
-    a move between stacks must clear, towers at their true heights.
-    """
-    boxes = {}
-    yaws = block_yaws(scene, stacks)
-    for block, centre in block_poses(scene, stacks).items():
-        if block == without:
-            continue
-        size = scene.blocks[block]
-        x, y = rotated_xy(centre[:2], -frame)
-        boxes[block] = Box((float(x), float(y)), footprint(size, yaws[block] - frame, margin),
-                           float(centre[2] - size.H / 2), float(centre[2] + size.H / 2))
-    return boxes
-
-
 def _spread(yaw: float) -> float:
     """|cos| + |sin| of `yaw` degrees: how much wider a square turned by it is bounded (1 at multiples of 90°)."""
     quarter = yaw / 90.0
@@ -401,14 +339,6 @@ def as_cube(size: BlockSize) -> CubeSize:
     Its width across the jaws (W, the jaws closing along Y) and its height.
     """
     return CubeSize(L=size.W, H=size.H)
-
-
-def top_height(scene: Scene, stacks: Mapping[str, tuple[str, ...]], support: str) -> float:
-    """The height (m) of the top of `support`: 0 for a place (the table), a block's top otherwise."""
-    if scene.is_place(support):
-        return 0.0
-    pose = block_poses(scene, stacks)[support]
-    return float(pose[2] + scene.blocks[support].H / 2)
 
 
 def cube_scene(places: int, blocks: int) -> Scene:
