@@ -64,7 +64,7 @@ if TYPE_CHECKING:
     from dmptamp.sim.settings import SimSettings
     from dmptamp.sim.simulation import Simulation
     from dmptamp.tamp import ActionRecord, Anomaly, LoopLimits, RunRecord, World, run_task
-    from dmptamp.tamp.stacking import StackRunRecord
+    from dmptamp.tamp.stack_world import StackRunRecord
     from dmptamp.task.files import read_any_task as read_task
     from dmptamp.task.planner import PlanResult
     from dmptamp.task.strips import Action

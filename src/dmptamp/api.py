@@ -21,7 +21,7 @@ from dmptamp.grounding import GroundedAction, Grounder
 from dmptamp.io import cache_dir
 from dmptamp.motion.policy import Policy
 from dmptamp.tamp import LoopLimits, RunRecord
-from dmptamp.tamp.stacking import StackRunRecord
+from dmptamp.tamp.stack_world import StackRunRecord
 from dmptamp.task.planner import PlanResult
 from dmptamp.task.rearrangement import apply, plan_task
 from dmptamp.task.stacking import plan_stacks

@@ -35,7 +35,8 @@ from dmptamp.sim.robots import hand_spec
 from dmptamp.sim.stack_faults import STACK_FAULT_KINDS, StackFaultInjector
 from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
 from dmptamp.tamp import LoopLimits
-from dmptamp.tamp.stacking import StackRunRecord, run_stacks
+from dmptamp.tamp.stack_world import StackRunRecord
+from dmptamp.tamp.stacking import run_stacks
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.robots import robot

@@ -22,7 +22,7 @@ import numpy as np
 from dmptamp.errors import InputError
 from dmptamp.sim.faults import CLEARANCE, NUDGE, SETTLE_TIME, TRIES, Fault, FaultDraw
 from dmptamp.sim.stack_simulation import StackSimulation
-from dmptamp.tamp.stacking import StackWorld
+from dmptamp.tamp.stack_world import StackWorld
 from dmptamp.world.stack_geometry import top_height
 from dmptamp.world.stacks import supports
 
@@ -30,7 +30,7 @@ STACK_FAULT_KINDS = ("slip", "nudge", "move")
 
 
 class StackFaultInjector(FaultDraw):
-    """A `tamp.stacking.StackDisturbance` of a `StackSimulation`: the faults of the module docstring, logged in
+    """A `tamp.stack_world.StackDisturbance` of a `StackSimulation`: the faults of the module docstring, logged in
     `faults`."""
 
     def __init__(self, rate: float, kinds: tuple[str, ...], rng: np.random.Generator) -> None:
