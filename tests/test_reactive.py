@@ -27,7 +27,7 @@ from dmptamp.world.grid import CubeSize
 from dmptamp.world.hands import GripperGeometry
 from dmptamp.world.obstacles import Box
 
-SIMULATION = Path(__file__).resolve().parents[1] / "src" / "dmptamp" / "sim" / "simulation.py"
+SIMULATION = Path(__file__).resolve().parents[1] / "src" / "dmptamp" / "sim" / "hand_world.py"
 DT = 0.002
 
 
