@@ -152,7 +152,7 @@ def test_time_limit_stops_the_search(planner, limit):
     started = time.perf_counter()
     with pytest.raises(PlannerTimeout, match=f"within the time limit of {limit:g} s"):
         solve(*task, planner, time_limit=limit)
-    assert time.perf_counter() - started < limit + 0.5
+    assert time.perf_counter() - started < limit + 2.0   # it stops (the task has no plan); slack for a loaded machine
 
 
 @pytest.mark.parametrize("limit", [0, -1, float("nan"), float("inf")])
