@@ -146,10 +146,18 @@ def run_mutant(m: Mutant, copy: Path, timeout: float) -> Outcome:
 
 
 def baseline(mutants: list[Mutant], copy: Path, timeout: float) -> tuple[bool, float, str]:
-    """Every named test on the unmutated copy: all must be found and pass."""
+    """Every named test on the unmutated copy: all must be found and pass.
+
+    They run in one go, so their time limit is `timeout` per ten mutants (300 s for all 137 ran out on a
+    loaded machine); running out is a failed baseline, said in one line.
+    """
     tests = tuple(dict.fromkeys(t for m in mutants for t in m.tests))
     start = time.perf_counter()
-    done = pytest(copy, tests, timeout)
+    limit = timeout * max(1.0, len(mutants) / 10)
+    try:
+        done = pytest(copy, tests, limit)
+    except subprocess.TimeoutExpired:
+        return False, time.perf_counter() - start, f"the unmutated tests ran past {limit:.0f} s"
     return done.returncode == 0, time.perf_counter() - start, (done.stdout + done.stderr).strip()
 
 
