@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from dmptamp.arrays import FloatArray
+from dmptamp.world.grasps import turned
 from dmptamp.world.obstacles import Box
 from dmptamp.world.stacks import BlockSize, Scene
 
@@ -37,16 +38,10 @@ def block_yaws(scene: Scene, stacks: Mapping[str, tuple[str, ...]]) -> dict[str,
 
 
 def footprint(size: BlockSize, yaw: float, margin: float) -> tuple[float, float]:
-    """The half extents (x, y) of the bound of a block's footprint turned by `yaw` degrees, grown by `margin`.
-
-    Exact at multiples of 90°.
-    """
-    quarter = yaw / 90.0
-    if quarter == round(quarter):
-        half = (size.L / 2, size.W / 2) if round(quarter) % 2 == 0 else (size.W / 2, size.L / 2)
-        return half[0] + margin, half[1] + margin
-    c, s = abs(math.cos(math.radians(yaw))), abs(math.sin(math.radians(yaw)))
-    return c * size.L / 2 + s * size.W / 2 + margin, s * size.L / 2 + c * size.W / 2 + margin
+    """The half extents (x, y) of the bound of a block's footprint turned by `yaw` degrees, grown by `margin`
+    (`grasps.turned`: exact at multiples of 90°)."""
+    hx, hy = turned(Box((0.0, 0.0), (size.L / 2, size.W / 2), 0.0, 0.0), yaw).half
+    return hx + margin, hy + margin
 
 
 def rotated_xy(points: FloatArray, deg: float) -> FloatArray:
