@@ -11,7 +11,8 @@ import time
 import numpy as np
 
 import dmptamp.task.rearrangement as rearrangement
-from dmptamp.task.rearrangement import plan_task, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import plan_task
 from dmptamp.world.grid import GridSpec
 
 

@@ -36,7 +36,8 @@ from dmptamp.motion.policy import Policy
 from dmptamp.sim.dynamic import INTRUDER, Crossing, DynamicSettings, Event, Scenario
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
-from dmptamp.task.rearrangement import plan_holding, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import plan_holding
 from dmptamp.world.grid import GridSpec, Layout, cube_cells
 
 STEPS = 3000

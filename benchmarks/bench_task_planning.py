@@ -26,7 +26,7 @@ import numpy as np
 
 from dmptamp.task import domain_text, plan_task, problem_text
 from dmptamp.task.fast_downward import SEARCH_OPTIONS, search_binary
-from dmptamp.task.rearrangement import task_of_length
+from dmptamp.task.random_tasks import task_of_length
 from dmptamp.world.grid import GridSpec, State, random_task
 
 TASKS_PER_LENGTH = 5

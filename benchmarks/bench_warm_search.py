@@ -17,7 +17,8 @@ import numpy as np
 
 import dmptamp.task.planner as planner
 from dmptamp.task import fast_downward
-from dmptamp.task.rearrangement import plan_task, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import plan_task
 from dmptamp.world.grid import GridSpec, State
 
 TASKS_PER_LENGTH, REPEATS = 5, 3

@@ -9,8 +9,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import FancyArrowPatch, FancyBboxPatch  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
 # (x, y) of each box's centre, its title, its line of detail, and its colour
 OFFLINE, PLAN, GROUND, RUN = "#dbe9f6", "#fde9c9", "#e3f1dc", "#f3dcea"

@@ -11,7 +11,8 @@ from dmptamp.cli import main
 from dmptamp.config import Config
 from dmptamp.experiments.comparison import ComparisonSpec, compare, growth, times_figure, to_json
 from dmptamp.experiments.training import train
-from dmptamp.task.rearrangement import min_moves, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import min_moves
 from dmptamp.world.grid import GridSpec
 
 
@@ -67,6 +68,16 @@ def test_bench_planning_cli_writes_json_and_figure(policy, tmp_path, capsys):
     assert data["lengths"][0]["ours"]["executed"] is None
     assert (tmp_path / "figs" / "fig3_7_comparison.png").exists()
     assert "ratio" in capsys.readouterr().out
+
+
+def test_the_closed_form_gives_our_side_plans_as_short_as_fast_downwards(policy):
+    spec = ComparisonSpec(max_length=4, tasks_per_length=1, seed=2, execute=False)
+    specs = [dataclasses.replace(spec, planner=planner) for planner in ("fd", "closed-form")]
+    by_fd, by_closed_form = (to_json(s, compare(policy, s)) for s in specs)
+    assert by_closed_form["spec"]["planner"] == "closed-form"
+    for fd_task, task in zip(by_fd["tasks"], by_closed_form["tasks"], strict=True):
+        assert len(task["ours"]["plan"]) == len(fd_task["ours"]["plan"]) == task["length"]
+        assert task["ours"]["valid"] and task["ours"]["optimal"] and task["baseline"]["plan"]
 
 
 @pytest.mark.parametrize("argv", [["bench"], ["bench", "planning", "--max-length", "13"],

@@ -6,7 +6,8 @@ import numpy as np
 from dmptamp.baselines import idtmp
 from dmptamp.baselines.rrt import MotionResult, RRTConnectPlanner
 from dmptamp.experiments.comparison import execute
-from dmptamp.task.rearrangement import domain, grid_problem, min_moves, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import domain, grid_problem, min_moves
 from dmptamp.task.strips import validate_plan
 from dmptamp.world.grid import Layout
 

@@ -95,6 +95,43 @@ def test_penetration_measures_how_deep_a_path_dips_into_a_block():
     assert penetration(low, Y0, g, sw) == pytest.approx(expected)
 
 
+def penetration_reference(path, start, goal, swept):
+    """`penetration` as a plain loop over the sweeps (the vectorised one must give the same float)."""
+    d = np.asarray(goal, float) - np.asarray(start, float)
+    along = (path[:, :2] - start[:2]) @ (d[:2] / np.hypot(d[0], d[1]))
+    depth = 0.0
+    for sw in swept:
+        for s, z in zip(along, path[:, 2], strict=True):
+            bottom = z + sw.part.bottom
+            if sw.s_a < s < sw.s_b and bottom < sw.block.top and z + sw.part.top > sw.block.bottom:
+                depth = max(depth, sw.block.top - bottom)
+    return depth
+
+
+def test_penetration_is_its_plain_loop_exactly():
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        blocks = rng.uniform(-0.05, 0.35, (4, 2))
+        boxes = list(block_boxes({f"b{i}": b for i, b in enumerate(blocks)}, CUBE, 0.0).values())
+        g = np.array([*rng.uniform(0.2, 0.3, 2), 0.02])
+        sw = sweeps(Y0, g, LOADED if rng.random() < 0.5 else OPEN, boxes)
+        s = np.linspace(0, 1, 51)[:, None]
+        path = Y0 + s * (g - Y0) + np.array([0, 0, 1]) * rng.uniform(0, 0.06) * np.sin(np.pi * s)
+        assert penetration(path, Y0, g, sw) == penetration_reference(path, Y0, g, sw)
+
+
+def test_sweeps_are_sweep_interval_pair_by_pair_exactly():
+    rng = np.random.default_rng(6)
+    for _ in range(40):
+        boxes = list(block_boxes({f"b{i}": b for i, b in enumerate(rng.uniform(-0.2, 0.2, (5, 2)))}, CUBE,
+                                 0.0).values())
+        axis = rng.integers(3)   # along X only, along Y only, or both
+        g = np.array([*(rng.uniform(-0.3, 0.3, 2) * (np.arange(2) != axis)), 0.02])
+        u = (g - Y0) / np.hypot(*(g - Y0)[:2])
+        expected = [(p, b, *iv) for b in boxes for p in OPEN if (iv := sweep_interval(p, b, Y0, u)) is not None]
+        assert [(sw.part, sw.block, sw.s_a, sw.s_b) for sw in sweeps(Y0, g, OPEN, boxes)] == expected
+
+
 def test_continuous_steepness_is_no_steeper_than_the_obstacle_needs():
     boxes = list(block_boxes({"b": np.array([0.15, 0.0])}, CUBE, 0.0).values())
     g = np.array([0.3, 0.0, 0.02])

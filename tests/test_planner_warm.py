@@ -24,7 +24,8 @@ from dmptamp.errors import NoPlanError, PlannerTimeout
 from dmptamp.task import fast_downward, plan_task, solve
 from dmptamp.task import warm as warm_pool
 from dmptamp.task.limits import Deadline
-from dmptamp.task.rearrangement import goal_conditions, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import goal_conditions
 from dmptamp.task.sas import task_sas
 from dmptamp.world.grid import GridSpec
 from test_task_planner import parsed, sliding_tiles
@@ -268,7 +269,8 @@ import os, signal, sys
 import numpy as np
 from dmptamp.task import plan_task
 from dmptamp.task.warm import spare_pids
-from dmptamp.task.rearrangement import goal_conditions, task_of_length
+from dmptamp.task.rearrangement import goal_conditions
+from dmptamp.task.random_tasks import task_of_length
 from dmptamp.task.sas import task_sas
 from dmptamp.world.grid import GridSpec
 g = GridSpec(3, 3)

@@ -86,6 +86,16 @@ def test_policy_reproduces_training_targets_and_keeps_y_zero(small_policy):
     assert np.abs(one[:, Z] - 0.2 * 0.5).max() < 1e-4 and not one[:, 1].any()
 
 
+def test_one_situation_is_the_batch_bit_for_bit(small_policy):
+    """`theta` of one situation takes a shorter path (`Policy._theta_one`): the same floats as the array path on a
+    batch of one (a larger batch may round differently in BLAS: within 1e-12, above)."""
+    policy, _ = small_policy
+    rng = np.random.default_rng(3)
+    for c, steep in zip(rng.uniform(*policy.rc_range, 200), rng.choice(policy.r_L_values, 200), strict=True):
+        one = policy.theta(np.array([c]), np.array([steep]))[0]
+        assert np.array_equal(policy.theta(float(c), float(steep)), one) and np.array_equal(policy.theta(c, steep), one)
+
+
 def test_out_of_range_queries_are_refused(small_policy):
     policy, _ = small_policy
     with pytest.raises(OutOfRangeError, match="outside the trained range"):

@@ -24,6 +24,7 @@ from dmptamp.task import (
     solve,
     validate_plan,
 )
+from dmptamp.task.planner import searched
 from dmptamp.world.grid import GridSpec, random_task
 from test_task_pddl import IPC_TASKS, ipc_files, ipc_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL
@@ -54,6 +55,7 @@ SIZES = {  # planner → (rows, cols, cubes) of the random tasks it gets
     "fd": [(2, 2, 3), (2, 4, 5), (3, 3, 8), (4, 4, 12)],
     "fd-lama": [(2, 2, 3), (3, 3, 8), (4, 5, 16)],
     "pyperplan": [(2, 2, 3), (2, 3, 4), (3, 3, 6)],
+    "closed-form": [(2, 2, 3), (3, 3, 8), (4, 4, 12), (10, 10, 60)],
 }
 
 
@@ -260,7 +262,7 @@ def test_an_empty_goal_is_the_empty_plan_for_every_planner(planner):
     start = problem_pddl.index("(:goal")
     empty = problem_pddl[:start] + "(:goal (and)))"
     result = solve(*parsed(domain_pddl, empty), planner)
-    assert result.actions == [] and result.planner == planner
+    assert result.actions == [] and result.planner == searched(planner)   # closed-form: a PDDL task goes to fd
 
 
 WIDE_DOMAIN = """(define (domain wide) (:requirements :strips :typing) (:types thing)

@@ -21,7 +21,7 @@ from dmptamp.task import (
     parse_problem,
     problem_text,
 )
-from dmptamp.task.rearrangement import task_of_length
+from dmptamp.task.random_tasks import task_of_length
 from dmptamp.task.strips import instantiate, successor
 from dmptamp.world.grid import AIR, GridSpec, State, cube_cells, cube_name, random_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL, APPENDIX_PLAN

@@ -19,7 +19,8 @@ from dmptamp.task import (
     plan_task,
     solve_problem,
 )
-from dmptamp.task.rearrangement import goal_conditions, task_of_length
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import goal_conditions
 from dmptamp.task.sas import SMALL_TASK, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import GridSpec, random_task

@@ -16,11 +16,13 @@ from dmptamp.cli.common import JsonOutput, add_json_option, finite_float, info, 
 from dmptamp.cli.demo import matching_policy
 from dmptamp.cli.train import DEFAULT_SEED, run_training
 from dmptamp.motion.policy import Policy
+from dmptamp.task.planner import CLOSED_FORM, PLANNERS
 
 if TYPE_CHECKING:   # the comparison loads MuJoCo, Z3 and OMPL: only when the benchmark runs (fast --help)
     from dmptamp.experiments.comparison import TaskComparison
 
-TARGET_RATIO = 100.0  # the issue's bar at the longest plan; the thesis: "more than one order of magnitude"
+TARGET_RATIO = 100.0  # the bar at the longest plan with Fast Downward; the thesis: "more than one order of magnitude"
+TARGET_RATIO_CLOSED_FORM = 400.0   # with the closed form: no search process, only the motions
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -49,6 +51,9 @@ def add_planning(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--cubes", type=positive_int, default=8, metavar="N", help="cubes on the grid (default 8)")
     p.add_argument("--time-limit", type=finite_float, default=60.0, metavar="S",
                    help="seconds for one baseline call; a length it cannot finish is reported unsolved (default 60)")
+    p.add_argument("--planner", choices=PLANNERS, default="fd",
+                   help="our task planner (default fd: A* + LM-cut; closed-form: the grid's optimal plan without "
+                        "search, in this process)")
     p.add_argument("--no-sim", action="store_true", help="plan only, do not execute the plans in the simulator")
     p.add_argument("--policy", metavar="PATH",
                    help=f"policy file (default {default_policy_path()}, trained when missing)")
@@ -71,13 +76,13 @@ def run_planning(args: argparse.Namespace) -> int:
     from dmptamp.experiments.comparison import ComparisonSpec, compare, to_json
 
     spec = ComparisonSpec(max_length=args.max_length, tasks_per_length=args.tasks, seed=args.seed, cubes=args.cubes,
-                          time_limit=args.time_limit, execute=not args.no_sim)
+                          time_limit=args.time_limit, execute=not args.no_sim, planner=args.planner)
     output = JsonOutput(args.json)
     policy = Policy.load(args.policy) if args.policy else matching_policy(default_policy_path())
     if policy is None:  # not saved: `dmptamp train` writes the cached policy
         policy = run_training(config_mod.Config(), DEFAULT_SEED).policy
     info(f"dmptamp bench planning: lengths 1 … {spec.max_length}, {spec.tasks_per_length} task(s) each, "
-         f"seed {spec.seed}")
+         f"seed {spec.seed}, our planner {spec.planner}")
     from dmptamp.experiments.engines.parallel import engine_for
 
     engine = engine_for(args.workers, args.ray)
@@ -102,7 +107,8 @@ def report(data: dict[str, Any]) -> str:
     """The table by plan length, the motion-only comparison, and the claims checked."""
     head = (f"{'length':>6} | {'ours task':>9} {'motion':>8} {'total':>8} | {'IDTMP task':>10} {'motion':>8} "
             f"{'total':>8} {'exec':>6} | {'ratio':>7}")
-    lines = ["planning seconds (median per length): ours = Fast Downward + policy + DMP, "
+    ours = "Fast Downward" if data["spec"].get("planner") != CLOSED_FORM else "the closed form"
+    lines = [f"planning seconds (median per length): ours = {ours} + policy + DMP, "
              "IDTMP = Z3 iterative deepening + RRT-Connect", head, "-" * len(head)]
     for r in data["lengths"]:
         o, b = r["ours"], r["baseline"]
@@ -133,7 +139,7 @@ def report(data: dict[str, Any]) -> str:
     line = (f"\nat {last['length']} actions: " + ("the baseline did not finish" if ratio is None else
                                                   f"ours is {ratio:.0f}× faster in total planning time"))
     if last["length"] >= 10:
-        line += (f" (target ≥ {TARGET_RATIO:.0f}×: "
-                 f"{'met' if ratio is not None and ratio >= TARGET_RATIO else 'NOT met'})")
+        target = TARGET_RATIO_CLOSED_FORM if data["spec"].get("planner") == CLOSED_FORM else TARGET_RATIO
+        line += f" (target ≥ {target:.0f}×: {'met' if ratio is not None and ratio >= target else 'NOT met'})"
     lines.append(line)
     return "\n".join(lines)

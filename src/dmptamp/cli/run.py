@@ -19,6 +19,7 @@ from dmptamp.cli.stacks import add_scene_options, run_towers, stacking
 from dmptamp.errors import InputError
 from dmptamp.io import check_folder, check_writable
 from dmptamp.motion.policy import Policy
+from dmptamp.task.planner import PLANNERS
 from dmptamp.world.grasps import GRASP_MODES
 from dmptamp.world.grid import MAX_PITCH, PITCH, check_grid_size
 from dmptamp.world.robots import ROBOT_NAMES
@@ -76,7 +77,8 @@ def add_experiment_options(p: argparse.ArgumentParser, runs: int = 20, *, output
                    help="grasp yaw: auto chooses jaws along Y or X from the surroundings; fixed keeps the "
                         "thesis' jaws along Y (default auto)")
     p.set_defaults(default_runs=runs)
-    p.add_argument("--planner", choices=("fd", "fd-lama", "pyperplan"), default="fd", help="task planner (default fd)")
+    p.add_argument("--planner", choices=PLANNERS, default="fd",
+                   help="task planner (default fd; closed-form: the grid's optimal plan without search, see plan)")
     p.add_argument("--robot", type=robot_option, default="gripper", metavar="ROBOT",
                    help=f"the hand: a floating parallel-jaw gripper, the Franka Panda arm, an arm of robosuite's files "
                         f"with the Franka hand ({', '.join(ROBOT_NAMES)}), or your arm's MJCF file PATH.xml with its "

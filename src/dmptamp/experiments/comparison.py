@@ -2,7 +2,7 @@
 Fig. 3.7, ch. 4).
 
 For every plan length 1 … max_length, random 3×3 tasks whose shortest plan has exactly that many
-actions (`task.rearrangement.task_of_length`), and on each:
+actions (`task.random_tasks.task_of_length`), and on each:
 
     ours       Fast Downward (`plan_task`), then each action grounded by the policy + DMP (`Grounder`)
     baseline   `baselines.idtmp.plan`: Z3 with iterative deepening, RRT-Connect for every action
@@ -39,7 +39,9 @@ from dmptamp.experiments.engines.parallel import Engine, Serial, map_items
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
-from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task, task_of_length
+from dmptamp.task.planner import PLANNERS
+from dmptamp.task.random_tasks import task_of_length
+from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, Layout, State, cube_cells
 from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, grasp_pose, start_pose
@@ -56,8 +58,11 @@ class ComparisonSpec:
     cubes: int = 8
     time_limit: float = 60.0    # s for one baseline call; a length it cannot finish is reported unsolved
     execute: bool = True        # run every plan in the simulator
+    planner: str = "fd"         # ours: the task planner (`task.planner.PLANNERS`; "closed-form": no search)
 
     def __post_init__(self) -> None:
+        if self.planner not in PLANNERS:
+            raise InputError(f"unknown planner '{self.planner}'; choose one of {', '.join(PLANNERS)}")
         grid = GridSpec()
         if not 1 <= self.cubes < grid.n_cells:
             raise InputError(f"the 3×3 grid holds 1 to {grid.n_cells - 1} cubes, got {self.cubes}")
@@ -91,6 +96,7 @@ class Side:
     optimal: bool               # as short as the shortest plan
     executed: int | None        # actions that succeeded in the simulator (None: not executed)
     reason: str | None = None
+    plan: tuple[str, ...] = ()  # the plan's actions, in order
 
     @property
     def total_s(self) -> float:
@@ -140,7 +146,7 @@ def _warm_up(policy: Policy, spec: ComparisonSpec) -> None:
     """The first call of each planner imports and compiles what it needs: made once, untimed."""
     layout = Layout()
     warm_initial, warm_goal = task_of_length(layout.grid, spec.cubes, 1, np.random.default_rng(spec.seed + 1))
-    _ours(Grounder(policy, layout, grasp="fixed"), layout, warm_initial, warm_goal)
+    _ours(Grounder(policy, layout, grasp="fixed"), layout, (warm_initial, warm_goal), spec.planner)
     idtmp.plan(layout, warm_initial, warm_goal)
 
 
@@ -161,7 +167,7 @@ def compare_task(policy: Policy, layout: Layout, initial: State, goal: State, sp
     """Both planners on one task, then the motion-only comparison on our plan's actions."""
     length = min_moves(initial, goal)
     grounder = Grounder(policy, layout, rng=np.random.default_rng(seed), grasp="fixed")   # the thesis' grasp
-    ours_side, ours_steps, ours_seconds = _ours(grounder, layout, initial, goal)
+    ours_side, ours_steps, ours_seconds = _ours(grounder, layout, (initial, goal), spec.planner)
     result = idtmp.plan(layout, initial, goal, settings=idtmp.IDTMPSettings(time_limit=spec.time_limit), seed=seed)
     baseline_steps: Steps = [(r.action, r.pick.path, r.place.path) for r in result.plan]
     rrt = RRTConnectPlanner(layout, seed=seed)
@@ -174,15 +180,18 @@ def compare_task(policy: Policy, layout: Layout, initial: State, goal: State, sp
     baseline = Side(result.task_s, result.motion_s, result.solved, len(result.plan),
                     result.solved and _valid(layout.grid, initial, goal, result.actions),
                     result.solved and len(result.plan) == length, sum(base_ok) if base_ok is not None else None,
-                    result.reason)
+                    result.reason, tuple(str(a) for a in result.actions))
     return TaskComparison(length, initial, goal, ours_side, baseline, result.candidates,
                           _stats(layout, initial, ours_steps, ours_seconds, ours_ok),
                           _stats(layout, initial, rrt_steps, rrt_seconds, rrt_ok))
 
 
-def _ours(grounder: Grounder, layout: Layout, initial: State, goal: State) -> tuple[Side, Steps, list[float]]:
-    """Fast Downward once, then every action grounded in turn (blocks at their cells' centres)."""
-    planned = plan_task(layout.grid, initial, goal)
+def _ours(grounder: Grounder, layout: Layout, task: tuple[State, State],
+          planner: str) -> tuple[Side, Steps, list[float]]:
+    """The task planner once (Fast Downward by default), then every action grounded in turn (blocks at their cells'
+    centres)."""
+    initial, goal = task
+    planned = plan_task(layout.grid, initial, goal, planner)
     steps: Steps = []
     seconds: list[float] = []
     state, hand, reason = dict(initial), start_pose(layout, initial), None
@@ -201,7 +210,8 @@ def _ours(grounder: Grounder, layout: Layout, initial: State, goal: State) -> tu
         state, hand = apply(state, action), grasp_pose(layout, action.target)
     actions = list(planned.actions)
     side = Side(planned.seconds.wall, sum(seconds), reason is None, len(actions),
-                _valid(layout.grid, initial, goal, actions), len(actions) == min_moves(initial, goal), None, reason)
+                _valid(layout.grid, initial, goal, actions), len(actions) == min_moves(initial, goal), None, reason,
+                tuple(str(a) for a in actions))
     return side, steps, seconds
 
 

@@ -42,6 +42,7 @@ tower's top or a place onto one needs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import cast
@@ -122,18 +123,23 @@ def minimum_jerk(cfg: DMPConfig, y0: FloatArray, g: FloatArray) -> FloatArray:
 
 
 def frame(direction: FloatArray) -> FloatArray:
-    """Orthonormal frame (columns: along, sideways, up) of a move direction; see roto-dilatation above."""
+    """Orthonormal frame (columns: along, sideways, up) of a move direction; see roto-dilatation above.
+
+    The components are computed on Python floats, the same IEEE operations as on arrays (the length is
+    ``np.linalg.norm``'s square root of the dot product; the horizontal length numpy's ``hypot``): one move's
+    frame costs a few microseconds, not tens."""
     d = np.asarray(direction, dtype=float)
-    length = np.linalg.norm(d)
-    horizontal = np.hypot(d[X], d[Y])
+    length = math.sqrt(d.dot(d))
+    horizontal = float(np.hypot(d[X], d[Y]))
     if length == 0.0:
         raise InputError("start and goal coincide: a movement primitive needs y0 ≠ g")
     if horizontal < 1e-9 * length:
         raise InputError("a vertical move has no heading in the XY plane: start and goal must differ in X or Y")
-    along = d / length
-    side = np.array([-d[Y], d[X], 0.0]) / horizontal
-    up = np.array([-along[Z] * side[Y], along[Z] * side[X], along[X] * side[Y] - along[Y] * side[X]])  # along × side
-    return np.column_stack([along, side, up])
+    dx, dy, dz = d.tolist()
+    ax, ay, az = dx / length, dy / length, dz / length                       # along
+    sx, sy = -dy / horizontal, dx / horizontal                               # side (its Z is 0)
+    ux, uy, uz = -az * sy, az * sx, ax * sy - ay * sx                        # up = along × side
+    return np.array([[ax, sx, ux], [ay, sy, uy], [az, 0.0, uz]])
 
 
 @dataclass(frozen=True)
@@ -147,13 +153,15 @@ class Placement:
     @classmethod
     def between(cls, y0: FloatArray, g: FloatArray, demo_length: float) -> Placement:
         y0, g = np.asarray(y0, float), np.asarray(g, float)
-        if y0.shape != (3,) or g.shape != (3,) or not (np.isfinite(y0).all() and np.isfinite(g).all()):
+        ends = y0.tolist() + g.tolist() if y0.shape == (3,) and g.shape == (3,) else None
+        if ends is None or not all(map(math.isfinite, ends)):
             raise InputError("start and goal must be finite 3-vectors (x, y, z)")
-        if max(np.abs(y0).max(), np.abs(g).max()) > MAX_COORDINATE:
+        if max(map(abs, ends)) > MAX_COORDINATE:
             raise InputError(f"start and goal must lie within ±{MAX_COORDINATE:g} m of the origin, got "
                              f"{y0.tolist()} and {g.tolist()}")
-        rot = frame(g - y0)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
-        return cls(y0=y0, scale=float(np.linalg.norm(g - y0)) / demo_length, rotation=rot)
+        d = g - y0
+        rot = frame(d)  # the canonical frame's along axis is +X, so R = F(g − y0) F(X)ᵀ = F
+        return cls(y0=y0, scale=math.sqrt(d.dot(d)) / demo_length, rotation=rot)
 
     @classmethod
     def upright(cls, y0: FloatArray, g: FloatArray, demo_length: float) -> Placement:

@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import math
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -201,6 +202,8 @@ class Policy:
         Raises:
             OutOfRangeError: a situation outside the trained range (`check`).
         """
+        if np.ndim(r_c) == 0 and np.ndim(r_L) == 0:
+            return self._theta_one(float(r_c), float(r_L))
         inputs = np.column_stack(np.broadcast_arrays(np.atleast_1d(np.asarray(r_c, float)),
                                                      np.atleast_1d(np.asarray(r_L, float))))
         self.check(inputs[:, 0], inputs[:, 1])
@@ -210,6 +213,37 @@ class Policy:
         weights = self.y_scale.from_unit(y).reshape(n, len(self.dims), self.n_basis)
         out[:, :, list(self.dims)] = weights.transpose(0, 2, 1)
         return out[0] if np.ndim(r_c) == 0 and np.ndim(r_L) == 0 else out
+
+    def _theta_one(self, r_c: float, r_L: float) -> FloatArray:
+        """`theta` of one situation, without the array path's set-up (it costs more than the network).
+
+        The same IEEE operations in the same order: the input's scaling on Python floats, the network on a
+        (1, 2) array.
+        """
+        if not self._in_range(r_c, r_L):
+            self.check(np.array([r_c]), np.array([r_L]))   # raises, with the array path's message
+        (lo_c, lo_L), (hi_c, hi_L) = self._x_bounds
+        unit = np.array([[2.0 * (r_c - lo_c) / (hi_c - lo_c) - 1.0, 2.0 * (r_L - lo_L) / (hi_L - lo_L) - 1.0]])
+        y, _ = self.net.forward(unit)
+        out = np.zeros((self.n_basis, 3))
+        out.T[list(self.dims)] = self.y_scale.from_unit(y[0]).reshape(len(self.dims), self.n_basis)
+        return out
+
+    def _in_range(self, r_c: float, r_L: float) -> bool:
+        """`check`'s conditions on one situation: True where it would pass."""
+        lo, hi = self.rc_range
+        tol = 1e-9
+        if not (math.isfinite(r_c) and math.isfinite(r_L) and lo - tol <= r_c <= hi + tol):
+            return False
+        if self.continuous:
+            return self.r_L_range[0] - tol <= r_L <= self.r_L_range[1] + tol
+        return min(abs(r_L - known) for known in self.r_L_values) <= 1e-6
+
+    @functools.cached_property
+    def _x_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The input scaling's lower and upper bounds (r_c, r_L) as Python floats."""
+        lo, hi = self.x_scale.lo.tolist(), self.x_scale.hi.tolist()
+        return (lo[0], lo[1]), (hi[0], hi[1])
 
     # ---- portable file ------------------------------------------------------------------------
 

@@ -1,7 +1,9 @@
 """The planners `PLANNERS` names, behind one call (`solve`).
 
 They are Fast Downward (A* + LM-cut, or LAMA's first iteration; `task.fast_downward`, with spare search
-processes in `task.warm`) and pyperplan (`task.pyperplan_backend`).
+processes in `task.warm`) and pyperplan (`task.pyperplan_backend`).  `CLOSED_FORM` is the grid's optimal plan
+built without search (`task.closed_form`, in `task.rearrangement.plan_task`); every task it does not apply to
+goes to "fd", as here.
 
 Fast Downward comes from the ``up-fast-downward`` wheel (search binary) and the
 ``fast-downward.translate`` package (translator).  Start-up, not search, dominates its wall time
@@ -33,7 +35,13 @@ from dmptamp.task.pddl import Domain, Problem
 from dmptamp.task.pyperplan_backend import pyperplan
 from dmptamp.task.strips import Action, validate_plan
 
-PLANNERS = ("fd", "fd-lama", "pyperplan")
+CLOSED_FORM = "closed-form"   # the grid's optimal plan without search (`task.closed_form`) where it applies, else "fd"
+PLANNERS = ("fd", "fd-lama", "pyperplan", CLOSED_FORM)
+
+
+def searched(planner: str) -> str:
+    """The planner that searches for `planner` where no closed form applies: "fd" for `CLOSED_FORM`."""
+    return "fd" if planner == CLOSED_FORM else planner
 
 
 @dataclass(frozen=True)
@@ -82,7 +90,7 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: 
         raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
-    deadline = Deadline(started, time_limit)
+    deadline, planner = Deadline(started, time_limit), searched(planner)
     if not (problem.goal or problem.goal_negative or problem.goal_equal or problem.goal_distinct):
         validate_plan(domain, problem, [])   # an empty goal holds in every state: the empty plan, from every
         done = time.perf_counter() - started   # planner alike (Fast Downward's A* refuses it as unsupported)
@@ -102,7 +110,7 @@ def solve_sas(sas: str, name: str, planner: str = "fd", *, time_limit: float | N
 
     `warm` as in `solve`: a spare search process (the default, `WARM_SEARCH`) or one of its own.
     """
-    started = time.perf_counter() if started is None else started
+    started, planner = time.perf_counter() if started is None else started, searched(planner)
     if planner not in SEARCH_OPTIONS:
         raise InputError(f"planner '{planner}' does not read SAS tasks; choose one of {', '.join(SEARCH_OPTIONS)}")
     if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):

@@ -16,18 +16,17 @@ import time
 from collections.abc import Sequence
 from importlib import resources
 
-import numpy as np
-
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.bounds import moves_lower_bound
+from dmptamp.task.closed_form import closed_form_plan
 from dmptamp.task.grid_constraints import Blocked
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.pddl_syntax import Atom
-from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
+from dmptamp.task.planner import CLOSED_FORM, PlanResult, Seconds, searched, solve, solve_sas
 from dmptamp.task.sas import binding, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grasps import GraspRules
-from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order, random_task
+from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order
 
 Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
 
@@ -132,10 +131,13 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
     if constraints:
         name += f" under {len(constraints)} constraint(s) from motion"
-    result = _proven_by_bound(grid, (initial, conditions), name, planner, (time_limit, started, encoding)) \
-        if rules is None and not constraints else None
+    result = None
+    if rules is None and not constraints:
+        result = _closed_form(initial, conditions, started) if planner == CLOSED_FORM else \
+            _proven_by_bound(grid, (initial, conditions), name, planner, (time_limit, started, encoding))
     if result is None:
-        result = _plan_sas((grid.cells, initial, conditions), name, planner, time_limit=time_limit, started=started,
+        result = _plan_sas((grid.cells, initial, conditions), name, searched(planner), time_limit=time_limit,
+                           started=started,
                            encoding="pickplace" if constraints else encoding, rules=rules,
                            constraints=tuple(constraints))
     check_plan(grid, initial, goal, result.actions)
@@ -201,6 +203,16 @@ def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: s
     return PlanResult(found.actions, planner, found.seconds)
 
 
+def _closed_form(initial: State, conditions: dict[str, str], started: float) -> PlanResult | None:
+    """The closed form's plan (`task.closed_form`), optimal by construction; None where it does not apply."""
+    built = time.perf_counter()
+    actions = closed_form_plan(initial, conditions)
+    if actions is None:
+        return None
+    done = time.perf_counter()
+    return PlanResult(actions, CLOSED_FORM, Seconds(built - started, done - built, done - started))
+
+
 def _plan_sas(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str, *,
               time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None,
               constraints: tuple[Blocked, ...] = ()) -> PlanResult:
@@ -228,8 +240,9 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
     grid_state = grid_problem_state(task_domain, problem) if planner != "pyperplan" else None
     if grid_state is None:
         return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
-    result = _plan_sas(grid_state, str(problem.path), planner, time_limit=time_limit, started=started,
-                       encoding="auto")
+    result = _closed_form(*grid_state[1:], started) if planner == CLOSED_FORM else None
+    result = result or _plan_sas(grid_state, str(problem.path), searched(planner), time_limit=time_limit,
+                                 started=started, encoding="auto")
     validate_plan(task_domain, problem, result.actions)
     return _timed(result, started)
 
@@ -359,46 +372,3 @@ def check_problem(domain: Domain, problem: Problem) -> None:
                                 f"a cell holds one cube or air")
             if content != AIR and where.setdefault(content, cell) != cell:
                 raise PDDLError(f"{line}: the {part} puts {content} on both {where[content]} and {cell}")
-
-
-def fewest_cubes(actions: int) -> int:
-    """Fewest misplaced cubes that make a shortest plan of `actions` actions: two-cycles (3 actions
-    for 2 cubes), then a path of the 0–2 actions left."""
-    return 2 * (actions // 3) + actions % 3
-
-
-def task_of_length(grid: GridSpec, cubes: int, length: int, rng: np.random.Generator) -> tuple[State, State]:
-    """A random task whose shortest plan has exactly `length` actions (see `min_moves`).
-
-    From a random initial state, the goal sends random cubes round random cycles (a cycle of k
-    cubes costs k + 1 actions) and the rest of the budget along one path ending at a free cell
-    (one action per cube).
-    """
-    if fewest_cubes(length) > cubes:
-        raise InputError(f"no task of {cubes} cubes needs {length} actions")
-    initial, _ = random_task(grid, cubes, rng)
-    order = [str(c) for c in rng.permutation(sorted(cube_cells(initial)))]
-    where = cube_cells(initial)
-    cycles: list[list[str]] = []
-    budget, used = length, 0  # invariant: fewest_cubes(budget) ≤ cubes − used
-    while True:
-        sizes = [k for k in range(2, budget) if fewest_cubes(budget - k - 1) <= cubes - used - k]
-        if not sizes or (budget <= cubes - used and rng.random() < 0.3):
-            break
-        k = int(rng.choice(sizes))
-        cycles.append(order[used:used + k])
-        used, budget = used + k, budget - k - 1
-    path = order[used:used + budget]
-    goal_cell = {}
-    for cycle in cycles:  # x1 → cell of x2 → … → xk → cell of x1
-        for cube, nxt in zip(cycle, cycle[1:] + cycle[:1], strict=True):
-            goal_cell[cube] = where[nxt]
-    free = str(rng.choice([c for c, x in initial.items() if x is None]))
-    for cube, cell in zip(path, [free] + [where[c] for c in path], strict=False):  # y1 → free, y2 → cell of y1, …
-        goal_cell[cube] = cell
-    goal: State = {cell: None for cell in initial}
-    for cube, cell in where.items():
-        goal[goal_cell.get(cube, cell)] = cube
-    if min_moves(initial, goal) != length:  # the construction above guarantees it; checked all the same
-        raise AssertionError(f"task_of_length built a task of {min_moves(initial, goal)} actions, not {length}")
-    return initial, goal

@@ -120,16 +120,19 @@ def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[B
     block_c, block_h = footprints(tuple(blocks))
     reach = part_h[None, :, :] + block_h[:, None, :]                   # (blocks, parts, axis)
     gap = block_c[:, None, :] - (start[:2] + part_c)[None, :, :]
-    lo, hi = np.full(reach.shape[:2], -math.inf), np.full(reach.shape[:2], math.inf)
-    apart = np.zeros(reach.shape[:2], bool)
-    for axis in (0, 1):
-        if abs(u[axis]) < 1e-12:
-            apart |= np.abs(gap[..., axis]) >= reach[..., axis]
-            continue
-        a, b = (gap[..., axis] - reach[..., axis]) / u[axis], (gap[..., axis] + reach[..., axis]) / u[axis]
-        lo, hi = np.maximum(lo, np.minimum(a, b)), np.minimum(hi, np.maximum(a, b))
-    meet = ~apart & (lo < hi)
-    return [Sweep(parts[j], blocks[i], lo[i, j], hi[i, j]) for i, j in zip(*np.nonzero(meet), strict=True)]
+    moving = np.abs(u[:2]) >= 1e-12
+    if moving.all():   # both axes at once: each interval's ends, then their intersection (max and min are exact)
+        a, b = (gap - reach) / u[:2], (gap + reach) / u[:2]
+        lo, hi = np.minimum(a, b).max(axis=2), np.maximum(a, b).min(axis=2)
+        meet = lo < hi
+    else:              # along one axis only: the other's gap must be inside its reach throughout
+        k = int(moving.argmax())
+        a, b = (gap[..., k] - reach[..., k]) / u[k], (gap[..., k] + reach[..., k]) / u[k]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        meet = (np.abs(gap[..., 1 - k]) < reach[..., 1 - k]) & (lo < hi)
+    rows, cols = np.nonzero(meet)
+    return [Sweep(parts[j], blocks[i], s_a, s_b)
+            for i, j, s_a, s_b in zip(rows.tolist(), cols.tolist(), lo[meet].tolist(), hi[meet].tolist(), strict=True)]
 
 
 def describe(
@@ -189,21 +192,21 @@ def penetration(path: FloatArray, start: FloatArray, goal: FloatArray, swept: li
     two boxes intersect when their Z ranges overlap.  Returns the largest penetration depth in Z,
     0 when the path is free.
     """
-    d = np.asarray(goal, float) - np.asarray(start, float)
-    u = d[:2] / np.hypot(d[0], d[1])
-    along = (path[:, :2] - start[:2]) @ u
+    if not swept:
+        return 0.0
     z = path[:, 2]
-    depth = 0.0
-    for sw in swept:
-        over = (along > sw.s_a) & (along < sw.s_b)
-        if not over.any():
-            continue
-        zo = z[over]
-        bottom, top = zo + sw.part.bottom, zo + sw.part.top
-        hit = (bottom < sw.block.top) & (top > sw.block.bottom)
-        if hit.any():
-            depth = max(depth, float((sw.block.top - bottom[hit]).max()))
-    return depth
+    # one row per sweep: (s_a, s_b, the part's bottom and top, the block's bottom and top); a sweep whose part
+    # passes above its block even at the path's lowest point cannot dip into it (rounding is monotone: exact)
+    rows = np.array([(sw.s_a, sw.s_b, sw.part.bottom, sw.part.top, sw.block.bottom, sw.block.top) for sw in swept])
+    rows = rows[z.min() + rows[:, 2] < rows[:, 5]]
+    if not len(rows):
+        return 0.0
+    s_a, s_b, part_bottom, part_top, block_bottom, block_top = rows.T[:, :, None]
+    d = np.asarray(goal, float) - np.asarray(start, float)
+    along = (path[:, :2] - start[:2]) @ (d[:2] / np.hypot(d[0], d[1]))
+    bottom = z + part_bottom                                  # (sweeps, steps): each part's bottom along the path
+    hit = (along > s_a) & (along < s_b) & (bottom < block_top) & (z + part_top > block_bottom)
+    return float((block_top - bottom)[hit].max()) if hit.any() else 0.0
 
 
 def clipped(swept: list[Sweep], lo: float, hi: float) -> list[Sweep]:

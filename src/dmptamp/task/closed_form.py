@@ -1,0 +1,64 @@
+"""A plan that meets the closed-form lower bound of `task.bounds`, built without search: optimal, in this process.
+
+In Table 3.1's grid domain without grasp requirements, LB = |must move| + |cycles| is the optimum
+wherever a free cell is left for the cycles and for the cubes the goal only wants away.  The
+construction moves, while any cube must move:
+
+1. a cube whose goal cell is empty now, onto it (each such move is that cube's last);
+2. else a cube the goal only wants away (its cell must hold air or another cube), onto an empty cell
+   the goal says nothing of (where it may stay);
+3. else a cube of a cycle (every cube left wants a cell another one holds), onto any empty cell: the
+   cycle then unwinds through 1, this cube last.
+
+Each cube that must move moves once, and one cube per cycle twice: LB moves.  Where the table leaves no
+cell for 2 or 3 (the goal may still be reachable, longer or through cells it names), `closed_form_plan`
+returns None and the caller plans with Fast Downward; a plan it returns has LB actions by construction,
+and the caller checks it against the task (`task.rearrangement.check_plan`).  Among equal choices the
+first cube in `cube_order` and the first cell in the grid's order are taken: the same task, the same plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from dmptamp.task.bounds import moves_lower_bound
+from dmptamp.task.strips import Action
+from dmptamp.world.grid import AIR, State, cube_order
+
+
+def closed_form_plan(initial: State, conditions: Mapping[str, str]) -> list[Action] | None:
+    """The plan of the module docstring for `initial` (cell → cube or None, in the grid's order) and the goal's
+    `conditions` (cell → the cube it must hold, or AIR); None where the table leaves it no free cell."""
+    state = dict(initial)
+    cell_of = {cube: cell for cell, cube in state.items() if cube is not None}
+    wants = {cube: cell for cell, cube in conditions.items() if cube != AIR}
+    plan: list[Action] = []
+    while must := sorted((c for c, cell in cell_of.items() if _must_move(c, cell, wants, conditions)),
+                         key=cube_order):
+        move = _next_move(must, state, wants, conditions)
+        if move is None:
+            return None
+        cube, target = move
+        plan.append(Action("pickplace", (cell_of[cube], target, cube)))
+        state[cell_of[cube]], state[target], cell_of[cube] = None, cube, target
+    return plan if len(plan) == moves_lower_bound(initial, conditions) else None
+
+
+def _must_move(cube: str, cell: str, wants: Mapping[str, str], conditions: Mapping[str, str]) -> bool:
+    """Whether `cube` on `cell` is not where the goal wants it: its goal cell is another, or its cell must hold
+    air or another cube."""
+    return wants.get(cube, cell) != cell or conditions.get(cell, cube) != cube
+
+
+def _next_move(must: list[str], state: State, wants: Mapping[str, str],
+               conditions: Mapping[str, str]) -> tuple[str, str] | None:
+    """(cube, target cell) of the next step of the module docstring (1, 2, then 3); None: no cell for it."""
+    empty = [cell for cell, content in state.items() if content is None]
+    for cube in must:
+        if cube in wants and state[wants[cube]] is None:
+            return cube, wants[cube]                                   # 1: onto its goal cell
+    unnamed = [cell for cell in empty if cell not in conditions]
+    away = [cube for cube in must if cube not in wants]
+    if away:
+        return (away[0], unnamed[0]) if unnamed else None              # 2: wanted away, to where it may stay
+    return (must[0], (unnamed or empty)[0]) if empty else None        # 3: a cycle, through a free cell

@@ -1,0 +1,78 @@
+"""The closed form's plans (`task.closed_form`): as long as A* + LM-cut's and the bound on random tasks, whole
+and partial goals; deterministic; and Fast Downward's plan wherever the construction does not apply."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dmptamp.task.rearrangement as rearrangement
+from dmptamp.task.bounds import moves_lower_bound
+from dmptamp.task.closed_form import closed_form_plan
+from dmptamp.task.rearrangement import check_plan, goal_conditions, plan_task
+from dmptamp.task.strips import Action
+from dmptamp.world.grasps import grasp_rules
+from dmptamp.world.grid import AIR, CubeSize, GridSpec, random_task
+from dmptamp.world.hands import GripperGeometry
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_plans_are_as_long_as_a_star_on_the_thesis_grid(seed):
+    grid = GridSpec(3, 3)
+    rng = np.random.default_rng(seed)
+    initial, goal = random_task(grid, int(rng.integers(2, 9)), rng)
+    built = plan_task(grid, initial, goal, "closed-form")
+    assert built.planner == "closed-form"
+    assert len(built.actions) == len(plan_task(grid, initial, goal, "fd").actions)
+    check_plan(grid, initial, goal, built.actions)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_partial_goals_with_air_meet_the_bound_and_a_star(seed):
+    grid = GridSpec(3, 3)
+    rng = np.random.default_rng(100 + seed)
+    initial, goal = random_task(grid, 6, rng)
+    partial = {c: goal[c] for c in grid.cells if rng.random() < 0.6} or {grid.cells[0]: goal[grid.cells[0]]}
+    conditions = goal_conditions(grid, initial, partial)
+    built = closed_form_plan(initial, conditions)
+    assert built is not None and len(built) == moves_lower_bound(initial, conditions)
+    assert len(built) == len(plan_task(grid, initial, partial, "fd").actions)
+    check_plan(grid, initial, partial, built)
+
+
+def test_a_swap_goes_through_a_free_cell_and_cubes_in_the_way_to_cells_the_goal_leaves_free():
+    state = {"a": "c1", "b": "c2", "c": None, "d": "c3", "e": None}
+    assert closed_form_plan(state, {"a": "c2", "b": "c1"}) == [
+        Action.parse(s) for s in ("pickplace a c c1", "pickplace b a c2", "pickplace c b c1")]
+    # d must leave (its cell must hold air) and c must stay free: d goes to e, which the goal does not name
+    assert closed_form_plan(state, {"d": AIR, "c": AIR}) == [Action.parse("pickplace d e c3")]
+
+
+def test_where_no_cell_is_left_for_the_construction_fast_downward_plans(monkeypatch):
+    """cube1 must leave cell11 for cube2, and the only free cell must end as air: the bound's two moves cannot be
+    made (the construction: None); Fast Downward's plan parks cube1 there for a while: three."""
+    grid = GridSpec(1, 3)
+    initial = {"cell11": "cube1", "cell12": "cube2", "cell13": None}
+    goal = {"cell11": "cube2", "cell13": None}
+    assert closed_form_plan(initial, goal_conditions(grid, initial, goal)) is None
+    calls: list[str] = []
+    solve = rearrangement.solve_sas
+    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    result = plan_task(grid, initial, goal, "closed-form")
+    assert result.planner == "fd" and calls == ["fd"] and len(result.actions) == 3
+
+
+def test_the_same_task_gives_the_same_plan_and_ten_by_ten_plans_at_once():
+    grid = GridSpec(10, 10)
+    initial, goal = random_task(grid, 99, np.random.default_rng(3))
+    first = plan_task(grid, initial, goal, "closed-form")
+    assert first.actions == plan_task(grid, initial, goal, "closed-form").actions
+    assert len(first.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
+
+
+def test_grasp_requirements_go_to_fast_downward():
+    grid = GridSpec(v_x=0.065, v_y=0.065)
+    rules = grasp_rules(GripperGeometry(), grid, CubeSize(), 0.02, margin=0.003)
+    initial, goal = random_task(grid, 5, np.random.default_rng(1))
+    result = plan_task(grid, initial, goal, "closed-form", rules=rules)
+    assert result.planner == "fd"
