@@ -184,7 +184,8 @@ class MotionCore:
     def _shaped(self, kind: str, situation: Situation, placement: Placement | None = None) -> Motion:
         start = time.perf_counter()
         y0, g, parts, swept, obst = situation.start, situation.goal, situation.parts, situation.swept, situation.obst
-        length = float(np.linalg.norm(g - y0))
+        d = g - y0
+        length = math.sqrt(d.dot(d))   # np.linalg.norm's own arithmetic
         if length < 1e-6:
             raise OutOfRangeError(f"the {kind} move has zero length: start and goal coincide")
         lowest = min(p.bottom for p in parts)

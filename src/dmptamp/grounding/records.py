@@ -6,6 +6,7 @@ place), a `Situation` (a move before the policy is asked), and the blocks as box
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from dmptamp.arrays import FloatArray
@@ -123,9 +124,16 @@ def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
 
     A block turned by its yaw (degrees) is bounded by the box of `grasps.turned`.
     """
-    out = {}
-    for name, p in positions.items():
-        box = turned(Box((0.0, 0.0), (size.L / 2, size.L / 2), 0.0, size.H), (yaws or {}).get(name, 0.0))
-        half = (box.half[0] + margin, box.half[1] + margin)
-        out[name] = Box((float(p[0]), float(p[1])), half, 0.0, size.H)
-    return out
+    yaws = yaws or {}
+    return {name: Box((float(p[0]), float(p[1])), _grown_half(size.L, yaws.get(name, 0.0), margin), 0.0,
+                      size.H) for name, p in positions.items()}
+
+
+@functools.lru_cache(maxsize=1024)
+def _grown_half(side: float, yaw: float, margin: float) -> tuple[float, float]:
+    """The half extents of a block's footprint (`side` square), turned by `yaw` and grown by `margin`.
+
+    Remembered: a scene has few sizes and yaws.
+    """
+    box = turned(Box((0.0, 0.0), (side / 2, side / 2), 0.0, 1.0), yaw)
+    return (box.half[0] + margin, box.half[1] + margin)

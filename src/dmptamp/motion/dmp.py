@@ -223,6 +223,10 @@ class DMP:
         """
         theta = np.asarray(theta, dtype=float)
         n = theta.shape[-2]
+        if theta.ndim == 2:   # one θ: the same product, without the batch's reshapes
+            one = np.empty((3, n + 1))
+            one[:, :n], one[:, n] = theta.T, self.demo_goal
+            return (one @ self._operator_t).T
         weights = np.empty(theta.shape[:-2] + (3, n + 1))           # (..., 3, N + 1): [θ_d, g_d]
         weights[..., :n] = np.swapaxes(theta, -1, -2)
         weights[..., n] = self.demo_goal

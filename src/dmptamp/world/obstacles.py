@@ -24,7 +24,6 @@ above the line from start to goal: `describe`).  With the clearance of Table 3.2
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -99,13 +98,9 @@ class Sweep:
     s_b: float
 
 
-@functools.lru_cache(maxsize=4096)
-def footprints(boxes: tuple[Box, ...]) -> tuple[FloatArray, FloatArray]:
-    """The boxes' footprint centres and half extents as (n, 2) arrays (remembered: a hand has few sets of
-    parts, and a grounding sweeps the same blocks several times)."""
-    centres, halves = np.array([b.centre for b in boxes]), np.array([b.half for b in boxes])
-    centres.flags.writeable = halves.flags.writeable = False
-    return centres, halves
+def footprints(boxes: list[Box]) -> FloatArray:
+    """The boxes' footprints as one (n, 4) array: centre x, y and half extents x, y."""
+    return np.array([(*b.centre, *b.half) for b in boxes])
 
 
 def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
@@ -116,17 +111,21 @@ def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[B
     u = d / np.hypot(d[0], d[1])
     if not parts or not blocks:
         return []
-    part_c, part_h = footprints(tuple(parts))
-    block_c, block_h = footprints(tuple(blocks))
+    part, block = footprints(parts), footprints(blocks)
+    part_c, part_h, block_c, block_h = part[:, :2], part[:, 2:], block[:, :2], block[:, 2:]
     reach = part_h[None, :, :] + block_h[:, None, :]                   # (blocks, parts, axis)
     gap = block_c[:, None, :] - (start[:2] + part_c)[None, :, :]
-    moving = np.abs(u[:2]) >= 1e-12
-    if moving.all():   # both axes at once: each interval's ends, then their intersection (max and min are exact)
-        a, b = (gap - reach) / u[:2], (gap + reach) / u[:2]
-        lo, hi = np.minimum(a, b).max(axis=2), np.maximum(a, b).min(axis=2)
+    ux, uy = float(u[0]), float(u[1])
+    if abs(ux) >= 1e-12 and abs(uy) >= 1e-12:
+        # both axes at once.  Each axis's interval is [(gap − reach)/u, (gap + reach)/u], its ends swapped where u < 0;
+        # reach·sign(u) picks the lower end without a comparison (x − (−r) is x + r exactly, and division by u rounds
+        # monotonically): `sweep_interval`'s floats.  The intersection's ends are a max and a min, exact.
+        signed = reach * np.sign(u[:2])
+        low, high = (gap - signed) / u[:2], (gap + signed) / u[:2]
+        lo, hi = np.maximum(low[..., 0], low[..., 1]), np.minimum(high[..., 0], high[..., 1])
         meet = lo < hi
     else:              # along one axis only: the other's gap must be inside its reach throughout
-        k = int(moving.argmax())
+        k = 0 if abs(ux) >= 1e-12 else 1
         a, b = (gap[..., k] - reach[..., k]) / u[k], (gap[..., k] + reach[..., k]) / u[k]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         meet = (np.abs(gap[..., 1 - k]) < reach[..., 1 - k]) & (lo < hi)
