@@ -12,7 +12,7 @@ import re
 import pytest
 
 import dmptamp
-from dmptamp.api import RUN_OPTIONS, TOWER_OPTIONS
+from dmptamp.api_checks import RUN_OPTIONS, TOWER_OPTIONS
 from dmptamp.cli import build_parser
 from dmptamp.experiments.spec import OPTION_CHECKS, ExperimentSpec, FaultSpec, ScenarioSpec, TaskSource
 from dmptamp.experiments.stacking import StackSpec

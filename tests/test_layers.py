@@ -34,7 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("baselines", ("baselines",)),
     ("sim", ("sim",)),
     ("experiments", ("experiments",)),
-    ("api", ("api", "results")),
+    ("api", ("api_checks", "api", "results")),
     ("envs", ("envs",)),
     ("package", ("__init__", "registration")),
     ("cli", ("cli",)),

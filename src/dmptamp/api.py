@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dmptamp.api_checks import check_outputs, check_simulate
 from dmptamp.config import Config
 from dmptamp.errors import InputError, PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
@@ -126,7 +127,8 @@ def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | Non
     Args:
         task: a grid `Task` (planned from its initial to its goal arrangement) or a `StackTask` (to a state
             where its goal's `On` facts hold).
-        planner: "fd" (optimal, A* + LM-cut), "fd-lama" (satisficing) or "pyperplan" (grid tasks).
+        planner: "fd" (optimal, A* + LM-cut), "fd-lama" (satisficing), "pyperplan" or "closed-form" (grid tasks;
+            the closed form: an optimal plan without search, "fd" where it does not apply).
         time_limit: the search's bound in s; None: no bound.
 
     Returns:
@@ -197,9 +199,10 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
             plans around them; None or True: on, False: the thesis' one-way connection.
         video: write an MP4 of the run there (`run --video`).
         **options: the run options of `dmptamp run` by their command-line names, '-' written '_', with the same
-            defaults: `robot` ("gripper", "panda" or a built-in arm), `planner` ("fd", "fd-lama", "pyperplan"),
-            `grasp` ("auto", "fixed"), `faults` (a probability per action), `fault_kinds`, `dynamic` (scenario kinds),
-            `dynamic_rate`, `reactive`, `detour`; towers take `robot`, `planner`, `faults` and `fault_kinds`.
+            defaults: `robot` ("gripper", "panda" or a built-in arm), `planner` ("fd", "fd-lama", "pyperplan",
+            "closed-form"), `grasp` ("auto", "fixed"), `faults` (a probability per action), `fault_kinds`, `dynamic`
+            (scenario kinds), `dynamic_rate`, `reactive`, `detour`; towers take `robot`, `planner`, `faults` and
+            `fault_kinds`.
 
     Returns:
         A `RunRecord` (`completed`, `reason`, `replans`, `actions`, `anomalies`, `to_json()`) for a grid task, a
@@ -209,7 +212,7 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
     Raises:
         InputError: an option that is not a run option, a value it does not take, or one towers do not take.
     """
-    _check_simulate(task, policy, max_actions=max_actions, feedback=feedback, video=video, options=options)
+    check_simulate(task, policy, max_actions=max_actions, feedback=feedback, video=video, options=options)
     limits = LoopLimits(max_actions=max_actions)
     if isinstance(task, StackTask):
         return _simulate_stacks(task, policy, seed=seed, limits=limits, feedback=feedback is not False, video=video,
@@ -219,36 +222,6 @@ def simulate(task: Task | StackTask, policy: Policy, *, seed: int = 0, max_actio
 
     spec = ExperimentSpec.of_task(task, runs=1, seed=seed, feedback=feedback is not False, **options)
     return run_one(policy, spec, 0, seed, video=video, limits=limits).record
-
-
-def _check_simulate(task: object, policy: object, *, max_actions: object, feedback: object, video: object,
-                    options: dict[str, object]) -> None:
-    """`simulate`'s arguments, each what it takes (InputError, one line), before any simulation starts."""
-    if not isinstance(task, (Task, StackTask)):
-        raise InputError(f"simulate takes a Task or a StackTask (dmptamp.read_task), got {type(task).__name__}")
-    if not isinstance(policy, Policy):
-        raise InputError(f"simulate takes a Policy (load_policy, cached_policy), got {type(policy).__name__}")
-    if feedback is not None and not isinstance(feedback, bool):
-        raise InputError(f"feedback is True, False or None, got {feedback!r}")
-    if isinstance(max_actions, bool) or not isinstance(max_actions, int) or max_actions < 1:
-        raise InputError(f"max_actions is a whole number ≥ 1, got {max_actions!r}")
-    towers = isinstance(task, StackTask)
-    allowed = TOWER_OPTIONS if towers else RUN_OPTIONS
-    odd = sorted(set(options) - set(allowed))
-    if odd:
-        what = "towers take" if towers else "simulate takes the run options"
-        raise InputError(f"{odd[0]}: not an option of simulate; {what} {', '.join(allowed)} (the task gives the "
-                         "rest)")
-    if video is not None and not isinstance(video, (str, Path)):
-        raise InputError(f"video is a path, got {video!r:.60}")
-    if video is not None:
-        from dmptamp.io import check_writable
-
-        check_writable(video)
-
-
-RUN_OPTIONS = ("robot", "planner", "grasp", "faults", "fault_kinds", "dynamic", "dynamic_rate", "reactive", "detour")
-TOWER_OPTIONS = ("robot", "planner", "faults", "fault_kinds")   # the run options `simulate` takes (towers: fewer)
 
 
 def _simulate_stacks(task: StackTask, policy: Policy, *, seed: int, limits: LoopLimits, feedback: bool,
@@ -301,7 +274,7 @@ def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int
         raise InputError("experiment takes a Policy (load_policy, cached_policy) and an ExperimentSpec "
                          f"(ExperimentSpec.of(runs=…, …)) or a StackSpec, got {type(policy).__name__} and "
                          f"{type(spec).__name__}")
-    _check_outputs(json=json, figures=figures, video=video, resume=resume)
+    check_outputs(json=json, figures=figures, video=video, resume=resume)
     engine = engine_for(workers, ray)
     if isinstance(spec, StackSpec):
         return _stack_experiment(policy, spec, json=json, video=video, engine=engine,
@@ -316,30 +289,6 @@ def experiment(policy: Policy, spec: ExperimentSpec | StackSpec, *, workers: int
 
         run_figures(outcome.fresh, figures, vary_sizes=spec.source.vary_sizes, hand=robot(spec.robot).geometry())
     return outcome
-
-
-def _check_outputs(*, json: str | Path | None, figures: str | Path | None, video: str | Path | None,
-                   resume: bool) -> None:
-    """The experiment's outputs: paths, distinct, writable (InputError otherwise) — before any run starts."""
-    from dmptamp.experiments.engines.journal import journal_path
-    from dmptamp.io import check_distinct, check_folder, check_writable
-
-    if resume and json is None:
-        raise InputError("resume needs json=PATH: the finished runs are journaled in PATH.jsonl")
-    if resume and figures is not None:
-        raise InputError("figures need every run's paths, which the journal does not keep; draw them in an "
-                         "experiment without resume")
-    given = {"json": json, "video": video, "figures": figures}
-    odd = [name for name, path in given.items() if path is not None and not isinstance(path, (str, Path))]
-    if odd:
-        raise InputError(f"{odd[0]} is a path, got {given[odd[0]]!r:.60}")
-    outputs = {**given, "its journal": None if json is None else journal_path(json)}
-    check_distinct([("output", name, path) for name, path in outputs.items() if path is not None])
-    for path in (json, video):
-        if path is not None:
-            check_writable(path)
-    if figures is not None:
-        check_folder(figures, "figures")
 
 
 def _stack_experiment(policy: Policy, spec: StackSpec, *, json: str | Path | None, video: str | Path | None,
