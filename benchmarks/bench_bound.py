@@ -38,7 +38,8 @@ def _a_star(grid: GridSpec, initial: State, goal: State) -> tuple[float, int | N
     kept, rearrangement.THESIS_CELLS = rearrangement.THESIS_CELLS, grid.n_cells
     started = time.perf_counter()
     try:
-        return time.perf_counter() - started, len(plan_task(grid, initial, goal, "fd", time_limit=A_STAR_LIMIT).actions)
+        length = len(plan_task(grid, initial, goal, "fd", time_limit=A_STAR_LIMIT).actions)
+        return time.perf_counter() - started, length
     except PlannerTimeout:
         return time.perf_counter() - started, None
     finally:
@@ -52,12 +53,12 @@ def _timed(grid: GridSpec, initial: State, goal: State, planner: str) -> tuple[f
 
 
 def _cell(times: list[float], stopped: int = 0) -> str:
-    shown = f"{statistics.median(times):8.3f} {max(times):8.3f}"
+    shown = f"{statistics.median(times) * 1e3:8.2f} {max(times) * 1e3:8.2f}"
     return shown + (f" ({stopped} > {A_STAR_LIMIT:g} s)" if stopped else "")
 
 
 def main() -> None:
-    print(f"wall s, median and largest over seeds {SEEDS.start}–{SEEDS.stop - 1}; the lengths compared where A* "
+    print(f"wall ms, median and largest over seeds {SEEDS.start}–{SEEDS.stop - 1}; the lengths compared where A* "
           "finished")
     print(f"{'tasks':<18} | {'A* + LM-cut':>17} | {'fd (bound-proven)':>17} | {'closed-form':>17} | lengths")
     for name, side, make in ROWS:

@@ -3,6 +3,8 @@ and partial goals; deterministic; and Fast Downward's plan wherever the construc
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -76,3 +78,17 @@ def test_grasp_requirements_go_to_fast_downward():
     initial, goal = random_task(grid, 5, np.random.default_rng(1))
     result = plan_task(grid, initial, goal, "closed-form", rules=rules)
     assert result.planner == "fd"
+
+
+def test_the_command_line_plans_by_the_closed_form_and_towers_refuse_it(tmp_path, capsys):
+    from dmptamp.cli import main
+
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--random", "--rows", "10", "--cols", "10", "--cubes", "99", "--seed", "1",
+                 "--planner", "closed-form", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["planner"] == "closed-form" and data["length"] == len(data["plan"]) == 103
+    capsys.readouterr()
+    assert main(["run", "--scene", "stacks", "--places", "4", "--blocks", "4", "--planner", "closed-form"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the closed form is the grid's" in err

@@ -36,7 +36,7 @@ def closed_form_plan(initial: State, conditions: Mapping[str, str]) -> list[Acti
     while must := sorted((c for c, cell in cell_of.items() if _must_move(c, cell, wants, conditions)),
                          key=cube_order):
         move = _next_move(must, state, wants, conditions)
-        if move is None:
+        if move is None or len(plan) > 2 * len(cell_of):   # no cell for it; or (never seen) a loop: fd plans
             return None
         cube, target = move
         plan.append(Action("pickplace", (cell_of[cube], target, cube)))
