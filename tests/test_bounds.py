@@ -48,6 +48,18 @@ def test_fd_on_a_larger_grid_takes_lamas_plan_where_it_meets_the_bound(seed, mon
     assert len(plan_task(grid, initial, goal, "fd").actions) == len(proven.actions) and calls[-1] == "fd"
 
 
+def test_where_lamas_plan_misses_the_bound_fd_takes_the_closed_forms(monkeypatch):
+    """5×5, 24 cubes, seed 1: LAMA's plan has 28 actions, the bound 26; A* + LM-cut alone took 22 s to prove 26
+    (`python -m benchmarks bound`). The closed form's plan meets the bound: optimal, no A* search."""
+    grid = GridSpec(rows=5, cols=5)
+    initial, goal = random_task(grid, 24, np.random.default_rng(1))
+    calls: list[str] = []
+    solve = rearrangement.solve_sas
+    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    result = plan_task(grid, initial, goal, "fd")
+    assert calls == ["fd-lama"] and result.planner == "closed-form" and len(result.actions) == 26
+
+
 def test_the_thesis_grid_keeps_a_star_and_lm_cut(monkeypatch):
     grid = GridSpec(rows=3, cols=3)
     initial, goal = random_task(grid, 8, np.random.default_rng(0))
@@ -59,13 +71,15 @@ def test_the_thesis_grid_keeps_a_star_and_lm_cut(monkeypatch):
 
 
 def test_a_plan_of_lamas_longer_than_the_bound_goes_to_a_star(monkeypatch):
-    """Where LAMA's plan does not meet the bound, nothing proves it optimal: A* + LM-cut plans (the bound made
-    one lower here, as for the tasks whose first LAMA plan is longer, e.g. 28 against 26 on 5×5)."""
+    """Where LAMA's plan does not meet the bound and the closed form has none, nothing proves a plan optimal: A* +
+    LM-cut plans (the bound made one lower here, as for the tasks whose first LAMA plan is longer, e.g. 28
+    against 26 on 5×5; the closed form made to find none, as where the table leaves it no free cell)."""
     grid = GridSpec(rows=4, cols=4)
     initial, goal = random_task(grid, 14, np.random.default_rng(0))
     calls: list[str] = []
     solve = rearrangement.solve_sas
     monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
     monkeypatch.setattr(rearrangement, "moves_lower_bound", lambda *a: moves_lower_bound(*a) - 1)
-    plan_task(grid, initial, goal, "fd")
+    monkeypatch.setattr(rearrangement, "closed_form_plan", lambda *a: None)
+    assert plan_task(grid, initial, goal, "fd").planner == "fd"
     assert calls == ["fd-lama", "fd"]

@@ -15,8 +15,8 @@ cells; with a free cell that no cycle needs it is the optimum (every path is mov
 end, every cycle through the free cell).
 
 `task.rearrangement.plan_task` uses it: a plan of LAMA's whose length meets LB is optimal, so A* +
-LM-cut need not prove it (on grids larger than the thesis' 3 × 3, so that the thesis' experiments
-keep their own plans).
+LM-cut need not prove it; where LAMA's is longer, the plan `task.closed_form` builds to meet LB is taken
+(on grids larger than the thesis' 3 × 3, so that the thesis' experiments keep their own plans).
 """
 
 from __future__ import annotations

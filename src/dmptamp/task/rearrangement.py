@@ -191,7 +191,8 @@ THESIS_CELLS = 9   # the thesis' 3 × 3 grid: its tasks keep A* + LM-cut's own p
 def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: str, planner: str,
                      how: tuple[float | None, float, str]) -> PlanResult | None:
     """For ``fd`` on a grid larger than the thesis': LAMA's plan where its length meets the closed-form lower
-    bound (`task.bounds`), which proves it optimal without A*; None where it does not (A* then plans)."""
+    bound (`task.bounds`), which proves it optimal without A*; where it is longer, the plan that meets the bound
+    by construction (`task.closed_form`, its planner named so); None where neither does (A* then plans)."""
     if planner != "fd" or len(grid.cells) <= THESIS_CELLS:
         return None
     initial, conditions = task
@@ -199,7 +200,7 @@ def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: s
     found = _plan_sas((grid.cells, initial, conditions), name, "fd-lama", time_limit=time_limit, started=started,
                       encoding=encoding)
     if len(found.actions) != moves_lower_bound(initial, conditions):
-        return None
+        return _closed_form(initial, conditions, started)
     return PlanResult(found.actions, planner, found.seconds)
 
 
