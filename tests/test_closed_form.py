@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import dmptamp.task.rearrangement as rearrangement
+from dmptamp.errors import NoPlanError
 from dmptamp.task.bounds import moves_lower_bound
 from dmptamp.task.closed_form import closed_form_plan
 from dmptamp.task.rearrangement import check_plan, goal_conditions, plan_task
@@ -80,7 +81,7 @@ def test_grasp_requirements_go_to_fast_downward():
     assert result.planner == "fd"
 
 
-def test_the_command_line_plans_by_the_closed_form_and_towers_refuse_it(tmp_path, capsys):
+def test_the_command_line_plans_by_the_closed_form_and_fd_plans_towers_for_it(tmp_path, capsys):
     from dmptamp.cli import main
 
     out = tmp_path / "plan.json"
@@ -88,7 +89,47 @@ def test_the_command_line_plans_by_the_closed_form_and_towers_refuse_it(tmp_path
                  "--planner", "closed-form", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["planner"] == "closed-form" and data["length"] == len(data["plan"]) == 103
-    capsys.readouterr()
-    assert main(["run", "--scene", "stacks", "--places", "4", "--blocks", "4", "--planner", "closed-form"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "the closed form is the grid's" in err
+    assert main(["plan", "--task", "examples/blocksworld/bw-04.pddl", "--planner", "closed-form", "--json",
+                 str(out)]) == 0
+    assert json.loads(out.read_text())["planner"] == "fd"   # the closed form is the grid's: fd plans towers
+    assert main(["plan", "--random", "--planner", "closed-form", "--time-limit", "-1"]) == 2   # checked as for fd
+    assert "the time limit must be a positive number" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("initial, goal, bound", [
+    # cube1 and cube2 are wanted away; cube2 stands where cube3 wants to go, and cube3's cell is one the goal
+    # leaves free: cube2 first gives that cell back for cube1 (by name order cube1 took the only free one)
+    ({"cell11": None, "cell12": "cube1", "cell13": "cube2", "cell14": "cube3", "cell15": "cube4",
+      "cell16": "cube5"}, {"cell12": None, "cell13": "cube3", "cell15": "cube5", "cell16": "cube4"}, 6),
+    ({"cell11": "cube6", "cell12": "cube3", "cell13": "cube1", "cell14": None, "cell15": "cube5",
+      "cell16": "cube4", "cell17": None, "cell18": "cube2"}, {"cell11": "cube1", "cell15": None, "cell18": None}, 4),
+    ({"cell11": None, "cell12": "cube4", "cell13": "cube2", "cell14": "cube1", "cell15": "cube5",
+      "cell16": "cube3"}, {"cell16": "cube4", "cell14": None}, 3),
+])
+def test_cubes_wanted_away_that_free_a_cell_are_parked_first(initial, goal, bound):
+    """Three tasks a hostile tester found where parking the cubes the goal wants away by name order left no cell
+    (Fast Downward then planned: a 3 × 4 one of the same kind ran past two minutes)."""
+    grid = GridSpec(2, 3 if len(initial) == 6 else 4)
+    conditions = goal_conditions(grid, initial, goal)
+    built = closed_form_plan(initial, conditions)
+    assert built is not None and len(built) == moves_lower_bound(initial, conditions) == bound
+    check_plan(grid, initial, goal, built)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_partial_goals_with_air_on_small_grids_meet_the_bound_wherever_a_star_does(seed):
+    rng = np.random.default_rng(1000 + seed)
+    grid = GridSpec(*[(2, 3), (2, 4), (3, 3)][seed % 3])
+    initial, goal = random_task(grid, int(rng.integers(2, grid.n_cells)), rng)
+    partial = {c: (goal[c] if rng.random() < 0.7 else None) for c in grid.cells if rng.random() < 0.5}
+    partial = partial or {grid.cells[0]: None}
+    conditions = goal_conditions(grid, initial, partial)
+    built = closed_form_plan(initial, conditions)
+    if built is None:   # then no plan meets the bound: A*'s optimum is longer, or there is none
+        try:
+            assert len(plan_task(grid, initial, partial, "fd").actions) > moves_lower_bound(initial, conditions)
+        except NoPlanError:
+            pass
+    else:
+        check_plan(grid, initial, partial, built)
+        assert len(built) == moves_lower_bound(initial, conditions)

@@ -26,7 +26,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dmptamp.cli import main
-from dmptamp.config import Config, ConfigError, load
+from dmptamp.config import Config, ConfigError, DMPConfig, load
 from dmptamp.errors import InputError, PolicyError
 from dmptamp.io import atomic_write
 from dmptamp.motion.network import MLP, Scaling
@@ -334,10 +334,10 @@ def _trainable(key: str, value: object) -> bool:
         return (isinstance(value, list) and len(value) > 0 and all(number(v) for v in value)
                 and all(min(abs(v - r) for r in library) < 1e-9 for v in value)
                 and all(b > a for a, b in zip(value, value[1:], strict=False)))
-    if key == "settings.dmp.n_steps":   # at least one time step per basis function (N = 10)
-        return integer(value) and 10 <= value <= 100_000
+    if key == "settings.dmp.n_steps":   # at least one time step per basis function (N = 10), at most config's
+        return integer(value) and 10 <= value <= DMPConfig.maximum["n_steps"]
     if key == "settings.dmp.duration":
-        return number(value) and value > 0
+        return number(value) and 0 < value <= DMPConfig.maximum["duration"]
     if key == "settings.shaping.n_borders":   # 0.1, 0.5 and 1.0 must be steepness values of B borders
         return integer(value) and 2 <= value <= 1000 and all(
             any(abs((value + 2 - 2 * b) / value - r) < 1e-9 for b in range(1, value // 2 + 1)) for r in (0.1, 0.5, 1.0))

@@ -87,6 +87,32 @@ def test_a_pddl_problem_needs_its_grid_from_its_name_or_the_caller():
         task_from_pddl(text, "p.pddl", rows=2, cols=2)
 
 
+AIR_GOAL = """(define (problem grid1x3) (:domain grid-rearrangement)
+  (:objects cell11 cell12 cell13 - cell cube1 cube2 - cube {extra})
+  (:init (on cell11 {first}) (on cell12 cube2) (on cell13 air))
+  (:goal (and {goal})))"""
+
+
+def test_a_pddl_goal_that_a_cell_holds_air_is_kept():
+    """`plan --task` once dropped `(on cell12 air)` from the goal: the empty plan, exit 0, the goal not met."""
+    task = task_from_pddl(AIR_GOAL.format(extra="", first="cube1", goal="(on cell11 cube1) (on cell12 air)"))
+    assert task.goal == {"cell11": "cube1", "cell12": None}
+    assert [str(a) for a in plan_task(task.grid, task.initial, task.goal).actions] == ["pickplace cell12 cell13 cube2"]
+    only_air = task_from_pddl(AIR_GOAL.format(extra="", first="cube1", goal="(on cell11 air)"))
+    assert len(plan_task(only_air.grid, only_air.initial, only_air.goal).actions) == 1
+
+
+def test_a_content_that_is_no_cube_is_refused_as_a_grid_task_and_left_to_the_translator(tmp_path, capsys):
+    """pickplace moves cubes: a `thing - content` on a cell was moved as a cube (an invalid plan, exit 2)."""
+    text = AIR_GOAL.format(extra="thing - content", first="thing", goal="(on cell13 thing)")
+    with pytest.raises(InputError, match="'thing' is a content, not a cube"):
+        task_from_pddl(text, "p.pddl")
+    (tmp_path / "domain.pddl").write_text((ROOT / "src" / "dmptamp" / "task" / "domain.pddl").read_text())
+    (tmp_path / "p.pddl").write_text(text)
+    assert main(["plan", str(tmp_path / "domain.pddl"), str(tmp_path / "p.pddl")]) == 3   # no plan moves it
+    assert "no plan exists" in capsys.readouterr().err
+
+
 def test_a_goal_that_leaves_cubes_out_is_partial(tmp_path):
     task = read_task(SWAP)
     text = problem_text(task.grid, task.initial, {"cube1": "cell13"}, "grid2x3")   # once refused

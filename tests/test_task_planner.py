@@ -25,6 +25,7 @@ from dmptamp.task import (
     validate_plan,
 )
 from dmptamp.task.planner import searched
+from dmptamp.task.rearrangement import solve_problem
 from dmptamp.world.grid import GridSpec, random_task
 from test_task_pddl import IPC_TASKS, ipc_files, ipc_task
 from test_task_strips import APPENDIX_GOAL, APPENDIX_INITIAL
@@ -309,3 +310,38 @@ def test_pyperplan_gives_one_plan_whatever_the_interpreters_string_hashes():
     plans = {subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": str(h)},
                             capture_output=True, text=True, timeout=120).stdout for h in range(1, 6)}
     assert len(plans) == 1 and "pickplace" in next(iter(plans))
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_an_empty_goal_on_the_grid_s_fast_path_is_the_empty_plan(planner, tmp_path):
+    """The SAS path gave Fast Downward's A* an empty goal, which it refuses ("Usage error", exit 3)."""
+    grid = GridSpec(1, 3)
+    initial = {"cell11": "cube1", "cell12": None, "cell13": None}
+    assert plan_task(grid, initial, {}, planner).actions == []
+    text = grid_problem(grid, initial, {"cube1": "cell11"}).text.replace("(:goal (and (on cell11 cube1)))",
+                                                                         "(:goal (and))")
+    assert "(:goal (and))" in text
+    task_domain = parse_domain(domain_text(), "d.pddl")
+    assert solve_problem(task_domain, parse_problem(text, task_domain, "p.pddl"), planner).actions == []
+
+
+def test_the_grid_planner_names_every_planner_when_one_is_unknown():
+    with pytest.raises(InputError, match="unknown planner 'closed_form'; choose one of fd, fd-lama, pyperplan, "
+                                         "closed-form"):
+        plan_task(GridSpec(1, 2), {"cell11": "cube1", "cell12": None}, {"cube1": "cell12"}, "closed_form")
+
+
+@pytest.mark.parametrize("planner", ["fd", "closed-form", "fd-lama"])
+def test_a_goal_wanting_more_cells_empty_than_the_cubes_leave_is_no_plan_at_once(planner):
+    """Eight cubes on 3 × 3 leave one cell free; a goal wanting two empty took A* about 12 s to refuse."""
+    grid = GridSpec(3, 3)
+    initial = {cell: (f"cube{k}" if k < 9 else None) for k, cell in enumerate(grid.cells, start=1)}
+    with pytest.raises(NoPlanError, match="the goal wants 2 cells to hold air, but its 8 cubes leave 1 free"):
+        plan_task(grid, initial, {"cell11": None, "cell12": None}, planner)   # before any search
+
+
+def test_a_random_task_on_one_cell_says_what_is_wrong(capsys):
+    from dmptamp.cli import main
+
+    assert main(["plan", "--random", "--rows", "1", "--cols", "1", "--cubes", "1"]) == 2
+    assert "a random task needs two cells at least" in capsys.readouterr().err

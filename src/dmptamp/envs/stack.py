@@ -46,6 +46,7 @@ from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.robots import hand_spec
 from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
+from dmptamp.task.planner import searched
 from dmptamp.task.stacking import plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE
@@ -74,7 +75,7 @@ class StackEnv(Screened, gymnasium.Env[ObsDict, np.ndarray]):
         if self.task is None and not (2 <= places <= 16 and 1 <= blocks <= MAX_BLOCKS):
             raise InputError(f"random towers take 2 to 16 places and 1 to {MAX_BLOCKS} blocks, got {places}, {blocks}")
         scene = self.task.scene if self.task is not None else cube_scene(places, blocks)
-        if planner not in STACK_PLANNERS:
+        if searched(planner) not in STACK_PLANNERS:
             raise InputError(f"towers are planned by {' or '.join(STACK_PLANNERS)}, got {planner!r}")
         if not (math.isfinite(plan_time_limit) and plan_time_limit > 0) or max_steps < 1 or not np.isfinite(goal_bonus):
             raise InputError("plan_time_limit must be positive seconds, max_steps at least 1, goal_bonus finite; got "

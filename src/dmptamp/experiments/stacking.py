@@ -38,7 +38,7 @@ from dmptamp.tamp import LoopLimits
 from dmptamp.tamp.stack_world import StackRunRecord
 from dmptamp.tamp.stacking import run_stacks
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
-from dmptamp.task.planner import CLOSED_FORM
+from dmptamp.task.planner import searched
 from dmptamp.world.robots import robot
 from dmptamp.world.stacks import (
     MAX_BLOCKS,
@@ -75,9 +75,8 @@ class StackSpec:
 
     def __post_init__(self) -> None:
         self._check_types()
-        if self.planner not in STACK_PLANNERS:
-            why = {"pyperplan": " (pyperplan reads no :equality)", CLOSED_FORM: " (the closed form is the grid's)"
-                   }.get(self.planner, "")
+        if searched(self.planner) not in STACK_PLANNERS:   # closed-form: fd, as for every task it does not apply to
+            why = " (pyperplan reads no :equality)" if self.planner == "pyperplan" else ""
             raise InputError(f"towers are planned by Fast Downward: --planner {' or '.join(STACK_PLANNERS)}, got "
                              f"{self.planner!r}{why}")
         sized = MIN_RANDOM_PLACES <= self.places <= MAX_PLACES and 1 <= self.blocks <= MAX_BLOCKS

@@ -6,7 +6,11 @@ construction moves, while any cube must move:
 
 1. a cube whose goal cell is empty now, onto it (each such move is that cube's last);
 2. else a cube the goal only wants away (its cell must hold air or another cube), onto an empty cell
-   the goal says nothing of (where it may stay);
+   the goal says nothing of (where it may stay) — first one whose cell another cube wants, whose chain of
+   cubes, each wanting the cell of the one before, ends on a cell the goal says nothing of: that chain
+   moves up (1) and gives that cell back; then any whose cell another cube wants (its chain moves up);
+   then the others.  Each such cube takes one of those cells for good, and taking first those that
+   give one back or free the way leaves the table a free cell whenever it has enough of them;
 3. else a cube of a cycle (every cube left wants a cell another one holds), onto any empty cell: the
    cycle then unwinds through 1, this cube last.
 
@@ -59,6 +63,19 @@ def _next_move(must: list[str], state: State, wants: Mapping[str, str],
             return cube, wants[cube]                                   # 1: onto its goal cell
     unnamed = [cell for cell in empty if cell not in conditions]
     away = [cube for cube in must if cube not in wants]
-    if away:
-        return (away[0], unnamed[0]) if unnamed else None              # 2: wanted away, to where it may stay
+    if away:   # 2: wanted away, to where it may stay, those that give a cell back or free the way first
+        return (min(away, key=lambda cube: _parking_order(cube, state, wants, conditions)), unnamed[0]) \
+            if unnamed else None
     return (must[0], (unnamed or empty)[0]) if empty else None        # 3: a cycle, through a free cell
+
+
+def _parking_order(cube: str, state: State, wants: Mapping[str, str], conditions: Mapping[str, str]) -> tuple[
+        bool, bool, tuple[int, str]]:
+    """Step 2's order of the cubes the goal wants away: (gives no cell back, frees no way, `cube_order`).  The
+    chain behind `cube` is the cube that wants its cell, the cube that wants that one's cell, and so on."""
+    cell_of = {c: cell for cell, c in state.items() if c is not None}
+    wanted_by = {cell: c for c, cell in wants.items()}
+    cell, steps = cell_of[cube], 0
+    while cell in wanted_by and wanted_by[cell] in cell_of and steps <= len(cell_of):
+        cell, steps = cell_of[wanted_by[cell]], steps + 1
+    return (steps == 0 or cell in conditions, steps == 0, cube_order(cube))

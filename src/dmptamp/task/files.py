@@ -194,8 +194,12 @@ def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = Non
     if cells != expected:
         raise InputError(f"{path}: a {rows}×{cols} grid has the cells {expected[0]} … {expected[-1]}, "
                          f"the problem declares {', '.join(cells[:3])}{' …' if len(cells) > 3 else ''}")
+    others = sorted(o for o, t in problem.objects.items() if t not in ("cell", "cube") and o != AIR)
+    if others:
+        raise InputError(f"{path}: '{others[0]}' is a {problem.objects[others[0]]}, not a cube: a grid task's "
+                         "cells hold cubes or air (plan it as DOMAIN PROBLEM files for Fast Downward's translator)")
     initial = {cell: content for _, cell, content in (a for a in problem.init if a[0] == "on") if content != AIR}
-    goal = {cell: content for _, cell, content in (a for a in problem.goal if a[0] == "on") if content != AIR}
+    goal = {cell: content for _, cell, content in (a for a in problem.goal if a[0] == "on")}   # air: must be empty
     try:
         return Task.on_grid(rows, cols, initial=initial, goal=goal, name=problem.name)
     except InputError as exc:

@@ -76,6 +76,14 @@ class PlanResult:
                 "seconds": self.seconds.as_dict()}
 
 
+def check_request(planner: str, time_limit: float | None) -> None:
+    """A known planner and a positive, finite time limit (or none): InputError otherwise."""
+    if planner not in PLANNERS:
+        raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
+    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
+        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+
+
 def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: float | None = None,
           started: float | None = None, warm: bool | None = None) -> PlanResult:
     """Plan for a parsed problem and validate the plan.
@@ -86,10 +94,7 @@ def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: 
     (None: `WARM_SEARCH`); the plan is the same either way.
     """
     started = time.perf_counter() if started is None else started
-    if planner not in PLANNERS:
-        raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
-    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+    check_request(planner, time_limit)
     deadline, planner = Deadline(started, time_limit), searched(planner)
     if not (problem.goal or problem.goal_negative or problem.goal_equal or problem.goal_distinct):
         validate_plan(domain, problem, [])   # an empty goal holds in every state: the empty plan, from every
@@ -113,8 +118,7 @@ def solve_sas(sas: str, name: str, planner: str = "fd", *, time_limit: float | N
     started, planner = time.perf_counter() if started is None else started, searched(planner)
     if planner not in SEARCH_OPTIONS:
         raise InputError(f"planner '{planner}' does not read SAS tasks; choose one of {', '.join(SEARCH_OPTIONS)}")
-    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+    check_request(planner, time_limit)
     translated = time.perf_counter()
     actions, search = run_search(sas, SEARCH_OPTIONS[planner], Deadline(started, time_limit), name,
                               WARM_SEARCH if warm is None else warm)

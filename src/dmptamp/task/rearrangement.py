@@ -20,9 +20,10 @@ from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.bounds import moves_lower_bound
 from dmptamp.task.closed_form import closed_form_plan
 from dmptamp.task.grid_constraints import Blocked
+from dmptamp.task.limits import no_plan
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
 from dmptamp.task.pddl_syntax import Atom
-from dmptamp.task.planner import CLOSED_FORM, PlanResult, Seconds, searched, solve, solve_sas
+from dmptamp.task.planner import CLOSED_FORM, PlanResult, Seconds, check_request, searched, solve, solve_sas
 from dmptamp.task.sas import binding, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grasps import GraspRules
@@ -115,6 +116,7 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     (`task.grid_constraints`): the task is then planned in Table 3.1's pickplace encoding, which carries them.
     """
     started = time.perf_counter()
+    check_request(planner, time_limit)
     rules = binding(rules)
     if planner == "pyperplan":
         if constraints:
@@ -127,6 +129,7 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
     name = f"the {grid.rows}×{grid.cols} grid task"
+    check_room(initial, conditions, name)
     if rules is not None:
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
     if constraints:
@@ -170,6 +173,16 @@ def plan_holding(grid: GridSpec, state: State, goal: Goal, cube: str, planner: s
     if rules is not None:
         check_grasps(rules, dict(state, **{first.target: cube}), actions[1:])
     return _timed(PlanResult(actions, result.planner, result.seconds), started)
+
+
+def check_room(initial: State, conditions: dict[str, str], name: str) -> None:
+    """NoPlanError where the goal wants more cells to hold air than the cubes leave free (A* would take seconds,
+    on larger grids minutes, to prove it)."""
+    cubes = sum(content is not None for content in initial.values())
+    air = sum(want == AIR for want in conditions.values())
+    if cubes + air > len(initial):
+        raise no_plan(name, f"the goal wants {air} cells to hold air, but its {cubes} cubes leave "
+                            f"{len(initial) - cubes} free")
 
 
 def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
@@ -217,8 +230,12 @@ def _closed_form(initial: State, conditions: dict[str, str], started: float) -> 
 def _plan_sas(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str, *,
               time_limit: float | None, started: float, encoding: str, rules: GraspRules | None = None,
               constraints: tuple[Blocked, ...] = ()) -> PlanResult:
-    """Plan the grid task (cells, initial state, goal conditions) in its SAS encoding."""
+    """Plan the grid task (cells, initial state, goal conditions) in its SAS encoding; an empty goal is the empty
+    plan (Fast Downward's A* refuses it as unsupported)."""
     cells, initial, conditions = grid_state
+    if not conditions:
+        done = time.perf_counter() - started
+        return PlanResult([], planner, Seconds(done, 0.0, done))
     yaws = 1 if rules is None else len(rules.yaws)
     encoding = encoding_for(len(cells), sum(c is not None for c in initial.values()), encoding, yaws)
     sas = task_sas(cells, initial, conditions, encoding=encoding, rules=rules, constraints=constraints)
@@ -238,9 +255,11 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
     SAS fast path of `plan_task` and is validated against its own domain; every other task goes
     through Fast Downward's translator (`planner.solve`)."""
     started = time.perf_counter() if started is None else started
+    check_request(planner, time_limit)
     grid_state = grid_problem_state(task_domain, problem) if planner != "pyperplan" else None
     if grid_state is None:
         return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
+    check_room(*grid_state[1:], str(problem.path))
     result = _closed_form(*grid_state[1:], started) if planner == CLOSED_FORM else None
     result = result or _plan_sas(grid_state, str(problem.path), searched(planner), time_limit=time_limit,
                                  started=started, encoding="auto")
@@ -283,7 +302,8 @@ def _structure(task_domain: Domain) -> tuple[object, ...]:
 def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str], State, dict[str, str]] | None:
     """(cells, initial state, goal conditions) of a grid-domain problem whose initial state gives every
     cell exactly one content and whose goal names only cubes on the grid; None for anything else
-    (another domain, negative or equality goals), which the translator then plans."""
+    (another domain, negative or equality goals, a typed content on a cell that is no cube: pickplace cannot
+    move it), which the translator then plans."""
     if not is_grid_domain(task_domain) or problem.goal_negative or problem.goal_equal or problem.goal_distinct:
         return None
     cells = [o for o, t in problem.objects.items() if t == "cell"]
@@ -300,7 +320,9 @@ def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str]
     present = set(placed)
     consistent = (len(placed) == len(present) and len(conditions) == len(problem.goal)
                   and set(conditions.values()) <= present | {AIR})
-    if set(initial) != set(cells) or not consistent or not set(conditions) <= set(cells) or present & set(cells):
+    movable = not task_domain.types or all(problem.objects.get(c) == "cube" for c in present)   # others stay
+    if set(initial) != set(cells) or not consistent or not set(conditions) <= set(cells) or present & set(cells) \
+            or not movable:
         return None
     return cells, initial, conditions
 

@@ -44,7 +44,7 @@ from dmptamp.errors import InputError, InvalidPlanError, PDDLError
 from dmptamp.task.constraints import Forbidden, encodable, holds_in, prevail_choices
 from dmptamp.task.fast_downward import SEARCH_OPTIONS
 from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
-from dmptamp.task.planner import PlanResult, Seconds, solve, solve_sas
+from dmptamp.task.planner import PlanResult, Seconds, searched, solve, solve_sas
 from dmptamp.task.sas import pickplace_steps
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE
@@ -85,7 +85,7 @@ def plan_stacks(task: StackTask, planner: str = "fd", *, time_limit: float | Non
     """A checked, optimal (``fd``) plan of `pickplace` actions from `initial` (default: the task's) to a
     state where every fact of the goal holds, none of them forbidden by `constraints` where it is taken
     (`task.constraints`: they need the pickplace encoding, which "auto" then takes)."""
-    started = time.perf_counter()
+    started, planner = time.perf_counter(), searched(planner)   # the closed form is the grid's: fd plans towers
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding '{encoding}'; choose one of {', '.join(ENCODINGS)}")
     if planner not in SEARCH_OPTIONS:

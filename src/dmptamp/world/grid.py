@@ -194,6 +194,9 @@ def check_state(grid: GridSpec, state: State) -> None:
 
 def random_task(grid: GridSpec, n_cubes: int, rng: np.random.Generator) -> tuple[State, State]:
     """Random initial and goal configurations of `n_cubes` cubes (thesis §3.4); the two differ."""
+    if grid.n_cells < 2:
+        raise InputError(f"a random task needs two cells at least, one of them free; a {grid.rows}×{grid.cols} grid "
+                         "has one: give more --rows or --cols")
     if not 1 <= n_cubes < grid.n_cells:
         raise InputError(
             f"a {grid.rows}×{grid.cols} grid holds 1 to {grid.n_cells - 1} cubes with one cell free, got {n_cubes}")

@@ -118,12 +118,15 @@ def arrangement(grid: GridSpec, occupied: Mapping[str, str], what: str) -> State
 
 
 def _check_partial(grid: GridSpec, goal: State) -> None:
-    """A partial goal names cells of the grid and puts each cube on one of them at most."""
+    """A partial goal names cells of the grid (at least one) and puts each cube on one of them at most.
+
+    A cell it names without a cube must hold air.
+    """
     for cell in goal:
         grid.index(cell)
     cubes = [c for c in goal.values() if c is not None]
     if len(cubes) != len(set(cubes)):
         twice = sorted({c for c in cubes if cubes.count(c) > 1}, key=cube_order)[0]
         raise InputError(f"cubes placed in two cells at once: {twice}")
-    if not cubes:
-        raise InputError("the goal places no cube; name at least one cell and its cube")
+    if not goal:
+        raise InputError("the goal names no cell; name at least one cell and its cube (or air)")
