@@ -523,3 +523,8 @@ def test_a_raylet_dying_under_a_run_is_the_lost_cluster_not_a_traceback():
             raise error
         with pytest.raises(ClusterLost, match="lost the Ray cluster at 127.0.0.1:6379 after 2 of 8 runs"):
             parallel._result(types.SimpleNamespace(exceptions=ray.exceptions, get=get), None, lost)
+
+    def reset(*_args, **_kwargs):   # `ray stop` while the driver waits: CI once saw this traceback
+        raise OSError("Connection reset by peer")
+    with pytest.raises(ClusterLost, match="after 2 of 8 runs"):
+        parallel._wait(types.SimpleNamespace(exceptions=ray.exceptions, wait=reset), ["ref"], lost)

@@ -127,7 +127,7 @@ def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], 
         refs = [task.remote(fn, shared, item) for item in items]
         index = {ref: i for i, ref in enumerate(refs)}
         while refs:
-            done, refs = ray.wait(refs, num_returns=1, timeout=WATCH_S)
+            done, refs = _wait(ray, refs, lost=_lost(address, gcs, len(items) - len(refs), len(items)))
             if not done:
                 _still_there(gcs, address, finished=len(items) - len(refs), total=len(items))
                 continue
@@ -135,6 +135,16 @@ def _on_ray(address: str | None, cpus: int | None, fn: Callable[[Policy, Item], 
                                                                   len(items)))
     finally:
         ray.shutdown()
+
+
+def _wait(ray: Any, refs: list[Any], lost: ClusterLost) -> tuple[list[Any], list[Any]]:
+    """`ray.wait` for the next of `refs` to finish, for `WATCH_S` at most; the connection to the raylet reset under
+    it (`ray stop` while it waited: an OSError from Ray's core worker) is `lost`."""
+    try:
+        done, pending = ray.wait(refs, num_returns=1, timeout=WATCH_S)
+    except (OSError, ray.exceptions.RaySystemError):
+        raise lost from None
+    return done, pending
 
 
 def _result(ray: Any, ref: Any, lost: ClusterLost) -> Any:
@@ -148,7 +158,8 @@ def _result(ray: Any, ref: Any, lost: ClusterLost) -> Any:
         if isinstance(cause, DmptampError):
             raise cause from None
         raise
-    except (ray.exceptions.LocalRayletDiedError, ray.exceptions.NodeDiedError, ray.exceptions.RaySystemError):
+    except (ray.exceptions.LocalRayletDiedError, ray.exceptions.NodeDiedError, ray.exceptions.RaySystemError,
+            OSError):
         raise lost from None
 
 
