@@ -118,6 +118,9 @@ def test_penetration_is_its_plain_loop_exactly():
         s = np.linspace(0, 1, 51)[:, None]
         path = Y0 + s * (g - Y0) + np.array([0, 0, 1]) * rng.uniform(0, 0.06) * np.sin(np.pi * s)
         assert penetration(path, Y0, g, sw) == penetration_reference(path, Y0, g, sw)
+        path[len(path) // 3, 2] = np.nan   # a NaN waypoint: the others are measured all the same
+        assert penetration(path, Y0, g, sw) == penetration_reference(path, Y0, g, sw)
+    assert penetration(np.empty((0, 3)), Y0, g, sw) == 0.0
 
 
 def test_sweeps_are_sweep_interval_pair_by_pair_exactly():

@@ -331,7 +331,7 @@ def test_the_grid_planner_names_every_planner_when_one_is_unknown():
         plan_task(GridSpec(1, 2), {"cell11": "cube1", "cell12": None}, {"cube1": "cell12"}, "closed_form")
 
 
-@pytest.mark.parametrize("planner", ["fd", "closed-form", "fd-lama"])
+@pytest.mark.parametrize("planner", PLANNERS)
 def test_a_goal_wanting_more_cells_empty_than_the_cubes_leave_is_no_plan_at_once(planner):
     """Eight cubes on 3 × 3 leave one cell free; a goal wanting two empty took A* about 12 s to refuse."""
     grid = GridSpec(3, 3)

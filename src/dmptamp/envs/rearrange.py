@@ -36,7 +36,7 @@ Keywords of `gymnasium.make`: ``rows``, ``cols``, ``cubes`` (default: all cells 
 ``policy`` (a `Policy`, a path, or None for `api.cached_policy`), ``planner`` ("fd", "fd-lama",
 "pyperplan", "closed-form"; default "fd", optimal, up to 9 cells, and "fd-lama", satisficing, beyond: A* with
 LM-cut takes seconds to minutes where cubes must swap on larger grids; "closed-form" is optimal and takes
-milliseconds on any grid), ``plan_time_limit`` (s for the plan of
+milliseconds on any grid where its construction applies, else it is "fd"), ``plan_time_limit`` (s for the plan of
 ``info["plan"]``, default 10; none in time: an empty plan), ``max_steps``, ``goal_bonus``,
 ``render_mode`` and the frame's ``width`` and ``height``.  Grids hold at most 100 cells, as on the
 command line.  `reset` takes no options.  A step after the episode terminated changes nothing and

@@ -125,7 +125,7 @@ def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
     A block turned by its yaw (degrees) is bounded by the box of `grasps.turned`.
     """
     yaws = yaws or {}
-    return {name: Box((float(p[0]), float(p[1])), _grown_half(size.L, yaws.get(name, 0.0), margin), 0.0,
+    return {name: Box((float(p[0]), float(p[1])), _grown_half(size.L, float(yaws.get(name, 0.0)), margin), 0.0,
                       size.H) for name, p in positions.items()}
 
 
@@ -133,7 +133,7 @@ def block_boxes(positions: dict[str, FloatArray], size: CubeSize, margin: float,
 def _grown_half(side: float, yaw: float, margin: float) -> tuple[float, float]:
     """The half extents of a block's footprint (`side` square), turned by `yaw` and grown by `margin`.
 
-    Remembered: a scene has few sizes and yaws.
+    Remembered: most blocks stand square to the grid, and share one entry (observed yaws churn through the rest).
     """
     box = turned(Box((0.0, 0.0), (side / 2, side / 2), 0.0, 1.0), yaw)
     return (box.half[0] + margin, box.half[1] + margin)

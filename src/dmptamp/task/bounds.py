@@ -11,8 +11,8 @@ on (c_k the cell of c₁): none of them can go first to its goal cell, which ano
 them moves twice, through a free cell.  The cubes that must move point to the occupant of their
 goal cell (each cell holds one cube, and is the goal cell of one cube at most), so they form paths
 and cycles, and cycles share no cube: LB counts each once.  LB is admissible, whatever the free
-cells; with a free cell that no cycle needs it is the optimum (every path is moved from its free
-end, every cycle through the free cell).
+cells; with free cells the goal says nothing of, left for the cycles and for the cubes it wants away, it
+is the optimum (every path is moved from its free end, every cycle through a free cell: `task.closed_form`).
 
 `task.rearrangement.plan_task` uses it: a plan of LAMA's whose length meets LB is optimal, so A* +
 LM-cut need not prove it; where LAMA's is longer, the plan `task.closed_form` builds to meet LB is taken

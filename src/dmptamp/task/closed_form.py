@@ -18,7 +18,7 @@ Each cube that must move moves once, and one cube per cycle twice: LB moves.  Wh
 cell for 2 or 3 (the goal may still be reachable, longer or through cells it names), `closed_form_plan`
 returns None and the caller plans with Fast Downward; a plan it returns has LB actions by construction,
 and the caller checks it against the task (`task.rearrangement.check_plan`).  Among equal choices the
-first cube in `cube_order` and the first cell in the grid's order are taken: the same task, the same plan.
+first cube in `cube_order` and the first cell in `initial`'s order are taken: the same task, the same plan.
 """
 
 from __future__ import annotations

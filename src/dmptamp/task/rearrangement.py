@@ -125,7 +125,9 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
         if rules is not None:
             raise InputError("pyperplan plans Table 3.1's domain without the grasps' requirements "
                              f"({rules.describe()}); use --planner fd or fd-lama")
-        return solve(domain(), grid_problem(grid, initial, goal), planner, time_limit=time_limit, started=started)
+        problem = grid_problem(grid, initial, goal)
+        check_room(initial, goal_conditions(grid, initial, goal), f"the {grid.rows}×{grid.cols} grid task")
+        return solve(domain(), problem, planner, time_limit=time_limit, started=started)
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
     name = f"the {grid.rows}×{grid.cols} grid task"
@@ -256,10 +258,11 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
     through Fast Downward's translator (`planner.solve`)."""
     started = time.perf_counter() if started is None else started
     check_request(planner, time_limit)
-    grid_state = grid_problem_state(task_domain, problem) if planner != "pyperplan" else None
-    if grid_state is None:
+    grid_state = grid_problem_state(task_domain, problem)
+    if grid_state is not None:
+        check_room(*grid_state[1:], str(problem.path))
+    if grid_state is None or planner == "pyperplan":
         return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
-    check_room(*grid_state[1:], str(problem.path))
     result = _closed_form(*grid_state[1:], started) if planner == CLOSED_FORM else None
     result = result or _plan_sas(grid_state, str(problem.path), searched(planner), time_limit=time_limit,
                                  started=started, encoding="auto")
