@@ -96,6 +96,21 @@ def test_one_situation_is_the_batch_bit_for_bit(small_policy):
         assert np.array_equal(policy.theta(float(c), float(steep)), one) and np.array_equal(policy.theta(c, steep), one)
 
 
+def test_one_situation_s_range_check_is_check_s(small_policy):
+    """`_theta_one` asks `_in_range` first (Python floats) and `check` only where it fails: the two must agree,
+    at the range's edges, off them, and on every r_L value and beside it."""
+    policy, _ = small_policy
+    lo, hi = policy.rc_range
+    for r_c in (lo, hi, lo - 2e-9, hi + 2e-9, lo - 1e-10, hi + 1e-10, (lo + hi) / 2, np.nan, np.inf):
+        for r_L in (*policy.r_L_values, policy.r_L_values[0] + 2e-6, policy.r_L_values[-1] - 5e-7, 0.7, np.nan):
+            try:
+                policy.check(np.array([r_c]), np.array([r_L]))
+                passes = True
+            except OutOfRangeError:
+                passes = False
+            assert policy._in_range(r_c, r_L) == passes, (r_c, r_L)
+
+
 def test_out_of_range_queries_are_refused(small_policy):
     policy, _ = small_policy
     with pytest.raises(OutOfRangeError, match="outside the trained range"):

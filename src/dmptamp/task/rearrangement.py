@@ -118,6 +118,7 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     started = time.perf_counter()
     check_request(planner, time_limit)
     rules = binding(rules)
+    name = f"the {grid.rows}×{grid.cols} grid task"
     if planner == "pyperplan":
         if constraints:
             raise InputError("pyperplan plans Table 3.1's domain without the constraints from motion; use --planner "
@@ -126,11 +127,10 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
             raise InputError("pyperplan plans Table 3.1's domain without the grasps' requirements "
                              f"({rules.describe()}); use --planner fd or fd-lama")
         problem = grid_problem(grid, initial, goal)
-        check_room(initial, goal_conditions(grid, initial, goal), f"the {grid.rows}×{grid.cols} grid task")
+        check_room(initial, goal_conditions(grid, initial, goal), name)
         return solve(domain(), problem, planner, time_limit=time_limit, started=started)
     check_state(grid, initial)
     conditions = goal_conditions(grid, initial, goal)
-    name = f"the {grid.rows}×{grid.cols} grid task"
     check_room(initial, conditions, name)
     if rules is not None:
         name += f" at a pitch of {grid.v_x:g} × {grid.v_y:g} m ({rules.describe()})"
