@@ -185,12 +185,20 @@ def test_the_writers_and_readers_round_trip(tmp_path):
 
 
 def test_the_shipped_recordings_are_the_operators(tmp_path):
-    """tests/data/demos is what `scripts/record_demos.py` writes from the simulator, bit for bit."""
+    """tests/data/demos is what `scripts/record_demos.py` writes from the simulator: the same header, samples,
+    times and gripper signal, the positions within 1 µm (MuJoCo's contacts amplify a CPU's last bits to
+    ~0.1 µm: the recordings of one machine are not the bytes of another's)."""
     import runpy
 
     runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "record_demos.py"), run_name="record")["main"](tmp_path)
     for name in ("clean.csv", "tremor.csv", "rest.csv", "brief.csv", "nan.csv", "backwards.csv", "short.csv"):
-        assert (tmp_path / name).read_bytes() == (DEMOS / name).read_bytes(), name
+        ours, shipped = ((folder / name).read_text().splitlines() for folder in (tmp_path, DEMOS))
+        assert ours[0] == shipped[0] and len(ours) == len(shipped), name
+        rows, expected = (np.array([line.split(",") for line in lines[1:]], dtype=float) for lines in (ours, shipped))
+        columns = ours[0].split(",")
+        exact = [columns.index(c) for c in ("t", "gripper") if c in columns]
+        assert np.array_equal(rows[:, exact], expected[:, exact], equal_nan=True), name
+        assert np.allclose(rows, expected, rtol=0.0, atol=1e-6, equal_nan=True), name
 
 
 def _edited(tmp: Path, name: str, edit) -> str:
