@@ -3,6 +3,7 @@ loopback, nothing lost to a SIGKILL (journal, --resume), and sweeps with confide
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -68,10 +69,10 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-@pytest.fixture
-def ray_cluster(tmp_path):
-    """A real local Ray cluster (`ray start --head`, 2 CPUs) bound to 127.0.0.1, stopped afterwards."""
-    env = dict(os.environ, RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0", HOME=str(tmp_path))
+@contextlib.contextmanager
+def _cluster(home: Path):
+    """A real local Ray cluster (`ray start --head`, 2 CPUs) bound to 127.0.0.1, stopped on leaving."""
+    env = dict(os.environ, RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0", HOME=str(home))
     ray = str(Path(sys.executable).parent / "ray")
     port = free_port()
     started = subprocess.run([ray, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}", "--num-cpus=2",
@@ -84,22 +85,67 @@ def ray_cluster(tmp_path):
         subprocess.run([ray, "stop", "--force"], env=env, capture_output=True, timeout=120)
 
 
+@pytest.fixture
+def ray_cluster(tmp_path):
+    """A cluster of the test's own (one it may stop)."""
+    with _cluster(tmp_path) as cluster:
+        yield cluster
+
+
+@pytest.fixture(scope="class")
+def shared_ray_cluster(tmp_path_factory):
+    """One cluster for the tests of a class (each start and stop is ~15 s), stopped after its last test, before
+    the next test's own (`ray stop` stops every cluster of the machine)."""
+    with _cluster(tmp_path_factory.mktemp("ray-home")) as cluster:
+        yield cluster
+
+
 @pytest.mark.ray
-def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(tmp_path, reduced_policy, serial, ray_cluster):
-    address, env = ray_cluster
-    policy = tmp_path / "policy.npz"
-    reduced_policy.save(policy)
-    out = tmp_path / "ray.json"
-    argv = ["run", "--runs", "3", "--seed", "11", "--faults", "0.2", "--ray", address, "--policy", str(policy),
-            "--json", str(out)]
-    done = subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], env=env, capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert without_clocks(json.loads(out.read_text())) == without_clocks(serial)
-    listening = subprocess.run(["ss", "-ltnp"], capture_output=True, text=True).stdout.splitlines()
-    ray_sockets = [line.split()[3] for line in listening if "gcs_server" in line or "raylet" in line]
-    loopback = ("127.", "[::ffff:127.", "[::1]")
-    assert ray_sockets and all(address.startswith(loopback) for address in ray_sockets), ray_sockets
+class TestOneCluster:
+    """The tests that leave their cluster running, on one cluster."""
+
+    def test_a_real_ray_cluster_gives_the_serial_json_and_stays_on_loopback(self, tmp_path, reduced_policy, serial,
+                                                                            shared_ray_cluster):
+        address, env = shared_ray_cluster
+        policy = tmp_path / "policy.npz"
+        reduced_policy.save(policy)
+        out = tmp_path / "ray.json"
+        argv = ["run", "--runs", "3", "--seed", "11", "--faults", "0.2", "--ray", address, "--policy", str(policy),
+                "--json", str(out)]
+        done = subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert without_clocks(json.loads(out.read_text())) == without_clocks(serial)
+        listening = subprocess.run(["ss", "-ltnp"], capture_output=True, text=True).stdout.splitlines()
+        ray_sockets = [line.split()[3] for line in listening if "gcs_server" in line or "raylet" in line]
+        loopback = ("127.", "[::ffff:127.", "[::1]")
+        assert ray_sockets and all(address.startswith(loopback) for address in ray_sockets), ray_sockets
+
+    def test_a_ray_worker_killed_mid_run_costs_no_run(self, tmp_path, reduced_policy, shared_ray_cluster):
+        """SIGKILL a worker while it executes a run: Ray runs the task again elsewhere, and the JSON is the
+        serial one."""
+        address, env = shared_ray_cluster
+        policy = tmp_path / "policy.npz"
+        reduced_policy.save(policy)
+        argv = ["run", "--runs", "2", "--seed", "5", "--dynamic", "intruder", "--policy", str(policy)]
+        serial = tmp_path / "serial.json"
+        assert main([*argv, "--json", str(serial)]) == 0
+        out = tmp_path / "ray.json"
+        child = subprocess.Popen([sys.executable, "-m", "dmptamp.cli", *argv, "--ray", address, "--json", str(out)],
+                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        killed = []
+        deadline = time.monotonic() + 120
+        while not killed and child.poll() is None and time.monotonic() < deadline:
+            busy = _busy_ray_workers()
+            if busy:
+                time.sleep(0.5)   # well inside its run
+                os.kill(busy[0], signal.SIGKILL)
+                killed.append(busy[0])
+            time.sleep(0.05)
+        _, err = child.communicate(timeout=300)
+        assert killed, "no worker was seen executing a run"
+        assert child.returncode == 0, err[-2000:]
+        assert without_clocks(json.loads(out.read_text())) == without_clocks(json.loads(serial.read_text()))
 
 
 @pytest.mark.ray
@@ -478,33 +524,6 @@ def _busy_ray_workers() -> list[int]:
             if title.startswith("ray::_ray_apply"):
                 found.append(int(entry.name))
     return found
-
-
-@pytest.mark.ray
-def test_a_ray_worker_killed_mid_run_costs_no_run(tmp_path, reduced_policy, ray_cluster):
-    """SIGKILL a worker while it executes a run: Ray runs the task again elsewhere, and the JSON is the serial one."""
-    address, env = ray_cluster
-    policy = tmp_path / "policy.npz"
-    reduced_policy.save(policy)
-    argv = ["run", "--runs", "2", "--seed", "5", "--dynamic", "intruder", "--policy", str(policy)]
-    serial = tmp_path / "serial.json"
-    assert main([*argv, "--json", str(serial)]) == 0
-    out = tmp_path / "ray.json"
-    child = subprocess.Popen([sys.executable, "-m", "dmptamp.cli", *argv, "--ray", address, "--json", str(out)],
-                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    killed = []
-    deadline = time.monotonic() + 120
-    while not killed and child.poll() is None and time.monotonic() < deadline:
-        busy = _busy_ray_workers()
-        if busy:
-            time.sleep(0.5)   # well inside its run
-            os.kill(busy[0], signal.SIGKILL)
-            killed.append(busy[0])
-        time.sleep(0.05)
-    _, err = child.communicate(timeout=300)
-    assert killed, "no worker was seen executing a run"
-    assert child.returncode == 0, err[-2000:]
-    assert without_clocks(json.loads(out.read_text())) == without_clocks(json.loads(serial.read_text()))
 
 
 def test_a_raylet_dying_under_a_run_is_the_lost_cluster_not_a_traceback():

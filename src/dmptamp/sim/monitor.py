@@ -40,7 +40,9 @@ class ContactWatch:
         for support in supports:
             forbidden[model.geom(carried).id, model.geom(support).id] = False
         forbidden[hand_geoms, model.geom(TABLE).id] = True
-        self._forbidden = forbidden | forbidden.T
+        # (g1, g2) in either order: a set, as a step's few contacts are looked up one by one (about 3 µs a step
+        # where numpy's fancy indexing took 10, of a 60 µs physics step)
+        self._forbidden = {(int(a), int(b)) for a, b in zip(*np.nonzero(forbidden | forbidden.T), strict=True)}
         self._actors = set(int(g) for g in hand_geoms) | {model.geom(carried).id}
         self._seen: set[tuple[int, int]] = set()
         self.touches: list[Touch] = []
@@ -49,8 +51,9 @@ class ContactWatch:
         """Check the contacts of the last step."""
         if data.ncon == 0:
             return
-        pairs = data.contact.geom[: data.ncon]
-        for g1, g2 in pairs[self._forbidden[pairs[:, 0], pairs[:, 1]]]:
+        for g1, g2 in data.contact.geom.tolist():
+            if (g1, g2) not in self._forbidden:
+                continue
             actor, other = (g1, g2) if g1 in self._actors else (g2, g1)
             if (actor, other) not in self._seen:
                 self._seen.add((actor, other))
