@@ -58,10 +58,9 @@ def modules(package: Path) -> dict[str, Path]:
     return {module_name(package, p): p for p in sorted(package.rglob("*.py"))}
 
 
-def imports(package: Path, path: Path) -> list[tuple[int, str]]:
+def imports(package: Path, path: Path, known: dict[str, Path]) -> list[tuple[int, str]]:
     """(line, module) of every import statement in the file, wherever it stands; `from a import b` names
-    a.b where b is a module of the package."""
-    known = modules(package)
+    a.b where b is a module of the package (`known`: `modules(package)`)."""
     name = module_name(package, path)
     here = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = []
@@ -85,14 +84,15 @@ def layer_part(module: str) -> str:
 
 def graph(package: Path) -> dict[str, set[str]]:
     known = modules(package)
-    return {name: {m for _, m in imports(package, path) if m in known and m != name} for name, path in known.items()}
+    return {name: {m for _, m in imports(package, path, known) if m in known and m != name}
+            for name, path in known.items()}
 
 
 def layer_violations(package: Path) -> list[str]:
-    found = []
-    for name, path in modules(package).items():
+    found, known = [], modules(package)
+    for name, path in known.items():
         own = level_of(layer_part(name))
-        for line, target in imports(package, path):
+        for line, target in imports(package, path, known):
             if target.split(".")[0] == "dmptamp" and level_of(layer_part(target)) > own:
                 found.append(f"{path.relative_to(package)}:{line} imports {target}, a layer above "
                              f"{LAYERS[own][0]}")
@@ -131,9 +131,10 @@ def cycles(package: Path) -> list[list[str]]:
 
 
 def mujoco_outside_sim(package: Path) -> list[str]:
-    return [f"{path.relative_to(package)}:{line} imports {target}" for name, path in modules(package).items()
+    known = modules(package)
+    return [f"{path.relative_to(package)}:{line} imports {target}" for name, path in known.items()
             if layer_part(name) != "sim"
-            for line, target in imports(package, path) if target.split(".")[0] in ("mujoco", "mink")]
+            for line, target in imports(package, path, known) if target.split(".")[0] in ("mujoco", "mink")]
 
 
 def copy_of_package(tmp_path: Path) -> Path:

@@ -25,7 +25,8 @@ def test_every_mutant_applies_once_and_names_tests_that_exist(mutant):
     for test in mutant["tests"]:   # a test file, or one test of it
         file, _, name = test.partition("::")
         assert (ROOT / file).is_file(), f"{mutant['name']}: no test file {file}"
-        assert not name or name.split("[")[0] in _functions(ROOT / file), f"{mutant['name']}: no test {test}"
+        function = name.split("[")[0].rpartition("::")[2]   # a test, or a class's: "TestOne::test_two"
+        assert not name or function in _functions(ROOT / file), f"{mutant['name']}: no test {test}"
 
 
 def test_the_development_guide_counts_the_mutants():
