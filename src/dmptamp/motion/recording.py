@@ -180,7 +180,8 @@ def _savgol(pos: FloatArray, span: float, deriv: int, dt: float) -> FloatArray |
     window = min(2 * (int(round(span)) // 2) + 1, n - 1 + n % 2)
     if window < 5:
         return None
-    from scipy.signal import savgol_filter  # here: scipy.signal takes ~1 s to import, and only training reads a recording
+    # imported here: scipy.signal takes ~1 s to import, and only training from a recording needs it
+    from scipy.signal import savgol_filter
 
     out: FloatArray = savgol_filter(pos, window, 3, deriv=deriv, delta=dt, axis=0, mode="interp")
     return out
