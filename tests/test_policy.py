@@ -278,3 +278,43 @@ def test_load_refuses_settings_the_policy_cannot_have_been_trained_with(tmp_path
     out, err = capsys.readouterr()
     assert out == "" and err == f"dmptamp: error: {message}\n"
     assert main(["trajectory", "--rc", "0.5", "--rl", "1", "--policy", str(good), "--json", "-"]) == 0
+
+
+def test_a_remembered_shape_is_the_rollout_of_theta_and_goes_with_its_policy(small_policy):
+    """`motion.shapes.canonical`: DMP(trained.dmp).rollout(θ(r_c, r_L)) bit for bit, read-only, the same array
+    for the same situation, a memo per policy object that is dropped with it; out of range it raises, as θ."""
+    import gc
+
+    from dmptamp.motion import shapes
+    from dmptamp.motion.dmp import DMP
+
+    policy, _ = small_policy
+    dmp = DMP(policy.trained.dmp)
+    for r_c, r_L in [(0.2, 0.5), (0.7, 1.0), (0.2, 1.0)]:
+        shape = shapes.canonical(policy, r_c, r_L)
+        assert np.array_equal(shape, dmp.rollout(policy.theta(r_c, r_L))) and not shape.flags.writeable
+        assert shapes.canonical(policy, r_c, r_L) is shape
+    with pytest.raises(OutOfRangeError):
+        shapes.canonical(policy, 5.0, 0.5)
+    twin = dataclasses.replace(policy)
+    assert shapes.canonical(twin, 0.2, 0.5) is not shapes.canonical(policy, 0.2, 0.5)
+    assert np.array_equal(shapes.canonical(twin, 0.2, 0.5), shapes.canonical(policy, 0.2, 0.5))
+    key = id(twin)
+    del twin
+    gc.collect()
+    assert key not in shapes._MEMOS
+
+
+def test_a_free_move_s_r_l_is_rng_choice_s_draw():
+    """The grounder draws r_L for a move with nothing in the way as ``rng.choice(values)`` would, value and stream."""
+    from types import SimpleNamespace
+
+    from dmptamp.grounding.core import MotionCore
+
+    for seed in range(20):
+        for values in [(0.5,), (0.25, 1.0), tuple(np.linspace(0.1, 1.0, 10))]:
+            core = SimpleNamespace(policy=SimpleNamespace(r_L_values=values), rng=np.random.default_rng(seed))
+            theirs = np.random.default_rng(seed)
+            drawn = [MotionCore._drawn_r_L(core) for _ in range(30)]
+            assert drawn == [float(theirs.choice(values)) for _ in range(30)]
+            assert core.rng.bit_generator.state == theirs.bit_generator.state

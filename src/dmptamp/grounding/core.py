@@ -15,6 +15,7 @@ from dmptamp.errors import InputError, OutOfRangeError
 from dmptamp.grounding.records import TABLE_TOLERANCE, Motion, Situation
 from dmptamp.motion.dmp import DMP, Placement
 from dmptamp.motion.policy import Policy
+from dmptamp.motion.shapes import canonical
 from dmptamp.world.grasps import GRASP_MODES, turn_stretches, turned_parts, turning_parts
 from dmptamp.world.grid import Layout
 from dmptamp.world.hands import GripperGeometry, HandGeometry
@@ -51,6 +52,11 @@ class MotionCore:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.sloped = False   # H above the start plane (the grid's level moves), or above the line (stacks)
 
+    def _drawn_r_L(self) -> float:
+        """One of the policy's r_L values at random (§3.4.2): the draw of ``rng.choice(values)`` (an index from
+        ``integers(0, n)``, the same stream), without its conversion of the values to an array (~10 µs)."""
+        values = self.policy.r_L_values
+        return float(values[int(self.rng.integers(0, len(values)))])
 
     def placement(self, y0: FloatArray, g: FloatArray) -> Placement:
         """How a canonical shape is put onto a move: roto-dilatation (§2.2.1)."""
@@ -194,7 +200,7 @@ class MotionCore:
         elif obst.r_L is not None:
             r_L = obst.r_L
         else:  # nothing in the way: the steepness does not matter (§3.4.2)
-            r_L = float(self.rng.choice(self.policy.r_L_values))
+            r_L = self._drawn_r_L()
         r_c = max(obst.r_c, self.policy.rc_range[0])   # a recorded demonstration clears r_c,min by itself
         placement = placement or self.placement(y0, g)
         for corrections in range(self.cfg.max_corrections + 1):
@@ -205,7 +211,7 @@ class MotionCore:
                 raise Refusal(
                     f"the {kind} needs r_c = {shown} ({why}), beyond the policy's trained "
                     f"r_c* = {self.policy.rc_range[1]:g}; train with a larger [shaping] rc_star", float(r_c))
-            path = placement.apply(self.dmp.rollout(self.policy.theta(r_c, r_L)))
+            path = placement.apply(canonical(self.policy, r_c, r_L))   # θ → DMP, remembered per policy
             deficit = max(penetration(path, y0, g, swept), -TABLE_TOLERANCE - (path[:, 2].min() + lowest))
             if deficit <= 0.0:
                 seconds = situation.seconds + time.perf_counter() - start
