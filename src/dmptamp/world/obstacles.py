@@ -194,11 +194,13 @@ def penetration(path: FloatArray, start: FloatArray, goal: FloatArray, swept: li
     if not swept or not len(path):
         return 0.0
     z = path[:, 2]
-    # one row per sweep: (s_a, s_b, the part's bottom and top, the block's bottom and top); a sweep whose part
-    # passes above its block even at the path's lowest point cannot dip into it (rounding is monotone: exact; a
-    # NaN waypoint makes the lowest point NaN, which keeps every sweep, as the plain loop measures the others)
-    rows = np.array([(sw.s_a, sw.s_b, sw.part.bottom, sw.part.top, sw.block.bottom, sw.block.top) for sw in swept])
-    rows = rows[~(z.min() + rows[:, 2] >= rows[:, 5])]
+    # a sweep whose part passes above its block even at the path's lowest point cannot dip into it (rounding is
+    # monotone: exact; the same IEEE sum on Python floats; a NaN waypoint makes the lowest point NaN, which keeps
+    # every sweep, as the plain loop measures the others); one row per sweep left: (s_a, s_b, the part's bottom
+    # and top, the block's bottom and top)
+    lowest = float(z.min())
+    rows = np.array([(sw.s_a, sw.s_b, sw.part.bottom, sw.part.top, sw.block.bottom, sw.block.top) for sw in swept
+                     if not lowest + sw.part.bottom >= sw.block.top])
     if not len(rows):
         return 0.0
     s_a, s_b, part_bottom, part_top, block_bottom, block_top = rows.T[:, :, None]
