@@ -147,3 +147,18 @@ def test_continuous_steepness_is_no_steeper_than_the_obstacle_needs():
     wide = borders_for([(0.0, 0.3)], 0.3, 20, continuous=True)
     narrow = borders_for([(0.15, 0.15)], 0.3, 20, continuous=True)
     assert wide == (1.0, 20.0) and narrow == (10.0, 11.0)      # clamped to r_L ∈ [0.1, 1]
+
+
+def test_the_sweeps_ends_are_numpy_s_maximum_and_minimum_signed_zeros_and_nan_alike():
+    """`sweeps` takes its intervals' ends on Python floats as `np.maximum` and `np.minimum` take them (the array code
+    before it): the same floats, down to the sign of a zero, in the JSON that the same seed gives."""
+    import itertools
+    import math
+    import struct
+
+    from dmptamp.world.obstacles import _larger, _smaller
+
+    special = [0.0, -0.0, 1.5, -1.5, math.inf, -math.inf, math.nan, 1e-300]
+    for a, b in itertools.product(special, repeat=2):
+        for ours, theirs in ((_larger, np.maximum), (_smaller, np.minimum)):
+            assert struct.pack("<d", ours(a, b)) == struct.pack("<d", float(theirs(np.array([a]), np.array([b]))[0]))

@@ -98,40 +98,68 @@ class Sweep:
     s_b: float
 
 
-def footprints(boxes: list[Box]) -> FloatArray:
-    """The boxes' footprints as one (n, 4) array: centre x, y and half extents x, y."""
-    return np.array([(*b.centre, *b.half) for b in boxes])
-
-
 def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
-    """Every (part, block) pair whose footprints meet somewhere on the line through start and goal:
-    `sweep_interval` for all pairs at once (the same arithmetic, element by element)."""
-    start = np.asarray(start, float)
-    d = np.asarray(goal, float) - start
+    """Every (part, block) pair whose footprints meet somewhere on the line through start and goal, block by
+    block, part by part: `sweep_interval`'s floats (its plain loop is the reference in the tests).
+
+    On Python floats (a few dozen pairs: numpy's calls cost more than the arithmetic).  Each axis's interval is
+    [(gap − reach)/u, (gap + reach)/u], its ends swapped where u < 0: reach·sign(u) picks the lower end without a
+    comparison (x − (−r) is x + r exactly, and division by u rounds monotonically).  The intersection's ends are a
+    max and a min taken as numpy's `maximum` and `minimum` take them (`_larger`, `_smaller`), signed zeros and
+    NaN alike, so that these are the floats of the array code before."""
+    d = np.asarray(goal, float) - np.asarray(start, float)
     u = d / np.hypot(d[0], d[1])
     if not parts or not blocks:
         return []
-    part, block = footprints(parts), footprints(blocks)
-    part_c, part_h, block_c, block_h = part[:, :2], part[:, 2:], block[:, :2], block[:, 2:]
-    reach = part_h[None, :, :] + block_h[:, None, :]                   # (blocks, parts, axis)
-    gap = block_c[:, None, :] - (start[:2] + part_c)[None, :, :]
+    sx, sy = float(start[0]), float(start[1])
     ux, uy = float(u[0]), float(u[1])
     if abs(ux) >= 1e-12 and abs(uy) >= 1e-12:
-        # both axes at once.  Each axis's interval is [(gap − reach)/u, (gap + reach)/u], its ends swapped where u < 0;
-        # reach·sign(u) picks the lower end without a comparison (x − (−r) is x + r exactly, and division by u rounds
-        # monotonically): `sweep_interval`'s floats.  The intersection's ends are a max and a min, exact.
-        signed = reach * np.sign(u[:2])
-        low, high = (gap - signed) / u[:2], (gap + signed) / u[:2]
-        lo, hi = np.maximum(low[..., 0], low[..., 1]), np.minimum(high[..., 0], high[..., 1])
-        meet = lo < hi
-    else:              # along one axis only: the other's gap must be inside its reach throughout
-        k = 0 if abs(ux) >= 1e-12 else 1
-        a, b = (gap[..., k] - reach[..., k]) / u[k], (gap[..., k] + reach[..., k]) / u[k]
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        meet = (np.abs(gap[..., 1 - k]) < reach[..., 1 - k]) & (lo < hi)
-    rows, cols = np.nonzero(meet)
-    return [Sweep(parts[j], blocks[i], s_a, s_b)
-            for i, j, s_a, s_b in zip(rows.tolist(), cols.tolist(), lo[meet].tolist(), hi[meet].tolist(), strict=True)]
+        return _sweeps_both((sx, sy), (ux, uy), parts, blocks)
+    return _sweeps_along((sx, sy), 0 if abs(ux) >= 1e-12 else 1, ux if abs(ux) >= 1e-12 else uy, parts, blocks)
+
+
+def _sweeps_both(start: tuple[float, float], u: tuple[float, float], parts: list[Box],
+                 blocks: list[Box]) -> list[Sweep]:
+    """`sweeps` of a move along both axes."""
+    (sx, sy), (ux, uy) = start, u
+    found = []
+    for block in blocks:
+        (bx, by), (bhx, bhy) = block.centre, block.half
+        for part in parts:
+            (px, py), (phx, phy) = part.centre, part.half
+            rx, ry = phx + bhx, phy + bhy                      # reach
+            gx, gy = bx - (sx + px), by - (sy + py)            # gap: the block relative to the part at s = 0
+            rx, ry = (rx if ux > 0 else -rx), (ry if uy > 0 else -ry)
+            lo = _larger((gx - rx) / ux, (gy - ry) / uy)
+            hi = _smaller((gx + rx) / ux, (gy + ry) / uy)
+            if lo < hi:
+                found.append(Sweep(part, block, lo, hi))
+    return found
+
+
+def _sweeps_along(start: tuple[float, float], k: int, uk: float, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
+    """`sweeps` of a move along axis k only: the other axis's gap must be inside its reach throughout."""
+    found = []
+    for block in blocks:
+        for part in parts:
+            reach_k, reach_o = part.half[k] + block.half[k], part.half[1 - k] + block.half[1 - k]
+            gap_k = block.centre[k] - (start[k] + part.centre[k])
+            gap_o = block.centre[1 - k] - (start[1 - k] + part.centre[1 - k])
+            a, b = (gap_k - reach_k) / uk, (gap_k + reach_k) / uk
+            lo, hi = _smaller(a, b), _larger(a, b)
+            if abs(gap_o) < reach_o and lo < hi:
+                found.append(Sweep(part, block, lo, hi))
+    return found
+
+
+def _larger(a: float, b: float) -> float:
+    """numpy's ``maximum(a, b)``: b where they are equal (+0 and −0), NaN where either is."""
+    return a if a > b or a != a else b
+
+
+def _smaller(a: float, b: float) -> float:
+    """numpy's ``minimum(a, b)``: b where they are equal (+0 and −0), NaN where either is."""
+    return a if a < b or a != a else b
 
 
 def describe(
