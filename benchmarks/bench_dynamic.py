@@ -59,6 +59,7 @@ def scene(robot: str) -> tuple[Simulation, Scenario, np.ndarray]:
     scenario._crossing = Crossing(point - 0.6 * direction, point, direction, -10.0, 1.0, 100.0)
     scenario._current = Event(1, "intruder", 0.0)   # an event under way: the separation is measured
     scenario.step(sim)
+    mujoco.mj_forward(sim.model, sim.data)   # the forearm's geom where the step put it (as after a physics step)
     return sim, scenario, sim.robot_geoms
 
 

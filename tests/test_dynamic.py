@@ -180,3 +180,20 @@ def test_the_hand_reacts_within_one_control_step_on_every_seed(reduced_policy, s
     timed = [e.reaction_s for e in events if e.reaction_s is not None]
     assert timed and all(r <= 0.002 + 1e-9 for r in timed), timed
 
+
+
+def test_the_wrist_is_over_the_table_exactly_where_it_has_a_position():
+    """`Crossing.over_table` (what the separation asks every control step): from `start` to its return, both
+    ends included (a speed of 0.6 m/s makes the 0.6 m approach 1 s: every time below is exact), and `wrist(t)`
+    has a position exactly then."""
+    from dmptamp.sim.dynamic import APPROACH, Crossing
+
+    assert APPROACH == 0.6
+    crossing = Crossing(np.zeros(3), np.array([0.6, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), 2.0, 0.6, 1.5)
+    last = 2.0 + 1.0 + 1.5 + 1.0   # there, lingering, back
+    expected = {2.0: True, last: True, 3.7: True, np.nextafter(2.0, 0.0): False, np.nextafter(last, 9.0): False,
+                0.0: False, 9.0: False, math.inf: False, -math.inf: False}
+    for t, over in expected.items():
+        assert crossing.over_table(float(t)) is over, t
+    for t in [*expected, *np.linspace(0.0, 10.0, 2001), math.nan]:
+        assert crossing.over_table(float(t)) == (crossing.wrist(float(t)) is not None), t

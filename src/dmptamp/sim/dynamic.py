@@ -135,13 +135,18 @@ class Crossing:
     def wrist(self, t: float, cap: float = math.inf) -> np.ndarray | None:
         """Where the wrist is at time t (None: not over the table yet, or gone), never more than `cap` m
         along its line (where it stopped short of the robot)."""
+        if not self.over_table(t):
+            return None
         travel = APPROACH / self.speed
         s = t - self.start
-        if s < 0 or s > 2 * travel + self.linger:
-            return None
         along = min(s, travel) if s <= travel + self.linger else 2 * travel + self.linger - s
         out: np.ndarray = self.origin + self.direction * min(along * self.speed, cap)
         return out
+
+    def over_table(self, t: float) -> bool:
+        """Whether the wrist is over the table at time t (where `wrist` is not None), without its position."""
+        s = t - self.start
+        return not (s < 0 or s > 2 * (APPROACH / self.speed) + self.linger)
 
     def along(self, t: float) -> float:
         """How far along its line (m) the wrist is scheduled to be at time t."""
@@ -269,9 +274,9 @@ class Scenario:
         none: what a `RestWatch` follows each control step."""
         if self._crossing is None or self._current is None:
             return None
-        if self._crossing.wrist(float(sim.data.time) - self._t0) is None:
+        if not self._crossing.over_table(float(sim.data.time) - self._t0):
             return None
-        g = sim.model.geom(INTRUDER).id
+        g = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM, INTRUDER)
         centre, axis = sim.data.geom_xpos[g], sim.data.geom_xmat[g].reshape(3, 3)[:, 2]
         half = float(sim.model.geom_size[g][1])
         return np.array([centre - half * axis, centre + half * axis])
@@ -339,10 +344,10 @@ class Scenario:
         """The least distance between the forearm and `geoms` (m; inf when it is not over the table)."""
         if self._crossing is None or self._current is None:
             return math.inf
-        if self._crossing.wrist(float(sim.data.time) - self._t0) is None:
+        if not self._crossing.over_table(float(sim.data.time) - self._t0):
             return math.inf
         model, data = sim.model, sim.data
-        g = model.geom(INTRUDER).id
+        g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, INTRUDER)
         reach = sim.settings.reaction.monitoring.slowdown_m + 0.05
         # a list of Python ints, not numpy's, and a list, not a generator: a third less per control step
         return float(min([mujoco.mj_geomDistance(model, data, g, h, reach, None) for h in geoms.tolist()]))
