@@ -103,8 +103,8 @@ def sweeps(start: FloatArray, goal: FloatArray, parts: list[Box], blocks: list[B
     block, part by part: `sweep_interval`'s floats (its plain loop is the reference in the tests).
 
     On Python floats (a few dozen pairs: numpy's calls cost more than the arithmetic).  Each axis's interval is
-    [(gap − reach)/u, (gap + reach)/u], its ends swapped where u < 0: reach·sign(u) picks the lower end without a
-    comparison (x − (−r) is x + r exactly, and division by u rounds monotonically).  The intersection's ends are a
+    [(gap − reach)/u, (gap + reach)/u], its ends swapped where u < 0: the reach taken with the sign of u gives the
+    lower end first (x − (−r) is x + r exactly, and division by u rounds monotonically).  The intersection's ends are a
     max and a min taken as numpy's `maximum` and `minimum` take them (`_larger`, `_smaller`), signed zeros and
     NaN alike, so that these are the floats of the array code before."""
     d = np.asarray(goal, float) - np.asarray(start, float)
