@@ -122,13 +122,14 @@ def _sweeps_both(start: tuple[float, float], u: tuple[float, float], parts: list
                  blocks: list[Box]) -> list[Sweep]:
     """`sweeps` of a move along both axes."""
     (sx, sy), (ux, uy) = start, u
+    # each part where the TCP stands at s = 0, and its half extents
+    placed = [(part, sx + part.centre[0], sy + part.centre[1], *part.half) for part in parts]
     found = []
     for block in blocks:
         (bx, by), (bhx, bhy) = block.centre, block.half
-        for part in parts:
-            (px, py), (phx, phy) = part.centre, part.half
+        for part, px, py, phx, phy in placed:
             rx, ry = phx + bhx, phy + bhy                      # reach
-            gx, gy = bx - (sx + px), by - (sy + py)            # gap: the block relative to the part at s = 0
+            gx, gy = bx - px, by - py                          # gap: the block relative to the part at s = 0
             rx, ry = (rx if ux > 0 else -rx), (ry if uy > 0 else -ry)
             lo = _larger((gx - rx) / ux, (gy - ry) / uy)
             hi = _smaller((gx + rx) / ux, (gy + ry) / uy)
@@ -139,15 +140,17 @@ def _sweeps_both(start: tuple[float, float], u: tuple[float, float], parts: list
 
 def _sweeps_along(start: tuple[float, float], k: int, uk: float, parts: list[Box], blocks: list[Box]) -> list[Sweep]:
     """`sweeps` of a move along axis k only: the other axis's gap must be inside its reach throughout."""
+    o = 1 - k
+    placed = [(part, start[k] + part.centre[k], start[o] + part.centre[o], part.half[k], part.half[o])
+              for part in parts]   # each part where the TCP stands at s = 0, and its half extents
     found = []
     for block in blocks:
-        for part in parts:
-            reach_k, reach_o = part.half[k] + block.half[k], part.half[1 - k] + block.half[1 - k]
-            gap_k = block.centre[k] - (start[k] + part.centre[k])
-            gap_o = block.centre[1 - k] - (start[1 - k] + part.centre[1 - k])
+        bk, bo, bhk, bho = block.centre[k], block.centre[o], block.half[k], block.half[o]
+        for part, pk, po, phk, pho in placed:
+            reach_k, gap_k = phk + bhk, bk - pk
             a, b = (gap_k - reach_k) / uk, (gap_k + reach_k) / uk
             lo, hi = _smaller(a, b), _larger(a, b)
-            if abs(gap_o) < reach_o and lo < hi:
+            if abs(bo - po) < pho + bho and lo < hi:
                 found.append(Sweep(part, block, lo, hi))
     return found
 
