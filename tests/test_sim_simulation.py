@@ -210,3 +210,67 @@ def test_jaws_that_close_on_nothing_never_follow_the_place_path():
     report = sim.execute_pickplace(PickPlace(pick, place, "cube1", "cell13", "cell15"))
     assert report.failure.startswith("cube1 not grasped")
     assert np.allclose(sim.tcp, pick[-1], atol=0.002)                # it stayed where it closed
+
+
+# -- blocks at rest sleep (SimSettings.sleep) ------------------------------------------------------------------
+
+def _asleep(sim, cube):
+    return sim.data.tree_asleep[sim.model.body_treeid[sim.model.body(cube).id]] >= 0
+
+
+def test_blocks_at_rest_sleep_and_wake_when_touched_or_moved():
+    """Asleep while nothing touches them; the cube the hand picks wakes and is carried; a sleeping block that a
+    fault sets down elsewhere is seen there; with `sleep=False` nothing ever sleeps."""
+    layout = Layout()
+    state = {c: None for c in layout.grid.cells}
+    state.update(cell11="cube1", cell12="cube2", cell19="cube3")
+    sim = Simulation(layout, state)
+    sim.hold(0.05, "reset")
+    assert all(_asleep(sim, c) for c in ("cube1", "cube2", "cube3"))
+    assert not sim.data.tree_asleep[sim.model.body_treeid[sim.model.body("hand").id]] >= 0   # actuated: never
+    report = sim.execute_trapezoid("cube1", "cell11", "cell13")
+    assert report.success and sim.observe().state["cell13"] == "cube1"
+    assert _asleep(sim, "cube3")
+    assert sim.set_cube_down("cube3", layout.xy("cell17"), clearance=0.005, settle=0.1)   # a fault moves it
+    assert sim.observe().state["cell17"] == "cube3" and sim.observe().state["cell19"] is None
+    awake = Simulation(layout, state, settings=SimSettings(sleep=False))
+    awake.hold(0.3, "reset")
+    assert not any(_asleep(awake, c) for c in ("cube1", "cube2", "cube3"))
+
+
+def _outcome(data):
+    """An experiment's JSON without what the physics' last digits and the clock change: times, tracking."""
+    if isinstance(data, dict):
+        return {k: _outcome(v) for k, v in data.items()
+                if not (k.endswith("_s") or k in ("seconds", "motion_s_median_per_action") or "tracking" in k)}
+    return [_outcome(v) for v in data] if isinstance(data, list) else data
+
+
+def test_sleeping_blocks_change_no_outcome_of_an_experiment(reduced_policy, monkeypatch):
+    """§3.4's experiment with blocks asleep at rest and with every body awake: the same JSON but for the clocks and
+    the tracking (the physics differ in their last digits)."""
+    import dataclasses
+
+    from dmptamp.experiments.rearrangement import run_experiment, to_json
+    from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.sim import hand_world
+
+    spec = ExperimentSpec.of(runs=2, seed=3)
+    asleep = _outcome(to_json(spec, run_experiment(reduced_policy, spec)))
+    load = hand_world.HandWorld._load
+
+    def awake(self, *args):
+        self.settings = dataclasses.replace(self.settings, sleep=False)
+        load(self, *args)
+
+    monkeypatch.setattr(hand_world.HandWorld, "_load", awake)
+    assert _outcome(to_json(spec, run_experiment(reduced_policy, spec))) == asleep
+
+
+def test_a_simulation_that_blows_up_is_an_execution_error_naming_its_time_and_phase():
+    from dmptamp.errors import ExecutionError
+
+    sim = lone_cube()
+    sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube1").id]] = 1e20   # MuJoCo: "huge value in QACC"
+    with pytest.raises(ExecutionError, match=r"the simulation became unstable at t = 0\.\d+ s \(move\)"):
+        sim.step("move")

@@ -118,15 +118,24 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
     return body, equality, actuator
 
 
+def _entries(ids: list[int]) -> slice | np.ndarray:
+    """Entries of a MuJoCo array: a slice where the ids are consecutive (the same entries, read or written
+    without numpy's fancy indexing), else the ids."""
+    first = int(ids[0])
+    return slice(first, first + len(ids)) if [int(i) for i in ids] == list(range(first, first + len(ids))) \
+        else np.array(ids)
+
+
 class GripperController:
     """Reads and commands the gripper of a compiled model."""
 
     def __init__(self, model: mujoco.MjModel, spec: GripperSpec) -> None:
         self.spec = spec
-        self._tcp_qpos = np.array([model.joint(j).qposadr[0] for j in TCP_JOINTS])
-        self._tcp_qvel = np.array([model.joint(j).dofadr[0] for j in TCP_JOINTS])
+        # the three slides' entries as slices (they are consecutive): a step's command and reading ~2 µs sooner
+        self._tcp_qpos = _entries([model.joint(j).qposadr[0] for j in TCP_JOINTS])
+        self._tcp_qvel = _entries([model.joint(j).dofadr[0] for j in TCP_JOINTS])
         self._jaw_qpos = np.array([model.joint(j).qposadr[0] for j in FINGER_JOINTS])
-        self._tcp_act = np.array([model.actuator(j).id for j in TCP_JOINTS])
+        self._tcp_act = _entries([model.actuator(j).id for j in TCP_JOINTS])
         self._yaw_qpos, self._yaw_qvel = model.joint(YAW_JOINT).qposadr[0], model.joint(YAW_JOINT).dofadr[0]
         self._yaw_act = model.actuator(YAW_JOINT).id
         self._jaw_act = np.array([model.actuator(j).id for j in FINGER_JOINTS])

@@ -6,6 +6,12 @@ it servoes the TCP along a path (`follow`: the target of each step's start time,
 velocity fed forward), holds, closes and opens the jaws; and every physics step (`step`) feeds the
 contact watch and shows the recorder, and lets a subclass move the surroundings on around it.
 What an action is and how it is judged is the simulator's (`sim.simulation`).
+
+Sleep (`SimSettings.sleep`, on by default): MuJoCo puts a block whose velocity stays below its sleep tolerance
+to sleep and skips it (kinematics, collisions between sleeping blocks, the solver) until an awake body touches
+it — the hand, a carried block, the intruding forearm — or its position is written (a fault's `_put`).  The hand
+is actuated and never sleeps.  Most blocks stand still during most of an action: the physics step takes half
+the time, and every outcome of the experiments is the one measured with every body awake (docs/results.md).
 """
 
 from __future__ import annotations
@@ -52,7 +58,10 @@ class HandWorld:
         """Compile the scene `xml` holding `cubes`, put the open hand at `tcp` turned by `yaw`, let it settle."""
         s = self.settings
         self.model = mujoco.MjModel.from_xml_string(xml)
+        if s.sleep:
+            self.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
         self.data = mujoco.MjData(self.model)
+        self._unstable = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]   # a live view: read every step
         self.cubes = cubes
         self._cube_body = {c: self.model.body(c).id for c in self.cubes}
         self._hand = s.hand.controller(self.model, s.timestep)
@@ -203,7 +212,7 @@ class HandWorld:
         tcp = self._surroundings_move()
         mujoco.mj_step(self.model, self.data)
         self._surroundings_measure(tcp)
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        if self._unstable.number:
             raise ExecutionError(f"the simulation became unstable at t = {self.data.time:.3f} s ({phase})")
         if self._watch is not None:
             self._watch.update(self.data, phase)

@@ -9,7 +9,8 @@ on which cell), so the simulator and the planner can never disagree about the wo
 * the hand (`sim.hand`): the floating gripper of `sim.gripper` or the Panda arm of `sim.panda`.
 
 Physics options are those measured to make friction grasps reliable (DESIGN.md): the
-`implicitfast` integrator, elliptic friction cones with impratio 10, condim 3, friction 1.
+`implicitfast` integrator, elliptic friction cones with impratio 10, condim 3, friction 1.  Blocks at
+rest sleep (`SimSettings.sleep`, set where the scene is compiled: `sim.hand_world`).
 """
 
 from __future__ import annotations

@@ -39,6 +39,7 @@ class SimSettings:
     hand: HandSpec = field(default_factory=GripperSpec)
     criteria: SuccessCriteria = field(default_factory=SuccessCriteria)
     reaction: ReactiveSettings = field(default_factory=ReactiveSettings)   # while something moves near the robot
+    sleep: bool = True              # blocks at rest sleep: MuJoCo skips them until touched or moved (`sim.hand_world`)
 
     def __post_init__(self) -> None:
         times = [self.timestep, self.motion_time, self.settle_time, self.close_time, self.open_time]
