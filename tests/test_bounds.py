@@ -1,5 +1,5 @@
 """The closed-form lower bound of grid tasks (`task.bounds`): exact against A* + LM-cut on partial goals, and
-the proof that lets ``fd`` take LAMA's plan on grids larger than the thesis'."""
+the proof that lets ``fd`` take the closed form's plan, or LAMA's, on grids larger than the thesis'."""
 
 from __future__ import annotations
 
@@ -34,38 +34,66 @@ def test_the_bound_is_the_optimum_of_partial_goals(seed):
     assert len(plan_task(grid, initial, partial, "fd").actions) == moves_lower_bound(initial, conditions)
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_fd_on_a_larger_grid_takes_lamas_plan_where_it_meets_the_bound(seed, monkeypatch):
-    grid = GridSpec(rows=4, cols=4)
-    initial, goal = random_task(grid, 14, np.random.default_rng(seed))
+def _searches(monkeypatch) -> list[str]:
+    """The planner of every search `plan_task` asks Fast Downward for, from now on."""
     calls: list[str] = []
     solve = rearrangement.solve_sas
     monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    return calls
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_fd_on_a_larger_grid_takes_the_closed_forms_plan_as_long_as_a_stars(seed, monkeypatch):
+    grid = GridSpec(rows=4, cols=4)
+    initial, goal = random_task(grid, 14, np.random.default_rng(seed))
+    calls = _searches(monkeypatch)
+    built = plan_task(grid, initial, goal, "fd")
+    assert calls == [] and built.planner == "closed-form"   # no search at all
+    assert len(built.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
+    monkeypatch.setattr(rearrangement, "THESIS_CELLS", 16)     # the same task by A* + LM-cut alone
+    assert len(plan_task(grid, initial, goal, "fd").actions) == len(built.actions) and calls == ["fd"]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_where_the_closed_form_has_no_plan_fd_takes_lamas_where_it_meets_the_bound(seed, monkeypatch):
+    grid = GridSpec(rows=4, cols=4)
+    initial, goal = random_task(grid, 14, np.random.default_rng(seed))
+    calls = _searches(monkeypatch)
+    monkeypatch.setattr(rearrangement, "closed_form_plan", lambda *a: None)   # as where no cell is left for it
     proven = plan_task(grid, initial, goal, "fd")
     assert calls == ["fd-lama"] and proven.planner == "fd"   # no A* search was needed
     assert len(proven.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
-    monkeypatch.setattr(rearrangement, "THESIS_CELLS", 16)     # the same task by A* + LM-cut alone
-    assert len(plan_task(grid, initial, goal, "fd").actions) == len(proven.actions) and calls[-1] == "fd"
 
 
-def test_where_lamas_plan_misses_the_bound_fd_takes_the_closed_forms(monkeypatch):
+def test_where_lamas_plan_would_miss_the_bound_fd_searches_nothing(monkeypatch):
     """5×5, 24 cubes, seed 1: LAMA's plan has 28 actions, the bound 26; A* + LM-cut alone took 22 s to prove 26
-    (`python -m benchmarks bound`). The closed form's plan meets the bound: optimal, no A* search."""
+    (`python -m benchmarks bound`). The closed form's plan meets the bound: optimal, no search."""
     grid = GridSpec(rows=5, cols=5)
     initial, goal = random_task(grid, 24, np.random.default_rng(1))
-    calls: list[str] = []
-    solve = rearrangement.solve_sas
-    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    calls = _searches(monkeypatch)
     result = plan_task(grid, initial, goal, "fd")
-    assert calls == ["fd-lama"] and result.planner == "closed-form" and len(result.actions) == 26
+    assert calls == [] and result.planner == "closed-form" and len(result.actions) == 26
+
+
+def test_a_grid_pddl_file_of_a_larger_grid_takes_the_same_way(monkeypatch):
+    """`plan DOMAIN PROBLEM` with `fd` on a 4×4 grid file: the closed form's plan, validated against the file's
+    own domain (A* + LM-cut took seconds on such files before)."""
+    from dmptamp.task.pddl import parse_domain, parse_problem
+
+    grid = GridSpec(rows=4, cols=4)
+    initial, goal = random_task(grid, 14, np.random.default_rng(2))
+    task_domain = parse_domain(rearrangement.domain_text())
+    problem = parse_problem(rearrangement.problem_text(grid, initial, goal), task_domain)
+    calls = _searches(monkeypatch)
+    result = rearrangement.solve_problem(task_domain, problem, "fd")
+    assert calls == [] and result.planner == "closed-form"
+    assert len(result.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
 
 
 def test_the_thesis_grid_keeps_a_star_and_lm_cut(monkeypatch):
     grid = GridSpec(rows=3, cols=3)
     initial, goal = random_task(grid, 8, np.random.default_rng(0))
-    calls: list[str] = []
-    solve = rearrangement.solve_sas
-    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    calls = _searches(monkeypatch)
     plan_task(grid, initial, goal, "fd")
     assert calls == ["fd"]
 
@@ -76,9 +104,7 @@ def test_a_plan_of_lamas_longer_than_the_bound_goes_to_a_star(monkeypatch):
     against 26 on 5×5; the closed form made to find none, as where the table leaves it no free cell)."""
     grid = GridSpec(rows=4, cols=4)
     initial, goal = random_task(grid, 14, np.random.default_rng(0))
-    calls: list[str] = []
-    solve = rearrangement.solve_sas
-    monkeypatch.setattr(rearrangement, "solve_sas", lambda *a, **k: calls.append(a[2]) or solve(*a, **k))
+    calls = _searches(monkeypatch)
     monkeypatch.setattr(rearrangement, "moves_lower_bound", lambda *a: moves_lower_bound(*a) - 1)
     monkeypatch.setattr(rearrangement, "closed_form_plan", lambda *a: None)
     assert plan_task(grid, initial, goal, "fd").planner == "fd"

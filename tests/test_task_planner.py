@@ -66,7 +66,8 @@ def test_random_tasks_get_valid_plans(planner, rows, cols, cubes):
     grid = GridSpec(rows, cols)
     initial, goal = random_task(grid, cubes, np.random.default_rng(rows + 10 * cols + 100 * cubes))
     result = plan_task(grid, initial, goal, planner)
-    assert result.planner == planner and result.actions
+    larger = planner == "fd" and rows * cols > 9   # fd takes the closed form's plan there (`test_bounds`)
+    assert result.planner == ("closed-form" if larger else planner) and result.actions
     assert independently_valid(domain_text(), grid_problem(grid, initial, goal).text, result.actions)
     assert len(result.actions) >= min_moves(initial, goal)
     s = result.seconds

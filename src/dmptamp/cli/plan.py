@@ -41,7 +41,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                         help="a task file: TOML (a grid task, or stacks with [[places]] or [[blocks]]; see "
                              "examples/), a PDDL problem of the grid domain, or one of the competitions' blocks world")
     parser.add_argument("--planner", choices=PLANNERS, default="fd",
-                        help="fd: A* + LM-cut, optimal (default); fd-lama: LAMA's first iteration, for large "
+                        help="fd: optimal, A* + LM-cut (on grids larger than 3×3 the closed form's plan first, "
+                             "then LAMA's where it meets the lower bound; default); fd-lama: LAMA's first iteration, "
+                             "for large "
                              "tasks; pyperplan: pure-Python A* + LM-cut; closed-form: a grid task's optimal plan "
                              "without search, in milliseconds (fd where it does not apply)")
     parser.add_argument("--time-limit", type=float, metavar="S", help="give up after S seconds (exit code 3)")

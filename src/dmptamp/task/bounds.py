@@ -14,9 +14,9 @@ and cycles, and cycles share no cube: LB counts each once.  LB is admissible, wh
 cells; with free cells the goal says nothing of, left for the cycles and for the cubes it wants away, it
 is the optimum (every path is moved from its free end, every cycle through a free cell: `task.closed_form`).
 
-`task.rearrangement.plan_task` uses it: a plan of LAMA's whose length meets LB is optimal, so A* +
-LM-cut need not prove it; where LAMA's is longer, the plan `task.closed_form` builds to meet LB is taken
-(on grids larger than the thesis' 3 × 3, so that the thesis' experiments keep their own plans).
+`task.rearrangement.plan_task` uses it on grids larger than the thesis' 3 × 3 (whose experiments keep A*'s own
+plans): the plan `task.closed_form` builds to meet LB is taken first, and where it has none, a plan of LAMA's
+whose length meets LB is optimal, so A* + LM-cut need not prove it.
 """
 
 from __future__ import annotations

@@ -111,8 +111,9 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
     requirements: where they bind (`sas.binding`), every action of the plan can be grasped and
     released in some yaw, which is checked (`check_grasps`); a task no such plan solves is a
     `NoPlanError` that names the requirements.  ``fd`` on a grid larger than the thesis' 3 × 3 without
-    them first asks LAMA, and takes its plan where it meets the closed-form lower bound
-    (`task.bounds`): optimal all the same.  `constraints` are moves the motion layer refused
+    them takes the closed form's plan (`task.closed_form`, optimal by construction), else LAMA's where it meets
+    the closed-form lower bound (`task.bounds`): optimal all the same (`_without_astar`).  `constraints` are
+    moves the motion layer refused
     (`task.grid_constraints`): the task is then planned in Table 3.1's pickplace encoding, which carries them.
     """
     started = time.perf_counter()
@@ -138,8 +139,7 @@ def plan_task(grid: GridSpec, initial: State, goal: Goal, planner: str = "fd", *
         name += f" under {len(constraints)} constraint(s) from motion"
     result = None
     if rules is None and not constraints:
-        result = _closed_form(initial, conditions, started) if planner == CLOSED_FORM else \
-            _proven_by_bound(grid, (initial, conditions), name, planner, (time_limit, started, encoding))
+        result = _without_astar((grid.cells, initial, conditions), name, planner, (time_limit, started, encoding))
     if result is None:
         result = _plan_sas((grid.cells, initial, conditions), name, searched(planner), time_limit=time_limit,
                            started=started,
@@ -203,20 +203,27 @@ def check_grasps(rules: GraspRules, initial: State, plan: list[Action]) -> None:
 THESIS_CELLS = 9   # the thesis' 3 × 3 grid: its tasks keep A* + LM-cut's own plans (the experiments' results)
 
 
-def _proven_by_bound(grid: GridSpec, task: tuple[State, dict[str, str]], name: str, planner: str,
-                     how: tuple[float | None, float, str]) -> PlanResult | None:
-    """For ``fd`` on a grid larger than the thesis': LAMA's plan where its length meets the closed-form lower
-    bound (`task.bounds`), which proves it optimal without A*; where it is longer, the plan that meets the bound
-    by construction (`task.closed_form`, its planner named so); None where neither does (A* then plans)."""
-    if planner != "fd" or len(grid.cells) <= THESIS_CELLS:
+def _without_astar(grid_state: tuple[list[str], State, dict[str, str]], name: str, planner: str,
+                   how: tuple[float | None, float, str]) -> PlanResult | None:
+    """An optimal plan without A* + LM-cut's proof, or None (A* then plans).
+
+    For ``closed-form`` on any grid, and for ``fd`` on a grid larger than the thesis' (whose experiments keep
+    A*'s own plans): the closed form's plan (`task.closed_form`), optimal by construction, its planner named so.
+    Where it has none, ``fd`` on a larger grid takes LAMA's plan where its length meets the closed-form lower
+    bound (`task.bounds`), which proves it optimal."""
+    cells, initial, conditions = grid_state
+    larger = len(cells) > THESIS_CELLS
+    if planner == CLOSED_FORM or (planner == "fd" and larger):
+        built = _closed_form(initial, conditions, how[1])
+        if built is not None:
+            return built
+    if searched(planner) != "fd" or not larger:
         return None
-    initial, conditions = task
     time_limit, started, encoding = how
-    found = _plan_sas((grid.cells, initial, conditions), name, "fd-lama", time_limit=time_limit, started=started,
-                      encoding=encoding)
+    found = _plan_sas(grid_state, name, "fd-lama", time_limit=time_limit, started=started, encoding=encoding)
     if len(found.actions) != moves_lower_bound(initial, conditions):
-        return _closed_form(initial, conditions, started)
-    return PlanResult(found.actions, planner, found.seconds)
+        return None
+    return PlanResult(found.actions, "fd", found.seconds)
 
 
 def _closed_form(initial: State, conditions: dict[str, str], started: float) -> PlanResult | None:
@@ -263,7 +270,7 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
         check_room(*grid_state[1:], str(problem.path))
     if grid_state is None or planner == "pyperplan":
         return solve(task_domain, problem, planner, time_limit=time_limit, started=started)
-    result = _closed_form(*grid_state[1:], started) if planner == CLOSED_FORM else None
+    result = _without_astar(grid_state, str(problem.path), planner, (time_limit, started, "auto"))
     result = result or _plan_sas(grid_state, str(problem.path), searched(planner), time_limit=time_limit,
                                  started=started, encoding="auto")
     validate_plan(task_domain, problem, result.actions)
