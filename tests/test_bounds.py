@@ -90,6 +90,19 @@ def test_a_grid_pddl_file_of_a_larger_grid_takes_the_same_way(monkeypatch):
     assert len(result.actions) == moves_lower_bound(initial, goal_conditions(grid, initial, goal))
 
 
+def test_closed_form_without_its_plan_goes_to_a_star_at_once_and_fd_asks_lama_first(monkeypatch):
+    """4×4, 15 cubes, the one free cell wanted as air while cube2 wants cube1's cell: the construction has no
+    cell to put cube1 on (A* finds 3 moves through the cells the goal names); `closed-form` then searches with
+    A* + LM-cut alone, `fd` asks LAMA first (its plan of 3 misses the bound of 2)."""
+    grid = GridSpec(rows=4, cols=4)
+    initial = {c: f"cube{i + 1}" for i, c in enumerate(grid.cells[:-1])} | {grid.cells[-1]: None}
+    goal = {grid.cells[0]: "cube2", grid.cells[-1]: None}
+    calls = _searches(monkeypatch)
+    assert plan_task(grid, initial, goal, "closed-form").planner == "fd" and calls == ["fd"]
+    calls.clear()
+    assert len(plan_task(grid, initial, goal, "fd").actions) == 3 and calls == ["fd-lama", "fd"]
+
+
 def test_the_thesis_grid_keeps_a_star_and_lm_cut(monkeypatch):
     grid = GridSpec(rows=3, cols=3)
     initial, goal = random_task(grid, 8, np.random.default_rng(0))

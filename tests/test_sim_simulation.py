@@ -238,25 +238,42 @@ def test_blocks_at_rest_sleep_and_wake_when_touched_or_moved():
     assert not any(_asleep(awake, c) for c in ("cube1", "cube2", "cube3"))
 
 
+CHANGED_BY_SLEEP = ("seconds", "seconds_per_run", "motion_s_median_per_action", "r_c", "offsets_mm", "worst_offset_mm",
+                    "min_separation_m")
+
+
 def _outcome(data):
-    """An experiment's JSON without what the physics' last digits and the clock change: times, tracking."""
+    """An experiment's JSON without what the clock and the physics' last digits change: times, tracking, r_c (of
+    the blocks as observed), the towers' offsets, the separation from the forearm."""
     if isinstance(data, dict):
-        return {k: _outcome(v) for k, v in data.items()
-                if not (k.endswith("_s") or k in ("seconds", "motion_s_median_per_action") or "tracking" in k)}
+        return {k: _outcome(v) for k, v in data.items() if not (k.endswith(("_s", "_s_per_run")) or "tracking" in k
+                or k in CHANGED_BY_SLEEP)}
     return [_outcome(v) for v in data] if isinstance(data, list) else data
 
 
-def test_sleeping_blocks_change_no_outcome_of_an_experiment(reduced_policy, monkeypatch):
-    """§3.4's experiment with blocks asleep at rest and with every body awake: the same JSON but for the clocks and
-    the tracking (the physics differ in their last digits)."""
+SLEEPY_SPECS = {   # what wakes blocks: the hand (§3.4), faults that move them, the forearm (a mocap body), towers
+    "§3.4": {"runs": 2, "seed": 3},
+    "faults": {"runs": 2, "seed": 1, "faults": 0.5},
+    "intruder": {"runs": 1, "seed": 0, "dynamic": ("intruder",), "dynamic_rate": 1.0},
+    "towers": {"runs": 1, "seed": 2, "places": 4, "blocks": 5},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", SLEEPY_SPECS)
+def test_sleeping_blocks_change_no_outcome_of_an_experiment(kind, reduced_policy, monkeypatch):
+    """An experiment with blocks asleep at rest and with every body awake: the same JSON but for the clocks, the
+    tracking and the poses' last digits (r_c, the towers' offsets)."""
     import dataclasses
 
-    from dmptamp.experiments.rearrangement import run_experiment, to_json
+    from dmptamp.api import experiment
     from dmptamp.experiments.spec import ExperimentSpec
+    from dmptamp.experiments.stacking import StackSpec
     from dmptamp.sim import hand_world
 
-    spec = ExperimentSpec.of(runs=2, seed=3)
-    asleep = _outcome(to_json(spec, run_experiment(reduced_policy, spec)))
+    options = SLEEPY_SPECS[kind]
+    spec = StackSpec(**options) if kind == "towers" else ExperimentSpec.of(**options)
+    asleep = _outcome(experiment(reduced_policy, spec).data)
     load = hand_world.HandWorld._load
 
     def awake(self, *args):
@@ -264,7 +281,7 @@ def test_sleeping_blocks_change_no_outcome_of_an_experiment(reduced_policy, monk
         load(self, *args)
 
     monkeypatch.setattr(hand_world.HandWorld, "_load", awake)
-    assert _outcome(to_json(spec, run_experiment(reduced_policy, spec))) == asleep
+    assert _outcome(experiment(reduced_policy, spec).data) == asleep
 
 
 def test_a_simulation_that_blows_up_is_an_execution_error_naming_its_time_and_phase():

@@ -127,8 +127,9 @@ def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | Non
     Args:
         task: a grid `Task` (planned from its initial to its goal arrangement) or a `StackTask` (to a state
             where its goal's `On` facts hold).
-        planner: "fd" (optimal, A* + LM-cut), "fd-lama" (satisficing), "pyperplan" or "closed-form" (grid tasks;
-            the closed form: an optimal plan without search, "fd" where it does not apply).
+        planner: "fd" (optimal, A* + LM-cut; on grids larger than 3 × 3 the closed form's plan first), "fd-lama"
+            (satisficing), "pyperplan" or "closed-form" (grid tasks; the closed form: an optimal plan without
+            search, "fd" where it does not apply).
         time_limit: the search's bound in s; None: no bound.
 
     Returns:

@@ -34,9 +34,10 @@ it back there, as the online loop of `tamp` does.
 Keywords of `gymnasium.make`: ``rows``, ``cols``, ``cubes`` (default: all cells but one), ``robot``
 (as ``--robot``: "gripper", "panda" or a built-in arm), ``pitch`` (v_X, v_Y) in m (``--pitch``; Table 3.2's 0.10, 0.15),
 ``policy`` (a `Policy`, a path, or None for `api.cached_policy`), ``planner`` ("fd", "fd-lama",
-"pyperplan", "closed-form"; default "fd", optimal, up to 9 cells, and "fd-lama", satisficing, beyond: A* with
-LM-cut takes seconds to minutes where cubes must swap on larger grids; "closed-form" is optimal and takes
-milliseconds on any grid where its construction applies, else it is "fd"), ``plan_time_limit`` (s for the plan of
+"pyperplan", "closed-form"; default "fd", optimal, up to 9 cells, and "fd-lama", satisficing, beyond: a plan for
+every task in well under a second, where "fd" takes the closed form's plan in milliseconds but A* with LM-cut,
+seconds to minutes where cubes must swap, wherever the construction does not apply; "closed-form" is optimal and
+takes milliseconds on any grid where its construction applies, else it is "fd"), ``plan_time_limit`` (s for the plan of
 ``info["plan"]``, default 10; none in time: an empty plan), ``max_steps``, ``goal_bonus``,
 ``render_mode`` and the frame's ``width`` and ``height``.  Grids hold at most 100 cells, as on the
 command line.  `reset` takes no options.  A step after the episode terminated changes nothing and

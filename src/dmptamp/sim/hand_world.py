@@ -11,7 +11,8 @@ Sleep (`SimSettings.sleep`, on by default): MuJoCo puts a block whose velocity s
 to sleep and skips it (kinematics, collisions between sleeping blocks, the solver) until an awake body touches
 it — the hand, a carried block, the intruding forearm — or its position is written (a fault's `_put`).  The hand
 is actuated and never sleeps.  Most blocks stand still during most of an action: the physics step takes half
-the time, and every outcome of the experiments is the one measured with every body awake (docs/results.md).
+the time.  In the seven experiments of docs/results.md every count of the JSON is the one measured with every
+body awake; poses, r_c and the tracking differ in their last digits.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 - `pddl`: reading and checking PDDL (STRIPS with :typing, :equality, :negative-preconditions) with
   file:line errors;
 - `strips`: plan steps (`Action`), STRIPS instantiation, successor and plan validation;
-- `planner`: the backends "fd" (A* + LM-cut), "fd-lama" (LAMA's first iteration), "pyperplan";
+- `planner`: the backends "fd" (A* + LM-cut; on grids larger than 3 × 3 the closed form's plan first), "fd-lama"
+  (LAMA's first iteration), "pyperplan";
 - `rearrangement`: the grid domain of Table 3.1: problems from grid states, `plan_task`, `apply`,
   and `solve_problem` for PDDL files (the grid domain's on the SAS fast path of `sas`);
 - `sas`: grid tasks in Fast Downward's SAS format, in the pick/place encoding;

@@ -210,14 +210,14 @@ def _without_astar(grid_state: tuple[list[str], State, dict[str, str]], name: st
     For ``closed-form`` on any grid, and for ``fd`` on a grid larger than the thesis' (whose experiments keep
     A*'s own plans): the closed form's plan (`task.closed_form`), optimal by construction, its planner named so.
     Where it has none, ``fd`` on a larger grid takes LAMA's plan where its length meets the closed-form lower
-    bound (`task.bounds`), which proves it optimal."""
+    bound (`task.bounds`), which proves it optimal; ``closed-form`` goes to A* at once."""
     cells, initial, conditions = grid_state
     larger = len(cells) > THESIS_CELLS
     if planner == CLOSED_FORM or (planner == "fd" and larger):
         built = _closed_form(initial, conditions, how[1])
         if built is not None:
             return built
-    if searched(planner) != "fd" or not larger:
+    if planner != "fd" or not larger:   # closed-form without its plan: A* at once, as before
         return None
     time_limit, started, encoding = how
     found = _plan_sas(grid_state, name, "fd-lama", time_limit=time_limit, started=started, encoding=encoding)
