@@ -23,8 +23,10 @@ from dmptamp.world.observation import SuccessCriteria
 class SimSettings:
     """How the simulator runs: time steps, phases, the grasp height, the hand, the success check, the reactions.
 
-    Time steps and phase durations (s), the grasp height (m), the hand, the success criteria and the
-    reactive controller.  The grasp height must suit the hand and the blocks: `HandSpec.grasp_height` gives it.
+    Time steps and phase durations (s), the grasp height (m), the hand, the success criteria, the
+    reactive controller, and whether blocks at rest sleep (MuJoCo skips them until touched or moved: the
+    physics step in half the time, every count of the experiments the same; `sim.hand_world`).  The grasp
+    height must suit the hand and the blocks: `HandSpec.grasp_height` gives it.
     """
 
     timestep: float = 0.002         # 5 ms lets a 0.2 kg block creep 2–6 mm down the pads
