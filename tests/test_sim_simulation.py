@@ -225,7 +225,7 @@ def test_blocks_at_rest_sleep_and_wake_when_touched_or_moved():
     state = {c: None for c in layout.grid.cells}
     state.update(cell11="cube1", cell12="cube2", cell19="cube3")
     sim = Simulation(layout, state)
-    sim.hold(0.05, "reset")
+    sim.hold(0.4, "reset")   # still for a tenth of a second or two at the sleep tolerance (`SLEEP_TOLERANCE`)
     assert all(_asleep(sim, c) for c in ("cube1", "cube2", "cube3"))
     assert not sim.data.tree_asleep[sim.model.body_treeid[sim.model.body("hand").id]] >= 0   # actuated: never
     report = sim.execute_trapezoid("cube1", "cell11", "cell13")
@@ -238,13 +238,13 @@ def test_blocks_at_rest_sleep_and_wake_when_touched_or_moved():
     assert not any(_asleep(awake, c) for c in ("cube1", "cube2", "cube3"))
 
 
-CHANGED_BY_SLEEP = ("seconds", "seconds_per_run", "motion_s_median_per_action", "r_c", "offsets_mm", "worst_offset_mm",
-                    "min_separation_m")
+CHANGED_BY_SLEEP = ("seconds", "seconds_per_run", "motion_s_median_per_action", "r_c", "yaw", "offsets_mm",
+                    "worst_offset_mm", "min_separation_m")
 
 
 def _outcome(data):
-    """An experiment's JSON without what the clock and the physics' last digits change: times, tracking, r_c (of
-    the blocks as observed), the towers' offsets, the separation from the forearm."""
+    """An experiment's JSON without what the clock and the physics' last digits change: times, tracking, r_c and
+    the grasp's yaw (of the blocks as observed), the towers' offsets, the separation from the forearm."""
     if isinstance(data, dict):
         return {k: _outcome(v) for k, v in data.items() if not (k.endswith(("_s", "_s_per_run")) or "tracking" in k
                 or k in CHANGED_BY_SLEEP)}
@@ -288,6 +288,6 @@ def test_a_simulation_that_blows_up_is_an_execution_error_naming_its_time_and_ph
     from dmptamp.errors import ExecutionError
 
     sim = lone_cube()
-    sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube1").id]] = 1e20   # MuJoCo: "huge value in QACC"
+    sim.data.xfrc_applied[sim.model.body("cube1").id, 2] = 1e30   # MuJoCo: "Nan, Inf or huge value in QACC"
     with pytest.raises(ExecutionError, match=r"the simulation became unstable at t = 0\.\d+ s \(move\)"):
         sim.step("move")

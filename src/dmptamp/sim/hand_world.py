@@ -7,12 +7,13 @@ velocity fed forward), holds, closes and opens the jaws; and every physics step 
 contact watch and shows the recorder, and lets a subclass move the surroundings on around it.
 What an action is and how it is judged is the simulator's (`sim.simulation`).
 
-Sleep (`SimSettings.sleep`, on by default): MuJoCo puts a block whose velocity stays below its sleep tolerance
-to sleep and skips it (kinematics, collisions between sleeping blocks, the solver) until an awake body touches
-it — the hand, a carried block, the intruding forearm — or its position is written (a fault's `_put`).  The hand
-is actuated and never sleeps.  Most blocks stand still during most of an action: the physics step takes half
-the time.  In the seven experiments of docs/results.md every count of the JSON is the one measured with every
-body awake; poses, r_c and the tracking differ in their last digits.
+Sleep (`SimSettings.sleep`, on by default): MuJoCo puts a block whose velocity stays below its sleep
+tolerance (`SLEEP_TOLERANCE`) to sleep and skips it (kinematics, collisions between sleeping blocks, the
+solver) until an awake body touches it — the hand, a carried block, the intruding forearm — or its position is
+written (a fault's `_put`).  The hand is actuated and never sleeps.  Most blocks stand still during most of an
+action: the physics step takes well under half the time.  In the seven experiments of docs/results.md every
+count of the JSON is the one measured with every body awake; poses, r_c, grasp yaws and the tracking differ in
+their last digits.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ __all__ = ["HandWorld", "Recorder"]
 
 RESET_SETTLE_TIME = 0.1  # s simulated after a reset so that an action starts from rest
 RESET_MOVE = 0.002       # m a block may shift sideways at a reset (a tower's blocks settle down); more: pushed
+SLEEP_TOLERANCE = 1e-5   # MuJoCo's weighted velocity under which a block may sleep; its default 1e-3 froze a block
+                         # settling on a tower 0.31 mm off (0.001 mm awake, 0.002 mm at 1e-5), as fast (docs/results.md)
 
 
 class Recorder(Protocol):
@@ -61,6 +64,7 @@ class HandWorld:
         self.model = mujoco.MjModel.from_xml_string(xml)
         if s.sleep:
             self.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+            self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
         self.data = mujoco.MjData(self.model)
         self._unstable = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]   # a live view: read every step
         self.cubes = cubes
