@@ -89,6 +89,7 @@ def demonstrate(op: Operator) -> Log:
     rng = np.random.default_rng(op.seed)
     layout = Layout(grid=GridSpec(rows=1, cols=op.goal + 1))
     settings = SimSettings(sleep=False)   # every body awake, as the recordings of tests/data/demos/ were made
+    # (with blocks asleep they came out the same within the test's 1 µm; awake, they are made as they were)
     grasp, place = (grasp_pose(layout, c, settings.grasp_height) for c in ("cell11", f"cell1{op.goal + 1}"))
     above = np.array([0.0, 0.0, APPROACH])
     sim = Simulation(layout, {c: ("cube1" if c == "cell11" else None) for c in layout.grid.cells}, settings=settings,
