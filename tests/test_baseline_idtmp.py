@@ -6,8 +6,9 @@ import numpy as np
 from dmptamp.baselines import idtmp
 from dmptamp.baselines.rrt import MotionResult, RRTConnectPlanner
 from dmptamp.experiments.comparison import execute
+from dmptamp.task.grid_domain import domain
 from dmptamp.task.random_tasks import task_of_length
-from dmptamp.task.rearrangement import domain, grid_problem, min_moves
+from dmptamp.task.rearrangement import grid_problem, min_moves
 from dmptamp.task.strips import validate_plan
 from dmptamp.world.grid import Layout
 

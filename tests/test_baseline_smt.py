@@ -5,8 +5,9 @@ import pytest
 
 from dmptamp.baselines.smt import TaskEncoding
 from dmptamp.errors import InputError, PlannerTimeout
+from dmptamp.task.grid_domain import domain
 from dmptamp.task.random_tasks import task_of_length
-from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves
+from dmptamp.task.rearrangement import apply, grid_problem, min_moves
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, random_task
 

@@ -78,11 +78,12 @@ def test_where_lamas_plan_would_miss_the_bound_fd_searches_nothing(monkeypatch):
 def test_a_grid_pddl_file_of_a_larger_grid_takes_the_same_way(monkeypatch):
     """`plan DOMAIN PROBLEM` with `fd` on a 4×4 grid file: the closed form's plan, validated against the file's
     own domain (A* + LM-cut took seconds on such files before)."""
+    from dmptamp.task.grid_domain import domain_text
     from dmptamp.task.pddl import parse_domain, parse_problem
 
     grid = GridSpec(rows=4, cols=4)
     initial, goal = random_task(grid, 14, np.random.default_rng(2))
-    task_domain = parse_domain(rearrangement.domain_text())
+    task_domain = parse_domain(domain_text())
     problem = parse_problem(rearrangement.problem_text(grid, initial, goal), task_domain)
     calls = _searches(monkeypatch)
     result = rearrangement.solve_problem(task_domain, problem, "fd")

@@ -136,7 +136,7 @@ def test_other_domains_go_through_the_translator(no_translator):
 def test_the_thesis_untyped_table_3_1_takes_the_fast_path(no_translator):
     """Table 3.1 as the thesis prints it (no types; cells are what the init puts things on), and a problem
     without types: the SAS path, the same optimal plan, validated against that domain."""
-    from dmptamp.task.rearrangement import TABLE_3_1_UNTYPED
+    from dmptamp.task.grid_domain import TABLE_3_1_UNTYPED
 
     grid = GridSpec(3, 3)
     initial, goal = task_of_length(grid, 8, 10, np.random.default_rng(3))

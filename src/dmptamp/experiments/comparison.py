@@ -39,9 +39,10 @@ from dmptamp.experiments.engines.parallel import Engine, Serial, map_items
 from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
+from dmptamp.task.grid_domain import domain
 from dmptamp.task.planner import PLANNERS
 from dmptamp.task.random_tasks import task_of_length
-from dmptamp.task.rearrangement import apply, domain, grid_problem, min_moves, plan_task
+from dmptamp.task.rearrangement import apply, grid_problem, min_moves, plan_task
 from dmptamp.task.strips import Action, validate_plan
 from dmptamp.world.grid import GridSpec, Layout, State, cube_cells
 from dmptamp.world.hands import GRASP_HEIGHT, GripperGeometry, grasp_pose, start_pose

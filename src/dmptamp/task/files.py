@@ -38,8 +38,9 @@ from pathlib import Path
 
 from dmptamp.errors import InputError
 from dmptamp.task.blocksworld import is_blocksworld, task_from_blocksworld
+from dmptamp.task.grid_domain import domain
 from dmptamp.task.pddl import Problem, parse_problem, read_text
-from dmptamp.task.rearrangement import check_problem, domain
+from dmptamp.task.rearrangement import check_problem
 from dmptamp.task.stack_files import is_stack_file, problem_layout, stack_task_from_toml
 from dmptamp.world.grid import AIR, PITCH, cell_name, check_grid_size
 from dmptamp.world.stacks import StackTask

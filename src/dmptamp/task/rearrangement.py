@@ -2,7 +2,8 @@
 
 A grid state maps every cell to the cube on it or None (PDDL: ``(on ?cell air)``).  This module
 writes PDDL problems from such states, plans them, and gives the same STRIPS semantics directly
-on grid states (`apply`, `check_plan`) for the online loop, which replans from observed states.
+on grid states (`apply`, `check_plan`) for the online loop, which replans from observed states.  The domain
+itself, and which PDDL files are it whatever their spelling, is `task.grid_domain`.
 
 A goal is either a whole configuration (a `State`: every cell and what must be on it) or a partial
 one: some cells and what must be on them (cell → cube, or None for air), or a mapping cube → cell,
@@ -11,18 +12,16 @@ leaving the other cubes and cells free.
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Sequence
-from importlib import resources
 
 from dmptamp.errors import InputError, InvalidPlanError, NoPlanError, PDDLError
 from dmptamp.task.bounds import moves_lower_bound
 from dmptamp.task.closed_form import closed_form_plan
 from dmptamp.task.grid_constraints import Blocked
+from dmptamp.task.grid_domain import domain, grid_problem_state
 from dmptamp.task.limits import no_plan
-from dmptamp.task.pddl import Domain, Problem, parse_domain, parse_problem
-from dmptamp.task.pddl_syntax import Atom
+from dmptamp.task.pddl import Domain, Problem, parse_problem
 from dmptamp.task.planner import CLOSED_FORM, PlanResult, Seconds, check_request, searched, solve, solve_sas
 from dmptamp.task.sas import binding, encoding_for, pickplace_steps, task_sas
 from dmptamp.task.strips import Action, validate_plan
@@ -30,16 +29,6 @@ from dmptamp.world.grasps import GraspRules
 from dmptamp.world.grid import AIR, GridSpec, State, check_state, cube_cells, cube_order
 
 Goal = State | dict[str, str]  # cell → cube | None, or cube → cell
-
-
-def domain_text() -> str:
-    """The domain of Table 3.1, as shipped in ``dmptamp/task/domain.pddl``."""
-    return resources.files("dmptamp.task").joinpath("domain.pddl").read_text(encoding="utf-8")
-
-
-@functools.cache
-def domain() -> Domain:
-    return parse_domain(domain_text(), "domain.pddl")
 
 
 def goal_conditions(grid: GridSpec, initial: State, goal: Goal) -> dict[str, str]:
@@ -275,66 +264,6 @@ def solve_problem(task_domain: Domain, problem: Problem, planner: str = "fd", *,
                                  started=started, encoding="auto")
     validate_plan(task_domain, problem, result.actions)
     return _timed(result, started)
-
-
-# Table 3.1 as the thesis prints it, without types: its cells are the first arguments of `on` in a problem's init
-TABLE_3_1_UNTYPED = """(define (domain table-3-1) (:requirements :strips) (:constants air) (:predicates (on ?x ?y))
-  (:action pickplace :parameters (?from ?to ?cube) :precondition (and (on ?to air) (on ?from ?cube))
-   :effect (and (on ?from air) (on ?to ?cube) (not (on ?to air)) (not (on ?from ?cube)))))"""
-
-
-@functools.cache
-def untyped_domain() -> Domain:
-    return parse_domain(TABLE_3_1_UNTYPED, "Table 3.1")
-
-
-def is_grid_domain(task_domain: Domain) -> bool:
-    """Whether `task_domain` is Table 3.1's domain, typed as `domain.pddl` or untyped as the thesis prints it:
-    the same types, constant, predicate and action, up to the domain's name and the names of the action's
-    parameters."""
-    return _structure(task_domain) in (_structure(domain()), _structure(untyped_domain()))
-
-
-def _structure(task_domain: Domain) -> tuple[object, ...]:
-    actions = []
-    for name, schema in sorted(task_domain.actions.items()):
-        rename = {var: f"?{k}" for k, (var, _) in enumerate(schema.parameters)}
-
-        def terms(atoms: tuple[Atom, ...], rename: dict[str, str] = rename) -> frozenset[Atom]:
-            return frozenset((a[0], *(rename.get(t, t) for t in a[1:])) for a in atoms)
-
-        actions.append((name, tuple(t for _, t in schema.parameters), terms(schema.precondition), terms(schema.add),
-                        terms(schema.delete), terms(schema.negative_precondition), schema.equal, schema.distinct))
-    return (sorted(task_domain.types.items()), sorted(task_domain.constants.items()),
-            sorted(task_domain.predicates.items()), actions)
-
-
-def grid_problem_state(task_domain: Domain, problem: Problem) -> tuple[list[str], State, dict[str, str]] | None:
-    """(cells, initial state, goal conditions) of a grid-domain problem whose initial state gives every
-    cell exactly one content and whose goal names only cubes on the grid; None for anything else
-    (another domain, negative or equality goals, a typed content on a cell that is no cube: pickplace cannot
-    move it), which the translator then plans."""
-    if not is_grid_domain(task_domain) or problem.goal_negative or problem.goal_equal or problem.goal_distinct:
-        return None
-    cells = [o for o, t in problem.objects.items() if t == "cell"]
-    if not task_domain.types:   # untyped (Table 3.1 as printed): a cell is what something is on in the init
-        firsts = {atom[1] for atom in problem.init if atom[0] == "on"}
-        cells = [o for o in problem.objects if o in firsts]
-    initial: dict[str, str | None] = {}
-    for atom in problem.init:
-        if atom[0] != "on" or atom[1] in initial:
-            return None
-        initial[atom[1]] = None if atom[2] == AIR else atom[2]
-    conditions = {atom[1]: atom[2] for atom in problem.goal}
-    placed = [c for c in initial.values() if c is not None]
-    present = set(placed)
-    consistent = (len(placed) == len(present) and len(conditions) == len(problem.goal)
-                  and set(conditions.values()) <= present | {AIR})
-    movable = not task_domain.types or all(problem.objects.get(c) == "cube" for c in present)   # others stay
-    if set(initial) != set(cells) or not consistent or not set(conditions) <= set(cells) or present & set(cells) \
-            or not movable:
-        return None
-    return cells, initial, conditions
 
 
 def apply(state: State, action: Action) -> State:
