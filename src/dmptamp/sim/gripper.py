@@ -118,12 +118,12 @@ def gripper_mjcf(spec: GripperSpec) -> tuple[str, str, str]:
     return body, equality, actuator
 
 
-def _entries(ids: list[int]) -> slice | np.ndarray:
-    """Entries of a MuJoCo array: a slice where the ids are consecutive (the same entries, read or written
-    without numpy's fancy indexing), else the ids."""
+def _entries(ids: list[int]) -> slice:
+    """The consecutive entries `ids` of a MuJoCo array as a slice (read or written without numpy's fancy
+    indexing); `gripper_mjcf` declares the TCP's slides and their actuators one after the other."""
     first = int(ids[0])
-    return slice(first, first + len(ids)) if [int(i) for i in ids] == list(range(first, first + len(ids))) \
-        else np.array(ids)
+    assert [int(i) for i in ids] == list(range(first, first + len(ids))), ids
+    return slice(first, first + len(ids))
 
 
 class GripperController:
