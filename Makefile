@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test test-fast lint docs bench clean
+.PHONY: install demo test test-ray checks test-fast lint docs bench clean
 
 install: $(STAMP)
 
@@ -20,9 +20,15 @@ $(STAMP): pyproject.toml Makefile
 demo: $(STAMP)
 	$(BIN)/dmptamp demo
 
-# on every core (pytest-xdist), then the tests that start Ray one at a time (the `ray` marker: pyproject.toml)
-test: lint docs
+# the tests that start Ray, one at a time (the `ray` marker: pyproject.toml), beside lint and the documentation site
+# (the Ray tests mostly wait on their clusters; each job's output shown when it ends), then the others on every core
+test: $(STAMP)
+	$(MAKE) --no-print-directory -j2 --output-sync=target test-ray checks
 	$(BIN)/python -m pytest -n auto -m "not ray" --durations=10
+
+checks: lint docs
+
+test-ray: $(STAMP)
 	$(BIN)/python -m pytest -m ray
 
 # the inner loop: every test but the slow ones (`slow`: 5 s or more) and Ray's, on every core, no lint

@@ -30,3 +30,12 @@ def reduced_policy():
     cfg = Config()
     return train(dataclasses.replace(cfg, shaping=dataclasses.replace(cfg.shaping, repeats=2)), seed=0,
                  precision_samples=50).policy
+
+
+@pytest.fixture
+def few_frames(monkeypatch):
+    """Videos at 5 frames per simulated second instead of `render.FPS` (30): a clip's frames are most of a
+    demo test's time, and what it checks (a clip written, embedded, of a run that completed) stays."""
+    from dmptamp.sim import render
+
+    monkeypatch.setattr(render, "FPS", 5)

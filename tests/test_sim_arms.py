@@ -133,7 +133,7 @@ def test_links_that_touch_at_home_are_left_out_of_the_limit():
 
 
 @pytest.mark.slow
-def test_the_demo_shows_an_arm_s_pick_and_place_on_video(reduced_policy, tmp_path):
+def test_the_demo_shows_an_arm_s_pick_and_place_on_video(reduced_policy, tmp_path, few_frames):
     """`make demo` adds one pick-and-place per arm to the report (`arm_NAME.mp4`), here the UR5e's."""
     import json
 

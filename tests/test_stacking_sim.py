@@ -262,7 +262,7 @@ def test_a_block_pushed_off_its_tower_is_put_back_from_where_it_lies(reduced_pol
 
 
 @pytest.mark.slow
-def test_the_demo_builds_a_tower_on_video_and_the_report_shows_it(reduced_policy, tmp_path):
+def test_the_demo_builds_a_tower_on_video_and_the_report_shows_it(reduced_policy, tmp_path, few_frames):
     from dmptamp.cli.demo import tower_run
     from dmptamp.experiments.reporting.report import write_report
 

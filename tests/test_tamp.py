@@ -204,14 +204,14 @@ def test_the_totals_add_up_every_action_of_every_run(policy):
 
 
 class SlowRecorder:
-    """A recorder that takes 0.4 ms a frame, like a slow renderer."""
+    """A recorder that takes 0.1 ms a frame, like a slow renderer (a second or so in a run)."""
 
     def __init__(self) -> None:
         self.frames = 0
 
     def capture(self, model, data, caption):
         self.frames += 1
-        deadline = time.perf_counter() + 0.0004
+        deadline = time.perf_counter() + 0.0001
         while time.perf_counter() < deadline:
             pass
 
@@ -225,7 +225,7 @@ def test_the_runs_and_actions_times_leave_rendering_out(policy):
     started = time.perf_counter()
     [run] = run_experiment(policy, spec, viewer=slow)
     total = time.perf_counter() - started
-    rendered = slow.frames * 0.0004
+    rendered = slow.frames * 0.0001
     assert slow.frames > 1000 and run.render_s >= rendered
     assert run.seconds <= total - rendered + 0.05
     assert sum(a.exec_s for a in run.record.actions) <= run.seconds

@@ -27,6 +27,8 @@ from tqdm import tqdm
 
 from dmptamp.errors import InputError
 
+FPS = 30   # frames per simulated second of a video (`run --video`, the demo's clips): read when a recorder is made
+
 
 @dataclass(frozen=True)
 class _Snapshot:
@@ -38,10 +40,12 @@ class _Snapshot:
 class VideoRecorder:
     """Writes frames of the simulation at `fps` (simulated time) into an MP4 at `path`.
 
-    `azimuth` is the camera's heading in degrees (MuJoCo's convention: 90 looks along +Y)."""
+    `fps` defaults to `FPS`; `azimuth` is the camera's heading in degrees (MuJoCo's convention: 90 looks
+    along +Y)."""
 
-    def __init__(self, path: str | Path, *, fps: int = 30, width: int = 640, height: int = 480,
+    def __init__(self, path: str | Path, *, fps: int | None = None, width: int = 640, height: int = 480,
                  azimuth: float = 60.0, progress: bool = True) -> None:
+        fps = FPS if fps is None else fps
         if fps <= 0 or width < 16 or height < 16 or width % 16 or height % 16:
             raise InputError(f"video needs fps > 0 and a size in multiples of 16 pixels, got {fps}, {width}×{height}")
         self.path = Path(path)
