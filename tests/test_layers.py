@@ -12,6 +12,7 @@ table in docs/development.md lists the packages in this order
 from __future__ import annotations
 
 import ast
+import functools
 import re
 import subprocess
 import sys
@@ -64,16 +65,29 @@ def imports(package: Path, path: Path, known: dict[str, Path]) -> list[tuple[int
     name = module_name(package, path)
     here = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            found += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                parts = here.split(".")[: len(here.split(".")) - node.level + 1]
-                base = ".".join(parts + ([node.module] if node.module else []))
-            found += [(node.lineno, f"{base}.{a.name}" if f"{base}.{a.name}" in known else base) for a in node.names]
+    for line, module, level, names in import_statements(path.read_text(encoding="utf-8")):
+        if level is None:   # import a, b
+            found += [(line, alias) for alias in names]
+            continue
+        base = module or ""
+        if level:
+            parts = here.split(".")[: len(here.split(".")) - level + 1]
+            base = ".".join(parts + ([module] if module else []))
+        found += [(line, f"{base}.{a}" if f"{base}.{a}" in known else base) for a in names]
     return found
+
+
+@functools.cache   # the checks read the same ~150 files again and again (a copy of the package differs in one)
+def import_statements(text: str) -> tuple[tuple[int, str | None, int | None, tuple[str, ...]], ...]:
+    """(line, module, level, names) of every import statement of a source text, wherever it stands; level None
+    for `import a, b` (names a, b), else `from module import names` at that relative level."""
+    found = []
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Import):
+            found.append((node.lineno, None, None, tuple(alias.name for alias in node.names)))
+        elif isinstance(node, ast.ImportFrom):
+            found.append((node.lineno, node.module, node.level, tuple(a.name for a in node.names)))
+    return tuple(found)
 
 
 def layer_part(module: str) -> str:
