@@ -23,8 +23,11 @@ demo: $(STAMP)
 # the tests that start Ray, one at a time (the `ray` marker: pyproject.toml), beside lint and the documentation site
 # (the Ray tests mostly wait on their clusters; each job's output shown when it ends), then the others on every core
 test: $(STAMP)
+	@echo "make test: the Ray tests, one at a time, beside lint and the docs (each part's output shows when it ends)"
 	$(MAKE) --no-print-directory -j2 --output-sync=target test-ray checks
+	@echo "make test: the rest of the suite, on every core"
 	$(BIN)/python -m pytest -n auto -m "not ray" --durations=10
+	@echo "make test: every check passed"
 
 checks: lint docs
 

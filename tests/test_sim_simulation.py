@@ -284,9 +284,10 @@ def test_sleeping_blocks_change_no_outcome_of_an_experiment(kind, reduced_policy
     assert _outcome(experiment(reduced_policy, spec).data) == asleep
 
 
-def test_a_simulation_that_blows_up_is_an_execution_error_naming_its_time_and_phase():
+def test_a_simulation_that_blows_up_is_an_execution_error_naming_its_time_and_phase(tmp_path, monkeypatch):
     from dmptamp.errors import ExecutionError
 
+    monkeypatch.chdir(tmp_path)   # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
     sim = lone_cube()
     sim.data.xfrc_applied[sim.model.body("cube1").id, 2] = 1e30   # MuJoCo: "Nan, Inf or huge value in QACC"
     with pytest.raises(ExecutionError, match=r"the simulation became unstable at t = 0\.\d+ s \(move\)"):
