@@ -43,9 +43,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--planner", choices=PLANNERS, default="fd",
                         help="fd: optimal, A* + LM-cut (on grids larger than 3×3 the closed form's plan first, "
                              "then LAMA's where it meets the lower bound; default); fd-lama: LAMA's first iteration, "
-                             "for large "
-                             "tasks; pyperplan: pure-Python A* + LM-cut; closed-form: a grid task's optimal plan "
-                             "without search, in milliseconds (fd where it does not apply)")
+                             "for large tasks; pyperplan: pure-Python A* + LM-cut; closed-form: a grid task's "
+                             "optimal plan without search, in milliseconds (fd where it does not apply)")
     parser.add_argument("--time-limit", type=float, metavar="S", help="give up after S seconds (exit code 3)")
     add_json_option(parser, "{plan, length, planner, seconds: {translate, search, wall}}")
     grid = parser.add_argument_group("the grid (of --random, or of a PDDL --task whose name does not say)")

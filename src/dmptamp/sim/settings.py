@@ -25,7 +25,7 @@ class SimSettings:
 
     Time steps and phase durations (s), the grasp height (m), the hand, the success criteria, the
     reactive controller, and whether blocks at rest sleep (MuJoCo skips them until touched or moved: the
-    physics step in half the time, every count of the experiments the same; `sim.hand_world`).  The grasp
+    physics step in less than half the time, every count of the experiments the same; `sim.hand_world`).  The grasp
     height must suit the hand and the blocks: `HandSpec.grasp_height` gives it.
     """
 
