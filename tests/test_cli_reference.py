@@ -93,3 +93,36 @@ def test_help_loads_neither_the_simulator_nor_the_baselines_solvers():
     assert done.returncode == 0, done.stderr[-2000:]
     loaded = {line.split("|")[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
     assert not loaded & {"mujoco", "z3", "ompl", "ray", "gymnasium"}, sorted(loaded & {"mujoco", "z3", "ompl", "ray"})
+
+
+def test_a_command_s_own_parser_is_the_one_of_the_whole_command_line():
+    """`main` builds the parser of the command it is given alone (`build_parser(name)`): the same options,
+    defaults and help as in the parser of every command; a name that is no command gets them all."""
+    whole = _subparsers(build_parser())
+    for name, parser in whole.items():
+        alone = _subparsers(build_parser(name))
+        assert list(alone) == [name]
+        assert alone[name].format_help() == parser.format_help(), name
+        assert _defaults(alone[name]) == _defaults(parser), name
+    for other in ("common", "stacks", "nonsense", "--version"):
+        assert list(_subparsers(build_parser(other))) == list(whole)
+
+
+def _defaults(parser: argparse.ArgumentParser) -> dict[str, object]:
+    """The values a command is run with when no option is given (its function by name: a lambda is made anew)."""
+    values = {**{a.dest: a.default for a in parser._actions}, **parser._defaults}
+    for inner in _subparsers(parser).values():
+        values.update(_defaults(inner))
+    return {k: f"{v.__module__}.{v.__qualname__}" if callable(v) else v for k, v in values.items()}
+
+
+def test_a_short_command_loads_no_other_command():
+    """`dmptamp plan` imports the plan command alone: not `run`'s, `demo`'s or `bench`'s modules."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from dmptamp.cli import main; code = main(['plan', '--random', '--seed', '1']); "
+            "print(code, sorted(m for m in sys.modules if m.startswith('dmptamp.cli.') and m != 'dmptamp.cli.plan'))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "0 ['dmptamp.cli.common']"

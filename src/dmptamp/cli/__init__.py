@@ -2,7 +2,9 @@
 
 Every module in this package that defines ``register(subparsers)`` adds one sub-command; the
 function it registers (``set_defaults(func=...)``) receives the parsed arguments and returns an
-exit code.  Errors of type `DmptampError` become one line on stderr and their exit code.
+exit code.  Errors of type `DmptampError` become one line on stderr and their exit code.  `main` imports
+the module of the command it is given alone (`dmptamp plan` starts in about two thirds of the time the
+whole command line's parser takes to build); `--help` and a name that is no command build them all.
 """
 
 from __future__ import annotations
@@ -42,18 +44,21 @@ every --json takes a PATH, or '-' for stdout.  Exit codes: 0 success; 1 an actio
 world; 2 bad input (options, files, values); 3 no plan exists, or the planner ran out of time."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every sub-command, or of `command` alone: only its module is imported then (the others'
+    imports, the simulator's among them, are most of a short command's start).  A `command` that names no
+    sub-command gets every one, so that argparse lists them."""
     parser = _Parser(prog="dmptamp", description=DESCRIPTION, epilog=EPILOG,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"dmptamp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        register = getattr(module, "register", None)
+    names = [m.name for m in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name) if not m.name.startswith("_")]
+    for name in [command] if command in names else names:
+        register = getattr(importlib.import_module(f"{__name__}.{name}"), "register", None)
         if register is not None:
             register(sub)
+    if command is not None and command not in sub.choices:
+        return build_parser()
     return parser
 
 
@@ -105,7 +110,8 @@ class _PipeSafe:
 
 def main(argv: list[str] | None = None) -> int:
     single_blas_thread()
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
