@@ -259,7 +259,9 @@ def test_a_journal_is_only_resumed_by_its_own_experiment_and_keeps_its_runs_mean
     book.close()
     kept = path.read_bytes()
     for other, words in (({"policy_sha256": "b"}, "another policy"), ({"task_sha256": "t"}, "another task"),
-                         ({"runs": 9}, "another number of runs")):
+                         ({"runs": 9}, "another number of runs"),
+                         ({"experiment": {**SPEC.to_json(), "seed": 99}},
+                          rf"other settings: seed {SPEC.seed} in the journal, 99 now\)")):
         with pytest.raises(InputError, match=words):
             Journal.open(path, {**header, **other}, resume=True)
     Journal.open(path, header, resume=False).close()           # a fresh start that never got to a run ...

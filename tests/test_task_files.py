@@ -113,6 +113,15 @@ def test_a_content_that_is_no_cube_is_refused_as_a_grid_task_and_left_to_the_tra
     assert "no plan exists" in capsys.readouterr().err
 
 
+def test_a_task_file_of_another_domain_says_which_and_what_plans_it(capsys):
+    """A competition problem of another domain given as --task: its domain named, and `plan DOMAIN PROBLEM`."""
+    problem = ROOT / "tests" / "data" / "ipc" / "satellite" / "problem.pddl"
+    assert main(["plan", "--task", str(problem)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "a problem of domain 'satellite'" in err and "dmptamp plan DOMAIN PROBLEM" in err
+    assert main(["plan", str(ROOT / "tests" / "data" / "ipc" / "satellite" / "domain.pddl"), str(problem)]) == 0
+
+
 def test_a_goal_that_leaves_cubes_out_is_partial(tmp_path):
     task = read_task(SWAP)
     text = problem_text(task.grid, task.initial, {"cube1": "cell13"}, "grid2x3")   # once refused

@@ -30,9 +30,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 DESCRIPTION = """\
-Task and motion planning for rearranging cubes on a grid: Fast Downward plans pickplace actions, a
-policy trained by PI^BB and Levenberg-Marquardt turns each into obstacle-avoiding DMP hand paths, and
-MuJoCo executes them with a floating gripper or a Franka Panda, replanning when the world differs."""
+Task and motion planning for rearranging cubes on a grid and blocks in towers: Fast Downward plans the
+actions, a policy trained by PI^BB and Levenberg-Marquardt turns each into obstacle-avoiding DMP hand paths,
+and MuJoCo executes them with a floating gripper, a Franka Panda, five more arms or your own MJCF arm,
+replanning when the world differs."""
 
 EPILOG = """\
 start here:

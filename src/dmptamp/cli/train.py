@@ -111,7 +111,8 @@ def demonstration_table(demo: Demonstration) -> str:
             lines.append(f"  note: {f.rests_cut_s:.2f} s of rests of 0.5 s or longer cut out of {f.source}'s transfer")
         lines.append(f"  {f.source}: transfer cut by {'the gripper' if f.cut == 'gripper' else 'rest'}, "
                      f"{f.duration_s:.2f} s, {f.samples} samples, {f.length_m * 1000:.0f} mm at heading "
-                     f"{f.heading_deg:.0f}°, pitch {f.pitch_deg:.1f}°; lateral {f.lateral_max_mm:.2f} mm dropped; "
+                     f"{round(f.heading_deg)}°, pitch {round(f.pitch_deg, 1) + 0.0:.1f}°; "   # + 0.0: no "-0.0"
+                     f"lateral {f.lateral_max_mm:.2f} mm dropped; "
                      f"fit RMS {f.rms_mm:.2f} mm, max {f.max_mm:.2f} mm")
     return "\n".join(lines)
 

@@ -41,6 +41,7 @@ from dmptamp.task.blocksworld import is_blocksworld, task_from_blocksworld
 from dmptamp.task.grid_domain import domain
 from dmptamp.task.pddl import Problem, parse_problem, read_text
 from dmptamp.task.rearrangement import check_problem
+from dmptamp.task.sexpr import SList, read_sexpr
 from dmptamp.task.stack_files import is_stack_file, problem_layout, stack_task_from_toml
 from dmptamp.world.grid import AIR, PITCH, cell_name, check_grid_size
 from dmptamp.world.stacks import StackTask
@@ -184,8 +185,21 @@ def _cells(section: Mapping[str, object], what: str) -> dict[str, str]:
     return cells
 
 
+def _declared_domain(text: str, path: str) -> str | None:
+    """The name a problem's ``(:domain NAME)`` gives (None: no such section, or not one name)."""
+    for section in read_sexpr(text, path):
+        if isinstance(section, SList) and len(section) == 2 and section[0] == ":domain":
+            return str(section[1])
+    return None
+
+
 def task_from_pddl(text: str, path: str = "<problem>", *, rows: int | None = None, cols: int | None = None) -> Task:
     """A grid-domain problem as a `Task` (see the module docstring for its geometry)."""
+    declared = _declared_domain(text, path)
+    if declared is not None and declared != domain().name:
+        raise InputError(f"{path}: a problem of domain '{declared}'; a task file is a problem of the grid domain "
+                         f"('{domain().name}', Table 3.1) or of the competitions' blocks world (`dmptamp plan "
+                         "DOMAIN PROBLEM` plans a problem of any domain)")
     problem = parse_problem(text, domain(), path)
     check_problem(domain(), problem)
     cells = sorted((o for o, t in problem.objects.items() if t == "cell"), key=lambda c: (len(c), c))

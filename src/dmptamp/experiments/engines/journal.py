@@ -153,6 +153,20 @@ def _difference(found: Any, wanted: dict[str, Any]) -> str:
     if not isinstance(found, dict) or found.get("format") != wanted["format"]:
         return "written by another version of dmptamp" if isinstance(found, dict) else "not a journal header"
     keys = [k for k in wanted if found.get(k) != wanted[k]]
-    names = {"experiment": "other settings", "runs": "another number of runs", "task_sha256": "another task",
-             "policy_sha256": "another policy", "robot_sha256": "another arm model file"}
-    return ", ".join(names.get(k, k) for k in keys) or "other settings"
+    names = {"experiment": _settings(found.get("experiment"), wanted["experiment"]), "runs": "another number of runs",
+             "task_sha256": "another task", "policy_sha256": "another policy",
+             "robot_sha256": "another arm model file"}
+    return ", ".join(n for n in (names.get(k, k) for k in keys) if n) or "other settings"
+
+
+def _settings(found: Any, wanted: Any) -> str | None:
+    """The settings that differ, as 'seed 0 in the journal, 1 now' (three at most, as JSON); None when only the
+    number of runs does (said apart)."""
+    if not isinstance(found, dict) or not isinstance(wanted, dict):
+        return "other settings"
+    keys = sorted(k for k in found.keys() | wanted.keys() if found.get(k) != wanted.get(k))
+    shown = [f"{k} {json.dumps(found.get(k))} in the journal, {json.dumps(wanted.get(k))} now"
+             for k in keys if k != "runs"]
+    if not shown:
+        return None if keys else "other settings"
+    return f"other settings: {'; '.join(shown[:3])}{' …' if len(shown) > 3 else ''}"
