@@ -171,11 +171,15 @@ def run(args: argparse.Namespace) -> int:
         policy = result.policy
     args.json, args.figures, args.video = str(out / "run.json"), str(out / "figures"), str(out / "run1.mp4")
     clips = arm_clips(policy, out, args.seed) if args.robot == "gripper" else None
+    if clips is not None:
+        info("each built-in arm's pick-and-place is filmed in a process beside the runs below (said at the end)")
     execute(args, policy)
     dense_run(policy, out, seed=args.seed, robot=args.robot)
     intrusion_runs(policy, out, seed=args.seed, robot=args.robot)
     tower_run(policy, out, seed=args.seed, robot=args.robot)
     if clips is not None:
+        if not clips.done():
+            info("waiting for the built-in arms' clips …")
         info("each built-in arm's pick-and-place for the report:\n  " + "\n  ".join(clips.result()))
     from dmptamp.experiments.reporting.report import write_report
 
