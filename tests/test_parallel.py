@@ -468,6 +468,32 @@ def test_the_worker_processes_of_a_killed_experiment_die_with_it():
     assert not any(Path(f"/proc/{w}").exists() and _not_zombie(w) for w in workers)
 
 
+@pytest.mark.parametrize("moment", ["starting", "running"])
+def test_ctrl_c_ends_an_experiment_on_workers_at_once_with_its_workers(moment):
+    """Ctrl-C (SIGINT to the whole process group) while the workers start or run: the parent is interrupted and
+    ends them, none prints a traceback, nothing waits for ever (an interrupt in the pool's bookkeeping hung)."""
+    code = WORKERS_OF_A_KILLED_RUN.replace("map_items(", "try:\n    map_items(") + \
+        "except KeyboardInterrupt:\n    print('interrupted', flush=True)\n"
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)
+    try:
+        assert parent.stdout is not None and parent.stdout.readline().strip() == "started"
+        workers: list[int] = []
+        for _ in range(300):
+            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(parent.pid), "-f", "spawn_main"],
+                                                     capture_output=True, text=True).stdout.split()]
+            if len(workers) == 2 and (moment == "starting" or all(_worker_ready(w) for w in workers)):
+                break
+            time.sleep(0.05)
+        os.killpg(parent.pid, signal.SIGINT)
+        out, err = parent.communicate(timeout=20)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(parent.pid, signal.SIGKILL)
+    assert out.strip() == "interrupted" and "Traceback" not in err, err
+    assert not any(Path(f"/proc/{w}").exists() and _not_zombie(w) for w in workers)
+
+
 def _worker_ready(pid: int) -> bool:
     """Whether the worker has run its initializer: it is asleep in the item's time.sleep (its wchan a sleep)."""
     try:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import ipaddress
 import os
+import signal
 import socket
 import threading
 from collections.abc import Callable, Hashable, Iterator
@@ -90,24 +91,55 @@ def _apply(fn: Callable[[Policy, Item], Result], item: Item) -> Result:
 
 def _in_processes(workers: int, fn: Callable[[Policy, Item], Result], policy: Policy,
                   items: list[Item]) -> Iterator[tuple[int, Result]]:
-    """(i, fn(policy, items[i])) in `workers` fresh processes, as each finishes."""
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                             initializer=_start_worker, initargs=(policy, os.getpid())) as pool:
-        pending = {pool.submit(_apply, fn, item): i for i, item in enumerate(items)}
-        finished = 0
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    result = future.result()
-                    yield pending.pop(future), result
-                    finished += 1
-        except BrokenProcessPool:   # killed (out of memory, a signal), or it could not read its run
-            raise ExecutionError(f"a worker process died after {finished} of {len(items)} runs "
-                                 "(killed, or out of memory): rerun with fewer --workers, or serially") from None
-        finally:
-            for future in pending:
-                future.cancel()
+    """(i, fn(policy, items[i])) in `workers` fresh processes, as each finishes.
+
+    The workers are started (by the submissions) ignoring Ctrl-C, which is this process's to handle: an
+    interrupt, an error or a caller that stops early ends them (`_stop`), and the pool is not waited for
+    (an interrupt inside its bookkeeping could leave it waiting for ever)."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_start_worker,
+                               initargs=(policy, os.getpid()))
+    finished = 0
+    try:
+        with _interrupts_ignored():
+            pending = {pool.submit(_apply, fn, item): i for i, item in enumerate(items)}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                result = future.result()
+                yield pending.pop(future), result
+                finished += 1
+    except BrokenProcessPool:   # killed (out of memory, a signal), or it could not read its run
+        _stop(pool)
+        raise ExecutionError(f"a worker process died after {finished} of {len(items)} runs "
+                             "(killed, or out of memory): rerun with fewer --workers, or serially") from None
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown()
+
+
+@contextlib.contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored meanwhile (in the main thread; elsewhere as it is): processes started now inherit that."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        if before is not None:   # None: a handler not set from Python, which cannot be put back
+            signal.signal(signal.SIGINT, before)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """End the pool's workers now (SIGTERM, then waited for) and leave the pool without waiting for it."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())   # CPython's own record of them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=10.0)
 
 
 def _ray_apply(fn: Callable[[Policy, Item], Result], policy: Policy, item: Item) -> Result:
