@@ -6,6 +6,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -296,6 +297,40 @@ def test_the_time_limit_holds_for_the_translator_too():
                           timeout=20)
     said, timing = done.stdout.splitlines()
     assert "within the time limit of 1 s" in said and float(timing.split()[0]) < 5 and timing.endswith("[]")
+
+
+def test_the_translator_under_a_time_limit_dies_with_a_killed_parent():
+    """A hostile tester's SIGTERM (or SIGKILL) to `plan --time-limit 60` left the translator's child grounding
+    on, reparented, past the limit: it now asks the kernel to end it with its parent (`children.die_with`)."""
+    import signal
+
+    objects = " ".join(f"o{i}" for i in range(14))
+    problem = (f"(define (problem w) (:domain wide) (:objects {objects} - thing) "
+               f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")
+    code = ("import sys, multiprocessing\n"
+            "from dmptamp.task.pddl import parse_domain, parse_problem\n"
+            "from dmptamp.task.planner import solve\n"
+            "d = parse_domain(sys.argv[1], 'wide.pddl')\n"
+            "p = parse_problem(sys.argv[2], d, 'wide-problem.pddl')\n"
+            "print('planning', flush=True)\n"
+            "solve(d, p, 'fd', time_limit=60.0)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code, WIDE_DOMAIN, problem], stdout=subprocess.PIPE, text=True)
+    try:
+        assert parent.stdout is not None and parent.stdout.readline().strip() == "planning"
+        child: list[str] = []
+        for _ in range(100):
+            child = subprocess.run(["pgrep", "-P", str(parent.pid)], capture_output=True, text=True).stdout.split()
+            if child:
+                break
+            time.sleep(0.05)
+        assert child, "no translator child started"
+    finally:
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+    deadline = time.monotonic() + 10
+    while Path(f"/proc/{child[0]}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not Path(f"/proc/{child[0]}").exists() or " Z " in Path(f"/proc/{child[0]}/stat").read_text()
 
 
 def test_pyperplan_gives_one_plan_whatever_the_interpreters_string_hashes():

@@ -70,7 +70,7 @@ def _translate_within(domain: Domain, problem: Problem, deadline: Deadline) -> s
 
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_translate_into, args=(domain, problem, send), daemon=True)
+    child = context.Process(target=_translate_into, args=(domain, problem, send, os.getpid()), daemon=True)
     child.start()
     send.close()
     try:
@@ -89,9 +89,12 @@ def _translate_within(domain: Domain, problem: Problem, deadline: Deadline) -> s
     return str(value)
 
 
-def _translate_into(domain: Domain, problem: Problem, send: Connection[tuple[str, object], object]) -> None:
-    """In the forked child: translate, send the SAS text or the error, and leave at once (no exit hooks)."""
+def _translate_into(domain: Domain, problem: Problem, send: Connection[tuple[str, object], object],
+                    parent: int) -> None:
+    """In the forked child: translate, send the SAS text or the error, and leave at once (no exit hooks).  It
+    dies with `parent` however that ends (a kill leaves no translator grounding on past the time limit)."""
     try:
+        children.die_with(parent)
         send.send(("sas", _translate(domain, problem)))
     except DmptampError as exc:
         send.send(("error", exc))
