@@ -19,6 +19,7 @@ import re
 import string
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ from hypothesis import strategies as st
 
 from dmptamp.cli import main
 from dmptamp.config import Config, ConfigError, DMPConfig, load
-from dmptamp.errors import InputError, PolicyError
+from dmptamp.errors import DmptampError, InputError, PolicyError
 from dmptamp.io import atomic_write
 from dmptamp.motion.network import MLP, Scaling
 from dmptamp.motion.policy import Policy
@@ -430,6 +431,48 @@ def test_an_interrupted_train_leaves_the_existing_policy_byte_for_byte(tmp_path,
     if code == 2:
         assert_clean_exit(got, err)
         assert "cannot write" in err and "No space left on device" in err
+
+
+def test_a_train_whose_figures_cannot_be_written_leaves_the_policy_and_its_json(tmp_path, policy_file, monkeypatch):
+    """A full disk at the figures (written last before) had replaced the policy and the JSON already: the figures
+    are written first now, and their failure is exit 2 with both files as they were."""
+    from matplotlib.figure import Figure
+
+    existing, summary = tmp_path / "policy.npz", tmp_path / "train.json"
+    existing.write_bytes(policy_file.read_bytes())
+    summary.write_text('{"an": "earlier training"}\n')
+    before = existing.read_bytes(), summary.read_bytes()
+
+    def full(self, *args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", full)
+    quick = _write(tmp_path / "quick.toml", "[policy]\nmax_epochs = 2\nsamples = 500\n")
+    got, _, err = cli("train", "--repeats", "1", "--config", quick, "--out", str(existing), "--json", str(summary),
+                      "--figures", str(tmp_path / "figs"))
+    assert got == 2 and "cannot write" in err and "No space left on device" in err, err
+    assert_clean_exit(got, err)
+    assert (existing.read_bytes(), summary.read_bytes()) == before
+
+
+def test_a_journal_on_a_full_disk_is_one_line_and_its_close_does_not_fail(tmp_path):
+    """The journal's write fails (disk full): one line that says how many runs it keeps; closing it then (its
+    buffer unwritable too) raised a second, uncaught OSError with a traceback."""
+    from dmptamp.experiments.engines.journal import Journal
+
+    class Full:
+        def write(self, *args):
+            raise OSError(28, "No space left on device")
+
+        flush = close = fileno = write
+
+    header = {"experiment": {"seed": 1}, "runs": 2}
+    book = Journal.open(tmp_path / "j.jsonl", header, resume=False)
+    book._file.close()
+    book._file = Full()
+    with pytest.raises(DmptampError, match=r"cannot write the journal .* it keeps 0 run\(s\): free the space"):
+        book.append(0, {"seed": 1}, SimpleNamespace(to_json=dict))
+    book.close()
 
 
 def test_an_interrupted_run_leaves_the_existing_results_byte_for_byte(tmp_path, monkeypatch, reduced_policy):

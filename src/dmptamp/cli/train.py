@@ -134,13 +134,15 @@ def run(args: argparse.Namespace) -> int:
     if demonstration is not None:
         output.say(demonstration_table(demonstration) + "\n")
     result = run_training(cfg, args.seed, demonstration)
+    figures = []
+    if args.figures:   # first: a figure that cannot be written (a full disk) leaves the policy and JSON as they were
+        from dmptamp.experiments.reporting.figures import training_figures
+
+        figures = training_figures(result, args.figures)
     path = result.policy.save(out)
     output.say(summary_table(result))
     output.say(f"\npolicy written to {path}")
     output.write(result.summary(), "summary")
-    if args.figures:
-        from dmptamp.experiments.reporting.figures import training_figures
-
-        for fig in training_figures(result, args.figures):
-            output.say(f"figure written to {fig}")
+    for fig in figures:
+        output.say(f"figure written to {fig}")
     return 0

@@ -14,6 +14,7 @@ A journal is only ever a regular file: a link or anything else at its path is re
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -89,7 +90,8 @@ class Journal:
 
     def close(self) -> None:
         if self._file is not None:
-            self._file.close()
+            with contextlib.suppress(OSError):   # a full disk: every line was fsynced as written, a failure said
+                self._file.close()
             self._file = None
         if self._pending is not None:   # no run was journaled: the earlier journal stays as it was
             self._pending.unlink(missing_ok=True)
