@@ -433,6 +433,25 @@ def test_an_interrupted_train_leaves_the_existing_policy_byte_for_byte(tmp_path,
         assert "cannot write" in err and "No space left on device" in err
 
 
+DEEP_TOML, HUGE_TOML = "rows = " + "[" * 700 + "]" * 700 + "\n", "[grid]\nrows = " + "9" * 5000 + "\n"
+
+
+@pytest.mark.parametrize("command", [["plan", "--task"], ["train", "--config"], ["sweep"], ["report"]])
+@pytest.mark.parametrize("kind", ["deep", "huge"])
+def test_text_nested_too_deeply_or_with_a_huge_number_is_one_line(tmp_path, command, kind):
+    """tomllib and json raise RecursionError, or ValueError past 4,300 digits: tracebacks before."""
+    if command == ["report"]:
+        (tmp_path / "run.json").write_text("[" * 100_000 + "]" * 100_000 if kind == "deep" else
+                                           '{"a": ' + "9" * 5000 + "}")
+        target = tmp_path
+    else:
+        target = _write(tmp_path / "t.toml", DEEP_TOML if kind == "deep" else HUGE_TOML)
+    code, _, err = cli(*command, str(target))
+    assert code == 2, err
+    assert_clean_exit(code, err)
+    assert ("nested too deeply" if kind == "deep" else "more than 4,300 digits") in err
+
+
 def test_a_train_whose_figures_cannot_be_written_leaves_the_policy_and_its_json(tmp_path, policy_file, monkeypatch):
     """A full disk at the figures (written last before) had replaced the policy and the JSON already: the figures
     are written first now, and their failure is exit 2 with both files as they were."""

@@ -160,9 +160,9 @@ def test_time_limit_stops_the_search(planner, limit):
     assert time.perf_counter() - started < limit + 2.0   # it stops (the task has no plan); slack for a loaded machine
 
 
-@pytest.mark.parametrize("limit", [0, -1, float("nan"), float("inf")])
+@pytest.mark.parametrize("limit", [0, -1, float("nan"), float("inf"), 3e6])   # 3e6: Python's timers overflowed
 def test_time_limit_must_be_positive_and_finite(limit):
-    with pytest.raises(InputError, match="positive number of seconds"):
+    with pytest.raises(InputError, match="positive number of seconds up to 1,000,000"):
         plan_task(GridSpec(3, 3), APPENDIX_INITIAL, APPENDIX_GOAL, time_limit=limit)
 
 

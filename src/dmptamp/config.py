@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import ClassVar, TypeAlias, TypeVar
 
 from dmptamp.errors import ConfigError, InputError
-from dmptamp.io import read_bytes
+from dmptamp.io import UNPARSABLE, read_bytes, why_unparsable
 
 # Config.to_dict(): section → field → value (every field is an int or a float)
 Settings: TypeAlias = "dict[str, dict[str, float]]"
@@ -242,6 +242,6 @@ def load(path: str | Path | None) -> Config:
         raise ConfigError(f"config file {path} is not UTF-8 text") from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    except UNPARSABLE as exc:
+        raise ConfigError(f"config file {path} is not valid TOML: {why_unparsable(exc)}") from None
     return from_dict(data)

@@ -50,6 +50,17 @@ def read_bytes(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> byt
     return data
 
 
+UNPARSABLE = (ValueError, RecursionError)   # what json and tomllib raise on any text (syntax, nesting, 4,300+ digits)
+
+
+def why_unparsable(exc: BaseException) -> str:
+    """The reason a text was refused, in a few words (a RecursionError says only "maximum recursion depth", and
+    an integer of too many digits points to an interpreter setting)."""
+    if isinstance(exc, RecursionError):
+        return "its values are nested too deeply"
+    return "a number in it has more than 4,300 digits" if "integer string conversion" in str(exc) else str(exc)
+
+
 def read_text(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> str:
     """`read_bytes` as UTF-8 text; InputError for a file that is not."""
     try:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 from dmptamp.errors import InputError
-from dmptamp.io import JSONObject, read_text
+from dmptamp.io import JSONObject, read_text, why_unparsable
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -45,6 +45,8 @@ def _parsed(text: str, what: str) -> object:
         raise InputError(f"{what} is not JSON ({exc.msg}, line {exc.lineno})") from None
     except RecursionError:
         raise InputError(f"{what} is nested deeper than any JSON of dmptamp") from None
+    except ValueError as exc:   # an integer of more than 4,300 digits
+        raise InputError(f"{what} is not JSON dmptamp reads ({why_unparsable(exc)})") from None
 
 
 def _json(path: Path) -> JSONObject:
@@ -67,7 +69,7 @@ def _journal(path: Path) -> list[JSONObject]:
     for k, line in enumerate(lines[1:], start=2):
         try:
             entry = json.loads(line)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):   # not JSON, nested too deeply, an integer of 4,300+ digits
             if k == len(lines):
                 break   # a run interrupted while written
             raise InputError(f"journal {path}, line {k}: not JSON") from None

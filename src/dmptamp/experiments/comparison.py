@@ -40,7 +40,7 @@ from dmptamp.grounding import Grounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.simulation import Simulation
 from dmptamp.task.grid_domain import domain
-from dmptamp.task.planner import PLANNERS
+from dmptamp.task.planner import MAX_TIME_LIMIT, PLANNERS
 from dmptamp.task.random_tasks import task_of_length
 from dmptamp.task.rearrangement import apply, grid_problem, min_moves, plan_task
 from dmptamp.task.strips import Action, validate_plan
@@ -71,8 +71,9 @@ class ComparisonSpec:
         if not 1 <= self.max_length <= longest:
             raise InputError(f"with {self.cubes} cubes, shortest plans have 1 to {longest} actions; "
                              f"got --max-length {self.max_length}")
-        if self.tasks_per_length < 1 or not self.time_limit > 0:
-            raise InputError("tasks per length and the time limit must be positive")
+        if self.tasks_per_length < 1 or not 0 < self.time_limit <= MAX_TIME_LIMIT:
+            raise InputError(f"tasks per length must be positive, and the time limit a positive number of seconds up "
+                             f"to {MAX_TIME_LIMIT:,.0f}")
 
 
 @dataclass(frozen=True)

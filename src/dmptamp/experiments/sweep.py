@@ -42,7 +42,7 @@ import numpy as np
 from dmptamp.errors import InputError
 from dmptamp.experiments.spec import ExperimentSpec
 from dmptamp.experiments.totals import Totals
-from dmptamp.io import read_text
+from dmptamp.io import UNPARSABLE, read_text, why_unparsable
 from dmptamp.sim.faults import RECOVERABLE, parse_kinds
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.grid import MAX_CELLS, check_grid_size
@@ -83,8 +83,8 @@ def read_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     try:
         data = tomllib.loads(read_text(path, "sweep file"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path} is not valid TOML: {exc}") from None
+    except UNPARSABLE as exc:
+        raise InputError(f"{path} is not valid TOML: {why_unparsable(exc)}") from None
     try:
         return sweep_from(data)
     except InputError as exc:

@@ -37,6 +37,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from dmptamp.errors import InputError
+from dmptamp.io import UNPARSABLE, why_unparsable
 from dmptamp.task.blocksworld import is_blocksworld, task_from_blocksworld
 from dmptamp.task.grid_domain import domain
 from dmptamp.task.pddl import Problem, parse_problem, read_text
@@ -123,8 +124,8 @@ def _task_name(path: Path) -> str:
 def _toml(text: str, path: str) -> dict[str, object]:
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path} is not valid TOML: {exc}") from None
+    except UNPARSABLE as exc:
+        raise InputError(f"{path} is not valid TOML: {why_unparsable(exc)}") from None
 
 
 def task_from_toml(text: str, path: str = "<task>") -> Task:

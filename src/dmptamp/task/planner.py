@@ -23,7 +23,6 @@ Times (`Seconds`): ``translate`` — from the request to the instantiated SAS ta
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import asdict, dataclass
 
@@ -76,12 +75,16 @@ class PlanResult:
                 "seconds": self.seconds.as_dict()}
 
 
+MAX_TIME_LIMIT = 1e6   # s: beyond what the operating system's timers take (Python's overflow near 2.2e6 s)
+
+
 def check_request(planner: str, time_limit: float | None) -> None:
     """A known planner and a positive, finite time limit (or none): InputError otherwise."""
     if planner not in PLANNERS:
         raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
-    if time_limit is not None and not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+    if time_limit is not None and not 0 < time_limit <= MAX_TIME_LIMIT:
+        raise InputError(f"the time limit must be a positive number of seconds up to {MAX_TIME_LIMIT:,.0f} "
+                         f"(11 days), got {time_limit:g}")
 
 
 def solve(domain: Domain, problem: Problem, planner: str = "fd", *, time_limit: float | None = None,

@@ -125,7 +125,7 @@ def _line(raw: bytes) -> Any:
     """One line's JSON, or None for anything that is not (binary garbage included)."""
     try:
         return json.loads(raw)
-    except ValueError:   # JSONDecodeError, UnicodeDecodeError
+    except (ValueError, RecursionError):   # JSONDecodeError, UnicodeDecodeError, nested too deeply
         return None
 
 

@@ -18,7 +18,7 @@ from typing import Any
 
 from dmptamp import thesis as thesis_numbers
 from dmptamp.errors import InputError
-from dmptamp.io import read_text, write_text
+from dmptamp.io import UNPARSABLE, read_text, why_unparsable, write_text
 from dmptamp.world.arms import ARMS
 
 FIGURES = {   # file stem → caption
@@ -103,8 +103,8 @@ def _read_json(path: Path) -> dict[str, Any] | None:
         return None
     try:
         data = json.loads(read_text(path, "run file"))
-    except json.JSONDecodeError as exc:
-        raise InputError(f"cannot read {path}: {exc}") from None
+    except UNPARSABLE as exc:
+        raise InputError(f"cannot read {path}: {why_unparsable(exc)}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path} does not hold a JSON object")
     return data
