@@ -118,6 +118,18 @@ def test_trajectory_command_adds_the_time_base_and_an_arm_s_joints(reduced_polic
     assert data["joints"]["duration_s"] >= 2.0
 
 
+def test_a_goal_far_out_of_reach_is_one_line_for_every_arm(reduced_policy, tmp_path, capsys):
+    """10 m away: the iiwa's and the Panda's inverse kinematics found no joint velocity within the limits and
+    mink's NoSolutionFound ended the command with a traceback; the UR5e's strayed, and said so."""
+    reduced_policy.save(tmp_path / "policy.npz")
+    for robot in ("iiwa", "ur5e"):
+        capsys.readouterr()
+        assert main(["trajectory", "--rc", "0.5", "--rl", "1", "--goal", "10", "10", "10", "--robot", robot,
+                     "--policy", str(tmp_path / "policy.npz")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "cannot follow the trajectory" in err and "out of reach" in err, err
+
+
 def test_a_joint_trajectory_the_arm_cannot_follow_is_refused(grounded):
     layout, action = grounded
     arm, place = hand_spec("ur5e"), action.trajectories()[1]

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+import mink
 import numpy as np
 
 from dmptamp.arrays import FloatArray
@@ -105,7 +106,12 @@ def joint_trajectory(arm: ArmDescription, layout: Layout | Scene, trajectory: Tr
     q, reached = np.empty((steps + 1, n_joints)), np.empty((steps + 1, 3))
     for j in range(steps + 1):
         if j:
-            ik.step(targets[j], dt, float(yaws[j]))
+            try:
+                ik.step(targets[j], dt, float(yaws[j]))
+            except mink.NoSolutionFound:   # no joint velocity within the limits moves the hand towards it
+                raise InputError(f"the {ik.chain.label} cannot follow the trajectory at t = {t[j]:.3f} s "
+                                 f"({np.round(targets[j], 3).tolist()} m): its joints' limits leave no way there; "
+                                 "out of reach with the hand down, or too fast for the control period") from None
         q[j] = ik.q[:n_joints]
         reached[j] = ik.configuration.data.site(ik.chain.tcp_site).xpos + ik.base
     velocity = np.zeros_like(q)
