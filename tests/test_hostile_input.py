@@ -17,6 +17,8 @@ import json
 import math
 import re
 import string
+import subprocess
+import sys
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 from types import SimpleNamespace
@@ -620,3 +622,13 @@ def test_a_policy_whose_array_header_claims_terabytes_is_corrupt_not_out_of_memo
             target.writestr(member, data)
     with pytest.raises(PolicyError, match="corrupt or not a dmptamp policy.*declares"):
         Policy.load(bad)
+
+
+@pytest.mark.parametrize("redirect", ["> /dev/full", ">&-"])
+def test_an_unwritable_standard_output_is_one_line_exit_2(redirect):
+    """A full disk (/dev/full) or a closed stdout: tracebacks (exit 1, 120) before."""
+    swap = Path(__file__).resolve().parents[1] / "examples" / "swap.toml"
+    command = f"{Path(sys.executable).parent / 'dmptamp'} plan --task {swap} {redirect}"
+    done = subprocess.run(["bash", "-c", command], stderr=subprocess.PIPE, text=True, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1 and "cannot write to standard output" in done.stderr

@@ -10,7 +10,9 @@ whole command line's parser takes to build); `--help` and a name that is no comm
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import io
 import os
 import pkgutil
 import sys
@@ -84,10 +86,11 @@ def _paths(value: object) -> list[str]:
 
 class _PipeSafe:
     """stdout that, once its reader has gone (`| head`), swallows the rest, so the command ends with its own
-    exit code instead of a BrokenPipeError's."""
+    exit code instead of a BrokenPipeError's; one that cannot be written (a full disk, `> /dev/full`; closed,
+    `>&-`) is a one-line error, exit code 2."""
 
-    def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
+    def __init__(self, stream: TextIO | None) -> None:
+        self.stream: TextIO = stream if stream is not None else _Closed()
 
     def write(self, text: str) -> int:
         try:
@@ -95,18 +98,35 @@ class _PipeSafe:
         except BrokenPipeError:
             self._gone()
             return len(text)
+        except (OSError, ValueError) as exc:
+            raise self._unwritable(exc) from None
 
     def flush(self) -> None:
         try:
             self.stream.flush()
         except BrokenPipeError:
             self._gone()
+        except (OSError, ValueError) as exc:
+            raise self._unwritable(exc) from None
+
+    def _unwritable(self, exc: OSError | ValueError) -> DmptampError:
+        self._gone()
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        return DmptampError(f"cannot write to standard output ({why}); redirect it to a file with room, or to "
+                            "/dev/null")
 
     def _gone(self) -> None:
         self.stream = open(os.devnull, "w")   # stdout for the rest of the process
 
     def __getattr__(self, name: str) -> object:
         return getattr(self.stream, name)
+
+
+class _Closed(io.StringIO):
+    """What a closed stdout (`>&-`, sys.stdout None) is written to: every write fails as the stream's would."""
+
+    def write(self, text: str) -> int:
+        raise OSError(errno.EBADF, "it is closed")
 
 
 def main(argv: list[str] | None = None) -> int:
