@@ -234,3 +234,11 @@ def test_a_sweep_directory_gets_a_page_of_its_cells(tmp_path):
     html = write_report(tmp_path).read_text(encoding="utf-8")
     assert "cell-01" in html and "faults = 0.0" in html and "100.0 % (100.0%–100.0%)" in html
     assert "<script" not in html and "&lt;script&gt;" in html
+
+
+def test_a_sweep_summary_of_another_shape_is_one_line(tmp_path):
+    """A summary.json whose cells are not a sweep's: an AttributeError's traceback before; no page is written."""
+    (tmp_path / "summary.json").write_text(json.dumps({"cells": [{"settings": "abc"}]}))
+    with pytest.raises(InputError, match="is not the summary of `dmptamp sweep` .*rerun the sweep"):
+        write_report(tmp_path)
+    assert not (tmp_path / "report.html").exists()

@@ -390,7 +390,12 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
         summary = _read_json(folder / "summary.json")
         if summary is None or not isinstance(summary.get("cells"), list):
             raise InputError(f"{folder / 'summary.json'} is not the summary of `dmptamp sweep` (no cells)")
-        return write_text(Path(out) if out is not None else folder / "report.html", render_sweep(folder, summary))
+        try:
+            page = render_sweep(folder, summary)
+        except (AttributeError, TypeError, KeyError, ValueError) as exc:   # a summary of some other shape
+            raise InputError(f"{folder / 'summary.json'} is not the summary of `dmptamp sweep` "
+                             f"({type(exc).__name__}: {exc}); rerun the sweep to recreate it") from None
+        return write_text(Path(out) if out is not None else folder / "report.html", page)
     directory = RunDirectory.read(run_dir)
     try:
         html = render_report(directory)
