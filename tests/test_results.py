@@ -100,6 +100,11 @@ def test_a_sweep_folder_is_read_as_its_summary_says_and_a_stale_cell_is_refused(
     assert set(events.cubes) == {6, 7}                        # the cell's varied option, never an event's own
     assert "event.cubes" in events.columns or events.empty
     assert len(dmptamp.results.load(out).runs) == len(result.summary["cells"]) == 2
+    three, before = tmp_path / "three.toml", (out / "summary.json").read_bytes()
+    three.write_text("[sweep]\nruns = 1\nseed = 0\n[base]\nfaults = 0.6\n[vary]\ncubes = [6, 7, 8]\n")
+    with pytest.raises(InputError, match=r"holds the results of another sweep \(its vary differ\)"):
+        dmptamp.sweep(three, reduced_policy, out=out)           # replaced its cells and summary before
+    assert (out / "summary.json").read_bytes() == before
     one = tmp_path / "one.toml"
     one.write_text("[sweep]\nruns = 1\nseed = 0\n[vary]\nfaults = [0.1]\n")
     with pytest.raises(InputError, match="cell-02.json of another sweep"):

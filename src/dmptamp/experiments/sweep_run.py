@@ -9,17 +9,18 @@ What `dmptamp sweep` and `dmptamp.sweep` both do, in a folder `out`::
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from dmptamp.errors import InputError
+from dmptamp.errors import DmptampError, InputError
 from dmptamp.experiments.engines.execution import Outcome, execute_all
 from dmptamp.experiments.engines.journal import journal_path
 from dmptamp.experiments.engines.parallel import Engine
 from dmptamp.experiments.sweep import Sweep, cell_summary, rates_figure, table
-from dmptamp.io import check_writable, write_json, write_text
+from dmptamp.io import check_writable, read_text, write_json, write_text
 from dmptamp.motion.policy import Policy
 
 
@@ -44,6 +45,9 @@ def run_sweep(sweep: Sweep, policy: Policy, out: str | Path, *, engine: Engine, 
     if stale:
         raise InputError(f"{out} holds {stale[0]} of another sweep (this one has {len(sweep.cells)} cells); give an "
                          "empty folder or remove it")
+    other = _other_settings(out / "summary.json", sweep)
+    if other:
+        raise InputError(f"{out} holds the results of another sweep ({other}); give an empty folder or remove them")
     cells = [(cell.spec, journal_path(out / f"{cell.name}.json")) for cell in sweep.cells]
     outcomes = execute_all(policy, cells, engine=engine, resume=resume, on_run=on_run)
     rows = []
@@ -56,3 +60,19 @@ def run_sweep(sweep: Sweep, policy: Policy, out: str | Path, *, engine: Engine, 
     text = table(rows)
     write_text(out / "summary.md", text + "\n")
     return SweepResult(outcomes, summary, text, rates_figure(rows, out / "rates.png"))
+
+
+def _other_settings(path: Path, sweep: Sweep) -> str:
+    """How an earlier summary's settings differ from `sweep`'s, in a few words ("" when they do not, or no summary is
+    there)."""
+    try:
+        earlier = json.loads(read_text(path, "sweep summary")) if path.is_file() else None
+    except (DmptampError, ValueError, RecursionError):
+        return "its summary.json cannot be read"
+    if not isinstance(earlier, dict):
+        return "" if earlier is None else "its summary.json is no sweep's"
+    ours = json.loads(json.dumps({"runs_per_cell": sweep.runs, "seed": sweep.seed, "vary": sweep.vary,
+                                  "base": sweep.base}))   # as the summary holds them: lists, string keys
+    differ = [k for k, v in ours.items() if earlier.get(k) != v]
+    return f"its {', '.join(differ)} differ" if differ else ""
+
