@@ -239,3 +239,17 @@ def test_run_task_options_that_contradict_the_file(capsys, policy_file, argv, fr
 
 def test_the_grid_of_the_cli_is_the_default_without_a_task():
     assert GridSpec().n_cells == 9
+
+
+def test_a_byte_order_mark_is_read_past_and_plan_refuses_a_grid_the_task_contradicts(tmp_path, capsys):
+    """Some editors write a UTF-8 byte order mark first: the file read as one without (an invisible 'got \\ufeff'
+    before). `plan --task` took --rows/--cols that a TOML task contradicts without a word (`run` refuses them)."""
+    swap = ROOT / "examples" / "swap.toml"
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + swap.read_bytes())
+    assert main(["plan", "--task", str(marked)]) == 0
+    marked_plan = capsys.readouterr().out.splitlines()[:-1]   # the actions; the last line's times differ
+    assert main(["plan", "--task", str(swap)]) == 0
+    assert marked_plan == capsys.readouterr().out.splitlines()[:-1] and len(marked_plan) == 4
+    assert main(["plan", "--task", str(swap), "--rows", "5", "--cols", "5"]) == 2
+    assert "--rows/--cols: " in capsys.readouterr().err

@@ -235,7 +235,7 @@ def load(path: str | Path | None) -> Config:
         return Config()
     path = Path(path)
     try:
-        text = read_bytes(path, "config file").decode("utf-8")
+        text = read_bytes(path, "config file").decode("utf-8-sig")
     except InputError as exc:
         raise ConfigError(str(exc)) from None
     except UnicodeDecodeError:

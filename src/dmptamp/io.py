@@ -62,9 +62,10 @@ def why_unparsable(exc: BaseException) -> str:
 
 
 def read_text(path: str | Path, what: str, limit: int = MAX_INPUT_BYTES) -> str:
-    """`read_bytes` as UTF-8 text; InputError for a file that is not."""
+    """`read_bytes` as UTF-8 text (a byte order mark some editors write first left out); InputError for a file
+    that is not."""
     try:
-        return read_bytes(path, what, limit).decode("utf-8")
+        return read_bytes(path, what, limit).decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError(f"{what + ' ' if what else ''}{path} is not a text file (expected UTF-8)") from None
 

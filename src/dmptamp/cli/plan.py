@@ -77,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
                 result = plan_stacks(task, args.planner, time_limit=args.time_limit)
             else:
                 check_grid_size(task.grid.rows, task.grid.cols)
+                if (args.rows, args.cols) not in ((None, None), (task.grid.rows, task.grid.cols)):   # as `run` says
+                    raise InputError(f"--rows/--cols: {args.task} is a {task.grid.rows}×{task.grid.cols} task")
                 result = plan_task(task.grid, task.initial, task.goal, args.planner, time_limit=args.time_limit)
         elif len(files) == 2:
             task_domain = read_domain(args.domain)

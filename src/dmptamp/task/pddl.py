@@ -100,7 +100,7 @@ class Problem:
 def read_text(path: str | Path) -> str:
     """A PDDL (or task) file's text: a regular file of at most `io.MAX_INPUT_BYTES`, UTF-8."""
     try:
-        return read_bytes(path, "").decode("utf-8")
+        return read_bytes(path, "").decode("utf-8-sig")   # a byte order mark some editors write first left out
     except UnicodeDecodeError:
         raise PDDLError(f"{path}: not a text file (expected UTF-8 PDDL)") from None
 
