@@ -155,3 +155,12 @@ def test_unknown_planner_is_refused_by_argparse():
     code, _, err = run("--random", "--planner", "lama")
     assert code == 2
     assert_one_line_error(err.replace("dmptamp plan: error:", "dmptamp: error:"), "invalid choice: 'lama'")
+
+
+def test_an_output_folder_that_is_a_file_is_refused_before_any_work(tmp_path):
+    """`plan --write-pddl FILE` and `bench planning --figures FILE` said "File exists" (bench after its run)."""
+    (tmp_path / "afile").write_text("")
+    for argv in (["plan", "--random", "--write-pddl", str(tmp_path / "afile")],
+                 ["bench", "planning", "--max-length", "1", "--tasks", "1", "--figures", str(tmp_path / "afile")]):
+        done = subprocess.run([sys.executable, "-m", "dmptamp.cli", *argv], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and "is a file, not a folder" in done.stderr, done.stderr

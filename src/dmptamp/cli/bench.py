@@ -15,6 +15,7 @@ from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, finite_float, info, positive_int, seed
 from dmptamp.cli.demo import matching_policy
 from dmptamp.cli.train import DEFAULT_SEED, run_training
+from dmptamp.io import check_folder
 from dmptamp.motion.policy import Policy
 from dmptamp.task.planner import CLOSED_FORM, PLANNERS
 
@@ -78,6 +79,8 @@ def run_planning(args: argparse.Namespace) -> int:
     spec = ComparisonSpec(max_length=args.max_length, tasks_per_length=args.tasks, seed=args.seed, cubes=args.cubes,
                           time_limit=args.time_limit, execute=not args.no_sim, planner=args.planner)
     output = JsonOutput(args.json)
+    if args.figures:
+        check_folder(args.figures, "--figures")   # before the work
     policy = Policy.load(args.policy) if args.policy else matching_policy(default_policy_path())
     if policy is None:  # not saved: `dmptamp train` writes the cached policy
         policy = run_training(config_mod.Config(), DEFAULT_SEED).policy

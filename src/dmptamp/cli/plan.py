@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
 from dmptamp.cli.common import JsonOutput, add_json_option
 from dmptamp.errors import InputError
-from dmptamp.io import write_text
+from dmptamp.io import check_folder, write_text
 from dmptamp.task import (
     PLANNERS,
     PlanResult,
@@ -102,7 +101,7 @@ def _random(args: argparse.Namespace) -> PlanResult:
     initial, goal = random_task(grid, options["cubes"], np.random.default_rng(options["seed"]))
     name = "random-{rows}x{cols}-{cubes}cubes-seed{seed}".format(**options)
     if args.write_pddl:
-        folder = Path(args.write_pddl)
+        folder = check_folder(args.write_pddl, "--write-pddl")
         write_text(folder / "domain.pddl", domain_text())
         write_text(folder / "problem.pddl", problem_text(grid, initial, goal, name))
     return plan_task(grid, initial, goal, args.planner, time_limit=args.time_limit)
