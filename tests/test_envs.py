@@ -269,7 +269,7 @@ def test_the_situation_action_goes_through_the_policy(reduced_policy):
     assert by_situation.step(np.array([r_c, r_L + 0.03]))[1] == by_theta.step(theta)[1]   # r_L to the nearest trained
     assert by_situation.action_space.shape == (2,) and by_theta.action_space.shape == (10, 3)
     assert by_theta.action_space.contains(theta)
-    with pytest.raises(InputError, match="finite array of shape \\(2,\\)"):
+    with pytest.raises(InputError, match="finite array of shape \\(2,\\), got 1 value\\(s\\) that are NaN"):
         by_situation.step(np.array([0.5, np.nan]))
 
 

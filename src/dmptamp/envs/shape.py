@@ -234,8 +234,9 @@ class ShapeEnv(gymnasium.Env[ObsDict, np.ndarray]):
         """The θ (N, 3) an action stands for: itself (clipped to the box), or the policy's for (r_c, r_L)."""
         values = np.asarray(action, dtype=float)
         if values.shape != self.action_space.shape or not np.isfinite(values).all():
-            raise InputError(f"an action of Shape-v0 is a finite array of shape {self.action_space.shape}, "
-                             f"got shape {values.shape}")
+            got = f"shape {values.shape}" if values.shape != self.action_space.shape else \
+                f"{int((~np.isfinite(values)).sum())} value(s) that are NaN or infinite"
+            raise InputError(f"an action of Shape-v0 is a finite array of shape {self.action_space.shape}, got {got}")
         clipped: np.ndarray = np.clip(values, self.action_space.low, self.action_space.high)
         if self.policy is None or self.action == "theta":
             return clipped
