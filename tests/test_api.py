@@ -117,3 +117,22 @@ def test_the_usage_guides_gymnasium_example_runs(cache):
     assert done.returncode == 0, done.stderr
     first, second = done.stdout.splitlines()
     assert first.startswith("success True after ") and second.startswith("cost ") and second.endswith("collision False")
+
+
+def test_arguments_of_the_wrong_kind_are_the_package_s_one_line_errors(reduced_policy, tmp_path):
+    """A hostile tester's calls that raised AttributeError, TypeError or ValueError from deep inside."""
+    from dmptamp.errors import InputError
+
+    task = dmptamp.Task.on_grid(3, 3, initial={"cell11": "a"}, goal={"cell12": "a"})
+    spec = dmptamp.ExperimentSpec.of(runs=1)
+    calls = [(lambda: dmptamp.plan(None), "plan takes a Task or a StackTask"),
+             (lambda: dmptamp.plan("task.toml"), "got str"),
+             (lambda: dmptamp.load_policy(3), "is a path"),
+             (lambda: dmptamp.train_policy("config.toml"), "config is a dmptamp.Config"),
+             (lambda: dmptamp.ground_plan(task, ["pickplace cell11 cell12 a"], reduced_policy), "the plan's actions"),
+             (lambda: dmptamp.ground_plan(task, dmptamp.plan(task).actions, None), "takes a Policy"),
+             (lambda: dmptamp.experiment(reduced_policy, spec, json=str(tmp_path)), "it is a directory"),
+             (lambda: dmptamp.read_task(None), "the task file's path")]
+    for call, words in calls:
+        with pytest.raises(InputError, match=re.escape(words)):
+            call()

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dmptamp.api_checks import check_outputs, check_simulate
+from dmptamp.api_checks import check_config, check_ground_plan, check_outputs, check_path, check_simulate, check_task
 from dmptamp.config import Config
 from dmptamp.errors import InputError, PolicyError
 from dmptamp.grounding import GroundedAction, Grounder
@@ -62,6 +62,7 @@ def load_policy(path: str | Path | None = None) -> Policy:
     Raises:
         PolicyError: the file is missing, corrupt or not a policy (exit code 2 on the command line).
     """
+    check_path(path, "path")
     return Policy.load(default_policy_path() if path is None else path)
 
 
@@ -87,6 +88,7 @@ def train_policy(config: Config | None = None, *, seed: int = 0,
     from dmptamp.motion.demonstration import recorded
     from dmptamp.motion.recording import Recording
 
+    check_config(config)
     config = config or Config()
     if demo is None:
         return train(config, seed).policy
@@ -139,6 +141,7 @@ def plan(task: Task | StackTask, *, planner: str = "fd", time_limit: float | Non
         NoPlanError: no plan exists (exit code 3 on the command line).
         InputError: an unknown planner.
     """
+    check_task(task, "plan")
     if isinstance(task, StackTask):
         return plan_stacks(task, planner, time_limit=time_limit)
     return plan_task(task.grid, task.initial, task.goal, planner=planner, time_limit=time_limit)
@@ -163,6 +166,7 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     Raises:
         OutOfRangeError: an action beyond the policy's trained range (r_c > r_c*), or whose grasp no yaw fits.
     """
+    check_ground_plan(task, actions, policy)
     if isinstance(hand, str):
         from dmptamp.sim.robots import hand_spec
 

@@ -88,6 +88,8 @@ def read_any_task(path: str | Path, *, rows: int | None = None, cols: int | None
             wrong types, cells off the grid, a cube on two cells, blocks that do not fit their cells (exit
             code 2; the message names the file).
     """
+    if not isinstance(path, (str, Path)):
+        raise InputError(f"read_task takes the task file's path (str or pathlib.Path), got {path!r:.60}")
     path = Path(path)
     text = read_text(path)
     try:
