@@ -136,3 +136,19 @@ def test_arguments_of_the_wrong_kind_are_the_package_s_one_line_errors(reduced_p
     for call, words in calls:
         with pytest.raises(InputError, match=re.escape(words)):
             call()
+
+
+def test_a_grid_task_s_arguments_are_checked_before_its_cells_are_made():
+    """Task.on_grid(10**6, 10**6) took 24 GB before it was killed; wrong kinds were TypeErrors or IndexErrors."""
+    from dmptamp.errors import InputError
+
+    one = {"cell11": "a"}
+    for kwargs, words in (({"rows": 10**6, "cols": 10**6}, "the planners handle at most"),
+                          ({"rows": "2", "cols": 3}, "rows is a whole number"),
+                          ({"rows": 2.5, "cols": 3}, "rows is a whole number"),
+                          ({"rows": 3, "cols": 3, "pitch": (0.1,)}, "two lengths in metres"),
+                          ({"rows": 3, "cols": 3, "cube": None}, "two lengths in metres")):
+        with pytest.raises(InputError, match=words):
+            dmptamp.Task.on_grid(initial=one, goal=one, **kwargs)
+    with pytest.raises(InputError, match="map cells to cubes"):
+        dmptamp.Task.on_grid(3, 3, initial=["cell11"], goal=one)

@@ -15,7 +15,18 @@ from dataclasses import dataclass
 
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
-from dmptamp.world.grid import AIR, PITCH, CubeSize, GridSpec, Layout, State, check_state, cube_cells, cube_order
+from dmptamp.world.grid import (
+    AIR,
+    PITCH,
+    CubeSize,
+    GridSpec,
+    Layout,
+    State,
+    check_grid_size,
+    check_state,
+    cube_cells,
+    cube_order,
+)
 
 _NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")   # a cube's name must also be a PDDL name
 
@@ -74,6 +85,7 @@ class Task:
                 for a whole goal, the other way round), a bad cube name, a pitch or block size out of range, or
                 blocks that do not fit their cells (exit code 2).
         """
+        _check_kinds(rows, cols, pitch, cube, (initial, goal))
         grid = GridSpec(rows=rows, cols=cols, v_x=float(pitch[0]), v_y=float(pitch[1]))
         layout = Layout(grid=grid, cube=CubeSize(L=float(cube[0]), H=float(cube[1])))
         start = arrangement(grid, initial, "initial")
@@ -130,3 +142,17 @@ def _check_partial(grid: GridSpec, goal: State) -> None:
         raise InputError(f"cubes placed in two cells at once: {twice}")
     if not goal:
         raise InputError("the goal names no cell; name at least one cell and its cube (or air)")
+
+
+def _check_kinds(rows: object, cols: object, pitch: object, cube: object, arrangements: tuple[object, object]) -> None:
+    """`Task.on_grid`'s arguments of the right kinds, the grid's size before its cells are made: InputError."""
+    # (a grid of a million rows once took every byte of memory)
+    for size, what in ((rows, "rows"), (cols, "cols")):
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+            raise InputError(f"{what} is a whole number ≥ 1, got {size!r:.40}")
+    check_grid_size(int(rows), int(cols))   # type: ignore[call-overload]
+    if not all(isinstance(v, (tuple, list)) and len(v) == 2 for v in (pitch, cube)):
+        raise InputError(f"pitch and cube are two lengths in metres each, got {pitch!r:.40} and {cube!r:.40}")
+    if not all(isinstance(a, Mapping) for a in arrangements):
+        raise InputError("initial and goal map cells to cubes, e.g. {'cell11': 'cube1'}")
+
