@@ -632,3 +632,17 @@ def test_an_unwritable_standard_output_is_one_line_exit_2(redirect):
     done = subprocess.run(["bash", "-c", command], stderr=subprocess.PIPE, text=True, timeout=60)
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
     assert done.stderr.count("\n") == 1 and "cannot write to standard output" in done.stderr
+
+
+def test_a_json_or_video_output_does_not_replace_a_policy(tmp_path, policy_file):
+    """`train --json p.npz`, `run --json p.npz` and `run --video p.npz` replaced the policy there."""
+    target = tmp_path / "p.npz"
+    target.write_bytes(policy_file.read_bytes())
+    swap = str(Path(__file__).resolve().parents[1] / "examples" / "swap.toml")
+    for argv in (["train", "--repeats", "1", "--json", str(target), "--out", str(tmp_path / "new.npz")],
+                 ["run", "--task", swap, "--policy", str(policy_file), "--json", str(target)],
+                 ["run", "--task", swap, "--policy", str(policy_file), "--video", str(target)]):
+        code, _, err = cli(*argv)
+        assert code == 2 and "holds something other than" in err, err
+        assert_clean_exit(code, err)
+        assert target.read_bytes() == policy_file.read_bytes()

@@ -126,6 +126,30 @@ def check_replaceable(path: Path) -> None:
         raise InputError(f"cannot write {path}: it is {what}, which dmptamp does not replace; give another path")
 
 
+def _is_json(head: bytes) -> bool:
+    return head.lstrip()[:1] in (b"{", b"[")
+
+
+def _is_video(head: bytes) -> bool:
+    return head[4:8] == b"ftyp"   # an MP4's first box
+
+
+KINDS: dict[str, Callable[[bytes], bool]] = {"JSON": _is_json, "video": _is_video}
+
+
+def check_holds(path: str | Path, kind: str, what: str) -> None:
+    """InputError when `path` holds a file that is not a `kind` ("JSON" or "video"): an output of that kind does
+    not replace a policy or a recording given by mistake (`--json policy.npz`)."""
+    path = Path(path)
+    if not path.is_file() or path.stat().st_size == 0:
+        return
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if not KINDS[kind](head):
+        raise InputError(f"{what} {path} holds something other than {kind} (a policy, a recording?); dmptamp does "
+                         "not replace it: give another path")
+
+
 def check_distinct(named: Sequence[tuple[str, str, str | Path]]) -> None:
     """InputError when an output is the file of an input or of another output: `named` holds (kind "input" or
     "output", the option's label, its path) in order (`--json t.toml --task t.toml`, a video that the JSON

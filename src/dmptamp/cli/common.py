@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from dmptamp.io import check_writable, write_json
+from dmptamp.io import check_holds, check_writable, write_json
 
 
 def finite_float(text: str) -> float:
@@ -90,6 +90,7 @@ class JsonOutput:
         self.path = path
         if path is not None and path != "-":
             check_writable(path)   # fail before the long work, not after it
+            check_holds(path, "JSON", "--json")
 
     @property
     def to_stdout(self) -> bool:

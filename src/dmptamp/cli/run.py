@@ -17,7 +17,7 @@ from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, add_json_option, info, positive_int, probability, robot_option, seed
 from dmptamp.cli.stacks import add_scene_options, run_towers, stacking
 from dmptamp.errors import InputError
-from dmptamp.io import check_folder, check_writable
+from dmptamp.io import check_folder, check_holds, check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.task.planner import PLANNERS
 from dmptamp.world.grasps import GRASP_MODES
@@ -298,6 +298,7 @@ def execute(args: argparse.Namespace, policy: Policy) -> Totals:
     journal = journal_path(args.json) if args.json not in (None, "-") else None
     if args.video:
         check_writable(args.video)
+        check_holds(args.video, "video", "--video")
     engine = watched_engine(args) or engine_from(args)
     what = f"the task of {spec.source.task_file}" if spec.source.task_file else "random tasks"
     info(f"dmptamp run: seed {spec.seed}, {spec.runs} run(s) of {what} ({engine_label(engine)})")
