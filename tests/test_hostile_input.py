@@ -646,3 +646,13 @@ def test_a_json_or_video_output_does_not_replace_a_policy(tmp_path, policy_file)
         assert code == 2 and "holds something other than" in err, err
         assert_clean_exit(code, err)
         assert target.read_bytes() == policy_file.read_bytes()
+
+
+@pytest.mark.parametrize("argv", [["train", "--repeats", "1", "--out", "-"], ["run", "--runs", "1", "--video", "-"]])
+def test_a_dash_is_stdout_for_json_alone(tmp_path, monkeypatch, argv):
+    """`train --out -` and `run --video -` wrote files named '-'."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = cli(*argv)
+    assert code == 2 and "only --json writes to stdout" in err, err
+    assert not (tmp_path / "-").exists()
+

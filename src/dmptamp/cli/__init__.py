@@ -19,7 +19,7 @@ import sys
 from typing import NoReturn, TextIO
 
 from dmptamp import __version__
-from dmptamp.errors import DmptampError
+from dmptamp.errors import DmptampError, InputError
 from dmptamp.io import check_distinct
 from dmptamp.threads import single_blas_thread
 
@@ -71,7 +71,11 @@ OUTPUTS = ("json", "out", "video")
 
 
 def check_distinct_paths(args: argparse.Namespace) -> None:
-    """InputError when an output would overwrite an input or another output (`--json t.toml --task t.toml`)."""
+    """InputError when an output would overwrite an input or another output (`--json t.toml --task t.toml`), or
+    is '-' where only --json means stdout (`--out -` wrote a file named '-')."""
+    dashed = [name for name in OUTPUTS if name != "json" and "-" in _paths(getattr(args, name, None))]
+    if dashed:
+        raise InputError(f"--{dashed[0]} -: only --json writes to stdout ('-'); give a path")
     check_distinct([(kind, f"--{name.replace('_', '-')}", value) for kind, names in (("input", INPUTS),
                     ("output", OUTPUTS)) for name in names for value in _paths(getattr(args, name, None))
                     if value != "-"])
