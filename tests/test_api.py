@@ -152,3 +152,14 @@ def test_a_grid_task_s_arguments_are_checked_before_its_cells_are_made():
             dmptamp.Task.on_grid(initial=one, goal=one, **kwargs)
     with pytest.raises(InputError, match="map cells to cubes"):
         dmptamp.Task.on_grid(3, 3, initial=["cell11"], goal=one)
+
+
+def test_ground_plan_says_an_action_is_not_applicable_before_grounding_it(reduced_policy):
+    """An action onto an occupied cell was refused by its r_c (the cube there in the way), not as inapplicable."""
+    from dmptamp.errors import InvalidPlanError
+    from dmptamp.task.strips import Action
+
+    task = dmptamp.Task.on_grid(3, 3, initial={"cell11": "a", "cell12": "b"}, goal={"cell13": "a", "cell12": "b"})
+    with pytest.raises(InvalidPlanError, match="is not applicable: cell12 is not an empty cell"):
+        dmptamp.ground_plan(task, [Action.parse("pickplace cell11 cell12 a")], reduced_policy)
+

@@ -165,6 +165,8 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
 
     Raises:
         OutOfRangeError: an action beyond the policy's trained range (r_c > r_c*), or whose grasp no yaw fits.
+        InvalidPlanError: an action that is not applicable where the plan has come (its cube not on its source,
+            its target not free).
     """
     check_ground_plan(task, actions, policy)
     if isinstance(hand, str):
@@ -177,9 +179,10 @@ def ground_plan(task: Task, actions: list[Action], policy: Policy, *, hand: Hand
     blocks = task.block_positions()
     grounded = []
     for action in actions:
+        after = apply(state, action)   # first: an action not applicable here is said so, not refused by its r_c
         paths = grounder.ground(action, blocks, tcp, hand_yaw=yaw)
         grounded.append(paths)
-        state = apply(state, action)
+        state = after
         blocks[action.cube] = task.layout.xy(action.target)
         tcp, yaw = paths.place.positions[-1], paths.place.yaw_end
     return grounded
