@@ -98,7 +98,9 @@ def test_the_plan_result_serialises_as_the_cli_does():
 
 
 def test_cached_policy_trains_and_saves_when_missing_and_keeps_a_foreign_file(tmp_path, monkeypatch, reduced_policy):
-    calls = []
+    import dmptamp.api
+
+    calls = []   # (dmptamp.api imported above: the package loads it on first use of a name, not yet if this is first)
     monkeypatch.setattr(dmptamp.api, "train_policy",
                         lambda config=None, *, seed=0: calls.append(seed) or reduced_policy)
     path = tmp_path / "p.npz"
