@@ -656,3 +656,9 @@ def test_a_dash_is_stdout_for_json_alone(tmp_path, monkeypatch, argv):
     assert code == 2 and "only --json writes to stdout" in err, err
     assert not (tmp_path / "-").exists()
 
+
+
+def test_a_path_with_a_line_break_is_still_a_one_line_error(tmp_path):
+    """The error quoted the path as it is: two lines on stderr."""
+    code, _, err = cli("plan", "--task", str(tmp_path / "a\nb.toml"))
+    assert code == 2 and err.count("\n") == 1 and "a\\nb.toml" in err, err

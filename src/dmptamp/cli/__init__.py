@@ -133,6 +133,11 @@ class _Closed(io.StringIO):
         raise OSError(errno.EBADF, "it is closed")
 
 
+def one_line(message: str) -> str:
+    """An error message on one line: the line breaks and carriage returns of what it quotes (a path) escaped."""
+    return message.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     single_blas_thread()
     argv = sys.argv[1:] if argv is None else argv
@@ -147,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         check_distinct_paths(args)
         return int(args.func(args) or 0)
     except DmptampError as exc:
-        print(f"dmptamp: error: {exc}", file=sys.stderr)
+        print(f"dmptamp: error: {one_line(str(exc))}", file=sys.stderr)
         return exc.exit_code
     except MemoryError:
         print("dmptamp: error: out of memory; ask for a smaller task, grid or configuration", file=sys.stderr)
