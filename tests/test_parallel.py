@@ -356,6 +356,14 @@ def test_a_sweeps_options_are_checked_like_the_command_lines(option, value, word
         sweep_from(data)
 
 
+def test_a_sweeps_stacking_task_is_named_for_what_it_is():
+    """A valid stacking task as a sweep's task was blamed on its file ("unknown section [places]")."""
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    with pytest.raises(InputError, match="a stacking task; a sweep's cells are grid tasks"):
+        sweep_from({"base": {"task": str(examples / "tower.toml")}})
+    assert len(sweep_from({"base": {"task": str(examples / "swap.toml")}}).cells) == 1
+
+
 def test_a_sweep_too_large_is_refused_before_its_cells_are_made():
     vary = {"faults": [0.1] * 100, "dynamic_rate": [0.5] * 100, "robot": ["gripper"] * 10}
     with pytest.raises(InputError, match="100,000 cells"):

@@ -184,9 +184,14 @@ def _cell(index: int, varied: dict[str, Any], base: dict[str, Any], runs: int, s
             scenarios = options.pop("dynamic")
             options["dynamic"] = tuple(scenarios) if isinstance(scenarios, list) else (scenarios,)
         if task_file is not None:
-            from dmptamp.task.files import read_task
+            from dmptamp.task.files import read_any_task
+            from dmptamp.world.task import Task
 
-            spec = ExperimentSpec.of_task(read_task(task_file), runs=runs, seed=spec_seed, fault_kinds=kinds,
+            task = read_any_task(task_file)
+            if not isinstance(task, Task):   # a valid file, of another kind than a sweep takes
+                raise InputError(f"task {task_file}: a stacking task; a sweep's cells are grid tasks (run a stacking "
+                                 "task with 'dmptamp run --task')")
+            spec = ExperimentSpec.of_task(task, runs=runs, seed=spec_seed, fault_kinds=kinds,
                                           task_file=str(task_file), **options)
         else:
             rows, cols = options.pop("rows", 3), options.pop("cols", 3)
