@@ -246,6 +246,10 @@ def test_the_journal_refuses_what_it_cannot_trust(tmp_path):
     path.write_text("\n".join([lines[0], "{broken", lines[1]]) + "\n")
     with pytest.raises(InputError, match=":2: a corrupt line in the middle"):
         Journal.open(path, header, resume=True)
+    for edited in ('{"index": 0, "run": "garbage"}', '{"index": 0, "run": {"seed": 1}}'):   # last, but whole JSON
+        path.write_text("\n".join([lines[0], edited]) + "\n")
+        with pytest.raises(InputError, match=":2: a line that is no journaled run"):   # was dropped without a word
+            Journal.open(path, header, resume=True)
 
 
 def test_a_journal_is_only_resumed_by_its_own_experiment_and_keeps_its_runs_meanwhile(tmp_path):

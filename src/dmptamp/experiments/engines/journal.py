@@ -140,8 +140,13 @@ def _runs(path: Path, lines: list[bytes], runs: int) -> tuple[Done, int]:
             if not 0 <= index < runs:
                 raise InputError(f"{path}:{number}: run index {index} is outside the experiment's {runs} runs; "
                                  "run without --resume to start afresh")
+            if not isinstance(entry["run"], dict):
+                raise TypeError("a run is a JSON object")
             done[index] = (entry["run"], RunSummary.from_json(entry["summary"]))
         except (KeyError, TypeError, ValueError):
+            if entry is not None:   # whole JSON, but no journaled run: edited, not torn by a kill
+                raise InputError(f"{path}:{number}: a line that is no journaled run; run without --resume to start "
+                                 "afresh") from None
             if any(rest.strip() for rest in lines[number:]):
                 raise InputError(f"{path}:{number}: a corrupt line in the middle of the journal; "
                                  "run without --resume to start afresh") from None
