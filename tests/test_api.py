@@ -154,6 +154,8 @@ def test_a_grid_task_s_arguments_are_checked_before_its_cells_are_made():
             dmptamp.Task.on_grid(initial=one, goal=one, **kwargs)
     with pytest.raises(InputError, match="map cells to cubes"):
         dmptamp.Task.on_grid(3, 3, initial=["cell11"], goal=one)
+    numpy_kinds = dmptamp.Task.on_grid(np.int64(3), 3, initial=one, goal=one, pitch=np.array([0.1, 0.15]))
+    assert type(numpy_kinds.grid.rows) is int and numpy_kinds.grid.v_y == 0.15   # numpy's numbers, as before
 
 
 def test_ground_plan_says_an_action_is_not_applicable_before_grounding_it(reduced_policy):

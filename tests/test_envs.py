@@ -24,6 +24,7 @@ from dmptamp.config import Config
 from dmptamp.envs.agents import PlannerAgent, RandomAgent, ThesisPolicyAgent, run_episode
 from dmptamp.envs.rearrange import RearrangeEnv, quaternion
 from dmptamp.envs.shape import ShapeEnv, collision_depth
+from dmptamp.envs.stack import StackEnv
 from dmptamp.errors import InputError
 from dmptamp.motion.dmp import DMP, Z
 from dmptamp.motion.shaping import ObservationPoints, Shaping, pair_for_steepness
@@ -116,8 +117,11 @@ def test_a_large_grid_is_refused_and_a_large_one_plans_fast_and_in_time(reduced_
     grids hold at most 100 cells, beyond 3×3 the default planner is satisficing, and every plan has a limit."""
     with pytest.raises(InputError, match="the planners handle at most 100"):
         RearrangeEnv(policy=reduced_policy, rows=20, cols=20)
-    with pytest.raises(InputError, match="plan_time_limit"):
-        RearrangeEnv(policy=reduced_policy, plan_time_limit=0.0)
+    for limit in (0.0, 2e6):   # 2e6: past the planner's bound, every plan was refused and info["plan"] empty
+        with pytest.raises(InputError, match="plan_time_limit"):
+            RearrangeEnv(policy=reduced_policy, plan_time_limit=limit)
+    with pytest.raises(InputError, match="plan_time_limit must be positive seconds up to 1,000,000"):
+        StackEnv(plan_time_limit=2e6)
     assert RearrangeEnv(policy=reduced_policy).planner == "fd"
     env = RearrangeEnv(policy=reduced_policy, rows=6, cols=6, pitch=(0.10, 0.15))
     assert env.planner == "fd-lama"

@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import re
 import string
 import subprocess
@@ -625,13 +626,17 @@ def test_a_policy_whose_array_header_claims_terabytes_is_corrupt_not_out_of_memo
 
 
 @pytest.mark.parametrize("redirect", ["> /dev/full", ">&-"])
-def test_an_unwritable_standard_output_is_one_line_exit_2(redirect):
-    """A full disk (/dev/full) or a closed stdout: tracebacks (exit 1, 120) before."""
+@pytest.mark.parametrize("json", [[], ["--json", "-"]])
+def test_an_unwritable_standard_output_is_one_line_exit_2(redirect, json):
+    """A full disk (/dev/full) or a closed stdout: tracebacks (exit 1, 120) before; and the JSON to a full stdout,
+    buffered until the interpreter's exit, then went nowhere with exit 0."""
     swap = Path(__file__).resolve().parents[1] / "examples" / "swap.toml"
-    command = f"{Path(sys.executable).parent / 'dmptamp'} plan --task {swap} {redirect}"
-    done = subprocess.run(["bash", "-c", command], stderr=subprocess.PIPE, text=True, timeout=60)
+    command = f"{Path(sys.executable).parent / 'dmptamp'} plan --task {swap} {' '.join(json)} {redirect}"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}   # stdout buffered, as by default
+    done = subprocess.run(["bash", "-c", command], stderr=subprocess.PIPE, text=True, timeout=60, env=env)
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
-    assert done.stderr.count("\n") == 1 and "cannot write to standard output" in done.stderr
+    last = done.stderr.splitlines()[-1]
+    assert "cannot write to standard output" in last and done.stderr.count("dmptamp: error") == 1
 
 
 def test_a_json_or_video_output_does_not_replace_a_policy(tmp_path, policy_file):
@@ -639,9 +644,11 @@ def test_a_json_or_video_output_does_not_replace_a_policy(tmp_path, policy_file)
     target = tmp_path / "p.npz"
     target.write_bytes(policy_file.read_bytes())
     swap = str(Path(__file__).resolve().parents[1] / "examples" / "swap.toml")
+    tower = str(Path(__file__).resolve().parents[1] / "examples" / "tower.toml")
     for argv in (["train", "--repeats", "1", "--json", str(target), "--out", str(tmp_path / "new.npz")],
                  ["run", "--task", swap, "--policy", str(policy_file), "--json", str(target)],
-                 ["run", "--task", swap, "--policy", str(policy_file), "--video", str(target)]):
+                 ["run", "--task", swap, "--policy", str(policy_file), "--video", str(target)],
+                 ["run", "--task", tower, "--policy", str(policy_file), "--video", str(target)]):   # towers too
         code, _, err = cli(*argv)
         assert code == 2 and "holds something other than" in err, err
         assert_clean_exit(code, err)

@@ -497,7 +497,8 @@ def test_ctrl_c_ends_an_experiment_on_workers_at_once_with_its_workers(moment):
             if len(workers) == 2 and (moment == "starting" or all(_worker_ready(w) for w in workers)):
                 break
             time.sleep(0.05)
-        os.killpg(parent.pid, signal.SIGINT)
+        time.sleep(0.3 if moment == "starting" else 0.0)   # past the ms the parent ignores it while they start;
+        os.killpg(parent.pid, signal.SIGINT)                  # the workers import for a second or two more
         out, err = parent.communicate(timeout=20)
     finally:
         with contextlib.suppress(ProcessLookupError):

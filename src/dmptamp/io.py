@@ -127,7 +127,7 @@ def check_replaceable(path: Path) -> None:
 
 
 def _is_json(head: bytes) -> bool:
-    return head.lstrip()[:1] in (b"{", b"[")
+    return head.removeprefix(b"\xef\xbb\xbf").lstrip()[:1] in (b"{", b"[")   # a byte order mark first, as read
 
 
 def _is_video(head: bytes) -> bool:
@@ -143,8 +143,11 @@ def check_holds(path: str | Path, kind: str, what: str) -> None:
     path = Path(path)
     if not path.is_file() or path.stat().st_size == 0:
         return
-    with open(path, "rb") as fh:
-        head = fh.read(64)
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(64)
+    except OSError:   # unreadable (write-only): the write itself says whether it can replace it
+        return
     if not KINDS[kind](head):
         raise InputError(f"{what} {path} holds something other than {kind} (a policy, a recording?); dmptamp does "
                          "not replace it: give another path")

@@ -102,7 +102,9 @@ class _PipeSafe:
         except BrokenPipeError:
             self._gone()
             return len(text)
-        except (OSError, ValueError) as exc:
+        except UnicodeEncodeError:
+            raise
+        except (OSError, ValueError) as exc:   # ValueError: a closed file
             raise self._unwritable(exc) from None
 
     def flush(self) -> None:
@@ -114,7 +116,7 @@ class _PipeSafe:
             raise self._unwritable(exc) from None
 
     def _unwritable(self, exc: OSError | ValueError) -> DmptampError:
-        self._gone()
+        self._gone()   # the rest, and the interpreter's last flush, go nowhere: the error is said once
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         return DmptampError(f"cannot write to standard output ({why}); redirect it to a file with room, or to "
                             "/dev/null")
@@ -150,7 +152,9 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout = _PipeSafe(sys.stdout)
     try:
         check_distinct_paths(args)
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()   # here, not at the interpreter's exit: a full disk is then this command's error
+        return code
     except DmptampError as exc:
         print(f"dmptamp: error: {one_line(str(exc))}", file=sys.stderr)
         return exc.exit_code

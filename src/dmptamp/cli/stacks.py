@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 from dmptamp.api import default_policy_path
 from dmptamp.cli.common import JsonOutput, info
 from dmptamp.errors import InputError
-from dmptamp.io import check_writable
+from dmptamp.io import check_holds, check_writable
 from dmptamp.motion.policy import Policy
 from dmptamp.world.stacks import StackTask
 
@@ -92,6 +92,7 @@ def run_towers(args: argparse.Namespace, task: StackTask | bool) -> int:
         if isinstance(engine, Ray):
             raise InputError(RAY_VIDEO)   # before the policy loads (`experiment` refuses it too)
         check_writable(args.video)
+        check_holds(args.video, "video", "--video")
     if spec.task is not None:
         plan_stacks(spec.task, spec.planner)   # no plan: exit code 3, before the simulator
     policy = Policy.load(args.policy or default_policy_path())

@@ -46,7 +46,6 @@ earns nothing (reward 0, ``info["failure"]`` says to reset).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, SupportsFloat
@@ -71,7 +70,7 @@ from dmptamp.motion.policy import Policy
 from dmptamp.sim.robots import hand_spec, sim_settings
 from dmptamp.sim.simulation import Simulation
 from dmptamp.tamp import OFF_CELL, goal_reached, unreachable
-from dmptamp.task.planner import PLANNERS
+from dmptamp.task.planner import MAX_TIME_LIMIT, PLANNERS
 from dmptamp.task.rearrangement import plan_task
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import PITCH, CubeSize, Layout, State, check_grid_size, cube_name, random_task
@@ -135,8 +134,9 @@ class RearrangeEnv(Screened, gymnasium.Env[ObsDict, np.ndarray]):
         planner = planner or ("fd" if cells <= OPTIMAL_UP_TO else "fd-lama")
         if planner not in PLANNERS:
             raise InputError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
-        if not (math.isfinite(plan_time_limit) and plan_time_limit > 0):
-            raise InputError(f"plan_time_limit is a positive number of seconds, got {plan_time_limit}")
+        if not 0 < plan_time_limit <= MAX_TIME_LIMIT:   # the planner's own bound (NaN fails too)
+            raise InputError(f"plan_time_limit is a positive number of seconds up to {MAX_TIME_LIMIT:,.0f}, got "
+                             f"{plan_time_limit}")
         self.plan_time_limit = plan_time_limit
         if max_steps < 1 or not np.isfinite(goal_bonus):
             raise InputError(f"max_steps must be at least 1 and goal_bonus finite, got {max_steps}, {goal_bonus}")

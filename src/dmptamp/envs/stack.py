@@ -30,7 +30,6 @@ Keywords of `gymnasium.make`: ``task``, ``places`` (4), ``blocks`` (6), ``robot`
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -46,7 +45,7 @@ from dmptamp.grounding.stacks import StackGrounder
 from dmptamp.motion.policy import Policy
 from dmptamp.sim.robots import hand_spec
 from dmptamp.sim.stack_simulation import StackSimulation, stack_settings
-from dmptamp.task.planner import searched
+from dmptamp.task.planner import MAX_TIME_LIMIT, searched
 from dmptamp.task.stacking import plan_stacks
 from dmptamp.task.strips import Action
 from dmptamp.world.grid import TABLE
@@ -77,8 +76,9 @@ class StackEnv(Screened, gymnasium.Env[ObsDict, np.ndarray]):
         scene = self.task.scene if self.task is not None else cube_scene(places, blocks)
         if searched(planner) not in STACK_PLANNERS:
             raise InputError(f"towers are planned by {' or '.join(STACK_PLANNERS)}, got {planner!r}")
-        if not (math.isfinite(plan_time_limit) and plan_time_limit > 0) or max_steps < 1 or not np.isfinite(goal_bonus):
-            raise InputError("plan_time_limit must be positive seconds, max_steps at least 1, goal_bonus finite; got "
+        if not 0 < plan_time_limit <= MAX_TIME_LIMIT or max_steps < 1 or not np.isfinite(goal_bonus):
+            raise InputError(f"plan_time_limit must be positive seconds up to {MAX_TIME_LIMIT:,.0f}, max_steps at "
+                             "least 1, goal_bonus finite; got "
                              f"{plan_time_limit}, {max_steps}, {goal_bonus}")
         self.scene, self.planner, self.plan_time_limit = scene, planner, plan_time_limit
         self.max_steps, self.goal_bonus, self.robot = max_steps, goal_bonus, check_robot(robot)

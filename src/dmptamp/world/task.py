@@ -9,9 +9,12 @@ partial goal: the cells it names and what they must hold, every other cell and c
 
 from __future__ import annotations
 
+import operator
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+
+import numpy as np
 
 from dmptamp.arrays import FloatArray
 from dmptamp.errors import InputError
@@ -85,7 +88,7 @@ class Task:
                 for a whole goal, the other way round), a bad cube name, a pitch or block size out of range, or
                 blocks that do not fit their cells (exit code 2).
         """
-        _check_kinds(rows, cols, pitch, cube, (initial, goal))
+        rows, cols = _check_kinds(rows, cols, pitch, cube, (initial, goal))
         grid = GridSpec(rows=rows, cols=cols, v_x=float(pitch[0]), v_y=float(pitch[1]))
         layout = Layout(grid=grid, cube=CubeSize(L=float(cube[0]), H=float(cube[1])))
         start = arrangement(grid, initial, "initial")
@@ -144,15 +147,22 @@ def _check_partial(grid: GridSpec, goal: State) -> None:
         raise InputError("the goal names no cell; name at least one cell and its cube (or air)")
 
 
-def _check_kinds(rows: object, cols: object, pitch: object, cube: object, arrangements: tuple[object, object]) -> None:
+def _check_kinds(rows: object, cols: object, pitch: object, cube: object,
+                 arrangements: tuple[object, object]) -> tuple[int, int]:
     """`Task.on_grid`'s arguments of the right kinds, the grid's size before its cells are made: InputError."""
     # (a grid of a million rows once took every byte of memory)
+    sizes = []
     for size, what in ((rows, "rows"), (cols, "cols")):
-        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        try:   # any integer (numpy's too), not a bool, a float or a string
+            sizes.append(operator.index(size) if not isinstance(size, bool) else 0)   # type: ignore[arg-type]
+        except TypeError:
+            sizes.append(0)
+        if sizes[-1] < 1:
             raise InputError(f"{what} is a whole number ≥ 1, got {size!r:.40}")
-    check_grid_size(int(rows), int(cols))   # type: ignore[call-overload]
-    if not all(isinstance(v, (tuple, list)) and len(v) == 2 for v in (pitch, cube)):
+    check_grid_size(*sizes)
+    if not all(not isinstance(v, (str, bytes)) and np.shape(v) == (2,) for v in (pitch, cube)):  # type: ignore[call-overload]
         raise InputError(f"pitch and cube are two lengths in metres each, got {pitch!r:.40} and {cube!r:.40}")
     if not all(isinstance(a, Mapping) for a in arrangements):
         raise InputError("initial and goal map cells to cubes, e.g. {'cell11': 'cube1'}")
+    return sizes[0], sizes[1]
 

@@ -120,16 +120,17 @@ def _in_processes(workers: int, fn: Callable[[Policy, Item], Result], policy: Po
 
 @contextlib.contextmanager
 def _interrupts_ignored() -> Iterator[None]:
-    """SIGINT ignored meanwhile (in the main thread; elsewhere as it is): processes started now inherit that."""
-    if threading.current_thread() is not threading.main_thread():
+    """SIGINT ignored meanwhile (in the main thread, with a handler set from Python; elsewhere as it is): processes
+    started now inherit that.  A Ctrl-C in these few milliseconds is not seen."""
+    before = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or before is None:   # None: set from C
         yield
         return
-    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        if before is not None:   # None: a handler not set from Python, which cannot be put back
-            signal.signal(signal.SIGINT, before)
+        signal.signal(signal.SIGINT, before)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
