@@ -3,6 +3,7 @@ unsolvable tasks; time-outs; pyperplan's refusal of what it cannot read."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -328,9 +329,20 @@ def test_the_translator_under_a_time_limit_dies_with_a_killed_parent():
         parent.send_signal(signal.SIGKILL)
         parent.wait()
     deadline = time.monotonic() + 10
-    while Path(f"/proc/{child[0]}").exists() and time.monotonic() < deadline:
+    while _alive(int(child[0])) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not Path(f"/proc/{child[0]}").exists() or " Z " in Path(f"/proc/{child[0]}/stat").read_text()
+    survived = _alive(int(child[0]))
+    if survived:   # a failing run still leaves no 14⁶-action grounding behind (it took 11 GB and a core)
+        os.kill(int(child[0]), signal.SIGKILL)
+    assert not survived
+
+
+def _alive(pid: int) -> bool:
+    """Whether `pid` runs (a zombie, dead but not yet reaped by its new parent, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 def test_pyperplan_gives_one_plan_whatever_the_interpreters_string_hashes():
