@@ -275,14 +275,16 @@ WIDE_DOMAIN = """(define (domain wide) (:requirements :strips :typing) (:types t
   :precondition (and (p ?a) (p ?b) (p ?c) (p ?d) (p ?e) (p ?f)) :effect (q ?a ?b ?c ?d ?e ?f)))"""
 
 
+WIDE_PROBLEM = (f"(define (problem w) (:domain wide) (:objects {' '.join(f'o{i}' for i in range(14))} - thing) "
+                f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")   # 14⁶ actions
+
+
 def test_the_time_limit_holds_for_the_translator_too():
     """`plan --time-limit 5` once ran a large grounding for 100 s: the in-process translator cannot be
     interrupted, so with a limit it runs in a child that is killed when the limit is spent (this task grounds
     14⁶ actions: more than a minute untimed).  In a subprocess, so that a translator that ignores the limit
     fails the test in 20 s instead of holding it."""
-    objects = " ".join(f"o{i}" for i in range(14))
-    problem = (f"(define (problem w) (:domain wide) (:objects {objects} - thing) "
-               f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")
+    problem = WIDE_PROBLEM
     code = ("import sys, time, multiprocessing\n"
             "from dmptamp.errors import PlannerTimeout\n"
             "from dmptamp.task.pddl import parse_domain, parse_problem\n"
@@ -305,9 +307,7 @@ def test_the_translator_under_a_time_limit_dies_with_a_killed_parent():
     on, reparented, past the limit: it now asks the kernel to end it with its parent (`children.die_with`)."""
     import signal
 
-    objects = " ".join(f"o{i}" for i in range(14))
-    problem = (f"(define (problem w) (:domain wide) (:objects {objects} - thing) "
-               f"(:init {' '.join(f'(p o{i})' for i in range(14))}) (:goal (q o1 o2 o3 o4 o5 o6)))")
+    problem = WIDE_PROBLEM
     code = ("import sys, multiprocessing\n"
             "from dmptamp.task.pddl import parse_domain, parse_problem\n"
             "from dmptamp.task.planner import solve\n"
